@@ -1,0 +1,1 @@
+# tools/: converters, replay, monitor, evaluation and benchmarks (linked into `maploc`).
