@@ -1,9 +1,20 @@
-# The runtime: bus over LCM, module contract, executors, stats, config, the maploc main process.
+# The runtime: bus over LCM, module contract, executors, stats, strict config, the maploc process.
 maploc_add_library(maploc_runtime
-  SOURCES src/runtime_cli.cpp
+  SOURCES src/config.cpp src/histogram.cpp src/mailbox.cpp src/clock.cpp src/module.cpp src/bus.cpp
+          src/lcm_log.cpp src/types.cpp src/runtime.cpp src/executors.cpp src/progress.cpp
+          src/builtin_modules.cpp
   DEPS maploc_common maploc_lcmtypes CLI11::CLI11 spdlog::spdlog yaml-cpp Threads::Threads)
 
+# `maploc run` + the tools' commands; only the executable links it (modules link maploc_runtime).
+add_library(maploc_runtime_cli STATIC src/runtime_cli.cpp)
+target_link_libraries(maploc_runtime_cli PUBLIC maploc_runtime maploc_tools)
+
 add_executable(maploc src/main.cpp)
-target_link_libraries(maploc PRIVATE maploc_runtime
+target_link_libraries(maploc PRIVATE maploc_runtime_cli
   maploc_camera_cli maploc_vo_cli maploc_placerec_cli maploc_map_cli
   maploc_mcl_cli maploc_landmarks_cli maploc_graph_cli)
+
+maploc_add_test(runtime_test
+  SOURCES test/config_test.cpp test/mailbox_test.cpp test/histogram_test.cpp test/clock_test.cpp
+          test/lcm_log_test.cpp test/executor_test.cpp test/example_module_test.cpp
+  DEPS maploc_runtime)

@@ -1,0 +1,236 @@
+#include "maploc/runtime/config.hpp"
+
+#include <algorithm>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "maploc/common/error.hpp"
+
+namespace maploc::runtime {
+
+struct ConfigState {
+  std::string file;
+  YAML::Node root;
+  YAML::Node effective;
+  std::map<std::string, std::set<std::string>> known;  // mapping path -> keys asked for
+};
+
+namespace {
+
+std::string JoinPath(const std::vector<std::string>& path, const std::string& key = "") {
+  std::string s;
+  for (const auto& p : path) s += (s.empty() ? "" : ".") + p;
+  if (!key.empty()) s += (s.empty() ? "" : ".") + key;
+  return s;
+}
+
+// yaml-cpp's Node assignment rebinds shared data (n = n[k] corrupts the tree), so lookups recurse
+// through const references and copies only.
+YAML::Node Lookup(const YAML::Node& n, const std::vector<std::string>& path, size_t i = 0) {
+  if (i == path.size()) return n;
+  if (!n.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
+  const YAML::Node child = n[path[i]];
+  if (!child) return YAML::Node(YAML::NodeType::Undefined);
+  return Lookup(child, path, i + 1);
+}
+
+void SetIn(YAML::Node node, const std::vector<std::string>& path, size_t i, const std::string& key,
+           const YAML::Node& value) {
+  if (i == path.size()) {
+    node[key] = value;
+    return;
+  }
+  SetIn(node[path[i]], path, i + 1, key, value);
+}
+
+void SetEffective(YAML::Node& effective, const std::vector<std::string>& path, const std::string& key,
+                  const YAML::Node& value) {
+  SetIn(effective, path, 0, key, value);
+}
+
+}  // namespace
+
+int EditDistance(const std::string& a, const std::string& b) {
+  std::vector<int> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = static_cast<int>(j);
+  for (size_t i = 1; i <= a.size(); ++i) {
+    int diag = row[0];
+    row[0] = static_cast<int>(i);
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const int up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+ConfigNode::ConfigNode() : state_(std::make_shared<ConfigState>()) {
+  state_->file = "<empty config>";
+  state_->root = YAML::Node(YAML::NodeType::Map);
+  state_->effective = YAML::Node(YAML::NodeType::Map);
+}
+
+ConfigNode::ConfigNode(std::shared_ptr<ConfigState> state, std::vector<std::string> path)
+    : state_(std::move(state)), path_(std::move(path)) {}
+
+ConfigNode ConfigNode::FromString(const std::string& yaml, const std::string& source_name) {
+  auto state = std::make_shared<ConfigState>();
+  state->file = source_name;
+  try {
+    state->root = YAML::Load(yaml);
+  } catch (const YAML::Exception& e) {
+    throw Error(source_name + ": not valid YAML: " + e.what());
+  }
+  if (state->root.IsNull()) state->root = YAML::Node(YAML::NodeType::Map);
+  if (!state->root.IsMap()) throw Error(source_name + ": expected a YAML mapping at the top level");
+  state->effective = YAML::Node(YAML::NodeType::Map);
+  return ConfigNode(state, {});
+}
+
+ConfigNode ConfigNode::LoadFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error("config file " + path + " cannot be opened (missing or unreadable)");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return FromString(ss.str(), path);
+}
+
+const std::string& ConfigNode::File() const { return state_->file; }
+
+std::string ConfigNode::Where(const std::string& key) const {
+  const YAML::Node n = Lookup(state_->root, path_);
+  std::string line;
+  if (n.IsMap() && n[key]) line = ":" + std::to_string(n[key].Mark().line + 1);
+  return state_->file + line + ": " + JoinPath(path_, key);
+}
+
+bool ConfigNode::Has(const std::string& key) const {
+  state_->known[JoinPath(path_)].insert(key);
+  const YAML::Node n = Lookup(state_->root, path_);
+  return n.IsMap() && n[key] && !n[key].IsNull();
+}
+
+namespace {
+template <class T>
+T GetAs(const ConfigState& s, const std::vector<std::string>& path, const std::string& key, const T& def,
+        const char* expected, bool* found, const std::string& where) {
+  const YAML::Node n = Lookup(s.root, path);
+  *found = false;
+  if (!n.IsMap() || !n[key] || n[key].IsNull()) return def;
+  *found = true;
+  try {
+    return n[key].as<T>();
+  } catch (const YAML::Exception&) {
+    std::string got = n[key].IsScalar() ? "'" + n[key].Scalar() + "'" : "a non-scalar";
+    throw Error(where + ": expected " + expected + ", got " + got);
+  }
+}
+}  // namespace
+
+#define MAPLOC_CONFIG_GET(TYPE, EXPECTED)                                                       \
+  TYPE ConfigNode::Get(const std::string& key, TYPE default_value) const {                      \
+    state_->known[JoinPath(path_)].insert(key);                                                  \
+    bool found = false;                                                                          \
+    TYPE v = GetAs<TYPE>(*state_, path_, key, default_value, EXPECTED, &found, Where(key));      \
+    SetEffective(state_->effective, path_, key, YAML::Node(v));                                  \
+    return v;                                                                                    \
+  }
+MAPLOC_CONFIG_GET(double, "a number")
+MAPLOC_CONFIG_GET(int64_t, "an integer")
+MAPLOC_CONFIG_GET(int, "an integer")
+MAPLOC_CONFIG_GET(bool, "true or false")
+#undef MAPLOC_CONFIG_GET
+
+std::string ConfigNode::Get(const std::string& key, const std::string& default_value) const {
+  state_->known[JoinPath(path_)].insert(key);
+  bool found = false;
+  std::string v = GetAs<std::string>(*state_, path_, key, default_value, "a string", &found, Where(key));
+  SetEffective(state_->effective, path_, key, YAML::Node(v));
+  return v;
+}
+std::string ConfigNode::Get(const std::string& key, const char* default_value) const {
+  return Get(key, std::string(default_value));
+}
+
+std::vector<int> ConfigNode::Get(const std::string& key, const std::vector<int>& default_value) const {
+  state_->known[JoinPath(path_)].insert(key);
+  bool found = false;
+  std::vector<int> v =
+      GetAs<std::vector<int>>(*state_, path_, key, default_value, "a list of integers", &found, Where(key));
+  YAML::Node list(YAML::NodeType::Sequence);
+  for (int x : v) list.push_back(x);
+  list.SetStyle(YAML::EmitterStyle::Flow);
+  SetEffective(state_->effective, path_, key, list);
+  return v;
+}
+
+std::string ConfigNode::RequireString(const std::string& key) const {
+  if (!Has(key)) throw Error(state_->file + ": " + JoinPath(path_, key) + ": required key is missing");
+  return Get(key, std::string());
+}
+
+ConfigNode ConfigNode::Child(const std::string& key) const {
+  state_->known[JoinPath(path_)].insert(key);
+  const YAML::Node n = Lookup(state_->root, path_);
+  if (n.IsMap() && n[key] && !n[key].IsNull() && !n[key].IsMap())
+    throw Error(Where(key) + ": expected a mapping of keys");
+  std::vector<std::string> p = path_;
+  p.push_back(key);
+  return ConfigNode(state_, p);
+}
+
+std::vector<std::string> ConfigNode::Keys() const {
+  std::vector<std::string> keys;
+  const YAML::Node n = Lookup(state_->root, path_);
+  if (!n.IsMap()) return keys;
+  for (const auto& kv : n) keys.push_back(kv.first.as<std::string>());
+  return keys;
+}
+
+namespace {
+void CheckNode(const ConfigState& s, const YAML::Node& n, std::vector<std::string>& path) {
+  if (!n.IsMap()) return;
+  const std::string here = JoinPath(path);
+  auto it = s.known.find(here);
+  for (const auto& kv : n) {
+    const std::string key = kv.first.as<std::string>();
+    const bool known = it != s.known.end() && it->second.count(key) > 0;
+    if (!known) {
+      std::string msg = s.file + ":" + std::to_string(kv.first.Mark().line + 1) + ": unknown key '" +
+                        JoinPath(path, key) + "'";
+      std::string best;
+      int best_d = 1 << 30;
+      if (it != s.known.end()) {
+        for (const auto& cand : it->second) {
+          const int d = EditDistance(key, cand);
+          if (d < best_d) best_d = d, best = cand;
+        }
+      }
+      if (!best.empty()) msg += " (did you mean '" + JoinPath(path, best) + "'?)";
+      else msg += " (this section takes no keys)";
+      throw Error(msg);
+    }
+    path.push_back(key);
+    CheckNode(s, kv.second, path);
+    path.pop_back();
+  }
+}
+}  // namespace
+
+void ConfigNode::CheckAllUsed() const {
+  std::vector<std::string> path;
+  CheckNode(*state_, state_->root, path);
+}
+
+std::string ConfigNode::EffectiveYaml() const {
+  YAML::Emitter out;
+  out << state_->effective;
+  return std::string(out.c_str()) + "\n";
+}
+
+}  // namespace maploc::runtime

@@ -1,0 +1,231 @@
+// The executors of DESIGN §4/§5: threaded (live, replay x k) and lockstep.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+
+#include "maploc/common/error.hpp"
+#include "maploc/common/time.hpp"
+#include "maploc/runtime/progress.hpp"
+#include "runtime_impl.hpp"
+
+namespace maploc::runtime {
+
+namespace {
+// Lockstep without a log starts its clock here (2011-09-30 12:00 UTC, the day KITTI 06 was
+// recorded) so that runs are reproducible and utimes look like real capture times.
+constexpr int64_t kLockstepStartUtime = 1317384000000000;
+// After the data ends, downstream modules get this long to finish what is in their mailboxes.
+constexpr int kDrainMs = 500;
+
+bool AnyPending(const ModuleSlot& s) {
+  for (const auto& in : s.ports->inputs())
+    if (in->Pending()) return true;
+  return false;
+}
+
+int64_t PeriodUs(double rate_hz) { return std::max<int64_t>(1, std::llround(1e6 / rate_hz)); }
+
+void ModuleLoop(ModuleSlot& s, const Clock& clock, const std::atomic<bool>& stop, double stats_period_s) {
+  const std::string warning = ApplyThreadPlacement(s.thread);
+  if (!warning.empty()) spdlog::warn("module {}: {}", s.name, warning);  // before the real-time loop
+  const int64_t stats_period_us = static_cast<int64_t>(stats_period_s * 1e6);
+  s.next_stats_us = clock.NowUs() + stats_period_us;
+  auto maybe_stats = [&](int64_t now) {
+    if (now < s.next_stats_us) return;
+    s.PublishStats(now);
+    while (s.next_stats_us <= now) s.next_stats_us += stats_period_us;
+  };
+  if (s.periodic()) {
+    s.timer = PeriodicTimer(clock.NowUs(), PeriodUs(s.rate_hz));
+    int64_t missed = 0;
+    while (!stop.load() && !s.ended.load()) {
+      const int64_t deadline = s.timer.next_deadline_us();
+      if (!clock.SleepUntilUs(deadline, stop)) break;
+      const int64_t now = clock.NowUs();
+      s.lateness_period.Record((now - deadline) * 1000);
+      s.lateness_total.Record((now - deadline) * 1000);
+      s.RunStep(StepContext{now, deadline, missed, false});
+      missed = s.timer.Advance(clock.NowUs());
+      s.deadline_misses += missed;
+      maybe_stats(now);
+    }
+  } else {
+    while (!stop.load() && !s.ended.load()) {
+      s.wake.WaitUntil(std::chrono::steady_clock::now() + std::chrono::milliseconds(100));
+      // Bounded so a module that leaves an input unread cannot spin this thread.
+      for (int round = 0; round < 64 && AnyPending(s) && !stop.load(); ++round) {
+        const int64_t now = clock.NowUs();
+        s.RunStep(StepContext{now, now, 0, false});
+      }
+      maybe_stats(clock.NowUs());
+    }
+  }
+  s.PublishStats(clock.NowUs());
+}
+}  // namespace
+
+int Runtime::Impl::RunThreaded(const RunOptions& opt, std::atomic<bool>& stop, RunSummary* summary) {
+  std::unique_ptr<LogReader> log;
+  if (opt.mode == RunOptions::Mode::kReplay) {
+    log = std::make_unique<LogReader>(opt.replay_log);
+    LogEvent first;
+    if (!log->Next(&first)) throw Error("log " + opt.replay_log + " has no readable event");
+    log->Rewind();
+    clock = std::make_unique<ReplayClock>(first.timestamp_us, opt.speed);
+  } else {
+    clock = std::make_unique<WallClock>();
+  }
+  Wire(opt);
+  stop_modules = false;
+  stop_bus = false;
+  stop_logging = false;
+  std::thread bus_thread([this] {
+    while (!stop_bus.load()) bus->Handle(50);
+  });
+  std::thread log_thread([this] {
+    while (!stop_logging.load()) {
+      DrainLogs();
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    DrainLogs();
+  });
+  PublishConfig();
+  const int64_t start_us = clock->NowUs();
+  for (auto& sp : slots) {
+    ModuleSlot* s = sp.get();
+    s->worker = std::thread([this, s] { ModuleLoop(*s, *clock, stop_modules, stats_period_s); });
+  }
+  std::atomic<bool> replay_done{log == nullptr};
+  std::thread replay_thread;
+  if (log) {
+    replay_thread = std::thread([&] {
+      ProgressBar bar("replay", log->file_size(), opt.progress);
+      LogEvent ev;
+      while (!stop.load() && !stop_modules.load() && log->Next(&ev)) {
+        if (!clock->SleepUntilUs(ev.timestamp_us, stop_modules)) break;
+        bus->PublishRaw(ev.channel, ev.data.data(), ev.data.size());
+        bar.Update(log->offset());
+      }
+      bar.Finish();
+      replay_done = true;
+    });
+  }
+  bool has_sources = false;
+  for (auto& s : slots) has_sources = has_sources || s->module->IsSource();
+  int64_t data_end_ns = 0;
+  while (!stop.load()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (opt.duration_s > 0 && clock->NowUs() - start_us >= static_cast<int64_t>(opt.duration_s * 1e6)) break;
+    bool sources_done = has_sources;
+    for (auto& s : slots)
+      if (s->module->IsSource() && !s->ended.load()) sources_done = false;
+    const bool data_ended = (log && replay_done.load()) || (!log && sources_done);
+    if (data_ended && data_end_ns == 0) data_end_ns = SteadyNowNs();
+    if (data_end_ns != 0 && SteadyNowNs() - data_end_ns > int64_t{kDrainMs} * 1000000) break;
+  }
+  if (stop.load()) spdlog::info("stop requested: shutting down");
+  stop_modules = true;
+  for (auto& s : slots) s->wake.Notify();
+  for (auto& s : slots)
+    if (s->worker.joinable()) s->worker.join();
+  if (replay_thread.joinable()) replay_thread.join();
+  for (auto& s : slots) s->module->Finish();
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the bus thread records the final STATS
+  stop_bus = true;
+  bus_thread.join();
+  stop_logging = true;
+  log_thread.join();
+  if (recorder) recorder->Flush();
+  Summarise(summary, log.get());
+  return summary->problem.empty() ? 0 : 1;
+}
+
+int Runtime::Impl::RunLockstep(const RunOptions& opt, std::atomic<bool>& stop, RunSummary* summary) {
+  auto manual = std::make_unique<ManualClock>(kLockstepStartUtime);
+  ManualClock* mclock = manual.get();
+  clock = std::move(manual);
+  bus_url = "memq://";  // private to this process: nothing else can perturb the order
+  record_stats = false;  // STATS hold wall-clock step times: not reproducible, not recorded
+  std::unique_ptr<LogReader> log;
+  LogEvent ev;
+  bool have_event = false;
+  if (!opt.replay_log.empty()) {
+    log = std::make_unique<LogReader>(opt.replay_log);
+    have_event = log->Next(&ev);
+    if (!have_event) throw Error("log " + opt.replay_log + " has no readable event");
+    mclock->Set(ev.timestamp_us);
+  }
+  bool has_sources = false;
+  for (auto& s : slots) has_sources = has_sources || s->module->IsSource();
+  if (!log && !has_sources) throw Error("lockstep needs --replay LOG or a source module (e.g. camera) in the config");
+  Wire(opt);
+  const int64_t t0 = mclock->NowUs();
+  for (auto& s : slots)
+    if (s->periodic()) s->timer = PeriodicTimer(t0, PeriodUs(s->rate_hz));
+
+  auto drain = [&] {
+    for (int guard = 0; guard < 100000; ++guard) {
+      bool any = false;
+      while (bus->Handle(0) > 0) any = true;
+      for (auto& s : slots) {
+        if (s->periodic() || !AnyPending(*s)) continue;
+        s->RunStep(StepContext{mclock->NowUs(), mclock->NowUs(), 0, true});
+        any = true;
+      }
+      if (!any) return;
+    }
+  };
+  PublishConfig();
+  drain();
+  ProgressBar bar("lockstep", log ? log->file_size() : 0, opt.progress);
+  int64_t log_end_us = -1;
+  while (!stop.load()) {
+    ModuleSlot* next = nullptr;
+    for (auto& s : slots)
+      if (s->periodic() && !s->ended.load() && (next == nullptr || s->timer.next_deadline_us() < next->timer.next_deadline_us()))
+        next = s.get();
+    if (log && !have_event) {
+      // The log is over: periodic modules get one more period each to consume the last inputs.
+      if (log_end_us < 0) {
+        int64_t max_period = 0;
+        for (auto& s : slots)
+          if (s->periodic()) max_period = std::max(max_period, s->timer.period_us());
+        log_end_us = mclock->NowUs() + max_period;
+      }
+      if (next == nullptr || next->timer.next_deadline_us() > log_end_us) break;
+    }
+    if (!log) {
+      bool live_source = false;
+      for (auto& s : slots) live_source = live_source || (s->module->IsSource() && !s->ended.load());
+      if (!live_source) break;
+    }
+    if (opt.duration_s > 0 && mclock->NowUs() - t0 >= static_cast<int64_t>(opt.duration_s * 1e6)) break;
+    if (have_event && (next == nullptr || ev.timestamp_us <= next->timer.next_deadline_us())) {
+      if (ev.timestamp_us > mclock->NowUs()) mclock->Set(ev.timestamp_us);
+      bus->PublishRaw(ev.channel, ev.data.data(), ev.data.size());
+      drain();
+      have_event = log->Next(&ev);
+      bar.Update(log->offset());
+    } else if (next != nullptr) {
+      const int64_t deadline = next->timer.next_deadline_us();
+      mclock->Set(deadline);
+      next->RunStep(StepContext{deadline, deadline, 0, true});
+      next->timer.Advance(deadline);
+      drain();
+    } else {
+      break;
+    }
+  }
+  bar.Finish();
+  for (auto& s : slots) s->module->Finish();
+  drain();
+  DrainLogs();
+  if (recorder) recorder->Flush();
+  Summarise(summary, log.get());
+  return summary->problem.empty() ? 0 : 1;
+}
+
+}  // namespace maploc::runtime

@@ -1,0 +1,287 @@
+#include "maploc/runtime/runtime.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+
+#include <csignal>
+#include <cstring>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "maploc/common/error.hpp"
+#include "maploc/common/time.hpp"
+#include "maploc/config_t.hpp"
+#include "maploc/runtime/registry.hpp"
+#include "maploc/runtime/types.hpp"
+#include "runtime_impl.hpp"
+
+namespace maploc::runtime {
+
+namespace {
+std::string Upper(std::string s) {
+  for (char& c : s) c = (c >= 'a' && c <= 'z') ? static_cast<char>(c - 'a' + 'A') : c;
+  return s;
+}
+std::string EscapeRegex(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (std::strchr(".^$|()[]{}*+?\\", c) != nullptr) out += '\\';
+    out += c;
+  }
+  return out;
+}
+}  // namespace
+
+// ---- one module ----------------------------------------------------------------------------
+
+void ModuleSlot::RunStep(const StepContext& ctx) {
+  const int64_t t0 = SteadyNowNs();
+  const StepStatus s = module->Step(ctx);
+  const int64_t dt = SteadyNowNs() - t0;
+  step_period.Record(dt);
+  step_total.Record(dt);
+  ++steps;
+  ++status_counts[static_cast<size_t>(s)];
+  if (s == StepStatus::kEndOfData) ended.store(true);
+}
+
+void ModuleSlot::PrepareStats() {
+  auto& m = stats->msg();
+  m.module = name;
+  m.period_ms = periodic() ? static_cast<float>(1000.0 / rate_hz) : 0.f;
+  m.num_inputs = static_cast<int32_t>(ports->inputs().size());
+  m.inputs.resize(ports->inputs().size());
+  for (size_t i = 0; i < ports->inputs().size(); ++i) m.inputs[i].channel = ports->inputs()[i]->channel();
+  m.counter_names.clear();
+  for (int i = 0; i < kNumStepStatus; ++i)
+    m.counter_names.push_back(std::string("status_") + StepStatusName(static_cast<StepStatus>(i)));
+  for (const auto& c : ports->counters()) m.counter_names.push_back(c.first);
+  m.counter_names.push_back("log_records_dropped");
+  m.num_counters = static_cast<int32_t>(m.counter_names.size());
+  m.counter_values.assign(m.counter_names.size(), 0);
+}
+
+void ModuleSlot::PublishStats(int64_t now_us) {
+  auto& m = stats->msg();
+  m.utime = now_us;
+  m.steps = steps;
+  m.deadline_misses = deadline_misses;
+  m.step_p50_ms = static_cast<float>(step_period.PercentileMs(50));
+  m.step_p99_ms = static_cast<float>(step_period.PercentileMs(99));
+  m.step_max_ms = static_cast<float>(step_period.max_ms());
+  m.lateness_p99_ms = static_cast<float>(lateness_period.PercentileMs(99));
+  m.lateness_max_ms = static_cast<float>(lateness_period.max_ms());
+  m.latency_p50_ms = static_cast<float>(timing.latency_period.PercentileMs(50));
+  m.latency_p99_ms = static_cast<float>(timing.latency_period.PercentileMs(99));
+  m.latency_max_ms = static_cast<float>(timing.latency_period.max_ms());
+  for (size_t i = 0; i < ports->inputs().size(); ++i) {
+    const InputBase& in = *ports->inputs()[i];
+    auto& s = m.inputs[i];
+    s.received = in.received();
+    s.dropped = in.dropped();
+    s.seq_gaps = in.seq_gaps();
+    s.decode_errors = in.decode_errors() + in.wrong_type();
+    s.age_ms = in.last_utime() > 0 ? static_cast<float>((now_us - in.last_utime()) * 1e-3) : -1.f;
+  }
+  size_t k = 0;
+  for (int i = 0; i < kNumStepStatus; ++i) m.counter_values[k++] = status_counts[static_cast<size_t>(i)];
+  for (const auto& c : ports->counters()) m.counter_values[k++] = *c.second;
+  m.counter_values[k++] = ports->log().dropped();
+  stats->Publish();
+  step_period.Reset();
+  lateness_period.Reset();
+  timing.latency_period.Reset();
+}
+
+// ---- construction ----------------------------------------------------------------------------
+
+Runtime::Runtime(const ConfigNode& cfg, bool replay) : impl_(std::make_unique<Impl>()) {
+  Impl& I = *impl_;
+  I.cfg = cfg;
+  I.replay = replay;
+  const ConfigNode bus = cfg.Child("bus");
+  I.bus_url = bus.Get("url", std::string(kDefaultLiveUrl));
+  I.stats_period_s = bus.Get("stats_period_s", 1.0);
+  if (!(I.stats_period_s > 0)) throw Error(bus.Where("stats_period_s") + ": must be > 0 [s]");
+  const ConfigNode modules = cfg.Child("modules");
+  for (const std::string& name : modules.Keys()) {
+    const ConfigNode mc = modules.Child(name);
+    auto slot = std::make_unique<ModuleSlot>();
+    slot->name = name;
+    slot->type = mc.Get("type", name);
+    const bool enabled = mc.Get("enabled", true);
+    try {
+      slot->module = CreateModule(slot->type);
+    } catch (const Error& e) {
+      throw Error(mc.Where("type") + ": " + e.what());
+    }
+    slot->module->Configure(mc);
+    slot->ports = std::make_unique<Ports>(name);
+    slot->module->Connect(*slot->ports);
+    slot->rate_hz = mc.Get("rate_hz", slot->ports->rate_hz());
+    if (slot->rate_hz < 0) throw Error(mc.Where("rate_hz") + ": must be >= 0 [Hz] (0 = event-driven)");
+    const ConfigNode tc = mc.Child("thread");
+    slot->thread.cpus = tc.Get("cpus", std::vector<int>{});
+    slot->thread.policy = tc.Get("policy", std::string("other"));
+    slot->thread.priority = tc.Get("priority", 0);
+    if (slot->thread.policy != "other" && slot->thread.policy != "fifo" && slot->thread.policy != "rr")
+      throw Error(tc.Where("policy") + ": expected other, fifo or rr, got '" + slot->thread.policy + "'");
+    if (!slot->periodic() && slot->ports->inputs().empty())
+      throw Error(mc.Where("rate_hz") + ": module '" + name + "' has no inputs, so it needs rate_hz > 0");
+    slot->stats_channel = "STATS_" + Upper(name);
+    if (!enabled || (replay && slot->module->IsSource())) continue;
+    I.slots.push_back(std::move(slot));
+  }
+  cfg.CheckAllUsed();
+}
+
+Runtime::~Runtime() = default;
+
+std::string Runtime::EffectiveYaml() const { return impl_->cfg.EffectiveYaml(); }
+
+std::vector<std::string> Runtime::ModuleNames() const {
+  std::vector<std::string> names;
+  for (const auto& s : impl_->slots) names.push_back(s->name);
+  return names;
+}
+
+// ---- wiring ----------------------------------------------------------------------------
+
+void Runtime::Impl::Wire(const RunOptions& opt) {
+  bus = std::make_unique<Bus>(bus_url);
+  for (auto& sp : slots) {
+    ModuleSlot& s = *sp;
+    s.timing.clock = clock.get();
+    for (auto& in : s.ports->inputs()) {
+      InputBase* raw = in.get();
+      raw->mailbox().SetWake(&s.wake);
+      bus->Subscribe(EscapeRegex(raw->channel()),
+                     [raw](const std::string&, const uint8_t* d, size_t n, int64_t t) { raw->OnRaw(d, n, t); });
+    }
+    for (auto& out : s.ports->outputs()) out->Bind(bus.get(), &s.timing);
+    s.stats = std::make_unique<Output<maploc::module_stats_t>>(s.stats_channel);
+    s.stats->Bind(bus.get(), nullptr);
+    s.PrepareStats();
+  }
+  if (!opt.record_path.empty()) {
+    recorder = std::make_unique<LogWriter>(opt.record_path);
+    LogWriter* rec = recorder.get();
+    const Clock* c = clock.get();
+    const bool with_stats = record_stats;
+    bus->Subscribe(".*", [rec, c, with_stats](const std::string& ch, const uint8_t* d, size_t n, int64_t) {
+      if (!with_stats && ch.rfind("STATS_", 0) == 0) return;
+      rec->Write(c->NowUs(), ch, d, n);
+    });
+  }
+}
+
+void Runtime::Impl::PublishConfig() {
+  maploc::config_t m;
+  m.utime = clock->NowUs();
+  m.seq = 0;
+  m.source_file = cfg.File();
+  m.yaml = cfg.EffectiveYaml();
+  m.version = "maploc 0.1.0";
+  std::vector<uint8_t> buf(static_cast<size_t>(m.getEncodedSize()));
+  m.encode(buf.data(), 0, static_cast<int>(buf.size()));
+  bus->PublishRaw("CONFIG", buf.data(), buf.size());
+}
+
+void Runtime::Impl::DrainLogs() {
+  LogRecord r;
+  for (auto& s : slots) {
+    while (s->ports->log().Pop(&r)) {
+      const std::string text = fmt::format("[{}] {}", s->name, FormatLogRecord(r));
+      switch (r.level) {
+        case LogLevel::kDebug: spdlog::debug(text); break;
+        case LogLevel::kInfo: spdlog::info(text); break;
+        case LogLevel::kWarn: spdlog::warn(text); break;
+        case LogLevel::kError: spdlog::error(text); break;
+      }
+    }
+  }
+}
+
+void Runtime::Impl::Summarise(RunSummary* out, const LogReader* log) {
+  std::ostringstream t;
+  t << fmt::format("{:<12} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}\n", "module", "steps", "step p50",
+                   "step p99", "step max", "late p99", "e2e p99", "e2e max", "misses");
+  for (auto& sp : slots) {
+    ModuleSlot& s = *sp;
+    t << fmt::format("{:<12} {:>7} {:>9.3f} {:>9.3f} {:>9.3f} {:>9.3f} {:>9.3f} {:>9.3f} {:>7}\n", s.name, s.steps,
+                     s.step_total.PercentileMs(50), s.step_total.PercentileMs(99), s.step_total.max_ms(),
+                     s.lateness_total.PercentileMs(99), s.timing.latency_total.PercentileMs(99),
+                     s.timing.latency_total.max_ms(), s.deadline_misses);
+    for (auto& in : s.ports->inputs()) {
+      t << fmt::format("  <- {:<20} {} received {}, dropped {}, seq gaps {}, undecodable {}, wrong type {}\n",
+                       in->channel(), in->mailbox().policy().Str(), in->received(), in->dropped(), in->seq_gaps(),
+                       in->decode_errors(), in->wrong_type());
+      out->decode_errors += in->decode_errors();
+      out->wrong_type += in->wrong_type();
+      if (out->problem.empty() && in->wrong_type() > 0)
+        out->problem = fmt::format("channel {}: {} message(s) of {} where {} was expected (wrong fingerprint)",
+                                   in->channel(), in->wrong_type(), DescribeFingerprint(in->foreign_fingerprint()),
+                                   std::string("maploc.") + in->type_name());
+      if (out->problem.empty() && in->decode_errors() > 0)
+        out->problem = fmt::format("channel {}: {} message(s) could not be decoded as maploc.{}", in->channel(),
+                                   in->decode_errors(), in->type_name());
+    }
+    for (auto& o : s.ports->outputs())
+      t << fmt::format("  -> {:<20} published {}, errors {}\n", o->channel(), o->published(), o->publish_errors());
+  }
+  if (log != nullptr) {
+    out->log_events = log->events();
+    out->log_corrupted = log->corrupted();
+    out->log_truncated = log->truncated();
+    t << fmt::format("log {}: {} events replayed, {} damaged stretch(es) skipped{}\n", log->path(), log->events(),
+                     log->corrupted(), log->truncated() ? ", TRUNCATED" : "");
+    if (!log->first_problem().empty()) out->problem = log->first_problem();
+  }
+  out->table = t.str();
+}
+
+// ---- run -------------------------------------------------------------------------------------
+
+int Runtime::Run(const RunOptions& options, std::atomic<bool>& stop) {
+  summary_ = RunSummary();
+  if (options.mode == RunOptions::Mode::kLockstep) return impl_->RunLockstep(options, stop, &summary_);
+  return impl_->RunThreaded(options, stop, &summary_);
+}
+
+std::string ApplyThreadPlacement(const ThreadPlacement& p) {
+  std::string warning;
+  if (!p.cpus.empty()) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    for (int c : p.cpus) CPU_SET(c, &set);
+    if (pthread_setaffinity_np(pthread_self(), sizeof(set), &set) != 0)
+      warning += "cannot pin to the requested CPUs; ";
+  }
+  if (p.policy != "other") {
+    sched_param sp{};
+    sp.sched_priority = p.priority;
+    const int pol = p.policy == "fifo" ? SCHED_FIFO : SCHED_RR;
+    if (pthread_setschedparam(pthread_self(), pol, &sp) != 0)
+      warning += "cannot set SCHED_" + std::string(p.policy == "fifo" ? "FIFO" : "RR") + " priority " +
+                 std::to_string(p.priority) + " (needs CAP_SYS_NICE / rtprio limit); running SCHED_OTHER";
+  }
+  return warning;
+}
+
+namespace {
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop.store(true); }
+}  // namespace
+
+std::atomic<bool>& InstallStopSignals() {
+  struct sigaction sa {};
+  sa.sa_handler = OnSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  return g_stop;
+}
+
+}  // namespace maploc::runtime
