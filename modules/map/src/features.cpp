@@ -4,6 +4,7 @@
 #include <map>
 #include <sstream>
 
+#include <Eigen/LU>
 #include <nanoflann.hpp>
 
 #include "maploc/common/error.hpp"

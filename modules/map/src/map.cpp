@@ -91,6 +91,7 @@ Map Map::Compile(const std::string& osm_path, const MapParams& params) {
   sw.Restart();
   m.distance_ = DistanceMap::Build(m.roads_, params.raster);
   m.stats_.raster_ms = sw.ElapsedMs();
+  m.source_key_ = CacheKey(osm_path, params);
   m.stats_.total_ms = total.ElapsedMs();
   return m;
 }
