@@ -122,11 +122,11 @@ void RegisterRender(CLI::App* map_cmd, int* exit_code) {
       }
     for (const MapFeature& f : map.features().features()) {
       const cv::Scalar col = f.kind.find("traffic_signals") != std::string::npos ? cv::Scalar(0, 0, 200)
-                             : f.kind.find("tree") != std::string::npos          ? cv::Scalar(0, 140, 0)
+                             : f.kind == "natural=tree"                           ? cv::Scalar(0, 140, 0)
                                                                                  : cv::Scalar(180, 80, 0);
       cv::circle(img, px(f.p_map), 3 * 16, col, cv::FILLED, cv::LINE_AA, 4);
     }
-    const cv::Scalar track_cols[] = {{0, 0, 230}, {200, 0, 200}, {0, 120, 255}, {120, 60, 0}};
+    const cv::Scalar track_cols[] = {{230, 60, 0}, {200, 0, 200}, {0, 160, 0}, {0, 120, 255}};
     for (size_t t = 0; t < tracks.size(); ++t) {
       for (size_t i = 1; i < tracks[t].size(); ++i)
         cv::line(img, px(tracks[t][i - 1]), px(tracks[t][i]), track_cols[t % 4], 2, cv::LINE_AA, 4);
@@ -148,6 +148,20 @@ void RegisterRender(CLI::App* map_cmd, int* exit_code) {
     cv::putText(img, "c", {org.x - r - 2 - r / 2 - 1, org.y - ts.height / 2 + r / 2}, cv::FONT_HERSHEY_SIMPLEX,
                 fs * 0.55, {0, 0, 0}, 1, cv::LINE_AA);
     cv::putText(img, text, {org.x + 4, org.y}, cv::FONT_HERSHEY_SIMPLEX, fs, {0, 0, 0}, 1, cv::LINE_AA);
+    // legend
+    struct Item { const char* text; cv::Scalar col; bool dot; };
+    const Item legend[] = {{"motorway/trunk", ClassColour("motorway"), false}, {"primary", ClassColour("primary"), false},
+                           {"secondary", ClassColour("secondary"), false}, {"tertiary", ClassColour("tertiary"), false},
+                           {"residential/other", ClassColour("residential"), false}, {"service", ClassColour("service"), false},
+                           {"trajectory", track_cols[0], false}, {"traffic signals", {0, 0, 200}, true},
+                           {"lamps/signs/other features", {180, 80, 0}, true}};
+    int ly = 24;
+    for (const Item& it : legend) {
+      if (it.dot) cv::circle(img, {30, ly - 5}, 4, it.col, cv::FILLED, cv::LINE_AA);
+      else cv::line(img, {16, ly - 5}, {44, ly - 5}, it.col, 3, cv::LINE_AA);
+      cv::putText(img, it.text, {52, ly}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0}, 1, cv::LINE_AA);
+      ly += 20;
+    }
     if (!cv::imwrite(*out, img)) throw Error(*out + ": cannot write the PNG");
     std::printf("%s: %d x %d px, %.3f px/m, %zu segments, %zu features, %zu trajectories, %zu matches\n",
                 out->c_str(), W, H, px_per_m, map.roads().segments().size(), map.features().size(), tracks.size(),

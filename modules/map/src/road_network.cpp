@@ -1,6 +1,7 @@
 #include "maploc/map/road_network.hpp"
 
 #include <algorithm>
+#include <map>
 #include <unordered_map>
 
 #include "maploc/common/error.hpp"
@@ -57,11 +58,12 @@ RoadNetwork RoadNetwork::Build(const OsmExtract& extract, const Projection& proj
 
 RoadNetwork RoadNetwork::FromPolylines(const std::vector<PolylineWay>& ways) {
   RoadNetwork net;
-  int64_t next_id = 1;
+  // Points with identical coordinates are one node, so synthetic ways connect at shared corners.
+  std::map<std::pair<double, double>, int> index;
   for (const PolylineWay& pw : ways) {
     if (pw.points_map.size() < 2) throw Error("RoadNetwork::FromPolylines: a way needs >= 2 points");
     RoadWay way;
-    way.osm_id = next_id;
+    way.osm_id = static_cast<int64_t>(net.ways_.size()) + 1;
     way.highway = pw.highway;
     way.oneway = pw.oneway;
     way.half_width_m = pw.half_width_m;
@@ -69,13 +71,14 @@ RoadNetwork RoadNetwork::FromPolylines(const std::vector<PolylineWay>& ways) {
     const int way_index = static_cast<int>(net.ways_.size());
     int prev = -1;
     for (const Eigen::Vector2d& p : pw.points_map) {
-      const int cur = static_cast<int>(net.nodes_.size());
-      net.nodes_.push_back({next_id++, p});
-      if (prev >= 0 && (p - net.nodes_[prev].p_map).norm() > 1e-9)
-        AddSegment(&net.segments_, net.nodes_, prev, cur, way_index);
+      auto [it, inserted] = index.emplace(std::make_pair(p.x(), p.y()), static_cast<int>(net.nodes_.size()));
+      if (inserted) net.nodes_.push_back({static_cast<int64_t>(net.nodes_.size()) + 1, p});
+      const int cur = it->second;
+      if (prev >= 0 && cur != prev) AddSegment(&net.segments_, net.nodes_, prev, cur, way_index);
       prev = cur;
     }
     way.num_segments = static_cast<int>(net.segments_.size()) - way.first_segment;
+    if (way.num_segments == 0) throw Error("RoadNetwork::FromPolylines: a way has no two distinct points");
     net.ways_.push_back(way);
   }
   net.BuildIndex();
