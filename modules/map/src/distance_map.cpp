@@ -43,7 +43,9 @@ DistanceMap DistanceMap::Build(const RoadNetwork& network, const RasterParams& p
   const double res = params.resolution_m;
   const Eigen::Vector2d extent = max_map - min_map;
   if (!(extent.x() >= 0.0 && extent.y() >= 0.0)) throw Error("distance map: empty bounding box");
-  const double wd = std::floor(extent.x() / res) + 2.0, hd = std::floor(extent.y() / res) + 2.0;
+  // enough cells for the box (a 1e-9 slack keeps 1999.5 m / 0.5 m at 4000 cells), at least 2 x 2
+  const double wd = std::max(2.0, std::ceil(extent.x() / res - 1e-9) + 1.0);
+  const double hd = std::max(2.0, std::ceil(extent.y() / res - 1e-9) + 1.0);
   if (wd * hd > params.max_cells) {
     std::ostringstream e;
     e << "distance map: " << wd << " x " << hd << " cells at " << res << " m exceed raster.max_cells = "
@@ -90,23 +92,36 @@ DistanceMap DistanceMap::Build(const RoadNetwork& network, const RasterParams& p
   sw.Restart();
 
   // 3. Distance per cell. The EDT measures to the seed's pixel centre, off the centre-line by up
-  //    to res/sqrt(2); the correction measures to the seed's segment itself instead.
+  //    to res/sqrt(2); the correction measures to the seed's segment itself instead, and also
+  //    tries the segments of the 4 neighbours (near junctions the nearest seed pixel may belong
+  //    to a segment that is not the nearest one). The cell keeps the segment that won.
+  for (size_t c = 0; c < n; ++c) nearest[c] = seed_segment[nearest[c]];  // nearest[] = segment id
+  seed_segment = {};
   dm.dist_m_.resize(n);
+  dm.segment_id_.resize(n);
   for (int iy = 0; iy < h; ++iy) {
-    const double y = dm.y0_ + iy * res;
+    const Eigen::Vector2d row_start(dm.x0_, dm.y0_ + iy * res);
     for (int ix = 0; ix < w; ++ix) {
       const size_t c = static_cast<size_t>(iy) * w + ix;
-      const int32_t seg = seed_segment[nearest[c]];
-      nearest[c] = seg;  // nearest[] now holds the segment id per cell
-      if (params.subpixel_correction) {
-        const RoadSegment& s = segments[seg];
-        dm.dist_m_[c] = static_cast<float>(PointSegmentDistance({dm.x0_ + ix * res, y}, s.p_a, s.p_b));
-      } else {
+      if (!params.subpixel_correction) {
         dm.dist_m_[c] = static_cast<float>(std::sqrt(sq[c]) * res);
+        dm.segment_id_[c] = nearest[c];
+        continue;
       }
+      const Eigen::Vector2d p(row_start.x() + ix * res, row_start.y());
+      int32_t best_seg = nearest[c];
+      double best = PointSegmentDistance(p, segments[best_seg].p_a, segments[best_seg].p_b);
+      const int32_t cand[4] = {ix > 0 ? nearest[c - 1] : best_seg, ix + 1 < w ? nearest[c + 1] : best_seg,
+                               iy > 0 ? nearest[c - w] : best_seg, iy + 1 < h ? nearest[c + w] : best_seg};
+      for (int k = 0; k < 4; ++k) {
+        if (cand[k] == best_seg) continue;
+        const double d = PointSegmentDistance(p, segments[cand[k]].p_a, segments[cand[k]].p_b);
+        if (d < best) { best = d; best_seg = cand[k]; }
+      }
+      dm.dist_m_[c] = static_cast<float>(best);
+      dm.segment_id_[c] = best_seg;
     }
   }
-  dm.segment_id_ = std::move(nearest);
   dm.stats_.correct_ms = sw.ElapsedMs();
   return dm;
 }

@@ -108,10 +108,11 @@ void RoadNetwork::BuildIndex() {
     min_map_ = min_map_.cwiseMin(n.p_map);
     max_map_ = max_map_.cwiseMax(n.p_map);
   }
-  // ~4 segments per bucket on average, clamped to [5, 200] m and at most 4M buckets.
+  // ~1 segment per bucket on average (roads fill a small part of the box), clamped to [5, 50] m
+  // and at most 4M buckets.
   const Eigen::Vector2d extent = (max_map_ - min_map_).cwiseMax(1.0);
   const double area = extent.x() * extent.y();
-  bucket_m_ = std::clamp(std::sqrt(area * 4.0 / std::max<size_t>(segments_.size(), 1)), 5.0, 200.0);
+  bucket_m_ = std::clamp(std::sqrt(area / std::max<size_t>(segments_.size(), 1)), 5.0, 50.0);
   bucket_m_ = std::max(bucket_m_, std::sqrt(area / 4e6));
   bucket_origin_ = min_map_ - Eigen::Vector2d::Constant(bucket_m_);
   bw_ = static_cast<int>(std::ceil((extent.x() + 2 * bucket_m_) / bucket_m_)) + 1;
@@ -189,8 +190,11 @@ SegmentHit RoadNetwork::NearestSegment(const Eigen::Vector2d& p_map) const {
   });
 }
 
-SegmentHit RoadNetwork::NearestSegment(const Eigen::Vector2d& p_map, double heading_rad,
+SegmentHit RoadNetwork::NearestSegment(const Eigen::Vector2d& p_map, double heading_rad_in,
                                        const HeadingMetric& metric) const {
+  const double heading_rad = WrapAngle(heading_rad_in);
+  // both angles in (-pi, pi]: their difference is in (-2 pi, 2 pi], wrapped without fmod
+  auto WrapDiff = [](double a) { return a > M_PI ? a - 2 * M_PI : (a <= -M_PI ? a + 2 * M_PI : a); };
   const double w = metric.weight_m_per_deg * 180.0 / M_PI;  // [m/rad]
   return Search(p_map, 0.0, [&](int i) {
     const RoadSegment& s = segments_[i];
@@ -199,8 +203,8 @@ SegmentHit RoadNetwork::NearestSegment(const Eigen::Vector2d& p_map, double head
     h.segment = i;
     h.distance_m = PointSegmentDistance(p_map, s.p_a, s.p_b, &h.t);
     h.closest_map = s.p_a + h.t * (s.p_b - s.p_a);
-    const double fwd = WrapAngle(heading_rad - s.heading_rad);
-    const double bwd = WrapAngle(heading_rad - s.heading_rad - M_PI);
+    const double fwd = WrapDiff(heading_rad - s.heading_rad);
+    const double bwd = WrapDiff(fwd - M_PI);
     const bool use_bwd = ow == Oneway::kBackward || (ow == Oneway::kNo && std::abs(bwd) < std::abs(fwd));
     h.heading_error_rad = use_bwd ? bwd : fwd;
     h.travel_heading_rad = WrapAngle(use_bwd ? s.heading_rad + M_PI : s.heading_rad);

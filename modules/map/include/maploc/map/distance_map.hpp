@@ -29,7 +29,8 @@ class DistanceMap {
   /// Grid over the network's bounding box + margin. Throws maploc::Error when the network is
   /// empty or the grid exceeds max_cells.
   static DistanceMap Build(const RoadNetwork& network, const RasterParams& params);
-  /// Grid over an explicit box [min_map, max_map] (benchmarks, tiles).
+  /// Grid over an explicit box [min_map, max_map] (benchmarks, tiles). Roads outside the box do
+  /// not seed the raster, so near its border distances can exceed the true ones.
   static DistanceMap Build(const RoadNetwork& network, const RasterParams& params,
                            const Eigen::Vector2d& min_map, const Eigen::Vector2d& max_map);
 
@@ -65,8 +66,8 @@ class DistanceMap {
 
   /// Nearest cell of a point (clamped to the grid).
   inline int CellIndex(double x_m, double y_m) const {
-    int ix = static_cast<int>(std::lround((x_m - x0_) * inv_res_));
-    int iy = static_cast<int>(std::lround((y_m - y0_) * inv_res_));
+    int ix = static_cast<int>(std::floor((x_m - x0_) * inv_res_ + 0.5));
+    int iy = static_cast<int>(std::floor((y_m - y0_) * inv_res_ + 0.5));
     ix = ix < 0 ? 0 : (ix >= width_ ? width_ - 1 : ix);
     iy = iy < 0 ? 0 : (iy >= height_ ? height_ - 1 : iy);
     return iy * width_ + ix;
