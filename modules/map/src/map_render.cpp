@@ -55,6 +55,7 @@ void RegisterRender(CLI::App* map_cmd, int* exit_code) {
   auto out = std::make_shared<std::string>("map.png");
   auto trajectories = std::make_shared<std::vector<std::string>>();
   auto matches = std::make_shared<std::string>();
+  auto feature_csv = std::make_shared<std::string>();
   auto max_px = std::make_shared<int>(2000);
   auto distance = std::make_shared<bool>(false);
   auto crop_track = std::make_shared<bool>(false);
@@ -62,6 +63,7 @@ void RegisterRender(CLI::App* map_cmd, int* exit_code) {
   cmd->add_option("--out", *out, "Output PNG (default map.png)");
   cmd->add_option("--trajectory", *trajectories, "GPS track (CSV lat_deg,lon_deg or KML); repeatable");
   cmd->add_option("--matches", *matches, "CSV x_m,y_m,map_x_m,map_y_m: lines from estimates to map points");
+  cmd->add_option("--features", *feature_csv, "Extra features CSV (id,kind,x_m,y_m or lat_deg,lon_deg[,sxx_m2,sxy_m2,syy_m2])");
   cmd->add_option("--max-px", *max_px, "Longest image side [px] (default 2000)");
   cmd->add_flag("--distance", *distance, "Shade the distance raster in the background");
   cmd->add_flag("--crop-to-track", *crop_track, "Frame the trajectories (+100 m) instead of the whole map");
@@ -120,7 +122,11 @@ void RegisterRender(CLI::App* map_cmd, int* exit_code) {
                           cv::LINE_AA, 4, 0.6);
         }
       }
-    for (const MapFeature& f : map.features().features()) {
+    std::vector<MapFeature> features = map.features().features();
+    if (!feature_csv->empty())
+      for (MapFeature& f : ReadFeatureCsv(*feature_csv, map.projection(), map.params().osm.feature_sigma_m))
+        features.push_back(std::move(f));
+    for (const MapFeature& f : features) {
       const cv::Scalar col = f.kind.find("traffic_signals") != std::string::npos ? cv::Scalar(0, 0, 200)
                              : f.kind == "natural=tree"                           ? cv::Scalar(0, 140, 0)
                                                                                  : cv::Scalar(180, 80, 0);
@@ -155,6 +161,7 @@ void RegisterRender(CLI::App* map_cmd, int* exit_code) {
                            {"residential/other", ClassColour("residential"), false}, {"service", ClassColour("service"), false},
                            {"trajectory", track_cols[0], false}, {"traffic signals", {0, 0, 200}, true},
                            {"lamps/signs/other features", {180, 80, 0}, true}};
+    cv::rectangle(img, {6, 6}, {250, 14 + 20 * static_cast<int>(sizeof legend / sizeof legend[0])}, {255, 255, 255}, cv::FILLED);
     int ly = 24;
     for (const Item& it : legend) {
       if (it.dot) cv::circle(img, {30, ly - 5}, 4, it.col, cv::FILLED, cv::LINE_AA);
@@ -164,7 +171,7 @@ void RegisterRender(CLI::App* map_cmd, int* exit_code) {
     }
     if (!cv::imwrite(*out, img)) throw Error(*out + ": cannot write the PNG");
     std::printf("%s: %d x %d px, %.3f px/m, %zu segments, %zu features, %zu trajectories, %zu matches\n",
-                out->c_str(), W, H, px_per_m, map.roads().segments().size(), map.features().size(), tracks.size(),
+                out->c_str(), W, H, px_per_m, map.roads().segments().size(), features.size(), tracks.size(),
                 match_lines.size());
     *exit_code = 0;
   });

@@ -160,6 +160,13 @@ PathMap PathMap::FromTrack(const std::vector<Eigen::Vector2d>& track_map, const 
   return pm;
 }
 
+PathMap PathMap::FromTrackFile(const std::string& track_path, const Projection& projection,
+                               const PathMapParams& params) {
+  std::vector<Eigen::Vector2d> pts;
+  for (const LatLon& ll : ReadTrack(track_path)) pts.push_back(projection.Forward(ll));
+  return FromTrack(pts, params);
+}
+
 PathMap PathMap::FromRoute(const RoadNetwork& network, const Eigen::Vector2d& start_map,
                            const Eigen::Vector2d& goal_map, const PathMapParams& params, bool respect_oneway) {
   if (network.empty()) throw Error("Path-Map route: the road network is empty");

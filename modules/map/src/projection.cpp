@@ -65,8 +65,12 @@ Projection Projection::Create(const ProjectionParams& params, const LatLon& auto
     int zone = 0;
     bool northp = true;
     double gamma, k;
-    GeographicLib::UTMUPS::Forward(p.origin_.lat_deg, p.origin_.lon_deg, zone, northp,
-                                   p.origin_easting_m_, p.origin_northing_m_, gamma, k, p.utm_zone_);
+    try {
+      GeographicLib::UTMUPS::Forward(p.origin_.lat_deg, p.origin_.lon_deg, zone, northp,
+                                     p.origin_easting_m_, p.origin_northing_m_, gamma, k, p.utm_zone_);
+    } catch (const GeographicLib::GeographicErr& err) {
+      throw Error("projection: origin cannot be projected to UTM zone " + std::to_string(p.utm_zone_) + ": " + err.what());
+    }
     // Keep the hemisphere of the origin: a map crossing the equator stays continuous.
     if (northp != p.utm_north_) p.origin_northing_m_ += northp ? -10e6 : 10e6;
   }
@@ -81,7 +85,12 @@ Eigen::Vector2d Projection::Forward(const LatLon& ll) const {
     int zone = 0;
     bool northp = true;
     double e, n, gamma, k;
-    GeographicLib::UTMUPS::Forward(ll.lat_deg, ll.lon_deg, zone, northp, e, n, gamma, k, utm_zone_);
+    try {
+      GeographicLib::UTMUPS::Forward(ll.lat_deg, ll.lon_deg, zone, northp, e, n, gamma, k, utm_zone_);
+    } catch (const GeographicLib::GeographicErr& err) {
+      throw Error("coordinate lat " + std::to_string(ll.lat_deg) + ", lon " + std::to_string(ll.lon_deg) +
+                  " cannot be projected to UTM zone " + std::to_string(utm_zone_) + ": " + err.what());
+    }
     if (northp != utm_north_) n += northp ? 10e6 : -10e6;  // one continuous northing
     return {e - origin_easting_m_, n - origin_northing_m_};
   }

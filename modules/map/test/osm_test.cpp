@@ -125,3 +125,22 @@ TEST_CASE("config: unknown keys and tags are errors naming the closest valid one
   CHECK(ok.osm.drivable_highways.size() == 2);
   CHECK(ok.raster.resolution_m == 0.25);
 }
+
+TEST_CASE("bundled KITTI 06 GPS fixes lie near the drivable roads and on their Path-Map", "[map][osm][real]") {
+  const Map map = Map::Compile(kKitti06, MapParams{});
+  const std::string gps = std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_06/gps.csv";
+  const auto fixes = ReadTrack(gps);
+  REQUIRE(fixes.size() == 40);
+  const PathMap path = PathMap::FromTrackFile(gps, map.projection(), PathMapParams{});
+  const double res = map.distance().resolution_m();
+  for (const LatLon& ll : fixes) {
+    const Eigen::Vector2d p = map.projection().Forward(ll);
+    const double d = map.roads().NearestSegment(p).distance_m;
+    // the data README: every seq-06 fix is within 8.56 m of a drivable centre-line
+    REQUIRE(d <= 8.56 + 0.01);
+    // raster bound of the random-map test: res (1/4 + sqrt 2) + res / sqrt 2
+    REQUIRE(std::abs(map.distance().Distance(p.x(), p.y()) - d) <= res * (0.25 + 1.5 * std::sqrt(2.0)));
+    // the fixes are vertices of the path polyline (resampling only cuts corners by < spacing)
+    REQUIRE(path.NearestSegment(p).distance_m < path.params().node_spacing_m);
+  }
+}

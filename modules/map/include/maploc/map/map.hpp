@@ -22,6 +22,13 @@
 //   path.SetFeatures(map.features().features());        // attach features to path nodes
 //   path.NearestSegment(SE2(x, y, heading))             // heading-aware nearest path segment
 //
+//   PathMap::FromTrackFile("00.csv", map.projection(), PathMapParams{})  // GNSS CSV / KML
+//   ReadFeatureCsv("poles.csv", map.projection(), sigma_m)  // surveyed features + covariances
+//
+// THREADS. Everything is immutable after construction; all const queries are safe to call from
+// several threads at once. Copying a Map copies its raster (8 bytes per cell): hold it by const
+// reference or std::shared_ptr<const Map>; kd-trees are shared between copies.
+//
 // ERRORS. Compile/Load/LoadMapParams throw maploc::Error with the file, the field and what was
 // expected. Look-ups never throw (out-of-grid distances are extrapolated, see DistanceMap).
 #include <cstdint>

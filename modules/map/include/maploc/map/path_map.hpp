@@ -59,6 +59,9 @@ class PathMap {
   /// Resamples a polyline (map frame) at params.node_spacing_m. Throws maploc::Error when the
   /// track has fewer than 2 distinct points.
   static PathMap FromTrack(const std::vector<Eigen::Vector2d>& track_map, const PathMapParams& params);
+  /// Convenience: ReadTrack(path) projected with `projection`, then FromTrack.
+  static PathMap FromTrackFile(const std::string& track_path, const Projection& projection,
+                               const PathMapParams& params);
   /// Shortest route (Dijkstra, metres) through the road graph from the node nearest start_map to
   /// the node nearest goal_map, obeying oneway tags when respect_oneway. Throws when unreachable.
   static PathMap FromRoute(const RoadNetwork& network, const Eigen::Vector2d& start_map,
