@@ -1,0 +1,60 @@
+#pragma once
+// Parameters of the landmark tracker (multi-target tracking of static 2-D landmarks in the
+// odometry frame). Every field documents its unit and why the default is what it is.
+#include <string>
+
+namespace maploc::landmarks {
+
+/// How detections are assigned to tracks once gated.
+enum class Association {
+  /// Optimal one-to-one assignment minimising the summed Mahalanobis distance² (global nearest
+  /// neighbour, Hungarian / shortest augmenting path). Default: with closely spaced landmarks
+  /// (tree rows, pole pairs) greedy can steal a detection from the track it belongs to and
+  /// leave that track with a worse one; the optimal assignment costs well under a millisecond
+  /// at 50 tracks x 30 detections, so there is no reason to accept that failure.
+  kHungarian,
+  /// Greedy in ascending Mahalanobis distance² (what paper B's MCL uses for map matching);
+  /// kept as the speed baseline of `maploc bench landmarks`.
+  kGreedy,
+};
+
+struct TrackerParams {
+  // --- Gating and association -------------------------------------------------------------
+  double gate_chi2 = 9.21;  // Mahalanobis gate d² [-]: chi-square 2 dof at 0.99 (paper B, algorithms.md §4)
+  // The gate probability P_G = 1 - exp(-gate_chi2 / 2) (chi-square CDF, 2 dof) is derived, not a parameter.
+  Association association = Association::kHungarian;
+
+  // --- Sensor model -----------------------------------------------------------------------
+  double detection_prob = 0.9;      // P_D of a landmark inside the field of view [-]
+  double clutter_density = 0.005;   // false detections per m² per scan inside the field of view [1/m²]
+  double max_range_m = 40.0;        // tracks beyond this range are not expected to be seen [m]
+  double min_range_m = 0.5;         // ... nor closer than this (sensor blind zone) [m]
+  double half_fov_rad = 3.14159265358979323846;  // half field of view around the x axis [rad] (pi: all around)
+  double default_meas_sigma_m = 0.5;  // std used when a detection's covariance is zero/not PD but finite [m]
+  double min_meas_sigma_m = 0.01;     // covariances are floored to this std to keep S invertible [m]
+
+  // --- Motion (odometry) ------------------------------------------------------------------
+  // The tracks live in the odometry frame, which drifts from the world; the drift between two
+  // scans (the covariance of the relative VO motion) moves every track relative to the vehicle
+  // and enters each track as process noise through its lever arm (see tracker.cpp, Predict).
+  bool use_motion_noise = true;            // propagate the relative-motion covariance into tracks
+  double process_noise_m2_per_scan = 1e-6;  // extra isotropic random walk per scan [m²] (static landmarks: tiny)
+
+  // --- Track management -------------------------------------------------------------------
+  int confirm_m = 3;                  // confirm when M of the last N in-view scans were hits [-]
+  int confirm_n = 5;                  // N of the M-of-N rule [-]
+  int max_consecutive_misses = 5;     // delete a confirmed track after this many in-view misses [-]
+  double initial_existence = 0.5;     // existence probability of a track born from one detection [-]
+  double survival_prob = 0.999;       // per-scan probability that a landmark keeps existing [-]
+  double delete_existence = 0.01;     // delete any track whose existence falls below this [-]
+  double delete_range_m = 80.0;       // delete tracks farther than this from the vehicle [m]
+  int max_tracks = 512;               // capacity (preallocated); births beyond it are counted and dropped [-]
+  int max_detections = 256;           // detections used per scan; the rest are counted and dropped [-]
+  int num_classes = 5;                // class ids accepted are 0 .. num_classes-1 (landmark_obs_t.CLASS_*) [-]
+  double max_abs_coordinate_m = 1e4;  // detections or poses beyond this magnitude are garbage [m]
+
+  /// Checks ranges and consistency; on failure writes a one-line reason naming the field.
+  bool Validate(std::string* error) const;
+};
+
+}  // namespace maploc::landmarks
