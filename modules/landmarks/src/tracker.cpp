@@ -15,6 +15,12 @@ namespace {
 
 bool Finite(double v) { return std::isfinite(v); }
 
+// Existence is kept strictly inside (0, 1): at exactly 1 the odds are infinite and a run of
+// misses could never lower it again (with zero clutter a hit drives r to 1 in floating point).
+constexpr double kMinExistence = 1e-12;
+constexpr double kMaxExistence = 1.0 - 1e-6;
+double ClampExistence(double r) { return std::min(kMaxExistence, std::max(kMinExistence, r)); }
+
 bool FiniteMatrix(const Eigen::Matrix3d& m) { return m.allFinite(); }
 
 /// Symmetrises and floors the eigenvalues at sigma_min² (keeps S invertible and the Joseph
@@ -272,7 +278,7 @@ void Tracker::UpdateTracks(const ObservationSet& obs, const SE2& T_odom_body) {
       t.in_view_scans++;
       t.consecutive_misses++;
       const double den = 1.0 - t.existence * pd_pg_;
-      if (den > 0.0) t.existence = t.existence * (1.0 - pd_pg_) / den;
+      if (den > 0.0) t.existence = ClampExistence(t.existence * (1.0 - pd_pg_) / den);
       continue;
     }
     const ValidDetection& v = dets_[j];
@@ -292,7 +298,7 @@ void Tracker::UpdateTracks(const ObservationSet& obs, const SE2& T_odom_body) {
     const double g = std::exp(-0.5 * d2) / (2.0 * M_PI * std::sqrt(S.determinant()));
     const double num = t.existence * (pd * g + (1.0 - pd_pg_) * lambda);
     const double den = t.existence * pd * g + (1.0 - t.existence * pd_pg_) * lambda;
-    if (den > 0.0 && std::isfinite(num / den)) t.existence = std::min(1.0, num / den);
+    if (den > 0.0 && std::isfinite(num / den)) t.existence = ClampExistence(num / den);
     t.hits++;
     t.in_view_scans++;
     t.consecutive_misses = 0;
