@@ -7,5 +7,5 @@ add_library(maploc_landmarks_cli STATIC src/landmarks_cli.cpp)
 target_link_libraries(maploc_landmarks_cli PUBLIC maploc_runtime maploc_landmarks)
 
 maploc_add_test(landmarks_test
-  SOURCES test/assignment_test.cpp test/motion_test.cpp test/tracker_sim_test.cpp
+  SOURCES test/assignment_test.cpp test/motion_test.cpp test/tracker_sim_test.cpp test/tracker_test.cpp
   DEPS maploc_landmarks)
