@@ -3,7 +3,7 @@ maploc_add_library(maploc_landmarks
   SOURCES src/assignment.cpp src/motion.cpp src/tracker.cpp src/simulator.cpp
   DEPS maploc_common Eigen3::Eigen)
 
-add_library(maploc_landmarks_cli STATIC src/landmarks_cli.cpp)
+add_library(maploc_landmarks_cli STATIC src/landmarks_cli.cpp src/landmarks_bench.cpp)
 target_link_libraries(maploc_landmarks_cli PUBLIC maploc_runtime maploc_landmarks)
 
 maploc_add_test(landmarks_test
