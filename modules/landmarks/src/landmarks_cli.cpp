@@ -1,12 +1,14 @@
-// Commands of the landmarks module: `maploc bench landmarks`.
+// Commands of the landmarks module: `maploc bench landmarks`; registers the `landmarks` node.
 #include <memory>
 
 #include "landmarks_bench.hpp"
+#include "landmarks_node.hpp"
 #include "maploc/runtime/cli.hpp"
 
 namespace maploc {
 
 void RegisterLandmarksCli(cli::Cli& cli) {
+  landmarks::RegisterLandmarksModule();
   auto opt = std::make_shared<landmarks::BenchOptions>();
   CLI::App* b = cli.bench->add_subcommand(
       "landmarks",

@@ -54,7 +54,7 @@ bool TrackerParams::Validate(std::string* error) const {
   if (!(gate_chi2 > 0.0)) return fail("gate_chi2 must be > 0 (chi-square 2 dof, e.g. 9.21)");
   if (!(detection_prob > 0.0 && detection_prob < 1.0)) return fail("detection_prob must be in (0, 1)");
   if (!(clutter_density >= 0.0 && Finite(clutter_density))) return fail("clutter_density must be >= 0 [1/m^2]");
-  if (!(min_range_m >= 0.0 && max_range_m > min_range_m)) return fail("need 0 <= min_range_m < max_range_m [m]");
+  if (!(min_range_m >= 0.0 && max_range_m > min_range_m)) return fail("min_range_m must be >= 0 and < max_range_m [m]");
   if (!(half_fov_rad > 0.0 && half_fov_rad <= M_PI + 1e-12)) return fail("half_fov_rad must be in (0, pi]");
   if (!(default_meas_sigma_m > 0.0)) return fail("default_meas_sigma_m must be > 0 [m]");
   if (!(min_meas_sigma_m > 0.0 && min_meas_sigma_m <= default_meas_sigma_m))

@@ -1,0 +1,245 @@
+#include "landmarks_node.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "maploc/common/error.hpp"
+#include "maploc/runtime/registry.hpp"
+
+namespace maploc::landmarks {
+
+using runtime::ConfigNode;
+using RtStatus = runtime::StepStatus;
+
+NodeParams ReadNodeParams(const ConfigNode& cfg) {
+  NodeParams p;
+  p.obs_channel = cfg.Get("obs_channel", p.obs_channel);
+  p.vo_channel = cfg.Get("vo_channel", p.vo_channel);
+  p.output_channel = cfg.Get("output_channel", p.output_channel);
+  p.obs_queue = cfg.Get("obs_queue", p.obs_queue);
+  p.vo_queue = cfg.Get("vo_queue", p.vo_queue);
+  p.max_wait_us = cfg.Get("max_wait_us", p.max_wait_us);
+  p.publish_empty = cfg.Get("publish_empty", p.publish_empty);
+  if (p.obs_queue < 1 || p.obs_queue > 1024) throw Error(cfg.Where("obs_queue") + ": must be in [1, 1024]");
+  if (p.vo_queue < 1 || p.vo_queue > 100000) throw Error(cfg.Where("vo_queue") + ": must be in [1, 100000]");
+  if (p.max_wait_us < 0) throw Error(cfg.Where("max_wait_us") + ": must be >= 0 [us]");
+
+  TrackerParams& t = p.tracker;
+  const ConfigNode tc = cfg.Child("tracker");
+  t.gate_chi2 = tc.Get("gate_chi2", t.gate_chi2);
+  const std::string assoc = tc.Get("association", std::string("hungarian"));
+  if (assoc == "hungarian") {
+    t.association = Association::kHungarian;
+  } else if (assoc == "greedy") {
+    t.association = Association::kGreedy;
+  } else {
+    throw Error(tc.Where("association") + ": expected 'hungarian' or 'greedy', got '" + assoc + "'");
+  }
+  t.detection_prob = tc.Get("detection_prob", t.detection_prob);
+  t.clutter_density = tc.Get("clutter_density", t.clutter_density);
+  t.max_range_m = tc.Get("max_range_m", t.max_range_m);
+  t.min_range_m = tc.Get("min_range_m", t.min_range_m);
+  t.half_fov_rad = tc.Get("half_fov_rad", t.half_fov_rad);
+  t.default_meas_sigma_m = tc.Get("default_meas_sigma_m", t.default_meas_sigma_m);
+  t.min_meas_sigma_m = tc.Get("min_meas_sigma_m", t.min_meas_sigma_m);
+  t.use_motion_noise = tc.Get("use_motion_noise", t.use_motion_noise);
+  t.process_noise_m2_per_scan = tc.Get("process_noise_m2_per_scan", t.process_noise_m2_per_scan);
+  t.confirm_m = tc.Get("confirm_m", t.confirm_m);
+  t.confirm_n = tc.Get("confirm_n", t.confirm_n);
+  t.max_consecutive_misses = tc.Get("max_consecutive_misses", t.max_consecutive_misses);
+  t.initial_existence = tc.Get("initial_existence", t.initial_existence);
+  t.survival_prob = tc.Get("survival_prob", t.survival_prob);
+  t.delete_existence = tc.Get("delete_existence", t.delete_existence);
+  t.delete_range_m = tc.Get("delete_range_m", t.delete_range_m);
+  t.max_tracks = tc.Get("max_tracks", t.max_tracks);
+  t.max_detections = tc.Get("max_detections", t.max_detections);
+  t.num_classes = tc.Get("num_classes", t.num_classes);
+  t.max_abs_coordinate_m = tc.Get("max_abs_coordinate_m", t.max_abs_coordinate_m);
+  std::string why;
+  if (!t.Validate(&why)) throw Error(tc.Where(why.substr(0, why.find(' '))) + ": " + why);
+
+  OdometryParams& o = p.odometry;
+  const ConfigNode oc = cfg.Child("odometry");
+  o.capacity = oc.Get("capacity", o.capacity);
+  o.max_extrapolation_us = oc.Get("max_extrapolation_us", o.max_extrapolation_us);
+  o.lost_sigma_xy_m = oc.Get("lost_sigma_xy_m", o.lost_sigma_xy_m);
+  o.lost_sigma_heading_rad = oc.Get("lost_sigma_heading_rad", o.lost_sigma_heading_rad);
+  o.max_abs_coordinate_m = oc.Get("max_abs_coordinate_m", o.max_abs_coordinate_m);
+  if (!o.Validate(&why)) throw Error(oc.Where(why.substr(0, why.find(' '))) + ": " + why);
+  return p;
+}
+
+void LandmarksNode::Configure(const ConfigNode& cfg) {
+  p_ = ReadNodeParams(cfg);
+  tracker_ = std::make_unique<Tracker>(p_.tracker);
+  odometry_ = std::make_unique<OdometryBuffer>(p_.odometry);
+  pending_.resize(static_cast<size_t>(p_.obs_queue));
+  for (Pending& q : pending_) q.obs.detections.reserve(static_cast<size_t>(p_.tracker.max_detections));
+}
+
+void LandmarksNode::Connect(runtime::Ports& ports) {
+  using runtime::InputPolicy;
+  obs_in_ = ports.AddInput<landmark_obs_t>(p_.obs_channel, InputPolicy::Fifo(p_.obs_queue));
+  vo_in_ = ports.AddInput<vo_delta_t>(p_.vo_channel, InputPolicy::Fifo(p_.vo_queue));
+  out_ = ports.AddOutput<landmark_tracks_t>(p_.output_channel);
+  ports.SetEventDriven();
+  c_scans_ = ports.AddCounter("scans");
+  c_no_pose_ = ports.AddCounter("scans_no_pose");
+  c_obs_overflow_ = ports.AddCounter("obs_forced");
+  c_obs_bad_ = ports.AddCounter("obs_malformed");
+  c_vo_rejected_ = ports.AddCounter("vo_rejected");
+  c_vo_mono_ = ports.AddCounter("vo_mono");
+  c_invalid_det_ = ports.AddCounter("detections_invalid");
+  c_bad_class_ = ports.AddCounter("detections_bad_class");
+  c_cov_defaulted_ = ports.AddCounter("detections_cov_defaulted");
+  c_births_ = ports.AddCounter("births");
+  c_confirmations_ = ports.AddCounter("confirmations");
+  c_deleted_ = ports.AddCounter("deletions");
+  c_tracks_ = ports.AddCounter("tracks_now");
+  c_confirmed_ = ports.AddCounter("confirmed_now");
+  landmark_tracks_t& m = out_->msg();
+  const size_t n = static_cast<size_t>(p_.tracker.max_tracks);
+  m.track_id.reserve(n);
+  m.x.reserve(n);
+  m.y.reserve(n);
+  m.cov.reserve(n);
+  m.x_body.reserve(n);
+  m.y_body.reserve(n);
+  m.existence.reserve(n);
+  m.class_id.reserve(n);
+  m.width.reserve(n);
+  m.hits.reserve(n);
+}
+
+void LandmarksNode::TakeVo() {
+  while (vo_in_->Take()) {
+    const vo_delta_t& m = vo_in_->msg();
+    if (m.kind == vo_delta_t::KIND_MONO) ++*c_vo_mono_;  // raw units: used as is, counted
+    VoSample s;
+    s.utime = m.utime;
+    s.prev_utime = m.prev_utime;
+    s.lost = m.status == vo_delta_t::STATUS_LOST;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) s.cov_delta(r, c) = m.cov_planar[3 * r + c];
+    }
+    s.T_odom_body = SE2(m.odom_x, m.odom_y, std::isfinite(m.odom_heading) ? m.odom_heading : NAN);
+    if (!odometry_->Add(s)) ++*c_vo_rejected_;
+  }
+}
+
+void LandmarksNode::TakeObs() {
+  while (obs_in_->Take()) {
+    const landmark_obs_t& m = obs_in_->msg();
+    const size_t n = static_cast<size_t>(std::max(0, m.num));
+    if (m.num < 0 || m.x.size() != n || m.y.size() != n || m.cov.size() != n || m.class_id.size() != n ||
+        m.width.size() != n || m.height.size() != n) {
+      ++*c_obs_bad_;
+      continue;
+    }
+    if (pending_size_ == static_cast<int>(pending_.size())) {
+      // Queue full: the oldest stops waiting for its VO.
+      ++*c_obs_overflow_;
+      Process(pending_[pending_head_].obs);
+      pending_head_ = (pending_head_ + 1) % static_cast<int>(pending_.size());
+      --pending_size_;
+    }
+    ObservationSet& o = pending_[(pending_head_ + pending_size_) % pending_.size()].obs;
+    ++pending_size_;
+    o.utime = m.utime;
+    o.detections.resize(n);  // within the reserved capacity unless a scan exceeds max_detections
+    for (size_t i = 0; i < n; ++i) {
+      Detection& d = o.detections[i];
+      d.x_body_m = m.x[i];
+      d.y_body_m = m.y[i];
+      d.cov_body << m.cov[i][0], m.cov[i][1], m.cov[i][1], m.cov[i][2];
+      d.class_id = m.class_id[i];
+      d.width_m = m.width[i];
+      d.height_m = m.height[i];
+    }
+  }
+}
+
+bool LandmarksNode::Ready(const ObservationSet& obs, int64_t now_us) const {
+  return (!odometry_->empty() && odometry_->newest_utime() >= obs.utime) || now_us - obs.utime > p_.max_wait_us;
+}
+
+RtStatus LandmarksNode::Process(const ObservationSet& obs) {
+  ++*c_scans_;
+  MotionInput motion;
+  if (!odometry_->MotionAt(obs.utime, &motion)) {
+    ++*c_no_pose_;
+    return RtStatus::kError;
+  }
+  const StepReport& r = tracker_->Step(obs, motion);
+  if (r.status != StepStatus::kOk) return RtStatus::kError;
+  Publish(obs, motion);
+  return r.num_valid == r.num_detections ? RtStatus::kOk : RtStatus::kDegraded;
+}
+
+void LandmarksNode::Publish(const ObservationSet& obs, const MotionInput& motion) {
+  landmark_tracks_t& m = out_->msg();
+  m.utime = obs.utime;
+  m.odom_x = motion.T_odom_body.x;
+  m.odom_y = motion.T_odom_body.y;
+  m.odom_heading = motion.T_odom_body.theta;
+  m.track_id.clear();
+  m.x.clear();
+  m.y.clear();
+  m.cov.clear();
+  m.x_body.clear();
+  m.y_body.clear();
+  m.existence.clear();
+  m.class_id.clear();
+  m.width.clear();
+  m.hits.clear();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (const Track& t : tracker_->tracks()) {
+    if (!t.confirmed) continue;
+    m.track_id.push_back(t.id);
+    m.x.push_back(t.p_odom.x());
+    m.y.push_back(t.p_odom.y());
+    m.cov.push_back({static_cast<float>(t.cov_odom(0, 0)), static_cast<float>(t.cov_odom(0, 1)),
+                     static_cast<float>(t.cov_odom(1, 1))});
+    m.x_body.push_back(t.observed ? static_cast<float>(t.z_body_last.x()) : nan);
+    m.y_body.push_back(t.observed ? static_cast<float>(t.z_body_last.y()) : nan);
+    m.existence.push_back(static_cast<float>(t.existence));
+    m.class_id.push_back(static_cast<int8_t>(t.class_id));
+    m.width.push_back(static_cast<float>(t.WidthM()));
+    m.hits.push_back(t.hits);
+  }
+  m.num = static_cast<int32_t>(m.track_id.size());
+  if (m.num > 0 || p_.publish_empty) out_->Publish();
+}
+
+void LandmarksNode::UpdateCounters() {
+  const TrackerCounters& c = tracker_->counters();
+  *c_invalid_det_ = c.invalid_detections;
+  *c_bad_class_ = c.bad_class;
+  *c_cov_defaulted_ = c.cov_defaulted;
+  *c_births_ = c.births;
+  *c_confirmations_ = c.confirmations;
+  *c_deleted_ = c.deleted_tentative + c.deleted_misses + c.deleted_existence + c.deleted_range;
+  *c_tracks_ = tracker_->last_report().num_tracks;
+  *c_confirmed_ = tracker_->last_report().num_confirmed;
+}
+
+RtStatus LandmarksNode::Step(const runtime::StepContext& ctx) noexcept {
+  TakeVo();
+  TakeObs();
+  RtStatus status = RtStatus::kIdle;
+  while (pending_size_ > 0 && Ready(pending_[pending_head_].obs, ctx.now_us)) {
+    const RtStatus s = Process(pending_[pending_head_].obs);
+    pending_head_ = (pending_head_ + 1) % static_cast<int>(pending_.size());
+    --pending_size_;
+    if (status == RtStatus::kIdle || static_cast<int>(s) > static_cast<int>(status)) status = s;
+  }
+  UpdateCounters();
+  return status;
+}
+
+void RegisterLandmarksModule() {
+  runtime::RegisterModule("landmarks", "landmark tracker: LANDMARK_OBS + VO_DELTA -> LANDMARK_TRACKS",
+                          [] { return std::make_unique<LandmarksNode>(); });
+}
+
+}  // namespace maploc::landmarks
