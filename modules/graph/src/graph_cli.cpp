@@ -1,5 +1,206 @@
+// `maploc bench graph FILE...`: the pose-graph solver on the standard 2-D benchmark graphs.
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "maploc/common/error.hpp"
+#include "maploc/common/result.hpp"
+#include "maploc/graph/io.hpp"
+#include "maploc/graph/solver.hpp"
 #include "maploc/runtime/cli.hpp"
 
 namespace maploc {
-void RegisterGraphCli(cli::Cli& /*cli*/) {}
+namespace {
+
+namespace fs = std::filesystem;
+
+/// <project>/../shared/data/posegraph_2d; a worktree (<root>/wt/<name>) looks one level higher too.
+std::string DefaultGraphDir() {
+  const fs::path src(MAPLOC_SOURCE_DIR);
+  for (const fs::path& p : {src / ".." / "shared" / "data" / "posegraph_2d",
+                            src / ".." / ".." / "shared" / "data" / "posegraph_2d"}) {
+    if (fs::is_directory(p)) return fs::weakly_canonical(p).string();
+  }
+  return (src / ".." / "shared" / "data" / "posegraph_2d").lexically_normal().string();
+}
+
+std::vector<std::string> DefaultFiles(const std::string& dir) {
+  if (!fs::is_directory(dir)) {
+    throw Error(dir + ": benchmark graph directory not found (pass FILE... or get ../shared/data/posegraph_2d)");
+  }
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string ext = e.path().extension().string();
+    if (e.is_regular_file() && (ext == ".g2o" || ext == ".txt" || ext == ".graph")) files.push_back(e.path().string());
+  }
+  std::sort(files.begin(), files.end());
+  if (files.empty()) throw Error(dir + ": no .g2o, .txt or .graph files");
+  return files;
+}
+
+/// JsonObject prints 6 significant digits; chi2 is compared at 1e-3 relative, so give it 10.
+std::string Num10(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.10g", v);
+  return std::isfinite(v) ? buf : "null";
+}
+
+double PeakRssMb() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_maxrss / 1024.0;  // Linux reports kB
+}
+
+struct BenchArgs {
+  std::vector<std::string> files;
+  std::string method = "lm";
+  std::string factorization = "auto";
+  std::string damping = "diagonal";
+  std::string ordering = "default";
+  int repeats = 5;
+  double tau = -1.0;
+  int max_iterations = 100;  // Victoria Park (chained-odometry start) needs ~90
+  bool verbose = false;
+};
+
+graph::SolverOptions MakeOptions(const BenchArgs& a) {
+  graph::SolverOptions o;
+  if (a.method == "lm") {
+    o.method = graph::Method::kLevenbergMarquardt;
+  } else if (a.method == "gn") {
+    o.method = graph::Method::kGaussNewton;
+  } else {
+    throw Error("--method '" + a.method + "': expected lm or gn");
+  }
+  if (a.factorization == "auto") {
+    o.factorization = graph::Factorization::kAuto;
+  } else if (a.factorization == "simplicial") {
+    o.factorization = graph::Factorization::kSimplicial;
+  } else if (a.factorization == "supernodal") {
+    o.factorization = graph::Factorization::kSupernodal;
+  } else {
+    throw Error("--factorization '" + a.factorization + "': expected auto, simplicial or supernodal");
+  }
+  if (a.damping == "identity") {
+    o.damping = graph::Damping::kIdentity;
+  } else if (a.damping == "diagonal") {
+    o.damping = graph::Damping::kDiagonal;
+  } else {
+    throw Error("--damping '" + a.damping + "': expected identity or diagonal");
+  }
+  if (a.ordering == "default") {
+    o.ordering = graph::Ordering::kDefault;
+  } else if (a.ordering == "amd") {
+    o.ordering = graph::Ordering::kAmd;
+  } else if (a.ordering == "metis") {
+    o.ordering = graph::Ordering::kMetis;
+  } else if (a.ordering == "nesdis") {
+    o.ordering = graph::Ordering::kNesdis;
+  } else if (a.ordering == "natural") {
+    o.ordering = graph::Ordering::kNatural;
+  } else {
+    throw Error("--ordering '" + a.ordering + "': expected default, amd, metis, nesdis or natural");
+  }
+  if (a.repeats < 1) throw Error("--repeats must be >= 1");
+  o.max_iterations = a.max_iterations;
+  if (a.tau > 0.0) o.initial_lambda_tau = a.tau;
+  return o;
+}
+
+int RunBenchGraph(const BenchArgs& args) {
+  const graph::SolverOptions options = MakeOptions(args);
+  const std::vector<std::string> files = args.files.empty() ? DefaultFiles(DefaultGraphDir()) : args.files;
+  std::printf("bench graph: %s, CHOLMOD %s, damping %s, %d repeat(s) per file (median total; a fresh solver "
+              "each time, so analysis is included)\n",
+              graph::MethodName(options.method), graph::FactorizationName(options.factorization),
+              args.damping.c_str(), args.repeats);
+  std::printf("%-30s %6s %5s %6s %6s %5s %14s %14s %8s %8s %8s %8s %9s %9s %-12s\n", "file", "poses", "pts",
+              "edges", "unk", "iter", "chi2_initial", "chi2_final", "ms/iter", "analyze", "total", "cpu", "cholmodMB",
+              "rssMB", "termination");
+  std::vector<std::string> items;
+  for (const std::string& path : files) {
+    const graph::Graph original = graph::ReadGraphFile(path);
+    std::vector<double> totals, cpus;
+    graph::Summary s;
+    for (int r = 0; r < args.repeats; ++r) {
+      graph::Graph g = original;
+      graph::Solver solver(options);
+      s = solver.Solve(g);
+      totals.push_back(s.total_ms);
+      cpus.push_back(s.total_cpu_ms);
+    }
+    const double total_ms = Percentile(totals, 50);
+    const double per_iter = s.iterations > 0 ? (s.linearize_ms + s.factorize_ms + s.solve_ms + s.evaluate_ms) / s.iterations : 0.0;
+    const std::string name = fs::path(path).filename().string();
+    std::printf("%-30s %6d %5d %6d %6d %5d %14.6f %14.6f %8.3f %8.3f %8.3f %8.3f %9.2f %9.1f %-12s\n", name.c_str(),
+                s.num_poses, s.num_points, s.num_edges, s.num_unknowns, s.iterations, s.chi2_initial, s.chi2_final,
+                per_iter, s.analyze_ms, total_ms, Percentile(cpus, 50), s.peak_memory_bytes / 1e6, PeakRssMb(),
+                graph::TerminationName(s.termination));
+    if (args.verbose) {
+      std::printf("%s", s.FullReport().c_str());
+      for (const auto& it : s.trace) {
+        std::printf("    iter %3d  cost %.9g  lambda %.3g  |dx| %.3g  rho %.3f  %s  %.2f ms\n", it.iteration, it.cost,
+                    it.lambda, it.step_norm, it.gain_ratio, it.accepted ? "accepted" : "rejected", it.iteration_ms);
+      }
+    }
+    JsonObject o;
+    o.Add("file", name)
+        .Add("poses", s.num_poses)
+        .Add("points", s.num_points)
+        .Add("edges", s.num_edges)
+        .Add("unknowns", s.num_unknowns)
+        .Add("nnz_h", static_cast<long long>(s.nnz_h))
+        .Add("nnz_l", static_cast<long long>(s.nnz_l))
+        .Add("iterations", s.iterations)
+        .AddRaw("chi2_initial", Num10(s.chi2_initial))
+        .AddRaw("chi2_final", Num10(s.chi2_final))
+        .Add("ms_per_iteration", per_iter)
+        .Add("analyze_ms", s.analyze_ms)
+        .Add("total_ms", total_ms)
+        .Add("total_cpu_ms", Percentile(cpus, 50))
+        .Add("total_ms_min", *std::min_element(totals.begin(), totals.end()))
+        .Add("total_ms_max", *std::max_element(totals.begin(), totals.end()))
+        .Add("cholmod_peak_mb", s.peak_memory_bytes / 1e6)
+        .Add("rss_peak_mb", PeakRssMb())
+        .Add("factorization_used", s.factorization_used)
+        .Add("termination", graph::TerminationName(s.termination));
+    items.push_back(o.Str());
+  }
+  JsonObject result;
+  result.Add("method", graph::MethodName(options.method))
+      .Add("factorization", graph::FactorizationName(options.factorization))
+      .Add("repeats", args.repeats)
+      .AddRaw("files", JsonList(items));
+  PrintResult(result);
+  return 0;
+}
+
+}  // namespace
+
+void RegisterGraphCli(cli::Cli& cli) {
+  auto args = std::make_shared<BenchArgs>();
+  CLI::App* bench = cli.bench->add_subcommand(
+      "graph",
+      "Pose-graph solver (GN/LM on CHOLMOD) on 2-D benchmark graphs: per file size, iterations, chi2 initial -> "
+      "final, time per iteration and total, peak memory; last line RESULT {json}.\n"
+      "Files default to <project>/../shared/data/posegraph_2d/*.{g2o,txt,graph}.\n"
+      "Example: taskset -c 1 maploc bench graph ../shared/data/posegraph_2d/manhattan_olson_3500.g2o --repeats 10");
+  bench->add_option("files", args->files, "g2o / Victoria Park text files");
+  bench->add_option("--method", args->method, "lm | gn")->capture_default_str();
+  bench->add_option("--factorization", args->factorization, "auto | simplicial | supernodal")->capture_default_str();
+  bench->add_option("--damping", args->damping, "LM damping: identity | diagonal")->capture_default_str();
+  bench->add_option("--ordering", args->ordering, "default | amd | metis | nesdis | natural")->capture_default_str();
+  bench->add_option("--repeats", args->repeats, "solves per file; the median total is reported")->capture_default_str();
+  bench->add_option("--max-iterations", args->max_iterations, "iteration limit")->capture_default_str();
+  bench->add_option("--tau", args->tau, "LM initial damping factor tau (default: the solver's)");
+  bench->add_flag("--verbose", args->verbose, "print the full solver summary per file");
+  bench->callback([&cli, args]() { cli.exit_code = RunBenchGraph(*args); });
+}
+
 }  // namespace maploc

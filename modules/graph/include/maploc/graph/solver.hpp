@@ -1,0 +1,142 @@
+#pragma once
+// Sparse nonlinear least squares on a Graph with CHOLMOD (algorithms.md §5.2-5.4):
+// Gauss-Newton or Levenberg-Marquardt (Nielsen's damping schedule), robust kernels by IRLS,
+// fixed variables without columns, the symbolic analysis reused while the graph's sparsity
+// pattern is unchanged, and a time budget that returns the best iterate.
+// Options / Summary follow ceres::Solver (requested vs used, time per phase, why it stopped).
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "maploc/graph/graph.hpp"
+
+namespace maploc::graph {
+
+enum class Method : int8_t { kGaussNewton = 0, kLevenbergMarquardt = 1 };
+enum class Factorization : int8_t { kAuto = 0, kSimplicial = 1, kSupernodal = 2 };
+/// Fill-reducing ordering: CHOLMOD's default strategy (AMD, METIS when AMD fills poorly), or one forced.
+enum class Ordering : int8_t { kDefault = 0, kAmd = 1, kMetis = 2, kNesdis = 3, kNatural = 4 };
+/// LM damping matrix D in (H + lambda D): identity (Levenberg) or diag(H) (Marquardt).
+enum class Damping : int8_t { kIdentity = 0, kDiagonal = 1 };
+
+const char* MethodName(Method m);
+const char* FactorizationName(Factorization f);
+
+struct SolverOptions {
+  Method method = Method::kLevenbergMarquardt;  // GN was non-monotone on DLR (algorithms.md §5.2)
+  Factorization factorization = Factorization::kAuto;  // CHOLMOD picks; simplicial wins on 2-D graphs
+  /// Marquardt's diag(H) scaling: M3500 is so ill-conditioned that identity damping of
+  /// 1e-5 max(diag H) (algorithms.md §5.2) truncated the weak directions and needed 28
+  /// iterations where Gauss-Newton needs 5; scale-invariant diag(H) damping with a small tau
+  /// needs 5-6 and still protects DLR and Victoria Park from divergence.
+  Damping damping = Damping::kDiagonal;
+  Ordering ordering = Ordering::kDefault;
+  int max_iterations = 50;          // outer iterations (accepted or rejected steps) [-]
+  double max_solve_ms = 0.0;        // wall-time budget of Solve() [ms]; <= 0: unlimited
+  double step_tolerance = 1e-6;     // stop when ||dx|| < tol (||x|| + tol) [-]
+  double cost_tolerance = 1e-6;     // stop when |F_old - F_new| < tol F_old [-]
+  double gradient_tolerance = 1e-10;  // stop when max |g| < tol [-]
+  /// Initial lambda: tau * max(diag H) for kIdentity, tau for kDiagonal (Madsen-Nielsen) [-].
+  double initial_lambda_tau = 1e-8;
+  double min_diagonal = 1e-6;       // clamp of diag(H) entries used by kDiagonal damping [-]
+  int max_consecutive_rejections = 20;  // LM gives up after this many rejected steps [-]
+  /// Fix the first pose when no variable is fixed and no unary edge anchors the graph, so the
+  /// gauge is unique (g2o does the same for its files).
+  bool fix_gauge = true;
+
+  bool Validate(std::string* why) const;
+};
+
+enum class Termination : int8_t {
+  kConverged = 0,      // step, cost or gradient tolerance reached
+  kMaxIterations = 1,
+  kTimeBudget = 2,     // max_solve_ms hit: the graph holds the best iterate found
+  kFailed = 3,         // no descent possible (factorization failures or too many rejections)
+  kNoVariables = 4,    // nothing to optimise (all fixed or empty)
+};
+const char* TerminationName(Termination t);
+
+struct IterationInfo {
+  int iteration = 0;
+  double cost = 0.0;        // robust cost after the iteration (of the accepted iterate)
+  double lambda = 0.0;      // damping used [-]
+  double step_norm = 0.0;   // ||dx||
+  double gain_ratio = 0.0;  // actual / predicted reduction (LM)
+  bool accepted = true;
+  double iteration_ms = 0.0;
+};
+
+struct Summary {
+  Method method_requested = Method::kLevenbergMarquardt;
+  Method method_used = Method::kLevenbergMarquardt;
+  Factorization factorization_requested = Factorization::kAuto;
+  std::string factorization_used;  // "simplicial LDL'", "supernodal LL'"
+  std::string ordering_used;       // CHOLMOD's chosen fill-reducing ordering ("AMD", "METIS", ...)
+  Termination termination = Termination::kFailed;
+  std::string message;             // human-readable reason
+
+  int num_poses = 0, num_points = 0, num_edges = 0;
+  int num_fixed = 0;
+  int64_t gauge_fixed_id = -1;     // id of the pose fixed by fix_gauge, -1 when none was needed
+  int num_unknowns = 0;
+  int64_t nnz_h = 0;               // nonzeros of the upper triangle of H
+  int64_t nnz_l = 0;               // nonzeros of the factor
+  double factor_flops = 0.0;       // flops of one numeric factorisation (CHOLMOD's estimate)
+  bool analyzed = false;           // true when this Solve ran the symbolic analysis
+
+  int iterations = 0;              // outer iterations run (accepted + rejected)
+  int successful_iterations = 0;
+  int factorization_failures = 0;  // CHOLMOD_NOT_POSDEF, answered by raising lambda
+  double chi2_initial = 0.0, chi2_final = 0.0;  // sum e^T Omega e
+  double cost_initial = 0.0, cost_final = 0.0;  // sum rho(e^T Omega e)
+
+  double pattern_ms = 0.0;   // building the CSC pattern of H
+  double analyze_ms = 0.0;   // cholmod_analyze
+  double linearize_ms = 0.0; // errors, Jacobians, H and g
+  double factorize_ms = 0.0; // cholmod_factorize
+  double solve_ms = 0.0;     // cholmod_solve
+  double evaluate_ms = 0.0;  // cost of trial points
+  double total_ms = 0.0;     // wall time
+  double total_cpu_ms = 0.0; // CPU time of the calling thread (less sensitive to a loaded machine)
+  double peak_memory_bytes = 0.0;  // CHOLMOD's peak (cholmod_common::memory_usage)
+
+  std::vector<IterationInfo> trace;
+
+  bool IsSolutionUsable() const {
+    return termination == Termination::kConverged || termination == Termination::kMaxIterations ||
+           termination == Termination::kTimeBudget;
+  }
+  std::string BriefReport() const;
+  std::string FullReport() const;
+};
+
+class Solver {
+ public:
+  /// Throws maploc::Error when the options are invalid.
+  explicit Solver(const SolverOptions& options = {});
+  ~Solver();
+  Solver(const Solver&) = delete;
+  Solver& operator=(const Solver&) = delete;
+
+  const SolverOptions& options() const { return options_; }
+  void set_options(const SolverOptions& options);
+
+  /// Optimises the graph's values in place. Never throws for numerical trouble: the summary says.
+  Summary Solve(Graph& graph);
+
+  /// Marginal covariances of the given (free) variables at the graph's current values:
+  /// factorises the undamped H and solves for the needed columns. Blocks are Dim x Dim; a fixed
+  /// variable gets a zero block. Returns false when H is not positive definite.
+  bool ComputeMarginals(const Graph& graph, const std::vector<int>& variable_indices,
+                        std::vector<Eigen::MatrixXd>* covariances);
+
+ private:
+  struct Impl;
+  SolverOptions options_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace maploc::graph
