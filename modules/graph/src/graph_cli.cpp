@@ -124,8 +124,18 @@ int RunBenchGraph(const BenchArgs& args) {
               "edges", "unk", "iter", "chi2_initial", "chi2_final", "ms/iter", "analyze", "total", "cpu", "cholmodMB",
               "rssMB", "termination");
   std::vector<std::string> items;
+  const bool explicit_files = !args.files.empty();
   for (const std::string& path : files) {
-    const graph::Graph original = graph::ReadGraphFile(path);
+    graph::Graph original;
+    try {
+      original = graph::ReadGraphFile(path);
+    } catch (const Error& e) {
+      // A named file must be readable; a default-directory file in an unsupported dialect
+      // (w100.graph's TORO EQUIV lines) is reported and skipped.
+      if (explicit_files) throw;
+      std::printf("%-30s skipped: %s\n", fs::path(path).filename().string().c_str(), e.what());
+      continue;
+    }
     std::vector<double> totals, cpus;
     graph::Summary s;
     for (int r = 0; r < args.repeats; ++r) {
