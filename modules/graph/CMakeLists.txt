@@ -1,6 +1,6 @@
 # modules/graph: algorithm core (maploc_graph, no LCM), node adapter and CLI commands (maploc_graph_cli).
 maploc_add_library(maploc_graph
-  SOURCES src/graph.cpp src/edges.cpp src/solver.cpp src/io.cpp
+  SOURCES src/graph.cpp src/edges.cpp src/solver.cpp src/io.cpp src/builder.cpp
   DEPS maploc_common Eigen3::Eigen CHOLMOD::CHOLMOD)
 
 add_library(maploc_graph_cli STATIC src/graph_cli.cpp)
@@ -9,5 +9,5 @@ target_link_libraries(maploc_graph_cli PUBLIC maploc_runtime maploc_graph)
 target_compile_definitions(maploc_graph_cli PRIVATE MAPLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 maploc_add_test(graph_test
-  SOURCES test/edges_test.cpp test/solver_test.cpp test/io_test.cpp
+  SOURCES test/edges_test.cpp test/solver_test.cpp test/io_test.cpp test/builder_test.cpp
   DEPS maploc_graph)

@@ -1,0 +1,201 @@
+#pragma once
+// Online graph construction of paper B's back end (§III.D-E, algorithms.md §4 "Back-end graph
+// maintenance"): keyframes when the vehicle moved 0.2 m or turned 20 deg, odometry edges with
+// the covariance propagated between keyframes (eq. 9), landmark tracks as pose-landmark edges
+// (eq. 10), the filter's global pose as a gated prior on the keyframe (eq. 11), landmarks
+// associated with sparse map features as robust global constraints or fixed nodes (eq. 12);
+// optimised within a time budget, warm-started from the previous solution.
+//
+// Pure core: plain inputs in, plain outputs out; no LCM, no clock, no threads. After
+// Configure(), the per-message methods never throw: problems are counted in Counters.
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "maploc/common/se2.hpp"
+#include "maploc/graph/graph.hpp"
+#include "maploc/graph/solver.hpp"
+
+namespace maploc::graph {
+
+struct BuilderParams {
+  double keyframe_distance_m = 0.2;       // new keyframe after this much translation [m] (paper B)
+  double keyframe_angle_rad = 20.0 * M_PI / 180.0;  // ... or this much rotation [rad] (paper B)
+  double min_odom_sigma_xy_m = 0.005;     // floor of the propagated odometry std per step [m]
+  double min_odom_sigma_theta_rad = 0.001;  // ... [rad]
+  double lost_odom_sigma_xy_m = 1.0;      // std of a step whose VO was lost [m]
+  double lost_odom_sigma_theta_rad = 0.2; // ... [rad]
+  double prior_cov_inflation = 3.0;       // MCL covariance x this: correlated priors (algorithms.md §4)
+  double prior_gate_chi2 = 16.27;         // chi2(3, 0.999): Mahalanobis gate of an MCL prior [-]
+  int prior_max_consecutive_gated = 10;   // after this many gated priors accept again (relocalised) [-]
+  double prior_dcs_phi = 1.0;             // DCS kernel on priors (multi-modal MCL) [-]
+  double max_time_offset_s = 0.06;        // MCL / tracks must match a VO frame within this [s]
+  double landmark_min_sigma_m = 0.05;     // floor of a landmark observation's std [m]
+  double landmark_cauchy_delta = 2.45;    // sqrt(chi2(2, 0.95)) kernel on pose-landmark edges [-]
+  double feature_gate_chi2 = 9.21;        // chi2(2, 0.99) landmark-to-map-feature gate (paper B) [-]
+  double feature_search_radius_m = 5.0;   // nearest map feature within this [m]
+  double feature_assoc_sigma_m = 0.5;     // Sigma_assoc added to the feature covariance [m]
+  double feature_dcs_phi = 1.0;           // DCS kernel on feature constraints (wrong matches) [-]
+  bool fix_landmarks_with_known_feature = true;  // paper B: fixed node when Sigma_f is known
+  int window_keyframes = 400;             // poses older than this many keyframes are fixed; 0: never
+  double max_solve_ms = 60.0;             // solver budget per Optimize() [ms]
+  int max_iterations = 10;                // per Optimize() [-]
+  bool compute_covariances = true;        // marginals of the newest pose and the landmarks
+  int odom_history = 512;                 // VO frames kept for time lookups [-]
+
+  bool Validate(std::string* why) const;
+};
+
+/// One VO step (VO_DELTA): the planar motion since the previous frame and the integrated pose.
+struct OdometryInput {
+  int64_t utime = 0;
+  SE2 T_prev_cur;             // planar motion in the previous vehicle frame
+  Eigen::Matrix3d cov;        // covariance of (dx, dy, dheading)
+  SE2 T_odom_body;            // integrated pose in the odometry frame
+  bool lost = false;          // VO lost: the step gets the lost_* covariance
+};
+
+/// The filter's global estimate (POSE_MCL).
+struct GlobalPoseInput {
+  int64_t utime = 0;
+  SE2 T_map_body;
+  Eigen::Matrix3d cov;
+  bool valid = false;         // state OK and unimodal enough to be used
+};
+
+struct TrackObservation {
+  int32_t track_id = 0;
+  Eigen::Vector2d p_odom;     // track estimate in the odometry frame [m]
+  Eigen::Matrix2d cov;        // its covariance [m^2]
+  bool observed = false;      // associated with a detection in this scan
+  int8_t class_id = 0;
+};
+
+/// LANDMARK_TRACKS.
+struct TracksInput {
+  int64_t utime = 0;
+  std::vector<TrackObservation> tracks;
+};
+
+struct MapFeature {
+  int32_t id = -1;
+  Eigen::Vector2d p_map;
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Identity();
+  bool cov_known = false;     // surveyed feature: the landmark node is fixed on it
+};
+
+/// Sparse map features the landmarks are matched against (the map module provides them).
+class FeatureMap {
+ public:
+  virtual ~FeatureMap() = default;
+  /// Features within radius of p_map, nearest first.
+  virtual std::vector<MapFeature> Near(const Eigen::Vector2d& p_map, double radius_m) const = 0;
+};
+
+/// A small in-memory feature map (linear search; fine for hundreds of features).
+class PointFeatureMap : public FeatureMap {
+ public:
+  explicit PointFeatureMap(std::vector<MapFeature> features) : features_(std::move(features)) {}
+  std::vector<MapFeature> Near(const Eigen::Vector2d& p_map, double radius_m) const override;
+
+ private:
+  std::vector<MapFeature> features_;
+};
+
+struct SmoothedPose {
+  int64_t utime = 0;          // of the newest VO frame
+  SE2 T_map_body;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  bool valid = false;
+};
+
+struct LandmarkEstimate {
+  int32_t track_id = 0;
+  int32_t feature_id = -1;    // associated map feature, -1 when none
+  Eigen::Vector2d p_map;
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+  int8_t class_id = 0;
+  bool fixed = false;
+};
+
+struct BuilderCounters {
+  int64_t odometry = 0, keyframes = 0, lost_odometry = 0;
+  int64_t priors_added = 0, priors_gated = 0, priors_unmatched_time = 0, priors_invalid = 0;
+  int64_t tracks_msgs = 0, landmark_edges = 0, landmarks = 0, tracks_unmatched_time = 0;
+  int64_t feature_constraints = 0, landmarks_fixed = 0;
+  int64_t optimizations = 0, solver_failures = 0, time_budget_hits = 0, covariance_failures = 0;
+  int64_t bad_input = 0;      // non-finite or non-PD covariance values
+};
+
+class GraphBuilder {
+ public:
+  /// Throws maploc::Error when the parameters are invalid. The feature map may be null.
+  explicit GraphBuilder(const BuilderParams& params, std::shared_ptr<const FeatureMap> features = nullptr);
+
+  void AddOdometry(const OdometryInput& in);
+  void AddGlobalPose(const GlobalPoseInput& in);
+  void AddTracks(const TracksInput& in);
+
+  /// Optimises within the budget; returns the solver summary (termination kNoVariables before
+  /// the first keyframe).
+  Summary Optimize();
+
+  SmoothedPose Smoothed() const;
+  const std::vector<LandmarkEstimate>& Landmarks() const { return landmarks_out_; }
+  const BuilderCounters& counters() const { return counters_; }
+  const Graph& graph() const { return graph_; }
+  bool started() const { return started_; }
+
+ private:
+  struct Keyframe {
+    int64_t utime = 0;
+    int64_t pose_id = 0;
+    SE2 T_odom_body;
+    int prior_edge = -1;
+  };
+  struct LandmarkState {
+    int64_t var_id = 0;
+    int32_t feature_id = -1;
+    int8_t class_id = 0;
+    int feature_edge = -1;
+  };
+  struct PendingTrack {
+    TrackObservation obs;
+    int64_t utime = 0;
+  };
+
+  bool OdomAt(int64_t utime, SE2* T_odom_body) const;
+  void AddKeyframe(const OdometryInput& in);
+  void AddLandmarkEdges(const Keyframe& kf);
+  void AssociateFeatures();
+  void UpdateOutputs();
+
+  BuilderParams params_;
+  std::shared_ptr<const FeatureMap> features_;
+  Graph graph_;
+  Solver solver_;
+  BuilderCounters counters_;
+
+  bool started_ = false;           // waits for the first valid global pose
+  GlobalPoseInput first_global_;
+  std::deque<std::pair<int64_t, SE2>> odom_history_;
+  std::vector<Keyframe> keyframes_;
+  SE2 T_kf_cur_;                   // motion since the last keyframe
+  Eigen::Matrix3d cov_kf_cur_ = Eigen::Matrix3d::Zero();
+  int64_t last_utime_ = 0;
+  SE2 last_T_odom_body_;
+  int consecutive_gated_ = 0;
+  std::map<int32_t, PendingTrack> pending_tracks_;   // observed since the last keyframe
+  std::map<int32_t, LandmarkState> landmark_of_track_;
+  int fixed_until_ = 0;            // keyframes [0, fixed_until_) are fixed by the window
+
+  SmoothedPose smoothed_;
+  std::vector<LandmarkEstimate> landmarks_out_;
+};
+
+}  // namespace maploc::graph

@@ -1,0 +1,368 @@
+#include "maploc/graph/builder.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/LU>
+
+#include "maploc/common/error.hpp"
+#include "maploc/graph/edges.hpp"
+
+namespace maploc::graph {
+namespace {
+
+// Landmark variables live far above the keyframe ids (keyframe k has id k).
+constexpr int64_t kLandmarkIdBase = int64_t{1} << 40;
+
+bool Finite(const SE2& T) { return std::isfinite(T.x) && std::isfinite(T.y) && std::isfinite(T.theta); }
+
+bool IsPd(const Eigen::Matrix3d& m, int n) { return ValidateInformation(m, n, nullptr); }
+
+Eigen::Matrix3d Embed(const Eigen::Matrix2d& m) {
+  Eigen::Matrix3d r = Eigen::Matrix3d::Zero();
+  r.topLeftCorner<2, 2>() = m;
+  return r;
+}
+
+}  // namespace
+
+bool BuilderParams::Validate(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(keyframe_distance_m > 0)) return fail("keyframe_distance_m must be > 0");
+  if (!(keyframe_angle_rad > 0)) return fail("keyframe_angle_rad must be > 0");
+  if (!(min_odom_sigma_xy_m > 0) || !(min_odom_sigma_theta_rad > 0)) return fail("min_odom_sigma_* must be > 0");
+  if (!(lost_odom_sigma_xy_m > 0) || !(lost_odom_sigma_theta_rad > 0)) return fail("lost_odom_sigma_* must be > 0");
+  if (!(prior_cov_inflation >= 1)) return fail("prior_cov_inflation must be >= 1");
+  if (!(prior_gate_chi2 > 0)) return fail("prior_gate_chi2 must be > 0");
+  if (prior_max_consecutive_gated < 0) return fail("prior_max_consecutive_gated must be >= 0");
+  if (!(prior_dcs_phi > 0) || !(feature_dcs_phi > 0)) return fail("*_dcs_phi must be > 0");
+  if (!(max_time_offset_s >= 0)) return fail("max_time_offset_s must be >= 0");
+  if (!(landmark_min_sigma_m > 0)) return fail("landmark_min_sigma_m must be > 0");
+  if (!(landmark_cauchy_delta > 0)) return fail("landmark_cauchy_delta must be > 0");
+  if (!(feature_gate_chi2 > 0)) return fail("feature_gate_chi2 must be > 0");
+  if (!(feature_search_radius_m > 0)) return fail("feature_search_radius_m must be > 0");
+  if (!(feature_assoc_sigma_m >= 0)) return fail("feature_assoc_sigma_m must be >= 0");
+  if (window_keyframes < 0) return fail("window_keyframes must be >= 0");
+  if (!(max_solve_ms > 0)) return fail("max_solve_ms must be > 0");
+  if (max_iterations < 1) return fail("max_iterations must be >= 1");
+  if (odom_history < 2) return fail("odom_history must be >= 2");
+  return true;
+}
+
+std::vector<MapFeature> PointFeatureMap::Near(const Eigen::Vector2d& p, double radius) const {
+  std::vector<std::pair<double, const MapFeature*>> hits;
+  for (const MapFeature& f : features_) {
+    const double d2 = (f.p_map - p).squaredNorm();
+    if (d2 <= radius * radius) hits.emplace_back(d2, &f);
+  }
+  std::sort(hits.begin(), hits.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<MapFeature> out;
+  for (const auto& h : hits) out.push_back(*h.second);
+  return out;
+}
+
+GraphBuilder::GraphBuilder(const BuilderParams& params, std::shared_ptr<const FeatureMap> features)
+    : params_(params), features_(std::move(features)) {
+  std::string why;
+  if (!params_.Validate(&why)) throw Error("graph builder params: " + why);
+  SolverOptions o;
+  o.max_solve_ms = params_.max_solve_ms;
+  o.max_iterations = params_.max_iterations;
+  solver_.set_options(o);
+}
+
+bool GraphBuilder::OdomAt(int64_t utime, SE2* T) const {
+  const int64_t tol = static_cast<int64_t>(params_.max_time_offset_s * 1e6);
+  int64_t best = tol + 1;
+  for (auto it = odom_history_.rbegin(); it != odom_history_.rend(); ++it) {
+    const int64_t d = std::llabs(it->first - utime);
+    if (d < best) {
+      best = d;
+      *T = it->second;
+    }
+    if (it->first < utime - tol) break;
+  }
+  return best <= tol;
+}
+
+void GraphBuilder::AddOdometry(const OdometryInput& in) {
+  ++counters_.odometry;
+  bool lost = in.lost;
+  if (!Finite(in.T_odom_body) || !Finite(in.T_prev_cur)) {
+    ++counters_.bad_input;
+    return;  // nothing usable: the next integrated pose bridges the gap
+  }
+  Eigen::Matrix3d Q = in.cov;
+  if (!Q.allFinite() || !IsPd(Q + Eigen::Matrix3d::Identity() * 1e-12, 3)) {
+    if (!lost) ++counters_.bad_input;
+    lost = true;
+  }
+  if (lost) {
+    ++counters_.lost_odometry;
+    Q = Eigen::Vector3d(std::pow(params_.lost_odom_sigma_xy_m, 2), std::pow(params_.lost_odom_sigma_xy_m, 2),
+                        std::pow(params_.lost_odom_sigma_theta_rad, 2))
+            .asDiagonal();
+  }
+  Q.diagonal() += Eigen::Vector3d(std::pow(params_.min_odom_sigma_xy_m, 2), std::pow(params_.min_odom_sigma_xy_m, 2),
+                                  std::pow(params_.min_odom_sigma_theta_rad, 2));
+  odom_history_.emplace_back(in.utime, in.T_odom_body);
+  while (static_cast<int>(odom_history_.size()) > params_.odom_history) odom_history_.pop_front();
+  last_utime_ = in.utime;
+  last_T_odom_body_ = in.T_odom_body;
+  if (!started_) return;
+
+  // Mean from the integrated pose (robust to a lost message), covariance by first-order
+  // propagation of T_kf_cur (+) d: Sigma' = F Sigma F^T + G Q G^T.
+  const SE2& d = in.T_prev_cur;
+  const double c = std::cos(T_kf_cur_.theta), s = std::sin(T_kf_cur_.theta);
+  Eigen::Matrix3d F, G;
+  F << 1, 0, -s * d.x - c * d.y, 0, 1, c * d.x - s * d.y, 0, 0, 1;
+  G << c, -s, 0, s, c, 0, 0, 0, 1;
+  cov_kf_cur_ = F * cov_kf_cur_ * F.transpose() + G * Q * G.transpose();
+  T_kf_cur_ = Between(keyframes_.back().T_odom_body, in.T_odom_body);
+  if (std::hypot(T_kf_cur_.x, T_kf_cur_.y) >= params_.keyframe_distance_m ||
+      std::abs(T_kf_cur_.theta) >= params_.keyframe_angle_rad) {
+    AddKeyframe(in);
+  }
+}
+
+void GraphBuilder::AddKeyframe(const OdometryInput& in) {
+  const Keyframe& prev = keyframes_.back();
+  Keyframe kf;
+  kf.utime = in.utime;
+  kf.pose_id = static_cast<int64_t>(keyframes_.size());
+  kf.T_odom_body = in.T_odom_body;
+  const SE2 T_map_prev = graph_.variables()[graph_.VariableIndex(prev.pose_id)].pose();
+  graph_.AddPose(kf.pose_id, T_map_prev * T_kf_cur_);
+  // The edge error lives in the frame of z (algorithms.md §5.1 item 1): cov(e) = M Sigma M^T
+  // with M = diag(R_z^T, 1).
+  Eigen::Matrix3d M = Eigen::Matrix3d::Identity();
+  M.topLeftCorner<2, 2>() = T_kf_cur_.rotation().transpose();
+  Eigen::Matrix3d cov_e = M * cov_kf_cur_ * M.transpose();
+  cov_e = 0.5 * (cov_e + cov_e.transpose());
+  graph_.AddOdometryEdge(prev.pose_id, kf.pose_id, T_kf_cur_, cov_e.inverse());
+  keyframes_.push_back(kf);
+  ++counters_.keyframes;
+  T_kf_cur_ = SE2();
+  cov_kf_cur_.setZero();
+  AddLandmarkEdges(keyframes_.back());
+  if (params_.window_keyframes > 0) {
+    const int limit = static_cast<int>(keyframes_.size()) - params_.window_keyframes;
+    for (; fixed_until_ < limit; ++fixed_until_) graph_.SetFixed(keyframes_[fixed_until_].pose_id, true);
+  }
+}
+
+void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
+  if (!in.valid) {
+    ++counters_.priors_invalid;
+    return;
+  }
+  if (!Finite(in.T_map_body) || !in.cov.allFinite() || !IsPd(in.cov, 3)) {
+    ++counters_.bad_input;
+    return;
+  }
+  SE2 T_odom_mcl;
+  if (!OdomAt(in.utime, &T_odom_mcl)) {
+    ++counters_.priors_unmatched_time;
+    return;
+  }
+  const Eigen::Matrix3d cov = params_.prior_cov_inflation * in.cov;
+  const RobustKernel kernel = RobustKernel::Dcs(params_.prior_dcs_phi);
+  if (!started_) {
+    // The graph starts at the newest VO frame, placed by the first valid global pose.
+    Keyframe kf;
+    kf.utime = last_utime_;
+    kf.pose_id = 0;
+    kf.T_odom_body = last_T_odom_body_;
+    const SE2 T_map_kf = in.T_map_body * Between(T_odom_mcl, last_T_odom_body_);
+    graph_.AddPose(kf.pose_id, T_map_kf);
+    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, T_map_kf, cov.inverse(), kernel);
+    keyframes_.push_back(kf);
+    ++counters_.keyframes;
+    ++counters_.priors_added;
+    started_ = true;
+    T_kf_cur_ = SE2();
+    cov_kf_cur_.setZero();
+    return;
+  }
+  Keyframe& kf = keyframes_.back();
+  const SE2 z = in.T_map_body * Between(T_odom_mcl, kf.T_odom_body);
+  const SE2 x = graph_.variables()[graph_.VariableIndex(kf.pose_id)].pose();
+  const Eigen::Vector3d e = PosePriorError(x, z, nullptr);
+  // Gate against the estimate: the MCL may jump to a wrong mode (algorithms.md §5.1 item 4).
+  const Eigen::Matrix3d S = cov + smoothed_.cov;
+  const double d2 = e.dot(S.inverse() * e);
+  if (d2 > params_.prior_gate_chi2 && consecutive_gated_ < params_.prior_max_consecutive_gated) {
+    ++counters_.priors_gated;
+    ++consecutive_gated_;
+    return;
+  }
+  consecutive_gated_ = 0;
+  if (kf.prior_edge >= 0) {
+    graph_.UpdateEdge(kf.prior_edge, z.vector(), cov.inverse(), kernel);  // the newest estimate wins
+  } else {
+    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, z, cov.inverse(), kernel);
+  }
+  ++counters_.priors_added;
+}
+
+void GraphBuilder::AddTracks(const TracksInput& in) {
+  ++counters_.tracks_msgs;
+  for (const TrackObservation& t : in.tracks) {
+    if (!t.observed) continue;
+    if (!t.p_odom.allFinite() || !t.cov.allFinite()) {
+      ++counters_.bad_input;
+      continue;
+    }
+    pending_tracks_[t.track_id] = PendingTrack{t, in.utime};
+  }
+}
+
+void GraphBuilder::AddLandmarkEdges(const Keyframe& kf) {
+  const SE2 T_kf_odom = kf.T_odom_body.Inverse();
+  const Eigen::Matrix2d R = T_kf_odom.rotation();
+  const SE2 T_map_kf = graph_.variables()[graph_.VariableIndex(kf.pose_id)].pose();
+  for (const auto& [track_id, p] : pending_tracks_) {
+    // The track is estimated in the odometry frame: express it in this keyframe (eq. 10).
+    const Eigen::Vector2d z = T_kf_odom * p.obs.p_odom;
+    Eigen::Matrix2d cov = R * p.obs.cov * R.transpose();
+    cov = 0.5 * (cov + cov.transpose());
+    cov.diagonal().array() += params_.landmark_min_sigma_m * params_.landmark_min_sigma_m;
+    if (!IsPd(Embed(cov), 2)) {
+      ++counters_.bad_input;
+      continue;
+    }
+    auto it = landmark_of_track_.find(track_id);
+    if (it == landmark_of_track_.end()) {
+      LandmarkState st;
+      st.var_id = kLandmarkIdBase + static_cast<int64_t>(landmark_of_track_.size());
+      st.class_id = p.obs.class_id;
+      graph_.AddPoint(st.var_id, T_map_kf * z);
+      it = landmark_of_track_.emplace(track_id, st).first;
+      ++counters_.landmarks;
+    }
+    graph_.AddPoseLandmarkEdge(kf.pose_id, it->second.var_id, z, cov.inverse(),
+                               RobustKernel::Cauchy(params_.landmark_cauchy_delta));
+    ++counters_.landmark_edges;
+  }
+  pending_tracks_.clear();
+}
+
+void GraphBuilder::AssociateFeatures() {
+  if (!features_) return;
+  std::vector<int32_t> used;
+  for (const auto& [tid, st] : landmark_of_track_) {
+    if (st.feature_id >= 0) used.push_back(st.feature_id);
+  }
+  std::map<int32_t, Eigen::Matrix2d> cov_of_track;
+  for (const auto& l : landmarks_out_) cov_of_track[l.track_id] = l.cov;
+  const double sa2 = params_.feature_assoc_sigma_m * params_.feature_assoc_sigma_m;
+  struct Candidate {
+    double d2;
+    int32_t track_id;
+    MapFeature feature;
+  };
+  std::vector<Candidate> candidates;
+  for (auto& [tid, st] : landmark_of_track_) {
+    if (st.feature_id >= 0) continue;
+    const auto c = cov_of_track.find(tid);
+    // Only landmarks with a marginal covariance: a guessed one makes the gate meaningless.
+    if (c == cov_of_track.end() || !c->second.allFinite() || !(c->second.trace() > 0)) continue;
+    const Eigen::Vector2d l = graph_.variables()[graph_.VariableIndex(st.var_id)].point();
+    int in_gate = 0;
+    Candidate best{0, tid, {}};
+    for (const MapFeature& f : features_->Near(l, params_.feature_search_radius_m)) {
+      if (std::find(used.begin(), used.end(), f.id) != used.end()) continue;
+      const Eigen::Matrix2d S = f.cov + sa2 * Eigen::Matrix2d::Identity() + c->second;
+      const Eigen::Vector2d r = l - f.p_map;
+      const double d2 = r.dot(S.inverse() * r);
+      if (!(d2 <= params_.feature_gate_chi2)) continue;
+      if (in_gate++ == 0 || d2 < best.d2) best = Candidate{d2, tid, f};
+    }
+    // Two features inside the gate: ambiguous, wait until the landmark is better known.
+    if (in_gate == 1) candidates.push_back(best);
+  }
+  // Greedy one-to-one assignment in ascending Mahalanobis distance (paper B, algorithms.md §4).
+  std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) { return a.d2 < b.d2; });
+  for (const Candidate& cand : candidates) {
+    if (std::find(used.begin(), used.end(), cand.feature.id) != used.end()) continue;
+    LandmarkState& st = landmark_of_track_[cand.track_id];
+    const MapFeature& f = cand.feature;
+    st.feature_id = f.id;
+    used.push_back(f.id);
+    const Eigen::Matrix2d Sf = f.cov + sa2 * Eigen::Matrix2d::Identity();
+    if (f.cov_known && params_.fix_landmarks_with_known_feature) {
+      graph_.mutable_variables()[graph_.VariableIndex(st.var_id)].value.head<2>() = f.p_map;
+      graph_.SetFixed(st.var_id, true);
+      ++counters_.landmarks_fixed;
+    } else if (IsPd(Embed(Sf), 2)) {
+      st.feature_edge = graph_.AddPointPrior(st.var_id, f.p_map, Sf.inverse(), RobustKernel::Dcs(params_.feature_dcs_phi));
+      ++counters_.feature_constraints;
+    }
+  }
+}
+
+Summary GraphBuilder::Optimize() {
+  if (!started_) {
+    Summary s;
+    s.termination = Termination::kNoVariables;
+    s.message = "waiting for the first valid global pose";
+    return s;
+  }
+  const Summary s = solver_.Solve(graph_);
+  ++counters_.optimizations;
+  if (s.termination == Termination::kFailed) ++counters_.solver_failures;
+  if (s.termination == Termination::kTimeBudget) ++counters_.time_budget_hits;
+  AssociateFeatures();
+  UpdateOutputs();
+  return s;
+}
+
+void GraphBuilder::UpdateOutputs() {
+  const int newest = graph_.VariableIndex(keyframes_.back().pose_id);
+  std::vector<int> request = {newest};
+  std::vector<const std::pair<const int32_t, LandmarkState>*> order;
+  for (const auto& entry : landmark_of_track_) {
+    request.push_back(graph_.VariableIndex(entry.second.var_id));
+    order.push_back(&entry);
+  }
+  std::vector<Eigen::MatrixXd> cov;
+  const bool have_cov = params_.compute_covariances && solver_.ComputeMarginals(graph_, request, &cov);
+  if (params_.compute_covariances && !have_cov) ++counters_.covariance_failures;
+  smoothed_.cov = have_cov ? Eigen::Matrix3d(cov[0]) : Eigen::Matrix3d::Zero();
+  landmarks_out_.clear();
+  for (size_t k = 0; k < order.size(); ++k) {
+    const auto& [tid, st] = *order[k];
+    LandmarkEstimate e;
+    e.track_id = tid;
+    e.feature_id = st.feature_id;
+    e.class_id = st.class_id;
+    const Variable& v = graph_.variables()[request[k + 1]];
+    e.p_map = v.point();
+    e.fixed = v.fixed;
+    if (have_cov) e.cov = cov[k + 1];
+    landmarks_out_.push_back(e);
+  }
+}
+
+SmoothedPose GraphBuilder::Smoothed() const {
+  SmoothedPose out;
+  if (!started_) return out;
+  const Keyframe& kf = keyframes_.back();
+  const SE2 T_map_kf = graph_.variables()[graph_.VariableIndex(kf.pose_id)].pose();
+  out.utime = last_utime_;
+  out.T_map_body = T_map_kf * T_kf_cur_;
+  // Newest keyframe's marginal carried to now: F P F^T + R Sigma_kf_cur R^T.
+  const double c = std::cos(T_map_kf.theta), s = std::sin(T_map_kf.theta);
+  Eigen::Matrix3d F, G;
+  F << 1, 0, -s * T_kf_cur_.x - c * T_kf_cur_.y, 0, 1, c * T_kf_cur_.x - s * T_kf_cur_.y, 0, 0, 1;
+  G << c, -s, 0, s, c, 0, 0, 0, 1;
+  out.cov = F * smoothed_.cov * F.transpose() + G * cov_kf_cur_ * G.transpose();
+  out.valid = true;
+  return out;
+}
+
+}  // namespace maploc::graph
