@@ -45,6 +45,7 @@ bool BuilderParams::Validate(std::string* why) const {
   if (!(feature_gate_chi2 > 0)) return fail("feature_gate_chi2 must be > 0");
   if (!(feature_search_radius_m > 0)) return fail("feature_search_radius_m must be > 0");
   if (!(feature_assoc_sigma_m >= 0)) return fail("feature_assoc_sigma_m must be >= 0");
+  if (feature_min_observations < 1) return fail("feature_min_observations must be >= 1");
   if (window_keyframes < 0) return fail("window_keyframes must be >= 0");
   if (!(max_solve_ms > 0)) return fail("max_solve_ms must be > 0");
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
@@ -246,6 +247,7 @@ void GraphBuilder::AddLandmarkEdges(const Keyframe& kf) {
     }
     graph_.AddPoseLandmarkEdge(kf.pose_id, it->second.var_id, z, cov.inverse(),
                                RobustKernel::Cauchy(params_.landmark_cauchy_delta));
+    ++it->second.observations;
     ++counters_.landmark_edges;
   }
   pending_tracks_.clear();
@@ -267,7 +269,7 @@ void GraphBuilder::AssociateFeatures() {
   };
   std::vector<Candidate> candidates;
   for (auto& [tid, st] : landmark_of_track_) {
-    if (st.feature_id >= 0) continue;
+    if (st.feature_id >= 0 || st.observations < params_.feature_min_observations) continue;
     const auto c = cov_of_track.find(tid);
     // Only landmarks with a marginal covariance: a guessed one makes the gate meaningless.
     if (c == cov_of_track.end() || !c->second.allFinite() || !(c->second.trace() > 0)) continue;
@@ -283,7 +285,21 @@ void GraphBuilder::AssociateFeatures() {
       if (in_gate++ == 0 || d2 < best.d2) best = Candidate{d2, tid, f};
     }
     // Two features inside the gate: ambiguous, wait until the landmark is better known.
-    if (in_gate == 1) candidates.push_back(best);
+    if (in_gate != 1) continue;
+    // Another landmark inside the same feature's gate: ambiguous the other way round (a
+    // landmark missing from the map next to one that is in it).
+    const Eigen::Matrix2d S = best.feature.cov + sa2 * Eigen::Matrix2d::Identity() + c->second;
+    const Eigen::Matrix2d S_inv = S.inverse();
+    bool crowded = false;
+    for (const auto& [tid2, st2] : landmark_of_track_) {
+      if (tid2 == tid) continue;
+      const Eigen::Vector2d r = graph_.variables()[graph_.VariableIndex(st2.var_id)].point() - best.feature.p_map;
+      if (r.dot(S_inv * r) <= params_.feature_gate_chi2) {
+        crowded = true;
+        break;
+      }
+    }
+    if (!crowded) candidates.push_back(best);
   }
   // Greedy one-to-one assignment in ascending Mahalanobis distance (paper B, algorithms.md §4).
   std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) { return a.d2 < b.d2; });

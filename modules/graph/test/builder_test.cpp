@@ -137,7 +137,8 @@ TEST_CASE("The builder smooths noisy global poses below the filter's error", "[g
   REQUIRE(c.landmarks_fixed >= static_cast<int64_t>(features.size()) * 3 / 4);
   for (const LandmarkEstimate& l : builder.Landmarks()) {
     const Eigen::Vector2d truth = drive.landmarks[l.track_id];
-    INFO("track " << l.track_id << " fixed " << l.fixed << " error " << (l.p_map - truth).norm());
+    INFO("track " << l.track_id << " fixed " << l.fixed << " error " << (l.p_map - truth).norm()
+                   << " truth " << truth.transpose() << " est " << l.p_map.transpose() << " cov " << l.cov.trace());
     if (l.fixed) {
       REQUIRE(l.feature_id == 100 + l.track_id);
       REQUIRE((l.p_map - truth).norm() < 1e-9);

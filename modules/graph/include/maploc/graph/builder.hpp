@@ -41,6 +41,7 @@ struct BuilderParams {
   double feature_search_radius_m = 5.0;   // nearest map feature within this [m]
   double feature_assoc_sigma_m = 0.5;     // Sigma_assoc added to the feature covariance [m]
   double feature_dcs_phi = 1.0;           // DCS kernel on feature constraints (wrong matches) [-]
+  int feature_min_observations = 10;      // keyframes that saw a landmark before it is matched [-]
   bool fix_landmarks_with_known_feature = true;  // paper B: fixed node when Sigma_f is known
   int window_keyframes = 400;             // poses older than this many keyframes are fixed; 0: never
   double max_solve_ms = 60.0;             // solver budget per Optimize() [ms]
@@ -163,6 +164,7 @@ class GraphBuilder {
     int32_t feature_id = -1;
     int8_t class_id = 0;
     int feature_edge = -1;
+    int observations = 0;
   };
   struct PendingTrack {
     TrackObservation obs;
