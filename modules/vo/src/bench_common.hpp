@@ -23,6 +23,8 @@ struct BenchInput {
 
 BenchInput LoadBenchInput(const BenchOptions& o, bool need_right);
 void PrintTiming(const char* what, std::vector<double> v);
+/// CPU time of the calling thread [ms]: unaffected by other processes on a shared core.
+double ThreadCpuMs();
 std::string TumPathFor(const std::string& kitti_path);
 
 }  // namespace maploc::vo

@@ -29,7 +29,8 @@ bool StereoParams::Validate(std::string* error) const {
   if (bucket_px < 8) return fail("bucket_px must be >= 8");
   if (max_per_bucket < 1) return fail("max_per_bucket must be >= 1");
   if (klt_window < 5 || klt_window % 2 == 0) return fail("klt_window must be odd and >= 5");
-  if (klt_levels < 0 || klt_levels > 6 || stereo_levels < 0 || stereo_levels > 6)
+  if (klt_levels < 0 || klt_levels > 6 || stereo_levels < 0 || stereo_levels > 6 || tracked_stereo_levels < 0 ||
+      tracked_stereo_levels > 6)
     return fail("klt_levels/stereo_levels must be in [0, 6]");
   if (ransac_iterations < 1) return fail("ransac_iterations must be >= 1");
   if (!(inlier_threshold_px > 0)) return fail("inlier_threshold_px must be > 0");
@@ -37,6 +38,47 @@ bool StereoParams::Validate(std::string* error) const {
   if (!(min_disparity_px > 0) || !(max_disparity_px > min_disparity_px))
     return fail("need 0 < min_disparity_px < max_disparity_px");
   return true;
+}
+
+bool StereoParams::Set(const std::string& key, const std::string& value, std::string* error) {
+  int* ints[] = {&bucket_px, &max_per_bucket, &fast_threshold, &min_feature_distance_px, &border_px, &klt_window,
+                 &klt_levels, &stereo_levels, &tracked_stereo_levels, &klt_iterations, &ransac_iterations,
+                 &min_inliers, &degraded_inliers};
+  const char* int_names[] = {"bucket_px", "max_per_bucket", "fast_threshold", "min_feature_distance_px", "border_px",
+                             "klt_window", "klt_levels", "stereo_levels", "tracked_stereo_levels", "klt_iterations",
+                             "ransac_iterations", "min_inliers", "degraded_inliers"};
+  double* dbls[] = {&klt_eps, &fb_threshold_px, &stereo_row_tolerance_px, &min_disparity_px, &max_disparity_px,
+                    &inlier_threshold_px, &degraded_rms_px, &pixel_sigma_floor_px};
+  const char* dbl_names[] = {"klt_eps", "fb_threshold_px", "stereo_row_tolerance_px", "min_disparity_px",
+                             "max_disparity_px", "inlier_threshold_px", "degraded_rms_px", "pixel_sigma_floor_px"};
+  try {
+    size_t used = 0;
+    for (size_t i = 0; i < sizeof(ints) / sizeof(ints[0]); ++i)
+      if (key == int_names[i]) {
+        *ints[i] = std::stoi(value, &used);
+        if (used != value.size()) throw std::invalid_argument(value);
+        return true;
+      }
+    for (size_t i = 0; i < sizeof(dbls) / sizeof(dbls[0]); ++i)
+      if (key == dbl_names[i]) {
+        *dbls[i] = std::stod(value, &used);
+        if (used != value.size()) throw std::invalid_argument(value);
+        return true;
+      }
+  } catch (const std::exception&) {
+    if (error) *error = fmt::format("stereo parameter '{}': '{}' is not a number", key, value);
+    return false;
+  }
+  if (key == "reweighting") {
+    if (value != "true" && value != "false") {
+      if (error) *error = fmt::format("stereo parameter 'reweighting': expected true or false, got '{}'", value);
+      return false;
+    }
+    reweighting = value == "true";
+    return true;
+  }
+  if (error) *error = fmt::format("unknown stereo parameter '{}'", key);
+  return false;
 }
 
 StereoOdometry::StereoOdometry(const CameraModel& camera, const StereoParams& params)
@@ -211,7 +253,8 @@ Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_
     if (params_.fb_threshold_px > 0) {
       std::vector<cv::Point2f> back = prev_left_;
       std::vector<uchar> st_back;
-      cv::calcOpticalFlowPyrLK(pyr_left, prev_pyr_, pred, back, st_back, err, win, params_.klt_levels, term,
+      // The backward track starts at the exact answer, so it needs no coarse level.
+      cv::calcOpticalFlowPyrLK(pyr_left, prev_pyr_, pred, back, st_back, err, win, 1, term,
                                cv::OPTFLOW_USE_INITIAL_FLOW);
       const float thr2 = static_cast<float>(params_.fb_threshold_px * params_.fb_threshold_px);
       for (size_t i = 0; i < ok.size(); ++i) {
@@ -246,11 +289,21 @@ Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_
     return lost("no features (textureless or black image)");
   }
 
-  // 3. Left -> right along the rectified row.
-  std::vector<uchar> st_r;
+  // 3. Left -> right along the rectified row. Tracked features start at their predicted
+  // disparity and need no coarse levels; new ones start at zero disparity and need the pyramid.
+  std::vector<uchar> st_r(cur_left.size(), 0);
   std::vector<float> err_r;
-  cv::calcOpticalFlowPyrLK(pyr_left, pyr_right, cur_left, guess_right, st_r, err_r, win, params_.stereo_levels, term,
-                           cv::OPTFLOW_USE_INITIAL_FLOW);
+  auto stereo_lk = [&](size_t begin, size_t end, int max_level) {
+    if (begin >= end) return;
+    std::vector<cv::Point2f> src(cur_left.begin() + begin, cur_left.begin() + end);
+    std::vector<cv::Point2f> dst(guess_right.begin() + begin, guess_right.begin() + end);
+    std::vector<uchar> st;
+    cv::calcOpticalFlowPyrLK(pyr_left, pyr_right, src, dst, st, err_r, win, max_level, term, cv::OPTFLOW_USE_INITIAL_FLOW);
+    std::copy(dst.begin(), dst.end(), guess_right.begin() + begin);
+    std::copy(st.begin(), st.end(), st_r.begin() + begin);
+  };
+  stereo_lk(0, tracked, params_.tracked_stereo_levels);
+  stereo_lk(tracked, cur_left.size(), params_.stereo_levels);
   std::vector<cv::Point2f> next_left, next_right;
   std::vector<Eigen::Vector3d> next_X;
   std::vector<StereoObservation> obs;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <map>
 
@@ -19,6 +20,12 @@
 #include "maploc/vo/stereo_odometry.hpp"
 
 namespace maploc::vo {
+
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
 
 BenchInput LoadBenchInput(const BenchOptions& o, bool need_right) {
   namespace fs = std::filesystem;
@@ -75,16 +82,27 @@ int RunVoBench(const BenchOptions& o) {
   const BenchInput in = LoadBenchInput(o, true);
   cv::setNumThreads(1);  // one core, as the acceptance asks (pin with taskset -c 1 as well)
   const size_t n = in.left.size();
-  std::vector<double> times_ms, t_pyr, t_track, t_detect, t_stereo, t_est;
+  std::vector<double> times_ms, cpu_ms, t_pyr, t_track, t_detect, t_stereo, t_est;
   std::vector<Motion> motions;
+  StereoParams params;
+  for (const auto& kv : o.set) {
+    const auto eq = kv.find('=');
+    std::string err;
+    if (eq == std::string::npos) throw Error(fmt::format("--set '{}': expected key=value", kv));
+    if (!params.Set(kv.substr(0, eq), kv.substr(eq + 1), &err)) throw Error("--set: " + err);
+  }
+  std::vector<double> n_features;
   for (int rep = 0; rep < o.repeats; ++rep) {
-    StereoOdometry vo(in.camera);
+    StereoOdometry vo(in.camera, params);
     for (size_t i = 0; i < n; ++i) {
       Stopwatch sw;
+      const double cpu0 = ThreadCpuMs();
       Motion m = vo.Process(in.left[i], in.right[i], in.utime[i]);
       const double ms = sw.ElapsedMs();
+      const double cpu = ThreadCpuMs() - cpu0;
       if (i == 0) continue;  // the first frame only initialises
       times_ms.push_back(ms);
+      cpu_ms.push_back(cpu);
       const auto& p = vo.profile();
       t_pyr.push_back(p.pyramid_ms);
       t_track.push_back(p.track_ms);
@@ -92,6 +110,7 @@ int RunVoBench(const BenchOptions& o) {
       t_stereo.push_back(p.stereo_ms);
       t_est.push_back(p.estimate_ms);
       if (rep == 0) motions.push_back(m);
+      n_features.push_back(m.features);
     }
   }
   Trajectory est{Eigen::Isometry3d::Identity()};
@@ -111,7 +130,10 @@ int RunVoBench(const BenchOptions& o) {
   std::printf("  status: ok %d, degraded %d, lost %d; inliers median %.0f (min %.0f)\n", status_count["ok"],
               status_count["degraded"], status_count["lost"], Percentile(inliers, 50),
               *std::min_element(inliers.begin(), inliers.end()));
-  PrintTiming("time per frame", times_ms);
+  std::printf("  features per frame: median %.0f; matches median %.0f\n", Percentile(n_features, 50),
+              [&] { std::vector<double> v; for (auto& m : motions) v.push_back(m.matches); return Percentile(v, 50); }());
+  PrintTiming("wall time per frame", times_ms);
+  PrintTiming("CPU time per frame", cpu_ms);
   PrintTiming("  pyramids", t_pyr);
   PrintTiming("  temporal LK", t_track);
   PrintTiming("  FAST + buckets", t_detect);
@@ -124,6 +146,7 @@ int RunVoBench(const BenchOptions& o) {
   r.Add("mode", "stereo").Add("frames", static_cast<int>(n)).Add("width", in.size.width).Add("height", in.size.height);
   r.Add("median_ms", Percentile(times_ms, 50)).Add("p99_ms", Percentile(times_ms, 99));
   r.Add("max_ms", *std::max_element(times_ms.begin(), times_ms.end()));
+  r.Add("cpu_median_ms", Percentile(cpu_ms, 50)).Add("cpu_p99_ms", Percentile(cpu_ms, 99));
   r.Add("lost", status_count["lost"]).Add("degraded", status_count["degraded"]);
   r.Add("inliers_median", Percentile(inliers, 50));
   std::string caption = fmt::format("stereo VO, {} frames", n);
@@ -134,6 +157,17 @@ int RunVoBench(const BenchOptions& o) {
     std::printf("  drift per 10 m:");
     for (const auto& [dist, pct] : d.per_10m) std::printf("  %.0fm %.2f%%", dist, pct);
     std::printf("\n");
+    // Per-frame comparison with the ground-truth relative motion: scale ratio and rotation error.
+    std::vector<double> scale_ratio, rot_err_deg;
+    for (size_t i = 1; i < est.size(); ++i) {
+      const Eigen::Isometry3d dg = in.gt[i - 1].inverse() * in.gt[i], de = motions[i - 1].T_prev_cur;
+      if (dg.translation().norm() > 0.1) scale_ratio.push_back(de.translation().norm() / dg.translation().norm());
+      rot_err_deg.push_back(Eigen::AngleAxisd(de.linear().transpose() * dg.linear()).angle() * 180 / M_PI);
+    }
+    std::printf("  per frame vs ground truth: |t| ratio median %.4f (p10 %.4f, p90 %.4f); rotation error median %.4f deg\n",
+                Percentile(scale_ratio, 50), Percentile(scale_ratio, 10), Percentile(scale_ratio, 90),
+                Percentile(rot_err_deg, 50));
+    r.Add("scale_ratio_median", Percentile(scale_ratio, 50));
     const auto seg = KittiSegmentErrors(est, in.gt);
     if (seg.segments > 0)
       std::printf("  KITTI metric (%d segments of 100-800 m): t_rel %.3f %%  r_rel %.5f deg/m\n", seg.segments,

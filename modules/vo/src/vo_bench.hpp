@@ -1,6 +1,7 @@
 #pragma once
 // `maploc bench vo`: runs the stereo (or monocular) VO over a KITTI odometry folder.
 #include <string>
+#include <vector>
 
 namespace maploc::vo {
 
@@ -13,6 +14,7 @@ struct BenchOptions {
   std::string upscale;        // "WxH" or empty
   std::string out;            // KITTI trajectory; TUM next to it (.tum.txt)
   std::string plot;           // PNG
+  std::vector<std::string> set;  // key=value overrides of StereoParams
   double camera_height_m = 1.65;  // mono ground-plane scale (KITTI cam0 height [R])
 };
 

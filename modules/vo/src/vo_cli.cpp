@@ -22,6 +22,7 @@ void RegisterVoCli(cli::Cli& cli) {
   b->add_option("--upscale", o->upscale, "resize frames to WxH before VO (e.g. 1280x1024; intrinsics are scaled)");
   b->add_option("--out", o->out, "write the trajectory in KITTI format here and in TUM format next to it (.tum.txt)");
   b->add_option("--plot", o->plot, "write a PNG of the trajectory against ground truth");
+  b->add_option("--set", o->set, "override a VO parameter, e.g. --set klt_window=11 (repeatable)");
   b->add_option("--camera-height", o->camera_height_m, "mono: camera height above the road for the ground-plane scale [m]")
       ->capture_default_str();
   b->callback([o, &cli] { cli.exit_code = o->mono ? vo::RunMonoBench(*o) : vo::RunVoBench(*o); });

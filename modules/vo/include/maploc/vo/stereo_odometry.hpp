@@ -31,9 +31,10 @@ struct StereoParams {
   int min_feature_distance_px = 8;  // minimum distance between features [px]
   int border_px = 10;             // no features this close to the image border [px]
   // Lucas-Kanade
-  int klt_window = 15;            // window side [px] (odd)
+  int klt_window = 11;            // window side [px] (odd)
   int klt_levels = 3;             // pyramid levels above the base for temporal tracking [-]
-  int stereo_levels = 4;          // pyramid levels for the left-right match (disparity up to ~150 px) [-]
+  int stereo_levels = 4;          // pyramid levels for the left-right match of new features (disparity up to ~150 px) [-]
+  int tracked_stereo_levels = 1;  // the same for tracked features, whose disparity is predicted [-]
   int klt_iterations = 20;        // per level [-]
   double klt_eps = 0.03;          // convergence [px]
   double fb_threshold_px = 1.0;   // forward-backward check on temporal tracks [px]; <= 0 disables
@@ -51,6 +52,9 @@ struct StereoParams {
   unsigned seed = 42;             // RANSAC sampling (deterministic runs)
 
   bool Validate(std::string* error) const;
+  /// Sets one field by name from text (for --set key=value and YAML); false with a message for
+  /// an unknown key or a value that does not parse.
+  bool Set(const std::string& key, const std::string& value, std::string* error);
 };
 
 /// Time spent in each phase of the last Process() call [ms].
