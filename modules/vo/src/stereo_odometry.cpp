@@ -135,9 +135,11 @@ void StereoOdometry::DetectNew(const cv::Mat& left, std::vector<cv::Point2f>* pt
   }
 }
 
-bool StereoOdometry::EstimateMotion(const std::vector<StereoObservation>& obs, const Eigen::Isometry3d& T_guess,
-                                    Eigen::Isometry3d* T, std::vector<int>* inliers, PoseSolverResult* final_result) {
+bool EstimateMotionRansac(const CameraModel& camera_, const std::vector<StereoObservation>& obs,
+                          const Eigen::Isometry3d& T_guess, const StereoParams& params_, std::mt19937* rng,
+                          std::vector<int>* inliers, PoseSolverResult* final_result) {
   const int n = static_cast<int>(obs.size());
+  if (n < 3) return false;
   const double thr2 = params_.inlier_threshold_px * params_.inlier_threshold_px;
   std::vector<int> best, cur;
   best.reserve(n);
@@ -158,9 +160,9 @@ bool StereoOdometry::EstimateMotion(const std::vector<StereoObservation>& obs, c
   int needed = params_.ransac_iterations;
   std::vector<int> sample(3);
   for (int it = 0; it < needed && it < params_.ransac_iterations; ++it) {
-    sample[0] = pick(rng_);
-    do sample[1] = pick(rng_); while (sample[1] == sample[0]);
-    do sample[2] = pick(rng_); while (sample[2] == sample[0] || sample[2] == sample[1]);
+    sample[0] = pick(*rng);
+    do sample[1] = pick(*rng); while (sample[1] == sample[0]);
+    do sample[2] = pick(*rng); while (sample[2] == sample[0] || sample[2] == sample[1]);
     const auto hyp = SolvePose(camera_, obs, sample, T_guess, 10, 1e-6);
     if (!hyp.T_prev_cur.matrix().allFinite()) continue;
     score(hyp.T_prev_cur, &cur);
@@ -183,7 +185,6 @@ bool StereoOdometry::EstimateMotion(const std::vector<StereoObservation>& obs, c
     r = SolvePose(camera_, obs, best, r.T_prev_cur, 30, 1e-8);
   }
   if (!r.T_prev_cur.matrix().allFinite()) return false;
-  *T = r.T_prev_cur;
   *inliers = best;
   *final_result = r;
   return r.converged;
@@ -351,12 +352,12 @@ Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_
   } else if (static_cast<int>(obs.size()) < params_.min_inliers) {
     why = "too few circular matches";
   } else {
-    Eigen::Isometry3d T;
     std::vector<int> inl;
     PoseSolverResult fin;
-    if (!EstimateMotion(obs, velocity_, &T, &inl, &fin)) {
+    if (!EstimateMotionRansac(camera_, obs, velocity_, params_, &rng_, &inl, &fin)) {
       why = "motion estimation failed (too few inliers or no convergence)";
     } else {
+      const Eigen::Isometry3d T = fin.T_prev_cur;
       m.T_prev_cur = T;
       m.inliers = static_cast<int>(inl.size());
       m.reproj_rms_px = fin.rms_px;

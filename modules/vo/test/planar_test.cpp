@@ -1,1 +1,117 @@
+#include <fstream>
+
 #include <catch2/catch.hpp>
+
+#include "maploc/common/error.hpp"
+#include "maploc/common/kitti.hpp"
+#include "maploc/vo/camera_model.hpp"
+#include "maploc/vo/planar.hpp"
+#include "maploc/vo/trajectory.hpp"
+#include "test_util.hpp"
+
+using namespace maploc;
+using namespace maploc::vo;
+using maploc::vo::test::NumericJacobian;
+using maploc::vo::test::RandomPose;
+
+TEST_CASE("planar projection Jacobian matches central differences", "[vo][jacobian]") {
+  std::mt19937 rng(5);
+  for (int i = 0; i < 50; ++i) {
+    const Eigen::Isometry3d T = RandomPose(rng, 1.0, 0.1);
+    const auto J = ToPlanarJacobian(T);
+    const auto Jn = NumericJacobian<3, 6>([&](const Vector6d& d) { return PlanarVector(Perturb(T, d)); }, Vector6d::Zero());
+    REQUIRE((J - Jn).cwiseAbs().maxCoeff() < 1e-6);
+  }
+}
+
+TEST_CASE("SE2 composition Jacobians match central differences", "[vo][jacobian]") {
+  const SE2 p(1.0, -2.0, 0.7), d(0.9, 0.1, 0.05);
+  Eigen::Matrix3d A, B;
+  ComposeJacobians(p, d, &A, &B);
+  const auto An = NumericJacobian<3, 3>([&](const Eigen::Vector3d& v) { return (SE2::FromVector(v) * d).vector(); }, p.vector());
+  const auto Bn = NumericJacobian<3, 3>([&](const Eigen::Vector3d& v) { return (p * SE2::FromVector(v)).vector(); }, d.vector());
+  REQUIRE((A - An).cwiseAbs().maxCoeff() < 1e-7);
+  REQUIRE((B - Bn).cwiseAbs().maxCoeff() < 1e-7);
+}
+
+TEST_CASE("camera forward and left-turn motion maps to vehicle x forward and a positive heading", "[vo][planar]") {
+  // Camera moves 1 m along its z (forward) and 0.2 m along -x (to its left), turning left: a left
+  // turn seen from above is a rotation about the camera's -y (up) axis, i.e. negative about +y.
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(-0.2, 0.0, 1.0);
+  T.linear() = Eigen::AngleAxisd(-0.1, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const auto d = ToPlanar(T, Matrix6d::Identity() * 1e-4);
+  REQUIRE(d.delta.x == Approx(1.0));
+  REQUIRE(d.delta.y == Approx(0.2));
+  REQUIRE(d.delta.theta == Approx(0.1));
+  REQUIRE(d.covariance(0, 0) == Approx(1e-4));  // dx = tz: variance carried one to one
+}
+
+TEST_CASE("planar integration of the bundled ground truth follows the road to the left", "[vo][planar]") {
+  const auto poses = kitti::ReadPoses(std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_06/poses.txt");
+  PlanarIntegrator integ;
+  for (size_t i = 1; i < poses.size(); ++i) {
+    const Eigen::Isometry3d d = FromKittiPose(poses[i - 1]).inverse() * FromKittiPose(poses[i]);
+    integ.Add(ToPlanar(d, Matrix6d::Identity() * 1e-6));
+  }
+  const Eigen::Vector3d end = FromKittiPose(poses.back()).translation();
+  // Vehicle x = camera z, vehicle y = -camera x (the path drifts to camera -x, i.e. left).
+  REQUIRE(integ.pose().x == Approx(end.z()).margin(0.05));
+  REQUIRE(integ.pose().y == Approx(-end.x()).margin(0.05));
+  REQUIRE(integ.pose().y > 0);
+  REQUIRE(integ.distance_m() > 0.99 * PathLength([&] {
+            Trajectory t;
+            for (const auto& p : poses) t.push_back(FromKittiPose(p));
+            return t;
+          }()).back());
+  // Covariance grows monotonically with the number of integrated deltas.
+  REQUIRE(integ.covariance()(0, 0) > 1e-6 * 30);
+}
+
+TEST_CASE("drift and KITTI segment metrics of a 1 percent scaled trajectory", "[vo][metrics]") {
+  Trajectory gt, est;
+  for (int i = 0; i < 200; ++i) {  // 199 m straight
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(0, 0, i * 1.0);
+    gt.push_back(T);
+    T.translation() *= 1.01;
+    est.push_back(T);
+  }
+  const auto d = EvaluateDrift(est, gt);
+  REQUIRE(d.drift_pct == Approx(1.0).epsilon(1e-9));
+  REQUIRE(d.per_10m.size() == 19);
+  const auto s = KittiSegmentErrors(est, gt);
+  REQUIRE(s.segments > 0);
+  // The devkit ends a segment at the first frame *beyond* the length, here len + 1 m, and divides
+  // by the nominal length: each segment's error is 1 % x (len + 1) / len.
+  double expected = 0.0;
+  int count = 0;
+  for (int first = 0; first < 200; first += 10)
+    for (int len = 100; len <= 800; len += 100)
+      if (first + len + 1 < 200) {
+        expected += (len + 1.0) / len;
+        ++count;
+      }
+  REQUIRE(s.segments == count);
+  REQUIRE(s.t_rel_pct == Approx(expected / count).epsilon(1e-6));
+  REQUIRE(s.r_rel_deg_per_m == Approx(0.0).margin(1e-9));
+}
+
+TEST_CASE("camera model from KITTI calib and YAML, with clear errors", "[vo][config]") {
+  const auto k = CameraModelFromKitti(std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_06/calib.txt");
+  REQUIRE(k.baseline_m == Approx(0.537).margin(0.01));
+  const std::string path = "/tmp/maploc_vo_test_camera.yaml";
+  std::ofstream(path) << "camera:\n  fx: 700\n  fy: 700\n  cx: 640\n  cy: 512\n  baseline_m: 0.3\n  width: 1280\n  height: 1024\n";
+  const auto c = CameraModelFromYaml(path);
+  REQUIRE(c.fx == 700);
+  REQUIRE(c.width == 1280);
+  const auto half = c.Resized(640, 512);
+  REQUIRE(half.fx == Approx(350));
+  REQUIRE(half.cx == Approx(319.75));
+  std::ofstream(path) << "fx: 700\nfy: 700\ncx: 640\ncy: 512\nbaseline: 0.3\n";
+  REQUIRE_THROWS_WITH(CameraModelFromYaml(path), Catch::Contains("unknown key 'baseline'"));
+  std::ofstream(path) << "fx: 700\nfy: 700\ncx: 640\ncy: 512\n";
+  REQUIRE_THROWS_WITH(CameraModelFromYaml(path), Catch::Contains("missing key 'baseline_m'"));
+  std::ofstream(path) << "fx: abc\nfy: 700\ncx: 640\ncy: 512\nbaseline_m: 0.3\n";
+  REQUIRE_THROWS_WITH(CameraModelFromYaml(path), Catch::Contains("'fx' must be a number"));
+}

@@ -62,6 +62,13 @@ struct StereoProfile {
   double pyramid_ms = 0, track_ms = 0, detect_ms = 0, stereo_ms = 0, estimate_ms = 0, total_ms = 0;
 };
 
+/// 3-point RANSAC (hypotheses solved by Gauss-Newton from T_guess, which is also scored as a
+/// hypothesis), adaptive iteration bound for 99.9 % confidence, then two rounds of refinement
+/// and inlier re-selection. False when fewer than params.min_inliers remain or GN diverges.
+bool EstimateMotionRansac(const CameraModel& cam, const std::vector<StereoObservation>& obs,
+                          const Eigen::Isometry3d& T_guess, const StereoParams& params, std::mt19937* rng,
+                          std::vector<int>* inliers, PoseSolverResult* result);
+
 class StereoOdometry {
  public:
   /// Throws maploc::Error on an invalid camera or parameters.
@@ -82,9 +89,6 @@ class StereoOdometry {
 
  private:
   void DetectNew(const cv::Mat& left, std::vector<cv::Point2f>* pts) const;
-  // Indices of the RANSAC inliers of obs; fills *T and the consensus quality.
-  bool EstimateMotion(const std::vector<StereoObservation>& obs, const Eigen::Isometry3d& T_guess,
-                      Eigen::Isometry3d* T, std::vector<int>* inliers, PoseSolverResult* final_result);
 
   CameraModel camera_;
   StereoParams params_;
