@@ -1,1 +1,188 @@
+#include <cmath>
+#include <random>
+
 #include <catch2/catch.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "maploc/common/kitti.hpp"
+#include "maploc/vo/stereo_odometry.hpp"
+#include "maploc/vo/trajectory.hpp"
+
+using namespace maploc;
+using namespace maploc::vo;
+
+namespace {
+
+CameraModel SynthCamera() {
+  CameraModel c;
+  c.fx = c.fy = 400;
+  c.cx = 319.5;
+  c.cy = 159.5;
+  c.baseline_m = 0.5;
+  c.width = 640;
+  c.height = 320;
+  return c;
+}
+
+// A street-like box: ground 1.6 m below the camera, walls 5 m left and right, a far wall at 40 m,
+// all covered by 0.25 m cells of random grey values (sharp corners for FAST and LK).
+uint8_t Texture(double a, double b, int plane) {
+  const long ia = static_cast<long>(std::floor(a / 0.25)), ib = static_cast<long>(std::floor(b / 0.25));
+  uint32_t h = static_cast<uint32_t>(ia * 73856093L) ^ static_cast<uint32_t>(ib * 19349663L) ^
+               static_cast<uint32_t>(plane * 83492791L);
+  h ^= h >> 13;
+  h *= 0x5bd1e995u;
+  h ^= h >> 15;
+  return static_cast<uint8_t>(30 + h % 200);
+}
+
+double Shade(const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+  double best = 1e9, value = 0;
+  auto hit = [&](double t, double a, double b, int plane) {
+    if (t > 0.1 && t < best) {
+      best = t;
+      value = Texture(a, b, plane);
+    }
+  };
+  if (d.y() > 1e-9) { const double t = (1.6 - o.y()) / d.y(); const auto p = o + t * d; hit(t, p.x(), p.z(), 0); }
+  if (d.x() < -1e-9) { const double t = (-5 - o.x()) / d.x(); const auto p = o + t * d; hit(t, p.z(), p.y(), 1); }
+  if (d.x() > 1e-9) { const double t = (5 - o.x()) / d.x(); const auto p = o + t * d; hit(t, p.z(), p.y(), 2); }
+  if (d.z() > 1e-9) { const double t = (40 - o.z()) / d.z(); const auto p = o + t * d; hit(t, p.x(), p.y(), 3); }
+  if (d.y() < -1e-9) { const double t = (-4 - o.y()) / d.y(); const auto p = o + t * d; hit(t, p.x(), p.z(), 4); }
+  return value;
+}
+
+// Renders the left (right = false) or right camera of a rig whose left camera is at T_world_cam,
+// 2 x 2 supersampled, plus Gaussian noise of sigma grey levels.
+cv::Mat Render(const CameraModel& c, const Eigen::Isometry3d& T_world_cam, bool right, double sigma, unsigned seed) {
+  cv::Mat img(c.height, c.width, CV_8UC1);
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0.0, sigma);
+  const Eigen::Vector3d o = T_world_cam * Eigen::Vector3d(right ? c.baseline_m : 0.0, 0, 0);
+  for (int v = 0; v < c.height; ++v)
+    for (int u = 0; u < c.width; ++u) {
+      double acc = 0;
+      for (int s = 0; s < 4; ++s) {
+        const double uu = u - 0.25 + 0.5 * (s % 2), vv = v - 0.25 + 0.5 * (s / 2);
+        const Eigen::Vector3d d = T_world_cam.linear() * Eigen::Vector3d((uu - c.cx) / c.fx, (vv - c.cy) / c.fy, 1.0);
+        acc += Shade(o, d);
+      }
+      img.at<uint8_t>(v, u) = cv::saturate_cast<uint8_t>(acc / 4 + n(rng));
+    }
+  return img;
+}
+
+Eigen::Isometry3d Motion1() {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(0.05, 0.0, 1.0);
+  T.linear() = Eigen::AngleAxisd(-2.0 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();  // left turn
+  return T;
+}
+
+}  // namespace
+
+TEST_CASE("stereo VO recovers a known motion from rendered noisy stereo images", "[vo][synthetic]") {
+  const auto cam = SynthCamera();
+  const auto dT = Motion1();
+  StereoOdometry vo(cam);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int k = 0; k < 4; ++k) {
+    const auto m = vo.Process(Render(cam, T, false, 2.0, 10 + k), Render(cam, T, true, 2.0, 20 + k), 100000 * k);
+    if (k == 0) {
+      REQUIRE(m.status == Status::kLost);  // first frame: nothing to compare with
+    } else {
+      INFO("frame " << k << " reason " << m.reason << " inliers " << m.inliers);
+      REQUIRE(m.status == Status::kOk);
+      const Eigen::Vector3d et = m.T_prev_cur.translation() - dT.translation();
+      const double er = Eigen::AngleAxisd(m.T_prev_cur.linear().transpose() * dT.linear()).angle();
+      // Tolerance from the measurement noise: LK on 2-grey-level noise and 2x2-supersampled edges
+      // is good to ~0.1 px; with ~100 points at 5-40 m the motion is known to about 1 cm and
+      // 0.02 deg (the covariance the VO reports says the same, checked below).
+      REQUIRE(et.norm() < 0.03);
+      REQUIRE(er < 0.1 * M_PI / 180);
+      for (int i = 0; i < 3; ++i) REQUIRE(std::abs(et[i]) < 6 * std::sqrt(m.covariance(i, i)) + 0.005);
+      REQUIRE(m.inliers > 50);
+      REQUIRE(m.reproj_rms_px < 1.0);
+    }
+    T = T * dT;
+  }
+}
+
+TEST_CASE("degenerate input gives a status and no crash", "[vo][degenerate]") {
+  const auto cam = SynthCamera();
+  const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
+  const cv::Mat L0 = Render(cam, I, false, 1.0, 1), R0 = Render(cam, I, true, 1.0, 2);
+  const cv::Mat L1 = Render(cam, Motion1(), false, 1.0, 3), R1 = Render(cam, Motion1(), true, 1.0, 4);
+  const cv::Mat black = cv::Mat::zeros(cam.height, cam.width, CV_8UC1);
+
+  SECTION("black frames are lost, then the VO recovers") {
+    StereoOdometry vo(cam);
+    REQUIRE(vo.Process(black, black, 0).status == Status::kLost);
+    REQUIRE(vo.Process(L0, R0, 1).status == Status::kLost);  // restarts: first frame of a new track
+    const auto m = vo.Process(L1, R1, 2);
+    REQUIRE(m.status == Status::kOk);
+    const auto m2 = vo.Process(black, black, 3);
+    REQUIRE(m2.status == Status::kLost);
+    REQUIRE(std::string(m2.reason).find("no features") != std::string::npos);
+  }
+  SECTION("identical frames give zero motion") {
+    StereoOdometry vo(cam);
+    vo.Process(L0, R0, 0);
+    const auto m = vo.Process(L0, R0, 1);
+    REQUIRE(m.status == Status::kOk);
+    REQUIRE(m.T_prev_cur.translation().norm() < 0.005);  // LK on identical images returns the same positions
+  }
+  SECTION("left and right swapped: no positive disparity, lost") {
+    StereoOdometry vo(cam);
+    vo.Process(L0, R0, 0);
+    const auto m = vo.Process(R1, L1, 1);
+    REQUIRE(m.status == Status::kLost);
+  }
+  SECTION("wrong size, wrong type and empty images are rejected without losing the track") {
+    StereoOdometry vo(cam);
+    vo.Process(L0, R0, 0);
+    cv::Mat small;
+    cv::resize(L1, small, cv::Size(320, 160));
+    auto m = vo.Process(small, small, 1);
+    REQUIRE(m.status == Status::kLost);
+    REQUIRE(std::string(m.reason).find("size") != std::string::npos);
+    cv::Mat color(cam.height, cam.width, CV_8UC3, cv::Scalar(1, 2, 3));
+    REQUIRE(vo.Process(color, color, 1).status == Status::kLost);
+    REQUIRE(vo.Process(cv::Mat(), R1, 1).status == Status::kLost);
+    REQUIRE(vo.Process(L1, small, 1).status == Status::kLost);
+    m = vo.Process(L1, R1, 1);
+    REQUIRE(m.status == Status::kOk);
+    REQUIRE((m.T_prev_cur.translation() - Motion1().translation()).norm() < 0.03);
+  }
+}
+
+TEST_CASE("real KITTI 06 frames: trajectory against ground truth", "[vo][kitti]") {
+  const auto seq = kitti::OpenSequence(std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_06");
+  const auto cam = CameraModelFromKitti(seq.dir + "/calib.txt");
+  StereoOdometry vo(cam);
+  Trajectory est{Eigen::Isometry3d::Identity()}, gt;
+  int lost = 0;
+  std::vector<double> rot_err;
+  for (size_t i = 0; i < seq.size(); ++i) {
+    const auto m = vo.Process(cv::imread(seq.left_images[i], cv::IMREAD_GRAYSCALE),
+                              cv::imread(seq.right_images[i], cv::IMREAD_GRAYSCALE), static_cast<int64_t>(i) * 100000);
+    gt.push_back(FromKittiPose(seq.poses[i]));
+    if (i == 0) continue;
+    if (m.status == Status::kLost) ++lost;
+    est.push_back(est.back() * m.T_prev_cur);
+    const Eigen::Isometry3d dg = gt[i - 1].inverse() * gt[i];
+    rot_err.push_back(Eigen::AngleAxisd(m.T_prev_cur.linear().transpose() * dg.linear()).angle() * 180 / M_PI);
+  }
+  REQUIRE(lost == 0);
+  const auto d = EvaluateDrift(est, gt);
+  INFO("drift " << d.drift_pct << " % over " << d.path_length_m << " m");
+  REQUIRE(d.path_length_m > 40);
+  // VISO2-S, the design class this VO belongs to, has 2.44 % KITTI translational error
+  // (algorithms.md 2.5); a working stereo VO stays within 2 % on 47 m of straight road, a
+  // sign/scale/axis bug gives tens of percent.
+  REQUIRE(d.drift_pct < 2.0);
+  // VISO2-S rotation error 0.0114 deg/m at 1.2 m per frame is ~0.014 deg per frame; median < 0.1 deg.
+  std::nth_element(rot_err.begin(), rot_err.begin() + rot_err.size() / 2, rot_err.end());
+  REQUIRE(rot_err[rot_err.size() / 2] < 0.1);
+}
