@@ -1,12 +1,12 @@
 # modules/vo: algorithm core (maploc_vo, no LCM), node adapter and CLI commands (maploc_vo_cli).
 maploc_add_library(maploc_vo
   SOURCES src/camera_model.cpp src/stereo_pose.cpp src/stereo_odometry.cpp src/planar.cpp
-          src/trajectory.cpp src/plot.cpp
+          src/trajectory.cpp src/plot.cpp src/mono_odometry.cpp
   DEPS maploc_common Eigen3::Eigen fmt::fmt yaml-cpp
        opencv_core opencv_imgproc opencv_imgcodecs opencv_features2d opencv_video opencv_calib3d)
 target_include_directories(maploc_vo PUBLIC ${OpenCV_INCLUDE_DIRS})
 
-add_library(maploc_vo_cli STATIC src/vo_cli.cpp src/vo_bench.cpp)
+add_library(maploc_vo_cli STATIC src/vo_cli.cpp src/vo_bench.cpp src/vo_bench_mono.cpp)
 target_link_libraries(maploc_vo_cli PUBLIC maploc_runtime maploc_vo)
 target_compile_definitions(maploc_vo_cli PRIVATE MAPLOC_VO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 

@@ -96,7 +96,7 @@ void StereoOdometry::Reset() {
   velocity_ = Eigen::Isometry3d::Identity();
 }
 
-void StereoOdometry::DetectNew(const cv::Mat& left, std::vector<cv::Point2f>* pts) const {
+void DetectBucketed(const cv::Mat& left, const StereoParams& params_, std::vector<cv::Point2f>* pts) {
   const int b = params_.bucket_px, cols = (left.cols + b - 1) / b, rows = (left.rows + b - 1) / b;
   std::vector<int> count(cols * rows, 0);
   // Occupancy at the minimum feature distance: a new corner needs its cell and the 8 around free.
@@ -278,7 +278,7 @@ Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_
 
   // 2. New features in empty buckets.
   const size_t tracked = cur_left.size();
-  DetectNew(left, &cur_left);
+  DetectBucketed(left, params_, &cur_left);
   for (size_t i = tracked; i < cur_left.size(); ++i) {
     guess_right.push_back(cur_left[i]);
     track_of.push_back(-1);

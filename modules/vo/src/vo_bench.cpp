@@ -205,6 +205,5 @@ std::string TumPathFor(const std::string& kitti_path) {
   return kitti_path.substr(0, dot) + ".tum" + kitti_path.substr(dot);
 }
 
-int RunMonoBench(const BenchOptions&) { throw Error("--mono is not implemented yet"); }
 
 }  // namespace maploc::vo

@@ -62,6 +62,10 @@ struct StereoProfile {
   double pyramid_ms = 0, track_ms = 0, detect_ms = 0, stereo_ms = 0, estimate_ms = 0, total_ms = 0;
 };
 
+/// Appends FAST corners (strongest first) to *pts until every params.bucket_px bucket holds
+/// params.max_per_bucket features, keeping min_feature_distance_px from all features.
+void DetectBucketed(const cv::Mat& image, const StereoParams& params, std::vector<cv::Point2f>* pts);
+
 /// 3-point RANSAC (hypotheses solved by Gauss-Newton from T_guess, which is also scored as a
 /// hypothesis), adaptive iteration bound for 99.9 % confidence, then two rounds of refinement
 /// and inlier re-selection. False when fewer than params.min_inliers remain or GN diverges.
@@ -88,7 +92,6 @@ class StereoOdometry {
   const std::vector<cv::Point2f>& features() const { return prev_left_; }
 
  private:
-  void DetectNew(const cv::Mat& left, std::vector<cv::Point2f>* pts) const;
 
   CameraModel camera_;
   StereoParams params_;

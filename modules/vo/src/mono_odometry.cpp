@@ -1,0 +1,200 @@
+#include "maploc/vo/mono_odometry.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "maploc/common/error.hpp"
+
+namespace maploc::vo {
+
+bool MonoParams::Validate(std::string* error) const {
+  if (!tracking.Validate(error)) return false;
+  auto fail = [&](const char* m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (!(ransac_threshold_px > 0)) return fail("ransac_threshold_px must be > 0");
+  if (!(ransac_confidence > 0 && ransac_confidence < 1)) return fail("ransac_confidence must be in (0, 1)");
+  if (min_inliers < 8) return fail("min_inliers must be >= 8");
+  return true;
+}
+
+double GroundHeightVote(const std::vector<cv::Point3d>& points, double pitch_rad) {
+  const double ny = std::cos(-pitch_rad), nz = std::sin(-pitch_rad);
+  std::vector<double> d;
+  for (const auto& p : points) d.push_back(ny * p.y + nz * p.z);
+  if (d.empty()) return 0.0;
+  std::vector<double> sorted = d;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  if (!(median > 0)) return 0.0;
+  const double sigma = median / 50.0, inv2s2 = 1.0 / (2 * sigma * sigma);
+  double best = 0.0, best_score = -1.0;
+  for (double di : d) {
+    if (di <= median / 100.0) continue;
+    double score = 0.0;
+    for (double dj : d) score += std::exp(-(dj - di) * (dj - di) * inv2s2);
+    if (score > best_score) {
+      best_score = score;
+      best = di;
+    }
+  }
+  return best;
+}
+
+MonoOdometry::MonoOdometry(const CameraModel& camera, const MonoParams& params) : camera_(camera), params_(params) {
+  std::string err;
+  CameraModel c = camera_;
+  if (!(c.baseline_m > 0)) c.baseline_m = 1.0;  // a mono camera needs no baseline
+  if (!c.Validate(&err)) throw Error("vo camera model: " + err);
+  if (!params_.Validate(&err)) throw Error("vo mono params: " + err);
+}
+
+void MonoOdometry::Reset() {
+  have_prev_ = false;
+  prev_pyr_.clear();
+  prev_pts_.clear();
+}
+
+Motion MonoOdometry::Process(const cv::Mat& image, int64_t utime) {
+  Motion m;
+  m.utime = utime;
+  m.prev_utime = have_prev_ ? prev_utime_ : 0;
+  m.covariance = Matrix6d::Identity() * 1e6;
+  auto lost = [&](const char* why) {
+    m.status = Status::kLost;
+    m.reason = why;
+    return m;
+  };
+  const auto& tp = params_.tracking;
+  if (image.empty() || image.type() != CV_8UC1) return lost("image must be a non-empty 8-bit single-channel image");
+  if (camera_.width == 0) {
+    camera_.width = image.cols;
+    camera_.height = image.rows;
+  }
+  if (image.cols != camera_.width || image.rows != camera_.height) return lost("image size differs from the camera model");
+  if (image.cols < 2 * tp.border_px + tp.klt_window || image.rows < 2 * tp.border_px + tp.klt_window)
+    return lost("image too small");
+
+  const cv::Size win(tp.klt_window, tp.klt_window);
+  std::vector<cv::Mat> pyr;
+  cv::buildOpticalFlowPyramid(image, pyr, win, tp.klt_levels, true);
+  std::vector<cv::Point2f> p0, p1;
+  if (have_prev_ && !prev_pts_.empty()) {
+    const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, tp.klt_iterations, tp.klt_eps);
+    std::vector<cv::Point2f> cur = prev_pts_, back = prev_pts_;
+    std::vector<uchar> st, st_back;
+    std::vector<float> err;
+    cv::calcOpticalFlowPyrLK(prev_pyr_, pyr, prev_pts_, cur, st, err, win, tp.klt_levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
+    cv::calcOpticalFlowPyrLK(pyr, prev_pyr_, cur, back, st_back, err, win, 1, term, cv::OPTFLOW_USE_INITIAL_FLOW);
+    const float thr2 = static_cast<float>(tp.fb_threshold_px * tp.fb_threshold_px);
+    for (size_t i = 0; i < cur.size(); ++i) {
+      const cv::Point2f d = back[i] - prev_pts_[i];
+      if (!st[i] || !st_back[i] || d.dot(d) > thr2) continue;
+      if (cur[i].x < 0 || cur[i].y < 0 || cur[i].x >= image.cols || cur[i].y >= image.rows) continue;
+      p0.push_back(prev_pts_[i]);
+      p1.push_back(cur[i]);
+    }
+  }
+  const bool had_prev = have_prev_;
+  std::vector<cv::Point2f> keep;
+  if (!had_prev) {
+    m.reason = "first frame (no previous features)";
+    m.status = Status::kLost;
+  } else if (static_cast<int>(p0.size()) < params_.min_inliers) {
+    m.reason = "too few tracks";
+    m.status = Status::kLost;
+  } else {
+    std::vector<double> flow;
+    for (size_t i = 0; i < p0.size(); ++i) flow.push_back(cv::norm(p1[i] - p0[i]));
+    std::nth_element(flow.begin(), flow.begin() + flow.size() / 2, flow.end());
+    m.parallax_px = flow[flow.size() / 2];
+    m.matches = static_cast<int>(p0.size());
+    const cv::Matx33d K(camera_.fx, 0, camera_.cx, 0, camera_.fy, camera_.cy, 0, 0, 1);
+    cv::Mat mask, R, t;
+    const cv::Mat E = cv::findEssentialMat(p0, p1, K, cv::RANSAC, params_.ransac_confidence, params_.ransac_threshold_px, mask);
+    int inliers = 0;
+    if (E.rows == 3 && E.cols == 3) inliers = cv::recoverPose(E, p0, p1, K, R, t, mask);
+    if (inliers < params_.min_inliers) {
+      m.reason = "essential matrix: too few inliers";
+      m.status = Status::kLost;
+      keep = p1;
+    } else {
+      // recoverPose gives x_cur = R x_prev + t; the pose of cur in prev is (R^T, -R^T t).
+      Eigen::Matrix3d Re;
+      Eigen::Vector3d te;
+      for (int r = 0; r < 3; ++r) {
+        te[r] = t.at<double>(r);
+        for (int c = 0; c < 3; ++c) Re(r, c) = R.at<double>(r, c);
+      }
+      m.T_prev_cur.linear() = Re.transpose();
+      m.T_prev_cur.translation() = -Re.transpose() * te;
+      m.inliers = inliers;
+      // Approximate covariance: direction known to sigma_px / (parallax sqrt(n)), rotation to
+      // sigma_px / (f sqrt(n)) (first-order, isotropic); the MCL's scale model dominates anyway.
+      const double sq = std::sqrt(static_cast<double>(inliers));
+      const double s_t = params_.ransac_threshold_px / (std::max(m.parallax_px, 0.5) * sq);
+      const double s_r = params_.ransac_threshold_px / (camera_.fx * sq);
+      m.covariance.setZero();
+      m.covariance.diagonal() << s_t * s_t, s_t * s_t, s_t * s_t, s_r * s_r, s_r * s_r, s_r * s_r;
+      std::vector<cv::Point2f> in0, in1;
+      for (size_t i = 0; i < p0.size(); ++i)
+        if (mask.at<uchar>(static_cast<int>(i))) {
+          in0.push_back(p0[i]);
+          in1.push_back(p1[i]);
+        }
+      keep = in1;
+      if (m.parallax_px < params_.min_parallax_px) {
+        m.status = Status::kDegraded;
+        m.reason = "too little parallax";
+      } else {
+        m.status = inliers < params_.degraded_inliers ? Status::kDegraded : Status::kOk;
+        if (m.status == Status::kDegraded) m.reason = "few inliers";
+      }
+      if (params_.camera_height_m > 0 && m.parallax_px >= params_.min_parallax_px) {
+        // Triangulate in the previous frame with the unit baseline; keep points below the horizon
+        // in the lower image centre, where the road is.
+        cv::Mat P0 = cv::Mat::zeros(3, 4, CV_64F), P1(3, 4, CV_64F);
+        cv::Mat(K).copyTo(P0(cv::Rect(0, 0, 3, 3)));
+        cv::Mat Rt(3, 4, CV_64F);
+        R.copyTo(Rt(cv::Rect(0, 0, 3, 3)));
+        t.copyTo(Rt(cv::Rect(3, 0, 1, 3)));
+        P1 = cv::Mat(K) * Rt;
+        std::vector<cv::Point2f> g0, g1;
+        for (size_t i = 0; i < in0.size(); ++i) {
+          const auto& p = in0[i];
+          if (p.y > camera_.cy + 0.15 * (camera_.height - camera_.cy) && std::abs(p.x - camera_.cx) < 0.35 * camera_.width) {
+            g0.push_back(p);
+            g1.push_back(in1[i]);
+          }
+        }
+        if (static_cast<int>(g0.size()) >= params_.min_ground_points) {
+          cv::Mat X4;
+          cv::triangulatePoints(P0, P1, g0, g1, X4);
+          std::vector<cv::Point3d> pts;
+          for (int i = 0; i < X4.cols; ++i) {
+            const double w = X4.at<float>(3, i);
+            if (std::abs(w) < 1e-12) continue;
+            const cv::Point3d X(X4.at<float>(0, i) / w, X4.at<float>(1, i) / w, X4.at<float>(2, i) / w);
+            if (X.z > 0 && X.y > 0) pts.push_back(X);
+          }
+          if (static_cast<int>(pts.size()) >= params_.min_ground_points) {
+            const double d = GroundHeightVote(pts, params_.camera_pitch_rad);
+            if (d > 0) m.ground_scale = params_.camera_height_m / d;
+          }
+        }
+      }
+    }
+  }
+  DetectBucketed(image, tp, &keep);
+  prev_pts_ = keep;
+  prev_pyr_.swap(pyr);
+  prev_utime_ = utime;
+  have_prev_ = !prev_pts_.empty();
+  return m;
+}
+
+}  // namespace maploc::vo
