@@ -166,19 +166,20 @@ Motion MonoOdometry::Process(const cv::Mat& image, int64_t utime) {
         std::vector<cv::Point2f> g0, g1;
         for (size_t i = 0; i < in0.size(); ++i) {
           const auto& p = in0[i];
-          if (p.y > camera_.cy + 0.15 * (camera_.height - camera_.cy) && std::abs(p.x - camera_.cx) < 0.35 * camera_.width) {
+          if (p.y > camera_.cy + 0.35 * (camera_.height - camera_.cy) && std::abs(p.x - camera_.cx) < 0.2 * camera_.width) {
             g0.push_back(p);
             g1.push_back(in1[i]);
           }
         }
         if (static_cast<int>(g0.size()) >= params_.min_ground_points) {
-          cv::Mat X4;
-          cv::triangulatePoints(P0, P1, g0, g1, X4);
+          cv::Mat X4f, X4;
+          cv::triangulatePoints(P0, P1, g0, g1, X4f);
+          X4f.convertTo(X4, CV_64F);
           std::vector<cv::Point3d> pts;
           for (int i = 0; i < X4.cols; ++i) {
-            const double w = X4.at<float>(3, i);
+            const double w = X4.at<double>(3, i);
             if (std::abs(w) < 1e-12) continue;
-            const cv::Point3d X(X4.at<float>(0, i) / w, X4.at<float>(1, i) / w, X4.at<float>(2, i) / w);
+            const cv::Point3d X(X4.at<double>(0, i) / w, X4.at<double>(1, i) / w, X4.at<double>(2, i) / w);
             if (X.z > 0 && X.y > 0) pts.push_back(X);
           }
           if (static_cast<int>(pts.size()) >= params_.min_ground_points) {
