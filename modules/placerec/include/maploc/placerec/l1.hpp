@@ -1,0 +1,15 @@
+#pragma once
+// L1 (sum of absolute differences) between byte descriptors: paper A eq. (1).
+#include <cstddef>
+#include <cstdint>
+
+namespace maploc::placerec {
+
+/// SSE2 `_mm_sad_epu8`, 64 bytes per iteration, any length (scalar tail). Memory bound for
+/// database-sized inputs (algorithms.md §1.5: ~125 ns per 3456-byte pair).
+uint32_t L1Distance(const uint8_t* a, const uint8_t* b, size_t n);
+
+/// Plain loop, the reference for tests.
+uint32_t L1DistanceScalar(const uint8_t* a, const uint8_t* b, size_t n);
+
+}  // namespace maploc::placerec

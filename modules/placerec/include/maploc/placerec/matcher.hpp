@@ -1,0 +1,71 @@
+#pragma once
+// Paper A §2.1 "Online Location Estimation": L1 distances per camera (eq. 1) inside a sliding
+// window around the previous match (eq. 2) or over the whole database (global search, every k
+// frames and whenever confidence drops), logistic per camera (eq. 3), summed over the cameras
+// (eq. 4), argmax (eq. 5), and a confidence test on the result (algorithms.md §1.5).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "maploc/placerec/database.hpp"
+
+namespace maploc::placerec {
+
+struct MatcherParams {
+  int window_size = 20;          // w of eq. (2): nodes k0 - w/2 .. k0 + w/2 are searched [nodes]
+  int global_every = 50;         // a global search at least every k frames [frames], 0 = never forced
+  double min_probability = 0.5;  // confidence test: eq. (4) sum / sum of weights of the best node [0, 1]
+  double min_margin = 0.02;      // confidence test: best minus the best outside the exclusion [0, 1]
+  int exclusion_radius = 3;      // nodes within this index distance of the best are not rivals [nodes]
+  int max_unconfident = 3;       // consecutive unconfident frames before tracking is declared lost
+  int num_top = 5;               // best nodes reported [-]
+  bool Validate(std::string* error) const;
+};
+
+struct MatchCandidate {
+  int node = -1;
+  float probability = 0;  // eq. (4) sum normalised by the sum of camera weights [0, 1]
+};
+
+struct MatchResult {
+  int node = -1;             // best node (eq. 5), -1 for an empty database
+  double probability = 0;    // eq. (4) sum / sum of weights [0, 1]
+  double confidence = 0;     // probability minus the best rival outside the exclusion zone [0, 1]
+  bool confident = false;    // passed min_probability and min_margin
+  bool global = false;       // searched the whole database
+  int num_compared = 0;      // nodes scored for this query (window + global when both ran)
+  std::vector<MatchCandidate> top;  // best num_top nodes, best first
+};
+
+class PlaceMatcher {
+ public:
+  /// Keeps a reference to db, which must outlive the matcher. Throws maploc::Error on bad params.
+  PlaceMatcher(const PlaceDatabase& db, const MatcherParams& params);
+  const MatcherParams& params() const { return params_; }
+
+  /// Eq. (4)/(1) for nodes [begin, end): scores[k - begin] = sum_c w_c p_c / sum_c w_c.
+  /// query: num_cameras x descriptor_bytes, camera-major (the database's layout).
+  void Score(const uint8_t* query, size_t begin, size_t end, float* scores) const;
+  /// Stateless search over [begin, end) with the confidence test (not thread-safe: scratch).
+  MatchResult SearchRange(const uint8_t* query, size_t begin, size_t end) const;
+  /// SearchRange over the whole database, flagged global.
+  MatchResult SearchGlobal(const uint8_t* query) const;
+
+  /// Stateful per-frame matching (window / global policy). Never throws.
+  MatchResult Match(const uint8_t* query);
+  void Reset();
+  bool tracking() const { return tracking_; }
+  int last_node() const { return last_node_; }
+
+ private:
+  const PlaceDatabase& db_;
+  MatcherParams params_;
+  double weight_sum_ = 0;
+  mutable std::vector<float> scores_;
+  bool tracking_ = false;
+  int last_node_ = -1;
+  int frames_since_global_ = 0;
+  int unconfident_ = 0;
+};
+
+}  // namespace maploc::placerec

@@ -1,0 +1,203 @@
+// DIRD / DIRD+ extraction (algorithms.md §1.2, §1.3, §1.4).
+#include "maploc/placerec/dird.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+
+#include "maploc/common/error.hpp"
+
+namespace maploc::placerec {
+namespace {
+
+constexpr int kLevels = 4;
+constexpr int kChannels = 12;  // 4 levels x (H1, H2, H3)
+constexpr int kFineSamples = 12;
+// Fine sampling pattern (row, col) relative to a cell centre, §1.2.
+constexpr int kFineOffsets[kFineSamples][2] = {{0, 0},  {-3, 0}, {-2, -2}, {-1, -3}, {2, -2}, {5, 0},
+                                               {-1, 1}, {0, 1},  {2, 1},   {2, 2},   {-1, 3}, {-1, 5}};
+constexpr int kCellSpacingPx = 13;  // 3 x 3 coarse cells, centres at -13, 0, +13
+
+}  // namespace
+
+bool DirdParams::Validate(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (work_width <= 0 || work_width % kDirdTilePx != 0)
+    return fail("dird.work_width must be a positive multiple of 48 px, got " + std::to_string(work_width));
+  if (work_height <= 0 || work_height % kDirdTilePx != 0)
+    return fail("dird.work_height must be a positive multiple of 48 px, got " + std::to_string(work_height));
+  if (!(norm_eps > 0.f)) return fail("dird.norm_eps must be > 0 grey levels");
+  return true;
+}
+
+int DirdDescriptorBytes(const DirdParams& p) {
+  return (p.work_width / kDirdTilePx) * (p.work_height / kDirdTilePx) * kDirdBytesPerKeypoint;
+}
+
+uint8_t DirdQuantise(float f) {
+  if (!std::isfinite(f)) return 0;  // cvttss2si gives INT_MIN, clamped to 0 by the reference
+  const float v = 10.f * f + 100.f;
+  if (v <= 0.f) return 0;  // int() truncates toward zero: (-1, 0) -> 0 as well
+  if (v >= 255.f) return 255;
+  return static_cast<uint8_t>(static_cast<int>(v));
+}
+
+DirdExtractor::DirdExtractor(const DirdParams& params) : params_(params) {
+  std::string err;
+  if (!params_.Validate(&err)) throw Error("DIRD parameters: " + err);
+  descriptor_bytes_ = DirdDescriptorBytes(params_);
+  // The pooling reaches 8..(W - 6) px; Haar boxes reach 8 px further. Improved mode pads by 8 px
+  // (replicated border) so every pooled pixel has a real response; compat mode keeps the
+  // reference's zero responses outside the margin instead.
+  pad_ = params_.mode == DirdMode::kImproved ? kDirdMarginPx : 0;
+}
+
+void DirdExtractor::Resample(const cv::Mat& src, cv::Mat* out, bool is_mask) const {
+  const int W = params_.work_width, H = params_.work_height;
+  if (params_.mode == DirdMode::kCompat) {
+    // Reference: nearest neighbour u' = floor(u * W_in / W).
+    out->create(H, W, CV_8UC1);
+    for (int r = 0; r < H; ++r) {
+      const uint8_t* s = src.ptr<uint8_t>(static_cast<int>(static_cast<int64_t>(r) * src.rows / H));
+      uint8_t* d = out->ptr<uint8_t>(r);
+      for (int c = 0; c < W; ++c) d[c] = s[static_cast<int64_t>(c) * src.cols / W];
+    }
+  } else {
+    // Area filter against aliasing (quirk 1.3.3).
+    cv::resize(src, *out, cv::Size(W, H), 0, 0, cv::INTER_AREA);
+  }
+  if (is_mask) cv::threshold(*out, *out, 127, 255, cv::THRESH_BINARY);
+}
+
+void DirdExtractor::BuildIntegral() {
+  const int W = params_.work_width, H = params_.work_height;
+  const int PW = W + 2 * pad_, PH = H + 2 * pad_;
+  int_stride_ = PW + 1;
+  integral_.assign(static_cast<size_t>(int_stride_) * (PH + 1), 0);
+  auto pixel = [&](const cv::Mat& img, int pr, int pc) {
+    const int r = std::min(std::max(pr - pad_, 0), H - 1), c = std::min(std::max(pc - pad_, 0), W - 1);
+    return img.at<uint8_t>(r, c);
+  };
+  for (int pr = 0; pr < PH; ++pr) {
+    int32_t row_sum = 0;
+    int32_t* cur = &integral_[static_cast<size_t>(pr + 1) * int_stride_ + 1];
+    const int32_t* prev = cur - int_stride_;
+    if (pad_ == 0) {
+      const uint8_t* s = work_.ptr<uint8_t>(pr);
+      for (int pc = 0; pc < PW; ++pc) { row_sum += s[pc]; cur[pc] = prev[pc] + row_sum; }
+    } else {
+      for (int pc = 0; pc < PW; ++pc) { row_sum += pixel(work_, pr, pc); cur[pc] = prev[pc] + row_sum; }
+    }
+  }
+  if (has_mask_) {
+    mask_integral_.assign(integral_.size(), 0);
+    for (int pr = 0; pr < PH; ++pr) {
+      int32_t row_sum = 0;
+      int32_t* cur = &mask_integral_[static_cast<size_t>(pr + 1) * int_stride_ + 1];
+      const int32_t* prev = cur - int_stride_;
+      for (int pc = 0; pc < PW; ++pc) {
+        row_sum += pixel(work_mask_, pr, pc) == 0 ? 1 : 0;
+        cur[pc] = prev[pc] + row_sum;
+      }
+    }
+  }
+}
+
+void DirdExtractor::ResponseAt(int x, int y, float r[12]) const {
+  const int W = params_.work_width, H = params_.work_height;
+  for (int j = 0; j < kChannels; ++j) r[j] = 0.f;
+  if (params_.mode == DirdMode::kCompat &&
+      (x < kDirdMarginPx || y < kDirdMarginPx || x > W - 1 - kDirdMarginPx || y > H - 1 - kDirdMarginPx))
+    return;  // the reference computes responses for 8..W-9 only (quirk 1.3.4)
+  if (x < -pad_ + kDirdMarginPx - 1 || y < -pad_ + kDirdMarginPx - 1 || x > W - 1 + pad_ - kDirdMarginPx ||
+      y > H - 1 + pad_ - kDirdMarginPx)
+    return;  // outside the integrable area (only reachable through ResponseAt in tests)
+  const int stride = int_stride_;
+  // Inclusive integral at working (x, y): boxes are (x0, x1] x (y0, y1].
+  auto at = [&](const std::vector<int32_t>& ii, int xx, int yy) {
+    return ii[static_cast<size_t>(yy + pad_ + 1) * stride + (xx + pad_ + 1)];
+  };
+  auto box = [&](const std::vector<int32_t>& ii, int x0, int x1, int y0, int y1) {
+    return at(ii, x1, y1) - at(ii, x0, y1) - at(ii, x1, y0) + at(ii, x0, y0);
+  };
+  for (int i = 0; i < kLevels; ++i) {
+    const int b = 2 << i, h = b / 2;
+    if (has_mask_ && box(mask_integral_, x - h, x + h, y - h, y + h) > 0) continue;  // masked support
+    const int32_t tl = box(integral_, x - h, x, y - h, y), tr = box(integral_, x, x + h, y - h, y);
+    const int32_t bl = box(integral_, x - h, x, y, y + h), br = box(integral_, x, x + h, y, y + h);
+    const float inv_area = 1.f / static_cast<float>(b * b);
+    r[3 * i + 0] = static_cast<float>(tl + bl - tr - br) * inv_area;  // H1: left - right
+    r[3 * i + 1] = static_cast<float>(tl + tr - bl - br) * inv_area;  // H2: top - bottom
+    r[3 * i + 2] = static_cast<float>(tl + br - tr - bl) * inv_area;  // H3: checkerboard
+  }
+  float n2 = 0.f;
+  for (int j = 0; j < kChannels; ++j) n2 += r[j] * r[j];
+  if (params_.mode == DirdMode::kCompat) {
+    // Reference: divide by the norm cast to int when ||r||^2 > 0.001 (0 < ||r|| < 1 divides by 0).
+    if (n2 > 0.001f) {
+      const float d = static_cast<float>(static_cast<int>(std::sqrt(n2)));
+      for (int j = 0; j < kChannels; ++j) r[j] = r[j] / d;  // inf/NaN when d == 0, as the reference
+    }
+  } else {
+    const float inv = 1.f / std::max(std::sqrt(n2), params_.norm_eps);
+    for (int j = 0; j < kChannels; ++j) r[j] *= inv;
+  }
+}
+
+void DirdExtractor::Compute(const cv::Mat& image, const cv::Mat& mask, uint8_t* out) {
+  if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
+    throw Error("DIRD: expected a non-empty 8-bit grey or BGR image, got type " + std::to_string(image.type()) +
+                " of " + std::to_string(image.cols) + "x" + std::to_string(image.rows));
+  if (!mask.empty() && (mask.type() != CV_8UC1 || mask.size() != image.size()))
+    throw Error("DIRD: the mask must be 8-bit single-channel of the image size " + std::to_string(image.cols) + "x" +
+                std::to_string(image.rows) + ", got type " + std::to_string(mask.type()) + " of " +
+                std::to_string(mask.cols) + "x" + std::to_string(mask.rows));
+  const cv::Mat* gray = &image;
+  if (image.channels() == 3) {
+    cv::cvtColor(image, gray_, cv::COLOR_BGR2GRAY);
+    gray = &gray_;
+  }
+  Resample(*gray, &work_, false);
+  has_mask_ = !mask.empty();
+  if (has_mask_) Resample(mask, &work_mask_, true);
+  BuildIntegral();
+
+  const int tiles_x = params_.work_width / kDirdTilePx, tiles_y = params_.work_height / kDirdTilePx;
+  float r[kChannels];
+  for (int tx = 0; tx < tiles_x; ++tx) {    // key points: x outer,
+    for (int ty = 0; ty < tiles_y; ++ty) {  // y inner (reference order)
+      const int u = kDirdTilePx / 2 + kDirdTilePx * tx, v = kDirdTilePx / 2 + kDirdTilePx * ty;
+      uint8_t* kp = out + (tx * tiles_y + ty) * kDirdBytesPerKeypoint;
+      int cell = 0;
+      for (int dc = -kCellSpacingPx; dc <= kCellSpacingPx; dc += kCellSpacingPx) {    // column outer,
+        for (int dr = -kCellSpacingPx; dr <= kCellSpacingPx; dr += kCellSpacingPx) {  // row inner
+          float s[kChannels] = {}, a[kChannels] = {};
+          for (const auto& o : kFineOffsets) {
+            ResponseAt(u + dc + o[1], v + dr + o[0], r);
+            for (int j = 0; j < kChannels; ++j) {
+              s[j] += r[j];
+              a[j] += std::fabs(r[j]);
+            }
+          }
+          for (int j = 0; j < kChannels; ++j) {
+            kp[2 * (j + kChannels * cell)] = DirdQuantise(s[j]);
+            kp[2 * (j + kChannels * cell) + 1] = DirdQuantise(a[j]);
+          }
+          ++cell;
+        }
+      }
+    }
+  }
+}
+
+std::vector<uint8_t> DirdExtractor::Compute(const cv::Mat& image, const cv::Mat& mask) {
+  std::vector<uint8_t> out(static_cast<size_t>(descriptor_bytes_));
+  Compute(image, mask, out.data());
+  return out;
+}
+
+}  // namespace maploc::placerec

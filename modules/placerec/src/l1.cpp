@@ -1,0 +1,45 @@
+// SIMD L1 distance. The build guarantees SSE4.2 (-msse4.2), not AVX2; SSE2's psadbw already
+// saturates memory bandwidth for 3456-byte descriptors (algorithms.md §1.5), so wider vectors
+// would not help the global search.
+#include "maploc/placerec/l1.hpp"
+
+#include <cstdlib>
+
+#include <emmintrin.h>
+
+namespace maploc::placerec {
+
+uint32_t L1DistanceScalar(const uint8_t* a, const uint8_t* b, size_t n) {
+  uint32_t sum = 0;
+  for (size_t i = 0; i < n; ++i) sum += static_cast<uint32_t>(std::abs(int(a[i]) - int(b[i])));
+  return sum;
+}
+
+uint32_t L1Distance(const uint8_t* a, const uint8_t* b, size_t n) {
+  __m128i acc0 = _mm_setzero_si128(), acc1 = _mm_setzero_si128();
+  size_t i = 0;
+  // psadbw gives two 16-bit partial sums in 64-bit lanes; two accumulators hide the add latency.
+  for (; i + 64 <= n; i += 64) {
+    const __m128i a0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a + i));
+    const __m128i b0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + i));
+    const __m128i a1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a + i + 16));
+    const __m128i b1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + i + 16));
+    const __m128i a2 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a + i + 32));
+    const __m128i b2 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + i + 32));
+    const __m128i a3 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a + i + 48));
+    const __m128i b3 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + i + 48));
+    acc0 = _mm_add_epi64(acc0, _mm_add_epi64(_mm_sad_epu8(a0, b0), _mm_sad_epu8(a1, b1)));
+    acc1 = _mm_add_epi64(acc1, _mm_add_epi64(_mm_sad_epu8(a2, b2), _mm_sad_epu8(a3, b3)));
+  }
+  for (; i + 16 <= n; i += 16) {
+    const __m128i a0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a + i));
+    const __m128i b0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + i));
+    acc0 = _mm_add_epi64(acc0, _mm_sad_epu8(a0, b0));
+  }
+  const __m128i acc = _mm_add_epi64(acc0, acc1);
+  uint32_t sum = static_cast<uint32_t>(_mm_cvtsi128_si32(acc)) +
+                 static_cast<uint32_t>(_mm_cvtsi128_si32(_mm_unpackhi_epi64(acc, acc)));
+  return sum + L1DistanceScalar(a + i, b + i, n - i);
+}
+
+}  // namespace maploc::placerec
