@@ -1,0 +1,343 @@
+// `maploc bench placerec`: VPR-Bench protocol on a query/reference image pair of traversals
+// (default: ../shared/data/vpr_corridor_vprbench), published descriptors' rows recomputed with
+// the same AUC-PR code, a patch-normalised SAD baseline, and extraction / search timings.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "bench_util.hpp"
+#include "maploc/common/error.hpp"
+#include "maploc/common/result.hpp"
+#include "maploc/common/time.hpp"
+#include "maploc/placerec/dird.hpp"
+#include "maploc/placerec/l1.hpp"
+#include "maploc/placerec/logistic_fit.hpp"
+#include "maploc/placerec/matcher.hpp"
+#include "maploc/placerec/sad_baseline.hpp"
+#include "maploc/placerec/vpr_eval.hpp"
+#include "maploc/runtime/cli.hpp"
+
+namespace fs = std::filesystem;
+
+namespace maploc::placerec {
+namespace {
+
+struct BenchOptions {
+  std::string data_dir;  // default for the three below
+  std::string query_dir, ref_dir, gt_csv, scores_dir;
+  std::string mode = "improved";
+  int window = 10;            // sequential window w [nodes]
+  int timing_repeats = 200;   // extraction repeats
+  bool timing = true;
+  bool scaling = false;
+  int scaling_max = 100000;   // largest database of the scaling table [nodes]
+};
+
+struct Row {
+  std::string name, source;
+  VprMetrics m;
+};
+
+// A fast deterministic byte generator for the random databases of the timing runs.
+void FillRandom(uint8_t* p, size_t n, uint64_t seed) {
+  uint64_t s = seed * 0x9E3779B97F4A7C15ull + 1;
+  for (size_t i = 0; i < n; ++i) {
+    s ^= s << 13;
+    s ^= s >> 7;
+    s ^= s << 17;
+    p[i] = static_cast<uint8_t>(s >> 24);
+  }
+}
+
+PlaceDatabase RandomDatabase(size_t nodes, int cameras) {
+  PlaceDatabase db(cameras, DirdParams());
+  db.Reserve(nodes);
+  std::vector<uint8_t> d(static_cast<size_t>(cameras) * db.descriptor_bytes());
+  for (size_t k = 0; k < nodes; ++k) {
+    FillRandom(d.data(), d.size(), k + 1);
+    PlaceNode n;
+    n.id = static_cast<int32_t>(k);
+    db.Add(n, d.data());
+  }
+  for (auto& l : db.logistic()) {
+    l.d0 = 3456 * 60.0;  // random bytes differ by ~85 on average: every p is ~0, which costs the same
+    l.alpha = 1.0 / 4000;
+  }
+  return db;
+}
+
+// Median time of fn() over `repeats` calls [ms].
+template <typename F>
+double MedianMs(int repeats, F&& fn, std::vector<double>* all = nullptr) {
+  std::vector<double> t;
+  for (int i = 0; i < repeats; ++i) {
+    Stopwatch sw;
+    fn(i);
+    t.push_back(sw.ElapsedMs());
+  }
+  if (all) *all = t;
+  return Percentile(t, 50);
+}
+
+// Streaming read of the descriptor array with the same instruction (psadbw against a zero
+// vector held in cache): the memory-bandwidth floor of a global search on this machine.
+double StreamMs(const PlaceDatabase& db, size_t nodes, int repeats, uint64_t* sink) {
+  const size_t bytes = nodes * db.num_cameras() * static_cast<size_t>(db.descriptor_bytes());
+  static std::vector<uint8_t> zeros;
+  zeros.assign(static_cast<size_t>(db.descriptor_bytes()), 0);
+  return MedianMs(repeats, [&](int) {
+    uint64_t s = 0;
+    for (size_t off = 0; off < bytes; off += zeros.size())
+      s += L1Distance(db.NodeDescriptors(0) + off, zeros.data(), zeros.size());
+    *sink += s;
+  });
+}
+
+void PrintTable(std::vector<Row> rows) {
+  std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.m.auc_pr > b.m.auc_pr; });
+  std::printf("\n%-28s %8s %8s %8s %8s  %s\n", "technique", "AUC-PR", "R@1", "R@5", "R@10", "source");
+  for (const auto& r : rows)
+    std::printf("%-28s %8.3f %8.3f %8.3f %8.3f  %s\n", r.name.c_str(), r.m.auc_pr, r.m.recall1, r.m.recall5,
+                r.m.recall10, r.source.c_str());
+}
+
+int RunBench(const BenchOptions& o) {
+  cv::setNumThreads(1);  // one core: the speed targets are single-threaded
+  const std::string data = ResolveDataDir(o.data_dir, "vpr_corridor_vprbench");
+  const std::string qdir = o.query_dir.empty() ? data + "/query" : o.query_dir;
+  const std::string rdir = o.ref_dir.empty() ? data + "/ref" : o.ref_dir;
+  const std::string gt_csv = o.gt_csv.empty() ? data + "/ground_truth.csv" : o.gt_csv;
+  const std::string scores_dir = o.scores_dir.empty() ? data + "/vprbench_precomputed_scores" : o.scores_dir;
+  DirdParams dp;
+  if (o.mode == "compat") dp.mode = DirdMode::kCompat;
+  else if (o.mode != "improved") throw Error("--mode must be improved or compat, got '" + o.mode + "'");
+
+  const auto qfiles = ListImages(qdir), rfiles = ListImages(rdir);
+  const VprGroundTruth gt = ReadVprGroundTruth(gt_csv);
+  if (gt.size() != qfiles.size())
+    throw Error(gt_csv + ": " + std::to_string(gt.size()) + " ground-truth rows but " +
+                std::to_string(qfiles.size()) + " query images in " + qdir);
+  std::vector<cv::Mat> qimg, rimg;
+  for (const auto& f : qfiles) qimg.push_back(ReadImage(f));
+  for (const auto& f : rfiles) rimg.push_back(ReadImage(f));
+  const int nq = static_cast<int>(qimg.size()), nr = static_cast<int>(rimg.size());
+  std::printf("placerec bench: %d queries (%s), %d references (%s), %dx%d px, DIRD %s mode\n", nq, qdir.c_str(), nr,
+              rdir.c_str(), qimg[0].cols, qimg[0].rows, o.mode.c_str());
+
+  // ---- descriptors ----
+  DirdExtractor ex(dp);
+  const int B = ex.descriptor_bytes();
+  std::vector<uint8_t> qd(static_cast<size_t>(nq) * B), rd(static_cast<size_t>(nr) * B);
+  Stopwatch sw;
+  for (int i = 0; i < nq; ++i) ex.Compute(qimg[i], cv::Mat(), &qd[static_cast<size_t>(i) * B]);
+  for (int i = 0; i < nr; ++i) ex.Compute(rimg[i], cv::Mat(), &rd[static_cast<size_t>(i) * B]);
+  const double extract_small_ms = sw.ElapsedMs() / (nq + nr);
+
+  std::vector<Row> rows;
+  // ---- single image: full L1 matrix, score = -distance (eq. 1; the logistic is monotone) ----
+  std::vector<double> s(static_cast<size_t>(nq) * nr);
+  for (int q = 0; q < nq; ++q)
+    for (int r = 0; r < nr; ++r)
+      s[static_cast<size_t>(q) * nr + r] = -double(L1Distance(&qd[size_t(q) * B], &rd[size_t(r) * B], B));
+  const VprMetrics single = EvaluateScoreMatrix(s, nq, nr, gt);
+  rows.push_back({"DIRD+ single (ours)", "this run", single});
+
+  // ---- patch-normalised SAD baseline ----
+  std::vector<std::vector<float>> qs, rs;
+  for (const auto& im : qimg) qs.push_back(PatchSadDescriptor(im));
+  for (const auto& im : rimg) rs.push_back(PatchSadDescriptor(im));
+  std::vector<double> ssad(static_cast<size_t>(nq) * nr);
+  for (int q = 0; q < nq; ++q)
+    for (int r = 0; r < nr; ++r) ssad[size_t(q) * nr + r] = -PatchSadDistance(qs[q], rs[r]);
+  const VprMetrics sad = EvaluateScoreMatrix(ssad, nq, nr, gt);
+  rows.push_back({"patch-norm. SAD 64x48 (ours)", "this run", sad});
+
+  // ---- sequential: database of the references, logistic fitted on the reference traversal only
+  // (same place = index distance 1..2, the ground truth's tolerance; different = >= 3), then
+  // the windowed matcher over the queries in order. No parameter sees a query image.
+  PlaceDatabase db(1, dp);
+  for (int r = 0; r < nr; ++r) {
+    PlaceNode n;
+    n.id = r;
+    n.source_frame = r;
+    n.x = r;
+    db.Add(n, &rd[size_t(r) * B]);
+  }
+  std::vector<double> fd;
+  std::vector<int> fy;
+  for (int i = 0; i < nr; ++i)
+    for (int j = i + 1; j < nr; ++j) {
+      fd.push_back(L1Distance(&rd[size_t(i) * B], &rd[size_t(j) * B], B));
+      fy.push_back(j - i <= 2 ? 1 : 0);
+    }
+  const LogisticFit fit = FitLogistic(fd, fy);
+  db.logistic()[0].d0 = fit.d0;
+  db.logistic()[0].alpha = fit.alpha;
+  MatcherParams mp;
+  mp.window_size = o.window;
+  mp.num_top = 10;
+  PlaceMatcher matcher(db, mp);
+  std::vector<std::vector<int>> ranked;
+  std::vector<double> best;
+  int n_global = 0;
+  for (int q = 0; q < nq; ++q) {
+    const MatchResult m = matcher.Match(&qd[size_t(q) * B]);
+    std::vector<int> ids;
+    for (const auto& c : m.top) ids.push_back(c.node);
+    ranked.push_back(ids);
+    best.push_back(m.probability);
+    n_global += m.global ? 1 : 0;
+  }
+  const VprMetrics seq = EvaluateMatches(ranked, best, gt);
+  rows.push_back({"DIRD+ sequential w=" + std::to_string(o.window) + " (ours)", "this run", seq});
+
+  // ---- published descriptors: VPR-Bench score matrices through the same evaluation ----
+  if (fs::is_directory(scores_dir)) {
+    std::vector<std::string> files;
+    for (const auto& e : fs::directory_iterator(scores_dir)) {
+      const std::string name = e.path().filename().string();
+      if (name.size() > 11 && name.substr(name.size() - 11) == "_scores.csv") files.push_back(e.path().string());
+    }
+    std::sort(files.begin(), files.end());
+    for (const auto& f : files) {
+      int rr = 0, cc = 0;
+      const auto m = ReadMatrixCsv(f, &rr, &cc);
+      const std::string name = fs::path(f).filename().string();
+      rows.push_back({name.substr(0, name.size() - 11), "VPR-Bench matrix", EvaluateScoreMatrix(m, rr, cc, gt)});
+    }
+  } else {
+    std::printf("(no published score matrices at %s: their rows are skipped)\n", scores_dir.c_str());
+  }
+  PrintTable(rows);
+  std::printf("\nlogistic fit on the reference traversal: d0 = %.0f, alpha = %.3g (%zu same-place / %zu other pairs)\n",
+              fit.d0, fit.alpha, fit.positives, fit.negatives);
+  std::printf("sequential matcher: %d of %d queries ran a global search\n", n_global, nq);
+
+  JsonObject res;
+  res.Add("auc_pr_single", single.auc_pr).Add("auc_pr_seq", seq.auc_pr);
+  res.Add("recall1_single", single.recall1).Add("recall5_single", single.recall5).Add("recall10_single", single.recall10);
+  res.Add("recall1_seq", seq.recall1).Add("recall5_seq", seq.recall5).Add("recall10_seq", seq.recall10);
+  res.Add("auc_pr_sad", sad.auc_pr).Add("recall1_sad", sad.recall1);
+  res.Add("mode", o.mode).Add("window", o.window).Add("extract_small_ms", extract_small_ms);
+
+  if (o.timing) {
+    // ---- extraction on a 1024 x 768 camera image (a reference image scaled up: real content) ----
+    cv::Mat big_bgr, big_gray;
+    cv::resize(rimg[0], big_bgr, cv::Size(1024, 768), 0, 0, cv::INTER_LINEAR);
+    cv::cvtColor(big_bgr, big_gray, cv::COLOR_BGR2GRAY);
+    std::vector<uint8_t> out(static_cast<size_t>(B));
+    std::vector<double> all;
+    const double extract_ms = MedianMs(o.timing_repeats, [&](int) { ex.Compute(big_gray, cv::Mat(), out.data()); }, &all);
+    const double extract_p90 = Percentile(all, 90);
+    const double extract_bgr_ms = MedianMs(o.timing_repeats, [&](int) { ex.Compute(big_bgr, cv::Mat(), out.data()); });
+
+    // ---- search: 10,000 nodes x 6 cameras of random descriptors ----
+    const size_t N = 10000;
+    const PlaceDatabase big = RandomDatabase(N, 6);
+    PlaceMatcher bm(big, MatcherParams());
+    std::vector<uint8_t> q(6 * static_cast<size_t>(B));
+    FillRandom(q.data(), q.size(), 777);
+    int sink = 0;
+    bm.SearchGlobal(q.data());  // warm-up
+    const double global_ms = MedianMs(15, [&](int) { sink += bm.SearchGlobal(q.data()).node; }, &all);
+    const double global_p90 = Percentile(all, 90);
+    uint64_t sink2 = 0;
+    const double stream_ms = StreamMs(big, N, 15, &sink2);
+    MatcherParams wp;
+    wp.window_size = 20;
+    PlaceMatcher wm(big, wp);
+    std::mt19937 rng(3);
+    std::uniform_int_distribution<size_t> pos(0, N - 30);
+    // Cold: a window at a random place (its descriptors not in cache); warm: the same window again,
+    // the steady state when the vehicle advances by a node or less per frame.
+    const double window_cold_us =
+        1e3 * MedianMs(500, [&](int) { const size_t b = pos(rng); sink += wm.SearchRange(q.data(), b, b + 21).node; });
+    const double window_warm_us = 1e3 * MedianMs(500, [&](int) { sink += wm.SearchRange(q.data(), 5000, 5021).node; });
+    std::printf("\ntimings (one thread; medians; the 2-core machine is shared, expect +-30 %%)\n");
+    std::printf("  DIRD extraction 1024x768 grey   %8.3f ms  (p90 %.3f, %d runs)\n", extract_ms, extract_p90, o.timing_repeats);
+    std::printf("  DIRD extraction 1024x768 BGR    %8.3f ms  (incl. grey conversion)\n", extract_bgr_ms);
+    std::printf("  DIRD extraction %dx%d           %8.3f ms\n", qimg[0].cols, qimg[0].rows, extract_small_ms);
+    std::printf("  global search 10k x 6 cams      %8.3f ms  (p90 %.3f; %.0f MB)\n", global_ms, global_p90,
+                N * 6.0 * B / 1e6);
+    std::printf("  streaming read, same bytes      %8.3f ms  (bandwidth floor, %.1f GB/s): search / floor = %.2f\n",
+                stream_ms, N * 6.0 * B / stream_ms / 1e6, global_ms / stream_ms);
+    std::printf("  window search 21 x 6 cams       %8.1f us cold, %.1f us warm\n", window_cold_us, window_warm_us);
+    res.Add("extract_ms", extract_ms).Add("extract_bgr_ms", extract_bgr_ms);
+    res.Add("global_search_10k_ms", global_ms).Add("stream_floor_10k_ms", stream_ms);
+    res.Add("window_search_us", window_cold_us).Add("window_search_warm_us", window_warm_us);
+    if (sink == -12345 || sink2 == 1) std::printf(" ");
+  }
+  if (o.scaling) res.AddRaw("scaling", RunScaling(o.scaling_max));
+  PrintResult(res);
+  return 0;
+}
+
+}  // namespace
+
+std::string RunScaling(int max_nodes) {
+  std::vector<size_t> sizes;
+  for (size_t n : {1000u, 3000u, 10000u, 30000u, 100000u})
+    if (n <= static_cast<size_t>(max_nodes)) sizes.push_back(n);
+  if (sizes.empty()) throw Error("--scaling-max must be >= 1000 nodes");
+  const PlaceDatabase db = RandomDatabase(sizes.back(), 6);
+  PlaceMatcher m(db, MatcherParams());
+  std::vector<uint8_t> q(6 * static_cast<size_t>(db.descriptor_bytes()));
+  FillRandom(q.data(), q.size(), 99);
+  std::printf("\nscaling (random descriptors, 6 cameras x 3456 B per node, one thread, medians)\n");
+  std::printf("%10s %10s %12s %12s %10s %14s\n", "nodes", "MB", "global ms", "stream ms", "ratio", "ns per SAD");
+  std::vector<std::string> items;
+  int sink = 0;
+  uint64_t sink2 = 0;
+  for (size_t n : sizes) {
+    const int reps = n >= 30000 ? 5 : 11;
+    m.SearchRange(q.data(), 0, n);
+    const double g = MedianMs(reps, [&](int) { sink += m.SearchRange(q.data(), 0, n).node; });
+    const double st = StreamMs(db, n, reps, &sink2);
+    const double mb = n * 6.0 * db.descriptor_bytes() / 1e6;
+    std::printf("%10zu %10.0f %12.3f %12.3f %10.2f %14.1f\n", n, mb, g, st, g / st, g * 1e6 / (n * 6.0));
+    items.push_back(JsonObject().Add("nodes", static_cast<long long>(n)).Add("global_ms", g).Add("stream_ms", st).Str());
+  }
+  if (sink == -1 || sink2 == 1) std::printf(" ");
+  return JsonList(items);
+}
+
+void RegisterPlacerecBench(cli::Cli& cli) {
+  auto o = std::make_shared<BenchOptions>();
+  CLI::App* b = cli.bench->add_subcommand(
+      "placerec",
+      "VPR-Bench protocol (AUC-PR, Recall@1/5/10, single image and sequential window) with the published\n"
+      "descriptors' rows, a patch-normalised SAD baseline, extraction and search timings.\n"
+      "Example: taskset -c 1 maploc bench placerec --query ../shared/data/vpr_corridor_vprbench/query "
+      "--ref ../shared/data/vpr_corridor_vprbench/ref --gt ../shared/data/vpr_corridor_vprbench/ground_truth.csv");
+  b->add_option("--data", o->data_dir, "data set folder with query/, ref/, ground_truth.csv (default ../shared/data/vpr_corridor_vprbench)");
+  b->add_option("--query", o->query_dir, "query images (sorted by name)");
+  b->add_option("--ref", o->ref_dir, "reference images (sorted by name)");
+  b->add_option("--gt", o->gt_csv, "ground truth CSV `query_index,matching_ref_indices`");
+  b->add_option("--scores", o->scores_dir, "folder of published <technique>_scores.csv matrices");
+  b->add_option("--mode", o->mode, "DIRD mode: improved | compat")->capture_default_str();
+  b->add_option("--window", o->window, "sequential search window w [nodes]")->capture_default_str();
+  b->add_option("--repeats", o->timing_repeats, "extraction timing repeats")->capture_default_str();
+  b->add_flag("!--no-timing", o->timing, "skip the timing runs");
+  b->add_flag("--scaling", o->scaling, "add the 1k..100k-node global search scaling table (needs ~2 GB)");
+  b->add_option("--scaling-max", o->scaling_max, "largest database of the scaling table [nodes]")->capture_default_str();
+  b->callback([o, &cli] { cli.exit_code = RunBench(*o); });
+  CLI::App* s = cli.bench->add_subcommand(
+      "placerec-scaling",
+      "Global search time vs database size (1k..100k nodes x 6 cameras, random descriptors).\n"
+      "Example: taskset -c 1 maploc bench placerec-scaling --max 30000");
+  auto max_nodes = std::make_shared<int>(100000);
+  s->add_option("--max", *max_nodes, "largest database [nodes]")->capture_default_str();
+  s->callback([max_nodes, &cli] {
+    JsonObject r;
+    r.AddRaw("scaling", RunScaling(*max_nodes));
+    PrintResult(r);
+    cli.exit_code = 0;
+  });
+}
+
+}  // namespace maploc::placerec
