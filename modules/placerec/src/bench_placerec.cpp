@@ -31,7 +31,12 @@ struct BenchOptions {
   std::string data_dir;  // default for the three below
   std::string query_dir, ref_dir, gt_csv, scores_dir;
   std::string mode = "improved";
+  float eps = DirdParams().norm_eps;
   int window = 10;            // sequential window w [nodes]
+  int seq_length = 5;         // sequence score length [frames]
+  double min_probability = MatcherParams().min_probability;
+  double min_margin = MatcherParams().min_margin;
+  int global_every = MatcherParams().global_every;
   int timing_repeats = 200;   // extraction repeats
   bool timing = true;
   bool scaling = false;
@@ -116,6 +121,8 @@ int RunBench(const BenchOptions& o) {
   DirdParams dp;
   if (o.mode == "compat") dp.mode = DirdMode::kCompat;
   else if (o.mode != "improved") throw Error("--mode must be improved or compat, got '" + o.mode + "'");
+  dp.norm_eps = o.eps;
+  const std::string tag = dp.mode == DirdMode::kCompat ? "DIRD compat" : "DIRD+";
 
   const auto qfiles = ListImages(qdir), rfiles = ListImages(rdir);
   const VprGroundTruth gt = ReadVprGroundTruth(gt_csv);
@@ -145,7 +152,7 @@ int RunBench(const BenchOptions& o) {
     for (int r = 0; r < nr; ++r)
       s[static_cast<size_t>(q) * nr + r] = -double(L1Distance(&qd[size_t(q) * B], &rd[size_t(r) * B], B));
   const VprMetrics single = EvaluateScoreMatrix(s, nq, nr, gt);
-  rows.push_back({"DIRD+ single (ours)", "this run", single});
+  rows.push_back({tag + " single (ours)", "this run", single});
 
   // ---- patch-normalised SAD baseline ----
   std::vector<std::vector<float>> qs, rs;
@@ -180,6 +187,10 @@ int RunBench(const BenchOptions& o) {
   db.logistic()[0].alpha = fit.alpha;
   MatcherParams mp;
   mp.window_size = o.window;
+  mp.sequence_length = o.seq_length;
+  mp.min_probability = o.min_probability;
+  mp.min_margin = o.min_margin;
+  mp.global_every = o.global_every;
   mp.num_top = 10;
   PlaceMatcher matcher(db, mp);
   std::vector<std::vector<int>> ranked;
@@ -194,7 +205,7 @@ int RunBench(const BenchOptions& o) {
     n_global += m.global ? 1 : 0;
   }
   const VprMetrics seq = EvaluateMatches(ranked, best, gt);
-  rows.push_back({"DIRD+ sequential w=" + std::to_string(o.window) + " (ours)", "this run", seq});
+  rows.push_back({tag + " seq. w=" + std::to_string(o.window) + " L=" + std::to_string(o.seq_length) + " (ours)", "this run", seq});
 
   // ---- published descriptors: VPR-Bench score matrices through the same evaluation ----
   if (fs::is_directory(scores_dir)) {
@@ -223,7 +234,7 @@ int RunBench(const BenchOptions& o) {
   res.Add("recall1_single", single.recall1).Add("recall5_single", single.recall5).Add("recall10_single", single.recall10);
   res.Add("recall1_seq", seq.recall1).Add("recall5_seq", seq.recall5).Add("recall10_seq", seq.recall10);
   res.Add("auc_pr_sad", sad.auc_pr).Add("recall1_sad", sad.recall1);
-  res.Add("mode", o.mode).Add("window", o.window).Add("extract_small_ms", extract_small_ms);
+  res.Add("mode", o.mode).Add("window", o.window).Add("seq_length", o.seq_length).Add("extract_small_ms", extract_small_ms);
 
   if (o.timing) {
     // ---- extraction on a 1024 x 768 camera image (a reference image scaled up: real content) ----
@@ -320,7 +331,12 @@ void RegisterPlacerecBench(cli::Cli& cli) {
   b->add_option("--gt", o->gt_csv, "ground truth CSV `query_index,matching_ref_indices`");
   b->add_option("--scores", o->scores_dir, "folder of published <technique>_scores.csv matrices");
   b->add_option("--mode", o->mode, "DIRD mode: improved | compat")->capture_default_str();
+  b->add_option("--eps", o->eps, "DIRD+ per-pixel normalisation floor [grey levels]")->capture_default_str();
   b->add_option("--window", o->window, "sequential search window w [nodes]")->capture_default_str();
+  b->add_option("--seq-length", o->seq_length, "sequence score length [frames], 1 = single-frame eq. (4)")->capture_default_str();
+  b->add_option("--min-prob", o->min_probability, "matcher confidence test: minimum probability")->capture_default_str();
+  b->add_option("--min-margin", o->min_margin, "matcher confidence test: minimum margin to the rival")->capture_default_str();
+  b->add_option("--global-every", o->global_every, "matcher: forced global search period [frames]")->capture_default_str();
   b->add_option("--repeats", o->timing_repeats, "extraction timing repeats")->capture_default_str();
   b->add_flag("!--no-timing", o->timing, "skip the timing runs");
   b->add_flag("--scaling", o->scaling, "add the 1k..100k-node global search scaling table (needs ~2 GB)");

@@ -21,6 +21,11 @@ bool MatcherParams::Validate(std::string* error) const {
   if (exclusion_radius < 0) return fail("matcher.exclusion_radius must be >= 0 nodes");
   if (max_unconfident < 1) return fail("matcher.max_unconfident must be >= 1 frame");
   if (num_top < 1) return fail("matcher.num_top must be >= 1");
+  if (sequence_length < 1) return fail("matcher.sequence_length must be >= 1 frame");
+  if (sequence_speeds.empty()) return fail("matcher.sequence_speeds must list at least one speed");
+  for (double v : sequence_speeds)
+    if (!(v >= 0 && v <= 100)) return fail("matcher.sequence_speeds must be in [0, 100] nodes per frame");
+  if (global_candidates < 1) return fail("matcher.global_candidates must be >= 1");
   return true;
 }
 
@@ -84,7 +89,92 @@ MatchResult PlaceMatcher::SearchGlobal(const uint8_t* query) const {
   return r;
 }
 
+float PlaceMatcher::FrameScore(int tau, size_t k) {
+  Frame& f = history_[static_cast<size_t>((frame_ - tau) % params_.sequence_length)];
+  if (f.stamp[k] != f.gen) {
+    Score(f.query.data(), k, k + 1, &f.p[k]);
+    f.stamp[k] = f.gen;
+  }
+  return f.p[k];
+}
+
+float PlaceMatcher::SequenceScore(size_t k) {
+  const int frames = static_cast<int>(std::min<int64_t>(params_.sequence_length, frame_ + 1));
+  float best = 0.f;
+  for (double v : params_.sequence_speeds) {
+    float sum = 0.f;
+    int n = 0;
+    for (int tau = 0; tau < frames; ++tau) {
+      const long j = static_cast<long>(k) - std::lround(v * tau);
+      if (j < 0) break;
+      sum += FrameScore(tau, static_cast<size_t>(j));
+      ++n;
+    }
+    best = std::max(best, sum / static_cast<float>(n));  // n >= 1: tau = 0 is node k itself
+  }
+  return best;
+}
+
+MatchResult PlaceMatcher::Rank(const std::vector<uint32_t>& nodes, const std::vector<float>& scores, bool global) const {
+  MatchResult r;
+  if (nodes.empty()) return r;
+  std::vector<uint32_t> idx(nodes.size());
+  for (size_t i = 0; i < idx.size(); ++i) idx[i] = static_cast<uint32_t>(i);
+  auto better = [&](uint32_t a, uint32_t b) {
+    return scores[a] > scores[b] || (scores[a] == scores[b] && nodes[a] < nodes[b]);
+  };
+  std::sort(idx.begin(), idx.end(), better);
+  const uint32_t best = idx[0];
+  float rival = 0.f;
+  for (uint32_t i : idx)
+    if (std::labs(static_cast<long>(nodes[i]) - static_cast<long>(nodes[best])) > params_.exclusion_radius) {
+      rival = scores[i];
+      break;
+    }
+  r.node = static_cast<int>(nodes[best]);
+  r.probability = scores[best];
+  r.confidence = scores[best] - rival;
+  r.confident = r.probability >= params_.min_probability && r.confidence >= params_.min_margin;
+  r.global = global;
+  for (size_t i = 0; i < std::min(idx.size(), static_cast<size_t>(params_.num_top)); ++i)
+    r.top.push_back({static_cast<int>(nodes[idx[i]]), scores[idx[i]]});
+  return r;
+}
+
+MatchResult PlaceMatcher::SequenceSearch(size_t begin, size_t end) {
+  std::vector<uint32_t> nodes;
+  std::vector<float> scores;
+  for (size_t k = begin; k < end; ++k) {
+    nodes.push_back(static_cast<uint32_t>(k));
+    scores.push_back(SequenceScore(k));
+  }
+  MatchResult r = Rank(nodes, scores, false);
+  r.num_compared = static_cast<int>(end - begin);
+  return r;
+}
+
+MatchResult PlaceMatcher::SequenceGlobal() {
+  // Single-frame scores of every node fill the current frame's cache; the best candidates are
+  // then rescored along their sequences (the past frames' scores are computed on demand).
+  Frame& f = history_[static_cast<size_t>(frame_ % params_.sequence_length)];
+  const size_t n = db_.size();
+  Score(f.query.data(), 0, n, f.p.data());
+  std::fill(f.stamp.begin(), f.stamp.end(), f.gen);
+  std::vector<uint32_t> idx(n);
+  for (size_t i = 0; i < n; ++i) idx[i] = static_cast<uint32_t>(i);
+  const size_t m = std::min(n, static_cast<size_t>(params_.global_candidates));
+  std::partial_sort(idx.begin(), idx.begin() + static_cast<long>(m), idx.end(),
+                    [&](uint32_t a, uint32_t b) { return f.p[a] > f.p[b] || (f.p[a] == f.p[b] && a < b); });
+  idx.resize(m);
+  std::vector<float> scores;
+  for (uint32_t k : idx) scores.push_back(SequenceScore(k));
+  MatchResult r = Rank(idx, scores, true);
+  r.num_compared = static_cast<int>(n);
+  return r;
+}
+
 void PlaceMatcher::Reset() {
+  frame_ = -1;
   tracking_ = false;
   last_node_ = -1;
   frames_since_global_ = 0;
@@ -94,27 +184,45 @@ void PlaceMatcher::Reset() {
 MatchResult PlaceMatcher::Match(const uint8_t* query) {
   if (db_.size() == 0) return MatchResult();
   ++frames_since_global_;
+  ++frame_;
+  const bool sequence = params_.sequence_length > 1;
+  if (sequence) {
+    if (history_.empty()) history_.resize(static_cast<size_t>(params_.sequence_length));
+    Frame& f = history_[static_cast<size_t>(frame_ % params_.sequence_length)];
+    const size_t bytes = static_cast<size_t>(db_.num_cameras()) * db_.descriptor_bytes();
+    f.query.assign(query, query + bytes);
+    if (f.p.size() != db_.size()) {
+      f.p.assign(db_.size(), 0.f);
+      f.stamp.assign(db_.size(), 0);
+    }
+    if (++f.gen == 0) {  // wrapped after 2^32 frames: restart the stamps
+      std::fill(f.stamp.begin(), f.stamp.end(), 0);
+      f.gen = 1;
+    }
+  }
+  auto window = [&](size_t b, size_t e) { return sequence ? SequenceSearch(b, e) : SearchRange(query, b, e); };
+  auto global = [&]() { return sequence ? SequenceGlobal() : SearchGlobal(query); };
   MatchResult result;
   if (tracking_) {
     // Eq. (2): a window of w nodes centred on the previous match.
     const long half = params_.window_size / 2;
     const long begin = std::max(0L, static_cast<long>(last_node_) - half);
     const long end = std::min(static_cast<long>(db_.size()), static_cast<long>(last_node_) + half + 1);
-    result = SearchRange(query, static_cast<size_t>(begin), static_cast<size_t>(end));
+    result = window(static_cast<size_t>(begin), static_cast<size_t>(end));
     const bool periodic = params_.global_every > 0 && frames_since_global_ >= params_.global_every;
     if (periodic || !result.confident) {
       // Global search corrects window failures; it only overrides the window when it is confident,
       // so that an ambiguous frame cannot make the estimate jump (perceptual aliasing).
-      MatchResult global = SearchGlobal(query);
+      MatchResult g = global();
       frames_since_global_ = 0;
-      const int compared = result.num_compared + global.num_compared;
-      if (global.confident) result = global;
+      const int compared = result.num_compared + g.num_compared;
+      if (g.confident) result = g;
       result.num_compared = compared;
     }
     unconfident_ = result.confident ? 0 : unconfident_ + 1;
     if (unconfident_ >= params_.max_unconfident) tracking_ = false;
   } else {
-    result = SearchGlobal(query);
+    result = global();
     frames_since_global_ = 0;
     tracking_ = result.confident;
     unconfident_ = result.confident ? 0 : unconfident_ + 1;

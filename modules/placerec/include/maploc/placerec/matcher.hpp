@@ -19,6 +19,12 @@ struct MatcherParams {
   int exclusion_radius = 3;      // nodes within this index distance of the best are not rivals [nodes]
   int max_unconfident = 3;       // consecutive unconfident frames before tracking is declared lost
   int num_top = 5;               // best nodes reported [-]
+  // Optional sequence score (algorithms.md §1.5 step 3, SeqSLAM-like): the eq. (4) score averaged
+  // along a straight line of the last sequence_length frames, k - v tau, with the best speed v
+  // from sequence_speeds. 1 = off (paper A's single-frame score).
+  int sequence_length = 1;       // frames [-]
+  std::vector<double> sequence_speeds = {0.5, 0.75, 1.0, 1.25, 1.5};  // database nodes per frame [-]
+  int global_candidates = 50;    // with sequences: single-frame best nodes rescored globally [-]
   bool Validate(std::string* error) const;
 };
 
@@ -51,7 +57,8 @@ class PlaceMatcher {
   /// SearchRange over the whole database, flagged global.
   MatchResult SearchGlobal(const uint8_t* query) const;
 
-  /// Stateful per-frame matching (window / global policy). Never throws.
+  /// Stateful per-frame matching (window / global policy, sequence score when enabled).
+  /// query: num_cameras x descriptor_bytes. Never throws.
   MatchResult Match(const uint8_t* query);
   void Reset();
   bool tracking() const { return tracking_; }
@@ -62,6 +69,21 @@ class PlaceMatcher {
   MatcherParams params_;
   double weight_sum_ = 0;
   mutable std::vector<float> scores_;
+  // Sequence history: per frame slot the query and a lazily filled eq. (4) score per node
+  // (valid when stamp == gen, so that recycling a slot costs nothing).
+  struct Frame {
+    std::vector<uint8_t> query;
+    std::vector<float> p;
+    std::vector<uint32_t> stamp;
+    uint32_t gen = 0;
+  };
+  float FrameScore(int tau, size_t k);
+  float SequenceScore(size_t k);
+  MatchResult Rank(const std::vector<uint32_t>& nodes, const std::vector<float>& scores, bool global) const;
+  MatchResult SequenceSearch(size_t begin, size_t end);
+  MatchResult SequenceGlobal();
+  std::vector<Frame> history_;
+  int64_t frame_ = -1;  // index of the current frame
   bool tracking_ = false;
   int last_node_ = -1;
   int frames_since_global_ = 0;
