@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include <emmintrin.h>
 #include <opencv2/imgproc.hpp>
 
 #include "maploc/common/error.hpp"
@@ -18,6 +19,76 @@ constexpr int kFineSamples = 12;
 constexpr int kFineOffsets[kFineSamples][2] = {{0, 0},  {-3, 0}, {-2, -2}, {-1, -3}, {2, -2}, {5, 0},
                                                {-1, 1}, {0, 1},  {2, 1},   {2, 2},   {-1, 3}, {-1, 5}};
 constexpr int kCellSpacingPx = 13;  // 3 x 3 coarse cells, centres at -13, 0, +13
+
+// Area-resampling taps along one axis: output i covers input [i f, (i + 1) f), f = n_in / n_out;
+// the weight of input j is its overlap with that interval divided by f, in 8-bit fixed point with
+// the weights of every output summing to exactly 256 (so a grey offset passes through exactly).
+struct Taps {
+  std::vector<int> first;         // per output: first input index
+  std::vector<int> count;         // per output: number of taps
+  std::vector<int> offset;        // per output: start in weights
+  std::vector<uint16_t> weights;  // concatenated, x 256
+};
+
+Taps AreaTaps(int n_in, int n_out) {
+  Taps t;
+  const double f = static_cast<double>(n_in) / n_out;
+  for (int i = 0; i < n_out; ++i) {
+    const double a = i * f, b = (i + 1) * f;
+    const int j0 = static_cast<int>(std::floor(a)), j1 = std::min(n_in - 1, static_cast<int>(std::ceil(b)) - 1);
+    t.first.push_back(j0);
+    t.offset.push_back(static_cast<int>(t.weights.size()));
+    int sum = 0, largest = 0;
+    for (int j = j0; j <= j1; ++j) {
+      const double w = (std::min(b, j + 1.0) - std::max(a, static_cast<double>(j))) / f;
+      const int q = static_cast<int>(std::lround(256.0 * w));
+      t.weights.push_back(static_cast<uint16_t>(q));
+      sum += q;
+      if (q > t.weights[t.offset.back() + largest]) largest = j - j0;
+    }
+    t.weights[t.offset.back() + largest] = static_cast<uint16_t>(t.weights[t.offset.back() + largest] + 256 - sum);
+    t.count.push_back(j1 - j0 + 1);
+  }
+  return t;
+}
+
+// Separable area resampling of an 8-bit image: vertical taps on whole rows in 16-bit SSE2
+// arithmetic (sum of weights 256, so 255 x 256 fits), then horizontal taps on the few output rows.
+// cv::resize(INTER_AREA) takes ~0.9 ms for 1024 x 768 -> 192 x 192 (non-integer ratio).
+void AreaResample(const cv::Mat& src, int out_w, int out_h, cv::Mat* dst, std::vector<uint16_t>* acc_buf) {
+  const Taps ty = AreaTaps(src.rows, out_h), tx = AreaTaps(src.cols, out_w);
+  dst->create(out_h, out_w, CV_8UC1);
+  const int cols = src.cols;
+  acc_buf->resize(static_cast<size_t>(cols) + 16);
+  uint16_t* acc = acc_buf->data();
+  const __m128i zero = _mm_setzero_si128();
+  for (int r = 0; r < out_h; ++r) {
+    std::fill(acc, acc + cols, uint16_t(0));
+    for (int k = 0; k < ty.count[r]; ++k) {
+      const uint16_t w = ty.weights[ty.offset[r] + k];
+      const uint8_t* s = src.ptr<uint8_t>(ty.first[r] + k);
+      const __m128i wv = _mm_set1_epi16(static_cast<short>(w));
+      int c = 0;
+      for (; c + 16 <= cols; c += 16) {
+        const __m128i px = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s + c));
+        __m128i* a = reinterpret_cast<__m128i*>(acc + c);
+        const __m128i lo = _mm_mullo_epi16(_mm_unpacklo_epi8(px, zero), wv);
+        const __m128i hi = _mm_mullo_epi16(_mm_unpackhi_epi8(px, zero), wv);
+        _mm_storeu_si128(a, _mm_add_epi16(_mm_loadu_si128(a), lo));
+        _mm_storeu_si128(a + 1, _mm_add_epi16(_mm_loadu_si128(a + 1), hi));
+      }
+      for (; c < cols; ++c) acc[c] = static_cast<uint16_t>(acc[c] + w * s[c]);
+    }
+    uint8_t* d = dst->ptr<uint8_t>(r);
+    for (int c = 0; c < out_w; ++c) {
+      uint32_t v = 0;
+      const uint16_t* w = &tx.weights[tx.offset[c]];
+      const uint16_t* a = acc + tx.first[c];
+      for (int k = 0; k < tx.count[c]; ++k) v += uint32_t(w[k]) * a[k];
+      d[c] = static_cast<uint8_t>((v + 32768u) >> 16);  // weights sum to 256 x 256: no overflow past 255
+    }
+  }
+}
 
 }  // namespace
 
@@ -56,7 +127,7 @@ DirdExtractor::DirdExtractor(const DirdParams& params) : params_(params) {
   pad_ = params_.mode == DirdMode::kImproved ? kDirdMarginPx : 0;
 }
 
-void DirdExtractor::Resample(const cv::Mat& src, cv::Mat* out, bool is_mask) const {
+void DirdExtractor::Resample(const cv::Mat& src, cv::Mat* out, bool is_mask) {
   const int W = params_.work_width, H = params_.work_height;
   if (params_.mode == DirdMode::kCompat) {
     // Reference: nearest neighbour u' = floor(u * W_in / W).
@@ -68,42 +139,29 @@ void DirdExtractor::Resample(const cv::Mat& src, cv::Mat* out, bool is_mask) con
     }
   } else {
     // Area filter against aliasing (quirk 1.3.3).
-    cv::resize(src, *out, cv::Size(W, H), 0, 0, cv::INTER_AREA);
+    AreaResample(src, W, H, out, &acc_);
   }
   if (is_mask) cv::threshold(*out, *out, 127, 255, cv::THRESH_BINARY);
 }
 
 void DirdExtractor::BuildIntegral() {
-  const int W = params_.work_width, H = params_.work_height;
-  const int PW = W + 2 * pad_, PH = H + 2 * pad_;
-  int_stride_ = PW + 1;
-  integral_.assign(static_cast<size_t>(int_stride_) * (PH + 1), 0);
-  auto pixel = [&](const cv::Mat& img, int pr, int pc) {
-    const int r = std::min(std::max(pr - pad_, 0), H - 1), c = std::min(std::max(pc - pad_, 0), W - 1);
-    return img.at<uint8_t>(r, c);
-  };
-  for (int pr = 0; pr < PH; ++pr) {
-    int32_t row_sum = 0;
-    int32_t* cur = &integral_[static_cast<size_t>(pr + 1) * int_stride_ + 1];
-    const int32_t* prev = cur - int_stride_;
-    if (pad_ == 0) {
-      const uint8_t* s = work_.ptr<uint8_t>(pr);
-      for (int pc = 0; pc < PW; ++pc) { row_sum += s[pc]; cur[pc] = prev[pc] + row_sum; }
-    } else {
-      for (int pc = 0; pc < PW; ++pc) { row_sum += pixel(work_, pr, pc); cur[pc] = prev[pc] + row_sum; }
-    }
+  // cv::integral's layout is ours: (H + 1) x (W + 1) with a zero first row and column.
+  const cv::Mat* src = &work_;
+  if (pad_ > 0) {
+    cv::copyMakeBorder(work_, padded_, pad_, pad_, pad_, pad_, cv::BORDER_REPLICATE);
+    src = &padded_;
   }
+  cv::integral(*src, integral_, CV_32S);
+  int_stride_ = integral_.cols;
   if (has_mask_) {
-    mask_integral_.assign(integral_.size(), 0);
-    for (int pr = 0; pr < PH; ++pr) {
-      int32_t row_sum = 0;
-      int32_t* cur = &mask_integral_[static_cast<size_t>(pr + 1) * int_stride_ + 1];
-      const int32_t* prev = cur - int_stride_;
-      for (int pc = 0; pc < PW; ++pc) {
-        row_sum += pixel(work_mask_, pr, pc) == 0 ? 1 : 0;
-        cur[pc] = prev[pc] + row_sum;
-      }
+    // Count masked pixels: integrate (mask == 0).
+    cv::Mat masked = work_mask_ == 0, padded_mask;
+    if (pad_ > 0) {
+      cv::copyMakeBorder(masked, padded_mask, pad_, pad_, pad_, pad_, cv::BORDER_REPLICATE);
+      masked = padded_mask;
     }
+    masked /= 255;
+    cv::integral(masked, mask_integral_, CV_32S);
   }
 }
 
@@ -118,10 +176,10 @@ void DirdExtractor::ResponseAt(int x, int y, float r[12]) const {
     return;  // outside the integrable area (only reachable through ResponseAt in tests)
   const int stride = int_stride_;
   // Inclusive integral at working (x, y): boxes are (x0, x1] x (y0, y1].
-  auto at = [&](const std::vector<int32_t>& ii, int xx, int yy) {
-    return ii[static_cast<size_t>(yy + pad_ + 1) * stride + (xx + pad_ + 1)];
+  auto at = [&](const cv::Mat& ii, int xx, int yy) {
+    return reinterpret_cast<const int32_t*>(ii.data)[static_cast<size_t>(yy + pad_ + 1) * stride + (xx + pad_ + 1)];
   };
-  auto box = [&](const std::vector<int32_t>& ii, int x0, int x1, int y0, int y1) {
+  auto box = [&](const cv::Mat& ii, int x0, int x1, int y0, int y1) {
     return at(ii, x1, y1) - at(ii, x0, y1) - at(ii, x1, y0) + at(ii, x0, y0);
   };
   for (int i = 0; i < kLevels; ++i) {

@@ -182,3 +182,20 @@ TEST_CASE("DIRD mask: masked pixels do not influence the descriptor", "[placerec
   CHECK_THROWS_AS(e.Compute(img, cv::Mat(10, 10, CV_8UC1)), maploc::Error);
   CHECK_THROWS_AS(e.Compute(cv::Mat()), maploc::Error);
 }
+
+TEST_CASE("DIRD improved mode area resampling keeps constants and the mean", "[placerec][dird]") {
+  DirdExtractor e;
+  e.Compute(cv::Mat(768, 1024, CV_8UC1, cv::Scalar(77)));
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(e.working_image(), &lo, &hi);
+  CHECK(lo == 77);
+  CHECK(hi == 77);
+  REQUIRE(e.working_image().cols == 192);
+  REQUIRE(e.working_image().rows == 192);
+  // Area weights sum to one: the mean grey level is preserved up to the 8-bit rounding (+-0.5).
+  for (cv::Size size : {cv::Size(1024, 768), cv::Size(160, 120), cv::Size(1241, 376)}) {
+    const cv::Mat img = Texture(size.width, size.height, 0, 255, 9);
+    e.Compute(img);
+    CHECK(cv::mean(e.working_image())[0] == Approx(cv::mean(img)[0]).margin(0.6));
+  }
+}

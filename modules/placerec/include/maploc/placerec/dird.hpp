@@ -68,14 +68,15 @@ class DirdExtractor {
   void ResponseAt(int col, int row, float r[12]) const;
 
  private:
-  void Resample(const cv::Mat& gray, cv::Mat* out, bool is_mask) const;
+  void Resample(const cv::Mat& gray, cv::Mat* out, bool is_mask);
   void BuildIntegral();
   DirdParams params_;
   int descriptor_bytes_ = 0;
   int pad_ = 0;               // border added around the working image before integration [px]
-  cv::Mat gray_, work_, work_mask_;
-  std::vector<int32_t> integral_;       // (W + 2 pad + 1) x (H + 2 pad + 1), zero first row/col
-  std::vector<int32_t> mask_integral_;  // same layout, counts masked pixels
+  cv::Mat gray_, work_, work_mask_, padded_;
+  std::vector<uint16_t> acc_;  // resampling row accumulator
+  cv::Mat integral_;       // CV_32S (H + 2 pad + 1) x (W + 2 pad + 1), zero first row/col
+  cv::Mat mask_integral_;  // same layout, counts masked pixels
   int int_stride_ = 0;
   bool has_mask_ = false;
 };
