@@ -1,5 +1,11 @@
 #include "maploc/runtime/cli.hpp"
+#include "tools.hpp"
 
 namespace maploc {
-void RegisterToolsCli(cli::Cli& /*cli*/) {}
+void RegisterToolsCli(cli::Cli& cli) {
+  tools::RegisterKitti2Lcm(cli);
+  tools::RegisterTop(cli);
+  tools::RegisterSpy(cli);
+  tools::RegisterBenchRuntime(cli);
+}
 }  // namespace maploc

@@ -109,11 +109,11 @@ class CameraModule : public Module {
       const int64_t utime = Stamp(ctx, m.utime);
       m.utime = m.left.utime = m.right.utime = utime;
       out_->Publish();
-      if (pending_gt_) {
+      if (pending_gt_ && gt_out_->msg().frame_index == m.frame_index) {
         gt_out_->msg().utime = utime;
         gt_out_->Publish();
-        pending_gt_ = false;
       }
+      pending_gt_ = false;
       return true;
     }
     why_ = "log ended early";
