@@ -222,6 +222,24 @@ void CheckNode(const ConfigState& s, const YAML::Node& n, std::vector<std::strin
 }
 }  // namespace
 
+namespace {
+void MarkKnown(ConfigState& s, const YAML::Node& n, std::vector<std::string>& path) {
+  if (!n.IsMap()) return;
+  for (const auto& kv : n) {
+    const std::string key = kv.first.as<std::string>();
+    s.known[JoinPath(path)].insert(key);
+    path.push_back(key);
+    MarkKnown(s, kv.second, path);
+    path.pop_back();
+  }
+}
+}  // namespace
+
+void ConfigNode::MarkAllKnown() const {
+  std::vector<std::string> path = path_;
+  MarkKnown(*state_, Lookup(state_->root, path_), path);
+}
+
 void ConfigNode::CheckAllUsed() const {
   std::vector<std::string> path;
   CheckNode(*state_, state_->root, path);

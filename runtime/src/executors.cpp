@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <regex>
 #include <thread>
 
 #include <spdlog/spdlog.h>
@@ -25,6 +26,21 @@ bool AnyPending(const ModuleSlot& s) {
     if (in->Pending()) return true;
   return false;
 }
+
+/// Channel filter of --replay-channels (full match, like LCM subscriptions).
+struct ChannelFilter {
+  explicit ChannelFilter(const std::string& re) : all(re.empty()) {
+    if (all) return;
+    try {
+      regex = std::regex(re);
+    } catch (const std::regex_error& e) {
+      throw Error("--replay-channels '" + re + "' is not a valid regular expression: " + e.what());
+    }
+  }
+  bool Pass(const std::string& channel) const { return all || std::regex_match(channel, regex); }
+  bool all;
+  std::regex regex;
+};
 
 int64_t PeriodUs(double rate_hz) { return std::max<int64_t>(1, std::llround(1e6 / rate_hz)); }
 
@@ -69,6 +85,7 @@ void ModuleLoop(ModuleSlot& s, const Clock& clock, const std::atomic<bool>& stop
 
 int Runtime::Impl::RunThreaded(const RunOptions& opt, std::atomic<bool>& stop, RunSummary* summary) {
   std::unique_ptr<LogReader> log;
+  const ChannelFilter filter(opt.replay_channels);
   if (opt.mode == RunOptions::Mode::kReplay) {
     log = std::make_unique<LogReader>(opt.replay_log);
     LogEvent first;
@@ -105,6 +122,7 @@ int Runtime::Impl::RunThreaded(const RunOptions& opt, std::atomic<bool>& stop, R
       ProgressBar bar("replay", log->file_size(), opt.progress);
       LogEvent ev;
       while (!stop.load() && !stop_modules.load() && log->Next(&ev)) {
+        if (!filter.Pass(ev.channel)) continue;
         if (!clock->SleepUntilUs(ev.timestamp_us, stop_modules)) break;
         bus->PublishRaw(ev.channel, ev.data.data(), ev.data.size());
         bar.Update(log->offset());
@@ -150,6 +168,7 @@ int Runtime::Impl::RunLockstep(const RunOptions& opt, std::atomic<bool>& stop, R
   bus_url = "memq://";  // private to this process: nothing else can perturb the order
   record_stats = false;  // STATS hold wall-clock step times: not reproducible, not recorded
   std::unique_ptr<LogReader> log;
+  const ChannelFilter filter(opt.replay_channels);
   LogEvent ev;
   bool have_event = false;
   if (!opt.replay_log.empty()) {
@@ -205,8 +224,10 @@ int Runtime::Impl::RunLockstep(const RunOptions& opt, std::atomic<bool>& stop, R
     if (opt.duration_s > 0 && mclock->NowUs() - t0 >= static_cast<int64_t>(opt.duration_s * 1e6)) break;
     if (have_event && (next == nullptr || ev.timestamp_us <= next->timer.next_deadline_us())) {
       if (ev.timestamp_us > mclock->NowUs()) mclock->Set(ev.timestamp_us);
-      bus->PublishRaw(ev.channel, ev.data.data(), ev.data.size());
-      drain();
+      if (filter.Pass(ev.channel)) {
+        bus->PublishRaw(ev.channel, ev.data.data(), ev.data.size());
+        drain();
+      }
       have_event = log->Next(&ev);
       bar.Update(log->offset());
     } else if (next != nullptr) {

@@ -117,6 +117,10 @@ Runtime::Runtime(const ConfigNode& cfg, bool replay) : impl_(std::make_unique<Im
     } catch (const Error& e) {
       throw Error(mc.Where("type") + ": " + e.what());
     }
+    if (replay && slot->module->IsSource()) {
+      mc.MarkAllKnown();  // the log replaces this driver: its files need not exist
+      continue;
+    }
     slot->module->Configure(mc);
     slot->ports = std::make_unique<Ports>(name);
     slot->module->Connect(*slot->ports);
@@ -131,7 +135,7 @@ Runtime::Runtime(const ConfigNode& cfg, bool replay) : impl_(std::make_unique<Im
     if (!slot->periodic() && slot->ports->inputs().empty())
       throw Error(mc.Where("rate_hz") + ": module '" + name + "' has no inputs, so it needs rate_hz > 0");
     slot->stats_channel = "STATS_" + Upper(name);
-    if (!enabled || (replay && slot->module->IsSource())) continue;
+    if (!enabled) continue;
     I.slots.push_back(std::move(slot));
   }
   cfg.CheckAllUsed();

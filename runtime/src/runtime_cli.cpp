@@ -16,7 +16,7 @@ void RegisterToolsCli(cli::Cli& cli);  // tools/
 
 namespace {
 struct RunArgs {
-  std::string config, replay, record;
+  std::string config, replay, record, replay_channels;
   double speed = 1.0, duration_s = 0;
   bool lockstep = false, print_config = false, check_config = false, no_progress = false, quiet = false;
   bool list_modules = false;
@@ -40,6 +40,7 @@ void RegisterRuntimeCli(cli::Cli& cli) {
       "Example: maploc run --config config/kitti_demo.yaml --replay out/kitti_06.lcm --lockstep --record out/run.lcm");
   run->add_option("--config,-c", args->config, "YAML configuration file")->check(CLI::ExistingFile);
   run->add_option("--replay", args->replay, "LCM log to replay instead of the source modules (sensor drivers)");
+  run->add_option("--replay-channels", args->replay_channels, "regex of the log channels to replay (default: all)");
   run->add_option("--speed", args->speed, "replay speed factor (real time = 1)")->check(CLI::PositiveNumber);
   run->add_flag("--lockstep", args->lockstep, "step all modules on one thread in log order (bit-identical output)");
   run->add_option("--record", args->record, "write every bus message to this LCM log");
@@ -75,6 +76,7 @@ void RegisterRuntimeCli(cli::Cli& cli) {
                               : (replay ? runtime::RunOptions::Mode::kReplay : runtime::RunOptions::Mode::kLive);
     opt.replay_log = args->replay;
     opt.speed = args->speed;
+    opt.replay_channels = args->replay_channels;
     opt.record_path = args->record;
     opt.duration_s = args->duration_s;
     opt.progress = !args->no_progress;

@@ -40,6 +40,9 @@ class ConfigNode {
   /// Keys of this mapping in file order (marks them as known).
   std::vector<std::string> Keys() const;
 
+  /// Marks every key below this node as known (a section deliberately not read, e.g. a source
+  /// module that the log replaces in replay).
+  void MarkAllKnown() const;
   /// Throws maploc::Error for the first key in the document nobody asked for.
   void CheckAllUsed() const;
   /// "<file>: <path>.<key>" for messages of callers that validate values themselves.

@@ -29,6 +29,7 @@ struct RunOptions {
   enum class Mode { kLive, kReplay, kLockstep };
   Mode mode = Mode::kLive;
   std::string replay_log;    // --replay
+  std::string replay_channels;  // regex of log channels to play ("" = all)
   double speed = 1.0;        // replay speed factor [-]
   std::string record_path;   // write every bus message (lockstep: all but STATS_*) to this log
   double duration_s = 0;     // stop after this long in clock time (0: until the data ends or a signal)

@@ -1,0 +1,262 @@
+// Bad input through the real `maploc` executable: every case must end with a clear one-line
+// error on stderr and a non-zero exit, never a crash or a hang.
+#include <catch2/catch.hpp>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "maploc/ground_truth_t.hpp"
+#include "maploc/runtime/lcm_log.hpp"
+
+namespace fs = std::filesystem;
+using maploc::runtime::LogEvent;
+using maploc::runtime::LogReader;
+using maploc::runtime::LogWriter;
+
+namespace {
+const std::string kBin = std::string(MAPLOC_BINARY_DIR) + "/bin/maploc";
+const std::string kData = std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_06";
+const fs::path kTmp = fs::path(MAPLOC_BINARY_DIR) / "tests" / "cli";
+
+struct Result {
+  int code = -1;
+  bool signalled = false;
+  std::string out, err;
+};
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+Result Run(const std::string& args) {
+  fs::create_directories(kTmp);
+  // ctest runs test cases in parallel processes: per-process, per-call capture files.
+  static int calls = 0;
+  const std::string tag = std::to_string(::getpid()) + "_" + std::to_string(calls++);
+  const fs::path out = kTmp / ("stdout_" + tag + ".txt"), err = kTmp / ("stderr_" + tag + ".txt");
+  // `timeout` turns a hang into a failure (exit 124) instead of a stuck suite.
+  const std::string cmd = "timeout 120 " + kBin + " " + args + " >" + out.string() + " 2>" + err.string();
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.signalled = WIFSIGNALED(status);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = Slurp(out);
+  r.err = Slurp(err);
+  fs::remove(out);
+  fs::remove(err);
+  return r;
+}
+
+/// The last non-empty line of stderr, and the number of "error:" lines.
+std::string ErrorLine(const Result& r, int* count) {
+  std::string last, line;
+  *count = 0;
+  std::istringstream in(r.err);
+  while (std::getline(in, line)) {
+    if (line.find("error:") != std::string::npos) {
+      ++*count;
+      last = line;
+    }
+  }
+  return last;
+}
+
+void CheckOneLineError(const Result& r, const std::string& must_contain) {
+  INFO("stderr: " << r.err);
+  CHECK_FALSE(r.signalled);
+  CHECK(r.code == 1);
+  int n = 0;
+  const std::string line = ErrorLine(r, &n);
+  CHECK(n == 1);
+  CHECK_THAT(line, Catch::StartsWith("maploc ") && Catch::Contains(must_contain));
+}
+
+/// A small log converted from the bundled frames (10 frames), made once.
+std::string KittiLog() {
+  static const std::string path = [] {
+    const std::string p = (kTmp / ("kitti10_" + std::to_string(::getpid()) + ".lcm")).string();
+    fs::create_directories(kTmp);
+    const Result r = Run("kitti2lcm --kitti " + kData + " --out " + p + " --max-frames 10");
+    REQUIRE(r.code == 0);
+    return p;
+  }();
+  return path;
+}
+
+std::vector<uint8_t> ReadBytes(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+void WriteBytes(const std::string& p, const std::vector<uint8_t>& d) {
+  std::ofstream(p, std::ios::binary).write(reinterpret_cast<const char*>(d.data()), static_cast<std::streamsize>(d.size()));
+}
+std::string WriteFile(const std::string& name, const std::string& text) {
+  fs::create_directories(kTmp);
+  const std::string p = (kTmp / name).string();
+  std::ofstream(p) << text;
+  return p;
+}
+std::string CameraFromLog(const std::string& name, const std::string& log) {
+  return WriteFile(name, "bus: {url: 'memq://'}\nmodules:\n  camera: {log: '" + log + "'}\n");
+}
+std::string CopyKitti(const std::string& name, int n) {
+  const fs::path dir = kTmp / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir / "image_0");
+  fs::create_directories(dir / "image_1");
+  fs::copy_file(kData + "/calib.txt", dir / "calib.txt");
+  std::ifstream times(kData + "/times.txt");
+  std::ofstream out(dir / "times.txt");
+  std::string line;
+  for (int i = 0; i < n && std::getline(times, line); ++i) out << line << "\n";
+  for (int i = 0; i < n; ++i) {
+    char f[16];
+    std::snprintf(f, sizeof(f), "%06d.png", i);
+    fs::copy_file(kData + "/image_0/" + f, dir / "image_0" / f);
+    fs::copy_file(kData + "/image_1/" + f, dir / "image_1" / f);
+  }
+  return dir.string();
+}
+int CountChannel(const std::string& log, const std::string& channel) {
+  int n = 0;
+  LogEvent ev;
+  for (LogReader r(log); r.Next(&ev);) n += ev.channel == channel;
+  return n;
+}
+}  // namespace
+
+TEST_CASE("cli missing log", "[cli]") {
+  const std::string cfg = CameraFromLog("missing.yaml", "/nonexistent/none.lcm");
+  CheckOneLineError(Run("run --config " + cfg + " --lockstep"), "/nonexistent/none.lcm cannot be opened");
+  CheckOneLineError(Run("top --log /nonexistent/none.lcm --once"), "/nonexistent/none.lcm cannot be opened");
+}
+
+TEST_CASE("cli truncated log", "[cli]") {
+  auto d = ReadBytes(KittiLog());
+  d.resize(d.size() * 2 / 3);
+  const std::string p = (kTmp / "truncated.lcm").string();
+  WriteBytes(p, d);
+  CheckOneLineError(Run("top --log " + p + " --once"), "truncated");
+  CheckOneLineError(Run("run --config " + CameraFromLog("trunc.yaml", p) + " --lockstep"), "truncated");
+}
+
+TEST_CASE("cli corrupted event mid-log is skipped and counted and the rest replays", "[cli]") {
+  const std::string src = KittiLog();
+  // Random bytes over the header of the 6th CAMERA_STEREO event.
+  int64_t off = -1;
+  int frames = 0;
+  LogEvent ev;
+  for (LogReader r(src); r.Next(&ev);)
+    if (ev.channel == "CAMERA_STEREO" && ++frames == 6) off = ev.file_offset;
+  REQUIRE(off > 0);
+  auto d = ReadBytes(src);
+  std::mt19937 rng(1234);
+  for (int i = 0; i < 64; ++i) d[static_cast<size_t>(off + i)] = static_cast<uint8_t>(rng());
+  d[static_cast<size_t>(off)] = 0x42;  // the sync word is certainly gone
+  const std::string p = (kTmp / "corrupted.lcm").string();
+  WriteBytes(p, d);
+  // Replay the damaged log (lockstep, the camera is replaced by the log): the frames after the
+  // damage must still come through; the run reports the damage and exits non-zero.
+  const std::string rec = (kTmp / "corrupted_replayed.lcm").string();
+  const Result r = Run("run --config " + CameraFromLog("corrupt.yaml", p) + " --replay " + p +
+                       " --lockstep --record " + rec + " --no-progress");
+  CheckOneLineError(r, "damaged event at byte " + std::to_string(off));
+  CHECK(CountChannel(rec, "CAMERA_STEREO") == 9);  // 10 frames, one lost
+  CHECK_THAT(r.out, Catch::Contains("1 damaged stretch(es) skipped"));
+}
+
+TEST_CASE("cli unknown channel type", "[cli]") {
+  const std::string p = (kTmp / "unknown_type.lcm").string();
+  {
+    LogWriter w(p);
+    std::vector<uint8_t> junk(64, 0x5a);  // a fingerprint no maploc type has
+    for (int i = 0; i < 3; ++i) w.Write(1000000 + i * 100000, "PING", junk.data(), junk.size());
+  }
+  const std::string cfg = WriteFile("relay.yaml", "bus: {url: 'memq://'}\nmodules:\n  hop: {type: relay}\n");
+  CheckOneLineError(Run("run --config " + cfg + " --replay " + p + " --lockstep --no-progress"),
+                    "channel PING: 3 message(s) of an unknown type (fingerprint 0x5a5a5a5a5a5a5a5a)");
+}
+
+TEST_CASE("cli wrong fingerprint", "[cli]") {
+  // CAMERA_STEREO carrying ground_truth_t: a known type, but not the one the camera reads.
+  const std::string p = (kTmp / "wrong_fingerprint.lcm").string();
+  {
+    LogWriter w(p);
+    maploc::ground_truth_t g{};
+    g.utime = 1000000;
+    std::vector<uint8_t> b(static_cast<size_t>(g.getEncodedSize()));
+    g.encode(b.data(), 0, static_cast<int>(b.size()));
+    w.Write(g.utime, "CAMERA_STEREO", b.data(), b.size());
+  }
+  CheckOneLineError(Run("run --config " + CameraFromLog("wrongfp.yaml", p) + " --lockstep"),
+                    "channel CAMERA_STEREO carries maploc.ground_truth_t where maploc.stereo_frame_t was expected");
+}
+
+TEST_CASE("cli missing calibration file", "[cli]") {
+  const std::string dir = CopyKitti("no_calib", 2);
+  fs::remove(fs::path(dir) / "calib.txt");
+  CheckOneLineError(Run("kitti2lcm --kitti " + dir + " --out " + (kTmp / "x.lcm").string()), "calib.txt");
+}
+
+TEST_CASE("cli images of the wrong size", "[cli]") {
+  const std::string dir = CopyKitti("wrong_size", 3);
+  cv::imwrite(dir + "/image_0/000001.png", cv::Mat(370, 1000, CV_8UC1, cv::Scalar(1)));
+  CheckOneLineError(Run("kitti2lcm --kitti " + dir + " --out " + (kTmp / "y.lcm").string()),
+                    "image_0/000001.png: image is 1000x370, expected 1226x370");
+}
+
+TEST_CASE("cli unknown config key", "[cli]") {
+  const std::string cfg = WriteFile("typo.yaml", "modules:\n  camera:\n    kitti: " + kData + "\n    rat_hz: 10\n");
+  CheckOneLineError(Run("run --config " + cfg + " --check-config"),
+                    "typo.yaml:4: unknown key 'modules.camera.rat_hz' (did you mean 'modules.camera.rate_hz'?)");
+}
+
+TEST_CASE("cli print-config shows defaults and check-config passes", "[cli]") {
+  const std::string cfg = WriteFile("ok.yaml", "modules:\n  camera:\n    kitti: " + kData + "\n");
+  Result r = Run("run --config " + cfg + " --print-config");
+  REQUIRE(r.code == 0);
+  CHECK_THAT(r.out, Catch::Contains("url: ") && Catch::Contains("stamp: clock") && Catch::Contains("rate_hz: 10"));
+  r = Run("run --config " + cfg + " --check-config");
+  CHECK(r.code == 0);
+  CHECK_THAT(r.out, Catch::Contains("ok (modules: camera)"));
+}
+
+TEST_CASE("cli lockstep replay of a kitti log is bit-identical across runs", "[cli]") {
+  const std::string cfg = WriteFile("replay.yaml",
+                                    "bus: {url: 'memq://'}\nmodules:\n  camera: {log: unused.lcm}\n"
+                                    "  hop: {type: relay}\n  ping: {count: 20, enabled: false}\n");
+  std::vector<uint8_t> out[2];
+  for (int i = 0; i < 2; ++i) {
+    const std::string rec = (kTmp / ("replay_" + std::to_string(i) + ".lcm")).string();
+    const Result r = Run("run --config " + cfg + " --replay " + KittiLog() + " --lockstep --no-progress --record " + rec);
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    out[i] = ReadBytes(rec);
+  }
+  REQUIRE(out[0].size() > 1000000);  // ten stereo pairs
+  CHECK(out[0] == out[1]);
+}
+
+TEST_CASE("cli help of every command carries an example", "[cli]") {
+  for (const char* cmd : {"run", "kitti2lcm", "top", "spy", "bench runtime"}) {
+    const Result r = Run(std::string(cmd) + " --help");
+    INFO(cmd);
+    CHECK(r.code == 0);
+    CHECK_THAT(r.out, Catch::Contains("Example: maploc") || Catch::Contains("Example: taskset"));
+  }
+}
+
+TEST_CASE("cli spy builds a launcher command with our jar", "[cli]") {
+  const Result r = Run("spy --print-command --url memq://");
+  REQUIRE(r.code == 0);
+  CHECK_THAT(r.out, Catch::Contains("maploc_lcmtypes.jar") && Catch::Contains("lcm-spy -l memq://"));
+}
