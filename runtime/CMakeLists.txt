@@ -18,3 +18,10 @@ maploc_add_test(runtime_test
   SOURCES test/config_test.cpp test/mailbox_test.cpp test/histogram_test.cpp test/clock_test.cpp
           test/lcm_log_test.cpp test/executor_test.cpp test/example_module_test.cpp
   DEPS maploc_runtime)
+
+# Own executable: it replaces the global operator new to count allocations.
+maploc_add_test(runtime_alloc_test SOURCES test/alloc_test.cpp DEPS maploc_runtime)
+if(TARGET runtime_alloc_test)
+  # GCC cannot see that the replaced operator new/delete pair malloc/free.
+  target_compile_options(runtime_alloc_test PRIVATE -Wno-mismatched-new-delete)
+endif()
