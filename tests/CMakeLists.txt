@@ -17,3 +17,9 @@ if(MAPLOC_BUILD_TESTS)
             ${CMAKE_BINARY_DIR}/tests/multiprocess ${_venv} ${CMAKE_BINARY_DIR}/lcmtypes)
   set_tests_properties(integration:multiprocess_udpm_netns PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
 endif()
+
+if(MAPLOC_BUILD_TESTS)
+  add_test(NAME integration:sigint_clean_shutdown
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sigint_shutdown.sh $<TARGET_FILE:maploc> ${CMAKE_BINARY_DIR}/tests/sigint)
+  set_tests_properties(integration:sigint_clean_shutdown PROPERTIES TIMEOUT 60)
+endif()
