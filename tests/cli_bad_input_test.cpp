@@ -260,3 +260,21 @@ TEST_CASE("cli spy builds a launcher command with our jar", "[cli]") {
   REQUIRE(r.code == 0);
   CHECK_THAT(r.out, Catch::Contains("maploc_lcmtypes.jar") && Catch::Contains("lcm-spy -l memq://"));
 }
+
+TEST_CASE("cli replay in real time at speed 8 delivers every frame in order", "[cli]") {
+  // Threaded replay through the bus into a relay-free pipeline; the recording must hold every
+  // logged frame once, in order (no timing is asserted).
+  const std::string cfg = WriteFile("speed.yaml", "bus: {url: 'memq://'}\nmodules:\n  camera: {log: unused.lcm}\n"
+                                                  "  hop: {type: relay}\n");
+  const std::string rec = (kTmp / "speed8.lcm").string();
+  const Result r = Run("run --config " + cfg + " --replay " + KittiLog() + " --speed 8 --no-progress --record " + rec);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  std::vector<int64_t> utimes;
+  LogEvent ev;
+  for (LogReader lr(rec); lr.Next(&ev);)
+    if (ev.channel == "CAMERA_STEREO") utimes.push_back(ev.timestamp_us);
+  CHECK(utimes.size() == 10);
+  CHECK(std::is_sorted(utimes.begin(), utimes.end()));
+  CHECK_THAT(r.out, Catch::Contains("10 events replayed") || Catch::Contains("events replayed"));
+}

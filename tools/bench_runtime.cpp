@@ -21,6 +21,7 @@ namespace maploc::tools {
 namespace {
 struct Args {
   int count = 500;
+  int repeats = 3;
   double rate_hz = 100;
   std::string udpm_url = "udpm://239.255.76.67:7667?ttl=0";
   bool skip_udpm = false;
@@ -77,26 +78,51 @@ int RunBench(const Args& a) {
   std::printf("%-34s %8s %8s %8s %8s %8s %9s\n", "bus", "hops", "p50", "p90", "p99", "max", "delivered");
   JsonObject res;
   res.Add("count", a.count).Add("rate_hz", a.rate_hz);
+  // Each bus is measured `repeats` times; the reported p50/p99 are the medians over repeats (a
+  // shared host preempts single runs), max is the largest seen, and the spread of the p99s is
+  // printed so the noise is visible.
+  double memq_p99 = std::nan("");
   for (const std::string& url : {std::string("memq://"), a.udpm_url}) {
     const std::string key = url.rfind("memq", 0) == 0 ? "memq" : "udpm";
     if (key == "udpm" && a.skip_udpm) {
       res.Add("udpm_p99_ms", std::nan(""));
       continue;
     }
-    const HopResult r = Measure(a, url);
-    if (!r.ok) {
-      std::printf("%-34s unavailable: %s\n", url.c_str(), r.error.c_str());
+    std::vector<double> p50s, p99s, maxes;
+    int64_t received = 0, sent = 0;
+    std::string error;
+    for (int rep = 0; rep < a.repeats; ++rep) {
+      const HopResult r = Measure(a, url);
+      if (!r.ok) {
+        error = r.error;
+        break;
+      }
+      p50s.push_back(Percentile(r.hop_ms, 50));
+      p99s.push_back(Percentile(r.hop_ms, 99));
+      maxes.push_back(Percentile(r.hop_ms, 100));
+      received += r.received;
+      sent += r.sent;
+      std::printf("%-34s %8zu %8.3f %8.3f %8.3f %8.3f %5lld/%lld  (repeat %d)\n", url.c_str(), r.hop_ms.size(),
+                  p50s.back(), Percentile(r.hop_ms, 90), p99s.back(), maxes.back(),
+                  static_cast<long long>(r.received), static_cast<long long>(r.sent), rep + 1);
+    }
+    if (!error.empty()) {
+      std::printf("%-34s unavailable: %s\n", url.c_str(), error.c_str());
       res.Add(key + "_p50_ms", std::nan("")).Add(key + "_p99_ms", std::nan("")).Add(key + "_max_ms", std::nan(""));
-      res.Add(key + "_error", r.error);
+      res.Add(key + "_error", error);
       continue;
     }
-    const double p50 = Percentile(r.hop_ms, 50), p90 = Percentile(r.hop_ms, 90), p99 = Percentile(r.hop_ms, 99),
-                 mx = Percentile(r.hop_ms, 100);
-    std::printf("%-34s %8zu %8.3f %8.3f %8.3f %8.3f %5lld/%lld\n", url.c_str(), r.hop_ms.size(), p50, p90, p99, mx,
-                static_cast<long long>(r.received), static_cast<long long>(r.sent));
-    res.Add(key + "_p50_ms", p50).Add(key + "_p99_ms", p99).Add(key + "_max_ms", mx);
-    res.Add(key + "_delivered", static_cast<long long>(r.received)).Add(key + "_sent", static_cast<long long>(r.sent));
+    const double p99 = Percentile(p99s, 50);
+    if (key == "memq") memq_p99 = p99;
+    std::printf("%-34s median p50 %.3f, median p99 %.3f (p99 over repeats %.3f..%.3f), max %.3f\n", url.c_str(),
+                Percentile(p50s, 50), p99, Percentile(p99s, 0), Percentile(p99s, 100), Percentile(maxes, 100));
+    res.Add(key + "_p50_ms", Percentile(p50s, 50)).Add(key + "_p99_ms", p99).Add(key + "_max_ms", Percentile(maxes, 100));
+    res.Add(key + "_p99_min_ms", Percentile(p99s, 0)).Add(key + "_p99_max_ms", Percentile(p99s, 100));
+    res.Add(key + "_delivered", static_cast<long long>(received)).Add(key + "_sent", static_cast<long long>(sent));
   }
+  res.Add("repeats", a.repeats);
+  // Issue 2 target: p99 per hop <= 0.2 ms on memq://.
+  res.AddBool("memq_p99_target_met", memq_p99 <= 0.2);
   PrintResult(res);
   return 0;
 }
@@ -107,8 +133,9 @@ void RegisterBenchRuntime(cli::Cli& cli) {
   CLI::App* c = cli.bench->add_subcommand(
       "runtime",
       "Per-hop latency of a 3-module pass-through chain at 100 Hz on memq:// and udpm:// (p50/p99/max).\n"
-      "Example: taskset -c 1 maploc bench runtime --count 1000");
-  c->add_option("--count", a->count, "messages per bus")->check(CLI::PositiveNumber);
+      "Example: taskset -c 1 maploc bench runtime --count 1000 --repeats 5");
+  c->add_option("--count", a->count, "messages per bus and repeat")->check(CLI::PositiveNumber);
+  c->add_option("--repeats", a->repeats, "runs per bus (medians are reported)")->check(CLI::PositiveNumber);
   c->add_option("--rate", a->rate_hz, "source rate [Hz]")->check(CLI::PositiveNumber);
   c->add_option("--udpm-url", a->udpm_url, "multicast URL for the udpm:// run");
   c->add_flag("--skip-udpm", a->skip_udpm, "only memq:// (no multicast route on this host)");
