@@ -50,6 +50,7 @@ struct ModuleStat {
 class Monitor {
  public:
   void Observe(const std::string& channel, const uint8_t* data, size_t size, int64_t t_us) {
+    if (channel == "LCM_SELF_TEST") return;  // udpm's start-up probe, not our traffic
     ChannelStat& c = channels_[channel];
     if (c.count == 0) c.first_us = t_us;
     ++c.count;
