@@ -15,8 +15,10 @@ bool RasterParams::Validate(std::string* error) const {
     e << "raster.resolution_m = " << resolution_m << " (expected [0.01, 100] m); ";
   if (!(margin_m >= 0.0 && margin_m <= 10000.0)) e << "raster.margin_m = " << margin_m << " (expected [0, 10000] m); ";
   if (!(max_cells >= 4.0)) e << "raster.max_cells = " << max_cells << " (expected >= 4); ";
-  if (error) *error = e.str();
-  return e.str().empty();
+  std::string msg = e.str();
+  if (msg.size() >= 2) msg.resize(msg.size() - 2);  // drop the last "; "
+  if (error) *error = msg;
+  return msg.empty();
 }
 
 void DistanceMap::SetGeometry(double x0, double y0, double res, int width, int height) {

@@ -25,7 +25,10 @@ struct Fnv {
 bool MapParams::Validate(std::string* error) const {
   std::string a, b, c;
   const bool ok = projection.Validate(&a) & osm.Validate(&b) & raster.Validate(&c);
-  if (error) *error = a + b + c;
+  std::string msg;
+  for (const std::string* m : {&a, &b, &c})
+    if (!m->empty()) msg += (msg.empty() ? "" : "; ") + *m;
+  if (error) *error = msg;
   return ok;
 }
 

@@ -123,13 +123,12 @@ void RegisterGpsCheck(CLI::App* map_cmd, int* exit_code) {
       }
       if (jobs.empty()) throw Error("no sequence '" + *seq + "' in " + *data);
     }
-    std::printf("%-4s %6s %8s %8s %8s %8s | %-18s %8s %9s\n", "seq", "fixes", "mean_m", "p50_m", "p95_m", "max_m",
-                "README mean/p95/max", "max|d|", "raster_d");
     std::vector<std::string> rows;
     std::vector<double> pooled;
     double worst_diff = 0.0;
     bool all_ref = true;
     GpsStats last;
+    std::vector<std::string> lines;
     for (const Job& j : jobs) {
       const Map map = Map::Compile(j.osm, params);
       const GpsStats s = CheckGps(map, ReadTrack(j.gps));
@@ -150,10 +149,15 @@ void RegisterGpsCheck(CLI::App* map_cmd, int* exit_code) {
       } else {
         all_ref = false;
       }
-      std::printf("%-4s %6zu %8.3f %8.3f %8.3f %8.3f | %-18s %8.3f %9.3f\n", j.seq.empty() ? "-" : j.seq.c_str(), s.n,
-                  s.mean_m, s.p50_m, s.p95_m, s.max_m, ref, diff, s.raster_max_abs_diff_m);
+      char buf[256];
+      std::snprintf(buf, sizeof buf, "%-4s %6zu %8.3f %8.3f %8.3f %8.3f | %-18s %8.3f %9.3f\n", j.seq.empty() ? "-" : j.seq.c_str(), s.n,
+                    s.mean_m, s.p50_m, s.p95_m, s.max_m, ref, diff, s.raster_max_abs_diff_m);
+      lines.push_back(buf);
       rows.push_back(row.Str());
     }
+    std::printf("%-4s %6s %8s %8s %8s %8s | %-18s %8s %9s\n", "seq", "fixes", "mean_m", "p50_m", "p95_m", "max_m",
+                "README mean/p95/max", "max|d|", "raster_d");
+    for (const std::string& l : lines) std::fputs(l.c_str(), stdout);
     std::printf("distance = exact point-to-segment distance to drivable centre-lines (%s); raster_d = max |bilinear "
                 "raster - exact| at the fixes; p95 = nearest rank\n",
                 ToString(params.projection.kind).c_str());

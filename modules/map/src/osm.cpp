@@ -172,8 +172,10 @@ bool OsmParams::Validate(std::string* error) const {
   if (!(default_half_width_m > 0.0 && default_half_width_m < 50.0))
     e << "osm.default_half_width_m = " << default_half_width_m << " (expected (0, 50) m); ";
   if (!(feature_sigma_m > 0.0)) e << "osm.feature_sigma_m = " << feature_sigma_m << " (expected > 0 m); ";
-  if (error) *error = e.str();
-  return e.str().empty();
+  std::string msg = e.str();
+  if (msg.size() >= 2) msg.resize(msg.size() - 2);  // drop the last "; "
+  if (error) *error = msg;
+  return msg.empty();
 }
 
 OsmExtract LoadOsm(const std::string& path, const OsmParams& params) {

@@ -96,8 +96,10 @@ bool PathMapParams::Validate(std::string* error) const {
   if (!(min_fix_spacing_m >= 0.0)) e << "path.min_fix_spacing_m = " << min_fix_spacing_m << " (expected >= 0 m); ";
   if (!(feature_attach_radius_m >= 0.0)) e << "path.feature_attach_radius_m = " << feature_attach_radius_m << " (expected >= 0 m); ";
   if (!(heading_weight_m_per_deg >= 0.0)) e << "path.heading_weight_m_per_deg = " << heading_weight_m_per_deg << " (expected >= 0); ";
-  if (error) *error = e.str();
-  return e.str().empty();
+  std::string msg = e.str();
+  if (msg.size() >= 2) msg.resize(msg.size() - 2);  // drop the last "; "
+  if (error) *error = msg;
+  return msg.empty();
 }
 
 // 2-D tree on node positions and 4-D tree on (x, y, c cos psi, c sin psi), c = w * 180 / pi.

@@ -39,8 +39,10 @@ bool ProjectionParams::Validate(std::string* error) const {
   if (utm_zone < 0 || utm_zone > 60) e << "projection.utm_zone = " << utm_zone << " (expected 0..60); ";
   if (kind == ProjectionKind::kUtm && !auto_origin && std::abs(origin_lat_deg) > 84.0)
     e << "projection: UTM is defined for |lat| <= 84 deg (origin " << origin_lat_deg << "); ";
-  if (error) *error = e.str();
-  return e.str().empty();
+  std::string msg = e.str();
+  if (msg.size() >= 2) msg.resize(msg.size() - 2);  // drop the last "; "
+  if (error) *error = msg;
+  return msg.empty();
 }
 
 Projection::Projection() : impl_(std::make_shared<Impl>(Impl{GeographicLib::LocalCartesian(0, 0, 0)})) {}
