@@ -102,8 +102,9 @@ void RegisterRender(CLI::App* map_cmd, int* exit_code) {
         for (int c = 0; c < W; ++c) {
           const double x = lo.x() + (c + 0.5) / px_per_m, y = hi.y() - (r + 0.5) / px_per_m;
           const float d = std::min(map.distance().Distance(x, y), 50.0f);
-          const uchar v = static_cast<uchar>(255 - d * 3.5f);
-          img.at<cv::Vec3b>(r, c) = cv::Vec3b(v, 255, v);
+          // light green near roads fading to grey at 50 m
+          img.at<cv::Vec3b>(r, c) = cv::Vec3b(static_cast<uchar>(190 + d), static_cast<uchar>(235 - 0.6f * d),
+                                              static_cast<uchar>(190 + d));
         }
     }
     // roads: minor classes first so the main roads stay on top

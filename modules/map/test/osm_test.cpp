@@ -52,8 +52,10 @@ TEST_CASE("PBF and XML of the same extract give the same network", "[map][osm]")
     writer.close();
     reader.close();
   }
-  const Map a = Map::Compile(kKitti06, MapParams{});
-  const Map b = Map::Compile(pbf, MapParams{});
+  MapParams params;
+  params.raster.resolution_m = 2.0;  // the raster is not what this test is about
+  const Map a = Map::Compile(kKitti06, params);
+  const Map b = Map::Compile(pbf, params);
   REQUIRE(a.roads().segments().size() == b.roads().segments().size());
   CHECK(a.roads().TotalLengthM() == Approx(b.roads().TotalLengthM()).epsilon(1e-9));  // PBF keeps 1e-7 deg
   CHECK(a.features().size() == b.features().size());
