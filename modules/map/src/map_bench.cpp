@@ -1,5 +1,6 @@
 // `maploc bench map`: compile time of a 2 km x 2 km raster at 0.5 m, look-up cost, query costs.
 #include <algorithm>
+#include <filesystem>
 #include <random>
 #include <sched.h>
 
@@ -183,14 +184,22 @@ void RegisterBench(CLI::App* bench_cmd, int* exit_code) {
     }
     sum_err /= std::max<size_t>(n_err, 1);
     std::printf("\n%-44s %12s\n", "measurement (median of repeats)", "value");
-    std::printf("%-44s %9.1f ms\n", ("compile " + *osm).substr(0, 44).c_str(), Median(compile_ms));
-    std::printf("%-44s %9.1f ms  (%d x %d cells)\n", "raster 2 km x 2 km @ 0.5 m, total", Median(t_total), big.width(), big.height());
+    auto spread = [](const std::vector<double>& v) {
+      char b[64];
+      std::snprintf(b, sizeof b, "(min %.1f, max %.1f)", *std::min_element(v.begin(), v.end()),
+                    *std::max_element(v.begin(), v.end()));
+      return std::string(b);
+    };
+    std::printf("%-44s %9.1f ms  %s\n", ("compile " + std::filesystem::path(*osm).filename().string()).c_str(),
+                Median(compile_ms), spread(compile_ms).c_str());
+    std::printf("%-44s %9.1f ms  (%d x %d cells) %s\n", "raster 2 km x 2 km @ 0.5 m, total", Median(t_total), big.width(),
+                big.height(), spread(t_total).c_str());
     std::printf("%-44s %9.1f ms\n", "  rasterise centre-lines", Median(t_ras));
     std::printf("%-44s %9.1f ms\n", "  exact EDT (F-H) + nearest seed", Median(t_edt));
     std::printf("%-44s %9.1f ms\n", "  sub-pixel correction + segment ids", Median(t_cor));
     std::printf("%-44s %9.1f ms\n", "  EDT with squared distances (no correction)", Median(t_edt_only));
     std::printf("%-44s %9.2f ns\n", "Distance() bilinear, hot (4096 points)", ns_hot);
-    std::printf("%-44s %9.2f ns\n", "MCL: transform + Distance(), 1000 x 200", ns_mcl);
+    std::printf("%-44s %9.2f ns  %s\n", "MCL: transform + Distance(), 1000 x 200", ns_mcl, spread(t_mcl).c_str());
     std::printf("%-44s %9.2f ns\n", "Distance() + gradient, hot", ns_grad);
     std::printf("%-44s %9.2f ns\n", "Distance() random walks (cold cells)", ns_walk);
     std::printf("%-44s %9.2f ns\n", "Distance() uniform random (64 MB grid)", ns_uniform);
@@ -204,7 +213,8 @@ void RegisterBench(CLI::App* bench_cmd, int* exit_code) {
     res.Add("osm", *osm).Add("cpus", cpus).Add("repeats", rep).Add("compile_extract_ms", Median(compile_ms))
         .Add("raster_2km_0p5m_ms", Median(t_total)).Add("raster_cells", static_cast<long long>(big.width()) * big.height())
         .Add("rasterise_ms", Median(t_ras)).Add("edt_ms", Median(t_edt)).Add("correct_ms", Median(t_cor))
-        .Add("edt_plain_ms", Median(t_edt_only))
+        .Add("edt_plain_ms", Median(t_edt_only)).Add("raster_2km_min_ms", *std::min_element(t_total.begin(), t_total.end()))
+        .Add("raster_2km_max_ms", *std::max_element(t_total.begin(), t_total.end()))
         .Add("lookup_hot_ns", ns_hot).Add("mcl_point_ns", ns_mcl).Add("lookup_grad_hot_ns", ns_grad)
         .Add("lookup_walk_cold_ns", ns_walk).Add("lookup_uniform_ns", ns_uniform)
         .Add("baseline_load_hot_ns", ns_load).Add("lookup_vs_load_ratio", ns_hot / ns_load)
