@@ -113,7 +113,7 @@ LatLon Projection::Reverse(const Eigen::Vector2d& p_map) const {
   }
   // Forward drops the ENU up component of a point at ellipsoid height 0 (the tangent plane lies
   // above the ellipsoid by ~d^2 / 2R). Reversing with up = 0 would mis-place the point by
-  // ~(d^2/2R) * d/R; one fixed-point step on the up component makes the round trip exact.
+  // ~(d^2/2R) * d/R; a few fixed-point steps on the up component make the round trip exact.
   double h;
   double z = -p_map.squaredNorm() / (2.0 * GeographicLib::Constants::WGS84_a());
   for (int i = 0; i < 3; ++i) {

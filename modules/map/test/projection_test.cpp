@@ -79,6 +79,13 @@ TEST_CASE("UTM meridian convergence in Karlsruhe is dlon sin(lat)", "[map][proje
   const double expected_deg = (8.4 - 9.0) * std::sin(49.0 * M_PI / 180);
   CHECK(p.MeridianConvergenceRad({49.0, 8.4}) * 180 / M_PI == Approx(expected_deg).margin(1e-3));
   CHECK(p.utm_zone() == 32);
+  // a step due north on the ellipsoid has map heading pi/2 + convergence
+  for (ProjectionKind kind : {ProjectionKind::kUtm, ProjectionKind::kLocalCartesian}) {
+    const Projection q = Make(kind, 49.0, 8.4);
+    const LatLon a{49.01, 8.38};
+    const Eigen::Vector2d d = q.Forward({a.lat_deg + 1e-4, a.lon_deg}) - q.Forward(a);
+    CHECK(std::atan2(d.y(), d.x()) - q.MeridianConvergenceRad(a) == Approx(M_PI / 2).margin(1e-6));
+  }
 }
 
 TEST_CASE("projection rejects out-of-range coordinates and parameters", "[map][projection]") {

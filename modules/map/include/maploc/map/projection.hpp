@@ -48,7 +48,8 @@ class Projection {
   /// p_map [m] -> lat/lon (inverse of Forward to < 1e-6 m within 10 km of the origin).
   LatLon Reverse(const Eigen::Vector2d& p_map) const;
   /// Angle [rad, CCW] from the map +y axis to true north at ll (0 for kLocalCartesian at the
-  /// origin; the UTM meridian convergence for kUtm). heading_true = heading_map + this.
+  /// origin; the UTM meridian convergence for kUtm). Headings CCW from east:
+  /// heading_true = heading_map - MeridianConvergenceRad.
   double MeridianConvergenceRad(const LatLon& ll) const;
 
   ProjectionKind kind() const { return kind_; }
