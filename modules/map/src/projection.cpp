@@ -39,8 +39,10 @@ bool ProjectionParams::Validate(std::string* error) const {
   if (utm_zone < 0 || utm_zone > 60) e << "projection.utm_zone = " << utm_zone << " (expected 0..60); ";
   if (kind == ProjectionKind::kUtm && !auto_origin && std::abs(origin_lat_deg) > 84.0)
     e << "projection: UTM is defined for |lat| <= 84 deg (origin " << origin_lat_deg << "); ";
-  if (error) *error = e.str();
-  return e.str().empty();
+  std::string msg = e.str();
+  if (msg.size() >= 2) msg.resize(msg.size() - 2);  // drop the last "; "
+  if (error) *error = msg;
+  return msg.empty();
 }
 
 Projection::Projection() : impl_(std::make_shared<Impl>(Impl{GeographicLib::LocalCartesian(0, 0, 0)})) {}
@@ -111,7 +113,7 @@ LatLon Projection::Reverse(const Eigen::Vector2d& p_map) const {
   }
   // Forward drops the ENU up component of a point at ellipsoid height 0 (the tangent plane lies
   // above the ellipsoid by ~d^2 / 2R). Reversing with up = 0 would mis-place the point by
-  // ~(d^2/2R) * d/R; one fixed-point step on the up component makes the round trip exact.
+  // ~(d^2/2R) * d/R; a few fixed-point steps on the up component make the round trip exact.
   double h;
   double z = -p_map.squaredNorm() / (2.0 * GeographicLib::Constants::WGS84_a());
   for (int i = 0; i < 3; ++i) {
