@@ -1,6 +1,6 @@
 # modules/mcl: algorithm core (maploc_mcl, no LCM), node adapter and CLI commands (maploc_mcl_cli).
 maploc_add_library(maploc_mcl
-  SOURCES src/filter.cpp
+  SOURCES src/filter.cpp src/sampling.cpp src/road_field.cpp src/road_mcl.cpp src/road_mcl_params.cpp
   DEPS maploc_common Eigen3::Eigen)
 
 # Paper B's Path-Map filter (branch pathmap) lives in pathmap/ with its own CMakeLists.txt.
@@ -10,3 +10,5 @@ endif()
 
 add_library(maploc_mcl_cli STATIC src/mcl_cli.cpp)
 target_link_libraries(maploc_mcl_cli PUBLIC maploc_runtime maploc_mcl)
+
+maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp DEPS maploc_mcl)

@@ -1,0 +1,168 @@
+#pragma once
+// Paper A's road-constrained Monte Carlo localisation (Yang, Jiang, Wang, Ge: "Integrated
+// Metric-Topological Localization by Fusing Visual Odometry, Digital Map and Place
+// Recognition"), after Jiang et al. RA-L 2017.
+//
+// A particle is one possible trajectory: a similarity transform (scale s, rotation, translation)
+// of the recent VO trajectory window into the map. It is stored anchored at the current vehicle
+// pose (x, y, heading in the map, plus s), which is the same transform but rotates about the
+// vehicle instead of the far-away odometry origin (well conditioned). Window point k, given in
+// the current VO body frame as q_k [VO units], maps to m_k = (x, y) + s R(heading) q_k.
+//  - Prediction: each particle extends its trajectory by a sampled VO increment, Y = S X with
+//    X ~ N(EX, Sigma_X) (the raw increment and its covariance) and S the particle's scale: GGD
+//    (eqs. 6-8) for mono, S fixed near 1 for stereo.
+//  - Measurement (every update_spacing_m of travel, on road only): truncated chamfer cost
+//    C_i = (1/K) sum_k min(DT(m_k), tau) against the road distance map; log w_i = -C_i^2/(2 sc^2).
+//  - Low-variance resampling when ESS < resample_ess_fraction N; the scale mean/variance (GGD)
+//    or interval [a, b] (UGD) is re-estimated from the resampled set and a fraction of the
+//    particles draw a fresh scale from it ("the estimated scale will be used to generate
+//    particles in the next time step").
+//  - Initialisation from a confident on-road place match (particles on roads near the place,
+//    headings along the road tangent), or exhaustive over the whole map (baseline).
+//  - Off-road (place label): VO alone, inflated diffusion. Mutual check: re-initialise after
+//    mutual_check_count consecutive confident matches farther than mutual_check_eps_m.
+//  - Estimate: weighted mean of the dominant mode (heaviest spatial bin and its neighbourhood).
+#include <cstdint>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "maploc/mcl/filter.hpp"
+#include "maploc/mcl/road_field.hpp"
+
+namespace maploc::mcl {
+
+enum class ScaleModel { kGgd, kUgd };
+
+struct RoadMclParams {
+  int num_particles = 2000;            // particles while tracking and at PR-aided init [-]
+  ScaleModel scale_model = ScaleModel::kGgd;  // mono scale model (paper A: GGD; baseline UGD)
+  // Trajectory window (algorithms.md §3.5b table).
+  double window_length_m = 200.0;      // matched trajectory length [m]
+  double window_spacing_m = 1.0;       // spacing of matched trajectory points [m]
+  int max_window_points = 200;         // cap on K [-]
+  double update_spacing_m = 2.0;       // travel between chamfer updates [m]
+  double min_window_m = 10.0;          // no chamfer update on a shorter window [m]
+  // Chamfer weight.
+  double chamfer_tau_m = 15.0;         // truncation of the distance look-up [m]
+  double chamfer_sigma_m = 1.0;        // sigma_c of w = exp(-C^2 / (2 sigma_c^2)) [m]
+  double resample_ess_fraction = 0.5;  // resample when ESS < this * N [-]
+  // Motion model (per metre travelled).
+  double trans_noise_frac = 0.02;      // std of the increment per unit length if VO gives none [-]
+  double lateral_noise_m_per_sqrt_m = 0.05;  // extra lateral diffusion [m / sqrt(m)]
+  double heading_noise_rad_per_sqrt_m = 0.0035;  // heading diffusion [rad / sqrt(m)] (0.2 deg)
+  double log_scale_noise_per_sqrt_m = 0.002;     // scale random walk (mono) [1 / sqrt(m)]
+  double off_road_noise_factor = 3.0;  // diffusion multiplier while off road [-]
+  // Scale.
+  double stereo_scale_std = 0.02;      // stereo: s ~ N(1, this^2) (absorbs VO scale bias) [-]
+  double mono_scale_prior = 1.0;       // mono prior mean when VO has no ground_scale [m/unit]
+  double mono_scale_prior_rel_std = 0.1;  // GGD prior sigma_s / mu_s [-]
+  double ugd_low = 0.5, ugd_high = 2.0;   // UGD prior interval, times the prior mean [-]
+  double scale_redraw_fraction = 0.2;  // share of particles drawing a fresh scale per resample [-]
+  double min_scale_rel_std = 0.005;    // floor of the re-estimated sigma_s / mu_s [-]
+  // Initialisation.
+  double init_sigma_m = 7.0;           // place position uncertainty [m]
+  double init_heading_sigma_rad = 0.087;  // 5 deg
+  double init_on_road_cell_factor = 0.75;  // a cell is "on the road" if DT <= this * resolution
+  double min_place_probability = 0.0;  // a place match must also be `confident` [-]
+  bool exhaustive_init = false;        // baseline: all road positions x headings over the map
+  double exhaustive_spacing_m = 4.0;   // position spacing of the exhaustive baseline [m]
+  int exhaustive_headings = 16;        // headings per position of the baseline [-]
+  // Convergence, mode, mutual check.
+  double mode_bin_m = 4.0;             // spatial bin of the mode search [m]
+  double mode_radius_m = 10.0;         // particles within this of the heaviest bin form the mode [m]
+  double ok_mode_weight = 0.6;         // OK when the mode holds this much weight ... [-]
+  double ok_mode_std_m = 6.0;          // ... and its position std is below this [m]
+  double mutual_check_eps_m = 25.0;    // epsilon of the mutual check [m]
+  int mutual_check_count = 3;          // consecutive disagreeing confident matches [-]
+  double max_vo_step_m = 10.0;         // |increment| above this (in metres) is rejected [m]
+  uint64_t seed = 1;
+
+  bool Validate(std::string* error) const;
+};
+
+/// Applies "name" -> "value" overrides (FilterContext::params); throws maploc::Error naming an
+/// unknown key (with the closest valid one) or a bad value.
+void ApplyOverrides(const std::map<std::string, std::string>& overrides, RoadMclParams* params);
+
+class RoadMcl : public LocalizationFilter {
+ public:
+  /// Throws maploc::Error when params are invalid or the field is empty.
+  RoadMcl(const RoadMclParams& params, const RoadField& field);
+
+  std::string Name() const override { return "road"; }
+  FilterOutput Update(const FilterInput& input) override;
+  void Reset() override;
+  void GetParticles(size_t max_count, std::vector<ParticlePose>* out) const override;
+
+  // ---- pieces, public for tests and benchmarks ----
+  /// PR-aided initialisation (paper A §2.2) around a map position; returns false when no road
+  /// cell lies within 3 init_sigma_m of it.
+  bool InitFromPlace(double x_m, double y_m, double heading_rad, bool heading_known,
+                     double scale_prior);
+  /// Exhaustive baseline: every road cell at exhaustive_spacing_m x exhaustive_headings.
+  /// Returns the number of hypotheses.
+  size_t InitExhaustive(double scale_prior);
+  /// Sets the particles directly (tests): poses, scales, uniform weights.
+  void SetParticles(const std::vector<ParticlePose>& particles);
+  /// Replaces the trajectory window by points given in the current body frame [VO units].
+  void SetWindow(const std::vector<Eigen::Vector2f>& q_body);
+  /// Truncated chamfer cost of every particle against the current window [m] (SoA loop).
+  void ComputeChamferCosts(std::vector<float>* costs) const;
+  /// One measurement update: costs -> weights -> maybe resample. Returns true if resampled.
+  bool MeasurementUpdate();
+  const std::vector<float>& weights() const { return w_; }
+  size_t size() const { return x_.size(); }
+  double scale_mean() const { return scale_mean_; }
+  double scale_std() const { return scale_std_; }
+  double ugd_a() const { return ugd_a_; }
+  double ugd_b() const { return ugd_b_; }
+  FilterState state() const { return state_; }
+  const RoadMclParams& params() const { return params_; }
+
+ private:
+  void PredictParticles(double dx, double dy, double dheading, const Eigen::Matrix3d& cov,
+                        double noise_factor);
+  void AppendOdometry(double dx, double dy, double dheading);
+  void RebuildWindowBody();
+  void ClearWindow();
+  void EstimateScale();
+  void RedrawScales();
+  void ComputeEstimate(FilterOutput* out);
+  double ScalePrior(const VoDelta& vo) const;
+  void InitScale(double prior);
+  double SampleScale();
+
+  RoadMclParams params_;
+  RoadField field_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> n01_{0.0, 1.0};
+  std::uniform_real_distribution<double> u01_{0.0, 1.0};
+
+  // Particles, structure of arrays (the chamfer loop is the hot path).
+  std::vector<float> x_, y_, h_, s_, w_;
+  std::vector<float> costs_;
+  std::vector<int> resample_idx_;
+  std::vector<float> tmp_;
+
+  // VO trajectory in the odometry frame [VO units], points every window_spacing_m (in metres,
+  // using the current scale estimate), and the same in the current body frame.
+  struct OdoPoint { double x, y; };
+  std::vector<OdoPoint> window_odo_;  // oldest first
+  std::vector<float> qx_, qy_;       // body frame, for the chamfer loop
+  bool window_dirty_ = true;
+  double odo_x_ = 0, odo_y_ = 0, odo_h_ = 0;  // integrated VO pose [VO units, rad]
+  double since_point_m_ = 0, since_update_m_ = 0, window_m_ = 0;
+
+  FilterState state_ = FilterState::kNotInitialized;
+  bool mono_ = false;
+  bool on_road_ = true;
+  double scale_mean_ = 1.0, scale_std_ = 0.0, ugd_a_ = 1.0, ugd_b_ = 1.0;
+  int mutual_disagree_ = 0;
+  int reinit_count_ = 0;
+  double ess_ = 0.0;
+  FilterCounters counters_;
+  FilterOutput last_;
+};
+
+}  // namespace maploc::mcl

@@ -1,0 +1,599 @@
+#include "maploc/mcl/road_mcl.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "maploc/common/error.hpp"
+#include "maploc/common/se2.hpp"
+#include "maploc/mcl/sampling.hpp"
+
+namespace maploc::mcl {
+
+bool RoadMclParams::Validate(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (num_particles < 10 || num_particles > 1000000) return fail("num_particles must be in [10, 1e6]");
+  if (!(window_length_m > 0) || !(window_spacing_m > 0)) return fail("window_length_m and window_spacing_m must be > 0");
+  if (max_window_points < 2) return fail("max_window_points must be >= 2");
+  if (!(update_spacing_m > 0)) return fail("update_spacing_m must be > 0");
+  if (!(chamfer_tau_m > 0) || !(chamfer_sigma_m > 0)) return fail("chamfer_tau_m and chamfer_sigma_m must be > 0");
+  if (!(resample_ess_fraction > 0 && resample_ess_fraction <= 1)) return fail("resample_ess_fraction must be in (0, 1]");
+  if (trans_noise_frac < 0 || lateral_noise_m_per_sqrt_m < 0 || heading_noise_rad_per_sqrt_m < 0 ||
+      log_scale_noise_per_sqrt_m < 0 || stereo_scale_std < 0)
+    return fail("noise parameters must be >= 0");
+  if (!(mono_scale_prior > 0) || !(ugd_low > 0) || !(ugd_high > ugd_low)) return fail("scale priors must be > 0 with ugd_high > ugd_low");
+  if (!(init_sigma_m > 0)) return fail("init_sigma_m must be > 0");
+  if (!(mode_bin_m > 0) || !(mode_radius_m > 0)) return fail("mode_bin_m and mode_radius_m must be > 0");
+  if (!(mutual_check_eps_m > 0) || mutual_check_count < 1) return fail("mutual_check_eps_m must be > 0 and mutual_check_count >= 1");
+  if (!(exhaustive_spacing_m > 0) || exhaustive_headings < 1) return fail("exhaustive_spacing_m > 0 and exhaustive_headings >= 1 required");
+  if (scale_redraw_fraction < 0 || scale_redraw_fraction > 1) return fail("scale_redraw_fraction must be in [0, 1]");
+  return true;
+}
+
+RoadMcl::RoadMcl(const RoadMclParams& params, const RoadField& field)
+    : params_(params), field_(field), rng_(params.seed) {
+  std::string err;
+  if (!params_.Validate(&err)) throw Error("RoadMclParams: " + err);
+  if (!field_.valid()) throw Error("RoadMcl: the road distance map is empty");
+  x_.reserve(params_.num_particles);
+  last_.state = FilterState::kNotInitialized;
+}
+
+void RoadMcl::Reset() {
+  x_.clear(); y_.clear(); h_.clear(); s_.clear(); w_.clear();
+  ClearWindow();
+  state_ = FilterState::kNotInitialized;
+  mutual_disagree_ = 0;
+}
+
+void RoadMcl::ClearWindow() {
+  window_odo_.clear();
+  window_odo_.push_back({odo_x_, odo_y_});
+  since_point_m_ = since_update_m_ = window_m_ = 0.0;
+  window_dirty_ = true;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scale (GGD / UGD)
+// ---------------------------------------------------------------------------------------------
+
+double RoadMcl::ScalePrior(const VoDelta& vo) const {
+  if (vo.kind != VoKind::kMono) return 1.0;
+  return (vo.ground_scale > 0 && std::isfinite(vo.ground_scale)) ? vo.ground_scale
+                                                                 : params_.mono_scale_prior;
+}
+
+void RoadMcl::InitScale(double prior) {
+  if (!mono_) {
+    scale_mean_ = 1.0;
+    scale_std_ = params_.stereo_scale_std;
+  } else {
+    scale_mean_ = prior;
+    scale_std_ = params_.mono_scale_prior_rel_std * prior;
+  }
+  // UGD interval of the earlier work: U(0.5, 2) x prior (algorithms.md §3.5b table).
+  ugd_a_ = mono_ ? params_.ugd_low * prior : scale_mean_ - std::sqrt(3.0) * scale_std_;
+  ugd_b_ = mono_ ? params_.ugd_high * prior : scale_mean_ + std::sqrt(3.0) * scale_std_;
+}
+
+double RoadMcl::SampleScale() {
+  if (mono_ && params_.scale_model == ScaleModel::kUgd)
+    return ugd_a_ + (ugd_b_ - ugd_a_) * u01_(rng_);
+  // GGD: S ~ N(ES, DS), kept positive.
+  return std::max(0.05 * scale_mean_, scale_mean_ + scale_std_ * n01_(rng_));
+}
+
+void RoadMcl::EstimateScale() {
+  double sw = 0, m = 0;
+  for (size_t i = 0; i < s_.size(); ++i) { sw += w_[i]; m += w_[i] * s_[i]; }
+  if (!(sw > 0)) return;
+  m /= sw;
+  double v = 0;
+  for (size_t i = 0; i < s_.size(); ++i) v += w_[i] * (s_[i] - m) * (s_[i] - m);
+  v /= sw;
+  scale_mean_ = m;
+  const double floor = (mono_ ? params_.min_scale_rel_std : 0.0) * m;
+  scale_std_ = std::max(std::sqrt(v), floor);
+  // UGD: the moment-matched interval [a, b] (Jiang 2017's "parameter estimation" of [a, b]).
+  ugd_a_ = m - std::sqrt(3.0) * scale_std_;
+  ugd_b_ = m + std::sqrt(3.0) * scale_std_;
+}
+
+void RoadMcl::RedrawScales() {
+  if (params_.scale_redraw_fraction <= 0) return;
+  for (size_t i = 0; i < s_.size(); ++i)
+    if (u01_(rng_) < params_.scale_redraw_fraction) s_[i] = static_cast<float>(SampleScale());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Initialisation
+// ---------------------------------------------------------------------------------------------
+
+bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool heading_known,
+                            double scale_prior) {
+  // Candidate road cells within 3 sigma of the place, weighted by the Gaussian of the place
+  // uncertainty (paper A: "only the nearby on-road area will be considered").
+  const double r = 3.0 * params_.init_sigma_m;
+  const double res = field_.resolution_m;
+  const int ix0 = static_cast<int>(std::floor((px - r - field_.x0_m) / res));
+  const int iy0 = static_cast<int>(std::floor((py - r - field_.y0_m) / res));
+  const int ix1 = static_cast<int>(std::ceil((px + r - field_.x0_m) / res));
+  const int iy1 = static_cast<int>(std::ceil((py + r - field_.y0_m) / res));
+  const float on_road = static_cast<float>(params_.init_on_road_cell_factor * res);
+  std::vector<Eigen::Vector2d> cells;
+  std::vector<double> cum;
+  double total = 0;
+  const double inv2s2 = 1.0 / (2.0 * params_.init_sigma_m * params_.init_sigma_m);
+  for (int iy = std::max(iy0, 0); iy <= std::min(iy1, field_.height - 1); ++iy)
+    for (int ix = std::max(ix0, 0); ix <= std::min(ix1, field_.width - 1); ++ix) {
+      if (field_.Cell(ix, iy) > on_road) continue;
+      const Eigen::Vector2d c = field_.CellCentre(ix, iy);
+      const double d2 = (c - Eigen::Vector2d(px, py)).squaredNorm();
+      if (d2 > r * r) continue;
+      cells.push_back(c);
+      total += std::exp(-d2 * inv2s2);
+      cum.push_back(total);
+    }
+  if (cells.empty()) {
+    ++counters_.out_of_map;
+    return false;
+  }
+  InitScale(scale_prior);
+  const size_t n = params_.num_particles;
+  x_.resize(n); y_.resize(n); h_.resize(n); s_.resize(n); w_.assign(n, 1.0f / n);
+  for (size_t i = 0; i < n; ++i) {
+    const double u = u01_(rng_) * total;
+    const size_t k = std::min<size_t>(std::lower_bound(cum.begin(), cum.end(), u) - cum.begin(),
+                                      cells.size() - 1);
+    const double cx = cells[k].x() + (u01_(rng_) - 0.5) * res;
+    const double cy = cells[k].y() + (u01_(rng_) - 0.5) * res;
+    double tangent = field_.tangent_heading_rad ? field_.tangent_heading_rad(cx, cy) : 0.0;
+    // The vehicle is parallel to the road: tangent or tangent + pi. With a known driving
+    // direction take the one within 90 deg of it, else both with equal probability.
+    if (heading_known) {
+      if (std::cos(tangent - place_heading) < 0) tangent += M_PI;
+    } else if (u01_(rng_) < 0.5) {
+      tangent += M_PI;
+    }
+    x_[i] = static_cast<float>(cx);
+    y_[i] = static_cast<float>(cy);
+    h_[i] = static_cast<float>(WrapAngle(tangent + params_.init_heading_sigma_rad * n01_(rng_)));
+    s_[i] = static_cast<float>(SampleScale());
+  }
+  ClearWindow();
+  ++counters_.inits;
+  state_ = FilterState::kInitializing;
+  return true;
+}
+
+size_t RoadMcl::InitExhaustive(double scale_prior) {
+  InitScale(scale_prior);
+  const int step = std::max(1, static_cast<int>(std::lround(params_.exhaustive_spacing_m / field_.resolution_m)));
+  const float on_road = static_cast<float>(params_.init_on_road_cell_factor * field_.resolution_m * step);
+  x_.clear(); y_.clear(); h_.clear(); s_.clear();
+  const int nh = params_.exhaustive_headings;
+  for (int iy = 0; iy < field_.height; iy += step)
+    for (int ix = 0; ix < field_.width; ix += step) {
+      if (field_.Cell(ix, iy) > on_road) continue;
+      const Eigen::Vector2d c = field_.CellCentre(ix, iy);
+      for (int k = 0; k < nh; ++k) {
+        x_.push_back(static_cast<float>(c.x()));
+        y_.push_back(static_cast<float>(c.y()));
+        h_.push_back(static_cast<float>(WrapAngle(-M_PI + 2.0 * M_PI * k / nh)));
+        s_.push_back(static_cast<float>(SampleScale()));
+      }
+    }
+  w_.assign(x_.size(), x_.empty() ? 0.0f : 1.0f / x_.size());
+  ClearWindow();
+  ++counters_.inits;
+  state_ = FilterState::kInitializing;
+  return x_.size();
+}
+
+void RoadMcl::SetParticles(const std::vector<ParticlePose>& p) {
+  const size_t n = p.size();
+  x_.resize(n); y_.resize(n); h_.resize(n); s_.resize(n); w_.assign(n, n ? 1.0f / n : 0.0f);
+  for (size_t i = 0; i < n; ++i) {
+    x_[i] = p[i].x; y_[i] = p[i].y; h_[i] = p[i].heading_rad; s_[i] = p[i].scale;
+  }
+  if (state_ == FilterState::kNotInitialized) state_ = FilterState::kInitializing;
+}
+
+void RoadMcl::SetWindow(const std::vector<Eigen::Vector2f>& q) {
+  qx_.resize(q.size());
+  qy_.resize(q.size());
+  for (size_t k = 0; k < q.size(); ++k) { qx_[k] = q[k].x(); qy_[k] = q[k].y(); }
+  window_dirty_ = false;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Prediction and trajectory window
+// ---------------------------------------------------------------------------------------------
+
+void RoadMcl::AppendOdometry(double dx, double dy, double dheading) {
+  const double c = std::cos(odo_h_), s = std::sin(odo_h_);
+  odo_x_ += c * dx - s * dy;
+  odo_y_ += s * dx + c * dy;
+  odo_h_ = WrapAngle(odo_h_ + dheading);
+  const double step_m = std::hypot(dx, dy) * scale_mean_;
+  since_point_m_ += step_m;
+  since_update_m_ += step_m;
+  if (since_point_m_ >= params_.window_spacing_m) {
+    window_odo_.push_back({odo_x_, odo_y_});
+    window_m_ += since_point_m_;
+    since_point_m_ = 0;
+    // Drop the oldest points beyond the window length / point cap.
+    const size_t cap = static_cast<size_t>(params_.max_window_points);
+    size_t drop = window_odo_.size() > cap ? window_odo_.size() - cap : 0;
+    while (drop < window_odo_.size() && window_m_ > params_.window_length_m + params_.window_spacing_m) {
+      ++drop;
+      window_m_ -= params_.window_spacing_m;
+    }
+    if (drop > 0) window_odo_.erase(window_odo_.begin(), window_odo_.begin() + drop);
+  }
+  window_dirty_ = true;
+}
+
+void RoadMcl::RebuildWindowBody() {
+  // q_k = R(-h) (p_k - p_cur): the window in the current body frame, plus the current pose.
+  const double c = std::cos(odo_h_), s = std::sin(odo_h_);
+  qx_.resize(window_odo_.size() + 1);
+  qy_.resize(window_odo_.size() + 1);
+  for (size_t k = 0; k < window_odo_.size(); ++k) {
+    const double ex = window_odo_[k].x - odo_x_, ey = window_odo_[k].y - odo_y_;
+    qx_[k] = static_cast<float>(c * ex + s * ey);
+    qy_[k] = static_cast<float>(-s * ex + c * ey);
+  }
+  qx_.back() = 0.0f;
+  qy_.back() = 0.0f;
+  window_dirty_ = false;
+}
+
+void RoadMcl::PredictParticles(double dx, double dy, double dheading, const Eigen::Matrix3d& cov,
+                               double noise_factor) {
+  const double d_raw = std::hypot(dx, dy);
+  const double d_m = d_raw * scale_mean_;
+  // Sigma_X: the VO's own covariance when it gives one, else the configured fraction.
+  double sxx, sxy, syy, shh;
+  if (cov(0, 0) > 0 && cov(1, 1) > 0 && std::isfinite(cov.sum())) {
+    sxx = cov(0, 0); sxy = cov(0, 1); syy = cov(1, 1); shh = std::max(0.0, cov(2, 2));
+  } else {
+    const double sd = params_.trans_noise_frac * d_raw;
+    sxx = syy = sd * sd; sxy = 0; shh = 0;
+  }
+  // Cholesky of the 2x2 Sigma_X.
+  const double l11 = std::sqrt(sxx), l21 = sxy / std::max(l11, 1e-12),
+               l22 = std::sqrt(std::max(0.0, syy - l21 * l21));
+  const double sd_lat = noise_factor * params_.lateral_noise_m_per_sqrt_m * std::sqrt(d_m);
+  const double sd_h = std::sqrt(shh + std::pow(noise_factor * params_.heading_noise_rad_per_sqrt_m, 2) * d_m);
+  const double sd_ls = mono_ ? noise_factor * params_.log_scale_noise_per_sqrt_m * std::sqrt(d_m) : 0.0;
+  const double nf = noise_factor;
+  for (size_t i = 0; i < x_.size(); ++i) {
+    // GGD sample: Y = S X, X ~ N(EX, Sigma_X), S the particle's scale (eq. 6).
+    const double n1 = n01_(rng_), n2 = n01_(rng_);
+    const double xx = dx + nf * l11 * n1;
+    const double xy = dy + nf * (l21 * n1 + l22 * n2);
+    const double s = s_[i];
+    const double hm = h_[i] + 0.5 * dheading;  // midpoint heading of the step
+    const double c = std::cos(hm), sn = std::sin(hm);
+    const double lat = sd_lat * n01_(rng_);
+    x_[i] += static_cast<float>(s * (c * xx - sn * xy) - sn * lat);
+    y_[i] += static_cast<float>(s * (sn * xx + c * xy) + c * lat);
+    h_[i] = static_cast<float>(WrapAngle(h_[i] + dheading + sd_h * n01_(rng_)));
+    if (sd_ls > 0) s_[i] = static_cast<float>(s * std::exp(sd_ls * n01_(rng_)));
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Measurement: chamfer matching against the road distance map
+// ---------------------------------------------------------------------------------------------
+
+void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
+  const size_t n = x_.size(), k = qx_.size();
+  costs->resize(n);
+  if (k == 0) {
+    std::fill(costs->begin(), costs->end(), 0.0f);
+    return;
+  }
+  const float tau = static_cast<float>(params_.chamfer_tau_m);
+  const float inv_res = static_cast<float>(1.0 / field_.resolution_m);
+  const float gx_max = static_cast<float>(field_.width - 1), gy_max = static_cast<float>(field_.height - 1);
+  const int width = field_.width;
+  const float* grid = field_.dist_m;
+  const float* qx = qx_.data();
+  const float* qy = qy_.data();
+  const float inv_k = 1.0f / static_cast<float>(k);
+  for (size_t i = 0; i < n; ++i) {
+    // Grid coordinates of m_k = t + s R(h) q_k, in cells: g = a + B q (2x3 affine, float).
+    const float sc = s_[i] * inv_res;
+    const float c = std::cos(h_[i]) * sc, s = std::sin(h_[i]) * sc;
+    const float ax = static_cast<float>((x_[i] - field_.x0_m) * inv_res);
+    const float ay = static_cast<float>((y_[i] - field_.y0_m) * inv_res);
+    float sum = 0.0f;
+    for (size_t j = 0; j < k; ++j) {
+      const float gx = ax + c * qx[j] - s * qy[j];
+      const float gy = ay + s * qx[j] + c * qy[j];
+      float d = tau;
+      if (gx >= 0.0f && gy >= 0.0f && gx < gx_max && gy < gy_max) {
+        const int ix = static_cast<int>(gx), iy = static_cast<int>(gy);
+        const float fx = gx - static_cast<float>(ix), fy = gy - static_cast<float>(iy);
+        const float* p = grid + static_cast<size_t>(iy) * width + ix;
+        const float d0 = p[0] + fx * (p[1] - p[0]);
+        const float d1 = p[width] + fx * (p[width + 1] - p[width]);
+        d = std::min(d0 + fy * (d1 - d0), tau);
+      }
+      sum += d;
+    }
+    (*costs)[i] = sum * inv_k;
+  }
+}
+
+bool RoadMcl::MeasurementUpdate() {
+  if (x_.empty()) return false;
+  if (window_dirty_) RebuildWindowBody();
+  ComputeChamferCosts(&costs_);
+  // log w = -C^2 / (2 sigma_c^2): the window likelihood replaces the previous weight (the
+  // trajectory window already carries the history; multiplying overlapping windows would count
+  // the same road evidence many times).
+  const double inv = 1.0 / (2.0 * params_.chamfer_sigma_m * params_.chamfer_sigma_m);
+  double cmin = std::numeric_limits<double>::infinity();
+  for (float c : costs_) cmin = std::min<double>(cmin, c);
+  double sum = 0;
+  for (size_t i = 0; i < x_.size(); ++i) {
+    const double c = costs_[i];
+    // NaN particles (never expected) get zero weight.
+    const double e = std::isfinite(c) ? std::exp(-(c * c - cmin * cmin) * inv) : 0.0;
+    w_[i] = static_cast<float>(e);
+    sum += e;
+  }
+  if (!(sum > 0)) {
+    std::fill(w_.begin(), w_.end(), 1.0f / w_.size());
+  } else {
+    for (float& v : w_) v = static_cast<float>(v / sum);
+  }
+  ++counters_.measurement_updates;
+  ess_ = EffectiveSampleSize(w_);
+  bool resampled = false;
+  if (ess_ < params_.resample_ess_fraction * x_.size()) {
+    LowVarianceResample(w_, u01_(rng_), &resample_idx_);
+    const size_t n = params_.num_particles < static_cast<int>(x_.size()) ? params_.num_particles : x_.size();
+    // After an exhaustive init the set shrinks to the tracking size here.
+    std::vector<int> idx(n);
+    for (size_t m = 0; m < n; ++m) idx[m] = resample_idx_[(m * resample_idx_.size()) / n];
+    auto gather = [&](std::vector<float>& v) {
+      tmp_.resize(n);
+      for (size_t m = 0; m < n; ++m) tmp_[m] = v[idx[m]];
+      v.swap(tmp_);
+    };
+    gather(x_); gather(y_); gather(h_); gather(s_);
+    w_.assign(n, 1.0f / n);
+    ++counters_.resamples;
+    resampled = true;
+    EstimateScale();
+    RedrawScales();
+  } else {
+    EstimateScale();
+  }
+  return resampled;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Estimate: dominant mode
+// ---------------------------------------------------------------------------------------------
+
+void RoadMcl::ComputeEstimate(FilterOutput* out) {
+  const size_t n = x_.size();
+  out->num_particles = static_cast<int32_t>(n);
+  if (n == 0) return;
+  // Heaviest bin of (x, y, heading quadrant), then all particles near its centroid with a
+  // heading within 45 deg of it: unimodal pieces of a multi-modal cloud (intersections,
+  // both driving directions at init).
+  const double b = params_.mode_bin_m;
+  std::vector<std::pair<int64_t, float>> bins(n);
+  for (size_t i = 0; i < n; ++i) {
+    const int64_t bx = static_cast<int64_t>(std::floor(x_[i] / b)) & 0xFFFFFF;
+    const int64_t by = static_cast<int64_t>(std::floor(y_[i] / b)) & 0xFFFFFF;
+    const int64_t bh = static_cast<int64_t>(std::floor((WrapAngle(h_[i]) + M_PI) / (M_PI / 2))) & 3;
+    bins[i] = {(bx << 26) | (by << 2) | bh, w_[i]};
+  }
+  std::sort(bins.begin(), bins.end());
+  int64_t best_key = bins[0].first;
+  double best_w = -1, acc = 0;
+  for (size_t i = 0; i < n; ++i) {
+    acc += bins[i].second;
+    if (i + 1 == n || bins[i + 1].first != bins[i].first) {
+      if (acc > best_w) { best_w = acc; best_key = bins[i].first; }
+      acc = 0;
+    }
+  }
+  // Centroid of the best bin.
+  double cx = 0, cy = 0, ch_s = 0, ch_c = 0, cw = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const int64_t bx = static_cast<int64_t>(std::floor(x_[i] / b)) & 0xFFFFFF;
+    const int64_t by = static_cast<int64_t>(std::floor(y_[i] / b)) & 0xFFFFFF;
+    const int64_t bh = static_cast<int64_t>(std::floor((WrapAngle(h_[i]) + M_PI) / (M_PI / 2))) & 3;
+    if (((bx << 26) | (by << 2) | bh) != best_key) continue;
+    cx += w_[i] * x_[i]; cy += w_[i] * y_[i];
+    ch_s += w_[i] * std::sin(h_[i]); ch_c += w_[i] * std::cos(h_[i]);
+    cw += w_[i];
+  }
+  if (!(cw > 0)) cw = 1;
+  cx /= cw; cy /= cw;
+  const double ch = std::atan2(ch_s, ch_c);
+  // Mode = particles within mode_radius_m and 45 deg of the centroid; weighted moments.
+  const double r2 = params_.mode_radius_m * params_.mode_radius_m;
+  double mw = 0, mx = 0, my = 0, ms = 0, mc = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double ex = x_[i] - cx, ey = y_[i] - cy;
+    if (ex * ex + ey * ey > r2 || std::cos(h_[i] - ch) < M_SQRT1_2) continue;
+    mw += w_[i]; mx += w_[i] * x_[i]; my += w_[i] * y_[i];
+    ms += w_[i] * std::sin(h_[i]); mc += w_[i] * std::cos(h_[i]);
+  }
+  if (!(mw > 0)) { mw = cw; mx = cx * cw; my = cy * cw; ms = std::sin(ch); mc = std::cos(ch); }
+  mx /= mw; my /= mw;
+  const double mh = std::atan2(ms, mc);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (size_t i = 0; i < n; ++i) {
+    const double ex = x_[i] - mx, ey = y_[i] - my;
+    if ((x_[i] - cx) * (x_[i] - cx) + (y_[i] - cy) * (y_[i] - cy) > r2 || std::cos(h_[i] - ch) < M_SQRT1_2) continue;
+    const Eigen::Vector3d e(ex, ey, WrapAngle(h_[i] - mh));
+    cov += w_[i] * e * e.transpose();
+  }
+  cov /= mw;
+  out->x = mx;
+  out->y = my;
+  out->heading_rad = mh;
+  out->cov = cov;
+  double total = 0;
+  for (float v : w_) total += v;
+  out->mode_weight = total > 0 ? mw / total : 0.0;
+}
+
+void RoadMcl::GetParticles(size_t max_count, std::vector<ParticlePose>* out) const {
+  out->clear();
+  const size_t n = x_.size();
+  if (n == 0 || max_count == 0) return;
+  const size_t m = std::min(max_count, n);
+  out->reserve(m);
+  for (size_t j = 0; j < m; ++j) {
+    const size_t i = (j * n) / m;
+    out->push_back({x_[i], y_[i], h_[i], s_[i], w_[i]});
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The per-step loop (algorithms.md §3.5b, paper A Fig. 1)
+// ---------------------------------------------------------------------------------------------
+
+FilterOutput RoadMcl::Update(const FilterInput& in) {
+  FilterOutput out = last_;
+  out.utime = in.utime;
+  out.measurement_applied = false;
+  ++counters_.steps;
+
+  // ---- VO increment (bad input is counted and skipped, never thrown) ----
+  bool vo_ok = false;
+  double dx = 0, dy = 0, dh = 0;
+  if (in.has_vo) {
+    const VoDelta& vo = in.vo;
+    if (vo.status == VoStatus::kLost) {
+      ++counters_.vo_lost;
+    } else if (!std::isfinite(vo.dx) || !std::isfinite(vo.dy) || !std::isfinite(vo.dheading) ||
+               std::hypot(vo.dx, vo.dy) * (vo.kind == VoKind::kMono ? scale_mean_ : 1.0) >
+                   params_.max_vo_step_m ||
+               std::abs(vo.dheading) > M_PI / 2) {
+      ++counters_.vo_rejected;
+    } else {
+      vo_ok = true;
+      dx = vo.dx; dy = vo.dy; dh = vo.dheading;
+      ++counters_.vo_used;
+      if (state_ == FilterState::kNotInitialized) mono_ = vo.kind == VoKind::kMono;
+    }
+  }
+  // ---- place match ----
+  bool place_ok = false;
+  if (in.has_place) {
+    const PlaceMatch& p = in.place;
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.heading_rad) ||
+        !std::isfinite(p.probability) || !p.confident || p.node_id < 0 ||
+        p.probability < params_.min_place_probability) {
+      ++counters_.place_rejected;
+    } else {
+      place_ok = true;
+      ++counters_.place_used;
+    }
+  }
+  const double scale_prior = in.has_vo ? ScalePrior(in.vo) : params_.mono_scale_prior;
+
+  // ---- NOT_INITIALIZED: wait for a confident on-road place (or initialise exhaustively) ----
+  if (state_ == FilterState::kNotInitialized) {
+    if (vo_ok) AppendOdometry(dx, dy, dh);
+    bool inited = false;
+    if (params_.exhaustive_init) {
+      if (!mono_) scale_mean_ = 1.0;
+      inited = InitExhaustive(scale_prior) > 0;
+    } else if (place_ok && in.place.on_road) {
+      if (!mono_) scale_mean_ = 1.0;
+      if (!field_.Inside(in.place.x, in.place.y)) {
+        ++counters_.out_of_map;
+      } else {
+        inited = InitFromPlace(in.place.x, in.place.y, in.place.heading_rad,
+                               in.place.heading_known, scale_prior);
+      }
+    }
+    if (!inited) {
+      out.state = FilterState::kNotInitialized;
+      out.counters = counters_;
+      last_ = out;
+      return out;
+    }
+  } else if (vo_ok) {
+    // ---- prediction ----
+    const double nf = on_road_ ? 1.0 : params_.off_road_noise_factor;
+    PredictParticles(dx, dy, dh, in.vo.cov, nf);
+    AppendOdometry(dx, dy, dh);
+  }
+
+  // ---- on/off-road from the place label (paper A §2.3) ----
+  if (place_ok) {
+    if (on_road_ && !in.place.on_road) ClearWindow();  // the off-road part is not matched
+    on_road_ = in.place.on_road;
+  }
+  // ---- measurement (on road only, every update_spacing_m) ----
+  if (on_road_ && since_update_m_ >= params_.update_spacing_m && window_m_ >= params_.min_window_m) {
+    MeasurementUpdate();
+    since_update_m_ = 0;
+    out.measurement_applied = true;
+  }
+  if (!on_road_) ClearWindow();
+  // Particles off the grid (counted, they keep the truncated cost).
+  if (!x_.empty() && !field_.Inside(x_[0], y_[0])) ++counters_.out_of_map;
+
+  ComputeEstimate(&out);
+  ess_ = EffectiveSampleSize(w_);
+
+  // ---- state ----
+  const double pos_std = std::sqrt(std::max(0.0, out.cov(0, 0) + out.cov(1, 1)));
+  if (!on_road_) {
+    state_ = FilterState::kOffRoad;
+  } else if (out.mode_weight >= params_.ok_mode_weight && pos_std <= params_.ok_mode_std_m &&
+             counters_.measurement_updates > 0) {
+    state_ = FilterState::kOk;
+  } else if (state_ != FilterState::kOk) {
+    state_ = FilterState::kInitializing;
+  }
+  out.state = state_;
+
+  // ---- mutual check: place vs metric estimate (paper A §2.3) ----
+  if (place_ok && !params_.exhaustive_init) {
+    const double e = std::hypot(in.place.x - out.x, in.place.y - out.y);
+    mutual_disagree_ = e > params_.mutual_check_eps_m ? mutual_disagree_ + 1 : 0;
+    if (mutual_disagree_ >= params_.mutual_check_count && in.place.on_road &&
+        field_.Inside(in.place.x, in.place.y)) {
+      if (InitFromPlace(in.place.x, in.place.y, in.place.heading_rad, in.place.heading_known,
+                        mono_ ? scale_mean_ : 1.0)) {
+        mutual_disagree_ = 0;
+        ++reinit_count_;
+        ++counters_.reinits;
+        ComputeEstimate(&out);
+        out.state = FilterState::kReinit;
+        state_ = FilterState::kInitializing;
+      }
+    }
+  }
+
+  out.scale_mean = mono_ ? scale_mean_ : 1.0;
+  out.scale_std = scale_std_;
+  out.on_road = on_road_;
+  out.ess = ess_;
+  out.reinit_count = reinit_count_;
+  out.num_particles = static_cast<int32_t>(x_.size());
+  out.counters = counters_;
+  last_ = out;
+  return out;
+}
+
+}  // namespace maploc::mcl
