@@ -1,7 +1,7 @@
 # modules/mcl: algorithm core (maploc_mcl, no LCM), node adapter and CLI commands (maploc_mcl_cli).
 maploc_add_library(maploc_mcl
-  SOURCES src/filter.cpp src/sampling.cpp src/road_field.cpp src/road_mcl.cpp src/road_mcl_params.cpp
-  DEPS maploc_common Eigen3::Eigen)
+  SOURCES src/filter.cpp src/sampling.cpp src/road_field.cpp src/road_mcl.cpp src/road_mcl_params.cpp src/road_mcl_factory.cpp
+  DEPS maploc_common maploc_map Eigen3::Eigen)
 
 # Paper B's Path-Map filter (branch pathmap) lives in pathmap/ with its own CMakeLists.txt.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/pathmap/CMakeLists.txt)

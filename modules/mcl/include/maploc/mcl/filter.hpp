@@ -183,8 +183,10 @@ struct FilterContext {
   /// Parameter overrides "name" -> "value" (e.g. "num_particles" -> "2000"); a factory throws
   /// maploc::Error on a name it does not know.
   std::map<std::string, std::string> params;
-  /// Optional: an already-loaded map object shared between filters (type known to the
-  /// factories; keeps the evaluator from loading the OSM extract twice).
+  /// Optional: an already-loaded map shared between filters, by convention a
+  /// std::shared_ptr<const maploc::map::Map> (modules/map) stored type-erased so this header does
+  /// not depend on the map module. Keeps the evaluator from compiling the extract twice; a
+  /// factory falls back to Map::Compile(osm_path, MapParams{}) when it is null.
   std::shared_ptr<const void> shared_map;
 };
 
@@ -196,5 +198,11 @@ void RegisterFilterFactory(const std::string& name, FilterFactory factory);
 /// Builds a filter by name; throws maploc::Error listing the known names when unknown.
 std::unique_ptr<LocalizationFilter> MakeFilter(const std::string& name, const FilterContext& ctx);
 std::vector<std::string> FilterNames();
+
+/// Registers "road" (paper A, modules/mcl, defined in road_mcl_factory.cpp).
+void RegisterRoadMclFactory();
+/// Registers "pathmap" (paper B): defined by modules/mcl/pathmap (library maploc_mcl_pathmap).
+/// The evaluator calls it when that target exists (compile definition MAPLOC_HAVE_PATHMAP).
+void RegisterPathMapFilterFactory();
 
 }  // namespace maploc::mcl

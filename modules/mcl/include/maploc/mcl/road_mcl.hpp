@@ -166,3 +166,13 @@ class RoadMcl : public LocalizationFilter {
 };
 
 }  // namespace maploc::mcl
+
+namespace maploc {
+namespace map { class Map; }
+namespace mcl {
+/// A RoadField view of a compiled map's distance map (the map must outlive the view).
+RoadField FieldFromMap(const map::Map& m);
+/// The shared map of a context, or a fresh Map::Compile of ctx.osm_path.
+std::shared_ptr<const map::Map> MapFromContext(const FilterContext& ctx);
+}  // namespace mcl
+}  // namespace maploc

@@ -1,0 +1,96 @@
+#pragma once
+// Scenario generator (issue 6): a real KITTI drive (ground-truth poses, RTK GPS, OSM extract in
+// the layout of ../shared/data) -> an LCM log of simulated sensor messages (VO_DELTA, PLACE_MATCH,
+// LANDMARK_OBS, GROUND_TRUTH, CONFIG), every message flagged `simulated`.
+//
+// Error model of the simulated VO (documented in the CONFIG message of every log):
+//  - scale error e_s: Ornstein-Uhlenbeck over distance, stationary std trans_pct/100 * k_s,
+//    correlation length 150 m; the increment is (1 + e_s) * true + white noise;
+//  - heading-rate bias w: Ornstein-Uhlenbeck, std rot_deg_per_m * k_r, correlation 100 m;
+//    dheading = true + w * l + white noise (0.02 deg / sqrt(m));
+//  - white translation noise 0.01 m / sqrt(m) along and across;
+//  - mono: increments divided by the true scale s(t) [m per VO unit], s(0) = mono_scale,
+//    log s random walk mono_scale_drift_per_sqrt_m; ground_scale = s(t) (1 + N(0, 0.1^2)).
+// The constants k_s, k_r were chosen so the KITTI segment metric of the generated VO (printed
+// by the generator) is close to trans_pct and rot_deg_per_m.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "maploc/common/kitti.hpp"
+#include "maploc/common/se2.hpp"
+
+namespace maploc {
+namespace map { class Map; }
+namespace mcl {
+
+/// A drive placed in the map frame.
+struct Drive {
+  std::string seq;
+  std::string osm_path;
+  std::vector<double> times_s;        // per frame [s]
+  std::vector<kitti::Pose34> poses;   // KITTI ground truth (camera 0 of frame 0)
+  std::vector<SE2> T_map_body;        // planar vehicle pose in the map frame
+  std::vector<double> distance_m;     // cumulative path length
+  double align_rms_m = 0, align_max_m = 0, align_heading_deg = 0;  // GT -> GPS rigid fit
+  bool times_from_file = false;
+};
+
+struct DrivePaths {
+  std::string poses, times, gps, osm;
+};
+/// Paths of sequence `seq` in a directory laid out like ../shared/data.
+DrivePaths DrivePathsFor(const std::string& data_dir, const std::string& seq);
+/// Reads the drive and fits the 2-D rigid transform GT plane -> projected GPS (least squares).
+/// Throws maploc::Error naming the missing / malformed file.
+Drive LoadDrive(const std::string& data_dir, const std::string& seq, const map::Map& map);
+
+/// Planar (x forward, y left, heading) pose of a KITTI camera pose in frame 0's plane.
+SE2 PlanarFromKitti(const kitti::Pose34& p);
+
+struct ScenarioParams {
+  bool mono = false;
+  double trans_pct = 2.5;          // VO translation error target [%]
+  double rot_deg_per_m = 0.01;     // VO rotation error target [deg/m]
+  double mono_scale = 0.5;         // true metres per mono VO unit at the start [m/unit]
+  double mono_scale_drift_per_sqrt_m = 0.002;  // [1/sqrt(m)]
+  double ground_scale_rel_std = 0.1;           // noise of the ground-plane scale hint [-]
+  std::string odometry_path;       // real trajectory (KITTI pose format) instead of the model
+  double pr_rate_hz = 1.0;         // place matches per second [Hz]
+  double pr_alias = 0.1;           // probability of an aliased (wrong) match [-]
+  double pr_db_spacing_m = 5.0;    // database node spacing along the drive [m]
+  double pr_db_noise_m = 1.0;      // DGPS error of the database nodes [m]
+  double pr_alias_min_m = 50.0;    // an aliased node is at least this far from the truth [m]
+  double on_road_max_m = 8.0;      // node is on-road if its road distance <= this [m]
+  double lm_range_m = 30.0;        // landmark detection range [m]
+  double lm_noise_m = 0.3;         // landmark position noise [m]
+  double lm_miss = 0.2;            // miss probability [-]
+  double lm_clutter = 0.3;         // clutter detections per scan (Poisson mean) [-]
+  double kidnap_at_s = -1.0;       // >= 0: ground truth jumps kidnap_m at this time [s]
+  double kidnap_m = 500.0;         // [m]
+  int max_frames = 0;              // 0 = whole drive
+  uint64_t seed = 1;
+  std::string Describe() const;    // YAML, for the CONFIG message
+};
+
+/// What the generator did (for the table it prints).
+struct ScenarioSummary {
+  int frames = 0, vo_msgs = 0, place_msgs = 0, place_aliased = 0, landmark_msgs = 0,
+      landmark_dets = 0, gt_msgs = 0;
+  int kidnap_frame = -1;           // scenario step at which the jump happened
+  double kidnap_jump_m = 0;
+  double vo_t_rel_pct = 0, vo_r_rel_deg_per_m = 0;  // KITTI segment metric of the VO
+  double length_m = 0;
+};
+
+/// Writes the log. Throws maploc::Error when the output cannot be written.
+ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
+                                 const ScenarioParams& params, const std::string& log_path);
+
+/// KITTI odometry metric (segments of 100..800 m every 10 frames) of a planar trajectory
+/// against the ground truth: mean translation error [%] and rotation error [deg/m].
+void KittiSegmentError(const std::vector<SE2>& gt, const std::vector<SE2>& est,
+                       double* t_rel_pct, double* r_rel_deg_per_m);
+
+}  // namespace mcl
+}  // namespace maploc
