@@ -15,6 +15,10 @@ lcm_wrap_types(
 lcm_add_library(maploc_lcmtypes CPP ${maploc_cpp_headers})
 target_include_directories(maploc_lcmtypes INTERFACE ${CMAKE_BINARY_DIR}/lcmtypes)
 target_link_libraries(maploc_lcmtypes INTERFACE lcm)
+# LCM 1.5.3's lcm_coretypes.h decodes double/float by writing through int64_t*/int32_t* casts of
+# double*/float* (strict-aliasing UB): with g++ 12 -O2 every decoded double came out 0.0. Every
+# target that encodes or decodes messages gets -fno-strict-aliasing through this interface.
+target_compile_options(maploc_lcmtypes INTERFACE -fno-strict-aliasing)
 
 add_custom_target(maploc_lcmtypes_python ALL DEPENDS ${maploc_python_sources})
 
