@@ -8,7 +8,16 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/pathmap/CMakeLists.txt)
   add_subdirectory(pathmap)
 endif()
 
-add_library(maploc_mcl_cli STATIC src/mcl_cli.cpp)
-target_link_libraries(maploc_mcl_cli PUBLIC maploc_runtime maploc_mcl)
+# Scenario generator, replay/evaluator, benchmarks and plots (LCM logs, OpenCV PNGs).
+add_library(maploc_mcl_cli STATIC src/mcl_cli.cpp src/scenario.cpp src/replay.cpp src/eval.cpp
+            src/bench.cpp src/plot.cpp)
+target_link_libraries(maploc_mcl_cli PUBLIC maploc_runtime maploc_mcl maploc_map maploc_lcmtypes
+                      opencv_core opencv_imgproc opencv_imgcodecs)
+target_compile_definitions(maploc_mcl_cli PRIVATE MAPLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                           MAPLOC_BINARY_DIR="${CMAKE_BINARY_DIR}")
+if(TARGET maploc_mcl_pathmap)
+  target_link_libraries(maploc_mcl_cli PUBLIC maploc_mcl_pathmap)
+  target_compile_definitions(maploc_mcl_cli PRIVATE MAPLOC_HAVE_PATHMAP=1)
+endif()
 
 maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp DEPS maploc_mcl)

@@ -109,8 +109,8 @@ std::string ScenarioParams::Describe() const {
     << "\n  lm_miss: " << lm_miss << "\n  lm_clutter: " << lm_clutter
     << "\n  kidnap_at_s: " << kidnap_at_s << "\n  kidnap_m: " << kidnap_m
     << "\n  max_frames: " << max_frames << "\n  seed: " << seed
-    << "\n  error_model: 'OU scale error (std trans_pct/100*0.6, 150 m), OU heading-rate bias (std "
-       "rot_deg_per_m*0.7, 100 m), white 0.01 m/sqrt(m), 0.02 deg/sqrt(m)'\n";
+    << "\n  error_model: 'OU scale error (std trans_pct/100*0.8, 150 m), OU heading-rate bias (std "
+       "rot_deg_per_m*1.7, 100 m), white 0.01 m/sqrt(m), 0.02 deg/sqrt(m)'\n";
   return o.str();
 }
 
@@ -240,7 +240,7 @@ ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
   Write(log, "CONFIG", cfg, cfg.utime);
 
   // ---- error-model state ----
-  const double ks = 0.6, kr = 0.7;  // see the header: calibrated against the KITTI metric
+  const double ks = 0.8, kr = 1.7;  // see the header: calibrated against the KITTI metric
   double e_s = prm.trans_pct / 100.0 * ks * n01(rng);
   double w_bias = prm.rot_deg_per_m * kr * M_PI / 180.0 * n01(rng);
   double log_s = std::log(prm.mono_scale);

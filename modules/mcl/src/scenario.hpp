@@ -4,15 +4,17 @@
 // LANDMARK_OBS, GROUND_TRUTH, CONFIG), every message flagged `simulated`.
 //
 // Error model of the simulated VO (documented in the CONFIG message of every log):
-//  - scale error e_s: Ornstein-Uhlenbeck over distance, stationary std trans_pct/100 * k_s,
+//  - scale error e_s: Ornstein-Uhlenbeck over distance, stationary std trans_pct/100 * k_s (0.8),
 //    correlation length 150 m; the increment is (1 + e_s) * true + white noise;
-//  - heading-rate bias w: Ornstein-Uhlenbeck, std rot_deg_per_m * k_r, correlation 100 m;
+//  - heading-rate bias w: Ornstein-Uhlenbeck, std rot_deg_per_m * k_r (1.7), correlation 100 m;
 //    dheading = true + w * l + white noise (0.02 deg / sqrt(m));
 //  - white translation noise 0.01 m / sqrt(m) along and across;
 //  - mono: increments divided by the true scale s(t) [m per VO unit], s(0) = mono_scale,
 //    log s random walk mono_scale_drift_per_sqrt_m; ground_scale = s(t) (1 + N(0, 0.1^2)).
 // The constants k_s, k_r were chosen so the KITTI segment metric of the generated VO (printed
-// by the generator) is close to trans_pct and rot_deg_per_m.
+// by the generator) is close to trans_pct and rot_deg_per_m: over 12 runs (seq 00/05/07/09,
+// seeds 1-3) at 2.5 % / 0.01 deg/m the generated VO measured t_rel 2.9 % and r_rel 0.011 deg/m
+// on average (single runs 1.3-5.8 %, 0.004-0.03 deg/m).
 #include <cstdint>
 #include <string>
 #include <vector>

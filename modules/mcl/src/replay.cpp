@@ -1,0 +1,198 @@
+#include "replay.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <fstream>
+
+#include <fmt/format.h>
+#include <lcm/lcm-cpp.hpp>
+
+#include "maploc/common/error.hpp"
+#include "maploc/common/result.hpp"
+#include "maploc/common/time.hpp"
+#include "maploc/config_t.hpp"
+#include "maploc/ground_truth_t.hpp"
+#include "maploc/landmark_obs_t.hpp"
+#include "maploc/place_match_t.hpp"
+#include "maploc/vo_delta_t.hpp"
+
+namespace maploc::mcl {
+
+namespace {
+template <typename Msg>
+bool Decode(const lcm::LogEvent* ev, Msg* msg) {
+  return msg->decode(ev->data, 0, ev->datalen) == ev->datalen;
+}
+}  // namespace
+
+ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilter*> filters,
+                       const std::vector<std::string>& names) {
+  lcm::LogFile log(log_path, "r");
+  if (!log.good()) throw Error(log_path + ": cannot open the LCM log for reading");
+  ReplayResult res;
+  res.filter_names = names;
+  FilterInput pending;
+  bool have_gt = false;
+  ground_truth_t gt{};
+  int64_t t0 = -1;
+  SE2 vo_pose;
+  bool vo_started = false;
+  double distance = 0;
+  SE2 last_gt;
+  bool have_last_gt = false;
+  double first_ground_scale = -1;
+  // Mono true scale: GT distance / raw VO distance over the last ~20 m.
+  std::deque<std::pair<double, double>> scale_window;  // (gt step m, raw step)
+  double win_gt = 0, win_raw = 0, true_scale = 1.0;
+  while (const lcm::LogEvent* ev = log.readNextEvent()) {
+    if (t0 < 0) t0 = ev->timestamp;
+    if (ev->channel == "CONFIG") {
+      config_t c;
+      if (Decode(ev, &c)) res.config_yaml = c.yaml; else ++res.decode_errors;
+    } else if (ev->channel == "GROUND_TRUTH") {
+      if (!Decode(ev, &gt)) { ++res.decode_errors; continue; }
+      const SE2 g(gt.x, gt.y, gt.heading_rad);
+      if (have_last_gt) {
+        const double step = (g.translation() - last_gt.translation()).norm();
+        if (step < 20.0) distance += step;  // a kidnapping jump is not driven distance
+      }
+      last_gt = g;
+      have_last_gt = have_gt = true;
+      if (!vo_started) { vo_pose = g; vo_started = true; }
+    } else if (ev->channel == "PLACE_MATCH") {
+      place_match_t p{};
+      if (!Decode(ev, &p)) { ++res.decode_errors; continue; }
+      pending.has_place = true;
+      pending.place.utime = p.utime;
+      pending.place.node_id = p.node_id;
+      pending.place.x = p.x;
+      pending.place.y = p.y;
+      pending.place.heading_rad = p.heading_rad;
+      pending.place.probability = p.probability;
+      pending.place.confident = p.confident;
+      pending.place.on_road = p.on_road;
+      PlaceRecord pr;
+      pr.t_s = (p.utime - t0) * 1e-6;
+      pr.x = p.x;
+      pr.y = p.y;
+      pr.err_m = have_gt ? std::hypot(p.x - gt.x, p.y - gt.y) : NAN;
+      res.places.push_back(pr);
+    } else if (ev->channel == "LANDMARK_OBS") {
+      landmark_obs_t lo{};
+      if (!Decode(ev, &lo)) { ++res.decode_errors; continue; }
+      pending.has_landmarks = true;
+      pending.landmarks.clear();
+      for (int i = 0; i < lo.num; ++i) {
+        LandmarkObservation o;
+        o.x_body = lo.x[i];
+        o.y_body = lo.y[i];
+        o.cov << lo.cov[i][0], lo.cov[i][1], lo.cov[i][1], lo.cov[i][2];
+        o.class_id = lo.class_id[i];
+        o.width_m = lo.width[i];
+        o.height_m = lo.height[i];
+        pending.landmarks.push_back(o);
+      }
+    } else if (ev->channel == "VO_DELTA") {
+      vo_delta_t v{};
+      if (!Decode(ev, &v)) { ++res.decode_errors; continue; }
+      pending.utime = v.utime;
+      pending.has_vo = true;
+      pending.vo.utime = v.utime;
+      pending.vo.prev_utime = v.prev_utime;
+      pending.vo.status = static_cast<VoStatus>(v.status);
+      pending.vo.kind = static_cast<VoKind>(v.kind);
+      pending.vo.dx = v.dx;
+      pending.vo.dy = v.dy;
+      pending.vo.dheading = v.dheading;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) pending.vo.cov(r, c) = v.cov_planar[r * 3 + c];
+      pending.vo.ground_scale = v.ground_scale;
+      if (first_ground_scale < 0) first_ground_scale = v.kind == vo_delta_t::KIND_MONO && v.ground_scale > 0 ? v.ground_scale : 1.0;
+      const double s0 = first_ground_scale;
+      vo_pose = vo_pose * SE2(v.dx * s0, v.dy * s0, v.dheading);
+      // True scale over the last 20 m (mono only meaningful).
+      if (v.kind == vo_delta_t::KIND_MONO && !res.steps.empty() && have_gt) {
+        const double g = std::hypot(gt.x - res.steps.back().gt.x, gt.y - res.steps.back().gt.y);
+        const double r = std::hypot(v.dx, v.dy);
+        if (g < 20.0) {
+          scale_window.push_back({g, r});
+          win_gt += g;
+          win_raw += r;
+          while (win_gt > 20.0 && scale_window.size() > 1) {
+            win_gt -= scale_window.front().first;
+            win_raw -= scale_window.front().second;
+            scale_window.pop_front();
+          }
+          if (win_raw > 0 && win_gt > 5.0) true_scale = win_gt / win_raw;
+        }
+      }
+      StepRecord rec;
+      rec.utime = v.utime;
+      rec.t_s = (v.utime - t0) * 1e-6;
+      rec.distance_m = distance;
+      rec.gt = SE2(gt.x, gt.y, gt.heading_rad);
+      rec.vo = vo_pose;
+      rec.true_scale = true_scale;
+      for (LocalizationFilter* f : filters) {
+        Stopwatch sw;
+        rec.out.push_back(f->Update(pending));
+        rec.step_ms.push_back(sw.ElapsedMs());
+      }
+      res.steps.push_back(std::move(rec));
+      pending = FilterInput();
+    }
+  }
+  return res;
+}
+
+ErrorStats ComputeStats(const std::vector<double>& pos, const std::vector<double>& head) {
+  ErrorStats s;
+  std::vector<double> p, h;
+  for (double v : pos) if (std::isfinite(v)) p.push_back(v);
+  for (double v : head) if (std::isfinite(v)) h.push_back(v);
+  s.n = static_cast<int>(p.size());
+  if (p.empty()) return s;
+  double sum = 0, sum2 = 0;
+  for (double v : p) { sum += v; sum2 += v * v; }
+  s.mean_m = sum / p.size();
+  s.rmse_m = std::sqrt(sum2 / p.size());
+  s.median_m = Percentile(p, 50);
+  s.max_m = *std::max_element(p.begin(), p.end());
+  if (!h.empty()) {
+    double hs = 0;
+    for (double v : h) hs += v;
+    s.heading_mean_deg = hs / h.size();
+    s.heading_median_deg = Percentile(h, 50);
+    s.heading_max_deg = *std::max_element(h.begin(), h.end());
+  }
+  return s;
+}
+
+double TimeToLocalize(const std::vector<double>& t, const std::vector<double>& err, double thr,
+                      double hold_s) {
+  // Scan backwards: the latest start of a good run that lasts hold_s or reaches the end.
+  const size_t n = t.size();
+  double run_start = NAN;
+  for (size_t i = 0; i < n; ++i) {
+    const bool good = std::isfinite(err[i]) && err[i] < thr;
+    if (!good) { run_start = NAN; continue; }
+    if (std::isnan(run_start)) run_start = t[i];
+    if (t[i] - run_start >= hold_s || i + 1 == n) return run_start;
+  }
+  return NAN;
+}
+
+void WriteTum(const std::string& path, const std::vector<double>& t, const std::vector<SE2>& poses,
+              const std::vector<bool>* valid) {
+  std::ofstream o(path);
+  if (!o) throw Error(path + ": cannot write the TUM trajectory");
+  for (size_t i = 0; i < poses.size(); ++i) {
+    if (valid && !(*valid)[i]) continue;
+    const double h = poses[i].theta;
+    o << fmt::format("{:.6f} {:.4f} {:.4f} 0 0 0 {:.8f} {:.8f}\n", t[i], poses[i].x, poses[i].y,
+                     std::sin(h / 2), std::cos(h / 2));
+  }
+}
+
+}  // namespace maploc::mcl

@@ -1,0 +1,61 @@
+#pragma once
+// Replay of a scenario log through LocalizationFilters, in log order (the lockstep mode of
+// DESIGN §5 for one module: one thread, no bus, bit-identical on every run), and the error
+// statistics of the evaluator.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "maploc/common/se2.hpp"
+#include "maploc/mcl/filter.hpp"
+
+namespace maploc::mcl {
+
+struct StepRecord {
+  int64_t utime = 0;
+  double t_s = 0;            // since the first message [s]
+  double distance_m = 0;     // ground-truth path length so far (jumps excluded) [m]
+  SE2 gt;
+  SE2 vo;                    // VO dead reckoning from the true initial pose
+  double true_scale = 1.0;   // mono: metres per VO unit over the last 20 m (from GT)
+  std::vector<FilterOutput> out;  // one per filter
+  std::vector<double> step_ms;
+};
+
+struct PlaceRecord {
+  double t_s = 0;
+  double x = 0, y = 0;
+  double err_m = 0;
+};
+
+struct ReplayResult {
+  std::vector<StepRecord> steps;
+  std::vector<PlaceRecord> places;
+  std::vector<std::string> filter_names;
+  int64_t decode_errors = 0;
+  std::string config_yaml;
+};
+
+/// Replays the log through the filters (each gets identical inputs). Throws maploc::Error when
+/// the log cannot be opened.
+ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilter*> filters,
+                       const std::vector<std::string>& names);
+
+/// Errors of one estimate over a run (paper A Table 1 columns + heading + time to localize).
+struct ErrorStats {
+  double mean_m = NAN, median_m = NAN, max_m = NAN, rmse_m = NAN;
+  double heading_mean_deg = NAN, heading_median_deg = NAN, heading_max_deg = NAN;
+  int n = 0;
+};
+ErrorStats ComputeStats(const std::vector<double>& pos_err, const std::vector<double>& head_err_deg);
+
+/// First time from which the error stays < threshold_m for at least hold_s (algorithms.md §8);
+/// NaN when never. `err` may hold NaN for steps without an estimate.
+double TimeToLocalize(const std::vector<double>& t_s, const std::vector<double>& err,
+                      double threshold_m = 10.0, double hold_s = 30.0);
+
+/// Writes a TUM trajectory file (t x y z qx qy qz qw, yaw-only quaternion).
+void WriteTum(const std::string& path, const std::vector<double>& t_s, const std::vector<SE2>& poses,
+              const std::vector<bool>* valid = nullptr);
+
+}  // namespace maploc::mcl
