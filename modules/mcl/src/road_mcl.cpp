@@ -219,6 +219,7 @@ void RoadMcl::AppendOdometry(double dx, double dy, double dheading) {
   odo_y_ += s * dx + c * dy;
   odo_h_ = WrapAngle(odo_h_ + dheading);
   const double step_m = std::hypot(dx, dy) * scale_mean_;
+  travel_m_ += step_m;
   since_point_m_ += step_m;
   since_update_m_ += step_m;
   if (since_point_m_ >= params_.window_spacing_m) {
@@ -570,7 +571,17 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
   // ---- mutual check: place vs metric estimate (paper A §2.3) ----
   if (place_ok && !params_.exhaustive_init) {
     const double e = std::hypot(in.place.x - out.x, in.place.y - out.y);
-    mutual_disagree_ = e > params_.mutual_check_eps_m ? mutual_disagree_ + 1 : 0;
+    if (e <= params_.mutual_check_eps_m) {
+      mutual_disagree_ = 0;
+    } else {
+      const double jump = std::hypot(in.place.x - disagree_x_, in.place.y - disagree_y_);
+      const bool consistent = mutual_disagree_ > 0 &&
+          jump <= (travel_m_ - disagree_travel_m_) + params_.mutual_check_consistency_m;
+      mutual_disagree_ = consistent ? mutual_disagree_ + 1 : 1;
+      disagree_x_ = in.place.x;
+      disagree_y_ = in.place.y;
+      disagree_travel_m_ = travel_m_;
+    }
     if (mutual_disagree_ >= params_.mutual_check_count && in.place.on_road &&
         field_.Inside(in.place.x, in.place.y)) {
       if (InitFromPlace(in.place.x, in.place.y, in.place.heading_rad, in.place.heading_known,

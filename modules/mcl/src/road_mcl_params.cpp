@@ -88,6 +88,7 @@ void ApplyOverrides(const std::map<std::string, std::string>& overrides, RoadMcl
   dbl("ok_mode_std_m", &p->ok_mode_std_m);
   dbl("mutual_check_eps_m", &p->mutual_check_eps_m);
   integer("mutual_check_count", &p->mutual_check_count);
+  dbl("mutual_check_consistency_m", &p->mutual_check_consistency_m);
   dbl("max_vo_step_m", &p->max_vo_step_m);
   for (const auto& kv : overrides) {
     auto it = table.find(kv.first);

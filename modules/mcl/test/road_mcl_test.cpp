@@ -257,6 +257,21 @@ TEST_CASE("mutual check re-initialises after n consecutive disagreeing places", 
     out = mcl.Update(s);
   }
   REQUIRE(out.reinit_count == 0);
+  // Three far places that jump around (aliasing: 110 m apart after 1 m of driving): no re-init.
+  for (int k = 0; k < 3; ++k, ++i) {
+    FilterInput s = VoStep(gt[i - 1], gt[i], rng, 0.0, i);
+    s.has_place = true;
+    s.place = k % 2 == 0 ? Place(200.0, 120.0, M_PI / 2) : Place(200.0, 10.0, M_PI / 2);
+    out = mcl.Update(s);
+  }
+  REQUIRE(out.reinit_count == 0);
+  {  // one agreeing match resets the count
+    FilterInput s = VoStep(gt[i - 1], gt[i], rng, 0.0, i);
+    s.has_place = true;
+    s.place = Place(gt[i].x, gt[i].y, 0.0);
+    out = mcl.Update(s);
+    ++i;
+  }
   // Three consecutive far places (kidnapping to the second leg): re-init at the third.
   for (int k = 0; k < 3; ++k, ++i) {
     FilterInput s = VoStep(gt[i - 1], gt[i], rng, 0.0, i);

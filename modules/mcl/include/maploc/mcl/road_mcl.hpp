@@ -75,6 +75,9 @@ struct RoadMclParams {
   double ok_mode_std_m = 6.0;          // ... and its position std is below this [m]
   double mutual_check_eps_m = 25.0;    // epsilon of the mutual check [m]
   int mutual_check_count = 3;          // consecutive disagreeing confident matches [-]
+  // The disagreeing matches must also agree with each other: consecutive ones may be apart by
+  // at most the distance driven plus this (aliased matches jump around at random) [m].
+  double mutual_check_consistency_m = 15.0;
   double max_vo_step_m = 10.0;         // |increment| above this (in metres) is rejected [m]
   uint64_t seed = 1;
 
@@ -159,6 +162,8 @@ class RoadMcl : public LocalizationFilter {
   bool on_road_ = true;
   double scale_mean_ = 1.0, scale_std_ = 0.0, ugd_a_ = 1.0, ugd_b_ = 1.0;
   int mutual_disagree_ = 0;
+  double disagree_x_ = 0, disagree_y_ = 0, disagree_travel_m_ = 0;
+  double travel_m_ = 0;  // distance driven since construction [m]
   int reinit_count_ = 0;
   double ess_ = 0.0;
   FilterCounters counters_;
