@@ -51,7 +51,7 @@ void RoadMcl::Reset() {
 
 void RoadMcl::ClearWindow() {
   window_odo_.clear();
-  window_odo_.push_back({odo_x_, odo_y_});
+  window_odo_.push_back({odo_x_, odo_y_, odo_h_});
   since_point_m_ = since_update_m_ = window_m_ = 0.0;
   window_dirty_ = true;
 }
@@ -223,7 +223,7 @@ void RoadMcl::AppendOdometry(double dx, double dy, double dheading) {
   since_point_m_ += step_m;
   since_update_m_ += step_m;
   if (since_point_m_ >= params_.window_spacing_m) {
-    window_odo_.push_back({odo_x_, odo_y_});
+    window_odo_.push_back({odo_x_, odo_y_, odo_h_});
     window_m_ += since_point_m_;
     since_point_m_ = 0;
     // Drop the oldest points beyond the window length / point cap.
@@ -243,13 +243,17 @@ void RoadMcl::RebuildWindowBody() {
   const double c = std::cos(odo_h_), s = std::sin(odo_h_);
   qx_.resize(window_odo_.size() + 1);
   qy_.resize(window_odo_.size() + 1);
+  // Lane offset in VO units (the window is scaled by the particle's scale later).
+  const double off = params_.lane_offset_m / std::max(scale_mean_, 1e-6);
   for (size_t k = 0; k < window_odo_.size(); ++k) {
-    const double ex = window_odo_[k].x - odo_x_, ey = window_odo_[k].y - odo_y_;
+    const double hk = window_odo_[k].h;
+    const double ex = window_odo_[k].x - off * std::sin(hk) - odo_x_;
+    const double ey = window_odo_[k].y + off * std::cos(hk) - odo_y_;
     qx_[k] = static_cast<float>(c * ex + s * ey);
     qy_[k] = static_cast<float>(-s * ex + c * ey);
   }
   qx_.back() = 0.0f;
-  qy_.back() = 0.0f;
+  qy_.back() = static_cast<float>(off);
   window_dirty_ = false;
 }
 

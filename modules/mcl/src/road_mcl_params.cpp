@@ -61,6 +61,7 @@ void ApplyOverrides(const std::map<std::string, std::string>& overrides, RoadMcl
   dbl("min_window_m", &p->min_window_m);
   dbl("chamfer_tau_m", &p->chamfer_tau_m);
   dbl("chamfer_sigma_m", &p->chamfer_sigma_m);
+  dbl("lane_offset_m", &p->lane_offset_m);
   dbl("resample_ess_fraction", &p->resample_ess_fraction);
   dbl("trans_noise_frac", &p->trans_noise_frac);
   dbl("lateral_noise_m_per_sqrt_m", &p->lateral_noise_m_per_sqrt_m);

@@ -45,7 +45,10 @@ struct RoadMclParams {
   double min_window_m = 10.0;          // no chamfer update on a shorter window [m]
   // Chamfer weight.
   double chamfer_tau_m = 15.0;         // truncation of the distance look-up [m]
-  double chamfer_sigma_m = 1.0;        // sigma_c of w = exp(-C^2 / (2 sigma_c^2)) [m]
+  double chamfer_sigma_m = 1.0;
+  // Right-hand traffic: the vehicle drives this far right of the OSM centre-line, so the matched
+  // trajectory points are shifted this far to the left of each past pose [m] (0 = off).
+  double lane_offset_m = 0.0;        // sigma_c of w = exp(-C^2 / (2 sigma_c^2)) [m]
   double resample_ess_fraction = 0.5;  // resample when ESS < this * N [-]
   // Motion model (per metre travelled).
   double trans_noise_frac = 0.02;      // std of the increment per unit length if VO gives none [-]
@@ -150,7 +153,7 @@ class RoadMcl : public LocalizationFilter {
 
   // VO trajectory in the odometry frame [VO units], points every window_spacing_m (in metres,
   // using the current scale estimate), and the same in the current body frame.
-  struct OdoPoint { double x, y; };
+  struct OdoPoint { double x, y, h; };
   std::vector<OdoPoint> window_odo_;  // oldest first
   std::vector<float> qx_, qy_;       // body frame, for the chamfer loop
   bool window_dirty_ = true;
