@@ -1,0 +1,263 @@
+#include "maploc/mcl/pathmap/path_map.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/LU>
+#include <nanoflann.hpp>
+
+#include "maploc/common/error.hpp"
+
+namespace maploc::pathmap {
+namespace {
+
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+bool Fail(std::string* error, const std::string& msg) {
+  if (error) *error = msg;
+  return false;
+}
+
+bool Finite(double v) { return std::isfinite(v); }
+
+}  // namespace
+
+bool PathMapData::Validate(std::string* error) const {
+  const int32_t n = static_cast<int32_t>(nodes.size());
+  for (int32_t i = 0; i < n; ++i) {
+    const PathNode& p = nodes[i];
+    if (!Finite(p.x) || !Finite(p.y) || !Finite(p.heading_rad))
+      return Fail(error, "path map node " + std::to_string(i) + ": non-finite x, y or heading_rad");
+    if (p.next < -1 || p.next >= n || p.next == i)
+      return Fail(error, "path map node " + std::to_string(i) + ": next = " + std::to_string(p.next) +
+                             ", expected -1 or another node index below " + std::to_string(n));
+  }
+  for (size_t i = 0; i < features.size(); ++i) {
+    const MapFeature& f = features[i];
+    if (!Finite(f.x) || !Finite(f.y))
+      return Fail(error, "path map feature " + std::to_string(i) + ": non-finite x or y");
+    const Eigen::Matrix2d& c = f.cov;
+    if (!c.allFinite() || c(0, 0) <= 0.0 || c.determinant() <= 0.0 || std::abs(c(0, 1) - c(1, 0)) > 1e-12)
+      return Fail(error, "path map feature " + std::to_string(i) +
+                             ": cov must be symmetric positive definite [m^2]");
+  }
+  if (!node_features.empty()) {
+    if (node_features.size() != nodes.size())
+      return Fail(error, "path map node_features: " + std::to_string(node_features.size()) +
+                             " lists for " + std::to_string(nodes.size()) + " nodes (expected one per node or none)");
+    for (size_t i = 0; i < node_features.size(); ++i)
+      for (int32_t f : node_features[i])
+        if (f < 0 || f >= static_cast<int32_t>(features.size()))
+          return Fail(error, "path map node_features[" + std::to_string(i) + "]: feature index " +
+                                 std::to_string(f) + " out of range");
+  }
+  return true;
+}
+
+bool PathIndexParams::Validate(std::string* error) const {
+  if (!(cell_m > 0.0)) return Fail(error, "path index cell_m must be > 0 [m]");
+  if (!(search_radius_m > 0.0)) return Fail(error, "path index search_radius_m must be > 0 [m]");
+  if (!(heading_weight_m_per_deg >= 0.0))
+    return Fail(error, "path index heading_weight_m_per_deg must be >= 0 [m/deg]");
+  if (!(node_feature_radius_m >= 0.0)) return Fail(error, "path index node_feature_radius_m must be >= 0 [m]");
+  return true;
+}
+
+// nanoflann dataset adaptor over the feature vector.
+struct PathMapIndex::FeatureTree {
+  struct Cloud {
+    const std::vector<MapFeature>* f;
+    size_t kdtree_get_point_count() const { return f->size(); }
+    double kdtree_get_pt(size_t i, size_t d) const { return d == 0 ? (*f)[i].x : (*f)[i].y; }
+    template <class Bbox>
+    bool kdtree_get_bbox(Bbox&) const { return false; }
+  };
+  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud, double>,
+                                                   Cloud, 2, uint32_t>;
+  explicit FeatureTree(const std::vector<MapFeature>* f)
+      : cloud{f}, tree(2, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
+    tree.buildIndex();
+  }
+  Cloud cloud;
+  Tree tree;
+};
+
+PathMapIndex::~PathMapIndex() = default;
+
+PathMapIndex::PathMapIndex(PathMapData data, const PathIndexParams& params)
+    : data_(std::move(data)), params_(params) {
+  std::string err;
+  if (!params_.Validate(&err)) throw Error(err);
+  if (!data_.Validate(&err)) throw Error(err);
+
+  for (int32_t i = 0; i < static_cast<int32_t>(data_.nodes.size()); ++i) {
+    const PathNode& a = data_.nodes[i];
+    if (a.next < 0) continue;
+    const PathNode& b = data_.nodes[a.next];
+    const double dx = b.x - a.x, dy = b.y - a.y, len = std::hypot(dx, dy);
+    if (len < 1e-6) continue;  // duplicate node: no direction, no segment
+    segments_.push_back({a.x, a.y, dx / len, dy / len, len, std::atan2(dy, dx), i, a.next});
+  }
+  if (segments_.empty())
+    throw Error("path map has no segment (" + std::to_string(data_.nodes.size()) +
+                " nodes; expected chains linked through PathNode::next)");
+  cumulative_length_m_.reserve(segments_.size());
+  for (const Segment& s : segments_) {
+    cumulative_length_m_.push_back(total_length_m_);
+    total_length_m_ += s.length_m;
+  }
+
+  // Grid over the segments' bounding box padded by the search radius.
+  const double r = params_.search_radius_m, c = params_.cell_m;
+  double x0 = std::numeric_limits<double>::max(), y0 = x0, x1 = -x0, y1 = -x0;
+  for (const Segment& s : segments_) {
+    const double bx = s.ax + s.ux * s.length_m, by = s.ay + s.uy * s.length_m;
+    x0 = std::min({x0, s.ax, bx});
+    x1 = std::max({x1, s.ax, bx});
+    y0 = std::min({y0, s.ay, by});
+    y1 = std::max({y1, s.ay, by});
+  }
+  grid_x0_ = x0 - r;
+  grid_y0_ = y0 - r;
+  const double w = (x1 - x0 + 2 * r) / c, h = (y1 - y0 + 2 * r) / c;
+  if (w * h > 1.0e8)
+    throw Error("path map extent " + std::to_string(x1 - x0) + " x " + std::to_string(y1 - y0) +
+                " m is too large for a " + std::to_string(c) + " m segment grid (raise cell_m)");
+  grid_w_ = static_cast<int32_t>(std::ceil(w)) + 1;
+  grid_h_ = static_cast<int32_t>(std::ceil(h)) + 1;
+  // A segment belongs to a cell when its distance to the cell centre is <= r + half diagonal,
+  // which contains every segment within r of any point of the cell.
+  const double reach = r + 0.5 * std::sqrt(2.0) * c;
+  // Each cell keeps its candidates sorted by a lower bound of their distance to any point of the
+  // cell, so a query stops as soon as the bound exceeds the best metric found so far.
+  const double half_diag = 0.5 * std::sqrt(2.0) * c;
+  std::vector<std::vector<std::pair<float, int32_t>>> cells(static_cast<size_t>(grid_w_) * grid_h_);
+  for (int32_t si = 0; si < static_cast<int32_t>(segments_.size()); ++si) {
+    const Segment& s = segments_[si];
+    const double bx = s.ax + s.ux * s.length_m, by = s.ay + s.uy * s.length_m;
+    const int32_t i0 = std::max(0, static_cast<int32_t>((std::min(s.ax, bx) - reach - grid_x0_) / c));
+    const int32_t i1 = std::min(grid_w_ - 1, static_cast<int32_t>((std::max(s.ax, bx) + reach - grid_x0_) / c));
+    const int32_t j0 = std::max(0, static_cast<int32_t>((std::min(s.ay, by) - reach - grid_y0_) / c));
+    const int32_t j1 = std::min(grid_h_ - 1, static_cast<int32_t>((std::max(s.ay, by) + reach - grid_y0_) / c));
+    for (int32_t j = j0; j <= j1; ++j) {
+      for (int32_t i = i0; i <= i1; ++i) {
+        const double px = grid_x0_ + (i + 0.5) * c, py = grid_y0_ + (j + 0.5) * c;
+        const double t = std::clamp((px - s.ax) * s.ux + (py - s.ay) * s.uy, 0.0, s.length_m);
+        const double dc = std::hypot(px - s.ax - t * s.ux, py - s.ay - t * s.uy);
+        if (dc > reach) continue;
+        // float rounding must not raise the bound above the true distance: shave 1 mm.
+        const double lb = std::max(0.0, dc - half_diag - 1e-3);
+        cells[static_cast<size_t>(j) * grid_w_ + i].push_back({static_cast<float>(lb * lb), si});
+      }
+    }
+  }
+  cell_begin_.resize(cells.size() + 1);
+  cell_begin_[0] = 0;
+  for (size_t k = 0; k < cells.size(); ++k) {
+    std::sort(cells[k].begin(), cells[k].end());
+    cell_begin_[k + 1] = cell_begin_[k] + static_cast<uint32_t>(cells[k].size());
+    for (const auto& e : cells[k]) {
+      cell_lower_bound2_.push_back(e.first);
+      cell_segments_.push_back(e.second);
+    }
+  }
+
+  if (!data_.features.empty()) feature_tree_ = std::make_unique<FeatureTree>(&data_.features);
+  node_feature_count_.assign(data_.nodes.size(), 0);
+  if (!data_.node_features.empty()) {
+    for (size_t i = 0; i < data_.nodes.size(); ++i)
+      node_feature_count_[i] = static_cast<int32_t>(data_.node_features[i].size());
+  } else if (feature_tree_) {
+    const double r2 = params_.node_feature_radius_m * params_.node_feature_radius_m;
+    std::vector<std::pair<uint32_t, double>> found;
+    for (size_t i = 0; i < data_.nodes.size(); ++i) {
+      const double q[2] = {data_.nodes[i].x, data_.nodes[i].y};
+      found.clear();
+      node_feature_count_[i] = static_cast<int32_t>(
+          feature_tree_->tree.radiusSearch(q, r2, found, nanoflann::SearchParams(32, 0.0f, false)));
+    }
+  }
+}
+
+template <bool kUseHeading>
+PathMatch PathMapIndex::NearestImpl(double x, double y, double heading_rad) const {
+  PathMatch best;
+  if (!std::isfinite(x) || !std::isfinite(y) || (kUseHeading && !std::isfinite(heading_rad))) return best;
+  const double fi = (x - grid_x0_) / params_.cell_m, fj = (y - grid_y0_) / params_.cell_m;
+  if (!(fi >= 0.0 && fj >= 0.0 && fi < grid_w_ && fj < grid_h_)) return best;
+  const size_t cell = static_cast<size_t>(fj) * grid_w_ + static_cast<size_t>(fi);
+  const double r2 = params_.search_radius_m * params_.search_radius_m;
+  const double wdeg = params_.heading_weight_m_per_deg * kRadToDeg;  // [m per rad]
+  double best_metric = std::numeric_limits<double>::infinity();
+  int32_t best_seg = -1;
+  double best_t = 0.0, best_d2 = 0.0;
+  // Heading difference wrapped with two compares (segment headings and the wrapped query lie
+  // in [-pi, pi]), cheaper than fmod in this inner loop.
+  const double h = kUseHeading ? WrapAngle(heading_rad) : 0.0;
+  for (uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
+    if (cell_lower_bound2_[k] >= best_metric) break;  // sorted: no later candidate can win
+    const Segment& s = segments_[cell_segments_[k]];
+    const double rx = x - s.ax, ry = y - s.ay;
+    const double t = std::clamp(rx * s.ux + ry * s.uy, 0.0, s.length_m);
+    const double ex = rx - t * s.ux, ey = ry - t * s.uy;
+    const double d2 = ex * ex + ey * ey;
+    if (d2 > r2) continue;
+    double metric = d2;
+    if (kUseHeading) {
+      double dpsi = h - s.heading_rad;
+      if (dpsi > M_PI) dpsi -= 2.0 * M_PI;
+      if (dpsi < -M_PI) dpsi += 2.0 * M_PI;
+      dpsi *= wdeg;
+      metric += dpsi * dpsi;
+    }
+    if (metric < best_metric) {
+      best_metric = metric;
+      best_seg = cell_segments_[k];
+      best_t = t;
+      best_d2 = d2;
+    }
+  }
+  if (best_seg < 0) return best;
+  const Segment& s = segments_[best_seg];
+  best.found = true;
+  best.segment = best_seg;
+  best.node = best_t <= 0.5 * s.length_m ? s.node_a : s.node_b;
+  best.foot_x = s.ax + best_t * s.ux;
+  best.foot_y = s.ay + best_t * s.uy;
+  best.heading_rad = s.heading_rad;
+  best.distance_m = std::sqrt(best_d2);
+  best.metric = best_metric;
+  return best;
+}
+
+PathMatch PathMapIndex::Nearest(double x, double y, double heading_rad) const {
+  return NearestImpl<true>(x, y, heading_rad);
+}
+PathMatch PathMapIndex::NearestPosition(double x, double y) const { return NearestImpl<false>(x, y, 0.0); }
+
+size_t PathMapIndex::NearestFeatures(double x, double y, size_t k, int32_t* indices, double* dist2) const {
+  if (!feature_tree_ || k == 0 || !std::isfinite(x) || !std::isfinite(y)) return 0;
+  constexpr size_t kMaxK = 16;
+  k = std::min(k, kMaxK);
+  uint32_t idx[kMaxK];
+  double d2[kMaxK];
+  const double q[2] = {x, y};
+  const size_t n = feature_tree_->tree.knnSearch(q, k, idx, d2);
+  for (size_t i = 0; i < n; ++i) {
+    indices[i] = static_cast<int32_t>(idx[i]);
+    dist2[i] = d2[i];
+  }
+  return n;
+}
+
+SE2 PathMapIndex::PoseAtArcLength(double s) const {
+  s = std::clamp(s, 0.0, std::nextafter(total_length_m_, 0.0));
+  const size_t i = static_cast<size_t>(
+      std::upper_bound(cumulative_length_m_.begin(), cumulative_length_m_.end(), s) - cumulative_length_m_.begin() - 1);
+  const Segment& g = segments_[i];
+  const double t = s - cumulative_length_m_[i];
+  return SE2(g.ax + t * g.ux, g.ay + t * g.uy, g.heading_rad);
+}
+
+}  // namespace maploc::pathmap
