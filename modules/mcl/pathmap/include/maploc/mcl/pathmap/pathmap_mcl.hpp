@@ -116,6 +116,11 @@ class PathMapMcl {
   bool InitFromGnss(const GnssPrior& prior);
   /// Uniform along the Path-Map (paper B, Sec. III-C.3).
   void InitUniform();
+  /// Back to not initialized; the odometry trajectory and the counters are kept.
+  void Reset() {
+    state_ = FilterState::kNotInitialized;
+    estimate_.valid = false;
+  }
 
   /// One odometry step with the landmarks observed at its end (vehicle frame, may be empty).
   /// Never throws.

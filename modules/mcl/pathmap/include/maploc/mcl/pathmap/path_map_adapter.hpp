@@ -1,0 +1,43 @@
+#pragma once
+// The one place where the map module's Path-Map meets this filter: conversion of
+// maploc::map::PathMap (nodes + attached OSM point features) into PathMapData, and the
+// construction of a Path-Map from the OSM road route of a drive.
+//
+// Road route (issue 6: "Path-Map from the OSM road route, not from the RTK track"): each fix of a
+// drive's GNSS track is replaced by its heading-aware nearest point on the OSM centre-lines
+// (map::RoadNetwork::NearestSegment, paper B metric), so the Path-Map geometry is OSM's; the
+// track only says which roads the route takes and in which direction.
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "maploc/map/map.hpp"
+#include "maploc/mcl/pathmap/path_map.hpp"
+
+namespace maploc::pathmap {
+
+/// landmark_obs_t.CLASS_* of an OSM feature kind ("highway=street_lamp" -> pole, ...).
+int8_t ClassFromKind(const std::string& kind);
+
+/// Converts the nodes (one chain) and features (with their owning nodes) of a map::PathMap.
+PathMapData FromMapPathMap(const map::PathMap& path);
+
+struct RouteParams {
+  double max_snap_m = 15.0;       // fixes farther than this from any centre-line are dropped [m]
+  double heading_baseline_m = 5.0;  // track heading from fixes this far apart [m]
+  double node_spacing_m = 1.0;    // Path-Map node spacing [m]
+  double feature_attach_radius_m = 30.0;  // [m]
+};
+
+/// Track fixes (map frame) snapped onto the road network's centre-lines.
+std::vector<Eigen::Vector2d> SnapTrackToRoads(const map::RoadNetwork& roads,
+                                              const std::vector<Eigen::Vector2d>& track_map,
+                                              const RouteParams& params, size_t* num_dropped = nullptr);
+
+/// Path-Map of the OSM road route of a drive, with the map's point features attached.
+/// Throws maploc::Error when fewer than two fixes snap onto a road.
+map::PathMap RoutePathMap(const map::Map& map, const std::vector<Eigen::Vector2d>& track_map,
+                          const RouteParams& params);
+
+}  // namespace maploc::pathmap

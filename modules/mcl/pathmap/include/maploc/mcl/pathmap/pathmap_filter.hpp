@@ -1,0 +1,74 @@
+#pragma once
+// PathMapFilter: paper B's Path-Map MCL (pathmap_mcl.hpp) behind the shared
+// maploc::mcl::LocalizationFilter interface, so the node, `maploc eval --mode pathmap` and the
+// benchmarks drive it exactly like paper A's filter.
+//
+// Input mapping: VO_DELTA -> odometry step (mono increments scaled by the VO's ground-plane scale,
+// paper B has no scale estimation); PositionFix -> Gaussian initialization (paper B, III-C.3);
+// a confident PlaceMatch serves as the "global position" of that initialization when no fix is
+// available; landmarks (LANDMARK_OBS / LANDMARK_TRACKS, vehicle frame) -> landmark likelihood.
+// Optional and not in paper B: paper A's mutual check (re-initialize from place matches that
+// disagree with the estimate), so that both modes see and use the same inputs.
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "maploc/mcl/filter.hpp"
+#include "maploc/mcl/pathmap/pathmap_mcl.hpp"
+
+namespace maploc::pathmap {
+
+struct PathMapFilterParams {
+  PathMapMclParams mcl;
+  PathIndexParams index;
+  bool init_from_fix = true;       // Gaussian init from a PositionFix (paper B)
+  bool init_from_place = true;     // ... or from a confident place match
+  double place_init_sigma_m = 7.0;  // std of the place-match position [m]
+  bool init_uniform = false;       // uniform along the Path-Map at the first step (paper B)
+  bool mutual_check = true;        // paper A's re-initialization from disagreeing place matches
+  double mutual_check_eps_m = 25.0;  // [m]
+  int mutual_check_count = 3;      // consecutive disagreeing confident matches [-]
+  double ok_mode_weight = 0.6;     // INITIALIZING -> OK once the dominant mode holds this [0, 1]
+  double min_landmark_existence = 0.5;  // tracks below are ignored [0, 1]
+  double max_vo_step_m = 10.0;     // larger single-frame increments are rejected [m]
+  double mono_default_scale = 1.0;  // mono without ground-plane scale [m per VO unit]
+
+  bool Validate(std::string* error) const;
+  /// Sets one field by name ("num_particles", "path_sigma_m", ...); throws maploc::Error naming
+  /// the known names for an unknown one and the expected type for a bad value.
+  void Set(const std::string& name, const std::string& value);
+  static std::vector<std::string> Names();
+};
+
+class PathMapFilter : public mcl::LocalizationFilter {
+ public:
+  PathMapFilter(const PathMapFilterParams& params, std::shared_ptr<const PathMapIndex> map);
+  std::string Name() const override { return "pathmap"; }
+  mcl::FilterOutput Update(const mcl::FilterInput& input) override;
+  void Reset() override;
+  void GetParticles(size_t max_count, std::vector<mcl::ParticlePose>* out) const override;
+
+  const PathMapMcl& core() const { return mcl_; }
+
+ private:
+  void InitFromPlace(const mcl::PlaceMatch& place);
+
+  PathMapFilterParams params_;
+  std::shared_ptr<const PathMapIndex> map_;
+  PathMapMcl mcl_;
+  mcl::FilterCounters counters_;
+  std::vector<LandmarkObs> landmarks_;
+  int disagree_count_ = 0;
+  bool reinit_this_step_ = false;
+  bool on_road_ = true;
+};
+
+/// Registers the "pathmap" factory with maploc::mcl::RegisterFilterFactory. The factory reads
+/// FilterContext: osm_path (map module Map::LoadOrCompile), params["path_track"] (lat/lon CSV
+/// or KML of the drive whose OSM road route becomes the Path-Map; required), optional
+/// params["map_cache_dir"], params["path_source"] = "route" (default, OSM centre-lines) or
+/// "track" (the raw track, for comparison only), and any PathMapFilterParams name.
+void RegisterPathMapFilter();
+
+}  // namespace maploc::pathmap

@@ -1,0 +1,85 @@
+#include "maploc/mcl/pathmap/path_map_adapter.hpp"
+
+#include <cmath>
+
+#include "maploc/common/error.hpp"
+
+namespace maploc::pathmap {
+
+int8_t ClassFromKind(const std::string& kind) {
+  // landmark_obs_t: 1 tree, 2 pole, 3 sign, 4 traffic light, 0 unknown.
+  auto has = [&](const char* s) { return kind.find(s) != std::string::npos; };
+  if (has("tree")) return 1;
+  if (has("traffic_signals") || has("traffic_light")) return 4;
+  if (has("sign") || has("give_way") || has("stop")) return 3;
+  if (has("lamp") || has("street_light") || has("pole") || has("bollard")) return 2;
+  return 0;
+}
+
+PathMapData FromMapPathMap(const map::PathMap& path) {
+  PathMapData d;
+  const auto& nodes = path.nodes();
+  d.nodes.reserve(nodes.size());
+  for (size_t i = 0; i < nodes.size(); ++i)
+    d.nodes.push_back({nodes[i].p_map.x(), nodes[i].p_map.y(), nodes[i].heading_rad,
+                       i + 1 < nodes.size() ? static_cast<int32_t>(i + 1) : -1});
+  const auto& features = path.features().features();
+  d.features.reserve(features.size());
+  for (const auto& f : features) {
+    MapFeature m;
+    m.x = f.p_map.x();
+    m.y = f.p_map.y();
+    m.cov = f.cov_m2;
+    m.class_id = ClassFromKind(f.kind);
+    m.width_m = -1.0;  // OSM point features carry no dimension
+    d.features.push_back(m);
+  }
+  d.node_features.assign(nodes.size(), {});
+  for (size_t i = 0; i < nodes.size(); ++i)
+    for (int f : nodes[i].features) d.node_features[i].push_back(f);
+  return d;
+}
+
+std::vector<Eigen::Vector2d> SnapTrackToRoads(const map::RoadNetwork& roads,
+                                              const std::vector<Eigen::Vector2d>& track,
+                                              const RouteParams& p, size_t* num_dropped) {
+  std::vector<Eigen::Vector2d> out;
+  out.reserve(track.size());
+  size_t dropped = 0;
+  map::HeadingMetric metric;
+  metric.respect_oneway = true;
+  for (size_t i = 0; i < track.size(); ++i) {
+    // Heading from the fixes about heading_baseline_m before and after (a standing car's fixes
+    // give no direction: use the distance-only match then).
+    size_t a = i, b = i;
+    while (a > 0 && (track[i] - track[a]).norm() < 0.5 * p.heading_baseline_m) --a;
+    while (b + 1 < track.size() && (track[b] - track[i]).norm() < 0.5 * p.heading_baseline_m) ++b;
+    const Eigen::Vector2d d = track[b] - track[a];
+    const map::SegmentHit hit = d.norm() > 1.0
+                                    ? roads.NearestSegment(track[i], std::atan2(d.y(), d.x()), metric)
+                                    : roads.NearestSegment(track[i]);
+    if (!hit.valid() || !(hit.distance_m <= p.max_snap_m)) {
+      ++dropped;
+      continue;
+    }
+    out.push_back(hit.closest_map);
+  }
+  if (num_dropped) *num_dropped = dropped;
+  return out;
+}
+
+map::PathMap RoutePathMap(const map::Map& m, const std::vector<Eigen::Vector2d>& track, const RouteParams& p) {
+  size_t dropped = 0;
+  const std::vector<Eigen::Vector2d> snapped = SnapTrackToRoads(m.roads(), track, p, &dropped);
+  if (snapped.size() < 2)
+    throw Error("pathmap route: only " + std::to_string(snapped.size()) + " of " + std::to_string(track.size()) +
+                " track fixes lie within " + std::to_string(p.max_snap_m) + " m of a road of " + m.source_path());
+  map::PathMapParams pp;
+  pp.node_spacing_m = p.node_spacing_m;
+  pp.feature_attach_radius_m = p.feature_attach_radius_m;
+  map::PathMap path = map::PathMap::FromTrack(snapped, pp);
+  path.SetFeatures(m.features().features());
+  return path;
+}
+
+}  // namespace maploc::pathmap

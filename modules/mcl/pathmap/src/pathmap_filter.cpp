@@ -1,0 +1,286 @@
+#include "maploc/mcl/pathmap/pathmap_filter.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <sstream>
+
+#include "maploc/common/error.hpp"
+
+namespace maploc::pathmap {
+namespace {
+
+bool Fail(std::string* error, const std::string& msg) {
+  if (error) *error = msg;
+  return false;
+}
+
+// Name -> setter table of the tunable parameters (one table: Set() and Names() agree).
+using Setter = std::function<void(PathMapFilterParams&, const std::string&)>;
+double ParseDouble(const std::string& name, const std::string& v) {
+  try {
+    size_t pos = 0;
+    const double d = std::stod(v, &pos);
+    if (pos == v.size()) return d;
+  } catch (const std::exception&) {
+  }
+  throw Error("pathmap parameter " + name + ": '" + v + "' is not a number");
+}
+bool ParseBool(const std::string& name, const std::string& v) {
+  if (v == "1" || v == "true" || v == "on" || v == "yes") return true;
+  if (v == "0" || v == "false" || v == "off" || v == "no") return false;
+  throw Error("pathmap parameter " + name + ": '" + v + "' is not a boolean (true/false)");
+}
+const std::map<std::string, Setter>& Setters() {
+  static const std::map<std::string, Setter> table = [] {
+    std::map<std::string, Setter> t;
+#define MAPLOC_D(key, field) t[key] = [](PathMapFilterParams& p, const std::string& v) { p.field = ParseDouble(key, v); }
+#define MAPLOC_I(key, field) \
+  t[key] = [](PathMapFilterParams& p, const std::string& v) { p.field = static_cast<int>(ParseDouble(key, v)); }
+#define MAPLOC_B(key, field) t[key] = [](PathMapFilterParams& p, const std::string& v) { p.field = ParseBool(key, v); }
+    MAPLOC_I("num_particles", mcl.num_particles);
+    MAPLOC_D("trans_noise_per_m", mcl.trans_noise_per_m);
+    MAPLOC_D("heading_noise_deg_per_m", mcl.heading_noise_deg_per_m);
+    MAPLOC_B("use_input_covariance", mcl.use_input_covariance);
+    MAPLOC_D("update_distance_m", mcl.update_distance_m);
+    MAPLOC_D("trajectory_length_m", mcl.trajectory_length_m);
+    MAPLOC_D("trajectory_spacing_m", mcl.trajectory_spacing_m);
+    MAPLOC_D("trajectory_evidence_gain", mcl.trajectory_evidence_gain);
+    MAPLOC_B("use_node_pose", mcl.use_node_pose);
+    MAPLOC_B("use_trajectory", mcl.use_trajectory);
+    MAPLOC_B("use_landmarks", mcl.use_landmarks);
+    MAPLOC_D("resample_ess_fraction", mcl.resample_ess_fraction);
+    MAPLOC_D("init_lateral_std_m", mcl.init_lateral_std_m);
+    MAPLOC_D("init_heading_std_deg", mcl.init_heading_std_deg);
+    MAPLOC_D("node_sigma_xy_m", mcl.measurement.node_sigma_xy_m);
+    MAPLOC_D("node_sigma_heading_deg", mcl.measurement.node_sigma_heading_deg);
+    MAPLOC_D("path_sigma_m", mcl.measurement.path_sigma_m);
+    MAPLOC_D("distance_truncation_m", mcl.measurement.distance_truncation_m);
+    MAPLOC_D("decay_length_m", mcl.measurement.decay_length_m);
+    MAPLOC_D("gate_chi2", mcl.measurement.gate_chi2);
+    MAPLOC_I("knn", mcl.measurement.knn);
+    MAPLOC_D("dimension_mismatch_weight", mcl.measurement.dimension_mismatch_weight);
+    MAPLOC_D("search_radius_m", index.search_radius_m);
+    MAPLOC_D("heading_weight_m_per_deg", index.heading_weight_m_per_deg);
+    MAPLOC_B("init_from_fix", init_from_fix);
+    MAPLOC_B("init_from_place", init_from_place);
+    MAPLOC_D("place_init_sigma_m", place_init_sigma_m);
+    MAPLOC_B("init_uniform", init_uniform);
+    MAPLOC_B("mutual_check", mutual_check);
+    MAPLOC_D("mutual_check_eps_m", mutual_check_eps_m);
+    MAPLOC_I("mutual_check_count", mutual_check_count);
+    MAPLOC_D("min_landmark_existence", min_landmark_existence);
+    MAPLOC_D("max_vo_step_m", max_vo_step_m);
+    MAPLOC_D("mono_default_scale", mono_default_scale);
+#undef MAPLOC_D
+#undef MAPLOC_I
+#undef MAPLOC_B
+    return t;
+  }();
+  return table;
+}
+
+}  // namespace
+
+bool PathMapFilterParams::Validate(std::string* error) const {
+  if (!mcl.Validate(error) || !index.Validate(error)) return false;
+  if (!(place_init_sigma_m > 0.0)) return Fail(error, "pathmap place_init_sigma_m must be > 0 [m]");
+  if (!(mutual_check_eps_m > 0.0) || mutual_check_count < 1)
+    return Fail(error, "pathmap mutual_check_eps_m must be > 0 [m] and mutual_check_count >= 1");
+  if (!(ok_mode_weight >= 0.0 && ok_mode_weight <= 1.0)) return Fail(error, "pathmap ok_mode_weight must be in [0, 1]");
+  if (!(max_vo_step_m > 0.0)) return Fail(error, "pathmap max_vo_step_m must be > 0 [m]");
+  if (!(mono_default_scale > 0.0)) return Fail(error, "pathmap mono_default_scale must be > 0");
+  if (index.search_radius_m < mcl.measurement.distance_truncation_m)
+    return Fail(error, "pathmap search_radius_m must be >= distance_truncation_m (else distances in between jump to the truncation)");
+  return true;
+}
+
+void PathMapFilterParams::Set(const std::string& name, const std::string& value) {
+  const auto& t = Setters();
+  const auto it = t.find(name);
+  if (it == t.end()) {
+    std::string known;
+    for (const auto& kv : t) known += (known.empty() ? "" : ", ") + kv.first;
+    throw Error("pathmap: unknown parameter '" + name + "' (known: " + known + ")");
+  }
+  it->second(*this, value);
+}
+
+std::vector<std::string> PathMapFilterParams::Names() {
+  std::vector<std::string> n;
+  for (const auto& kv : Setters()) n.push_back(kv.first);
+  return n;
+}
+
+PathMapFilter::PathMapFilter(const PathMapFilterParams& params, std::shared_ptr<const PathMapIndex> map)
+    : params_(params), map_(map), mcl_(params.mcl, map) {
+  std::string err;
+  if (!params_.Validate(&err)) throw Error(err);
+  landmarks_.reserve(256);
+}
+
+void PathMapFilter::Reset() {
+  mcl_.Reset();
+  disagree_count_ = 0;
+}
+
+void PathMapFilter::InitFromPlace(const mcl::PlaceMatch& place) {
+  GnssPrior g;
+  g.x = place.x;
+  g.y = place.y;
+  g.cov = Eigen::Matrix2d::Identity() * params_.place_init_sigma_m * params_.place_init_sigma_m;
+  // The database heading is the recorded driving direction; the path direction is used when
+  // unknown (the Path-Map is oriented along the route).
+  g.has_heading = place.heading_known && std::isfinite(place.heading_rad);
+  g.heading_rad = place.heading_rad;
+  g.heading_std_rad = params_.mcl.init_heading_std_deg * M_PI / 180.0;
+  if (mcl_.InitFromGnss(g)) ++counters_.inits;
+}
+
+mcl::FilterOutput PathMapFilter::Update(const mcl::FilterInput& in) {
+  ++counters_.steps;
+  reinit_this_step_ = false;
+  const int64_t updates_before = mcl_.counters().updates;
+
+  // Initialization (paper B, III-C.3): a position fix, else a confident place match, else
+  // (when configured) uniform along the Path-Map.
+  if (in.has_fix) {
+    const bool ok = std::isfinite(in.fix.x) && std::isfinite(in.fix.y) && in.fix.cov.allFinite();
+    if (!ok) {
+      ++counters_.out_of_map;
+    } else if (mcl_.state() == FilterState::kNotInitialized && params_.init_from_fix) {
+      GnssPrior g;
+      g.x = in.fix.x;
+      g.y = in.fix.y;
+      g.cov = in.fix.cov;
+      if (mcl_.InitFromGnss(g)) {
+        ++counters_.inits;
+        ++counters_.fix_used;
+      }
+    }
+  }
+  bool place_ok = false;
+  if (in.has_place) {
+    place_ok = in.place.confident && in.place.node_id >= 0 && std::isfinite(in.place.x) && std::isfinite(in.place.y);
+    if (!place_ok) {
+      ++counters_.place_rejected;
+    } else {
+      ++counters_.place_used;
+      on_road_ = in.place.on_road;
+      if (mcl_.state() == FilterState::kNotInitialized && params_.init_from_place) {
+        InitFromPlace(in.place);
+      } else if (params_.mutual_check && mcl_.estimate().valid) {
+        // Paper A's mutual check (not in paper B), so both modes use the place matches alike.
+        const SE2& e = mcl_.estimate().T_map_body;
+        if (std::hypot(e.x - in.place.x, e.y - in.place.y) > params_.mutual_check_eps_m) {
+          if (++disagree_count_ >= params_.mutual_check_count) {
+            InitFromPlace(in.place);
+            ++counters_.reinits;
+            reinit_this_step_ = true;
+            disagree_count_ = 0;
+          }
+        } else {
+          disagree_count_ = 0;
+        }
+      }
+    }
+  }
+  if (mcl_.state() == FilterState::kNotInitialized && params_.init_uniform) {
+    mcl_.InitUniform();
+    ++counters_.inits;
+  }
+
+  // Landmarks in the vehicle frame.
+  landmarks_.clear();
+  if (in.has_landmarks) {
+    for (const auto& l : in.landmarks) {
+      if (!(l.existence >= params_.min_landmark_existence)) continue;
+      if (!std::isfinite(l.x_body) || !std::isfinite(l.y_body) || !l.cov.allFinite() || !(l.cov(0, 0) > 0.0) ||
+          !(l.cov(0, 0) * l.cov(1, 1) - l.cov(0, 1) * l.cov(1, 0) > 0.0)) {
+        ++counters_.landmarks_rejected;
+        continue;
+      }
+      if (landmarks_.size() == landmarks_.capacity()) break;  // no allocation in the loop
+      LandmarkObs z;
+      z.x_body_m = l.x_body;
+      z.y_body_m = l.y_body;
+      z.cov_body = l.cov;
+      z.class_id = l.class_id;
+      z.width_m = l.width_m > 0.0 ? l.width_m : -1.0;
+      landmarks_.push_back(z);
+      ++counters_.landmarks_used;
+    }
+  }
+
+  // Odometry.
+  OdometryStep u;
+  bool have_u = false;
+  if (in.has_vo) {
+    const mcl::VoDelta& v = in.vo;
+    const double scale = v.kind == mcl::VoKind::kMono
+                             ? (v.ground_scale > 0.0 ? v.ground_scale : params_.mono_default_scale) : 1.0;
+    if (v.status == mcl::VoStatus::kLost) {
+      ++counters_.vo_lost;
+    } else if (!std::isfinite(v.dx) || !std::isfinite(v.dy) || !std::isfinite(v.dheading) ||
+               std::hypot(v.dx, v.dy) * scale > params_.max_vo_step_m || std::abs(v.dheading) > M_PI) {
+      ++counters_.vo_rejected;
+    } else {
+      u.delta = SE2(v.dx * scale, v.dy * scale, v.dheading);
+      u.cov = v.cov;
+      u.cov.topLeftCorner<2, 2>() *= scale * scale;
+      u.cov.block<2, 1>(0, 2) *= scale;
+      u.cov.block<1, 2>(2, 0) *= scale;
+      have_u = true;
+      ++counters_.vo_used;
+    }
+  }
+  if (!have_u) u.delta = SE2(0.0, 0.0, 0.0);  // still weigh the landmarks of a frame without VO
+  const PathMapEstimate& est = mcl_.Step(u, landmarks_.data(), landmarks_.size());
+
+  mcl::FilterOutput out;
+  out.utime = in.utime;
+  const PathMapCounters& c = mcl_.counters();
+  if (mcl_.state() == FilterState::kNotInitialized || !est.valid) {
+    out.state = mcl::FilterState::kNotInitialized;
+  } else if (reinit_this_step_) {
+    out.state = mcl::FilterState::kReinit;
+  } else {
+    out.state = est.mode_weight >= params_.ok_mode_weight ? mcl::FilterState::kOk : mcl::FilterState::kInitializing;
+  }
+  if (est.valid) {
+    out.x = est.T_map_body.x;
+    out.y = est.T_map_body.y;
+    out.heading_rad = est.T_map_body.theta;
+    out.cov = est.cov;
+  }
+  out.scale_mean = 1.0;
+  out.scale_std = 0.0;
+  out.on_road = on_road_;
+  out.num_particles = static_cast<int32_t>(mcl_.particles().size());
+  out.ess = est.ess;
+  out.mode_weight = est.mode_weight;
+  out.reinit_count = static_cast<int32_t>(counters_.reinits);
+  out.measurement_applied = c.updates > updates_before;
+  counters_.measurement_updates = c.updates;
+  counters_.resamples = c.resamples;
+  counters_.out_of_map = c.out_of_map;
+  counters_.extra = {{"keyframes", c.keyframes},          {"landmark_updates", c.landmark_updates},
+                     {"weight_collapse", c.weight_collapse}, {"bad_covariance", c.bad_covariance},
+                     {"bad_gnss", c.bad_gnss},            {"landmarks_associated", est.num_associated}};
+  out.counters = counters_;
+  return out;
+}
+
+void PathMapFilter::GetParticles(size_t max_count, std::vector<mcl::ParticlePose>* out) const {
+  out->clear();
+  const auto& p = mcl_.particles();
+  if (p.empty() || max_count == 0) return;
+  std::vector<double> w;
+  mcl_.Weights(&w);
+  const size_t step = std::max<size_t>(1, (p.size() + max_count - 1) / max_count);
+  for (size_t i = 0; i < p.size() && out->size() < max_count; i += step)
+    out->push_back({static_cast<float>(p[i].x), static_cast<float>(p[i].y), static_cast<float>(p[i].theta), 1.f,
+                    static_cast<float>(w[i])});
+}
+
+}  // namespace maploc::pathmap

@@ -1,0 +1,148 @@
+#include <cmath>
+#include <limits>
+#include <memory>
+
+#include <catch2/catch.hpp>
+
+#include "maploc/common/error.hpp"
+#include "maploc/mcl/pathmap/pathmap_filter.hpp"
+#include "maploc/mcl/pathmap/synthetic.hpp"
+
+using namespace maploc::pathmap;
+namespace mcl = maploc::mcl;
+using maploc::SE2;
+
+namespace {
+
+mcl::FilterInput InputAt(const SyntheticWorld& w, size_t k, int64_t utime) {
+  mcl::FilterInput in;
+  in.utime = utime;
+  in.has_vo = true;
+  in.vo.dx = w.odometry[k].delta.x;
+  in.vo.dy = w.odometry[k].delta.y;
+  in.vo.dheading = w.odometry[k].delta.theta;
+  in.vo.cov = w.odometry[k].cov;
+  in.has_landmarks = !w.landmarks[k].empty();
+  for (const LandmarkObs& z : w.landmarks[k]) {
+    mcl::LandmarkObservation o;
+    o.x_body = z.x_body_m;
+    o.y_body = z.y_body_m;
+    o.cov = z.cov_body;
+    o.class_id = z.class_id;
+    o.width_m = z.width_m;
+    in.landmarks.push_back(o);
+  }
+  return in;
+}
+
+mcl::PlaceMatch PlaceAt(const SE2& t) {
+  mcl::PlaceMatch p;
+  p.node_id = 1;
+  p.x = t.x;
+  p.y = t.y;
+  p.heading_rad = t.theta;
+  p.confident = true;
+  p.probability = 0.9;
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("Filter parameters are set by name and unknown names are an error", "[pathmap][filter]") {
+  PathMapFilterParams p;
+  p.Set("num_particles", "500");
+  p.Set("use_landmarks", "false");
+  p.Set("path_sigma_m", "2.5");
+  REQUIRE(p.mcl.num_particles == 500);
+  REQUIRE_FALSE(p.mcl.use_landmarks);
+  REQUIRE(p.mcl.measurement.path_sigma_m == 2.5);
+  REQUIRE_THROWS_AS(p.Set("num_particle", "5"), maploc::Error);
+  REQUIRE_THROWS_AS(p.Set("path_sigma_m", "abc"), maploc::Error);
+  REQUIRE_THROWS_AS(p.Set("use_landmarks", "maybe"), maploc::Error);
+  try {
+    p.Set("nope", "1");
+  } catch (const maploc::Error& e) {
+    REQUIRE(std::string(e.what()).find("num_particles") != std::string::npos);  // lists the names
+  }
+}
+
+TEST_CASE("Filter initializes from a fix and counts bad VO and landmarks", "[pathmap][filter]") {
+  const SyntheticWorld w = MakeSyntheticWorld(SyntheticParams{});
+  PathMapFilterParams p;
+  p.mcl.num_particles = 500;
+  auto index = std::make_shared<const PathMapIndex>(w.map, p.index);
+  PathMapFilter f(p, index);
+  REQUIRE(f.Name() == "pathmap");
+  mcl::FilterInput in = InputAt(w, 0, 100000);
+  mcl::FilterOutput out = f.Update(in);
+  REQUIRE(out.state == mcl::FilterState::kNotInitialized);
+  in = InputAt(w, 1, 200000);
+  in.has_fix = true;
+  in.fix.x = w.truth[1].x;
+  in.fix.y = w.truth[1].y;
+  in.fix.cov = Eigen::Matrix2d::Identity() * 4.0;
+  out = f.Update(in);
+  REQUIRE(out.state != mcl::FilterState::kNotInitialized);
+  REQUIRE(out.counters.inits == 1);
+  REQUIRE(out.counters.fix_used == 1);
+  in = InputAt(w, 2, 300000);
+  in.vo.dx = std::numeric_limits<double>::quiet_NaN();
+  in.landmarks.resize(1);
+  in.has_landmarks = true;
+  in.landmarks[0].x_body = std::numeric_limits<double>::infinity();
+  out = f.Update(in);
+  REQUIRE(out.counters.vo_rejected == 1);
+  REQUIRE(out.counters.landmarks_rejected == 1);
+  in = InputAt(w, 3, 400000);
+  in.vo.status = mcl::VoStatus::kLost;
+  out = f.Update(in);
+  REQUIRE(out.counters.vo_lost == 1);
+  std::vector<mcl::ParticlePose> parts;
+  f.GetParticles(100, &parts);
+  REQUIRE(parts.size() == 100);
+  double sw = 0;
+  for (const auto& q : parts) sw += q.weight;
+  REQUIRE(sw <= 1.0 + 1e-5);
+  f.Reset();
+  REQUIRE(f.Update(InputAt(w, 4, 500000)).state == mcl::FilterState::kNotInitialized);
+}
+
+TEST_CASE("Kidnapping: the mutual check re-initializes from place matches", "[pathmap][filter]") {
+  SyntheticParams sp;
+  sp.length_m = 700;
+  const SyntheticWorld w = MakeSyntheticWorld(sp);
+  PathMapFilterParams p;
+  p.mcl.num_particles = 1000;
+  auto index = std::make_shared<const PathMapIndex>(w.map, p.index);
+  PathMapFilter f(p, index);
+  int64_t t = 0;
+  // Localize at the start from a place match, drive 100 m.
+  for (size_t k = 0; k < 100; ++k) {
+    mcl::FilterInput in = InputAt(w, k, t += 100000);
+    if (k == 0) {
+      in.has_place = true;
+      in.place = PlaceAt(w.truth[0]);
+    }
+    f.Update(in);
+  }
+  // The vehicle is carried 300 m ahead; inputs continue from there, place matches every 10 steps
+  // (the landmarks repeat every 15 m, so they alone cannot tell the filter it is lost).
+  mcl::FilterOutput out;
+  int reinit_step = -1;
+  for (size_t k = 400; k < 600; ++k) {
+    mcl::FilterInput in = InputAt(w, k, t += 100000);
+    if (k % 10 == 0) {
+      in.has_place = true;
+      in.place = PlaceAt(w.truth[k]);
+    }
+    out = f.Update(in);
+    if (out.state == mcl::FilterState::kReinit && reinit_step < 0) reinit_step = static_cast<int>(k);
+  }
+  REQUIRE(out.counters.reinits >= 1);
+  // n_c = 3 disagreeing matches 10 steps apart: re-initialized by the third one.
+  REQUIRE(reinit_step > 0);
+  REQUIRE(reinit_step <= 400 + 3 * 10);
+  const double err = std::hypot(out.x - w.truth[600].x, out.y - w.truth[600].y);
+  // Re-converged on the landmarks: same 3-sigma bound as the core convergence tests.
+  REQUIRE(err < 3 * std::hypot(sp.landmark_sigma_m, sp.feature_map_sigma_m));
+}
