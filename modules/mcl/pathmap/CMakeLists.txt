@@ -9,3 +9,8 @@ maploc_add_test(mcl_pathmap_test
   SOURCES test/path_map_test.cpp test/measurement_test.cpp test/pathmap_mcl_test.cpp
           test/pathmap_filter_test.cpp
   DEPS maploc_mcl_pathmap)
+
+# `maploc bench pathmap` (linked into maploc through maploc_mcl_cli).
+add_library(maploc_mcl_pathmap_cli STATIC src/pathmap_cli.cpp)
+target_link_libraries(maploc_mcl_pathmap_cli PUBLIC maploc_runtime maploc_mcl_pathmap)
+target_compile_definitions(maploc_mcl_pathmap_cli PRIVATE MAPLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -1,6 +1,7 @@
 // The "pathmap" filter factory: loads the map through the map module and builds the Path-Map
 // from the OSM road route of the drive (separate file: only executables that register the
 // factory link the map module's Path-Map code).
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -10,6 +11,18 @@
 #include "maploc/mcl/pathmap/pathmap_filter.hpp"
 
 namespace maploc::pathmap {
+namespace {
+
+// The layout of ../shared/data: <dir>/osm/kitti_XX.osm next to <dir>/gps_per_odometry_frame/XX.csv.
+std::string TrackNextToOsm(const std::string& osm_path) {
+  const std::filesystem::path osm(osm_path);
+  const std::string stem = osm.stem().string();
+  if (stem.rfind("kitti_", 0) != 0) return "";
+  const std::filesystem::path csv = osm.parent_path().parent_path() / "gps_per_odometry_frame" / (stem.substr(6) + ".csv");
+  return std::filesystem::exists(csv) ? csv.string() : "";
+}
+
+}  // namespace
 
 void RegisterPathMapFilter() {
   mcl::RegisterFilterFactory("pathmap", [](const mcl::FilterContext& ctx) -> std::unique_ptr<mcl::LocalizationFilter> {
@@ -22,18 +35,27 @@ void RegisterPathMapFilter() {
       else if (kv.first == "path_source") source = kv.second;
       else params.Set(kv.first, kv.second);
     }
+    if (track_path.empty()) track_path = TrackNextToOsm(ctx.osm_path);
     if (track_path.empty())
       throw Error("pathmap filter: params[\"path_track\"] is required (lat/lon CSV or KML of the drive whose OSM "
-                  "road route becomes the Path-Map)");
+                  "road route becomes the Path-Map); none given and none found next to " + ctx.osm_path);
     if (source != "route" && source != "track")
       throw Error("pathmap filter: path_source '" + source + "' (expected route or track)");
-    map::MapParams mp;
-    if (ctx.has_origin) {
-      mp.projection.auto_origin = false;
-      mp.projection.origin_lat_deg = ctx.origin_lat_deg;
-      mp.projection.origin_lon_deg = ctx.origin_lon_deg;
+    std::shared_ptr<const map::Map> shared;
+    if (ctx.shared_map) {
+      // By the convention of mcl/filter.hpp: a std::shared_ptr<const maploc::map::Map>.
+      shared = std::static_pointer_cast<const map::Map>(ctx.shared_map);
+    } else {
+      if (ctx.osm_path.empty()) throw Error("pathmap filter: no map (osm_path is empty)");
+      map::MapParams mp;
+      if (ctx.has_origin) {
+        mp.projection.auto_origin = false;
+        mp.projection.origin_lat_deg = ctx.origin_lat_deg;
+        mp.projection.origin_lon_deg = ctx.origin_lon_deg;
+      }
+      shared = std::make_shared<const map::Map>(map::Map::LoadOrCompile(ctx.osm_path, mp, cache_dir));
     }
-    const map::Map m = map::Map::LoadOrCompile(ctx.osm_path, mp, cache_dir);
+    const map::Map& m = *shared;
     std::vector<Eigen::Vector2d> track;
     for (const auto& ll : map::ReadTrack(track_path)) track.push_back(m.projection().Forward(ll));
     map::PathMap path;
@@ -49,3 +71,9 @@ void RegisterPathMapFilter() {
 }
 
 }  // namespace maploc::pathmap
+
+// The name under which mcl/filter.hpp declares the registration (the evaluator calls it).
+namespace maploc::mcl {
+void RegisterPathMapFilterFactory();
+void RegisterPathMapFilterFactory() { pathmap::RegisterPathMapFilter(); }
+}  // namespace maploc::mcl
