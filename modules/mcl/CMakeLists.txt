@@ -10,3 +10,7 @@ endif()
 
 add_library(maploc_mcl_cli STATIC src/mcl_cli.cpp)
 target_link_libraries(maploc_mcl_cli PUBLIC maploc_runtime maploc_mcl)
+if(TARGET maploc_mcl_pathmap_cli)
+  target_link_libraries(maploc_mcl_cli PUBLIC maploc_mcl_pathmap_cli)
+  target_compile_definitions(maploc_mcl_cli PRIVATE MAPLOC_HAVE_PATHMAP)
+endif()
