@@ -61,6 +61,7 @@ bool PathIndexParams::Validate(std::string* error) const {
   if (!(heading_weight_m_per_deg >= 0.0))
     return Fail(error, "path index heading_weight_m_per_deg must be >= 0 [m/deg]");
   if (!(node_feature_radius_m >= 0.0)) return Fail(error, "path index node_feature_radius_m must be >= 0 [m]");
+  if (!(simplify_tolerance_m >= 0.0)) return Fail(error, "path index simplify_tolerance_m must be >= 0 [m]");
   return true;
 }
 
@@ -85,20 +86,72 @@ struct PathMapIndex::FeatureTree {
 
 PathMapIndex::~PathMapIndex() = default;
 
+// Segments of the index: consecutive nodes of each chain, with runs of (nearly) collinear
+// nodes merged into one segment (tolerance simplify_tolerance_m, at most kMaxMergedM long). The
+// Path-Map is resampled at ~1 m along straight centre-lines; merging cuts the candidates per
+// grid cell several-fold and moves the distances by at most the tolerance. The original nodes
+// stay addressable through seg_nodes_ (arc length along the merged segment -> node).
+void PathMapIndex::BuildSegments() {
+  constexpr double kMaxMergedM = 30.0;
+  const auto& nodes = data_.nodes;
+  const int32_t n = static_cast<int32_t>(nodes.size());
+  std::vector<uint8_t> has_pred(n, 0), visited(n, 0);
+  for (const PathNode& p : nodes)
+    if (p.next >= 0) has_pred[p.next] = 1;
+  const double tol = params_.simplify_tolerance_m;
+  auto emit = [&](const std::vector<int32_t>& run) {
+    const PathNode& a = nodes[run.front()];
+    const PathNode& b = nodes[run.back()];
+    const double dx = b.x - a.x, dy = b.y - a.y, len = std::hypot(dx, dy);
+    Segment g{a.x, a.y, dx / len, dy / len, len, std::atan2(dy, dx), run.front(), run.back(),
+              static_cast<int32_t>(seg_nodes_.size()), 0};
+    for (int32_t k : run) seg_nodes_.push_back({(nodes[k].x - a.x) * g.ux + (nodes[k].y - a.y) * g.uy, k});
+    g.node_end = static_cast<int32_t>(seg_nodes_.size());
+    segments_.push_back(g);
+  };
+  auto walk = [&](int32_t a) {
+    std::vector<int32_t> run;
+    while (a >= 0 && !visited[a] && nodes[a].next >= 0) {
+      visited[a] = 1;
+      int32_t b = nodes[a].next;
+      if (std::hypot(nodes[b].x - nodes[a].x, nodes[b].y - nodes[a].y) < 1e-6) {  // duplicate node
+        a = b;
+        continue;
+      }
+      run.assign({a, b});
+      // Extend a -> b to a -> c while every node of the run stays within tol of the chord.
+      for (int32_t c = nodes[b].next; c >= 0 && !visited[c] && tol > 0.0; c = nodes[c].next) {
+        const double cx = nodes[c].x - nodes[a].x, cy = nodes[c].y - nodes[a].y, len = std::hypot(cx, cy);
+        if (len > kMaxMergedM || len < 1e-6) break;
+        const double ux = cx / len, uy = cy / len;
+        bool ok = true;
+        double last_t = 0.0;
+        for (size_t k = 1; k < run.size() && ok; ++k) {
+          const double rx = nodes[run[k]].x - nodes[a].x, ry = nodes[run[k]].y - nodes[a].y;
+          const double t = rx * ux + ry * uy;
+          ok = std::abs(rx * uy - ry * ux) <= tol && t >= last_t && t <= len;
+          last_t = t;
+        }
+        if (!ok) break;
+        run.push_back(c);
+      }
+      for (size_t k = 1; k + 1 < run.size(); ++k) visited[run[k]] = 1;
+      emit(run);
+      a = run.back();
+    }
+  };
+  for (int32_t i = 0; i < n; ++i)
+    if (!has_pred[i]) walk(i);
+  for (int32_t i = 0; i < n; ++i) walk(i);  // closed loops (every node has a predecessor)
+}
+
 PathMapIndex::PathMapIndex(PathMapData data, const PathIndexParams& params)
     : data_(std::move(data)), params_(params) {
   std::string err;
   if (!params_.Validate(&err)) throw Error(err);
   if (!data_.Validate(&err)) throw Error(err);
 
-  for (int32_t i = 0; i < static_cast<int32_t>(data_.nodes.size()); ++i) {
-    const PathNode& a = data_.nodes[i];
-    if (a.next < 0) continue;
-    const PathNode& b = data_.nodes[a.next];
-    const double dx = b.x - a.x, dy = b.y - a.y, len = std::hypot(dx, dy);
-    if (len < 1e-6) continue;  // duplicate node: no direction, no segment
-    segments_.push_back({a.x, a.y, dx / len, dy / len, len, std::atan2(dy, dx), i, a.next});
-  }
+  BuildSegments();
   if (segments_.empty())
     throw Error("path map has no segment (" + std::to_string(data_.nodes.size()) +
                 " nodes; expected chains linked through PathNode::next)");
@@ -222,7 +275,13 @@ PathMatch PathMapIndex::NearestImpl(double x, double y, double heading_rad) cons
   const Segment& s = segments_[best_seg];
   best.found = true;
   best.segment = best_seg;
-  best.node = best_t <= 0.5 * s.length_m ? s.node_a : s.node_b;
+  // Nearest original node by arc length along the (merged) segment.
+  const SegNode* nb = seg_nodes_.data() + s.node_begin;
+  const SegNode* ne = seg_nodes_.data() + s.node_end;
+  const SegNode* it = std::lower_bound(nb, ne, best_t, [](const SegNode& q, double t) { return q.t < t; });
+  if (it == ne) --it;
+  if (it != nb && best_t - (it - 1)->t <= it->t - best_t) --it;  // ties go to the earlier node
+  best.node = it->node;
   best.foot_x = s.ax + best_t * s.ux;
   best.foot_y = s.ay + best_t * s.uy;
   best.heading_rad = s.heading_rad;

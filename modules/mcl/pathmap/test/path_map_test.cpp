@@ -8,6 +8,7 @@
 #include "maploc/mcl/pathmap/path_map.hpp"
 
 using namespace maploc::pathmap;
+using maploc::WrapAngle;
 
 namespace {
 
@@ -118,6 +119,7 @@ TEST_CASE("Grid nearest segment equals brute force over random queries", "[pathm
   PathIndexParams p;
   p.search_radius_m = 15.0;
   p.cell_m = 3.0;
+  p.simplify_tolerance_m = 0.0;  // exact: one index segment per node pair
   const PathMapIndex idx(d, p);
   std::uniform_real_distribution<double> qx(-50, 650), qa(-M_PI, M_PI);
   int found = 0;
@@ -165,4 +167,41 @@ TEST_CASE("Feature kd-tree k nearest and node feature counts", "[pathmap][map]")
   REQUIRE(idx.NodeFeatureCount(2) == 1);
   REQUIRE(idx.NodeFeatureCount(-1) == 0);
   REQUIRE(idx.NearestFeatures(std::nan(""), 0, 2, ids, d2) == 0);
+}
+
+TEST_CASE("Collinear runs are merged within the tolerance and nodes stay addressable", "[pathmap][map]") {
+  // 200 m straight road resampled at 1 m with 1 cm lateral jitter, then a 90 deg left turn.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> jitter(-0.01, 0.01);
+  PathMapData d;
+  for (int i = 0; i <= 200; ++i) d.nodes.push_back({double(i), jitter(rng), 0.0, i + 1});
+  for (int i = 1; i <= 50; ++i) d.nodes.push_back({200.0, double(i), M_PI / 2, i < 50 ? 201 + i : -1});
+  PathIndexParams p;
+  const PathMapIndex merged(d, p);
+  p.simplify_tolerance_m = 0.0;
+  const PathMapIndex exact(d, p);
+  REQUIRE(exact.num_segments() == 250);
+  // At most 30 m per merged segment: ceil(200 / 30) + ceil(50 / 30) = 7 + 2.
+  REQUIRE(merged.num_segments() <= 9);
+  REQUIRE(merged.total_length_m() == Approx(exact.total_length_m()).margin(0.01));
+  // Every original node lies within the tolerance of its merged chord, so the two polylines are
+  // within the tolerance of each other (Hausdorff): position-only distances agree to it, and
+  // the node found is the nearest original node to the foot point or its neighbour.
+  std::uniform_real_distribution<double> ux(-5, 205), uy(-8, 55);
+  for (int q = 0; q < 2000; ++q) {
+    const double x = ux(rng), y = uy(rng);
+    const PathMatch a = merged.NearestPosition(x, y), b = exact.NearestPosition(x, y);
+    if (a.found != b.found) {  // only at the search radius, within the tolerance
+      REQUIRE((a.found ? a : b).distance_m > p.search_radius_m - PathIndexParams{}.simplify_tolerance_m);
+      continue;
+    }
+    if (!a.found) continue;
+    REQUIRE(std::abs(a.distance_m - b.distance_m) <= PathIndexParams{}.simplify_tolerance_m + 1e-9);
+    REQUIRE(std::abs(a.node - b.node) <= 1);
+  }
+  // Heading-aware along the road: the merged heading is the road direction within 0.02/15 rad.
+  const PathMatch m = merged.Nearest(100.0, 1.0, 0.0);
+  REQUIRE(m.found);
+  REQUIRE(std::abs(m.heading_rad) < 0.01);
+  REQUIRE(m.distance_m == Approx(1.0).margin(0.05));
 }

@@ -60,6 +60,9 @@ struct PathIndexParams {
   double heading_weight_m_per_deg = 1.0;
   /// Node-feature ownership radius when PathMapData::node_features is empty [m] (sensor range).
   double node_feature_radius_m = 30.0;
+  /// Collinear runs of nodes are merged into one index segment when every node lies within this
+  /// of the chord [m]; 0 keeps one segment per node pair.
+  double simplify_tolerance_m = 0.05;
 
   bool Validate(std::string* error) const;
 };
@@ -107,6 +110,7 @@ class PathMapIndex {
 
   const PathMapData& data() const { return data_; }
   const PathIndexParams& params() const { return params_; }
+  /// Index segments (after merging collinear runs).
   size_t num_segments() const { return segments_.size(); }
 
  private:
@@ -116,13 +120,20 @@ class PathMapIndex {
     double length_m;  // [m]
     double heading_rad;
     int32_t node_a, node_b;
+    int32_t node_begin, node_end;  // original nodes of this (merged) segment in seg_nodes_
   };
+  struct SegNode {
+    double t;  // arc length along the segment [m]
+    int32_t node;
+  };
+  void BuildSegments();
   template <bool kUseHeading>
   PathMatch NearestImpl(double x, double y, double heading_rad) const;
 
   PathMapData data_;
   PathIndexParams params_;
   std::vector<Segment> segments_;
+  std::vector<SegNode> seg_nodes_;
   std::vector<double> cumulative_length_m_;  // at each segment's start
   double total_length_m_ = 0.0;
   // Uniform grid: cell (i, j) lists the segments within search_radius_m of any point of the cell
