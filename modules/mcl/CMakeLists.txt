@@ -19,5 +19,8 @@ if(TARGET maploc_mcl_pathmap)
   target_link_libraries(maploc_mcl_cli PUBLIC maploc_mcl_pathmap)
   target_compile_definitions(maploc_mcl_cli PRIVATE MAPLOC_HAVE_PATHMAP=1)
 endif()
+if(TARGET maploc_mcl_pathmap_cli)  # maploc bench pathmap (modules/mcl/pathmap)
+  target_link_libraries(maploc_mcl_cli PUBLIC maploc_mcl_pathmap_cli)
+endif()
 
 maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp DEPS maploc_mcl)

@@ -10,6 +10,9 @@
 #include "maploc/runtime/cli.hpp"
 #include "mcl_tools.hpp"
 #include "scenario.hpp"
+#ifdef MAPLOC_HAVE_PATHMAP
+#include "maploc/mcl/pathmap/pathmap_cli.hpp"
+#endif
 
 namespace maploc {
 namespace mcl {
@@ -85,6 +88,9 @@ void RegisterMclCli(cli::Cli& cli) {
   mcl::RegisterScenario(cli);
   mcl::RegisterEvalCli(cli);
   mcl::RegisterBenchCli(cli);
+#ifdef MAPLOC_HAVE_PATHMAP
+  pathmap::RegisterPathMapCli(cli);  // maploc bench pathmap
+#endif
 }
 
 }  // namespace maploc
