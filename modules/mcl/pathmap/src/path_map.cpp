@@ -21,6 +21,42 @@ bool Fail(std::string* error, const std::string& msg) {
 
 bool Finite(double v) { return std::isfinite(v); }
 
+double PointSegment(double px, double py, double ax, double ay, double bx, double by) {
+  const double dx = bx - ax, dy = by - ay, l2 = dx * dx + dy * dy;
+  const double t = l2 > 0.0 ? std::clamp(((px - ax) * dx + (py - ay) * dy) / l2, 0.0, 1.0) : 0.0;
+  return std::hypot(px - ax - t * dx, py - ay - t * dy);
+}
+
+// Distance between the axis-aligned rectangle [x0, x1] x [y0, y1] and segment a-b: zero when
+// they intersect, else the minimum over the endpoints to the rectangle and the corners to the
+// segment (for two disjoint convex sets the closest pair has a vertex of one of them).
+double RectSegmentDistance(double x0, double y0, double x1, double y1, double ax, double ay, double bx, double by) {
+  auto inside = [&](double x, double y) { return x >= x0 && x <= x1 && y >= y0 && y <= y1; };
+  if (inside(ax, ay) || inside(bx, by)) return 0.0;
+  // Segment crossing a rectangle edge: Liang-Barsky clip of a-b against the rectangle.
+  double t0 = 0.0, t1 = 1.0;
+  const double dx = bx - ax, dy = by - ay;
+  const double p[4] = {-dx, dx, -dy, dy}, q[4] = {ax - x0, x1 - ax, ay - y0, y1 - ay};
+  bool clipped_away = false;
+  for (int k = 0; k < 4 && !clipped_away; ++k) {
+    if (p[k] == 0.0) {
+      if (q[k] < 0.0) clipped_away = true;
+    } else {
+      const double r = q[k] / p[k];
+      if (p[k] < 0.0) t0 = std::max(t0, r);
+      else t1 = std::min(t1, r);
+      if (t0 > t1) clipped_away = true;
+    }
+  }
+  if (!clipped_away) return 0.0;
+  auto rect_point = [&](double x, double y) {
+    return std::hypot(std::max({x0 - x, 0.0, x - x1}), std::max({y0 - y, 0.0, y - y1}));
+  };
+  return std::min({rect_point(ax, ay), rect_point(bx, by), PointSegment(x0, y0, ax, ay, bx, by),
+                   PointSegment(x1, y0, ax, ay, bx, by), PointSegment(x0, y1, ax, ay, bx, by),
+                   PointSegment(x1, y1, ax, ay, bx, by)});
+}
+
 }  // namespace
 
 bool PathMapData::Validate(std::string* error) const {
@@ -199,8 +235,11 @@ PathMapIndex::PathMapIndex(PathMapData data, const PathIndexParams& params)
         const double t = std::clamp((px - s.ax) * s.ux + (py - s.ay) * s.uy, 0.0, s.length_m);
         const double dc = std::hypot(px - s.ax - t * s.ux, py - s.ay - t * s.uy);
         if (dc > reach) continue;
-        // float rounding must not raise the bound above the true distance: shave 1 mm.
-        const double lb = std::max(0.0, dc - half_diag - 1e-3);
+        // Exact distance between the cell rectangle and the segment (>= dc - half_diag); float
+        // rounding must not raise the bound above the true distance: shave 1 mm.
+        const double lb = std::max(0.0, RectSegmentDistance(px - 0.5 * c, py - 0.5 * c, px + 0.5 * c, py + 0.5 * c,
+                                                            s.ax, s.ay, bx, by) - 1e-3);
+        (void)half_diag;
         cells[static_cast<size_t>(j) * grid_w_ + i].push_back({static_cast<float>(lb * lb), si});
       }
     }

@@ -2,6 +2,7 @@
 // its error, on a synthetic curved path (known answer) or on a real KITTI drive (OSM road route
 // as Path-Map, OSM point features as map features, simulated landmark observations of them).
 #include <sched.h>
+#include <time.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -22,6 +23,14 @@
 
 namespace maploc::pathmap {
 namespace {
+
+// Thread CPU time: with ~6 agents compiling on 2 cores, wall time mostly measures the
+// scheduler; CPU time of this thread is the work done (both are reported).
+double ThreadCpuMs() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
 
 struct BenchOptions {
   std::string particles = "1000,2000";
@@ -109,7 +118,7 @@ SyntheticWorld RealWorld(const BenchOptions& o, PathMapData* pm, double* route_k
 }
 
 struct RunResult {
-  std::vector<double> update_ms, err_m, err_in_range_m;
+  std::vector<double> update_ms, update_cpu_ms, err_m, err_in_range_m;
   int64_t updates = 0;
 };
 
@@ -128,10 +137,14 @@ RunResult RunOnce(const SyntheticWorld& w, std::shared_ptr<const PathMapIndex> i
   const double r2 = lm_range_m * lm_range_m;
   for (size_t k = 0; k < w.odometry.size(); ++k) {
     const int64_t before = f.counters().updates;
+    const double cpu0 = ThreadCpuMs();
     Stopwatch sw;
     const PathMapEstimate& e = f.Step(w.odometry[k], w.landmarks[k].data(), w.landmarks[k].size());
-    const double ms = sw.ElapsedMs();
-    if (f.counters().updates > before) r.update_ms.push_back(ms);
+    const double ms = sw.ElapsedMs(), cpu = ThreadCpuMs() - cpu0;
+    if (f.counters().updates > before) {
+      r.update_ms.push_back(ms);
+      r.update_cpu_ms.push_back(cpu);
+    }
     const SE2& t = w.truth[k + 1];
     const double err = std::hypot(e.T_map_body.x - t.x, e.T_map_body.y - t.y);
     r.err_m.push_back(err);
@@ -180,27 +193,29 @@ void Bench(const BenchOptions& o) {
   auto index = std::make_shared<const PathMapIndex>(w.map, PathIndexParams{});
   std::printf("%s: route %.2f km, %zu nodes, %zu segments, %zu features, %zu steps\n", what.c_str(), route_km,
               w.map.nodes.size(), index->num_segments(), w.map.features.size(), w.odometry.size());
-  std::printf("%-10s %8s %10s %10s %10s %10s %10s %12s\n", "particles", "updates", "p50_ms", "p90_ms", "max_ms",
-              "mean_m", "max_m", "mean_inrng_m");
+  std::printf("%-10s %8s %10s %10s %10s %10s %10s %10s %12s\n", "particles", "updates", "p50_ms", "p90_ms", "max_ms",
+              "cpu_p50_ms", "mean_m", "max_m", "mean_inrng_m");
   JsonObject result;
   result.Add("input", what).Add("route_km", route_km).Add("steps", static_cast<long long>(w.odometry.size()));
   std::vector<std::string> rows;
   for (int n : ParseList(o.particles)) {
-    std::vector<double> p50s, p90s, maxs;
+    std::vector<double> p50s, p90s, maxs, cpu50s;
     RunResult last;
     for (int r = 0; r < std::max(1, o.repeats); ++r) {
       last = RunOnce(w, index, n, o.seed, o.lm_range_m);  // same seed: same errors, timing repeats
       p50s.push_back(Percentile(last.update_ms, 50));
       p90s.push_back(Percentile(last.update_ms, 90));
       maxs.push_back(Percentile(last.update_ms, 100));
+      cpu50s.push_back(Percentile(last.update_cpu_ms, 50));
     }
     const double p50 = Percentile(p50s, 50), p90 = Percentile(p90s, 50), mx = Percentile(maxs, 50);
+    const double cpu50 = Percentile(cpu50s, 50);
     const double spread = (Percentile(p50s, 100) - Percentile(p50s, 0)) / std::max(p50, 1e-9);
     const double mean_e = Mean(last.err_m), max_e = Percentile(last.err_m, 100), mean_r = Mean(last.err_in_range_m);
-    std::printf("%-10d %8lld %10.3f %10.3f %10.3f %10.2f %10.2f %12.2f   (p50 spread over repeats %.0f%%)\n", n,
-                static_cast<long long>(last.updates), p50, p90, mx, mean_e, max_e, mean_r, 100 * spread);
+    std::printf("%-10d %8lld %10.3f %10.3f %10.3f %10.3f %10.2f %10.2f %12.2f   (p50 spread over repeats %.0f%%)\n", n,
+                static_cast<long long>(last.updates), p50, p90, mx, cpu50, mean_e, max_e, mean_r, 100 * spread);
     JsonObject row;
-    row.Add("particles", n).Add("update_p50_ms", p50).Add("update_p90_ms", p90).Add("update_max_ms", mx)
+    row.Add("particles", n).Add("update_p50_ms", p50).Add("update_p90_ms", p90).Add("update_max_ms", mx).Add("update_cpu_p50_ms", cpu50)
         .Add("p50_spread", spread).Add("mean_m", mean_e).Add("median_m", Percentile(last.err_m, 50))
         .Add("max_m", max_e).Add("mean_in_range_m", mean_r)
         .Add("in_range_fraction", static_cast<double>(last.err_in_range_m.size()) / std::max<size_t>(1, last.err_m.size()));

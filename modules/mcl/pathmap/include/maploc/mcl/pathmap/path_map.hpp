@@ -53,7 +53,7 @@ struct PathMapData {
 };
 
 struct PathIndexParams {
-  double cell_m = 4.0;            // grid cell of the segment index [m]
+  double cell_m = 2.0;            // grid cell of the segment index [m]
   double search_radius_m = 12.0;  // segments farther than this are "not found" [m] (>= the distance truncation)
   /// Weight of the heading difference in the nearest-segment metric [m per deg]. Paper B adds
   /// the heading difference in degrees to the metric distance, i.e. 1 m per degree.
