@@ -1,14 +1,102 @@
-// Commands of the landmarks module: `maploc bench landmarks`; registers the `landmarks` node.
+// Commands of the landmarks module: `maploc landmarks eval`, `maploc bench landmarks`; registers
+// the `landmarks` node.
 #include <memory>
 
+#include <cstdio>
+
 #include "landmarks_bench.hpp"
+#include "landmarks_eval.hpp"
 #include "landmarks_node.hpp"
+#include "maploc/common/error.hpp"
+#include "maploc/common/result.hpp"
 #include "maploc/runtime/cli.hpp"
+#include "maploc/runtime/config.hpp"
 
 namespace maploc {
+namespace {
+
+struct EvalCliOptions {
+  landmarks::EvalOptions eval;
+  std::string features_csv;
+  std::string config_path;
+  double detection_prob = -1, clutter_density = -1, max_range_m = -1;
+};
+
+int RunEval(const EvalCliOptions& o) {
+  landmarks::NodeParams params;
+  if (!o.config_path.empty()) {
+    const runtime::ConfigNode cfg = runtime::ConfigNode::LoadFile(o.config_path);
+    params = landmarks::ReadNodeParams(cfg);
+    cfg.CheckAllUsed();
+  }
+  if (o.detection_prob >= 0) params.tracker.detection_prob = o.detection_prob;
+  if (o.clutter_density >= 0) params.tracker.clutter_density = o.clutter_density;
+  if (o.max_range_m >= 0) params.tracker.max_range_m = o.max_range_m;
+  std::string why;
+  if (!params.tracker.Validate(&why)) throw Error("tracker parameters: " + why);
+  const std::vector<landmarks::TruthFeature> features = landmarks::ReadTruthFeatures(o.features_csv);
+  const landmarks::EvalResult r = landmarks::EvaluateLog(o.eval, params, features);
+  std::printf("maploc landmarks eval: %s, %zu true features, P_D %.2f, clutter %.4g/m^2, range %.0f m\n",
+              o.eval.log_path.c_str(), features.size(), params.tracker.detection_prob,
+              params.tracker.clutter_density, params.tracker.max_range_m);
+  std::printf("%-28s %12s\n", "metric", "value");
+  std::printf("%-28s %12lld\n", "scans", static_cast<long long>(r.scans));
+  std::printf("%-28s %12lld\n", "scans without truth", static_cast<long long>(r.scans_no_truth));
+  std::printf("%-28s %12.2f\n", "confirmed tracks per scan", r.mean_confirmed);
+  std::printf("%-28s %12.3f\n", "precision (track samples)", r.precision);
+  std::printf("%-28s %12.3f\n", "recall (features in range)", r.recall);
+  std::printf("%-28s %12.3f\n", "rmse matched [m]", r.rmse_m);
+  std::printf("%-28s %12.2f\n", "mean NEES (2 expected)", r.mean_nees);
+  std::printf("%-28s %12.3f\n", "share NEES < 9.21 (0.99)", r.frac_nees_99);
+  std::printf("%-28s %12d\n", "distinct true tracks", r.distinct_true);
+  std::printf("%-28s %12d\n", "distinct false tracks", r.distinct_false);
+  std::printf("%-28s %12.1f\n", "step p50 [us]", r.step_p50_us);
+  std::printf("%-28s %12.1f\n", "step p99 [us]", r.step_p99_us);
+  std::printf("%-28s %12lld\n", "invalid detections", static_cast<long long>(r.counters.invalid_detections));
+  std::printf("%-28s %12lld\n", "scans without VO pose", static_cast<long long>(r.odometry.no_pose));
+  JsonObject j;
+  j.Add("eval", "landmarks")
+      .Add("log", o.eval.log_path)
+      .Add("scans", static_cast<long long>(r.scans))
+      .Add("mean_confirmed", r.mean_confirmed)
+      .Add("precision", r.precision)
+      .Add("recall", r.recall)
+      .Add("rmse_m", r.rmse_m)
+      .Add("mean_nees", r.mean_nees)
+      .Add("frac_nees_99", r.frac_nees_99)
+      .Add("distinct_true", r.distinct_true)
+      .Add("distinct_false", r.distinct_false)
+      .Add("step_p50_us", r.step_p50_us)
+      .Add("step_p99_us", r.step_p99_us)
+      .Add("step_max_us", r.step_max_us);
+  PrintResult(j);
+  return 0;
+}
+
+}  // namespace
 
 void RegisterLandmarksCli(cli::Cli& cli) {
   landmarks::RegisterLandmarksModule();
+
+  CLI::App* lm = cli.root->add_subcommand("landmarks", "Landmark tracker tools");
+  lm->require_subcommand(1);
+  auto eo = std::make_shared<EvalCliOptions>();
+  CLI::App* ev = lm->add_subcommand(
+      "eval",
+      "Replay VO_DELTA + LANDMARK_OBS of a log through the tracker and score the confirmed tracks against "
+      "GROUND_TRUTH and the true landmark positions.\n"
+      "Example: maploc landmarks eval --log out/scenario_00.lcm --features out/features_00.csv --detection-prob 0.8");
+  ev->add_option("--log", eo->eval.log_path, "LCM log with VO_DELTA, LANDMARK_OBS, GROUND_TRUTH")->required();
+  ev->add_option("--features", eo->features_csv, "true landmarks, CSV with header x_m,y_m[,class_id] (map frame)")
+      ->required();
+  ev->add_option("--config", eo->config_path, "YAML with the landmarks node's keys (tracker:, odometry:, ...)");
+  ev->add_option("--detection-prob", eo->detection_prob, "overrides tracker.detection_prob");
+  ev->add_option("--clutter-density", eo->clutter_density, "overrides tracker.clutter_density [1/m^2]");
+  ev->add_option("--max-range", eo->max_range_m, "overrides tracker.max_range_m [m]");
+  ev->add_option("--match-radius", eo->eval.match_radius_m, "track-to-feature match radius [m]")
+      ->capture_default_str();
+  ev->callback([eo, &cli]() { cli.exit_code = RunEval(*eo); });
+
   auto opt = std::make_shared<landmarks::BenchOptions>();
   CLI::App* b = cli.bench->add_subcommand(
       "landmarks",
