@@ -97,18 +97,6 @@ void LandmarksNode::Connect(runtime::Ports& ports) {
   c_deleted_ = ports.AddCounter("deletions");
   c_tracks_ = ports.AddCounter("tracks_now");
   c_confirmed_ = ports.AddCounter("confirmed_now");
-  landmark_tracks_t& m = out_->msg();
-  const size_t n = static_cast<size_t>(p_.tracker.max_tracks);
-  m.track_id.reserve(n);
-  m.x.reserve(n);
-  m.y.reserve(n);
-  m.cov.reserve(n);
-  m.x_body.reserve(n);
-  m.y_body.reserve(n);
-  m.existence.reserve(n);
-  m.class_id.reserve(n);
-  m.width.reserve(n);
-  m.hits.reserve(n);
 }
 
 void LandmarksNode::TakeVo() {
@@ -182,32 +170,41 @@ void LandmarksNode::Publish(const ObservationSet& obs, const MotionInput& motion
   m.odom_x = motion.T_odom_body.x;
   m.odom_y = motion.T_odom_body.y;
   m.odom_heading = motion.T_odom_body.theta;
-  m.track_id.clear();
-  m.x.clear();
-  m.y.clear();
-  m.cov.clear();
-  m.x_body.clear();
-  m.y_body.clear();
-  m.existence.clear();
-  m.class_id.clear();
-  m.width.clear();
-  m.hits.clear();
+  // The arrays only grow (encode reads the first `num` entries), so that publishing does not
+  // allocate once the largest track set has been seen; cov's inner vectors are reused.
+  size_t n = 0;
+  for (const Track& t : tracker_->tracks()) n += t.confirmed ? 1 : 0;
+  if (m.track_id.size() < n) {
+    m.track_id.resize(n);
+    m.x.resize(n);
+    m.y.resize(n);
+    m.cov.resize(n, std::vector<float>(3, 0.0f));
+    m.x_body.resize(n);
+    m.y_body.resize(n);
+    m.existence.resize(n);
+    m.class_id.resize(n);
+    m.width.resize(n);
+    m.hits.resize(n);
+  }
   const float nan = std::numeric_limits<float>::quiet_NaN();
+  size_t i = 0;
   for (const Track& t : tracker_->tracks()) {
     if (!t.confirmed) continue;
-    m.track_id.push_back(t.id);
-    m.x.push_back(t.p_odom.x());
-    m.y.push_back(t.p_odom.y());
-    m.cov.push_back({static_cast<float>(t.cov_odom(0, 0)), static_cast<float>(t.cov_odom(0, 1)),
-                     static_cast<float>(t.cov_odom(1, 1))});
-    m.x_body.push_back(t.observed ? static_cast<float>(t.z_body_last.x()) : nan);
-    m.y_body.push_back(t.observed ? static_cast<float>(t.z_body_last.y()) : nan);
-    m.existence.push_back(static_cast<float>(t.existence));
-    m.class_id.push_back(static_cast<int8_t>(t.class_id));
-    m.width.push_back(static_cast<float>(t.WidthM()));
-    m.hits.push_back(t.hits);
+    m.track_id[i] = t.id;
+    m.x[i] = t.p_odom.x();
+    m.y[i] = t.p_odom.y();
+    m.cov[i][0] = static_cast<float>(t.cov_odom(0, 0));
+    m.cov[i][1] = static_cast<float>(t.cov_odom(0, 1));
+    m.cov[i][2] = static_cast<float>(t.cov_odom(1, 1));
+    m.x_body[i] = t.observed ? static_cast<float>(t.z_body_last.x()) : nan;
+    m.y_body[i] = t.observed ? static_cast<float>(t.z_body_last.y()) : nan;
+    m.existence[i] = static_cast<float>(t.existence);
+    m.class_id[i] = static_cast<int8_t>(t.class_id);
+    m.width[i] = static_cast<float>(t.WidthM());
+    m.hits[i] = t.hits;
+    ++i;
   }
-  m.num = static_cast<int32_t>(m.track_id.size());
+  m.num = static_cast<int32_t>(n);
   if (m.num > 0 || p_.publish_empty) out_->Publish();
 }
 
