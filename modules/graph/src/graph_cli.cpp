@@ -14,6 +14,7 @@
 #include "maploc/graph/io.hpp"
 #include "maploc/graph/solver.hpp"
 #include "maploc/runtime/cli.hpp"
+#include "graph_node.hpp"
 
 namespace maploc {
 namespace {
@@ -194,6 +195,7 @@ int RunBenchGraph(const BenchArgs& args) {
 }  // namespace
 
 void RegisterGraphCli(cli::Cli& cli) {
+  graph::RegisterGraphNode();
   auto args = std::make_shared<BenchArgs>();
   CLI::App* bench = cli.bench->add_subcommand(
       "graph",
