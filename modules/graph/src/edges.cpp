@@ -6,17 +6,21 @@ namespace maploc::graph {
 
 Eigen::Vector3d OdometryError(const SE2& x_i, const SE2& x_j, const SE2& z, Eigen::Matrix3d* J_i,
                               Eigen::Matrix3d* J_j) {
+  return OdometryError(x_i, x_j, z, std::cos(z.theta), std::sin(z.theta), J_i, J_j);
+}
+
+Eigen::Vector3d OdometryError(const SE2& x_i, const SE2& x_j, const SE2& z, double cz, double sz,
+                              Eigen::Matrix3d* J_i, Eigen::Matrix3d* J_j) {
   const double ci = std::cos(x_i.theta), si = std::sin(x_i.theta);
-  const double cz = std::cos(z.theta), sz = std::sin(z.theta);
   const double dx = x_j.x - x_i.x, dy = x_j.y - x_i.y;
   // q = R_i^T dt (pose j seen from pose i), then e_t = R_z^T (q - t_z).
   const double qx = ci * dx + si * dy, qy = -si * dx + ci * dy;
   const double ux = qx - z.x, uy = qy - z.y;
   Eigen::Vector3d e(cz * ux + sz * uy, -sz * ux + cz * uy,
-                    WrapAngle(x_j.theta - x_i.theta - z.theta));
+                    WrapSmallAngle(x_j.theta - x_i.theta - z.theta));
   if (J_i != nullptr || J_j != nullptr) {
     // M = R_z^T R_i^T = R(theta_i + theta_z)^T.
-    const double cm = std::cos(x_i.theta + z.theta), sm = std::sin(x_i.theta + z.theta);
+    const double cm = ci * cz - si * sz, sm = si * cz + ci * sz;  // cos/sin(theta_i + theta_z)
     if (J_j != nullptr) {
       *J_j << cm, sm, 0.0,  //
           -sm, cm, 0.0,     //
@@ -51,7 +55,7 @@ Eigen::Vector2d PoseLandmarkError(const SE2& x_i, const Eigen::Vector2d& l_j,
 
 Eigen::Vector3d PosePriorError(const SE2& x_i, const SE2& z, Eigen::Matrix3d* J_i) {
   if (J_i != nullptr) J_i->setIdentity();
-  return {x_i.x - z.x, x_i.y - z.y, WrapAngle(x_i.theta - z.theta)};
+  return {x_i.x - z.x, x_i.y - z.y, WrapSmallAngle(x_i.theta - z.theta)};
 }
 
 Eigen::Vector2d PointPriorError(const Eigen::Vector2d& l_j, const Eigen::Vector2d& f,

@@ -138,6 +138,9 @@ int Graph::AddEdge(Edge e) {
   if (!(e.kernel.delta > 0.0) || !std::isfinite(e.kernel.delta)) {
     throw Error("graph: robust kernel delta must be positive and finite");
   }
+  if (!(e.measurement.z() > -M_PI && e.measurement.z() <= M_PI)) e.measurement.z() = WrapAngle(e.measurement.z());
+  e.cos_z = std::cos(e.measurement.z());
+  e.sin_z = std::sin(e.measurement.z());
   edges_.push_back(e);
   ++structure_version_;
   return static_cast<int>(edges_.size()) - 1;
@@ -212,6 +215,13 @@ void Graph::UpdateEdge(int edge_index, const Eigen::Vector3d& z, const Eigen::Ma
   std::string why;
   if (!ValidateInformation(info, ErrorDim(e.type), &why)) throw Error("graph: " + why);
   e.measurement = z;
+  if (ErrorDim(e.type) == 3) {
+    if (!(z.z() > -M_PI && z.z() <= M_PI)) e.measurement.z() = WrapAngle(z.z());
+  } else {
+    e.measurement.z() = 0.0;
+  }
+  e.cos_z = std::cos(e.measurement.z());
+  e.sin_z = std::sin(e.measurement.z());
   e.information = info;
   e.kernel = kernel;
 }
@@ -220,15 +230,17 @@ Eigen::Vector3d EdgeError(const Graph& g, const Edge& e) {
   const auto& v = g.variables();
   switch (e.type) {
     case EdgeType::kOdometry:
-      return OdometryError(v[e.var0].pose(), v[e.var1].pose(), SE2::FromVector(e.measurement),
-                           nullptr, nullptr);
+      return OdometryError(v[e.var0].pose(), v[e.var1].pose(),
+                           UnwrappedSE2(e.measurement.x(), e.measurement.y(), e.measurement.z()), e.cos_z,
+                           e.sin_z, nullptr, nullptr);
     case EdgeType::kPoseLandmark: {
       const Eigen::Vector2d r = PoseLandmarkError(v[e.var0].pose(), v[e.var1].point(),
                                                   e.measurement.head<2>(), nullptr, nullptr);
       return {r.x(), r.y(), 0.0};
     }
     case EdgeType::kPosePrior:
-      return PosePriorError(v[e.var0].pose(), SE2::FromVector(e.measurement), nullptr);
+      return PosePriorError(v[e.var0].pose(),
+                            UnwrappedSE2(e.measurement.x(), e.measurement.y(), e.measurement.z()), nullptr);
     case EdgeType::kPointPrior: {
       const Eigen::Vector2d r =
           PointPriorError(v[e.var0].point(), e.measurement.head<2>(), nullptr);

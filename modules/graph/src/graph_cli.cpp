@@ -63,7 +63,7 @@ struct BenchArgs {
   std::string method = "lm";
   std::string factorization = "auto";
   std::string damping = "diagonal";
-  std::string ordering = "default";
+  std::string ordering = "block-amd";
   int repeats = 5;
   double tau = -1.0;
   int max_iterations = 100;  // Victoria Park (chained-odometry start) needs ~90
@@ -95,7 +95,9 @@ graph::SolverOptions MakeOptions(const BenchArgs& a) {
   } else {
     throw Error("--damping '" + a.damping + "': expected identity or diagonal");
   }
-  if (a.ordering == "default") {
+  if (a.ordering == "block-amd") {
+    o.ordering = graph::Ordering::kBlockAmd;
+  } else if (a.ordering == "default") {
     o.ordering = graph::Ordering::kDefault;
   } else if (a.ordering == "amd") {
     o.ordering = graph::Ordering::kAmd;
@@ -106,7 +108,7 @@ graph::SolverOptions MakeOptions(const BenchArgs& a) {
   } else if (a.ordering == "natural") {
     o.ordering = graph::Ordering::kNatural;
   } else {
-    throw Error("--ordering '" + a.ordering + "': expected default, amd, metis, nesdis or natural");
+    throw Error("--ordering '" + a.ordering + "': expected block-amd, default, amd, metis, nesdis or natural");
   }
   if (a.repeats < 1) throw Error("--repeats must be >= 1");
   o.max_iterations = a.max_iterations;
@@ -207,7 +209,7 @@ void RegisterGraphCli(cli::Cli& cli) {
   bench->add_option("--method", args->method, "lm | gn")->capture_default_str();
   bench->add_option("--factorization", args->factorization, "auto | simplicial | supernodal")->capture_default_str();
   bench->add_option("--damping", args->damping, "LM damping: identity | diagonal")->capture_default_str();
-  bench->add_option("--ordering", args->ordering, "default | amd | metis | nesdis | natural")->capture_default_str();
+  bench->add_option("--ordering", args->ordering, "block-amd | default (CHOLMOD's) | amd | metis | nesdis | natural")->capture_default_str();
   bench->add_option("--repeats", args->repeats, "solves per file; the median total is reported")->capture_default_str();
   bench->add_option("--max-iterations", args->max_iterations, "iteration limit")->capture_default_str();
   bench->add_option("--tau", args->tau, "LM initial damping factor tau (default: the solver's)");

@@ -14,6 +14,7 @@
 
 #include <time.h>
 
+#include <amd.h>
 #include <cholmod.h>
 
 #include "maploc/common/error.hpp"
@@ -99,6 +100,7 @@ struct Solver::Impl {
   const Graph* graph = nullptr;
   uint64_t version = std::numeric_limits<uint64_t>::max();
   int gauge_var = -1;
+  bool block_amd = false;
   int n = 0;
   std::vector<int> col0;       // per variable: first column in H, -1 for fixed ones
   std::vector<int> diag_off;   // per free variable: offset of its diagonal block in its columns
@@ -122,6 +124,34 @@ struct Solver::Impl {
     if (E) cholmod_free_dense(&E, &c);
   }
 
+  /// AMD on the symmetric block graph of the free variables; reorders *order.
+  void BlockAmd(const Graph& gr, std::vector<int>* order) const {
+    const int nv = static_cast<int>(gr.variables().size());
+    const int nb = static_cast<int>(order->size());
+    std::vector<int> block(nv, -1);
+    for (int k = 0; k < nb; ++k) block[(*order)[k]] = k;
+    std::vector<int> count(nb + 1, 0);
+    for (const Edge& e : gr.edges()) {
+      if (e.var1 < 0 || block[e.var0] < 0 || block[e.var1] < 0) continue;
+      ++count[block[e.var0] + 1];
+      ++count[block[e.var1] + 1];
+    }
+    for (int k = 0; k < nb; ++k) count[k + 1] += count[k];
+    std::vector<int> Ap(count), Ai(count[nb]), fill(count.begin(), count.end() - 1);
+    for (const Edge& e : gr.edges()) {
+      if (e.var1 < 0 || block[e.var0] < 0 || block[e.var1] < 0) continue;
+      const int a = block[e.var0], b = block[e.var1];
+      Ai[fill[a]++] = b;
+      Ai[fill[b]++] = a;
+    }
+    std::vector<int> P(nb);
+    const int status = amd_order(nb, Ap.data(), Ai.data(), P.data(), nullptr, nullptr);
+    if (status != AMD_OK && status != AMD_OK_BUT_JUMBLED) return;  // keep the graph order
+    std::vector<int> reordered(nb);
+    for (int k = 0; k < nb; ++k) reordered[k] = (*order)[P[k]];
+    *order = std::move(reordered);
+  }
+
   bool IsFree(const Graph& gr, int v) const { return !gr.variables()[v].fixed && v != gauge_var; }
 
   /// Builds the CSC pattern of the upper triangle of H and runs the symbolic analysis.
@@ -133,11 +163,15 @@ struct Solver::Impl {
     const int nv = static_cast<int>(vars.size());
     col0.assign(nv, -1);
     n = 0;
+    std::vector<int> order;  // free variables in elimination order
     for (int v = 0; v < nv; ++v) {
-      if (IsFree(gr, v)) {
-        col0[v] = n;
-        n += Dim(vars[v].type);
-      }
+      if (IsFree(gr, v)) order.push_back(v);
+    }
+    block_amd = opt.ordering == Ordering::kBlockAmd;
+    if (block_amd && order.size() > 1) BlockAmd(gr, &order);
+    for (int v : order) {
+      col0[v] = n;
+      n += Dim(vars[v].type);
     }
     // Block rows above the diagonal for each free variable (its column block).
     std::vector<std::vector<int>> rows(nv);
@@ -194,8 +228,7 @@ struct Solver::Impl {
     int* Hp = static_cast<int*>(H->p);
     int* Hi = static_cast<int*>(H->i);
     int pos = 0;
-    for (int v = 0; v < nv; ++v) {
-      if (col0[v] < 0) continue;
+    for (int v : order) {  // column order (CSC columns must be laid out in sequence)
       const int d = Dim(vars[v].type);
       for (int cc = 0; cc < d; ++cc) {
         Hp[col0[v] + cc] = pos;
@@ -213,7 +246,11 @@ struct Solver::Impl {
     c.supernodal = opt.factorization == Factorization::kSimplicial  ? CHOLMOD_SIMPLICIAL
                    : opt.factorization == Factorization::kSupernodal ? CHOLMOD_SUPERNODAL
                                                                      : CHOLMOD_AUTO;
-    if (opt.ordering == Ordering::kDefault) {
+    if (block_amd) {
+      c.nmethods = 1;
+      c.method[0].ordering = CHOLMOD_NATURAL;
+      c.postorder = 0;  // a postorder relabels the ordering and brings the per-iteration transposes back
+    } else if (opt.ordering == Ordering::kDefault) {
       c.nmethods = 0;  // CHOLMOD's default: AMD, then METIS if the fill is poor
     } else {
       c.nmethods = 1;
@@ -291,7 +328,9 @@ struct Solver::Impl {
       switch (ed.type) {
         case EdgeType::kOdometry: {
           Mat3 Ja, Jb;
-          const Vec3 e = OdometryError(v0.pose(), vars[ed.var1].pose(), SE2::FromVector(ed.measurement), &Ja, &Jb);
+          const Vec3 e = OdometryError(v0.pose(), vars[ed.var1].pose(),
+                                       UnwrappedSE2(ed.measurement.x(), ed.measurement.y(), ed.measurement.z()),
+                                       ed.cos_z, ed.sin_z, &Ja, &Jb);
           const double s = e.dot(ed.information * e);
           cost += ed.kernel.Rho(s);
           AddBinary<3, 3, 3>(static_cast<int>(k), ed, e, Ja, Jb, ed.kernel.Weight(s));
@@ -308,7 +347,8 @@ struct Solver::Impl {
         }
         case EdgeType::kPosePrior: {
           Mat3 J;
-          const Vec3 e = PosePriorError(v0.pose(), SE2::FromVector(ed.measurement), &J);
+          const Vec3 e = PosePriorError(
+              v0.pose(), UnwrappedSE2(ed.measurement.x(), ed.measurement.y(), ed.measurement.z()), &J);
           const double s = e.dot(ed.information * e);
           cost += ed.kernel.Rho(s);
           if (col0[ed.var0] >= 0) {
@@ -357,7 +397,7 @@ struct Solver::Impl {
       const double* Lx = static_cast<const double*>(L->x);
       const double* Hx = static_cast<const double*>(H->x);
       for (int j = 0; j < n; ++j) {
-        const double h = Hx[diag_index[perm[j]]];
+        const double h = Hx[diag_index[perm != nullptr ? perm[j] : j]];
         if (!(Lx[Lp[j]] > 1e-12 * std::abs(h))) return false;
       }
     }
@@ -393,7 +433,7 @@ struct Solver::Impl {
       Vec3& x = vars[v].value;
       x.x() += dx[c0];
       x.y() += dx[c0 + 1];
-      if (vars[v].type == VariableType::kPose) x.z() = WrapAngle(x.z() + dx[c0 + 2]);
+      if (vars[v].type == VariableType::kPose) x.z() = WrapSmallAngle(x.z() + dx[c0 + 2]);
     }
   }
   double StateNorm(const Graph& gr) const {
@@ -461,7 +501,8 @@ Summary Solver::Solve(Graph& graph) {
   s.nnz_l = static_cast<int64_t>(m.c.lnz);
   s.factor_flops = m.c.fl;
   if (m.L != nullptr) {
-    s.ordering_used = OrderingName(m.L->ordering);
+    s.ordering_used = m.block_amd ? std::string("block AMD (CHOLMOD ") + OrderingName(m.L->ordering) + ")"
+                                  : OrderingName(m.L->ordering);
   }
   Stopwatch sw;
   double cost = m.n > 0 ? m.Linearize(graph) : graph.RobustCost();

@@ -27,7 +27,13 @@ struct Variable {
   bool fixed = false;     // fixed variables get no column in H; they enter through residuals only
   Eigen::Vector3d value;  // pose: (x [m], y [m], theta [rad]); point: (x [m], y [m], unused 0)
 
-  SE2 pose() const { return SE2(value.x(), value.y(), value.z()); }
+  SE2 pose() const {  // value.z() is kept wrapped, so no re-wrap
+    SE2 T;
+    T.x = value.x();
+    T.y = value.y();
+    T.theta = value.z();
+    return T;
+  }
   Eigen::Vector2d point() const { return value.head<2>(); }
 };
 
@@ -74,6 +80,7 @@ struct Edge {
   Eigen::Vector3d measurement;  // SE(2) as (x, y, theta) or point as (x, y, 0)
   Eigen::Matrix3d information;  // inverse covariance; the top-left ErrorDim x ErrorDim block is used
   RobustKernel kernel;
+  double cos_z = 1.0, sin_z = 0.0;  // of measurement.z(), cached for the odometry error
 };
 
 /// Checks that an n x n information matrix (top-left block of m) is finite, symmetric and

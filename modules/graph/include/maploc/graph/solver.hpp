@@ -17,8 +17,12 @@ namespace maploc::graph {
 
 enum class Method : int8_t { kGaussNewton = 0, kLevenbergMarquardt = 1 };
 enum class Factorization : int8_t { kAuto = 0, kSimplicial = 1, kSupernodal = 2 };
-/// Fill-reducing ordering: CHOLMOD's default strategy (AMD, METIS when AMD fills poorly), or one forced.
-enum class Ordering : int8_t { kDefault = 0, kAmd = 1, kMetis = 2, kNesdis = 3, kNatural = 4 };
+/// Fill-reducing ordering. kBlockAmd: AMD on the variable (block) graph, H assembled directly in
+/// that order and factorised by CHOLMOD with its natural ordering, so cholmod_factorize needs no
+/// permuted transposes of H each iteration (they were ~8% of an M3500 solve) and the analysis
+/// orders 3x fewer nodes. The others are CHOLMOD's strategies on the scalar matrix (kDefault:
+/// AMD, METIS when AMD fills poorly).
+enum class Ordering : int8_t { kBlockAmd = 0, kDefault = 1, kAmd = 2, kMetis = 3, kNesdis = 4, kNatural = 5 };
 /// LM damping matrix D in (H + lambda D): identity (Levenberg) or diag(H) (Marquardt).
 enum class Damping : int8_t { kIdentity = 0, kDiagonal = 1 };
 
@@ -33,7 +37,7 @@ struct SolverOptions {
   /// iterations where Gauss-Newton needs 5; scale-invariant diag(H) damping with a small tau
   /// needs 5-6 and still protects DLR and Victoria Park from divergence.
   Damping damping = Damping::kDiagonal;
-  Ordering ordering = Ordering::kDefault;
+  Ordering ordering = Ordering::kBlockAmd;
   int max_iterations = 50;          // outer iterations (accepted or rejected steps) [-]
   double max_solve_ms = 0.0;        // wall-time budget of Solve() [ms]; <= 0: unlimited
   double step_tolerance = 1e-6;     // stop when ||dx|| < tol (||x|| + tol) [-]
