@@ -669,6 +669,33 @@ Summary Solver::Solve(Graph& graph) {
       msg = "gradient tolerance";
       break;
     }
+    // Convergence test with the factor of the previous iteration (a chord step): near the
+    // optimum H changes little, so -g^T H_old^-1 g predicts the decrease the next Gauss-Newton
+    // step can bring (model F + 2 g^T dx + dx^T H dx, no 1/2). Below the cost tolerance there
+    // is no point in another factorisation; the chord step is kept if it lowers the cost.
+    if (opt.use_chord_test) {
+      sw.Restart();
+      const bool solved = m.SolveStep(&dx);
+      s.solve_ms += sw.ElapsedMs();
+      double predicted = 0.0;
+      for (int cc = 0; solved && cc < m.n; ++cc) predicted -= m.g[cc] * dx[cc];
+      if (solved && predicted >= 0.0 && predicted < opt.cost_tolerance * cost) {
+        m.Save(graph, &m.backup);
+        m.Apply(graph, dx);
+        sw.Restart();
+        const double chord_cost = graph.RobustCost();
+        s.evaluate_ms += sw.ElapsedMs();
+        if (!(chord_cost <= cost)) m.Restore(graph, m.backup);
+        else cost = chord_cost;
+        if (!lm && cost < best_cost) {
+          best_cost = cost;
+          m.Save(graph, &m.best);
+        }
+        term = Termination::kConverged;
+        msg = "predicted decrease below the cost tolerance (chord test)";
+        break;
+      }
+    }
   }
   if (!lm && graph.RobustCost() > best_cost) {
     m.Restore(graph, m.best);  // GN is not monotone: hand back the best iterate

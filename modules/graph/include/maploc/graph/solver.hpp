@@ -47,6 +47,9 @@ struct SolverOptions {
   double initial_lambda_tau = 1e-8;
   double min_diagonal = 1e-6;       // clamp of diag(H) entries used by kDiagonal damping [-]
   int max_consecutive_rejections = 20;  // LM gives up after this many rejected steps [-]
+  /// After an accepted step, solve with the previous factor to predict the next decrease and
+  /// stop when it is below cost_tolerance: saves the last factorisation (M3500: 4 instead of 5).
+  bool use_chord_test = true;
   /// Fix the first pose when no variable is fixed and no unary edge anchors the graph, so the
   /// gauge is unique (g2o does the same for its files).
   bool fix_gauge = true;
