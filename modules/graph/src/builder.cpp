@@ -152,7 +152,16 @@ void GraphBuilder::AddKeyframe(const OdometryInput& in) {
   AddLandmarkEdges(keyframes_.back());
   if (params_.window_keyframes > 0) {
     const int limit = static_cast<int>(keyframes_.size()) - params_.window_keyframes;
-    for (; fixed_until_ < limit; ++fixed_until_) graph_.SetFixed(keyframes_[fixed_until_].pose_id, true);
+    if (fixed_until_ < limit) {
+      for (; fixed_until_ < limit; ++fixed_until_) graph_.SetFixed(keyframes_[fixed_until_].pose_id, true);
+      for (auto& [tid, st] : landmark_of_track_) {
+        const int v = graph_.VariableIndex(st.var_id);
+        if (!graph_.variables()[v].fixed && st.last_keyframe < fixed_until_) {
+          graph_.SetFixed(st.var_id, true);
+          st.window_fixed = true;
+        }
+      }
+    }
   }
 }
 
@@ -248,6 +257,7 @@ void GraphBuilder::AddLandmarkEdges(const Keyframe& kf) {
     graph_.AddPoseLandmarkEdge(kf.pose_id, it->second.var_id, z, cov.inverse(),
                                RobustKernel::Cauchy(params_.landmark_cauchy_delta));
     ++it->second.observations;
+    it->second.last_keyframe = static_cast<int>(keyframes_.size()) - 1;
     ++counters_.landmark_edges;
   }
   pending_tracks_.clear();
@@ -313,6 +323,7 @@ void GraphBuilder::AssociateFeatures() {
     if (f.cov_known && params_.fix_landmarks_with_known_feature) {
       graph_.mutable_variables()[graph_.VariableIndex(st.var_id)].value.head<2>() = f.p_map;
       graph_.SetFixed(st.var_id, true);
+      st.cov = f.cov;  // the node is now the surveyed feature
       ++counters_.landmarks_fixed;
     } else if (IsPd(Embed(Sf), 2)) {
       st.feature_edge = graph_.AddPointPrior(st.var_id, f.p_map, Sf.inverse(), RobustKernel::Dcs(params_.feature_dcs_phi));
@@ -340,26 +351,30 @@ Summary GraphBuilder::Optimize() {
 void GraphBuilder::UpdateOutputs() {
   const int newest = graph_.VariableIndex(keyframes_.back().pose_id);
   std::vector<int> request = {newest};
-  std::vector<const std::pair<const int32_t, LandmarkState>*> order;
-  for (const auto& entry : landmark_of_track_) {
-    request.push_back(graph_.VariableIndex(entry.second.var_id));
-    order.push_back(&entry);
+  std::vector<LandmarkState*> free_landmarks;
+  for (auto& entry : landmark_of_track_) {
+    const int v = graph_.VariableIndex(entry.second.var_id);
+    if (graph_.variables()[v].fixed) continue;  // keeps its last marginal
+    request.push_back(v);
+    free_landmarks.push_back(&entry.second);
   }
   std::vector<Eigen::MatrixXd> cov;
   const bool have_cov = params_.compute_covariances && solver_.ComputeMarginals(graph_, request, &cov);
   if (params_.compute_covariances && !have_cov) ++counters_.covariance_failures;
   smoothed_.cov = have_cov ? Eigen::Matrix3d(cov[0]) : Eigen::Matrix3d::Zero();
+  if (have_cov) {
+    for (size_t k = 0; k < free_landmarks.size(); ++k) free_landmarks[k]->cov = cov[k + 1];
+  }
   landmarks_out_.clear();
-  for (size_t k = 0; k < order.size(); ++k) {
-    const auto& [tid, st] = *order[k];
+  for (const auto& [tid, st] : landmark_of_track_) {
     LandmarkEstimate e;
     e.track_id = tid;
     e.feature_id = st.feature_id;
     e.class_id = st.class_id;
-    const Variable& v = graph_.variables()[request[k + 1]];
+    const Variable& v = graph_.variables()[graph_.VariableIndex(st.var_id)];
     e.p_map = v.point();
-    e.fixed = v.fixed;
-    if (have_cov) e.cov = cov[k + 1];
+    e.fixed = v.fixed && !st.window_fixed;  // fixed on a map feature (not just left the window)
+    e.cov = st.cov;
     landmarks_out_.push_back(e);
   }
 }

@@ -43,7 +43,8 @@ struct BuilderParams {
   double feature_dcs_phi = 1.0;           // DCS kernel on feature constraints (wrong matches) [-]
   int feature_min_observations = 10;      // keyframes that saw a landmark before it is matched [-]
   bool fix_landmarks_with_known_feature = true;  // paper B: fixed node when Sigma_f is known
-  int window_keyframes = 400;             // poses older than this many keyframes are fixed; 0: never
+  int window_keyframes = 400;             // poses older than this many keyframes are fixed (and the
+                                          // landmarks only they saw); 0: never
   double max_solve_ms = 60.0;             // solver budget per Optimize() [ms]
   int max_iterations = 10;                // per Optimize() [-]
   bool compute_covariances = true;        // marginals of the newest pose and the landmarks
@@ -165,6 +166,9 @@ class GraphBuilder {
     int8_t class_id = 0;
     int feature_edge = -1;
     int observations = 0;
+    int last_keyframe = 0;     // index of the newest keyframe that observed it
+    bool window_fixed = false; // fixed because every pose that saw it left the window
+    Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();  // last marginal
   };
   struct PendingTrack {
     TrackObservation obs;
