@@ -3,7 +3,7 @@ maploc_add_library(maploc_graph
   SOURCES src/graph.cpp src/edges.cpp src/solver.cpp src/io.cpp src/builder.cpp
   DEPS maploc_common Eigen3::Eigen CHOLMOD::CHOLMOD)
 
-add_library(maploc_graph_cli STATIC src/graph_cli.cpp src/graph_node.cpp)
+add_library(maploc_graph_cli STATIC src/graph_cli.cpp src/graph_node.cpp src/bench_online.cpp)
 target_link_libraries(maploc_graph_cli PUBLIC maploc_runtime maploc_graph maploc_lcmtypes)
 target_include_directories(maploc_graph_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 # Default data path <project>/../shared/data (see graph_cli.cpp).

@@ -14,6 +14,7 @@
 #include "maploc/graph/io.hpp"
 #include "maploc/graph/solver.hpp"
 #include "maploc/runtime/cli.hpp"
+#include "bench_online.hpp"
 #include "graph_node.hpp"
 
 namespace maploc {
@@ -215,6 +216,27 @@ void RegisterGraphCli(cli::Cli& cli) {
   bench->add_option("--tau", args->tau, "LM initial damping factor tau (default: the solver's)");
   bench->add_flag("--verbose", args->verbose, "print the full solver summary per file");
   bench->callback([&cli, args]() { cli.exit_code = RunBenchGraph(*args); });
+
+  auto on = std::make_shared<graph::OnlineBenchArgs>();
+  on->data_dir = fs::path(DefaultGraphDir()).parent_path().string();
+  CLI::App* online = cli.bench->add_subcommand(
+      "graph-online",
+      "The online graph builder over a whole KITTI drive at a fixed rate: step time p50/p99/max against the budget, "
+      "graph size, smoothed vs (simulated, AR(1)) filter position error; last line RESULT {json}.\n"
+      "Example: taskset -c 1 maploc bench graph-online --seq 00 --odometry "
+      "../shared/data/kitti_odometry_ground_truth/reference_results/KITTI_00_SPTAM.txt");
+  online->add_option("--data", on->data_dir, "data folder with the layout of ../shared/data")->capture_default_str();
+  online->add_option("--seq", on->seq, "KITTI sequence with ground truth")->capture_default_str();
+  online->add_option("--odometry", on->odometry, "VO trajectory (KITTI pose format) of the same drive");
+  online->add_option("--max-frames", on->max_frames, "use the first N frames (0 = all)")->capture_default_str();
+  online->add_option("--rate", on->rate_hz, "optimisation rate [Hz]")->capture_default_str();
+  online->add_option("--budget-ms", on->budget_ms, "solver time budget per step [ms]")->capture_default_str();
+  online->add_option("--window", on->window, "keyframes kept free (older ones fixed)")->capture_default_str();
+  online->add_option("--mcl-sigma", on->mcl_sigma_m, "simulated filter error std per axis [m]")->capture_default_str();
+  online->add_option("--mcl-sigma-deg", on->mcl_sigma_deg, "simulated filter heading error std [deg]")->capture_default_str();
+  online->add_option("--mcl-tau", on->mcl_tau_s, "correlation time of the filter error [s]")->capture_default_str();
+  online->add_option("--seed", on->seed, "random seed")->capture_default_str();
+  online->callback([&cli, on]() { cli.exit_code = graph::RunBenchGraphOnline(*on); });
 }
 
 }  // namespace maploc

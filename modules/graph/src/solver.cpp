@@ -107,6 +107,14 @@ struct Solver::Impl {
   std::vector<int> edge_off;   // per edge: offset of the off-diagonal block, -1 if none
   std::vector<char> edge_swap; // per edge: var1 comes before var0 in column order
   std::vector<int> diag_index; // per column: position of H(c, c) in H->x
+  std::vector<int> active_edges;  // edges touching a free variable
+
+  /// Robust cost of the active edges (the rest is constant while iterating).
+  double ActiveCost(const Graph& gr) const {
+    double sum = 0.0;
+    for (const int k : active_edges) sum += gr.edges()[k].kernel.Rho(gr.EdgeChi2(k));
+    return sum;
+  }
   std::vector<double> g, hdiag;
   std::vector<Vec3> backup, best;
 
@@ -198,6 +206,12 @@ struct Solver::Impl {
       diag_off[v] = off;
       const int d = Dim(vars[v].type);
       nnz += static_cast<int64_t>(off) * d + d * (d + 1) / 2;
+    }
+    // Edges between fixed variables only add a constant: the iterations skip them.
+    active_edges.clear();
+    for (size_t k = 0; k < edges.size(); ++k) {
+      const Edge& e = edges[k];
+      if (col0[e.var0] >= 0 || (e.var1 >= 0 && col0[e.var1] >= 0)) active_edges.push_back(static_cast<int>(k));
     }
     edge_off.assign(edges.size(), -1);
     edge_swap.assign(edges.size(), 0);
@@ -322,7 +336,7 @@ struct Solver::Impl {
     const auto& vars = gr.variables();
     const auto& edges = gr.edges();
     double cost = 0.0;
-    for (size_t k = 0; k < edges.size(); ++k) {
+    for (const int k : active_edges) {
       const Edge& ed = edges[k];
       const Variable& v0 = vars[ed.var0];
       switch (ed.type) {
@@ -333,7 +347,7 @@ struct Solver::Impl {
                                        ed.cos_z, ed.sin_z, &Ja, &Jb);
           const double s = e.dot(ed.information * e);
           cost += ed.kernel.Rho(s);
-          AddBinary<3, 3, 3>(static_cast<int>(k), ed, e, Ja, Jb, ed.kernel.Weight(s));
+          AddBinary<3, 3, 3>(k, ed, e, Ja, Jb, ed.kernel.Weight(s));
           break;
         }
         case EdgeType::kPoseLandmark: {
@@ -342,7 +356,7 @@ struct Solver::Impl {
           const Eigen::Vector2d e = PoseLandmarkError(v0.pose(), vars[ed.var1].point(), ed.measurement.head<2>(), &Ja, &Jb);
           const double s = e.dot(ed.information.topLeftCorner<2, 2>() * e);
           cost += ed.kernel.Rho(s);
-          AddBinary<2, 3, 2>(static_cast<int>(k), ed, e, Ja, Jb, ed.kernel.Weight(s));
+          AddBinary<2, 3, 2>(k, ed, e, Ja, Jb, ed.kernel.Weight(s));
           break;
         }
         case EdgeType::kPosePrior: {
@@ -507,8 +521,10 @@ Summary Solver::Solve(Graph& graph) {
   Stopwatch sw;
   double cost = m.n > 0 ? m.Linearize(graph) : graph.RobustCost();
   s.linearize_ms += sw.ElapsedMs();
-  s.cost_initial = cost;
+  s.cost_initial = graph.RobustCost();
   s.chi2_initial = graph.Chi2();
+  // Tolerances stay relative to the whole cost, of which the skipped edges are a constant part.
+  const double constant_cost = std::max(0.0, s.cost_initial - cost);
   auto finish = [&](Termination t, const std::string& msg) {
     s.termination = t;
     s.message = msg;
@@ -603,7 +619,7 @@ Summary Solver::Solve(Graph& graph) {
     m.Save(graph, &m.backup);
     m.Apply(graph, dx);
     sw.Restart();
-    const double new_cost = graph.RobustCost();
+    const double new_cost = m.ActiveCost(graph);
     s.evaluate_ms += sw.ElapsedMs();
     if (small_step) {
       // Converged: keep the last (tiny) step only if it did not raise the cost.
@@ -650,7 +666,7 @@ Summary Solver::Solve(Graph& graph) {
       m.Save(graph, &m.best);
     }
     info.cost = cost;
-    const bool small_change = std::abs(old_cost - cost) <= opt.cost_tolerance * old_cost;
+    const bool small_change = std::abs(old_cost - cost) <= opt.cost_tolerance * (old_cost + constant_cost);
     if (small_change) {
       info.iteration_ms = it_sw.ElapsedMs();
       s.trace.push_back(info);
@@ -679,11 +695,11 @@ Summary Solver::Solve(Graph& graph) {
       s.solve_ms += sw.ElapsedMs();
       double predicted = 0.0;
       for (int cc = 0; solved && cc < m.n; ++cc) predicted -= m.g[cc] * dx[cc];
-      if (solved && predicted >= 0.0 && predicted < opt.cost_tolerance * cost) {
+      if (solved && predicted >= 0.0 && predicted < opt.cost_tolerance * (cost + constant_cost)) {
         m.Save(graph, &m.backup);
         m.Apply(graph, dx);
         sw.Restart();
-        const double chord_cost = graph.RobustCost();
+        const double chord_cost = m.ActiveCost(graph);
         s.evaluate_ms += sw.ElapsedMs();
         if (!(chord_cost <= cost)) m.Restore(graph, m.backup);
         else cost = chord_cost;
@@ -697,7 +713,7 @@ Summary Solver::Solve(Graph& graph) {
       }
     }
   }
-  if (!lm && graph.RobustCost() > best_cost) {
+  if (!lm && m.ActiveCost(graph) > best_cost) {
     m.Restore(graph, m.best);  // GN is not monotone: hand back the best iterate
     msg += " (best iterate restored)";
   }
