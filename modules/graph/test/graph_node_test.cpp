@@ -1,5 +1,6 @@
 // The graph node in the lockstep runtime on a generated log (VO_DELTA + POSE_MCL).
 #include <atomic>
+#include <fstream>
 #include <random>
 
 #include <catch2/catch.hpp>
@@ -114,4 +115,27 @@ TEST_CASE("graph node rejects a bad parameter naming the key", "[graph][node]") 
                                                      "bad.yaml"),
                               true),
                       Catch::Contains("keyframe_distance_m"));
+}
+
+TEST_CASE("map feature CSV errors name file and line", "[graph][node]") {
+  const std::string path = std::string(MAPLOC_BINARY_DIR) + "/tests/graph_features.csv";
+  {
+    std::ofstream f(path);
+    f << "id,x,y,cov_xx,cov_xy,cov_yy,cov_known\n1,10,20,0.01,0,0.01,1\n2,11,21,0.01,0.02,0.01,0\n";
+  }
+  REQUIRE_THROWS_WITH(graph::ReadFeatureCsv(path), Catch::Contains("graph_features.csv:3: feature covariance"));
+  {
+    std::ofstream f(path);
+    f << "1,10,20,0.01,0,0.01,1\n2,11,21\n";
+  }
+  REQUIRE_THROWS_WITH(graph::ReadFeatureCsv(path), Catch::Contains("graph_features.csv:2: expected 7 columns"));
+  {
+    std::ofstream f(path);
+    f << "# surveyed trees\n1,10,20,0.01,0,0.01,1\n2,11,21,0.04,0.01,0.09,0\n";
+  }
+  const auto features = graph::ReadFeatureCsv(path);
+  REQUIRE(features.size() == 2);
+  REQUIRE(features[0].cov_known);
+  REQUIRE_FALSE(features[1].cov_known);
+  REQUIRE(features[1].cov(0, 1) == 0.01);
 }
