@@ -117,11 +117,8 @@ void GraphBuilder::AddOdometry(const OdometryInput& in) {
 
   // Mean from the integrated pose (robust to a lost message), covariance by first-order
   // propagation of T_kf_cur (+) d: Sigma' = F Sigma F^T + G Q G^T.
-  const SE2& d = in.T_prev_cur;
-  const double c = std::cos(T_kf_cur_.theta), s = std::sin(T_kf_cur_.theta);
   Eigen::Matrix3d F, G;
-  F << 1, 0, -s * d.x - c * d.y, 0, 1, c * d.x - s * d.y, 0, 0, 1;
-  G << c, -s, 0, s, c, 0, 0, 0, 1;
+  ComposeJacobians(T_kf_cur_, in.T_prev_cur, &F, &G);
   cov_kf_cur_ = F * cov_kf_cur_ * F.transpose() + G * Q * G.transpose();
   T_kf_cur_ = Between(keyframes_.back().T_odom_body, in.T_odom_body);
   if (std::hypot(T_kf_cur_.x, T_kf_cur_.y) >= params_.keyframe_distance_m ||
@@ -387,10 +384,8 @@ SmoothedPose GraphBuilder::Smoothed() const {
   out.utime = last_utime_;
   out.T_map_body = T_map_kf * T_kf_cur_;
   // Newest keyframe's marginal carried to now: F P F^T + R Sigma_kf_cur R^T.
-  const double c = std::cos(T_map_kf.theta), s = std::sin(T_map_kf.theta);
   Eigen::Matrix3d F, G;
-  F << 1, 0, -s * T_kf_cur_.x - c * T_kf_cur_.y, 0, 1, c * T_kf_cur_.x - s * T_kf_cur_.y, 0, 0, 1;
-  G << c, -s, 0, s, c, 0, 0, 0, 1;
+  ComposeJacobians(T_map_kf, T_kf_cur_, &F, &G);
   out.cov = F * smoothed_.cov * F.transpose() + G * cov_kf_cur_ * G.transpose();
   out.valid = true;
   return out;

@@ -102,6 +102,19 @@ TEST_CASE("Prior edge Jacobians match central differences", "[graph][jacobian]")
   }
 }
 
+TEST_CASE("Composition Jacobians for covariance propagation match central differences", "[graph][jacobian]") {
+  std::mt19937 rng(5);
+  for (int trial = 0; trial < 100; ++trial) {
+    const SE2 T = RandomPose(rng), d = RandomPose(rng);
+    Eigen::Matrix3d F, G;
+    ComposeJacobians(T, d, &F, &G);
+    auto fT = [&](const Eigen::VectorXd& v) -> Eigen::VectorXd { return (SE2(v[0], v[1], v[2]) * d).vector(); };
+    auto fd = [&](const Eigen::VectorXd& v) -> Eigen::VectorXd { return (T * SE2(v[0], v[1], v[2])).vector(); };
+    RequireClose(F, NumericJacobian(fT, T.vector(), 2));
+    RequireClose(G, NumericJacobian(fd, d.vector(), 2));
+  }
+}
+
 TEST_CASE("Edges with exact measurements have zero error", "[graph]") {
   std::mt19937 rng(4);
   for (int trial = 0; trial < 50; ++trial) {
