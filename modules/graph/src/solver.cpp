@@ -525,9 +525,13 @@ Summary Solver::Solve(Graph& graph) {
   s.chi2_initial = graph.Chi2();
   // Tolerances stay relative to the whole cost, of which the skipped edges are a constant part.
   const double constant_cost = std::max(0.0, s.cost_initial - cost);
+  double lambda = 0.0;
   auto finish = [&](Termination t, const std::string& msg) {
     s.termination = t;
     s.message = msg;
+    if (opt.method == Method::kGaussNewton && s.factorization_failures > 0) {
+      s.message += "; H was singular, GN ran with damping " + std::to_string(lambda);
+    }
     s.chi2_final = graph.Chi2();
     s.cost_final = graph.RobustCost();
     if (m.L != nullptr) {
@@ -543,7 +547,7 @@ Summary Solver::Solve(Graph& graph) {
   const bool lm = opt.method == Method::kLevenbergMarquardt;
   double max_diag = 0.0;
   for (double d : m.hdiag) max_diag = std::max(max_diag, d);
-  double lambda = lm ? (opt.damping == Damping::kIdentity ? opt.initial_lambda_tau * std::max(max_diag, 1e-12)
+  lambda = lm ? (opt.damping == Damping::kIdentity ? opt.initial_lambda_tau * std::max(max_diag, 1e-12)
                                                           : opt.initial_lambda_tau)
                      : 0.0;
   double nu = 2.0;
