@@ -14,6 +14,8 @@
 #include "maploc/graph/io.hpp"
 #include "maploc/graph/solver.hpp"
 #include "maploc/runtime/cli.hpp"
+#include "bench_online.hpp"
+#include "graph_node.hpp"
 
 namespace maploc {
 namespace {
@@ -62,7 +64,7 @@ struct BenchArgs {
   std::string method = "lm";
   std::string factorization = "auto";
   std::string damping = "diagonal";
-  std::string ordering = "default";
+  std::string ordering = "block-amd";
   int repeats = 5;
   double tau = -1.0;
   int max_iterations = 100;  // Victoria Park (chained-odometry start) needs ~90
@@ -94,7 +96,9 @@ graph::SolverOptions MakeOptions(const BenchArgs& a) {
   } else {
     throw Error("--damping '" + a.damping + "': expected identity or diagonal");
   }
-  if (a.ordering == "default") {
+  if (a.ordering == "block-amd") {
+    o.ordering = graph::Ordering::kBlockAmd;
+  } else if (a.ordering == "default") {
     o.ordering = graph::Ordering::kDefault;
   } else if (a.ordering == "amd") {
     o.ordering = graph::Ordering::kAmd;
@@ -105,7 +109,7 @@ graph::SolverOptions MakeOptions(const BenchArgs& a) {
   } else if (a.ordering == "natural") {
     o.ordering = graph::Ordering::kNatural;
   } else {
-    throw Error("--ordering '" + a.ordering + "': expected default, amd, metis, nesdis or natural");
+    throw Error("--ordering '" + a.ordering + "': expected block-amd, default, amd, metis, nesdis or natural");
   }
   if (a.repeats < 1) throw Error("--repeats must be >= 1");
   o.max_iterations = a.max_iterations;
@@ -194,6 +198,7 @@ int RunBenchGraph(const BenchArgs& args) {
 }  // namespace
 
 void RegisterGraphCli(cli::Cli& cli) {
+  graph::RegisterGraphNode();
   auto args = std::make_shared<BenchArgs>();
   CLI::App* bench = cli.bench->add_subcommand(
       "graph",
@@ -205,12 +210,33 @@ void RegisterGraphCli(cli::Cli& cli) {
   bench->add_option("--method", args->method, "lm | gn")->capture_default_str();
   bench->add_option("--factorization", args->factorization, "auto | simplicial | supernodal")->capture_default_str();
   bench->add_option("--damping", args->damping, "LM damping: identity | diagonal")->capture_default_str();
-  bench->add_option("--ordering", args->ordering, "default | amd | metis | nesdis | natural")->capture_default_str();
+  bench->add_option("--ordering", args->ordering, "block-amd | default (CHOLMOD's) | amd | metis | nesdis | natural")->capture_default_str();
   bench->add_option("--repeats", args->repeats, "solves per file; the median total is reported")->capture_default_str();
   bench->add_option("--max-iterations", args->max_iterations, "iteration limit")->capture_default_str();
   bench->add_option("--tau", args->tau, "LM initial damping factor tau (default: the solver's)");
   bench->add_flag("--verbose", args->verbose, "print the full solver summary per file");
   bench->callback([&cli, args]() { cli.exit_code = RunBenchGraph(*args); });
+
+  auto on = std::make_shared<graph::OnlineBenchArgs>();
+  on->data_dir = fs::path(DefaultGraphDir()).parent_path().string();
+  CLI::App* online = cli.bench->add_subcommand(
+      "graph-online",
+      "The online graph builder over a whole KITTI drive at a fixed rate: step time p50/p99/max against the budget, "
+      "graph size, smoothed vs (simulated, AR(1)) filter position error; last line RESULT {json}.\n"
+      "Example: taskset -c 1 maploc bench graph-online --seq 00 --odometry "
+      "../shared/data/kitti_odometry_ground_truth/reference_results/KITTI_00_SPTAM.txt");
+  online->add_option("--data", on->data_dir, "data folder with the layout of ../shared/data")->capture_default_str();
+  online->add_option("--seq", on->seq, "KITTI sequence with ground truth")->capture_default_str();
+  online->add_option("--odometry", on->odometry, "VO trajectory (KITTI pose format) of the same drive");
+  online->add_option("--max-frames", on->max_frames, "use the first N frames (0 = all)")->capture_default_str();
+  online->add_option("--rate", on->rate_hz, "optimisation rate [Hz]")->capture_default_str();
+  online->add_option("--budget-ms", on->budget_ms, "solver time budget per step [ms]")->capture_default_str();
+  online->add_option("--window", on->window, "keyframes kept free (older ones fixed)")->capture_default_str();
+  online->add_option("--mcl-sigma", on->mcl_sigma_m, "simulated filter error std per axis [m]")->capture_default_str();
+  online->add_option("--mcl-sigma-deg", on->mcl_sigma_deg, "simulated filter heading error std [deg]")->capture_default_str();
+  online->add_option("--mcl-tau", on->mcl_tau_s, "correlation time of the filter error [s]")->capture_default_str();
+  online->add_option("--seed", on->seed, "random seed")->capture_default_str();
+  online->callback([&cli, on]() { cli.exit_code = graph::RunBenchGraphOnline(*on); });
 }
 
 }  // namespace maploc

@@ -14,6 +14,7 @@
 
 #include <time.h>
 
+#include <amd.h>
 #include <cholmod.h>
 
 #include "maploc/common/error.hpp"
@@ -99,12 +100,21 @@ struct Solver::Impl {
   const Graph* graph = nullptr;
   uint64_t version = std::numeric_limits<uint64_t>::max();
   int gauge_var = -1;
+  bool block_amd = false;
   int n = 0;
   std::vector<int> col0;       // per variable: first column in H, -1 for fixed ones
   std::vector<int> diag_off;   // per free variable: offset of its diagonal block in its columns
   std::vector<int> edge_off;   // per edge: offset of the off-diagonal block, -1 if none
   std::vector<char> edge_swap; // per edge: var1 comes before var0 in column order
   std::vector<int> diag_index; // per column: position of H(c, c) in H->x
+  std::vector<int> active_edges;  // edges touching a free variable
+
+  /// Robust cost of the active edges (the rest is constant while iterating).
+  double ActiveCost(const Graph& gr) const {
+    double sum = 0.0;
+    for (const int k : active_edges) sum += gr.edges()[k].kernel.Rho(gr.EdgeChi2(k));
+    return sum;
+  }
   std::vector<double> g, hdiag;
   std::vector<Vec3> backup, best;
 
@@ -122,6 +132,34 @@ struct Solver::Impl {
     if (E) cholmod_free_dense(&E, &c);
   }
 
+  /// AMD on the symmetric block graph of the free variables; reorders *order.
+  void BlockAmd(const Graph& gr, std::vector<int>* order) const {
+    const int nv = static_cast<int>(gr.variables().size());
+    const int nb = static_cast<int>(order->size());
+    std::vector<int> block(nv, -1);
+    for (int k = 0; k < nb; ++k) block[(*order)[k]] = k;
+    std::vector<int> count(nb + 1, 0);
+    for (const Edge& e : gr.edges()) {
+      if (e.var1 < 0 || block[e.var0] < 0 || block[e.var1] < 0) continue;
+      ++count[block[e.var0] + 1];
+      ++count[block[e.var1] + 1];
+    }
+    for (int k = 0; k < nb; ++k) count[k + 1] += count[k];
+    std::vector<int> Ap(count), Ai(count[nb]), fill(count.begin(), count.end() - 1);
+    for (const Edge& e : gr.edges()) {
+      if (e.var1 < 0 || block[e.var0] < 0 || block[e.var1] < 0) continue;
+      const int a = block[e.var0], b = block[e.var1];
+      Ai[fill[a]++] = b;
+      Ai[fill[b]++] = a;
+    }
+    std::vector<int> P(nb);
+    const int status = amd_order(nb, Ap.data(), Ai.data(), P.data(), nullptr, nullptr);
+    if (status != AMD_OK && status != AMD_OK_BUT_JUMBLED) return;  // keep the graph order
+    std::vector<int> reordered(nb);
+    for (int k = 0; k < nb; ++k) reordered[k] = (*order)[P[k]];
+    *order = std::move(reordered);
+  }
+
   bool IsFree(const Graph& gr, int v) const { return !gr.variables()[v].fixed && v != gauge_var; }
 
   /// Builds the CSC pattern of the upper triangle of H and runs the symbolic analysis.
@@ -133,11 +171,15 @@ struct Solver::Impl {
     const int nv = static_cast<int>(vars.size());
     col0.assign(nv, -1);
     n = 0;
+    std::vector<int> order;  // free variables in elimination order
     for (int v = 0; v < nv; ++v) {
-      if (IsFree(gr, v)) {
-        col0[v] = n;
-        n += Dim(vars[v].type);
-      }
+      if (IsFree(gr, v)) order.push_back(v);
+    }
+    block_amd = opt.ordering == Ordering::kBlockAmd;
+    if (block_amd && order.size() > 1) BlockAmd(gr, &order);
+    for (int v : order) {
+      col0[v] = n;
+      n += Dim(vars[v].type);
     }
     // Block rows above the diagonal for each free variable (its column block).
     std::vector<std::vector<int>> rows(nv);
@@ -164,6 +206,12 @@ struct Solver::Impl {
       diag_off[v] = off;
       const int d = Dim(vars[v].type);
       nnz += static_cast<int64_t>(off) * d + d * (d + 1) / 2;
+    }
+    // Edges between fixed variables only add a constant: the iterations skip them.
+    active_edges.clear();
+    for (size_t k = 0; k < edges.size(); ++k) {
+      const Edge& e = edges[k];
+      if (col0[e.var0] >= 0 || (e.var1 >= 0 && col0[e.var1] >= 0)) active_edges.push_back(static_cast<int>(k));
     }
     edge_off.assign(edges.size(), -1);
     edge_swap.assign(edges.size(), 0);
@@ -194,8 +242,7 @@ struct Solver::Impl {
     int* Hp = static_cast<int*>(H->p);
     int* Hi = static_cast<int*>(H->i);
     int pos = 0;
-    for (int v = 0; v < nv; ++v) {
-      if (col0[v] < 0) continue;
+    for (int v : order) {  // column order (CSC columns must be laid out in sequence)
       const int d = Dim(vars[v].type);
       for (int cc = 0; cc < d; ++cc) {
         Hp[col0[v] + cc] = pos;
@@ -213,7 +260,11 @@ struct Solver::Impl {
     c.supernodal = opt.factorization == Factorization::kSimplicial  ? CHOLMOD_SIMPLICIAL
                    : opt.factorization == Factorization::kSupernodal ? CHOLMOD_SUPERNODAL
                                                                      : CHOLMOD_AUTO;
-    if (opt.ordering == Ordering::kDefault) {
+    if (block_amd) {
+      c.nmethods = 1;
+      c.method[0].ordering = CHOLMOD_NATURAL;
+      c.postorder = 0;  // a postorder relabels the ordering and brings the per-iteration transposes back
+    } else if (opt.ordering == Ordering::kDefault) {
       c.nmethods = 0;  // CHOLMOD's default: AMD, then METIS if the fill is poor
     } else {
       c.nmethods = 1;
@@ -285,16 +336,18 @@ struct Solver::Impl {
     const auto& vars = gr.variables();
     const auto& edges = gr.edges();
     double cost = 0.0;
-    for (size_t k = 0; k < edges.size(); ++k) {
+    for (const int k : active_edges) {
       const Edge& ed = edges[k];
       const Variable& v0 = vars[ed.var0];
       switch (ed.type) {
         case EdgeType::kOdometry: {
           Mat3 Ja, Jb;
-          const Vec3 e = OdometryError(v0.pose(), vars[ed.var1].pose(), SE2::FromVector(ed.measurement), &Ja, &Jb);
+          const Vec3 e = OdometryError(v0.pose(), vars[ed.var1].pose(),
+                                       UnwrappedSE2(ed.measurement.x(), ed.measurement.y(), ed.measurement.z()),
+                                       ed.cos_z, ed.sin_z, &Ja, &Jb);
           const double s = e.dot(ed.information * e);
           cost += ed.kernel.Rho(s);
-          AddBinary<3, 3, 3>(static_cast<int>(k), ed, e, Ja, Jb, ed.kernel.Weight(s));
+          AddBinary<3, 3, 3>(k, ed, e, Ja, Jb, ed.kernel.Weight(s));
           break;
         }
         case EdgeType::kPoseLandmark: {
@@ -303,12 +356,13 @@ struct Solver::Impl {
           const Eigen::Vector2d e = PoseLandmarkError(v0.pose(), vars[ed.var1].point(), ed.measurement.head<2>(), &Ja, &Jb);
           const double s = e.dot(ed.information.topLeftCorner<2, 2>() * e);
           cost += ed.kernel.Rho(s);
-          AddBinary<2, 3, 2>(static_cast<int>(k), ed, e, Ja, Jb, ed.kernel.Weight(s));
+          AddBinary<2, 3, 2>(k, ed, e, Ja, Jb, ed.kernel.Weight(s));
           break;
         }
         case EdgeType::kPosePrior: {
           Mat3 J;
-          const Vec3 e = PosePriorError(v0.pose(), SE2::FromVector(ed.measurement), &J);
+          const Vec3 e = PosePriorError(
+              v0.pose(), UnwrappedSE2(ed.measurement.x(), ed.measurement.y(), ed.measurement.z()), &J);
           const double s = e.dot(ed.information * e);
           cost += ed.kernel.Rho(s);
           if (col0[ed.var0] >= 0) {
@@ -357,7 +411,7 @@ struct Solver::Impl {
       const double* Lx = static_cast<const double*>(L->x);
       const double* Hx = static_cast<const double*>(H->x);
       for (int j = 0; j < n; ++j) {
-        const double h = Hx[diag_index[perm[j]]];
+        const double h = Hx[diag_index[perm != nullptr ? perm[j] : j]];
         if (!(Lx[Lp[j]] > 1e-12 * std::abs(h))) return false;
       }
     }
@@ -393,7 +447,7 @@ struct Solver::Impl {
       Vec3& x = vars[v].value;
       x.x() += dx[c0];
       x.y() += dx[c0 + 1];
-      if (vars[v].type == VariableType::kPose) x.z() = WrapAngle(x.z() + dx[c0 + 2]);
+      if (vars[v].type == VariableType::kPose) x.z() = WrapSmallAngle(x.z() + dx[c0 + 2]);
     }
   }
   double StateNorm(const Graph& gr) const {
@@ -461,16 +515,23 @@ Summary Solver::Solve(Graph& graph) {
   s.nnz_l = static_cast<int64_t>(m.c.lnz);
   s.factor_flops = m.c.fl;
   if (m.L != nullptr) {
-    s.ordering_used = OrderingName(m.L->ordering);
+    s.ordering_used = m.block_amd ? std::string("block AMD (CHOLMOD ") + OrderingName(m.L->ordering) + ")"
+                                  : OrderingName(m.L->ordering);
   }
   Stopwatch sw;
   double cost = m.n > 0 ? m.Linearize(graph) : graph.RobustCost();
   s.linearize_ms += sw.ElapsedMs();
-  s.cost_initial = cost;
+  s.cost_initial = graph.RobustCost();
   s.chi2_initial = graph.Chi2();
+  // Tolerances stay relative to the whole cost, of which the skipped edges are a constant part.
+  const double constant_cost = std::max(0.0, s.cost_initial - cost);
+  double lambda = 0.0;
   auto finish = [&](Termination t, const std::string& msg) {
     s.termination = t;
     s.message = msg;
+    if (opt.method == Method::kGaussNewton && s.factorization_failures > 0) {
+      s.message += "; H was singular, GN ran with damping " + std::to_string(lambda);
+    }
     s.chi2_final = graph.Chi2();
     s.cost_final = graph.RobustCost();
     if (m.L != nullptr) {
@@ -486,7 +547,7 @@ Summary Solver::Solve(Graph& graph) {
   const bool lm = opt.method == Method::kLevenbergMarquardt;
   double max_diag = 0.0;
   for (double d : m.hdiag) max_diag = std::max(max_diag, d);
-  double lambda = lm ? (opt.damping == Damping::kIdentity ? opt.initial_lambda_tau * std::max(max_diag, 1e-12)
+  lambda = lm ? (opt.damping == Damping::kIdentity ? opt.initial_lambda_tau * std::max(max_diag, 1e-12)
                                                           : opt.initial_lambda_tau)
                      : 0.0;
   double nu = 2.0;
@@ -562,7 +623,7 @@ Summary Solver::Solve(Graph& graph) {
     m.Save(graph, &m.backup);
     m.Apply(graph, dx);
     sw.Restart();
-    const double new_cost = graph.RobustCost();
+    const double new_cost = m.ActiveCost(graph);
     s.evaluate_ms += sw.ElapsedMs();
     if (small_step) {
       // Converged: keep the last (tiny) step only if it did not raise the cost.
@@ -609,7 +670,7 @@ Summary Solver::Solve(Graph& graph) {
       m.Save(graph, &m.best);
     }
     info.cost = cost;
-    const bool small_change = std::abs(old_cost - cost) <= opt.cost_tolerance * old_cost;
+    const bool small_change = std::abs(old_cost - cost) <= opt.cost_tolerance * (old_cost + constant_cost);
     if (small_change) {
       info.iteration_ms = it_sw.ElapsedMs();
       s.trace.push_back(info);
@@ -628,8 +689,35 @@ Summary Solver::Solve(Graph& graph) {
       msg = "gradient tolerance";
       break;
     }
+    // Convergence test with the factor of the previous iteration (a chord step): near the
+    // optimum H changes little, so -g^T H_old^-1 g predicts the decrease the next Gauss-Newton
+    // step can bring (model F + 2 g^T dx + dx^T H dx, no 1/2). Below the cost tolerance there
+    // is no point in another factorisation; the chord step is kept if it lowers the cost.
+    if (opt.use_chord_test) {
+      sw.Restart();
+      const bool solved = m.SolveStep(&dx);
+      s.solve_ms += sw.ElapsedMs();
+      double predicted = 0.0;
+      for (int cc = 0; solved && cc < m.n; ++cc) predicted -= m.g[cc] * dx[cc];
+      if (solved && predicted >= 0.0 && predicted < opt.cost_tolerance * (cost + constant_cost)) {
+        m.Save(graph, &m.backup);
+        m.Apply(graph, dx);
+        sw.Restart();
+        const double chord_cost = m.ActiveCost(graph);
+        s.evaluate_ms += sw.ElapsedMs();
+        if (!(chord_cost <= cost)) m.Restore(graph, m.backup);
+        else cost = chord_cost;
+        if (!lm && cost < best_cost) {
+          best_cost = cost;
+          m.Save(graph, &m.best);
+        }
+        term = Termination::kConverged;
+        msg = "predicted decrease below the cost tolerance (chord test)";
+        break;
+      }
+    }
   }
-  if (!lm && graph.RobustCost() > best_cost) {
+  if (!lm && m.ActiveCost(graph) > best_cost) {
     m.Restore(graph, m.best);  // GN is not monotone: hand back the best iterate
     msg += " (best iterate restored)";
   }
