@@ -6,10 +6,16 @@ maploc_add_library(maploc_vo
        opencv_core opencv_imgproc opencv_imgcodecs opencv_features2d opencv_video opencv_calib3d)
 target_include_directories(maploc_vo PUBLIC ${OpenCV_INCLUDE_DIRS})
 
+# The node adapter (the only part that knows LCM and the runtime).
+add_library(maploc_vo_node STATIC src/vo_node.cpp)
+target_link_libraries(maploc_vo_node PUBLIC maploc_runtime maploc_vo)
+target_include_directories(maploc_vo_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+
 add_library(maploc_vo_cli STATIC src/vo_cli.cpp src/vo_bench.cpp src/vo_bench_mono.cpp)
-target_link_libraries(maploc_vo_cli PUBLIC maploc_runtime maploc_vo)
+target_link_libraries(maploc_vo_cli PUBLIC maploc_runtime maploc_vo maploc_vo_node)
 target_compile_definitions(maploc_vo_cli PRIVATE MAPLOC_VO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 maploc_add_test(vo_test
   SOURCES test/stereo_pose_test.cpp test/planar_test.cpp test/stereo_odometry_test.cpp
   DEPS maploc_vo)
+maploc_add_test(vo_node_test SOURCES test/vo_node_test.cpp DEPS maploc_vo_node)

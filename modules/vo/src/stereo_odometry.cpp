@@ -32,6 +32,7 @@ bool StereoParams::Validate(std::string* error) const {
   if (klt_levels < 0 || klt_levels > 6 || stereo_levels < 0 || stereo_levels > 6 || tracked_stereo_levels < 0 ||
       tracked_stereo_levels > 6)
     return fail("klt_levels/stereo_levels must be in [0, 6]");
+  if (fusion_frames < 1) return fail("fusion_frames must be >= 1");
   if (ransac_iterations < 1) return fail("ransac_iterations must be >= 1");
   if (!(inlier_threshold_px > 0)) return fail("inlier_threshold_px must be > 0");
   if (min_inliers < 3) return fail("min_inliers must be >= 3 (the minimal set)");
@@ -43,10 +44,10 @@ bool StereoParams::Validate(std::string* error) const {
 bool StereoParams::Set(const std::string& key, const std::string& value, std::string* error) {
   int* ints[] = {&bucket_px, &max_per_bucket, &fast_threshold, &min_feature_distance_px, &border_px, &klt_window,
                  &klt_levels, &stereo_levels, &tracked_stereo_levels, &klt_iterations, &ransac_iterations,
-                 &min_inliers, &degraded_inliers};
+                 &min_inliers, &degraded_inliers, &fusion_frames};
   const char* int_names[] = {"bucket_px", "max_per_bucket", "fast_threshold", "min_feature_distance_px", "border_px",
                              "klt_window", "klt_levels", "stereo_levels", "tracked_stereo_levels", "klt_iterations",
-                             "ransac_iterations", "min_inliers", "degraded_inliers"};
+                             "ransac_iterations", "min_inliers", "degraded_inliers", "fusion_frames"};
   double* dbls[] = {&klt_eps, &fb_threshold_px, &stereo_row_tolerance_px, &min_disparity_px, &max_disparity_px,
                     &inlier_threshold_px, &degraded_rms_px, &pixel_sigma_floor_px};
   const char* dbl_names[] = {"klt_eps", "fb_threshold_px", "stereo_row_tolerance_px", "min_disparity_px",
@@ -93,6 +94,7 @@ void StereoOdometry::Reset() {
   prev_pyr_.clear();
   prev_left_.clear();
   prev_X_.clear();
+  prev_count_.clear();
   velocity_ = Eigen::Isometry3d::Identity();
 }
 
@@ -219,7 +221,8 @@ Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_
   // tracking); the right one is only a target.
   const cv::Size win(params_.klt_window, params_.klt_window);
   const int levels = std::max(params_.klt_levels, params_.stereo_levels);
-  std::vector<cv::Mat> pyr_left, pyr_right;
+  std::vector<cv::Mat>& pyr_left = cur_pyr_;
+  std::vector<cv::Mat>& pyr_right = right_pyr_;
   cv::buildOpticalFlowPyramid(left, pyr_left, win, levels, true);
   cv::buildOpticalFlowPyramid(right, pyr_right, win, levels, false);
   profile_.pyramid_ms = phase.ElapsedMs();
@@ -307,6 +310,7 @@ Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_
   stereo_lk(tracked, cur_left.size(), params_.stereo_levels);
   std::vector<cv::Point2f> next_left, next_right;
   std::vector<Eigen::Vector3d> next_X;
+  std::vector<int> next_track;
   std::vector<StereoObservation> obs;
   std::vector<int> obs_next;  // index into next_* of each observation
   std::vector<double> flow;
@@ -334,6 +338,7 @@ Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_
     next_left.push_back(l);
     next_right.push_back(r);
     next_X.push_back(X);
+    next_track.push_back(k);
   }
   profile_.stereo_ms = phase.ElapsedMs();
   phase.Restart();
@@ -341,6 +346,7 @@ Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_
   // 4. Motion.
   const bool had_prev = have_prev_;
   std::vector<uint8_t> drop(next_left.size(), 0);
+  std::vector<int> next_count(next_left.size(), 1);
   m.matches = static_cast<int>(obs.size());
   if (!flow.empty()) {
     std::nth_element(flow.begin(), flow.begin() + flow.size() / 2, flow.end());
@@ -370,6 +376,29 @@ Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_
       for (size_t i = 0; i < obs.size(); ++i)
         if (!is_inlier[i]) drop[obs_next[i]] = 1;  // a track inconsistent with the motion is not kept
       velocity_ = T;
+      // Disparity fusion: the previous point seen through the motion is an independent
+      // measurement of the current disparity; averaging n frames divides its variance by n and
+      // removes most of the 1/d bias of far points' triangulated depth.
+      if (params_.fusion_frames > 1) {
+        next_count.assign(next_left.size(), 1);
+        const Eigen::Matrix3d Rt = T.linear().transpose();
+        for (size_t j = 0; j < next_left.size(); ++j) {
+          const int k = next_track[j];
+          if (k < 0 || drop[j]) continue;
+          const Eigen::Vector3d Xp = Rt * (prev_X_[k] - T.translation());
+          if (Xp.z() < 0.1) continue;
+          const Eigen::Vector4d zp = ProjectStereo(camera_, Xp);
+          const int n = std::min(prev_count_[k], params_.fusion_frames - 1);
+          const double d_meas = next_left[j].x - next_right[j].x, d_pred = zp[0] - zp[2];
+          const double d = (n * d_pred + d_meas) / (n + 1);
+          Eigen::Vector3d X;
+          if (Triangulate(camera_, next_left[j].x, 0.5 * (next_left[j].y + next_right[j].y), next_left[j].x - d,
+                          params_.min_disparity_px, &X)) {
+            next_X[j] = X;
+            next_count[j] = n + 1;
+          }
+        }
+      }
       m.status = (m.inliers < params_.degraded_inliers || m.reproj_rms_px > params_.degraded_rms_px) ? Status::kDegraded
                                                                                                     : Status::kOk;
       if (m.status == Status::kDegraded) m.reason = m.inliers < params_.degraded_inliers ? "few inliers" : "large reprojection error";
@@ -383,10 +412,12 @@ Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_
 
   prev_left_.clear();
   prev_X_.clear();
+  prev_count_.clear();
   for (size_t i = 0; i < next_left.size(); ++i) {
     if (drop[i]) continue;
     prev_left_.push_back(next_left[i]);
     prev_X_.push_back(next_X[i]);
+    prev_count_.push_back(next_count[i]);
   }
   m.features = static_cast<int>(prev_left_.size());
   prev_pyr_.swap(pyr_left);

@@ -2,10 +2,12 @@
 
 #include "maploc/runtime/cli.hpp"
 #include "vo_bench.hpp"
+#include "vo_node.hpp"
 
 namespace maploc {
 
 void RegisterVoCli(cli::Cli& cli) {
+  vo::RegisterVoNode();
   auto o = std::make_shared<vo::BenchOptions>();
   o->kitti_dir = std::string(MAPLOC_VO_SOURCE_DIR) + "/../shared/data/kitti_odometry_seq06_stereo_000000-000050";
   CLI::App* b = cli.bench->add_subcommand(

@@ -41,6 +41,8 @@ struct StereoParams {
   double stereo_row_tolerance_px = 1.0;  // |v_right - v_left| allowed [px]
   double min_disparity_px = 1.0;  // points farther than fx b / this are dropped [px]
   double max_disparity_px = 250.0;
+  int fusion_frames = 4;          // a tracked feature's disparity is averaged over up to this many frames
+                                  // (predicted through the estimated motion); 1 = no fusion [-]
   // Motion estimation
   int ransac_iterations = 200;    // upper bound; the adaptive bound (99.9 % confidence) usually stops earlier
   double inlier_threshold_px = 2.0;  // 4-D residual norm of an inlier [px] (LIBVISO2 default)
@@ -101,8 +103,10 @@ class StereoOdometry {
   bool have_prev_ = false;
   int64_t prev_utime_ = 0;
   std::vector<cv::Mat> prev_pyr_;          // left pyramid of the previous frame (with derivatives)
+  std::vector<cv::Mat> cur_pyr_, right_pyr_;  // reused every frame (no reallocation at a fixed size)
   std::vector<cv::Point2f> prev_left_;     // features of the previous frame
   std::vector<Eigen::Vector3d> prev_X_;    // their 3-D points in the previous left camera frame
+  std::vector<int> prev_count_;            // frames fused into each point's disparity
   Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  // last T_prev_cur (prediction)
 };
 
