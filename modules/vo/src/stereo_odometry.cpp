@@ -48,9 +48,9 @@ bool StereoParams::Set(const std::string& key, const std::string& value, std::st
   const char* int_names[] = {"bucket_px", "max_per_bucket", "fast_threshold", "min_feature_distance_px", "border_px",
                              "klt_window", "klt_levels", "stereo_levels", "tracked_stereo_levels", "klt_iterations",
                              "ransac_iterations", "min_inliers", "degraded_inliers", "fusion_frames"};
-  double* dbls[] = {&klt_eps, &fb_threshold_px, &stereo_row_tolerance_px, &min_disparity_px, &max_disparity_px,
+  double* dbls[] = {&far_disparity_px, &klt_eps, &fb_threshold_px, &stereo_row_tolerance_px, &min_disparity_px, &max_disparity_px,
                     &inlier_threshold_px, &degraded_rms_px, &pixel_sigma_floor_px};
-  const char* dbl_names[] = {"klt_eps", "fb_threshold_px", "stereo_row_tolerance_px", "min_disparity_px",
+  const char* dbl_names[] = {"far_disparity_px", "klt_eps", "fb_threshold_px", "stereo_row_tolerance_px", "min_disparity_px",
                              "max_disparity_px", "inlier_threshold_px", "degraded_rms_px", "pixel_sigma_floor_px"};
   try {
     size_t used = 0;
@@ -330,6 +330,8 @@ Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_
       o.X_prev = prev_X_[k];
       o.z = {l.x, l.y, r.x, r.y};
       o.weight = params_.reweighting ? 1.0 / (std::abs(l.x - camera_.cx) / std::abs(camera_.cx) + 0.05) : 1.0;
+      if (params_.far_disparity_px > 0 && disp < params_.far_disparity_px)
+        o.weight *= (disp * disp) / (params_.far_disparity_px * params_.far_disparity_px);
       obs.push_back(o);
       obs_next.push_back(static_cast<int>(next_left.size()));
       const cv::Point2f dl = l - prev_left_[k];

@@ -41,11 +41,15 @@ struct StereoParams {
   double stereo_row_tolerance_px = 1.0;  // |v_right - v_left| allowed [px]
   double min_disparity_px = 1.0;  // points farther than fx b / this are dropped [px]
   double max_disparity_px = 250.0;
-  int fusion_frames = 4;          // a tracked feature's disparity is averaged over up to this many frames
+  int fusion_frames = 1;          // a tracked feature's disparity is averaged over up to this many frames
                                   // (predicted through the estimated motion); 1 = no fusion [-]
   // Motion estimation
   int ransac_iterations = 200;    // upper bound; the adaptive bound (99.9 % confidence) usually stops earlier
   double inlier_threshold_px = 2.0;  // 4-D residual norm of an inlier [px] (LIBVISO2 default)
+  // Observations of points with disparity d below this get weight (d / this)^2: beyond it the
+  // relative depth error sigma_d / d exceeds 1 % at sigma_d = 0.3 px, and a small systematic
+  // disparity error of far points (seen as a +0.6 % scale bias on KITTI 06) dominates [px]; 0 = off.
+  double far_disparity_px = 30.0;
   bool reweighting = true;        // LIBVISO2 weight 1/(|u - cx|/cx + 0.05): trusts the image centre more
   int min_inliers = 12;           // fewer: lost [-]
   int degraded_inliers = 40;      // fewer: degraded [-]
