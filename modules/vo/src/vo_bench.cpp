@@ -177,8 +177,8 @@ int RunVoBench(const BenchOptions& o) {
     r.Add("drift_pct", d.drift_pct).Add("end_error_m", d.end_error_m).Add("path_length_m", d.path_length_m);
     r.Add("end_rotation_deg", d.end_rotation_deg);
     if (seg.segments > 0) r.Add("t_rel_pct", seg.t_rel_pct).Add("r_rel_deg_per_m", seg.r_rel_deg_per_m);
-    caption += fmt::format(": drift {:.2f} % of {:.1f} m, {:.2f} ms/frame median", d.drift_pct, d.path_length_m,
-                           Percentile(times_ms, 50));
+    caption += fmt::format(": end-point drift {:.2f} % of {:.1f} m, {:.1f} ms CPU per frame (median)", d.drift_pct,
+                           d.path_length_m, Percentile(cpu_ms, 50));
   } else {
     std::printf("  no poses.txt: drift not evaluated\n");
   }
