@@ -16,6 +16,6 @@ target_link_libraries(maploc_vo_cli PUBLIC maploc_runtime maploc_vo maploc_vo_no
 target_compile_definitions(maploc_vo_cli PRIVATE MAPLOC_VO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 maploc_add_test(vo_test
-  SOURCES test/stereo_pose_test.cpp test/planar_test.cpp test/stereo_odometry_test.cpp
+  SOURCES test/stereo_pose_test.cpp test/planar_test.cpp test/stereo_odometry_test.cpp test/mono_odometry_test.cpp
   DEPS maploc_vo)
 maploc_add_test(vo_node_test SOURCES test/vo_node_test.cpp DEPS maploc_vo_node)
