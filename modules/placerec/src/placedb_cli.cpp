@@ -1,5 +1,283 @@
+// `maploc placedb build|info|fit`: the files side of the place database (traversal folders,
+// position and label CSVs); the work is in placedb.cpp.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
 #include "bench_util.hpp"
+#include "maploc/common/error.hpp"
+#include "maploc/common/kitti.hpp"
+#include "maploc/placerec/placedb.hpp"
+
+namespace fs = std::filesystem;
 
 namespace maploc::placerec {
-void RegisterPlacedbCli(cli::Cli& /*cli*/) {}
+namespace {
+
+struct SourceOptions {
+  std::string images_dir, poses_csv, kitti_dir;
+  int cameras = 1;
+  std::vector<std::string> masks;
+};
+
+std::vector<std::string> SplitCsv(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  std::string tok;
+  while (std::getline(ss, tok, ',')) {
+    while (!tok.empty() && (tok.back() == '\r' || tok.back() == ' ')) tok.pop_back();
+    out.push_back(tok);
+  }
+  return out;
+}
+
+double ParseNumber(const std::string& s, const std::string& file, int line, const std::string& field) {
+  try {
+    size_t used = 0;
+    const double v = std::stod(s, &used);
+    if (used != s.size() || !std::isfinite(v)) throw std::invalid_argument(s);
+    return v;
+  } catch (...) {
+    throw Error(file + ":" + std::to_string(line) + ": field '" + field + "' = '" + s + "' is not a finite number");
+  }
+}
+
+// CSV with a header naming at least frame, x, y (heading_rad optional, other columns ignored).
+std::vector<TraversalFrame> ReadPosesCsv(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw Error("positions " + path + ": cannot open (missing file?)");
+  std::string line;
+  if (!std::getline(f, line)) throw Error("positions " + path + ": empty file, expected a header `frame,x,y[,heading_rad]`");
+  const auto header = SplitCsv(line);
+  std::map<std::string, size_t> col;
+  for (size_t i = 0; i < header.size(); ++i) col[header[i]] = i;
+  for (const char* need : {"frame", "x", "y"})
+    if (!col.count(need))
+      throw Error("positions " + path + ":1: header lacks column '" + need + "' (expected `frame,x,y[,heading_rad]`)");
+  const bool has_heading = col.count("heading_rad") > 0;
+  std::vector<TraversalFrame> frames;
+  int n = 1;
+  while (std::getline(f, line)) {
+    ++n;
+    if (line.empty()) continue;
+    const auto v = SplitCsv(line);
+    if (v.size() < header.size())
+      throw Error("positions " + path + ":" + std::to_string(n) + ": " + std::to_string(v.size()) + " fields, expected " +
+                  std::to_string(header.size()));
+    TraversalFrame t;
+    t.frame = static_cast<int>(ParseNumber(v[col["frame"]], path, n, "frame"));
+    t.x = ParseNumber(v[col["x"]], path, n, "x");
+    t.y = ParseNumber(v[col["y"]], path, n, "y");
+    if (has_heading) {
+      t.heading_rad = ParseNumber(v[col["heading_rad"]], path, n, "heading_rad");
+      t.has_heading = true;
+    }
+    frames.push_back(t);
+  }
+  if (frames.empty()) throw Error("positions " + path + ": no rows after the header");
+  return frames;
+}
+
+// `frame,on_road` (0/1).
+std::map<int, bool> ReadLabelsCsv(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw Error("labels " + path + ": cannot open (missing file?)");
+  std::map<int, bool> labels;
+  std::string line;
+  int n = 0;
+  while (std::getline(f, line)) {
+    ++n;
+    if (line.empty() || (n == 1 && line.find("frame") != std::string::npos)) continue;
+    const auto v = SplitCsv(line);
+    if (v.size() < 2) throw Error("labels " + path + ":" + std::to_string(n) + ": expected `frame,on_road`");
+    const double on = ParseNumber(v[1], path, n, "on_road");
+    if (on != 0 && on != 1) throw Error("labels " + path + ":" + std::to_string(n) + ": on_road must be 0 or 1");
+    labels[static_cast<int>(ParseNumber(v[0], path, n, "frame"))] = on == 1;
+  }
+  return labels;
+}
+
+struct Source {
+  std::vector<TraversalFrame> frames;
+  FrameLoader load;
+  std::vector<cv::Mat> masks;
+  int cameras = 1;
+};
+
+Source OpenSource(const SourceOptions& o) {
+  Source s;
+  s.cameras = o.cameras;
+  if (!o.kitti_dir.empty()) {
+    // KITTI odometry folder: left camera, ground-truth poses; planar map frame x = forward (z),
+    // y = left (-x) of the first camera.
+    const kitti::Sequence seq = kitti::OpenSequence(o.kitti_dir);
+    if (seq.poses.empty()) throw Error("KITTI folder " + o.kitti_dir + " has no poses.txt for the node positions");
+    if (o.cameras != 1) throw Error("--kitti gives one camera per frame; drop --cameras");
+    for (size_t i = 0; i < seq.poses.size() && i < seq.size(); ++i) {
+      TraversalFrame t;
+      t.frame = static_cast<int>(i);
+      t.x = seq.poses[i](2, 3);
+      t.y = -seq.poses[i](0, 3);
+      s.frames.push_back(t);
+    }
+    const auto files = seq.left_images;
+    s.load = [files](int frame) { return std::vector<cv::Mat>{ReadImage(files.at(static_cast<size_t>(frame)), true)}; };
+  } else {
+    if (o.images_dir.empty() || o.poses_csv.empty()) throw Error("give --kitti DIR, or --images DIR with --poses CSV");
+    s.frames = ReadPosesCsv(o.poses_csv);
+    std::vector<std::vector<std::string>> files;
+    if (o.cameras == 1) {
+      files.push_back(ListImages(o.images_dir));
+    } else {
+      for (int c = 0; c < o.cameras; ++c) files.push_back(ListImages(o.images_dir + "/cam" + std::to_string(c)));
+      for (int c = 1; c < o.cameras; ++c)
+        if (files[c].size() != files[0].size())
+          throw Error("camera folders of " + o.images_dir + " differ: cam0 has " + std::to_string(files[0].size()) +
+                      " images, cam" + std::to_string(c) + " has " + std::to_string(files[c].size()));
+    }
+    for (const auto& t : s.frames)
+      if (t.frame < 0 || static_cast<size_t>(t.frame) >= files[0].size())
+        throw Error("positions " + o.poses_csv + ": frame " + std::to_string(t.frame) + " has no image (" +
+                    std::to_string(files[0].size()) + " images, frame = index in name order)");
+    s.load = [files](int frame) {
+      std::vector<cv::Mat> images;
+      for (const auto& cam : files) images.push_back(ReadImage(cam[static_cast<size_t>(frame)]));
+      return images;
+    };
+  }
+  if (!o.masks.empty() && static_cast<int>(o.masks.size()) != o.cameras)
+    throw Error("--mask given " + std::to_string(o.masks.size()) + " times, expected once per camera (" +
+                std::to_string(o.cameras) + ")");
+  for (const auto& m : o.masks) s.masks.push_back(ReadImage(m, true));
+  return s;
+}
+
+void AddSourceOptions(CLI::App* app, SourceOptions* o) {
+  app->add_option("--images", o->images_dir, "frames: images sorted by name (frame = index), or cam0..camN-1 subfolders");
+  app->add_option("--poses", o->poses_csv, "positions CSV with header `frame,x,y[,heading_rad]` [m, rad]");
+  app->add_option("--kitti", o->kitti_dir, "a KITTI odometry folder instead (image_0 + poses.txt)");
+  app->add_option("--cameras", o->cameras, "images per frame")->capture_default_str();
+  app->add_option("--mask", o->masks, "per-camera mask image (non-zero = usable), once per camera");
+}
+
+void PrintInfo(const PlaceDatabase& db, const std::string& path) {
+  std::printf("place database %s\n", path.c_str());
+  std::printf("  version %u, %zu nodes, %d camera(s), %d bytes per descriptor, DIRD %s %dx%d eps %.3g\n",
+              PlaceDatabase::kVersion, db.size(), db.num_cameras(), db.descriptor_bytes(),
+              db.dird().mode == DirdMode::kCompat ? "compat" : "improved", db.dird().work_width, db.dird().work_height,
+              db.dird().norm_eps);
+  for (int c = 0; c < db.num_cameras(); ++c)
+    std::printf("  camera %d: d0 = %.1f, alpha = %.4g, weight = %.2f\n", c, db.logistic()[c].d0,
+                db.logistic()[c].alpha, db.logistic()[c].weight);
+  if (db.size() > 0) {
+    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300, len = 0;
+    size_t on = 0;
+    for (size_t k = 0; k < db.size(); ++k) {
+      const auto& n = db.node(k);
+      x0 = std::min(x0, n.x), x1 = std::max(x1, n.x), y0 = std::min(y0, n.y), y1 = std::max(y1, n.y);
+      if (k > 0) len += std::hypot(n.x - db.node(k - 1).x, n.y - db.node(k - 1).y);
+      on += n.on_road ? 1 : 0;
+    }
+    std::printf("  extent x %.1f..%.1f m, y %.1f..%.1f m; path %.1f m (mean spacing %.2f m); on-road %zu of %zu\n", x0,
+                x1, y0, y1, len, db.size() > 1 ? len / (db.size() - 1) : 0.0, on, db.size());
+    std::printf("  frames %d..%d\n", db.node(0).source_frame, db.node(db.size() - 1).source_frame);
+  }
+}
+
+}  // namespace
+
+void RegisterPlacedbCli(cli::Cli& cli) {
+  CLI::App* top = cli.root->add_subcommand(
+      "placedb", "Place-recognition database: build, info, fit.\nExample: maploc placedb info /tmp/kitti06.pdb");
+  top->require_subcommand(1);
+
+  struct BuildOpts {
+    SourceOptions src;
+    std::string out, labels_csv, mode = "improved";
+    double spacing_m = 2.0;
+    int on_road = 1;
+  };
+  auto b = std::make_shared<BuildOpts>();
+  CLI::App* build = top->add_subcommand(
+      "build",
+      "Build a database from a traversal at a fixed distance spacing.\n"
+      "Example: maploc placedb build --kitti data/kitti_06 --spacing 2 --out /tmp/kitti06.pdb");
+  AddSourceOptions(build, &b->src);
+  build->add_option("--out", b->out, "database file to write")->required();
+  build->add_option("--spacing", b->spacing_m, "node spacing [m]")->capture_default_str();
+  build->add_option("--labels", b->labels_csv, "on-road labels CSV `frame,on_road` (0/1)");
+  build->add_option("--on-road", b->on_road, "constant on-road label when no --labels (0/1)")->capture_default_str();
+  build->add_option("--mode", b->mode, "DIRD mode: improved | compat")->capture_default_str();
+  build->callback([b, &cli] {
+    PlaceDbBuildParams p;
+    p.spacing_m = b->spacing_m;
+    p.num_cameras = b->src.cameras;
+    if (b->mode == "compat") p.dird.mode = DirdMode::kCompat;
+    else if (b->mode != "improved") throw Error("--mode must be improved or compat, got '" + b->mode + "'");
+    const Source s = OpenSource(b->src);
+    OnRoadLabel label;
+    if (!b->labels_csv.empty()) {
+      const auto labels = ReadLabelsCsv(b->labels_csv);
+      const std::string file = b->labels_csv;
+      label = [labels, file](const TraversalFrame& f) {
+        const auto it = labels.find(f.frame);
+        if (it == labels.end()) throw Error("labels " + file + ": no row for frame " + std::to_string(f.frame));
+        return it->second;
+      };
+    } else {
+      if (b->on_road != 0 && b->on_road != 1) throw Error("--on-road must be 0 or 1");
+      const bool on = b->on_road == 1;
+      label = [on](const TraversalFrame&) { return on; };
+    }
+    const PlaceDatabase db = BuildPlaceDatabase(s.frames, p, s.load, label, s.masks);
+    db.Save(b->out);
+    PrintInfo(db, b->out);
+    cli.exit_code = 0;
+  });
+
+  auto info_path = std::make_shared<std::string>();
+  CLI::App* info = top->add_subcommand("info", "Print a database's header and node summary.\n"
+                                               "Example: maploc placedb info /tmp/kitti06.pdb");
+  info->add_option("file", *info_path, "database file")->required();
+  info->callback([info_path, &cli] {
+    PrintInfo(PlaceDatabase::Load(*info_path), *info_path);
+    cli.exit_code = 0;
+  });
+
+  struct FitOpts {
+    SourceOptions src;
+    std::string db, out;
+    PlaceDbFitParams p;
+  };
+  auto f = std::make_shared<FitOpts>();
+  CLI::App* fit = top->add_subcommand(
+      "fit",
+      "Fit the per-camera logistic (d0, alpha) of eq. (3) on a labelled traversal (positions in the map frame).\n"
+      "Example: maploc placedb fit --db /tmp/kitti06.pdb --kitti data/kitti_06 --same-radius 3 --different-radius 10");
+  AddSourceOptions(fit, &f->src);
+  fit->add_option("--db", f->db, "database file")->required();
+  fit->add_option("--out", f->out, "write the updated database here (default: overwrite --db)");
+  fit->add_option("--same-radius", f->p.same_radius_m, "same place within [m]")->capture_default_str();
+  fit->add_option("--different-radius", f->p.different_radius_m, "different place beyond [m]")->capture_default_str();
+  fit->add_option("--stride", f->p.frame_stride, "use every n-th frame")->capture_default_str();
+  fit->callback([f, &cli] {
+    PlaceDatabase db = PlaceDatabase::Load(f->db);
+    SourceOptions src = f->src;
+    src.cameras = db.num_cameras();
+    const Source s = OpenSource(src);
+    const auto fits = FitPlaceDatabase(&db, s.frames, s.load, f->p, s.masks);
+    for (size_t c = 0; c < fits.size(); ++c)
+      std::printf("camera %zu: d0 = %.1f, alpha = %.4g (%zu same / %zu different pairs, %d iterations%s)\n", c,
+                  fits[c].d0, fits[c].alpha, fits[c].positives, fits[c].negatives, fits[c].iterations,
+                  fits[c].converged ? "" : ", NOT converged");
+    const std::string out = f->out.empty() ? f->db : f->out;
+    db.Save(out);
+    std::printf("wrote %s\n", out.c_str());
+    cli.exit_code = 0;
+  });
+}
+
 }  // namespace maploc::placerec
