@@ -32,11 +32,16 @@ struct BenchOptions {
   std::string query_dir, ref_dir, gt_csv, scores_dir;
   std::string mode = "improved";
   float eps = DirdParams().norm_eps;
+  std::string pooling = "sparse";
+  int stride = DirdParams().dense_stride_px;
   int window = 10;            // sequential window w [nodes]
   int seq_length = 5;         // sequence score length [frames]
-  double min_probability = MatcherParams().min_probability;
-  double min_margin = MatcherParams().min_margin;
+  // Paper A's policy by default: the reference-fitted logistic is not calibrated for another
+  // traversal, so no absolute confidence trigger (a separate row shows the triggered variant).
+  double min_probability = 0.0;
+  double min_margin = 0.0;
   int global_every = MatcherParams().global_every;
+  bool variants = true;
   int timing_repeats = 200;   // extraction repeats
   bool timing = true;
   bool scaling = false;
@@ -103,6 +108,24 @@ double StreamMs(const PlaceDatabase& db, size_t nodes, int repeats, uint64_t* si
   });
 }
 
+// Distinctiveness score of the best match (Lowe's ratio test, applied to places): 1 - d_best /
+// d_rival with the rival the best reference outside +-exclusion of the best. Uses only the query's
+// own distances to the database; same ranking of references as -d, different AUC-PR.
+VprMetrics RatioScore(const std::vector<double>& neg_dist, int nq, int nr, int exclusion, const VprGroundTruth& gt) {
+  std::vector<double> s(neg_dist.size());
+  for (int q = 0; q < nq; ++q) {
+    const double* row = &neg_dist[size_t(q) * nr];
+    const int best = static_cast<int>(std::max_element(row, row + nr) - row);
+    double rival = -1e300;
+    for (int r = 0; r < nr; ++r)
+      if (std::abs(r - best) > exclusion) rival = std::max(rival, row[r]);
+    const double ratio = rival > -1e300 && rival < 0 ? 1.0 - row[best] / rival : 0.0;  // row = -d
+    // Keep the ranking of the row (for Recall@N) and put the distinctiveness on top of it.
+    for (int r = 0; r < nr; ++r) s[size_t(q) * nr + r] = r == best ? 1.0 + ratio : row[r] / (1.0 + std::fabs(row[r]));
+  }
+  return EvaluateScoreMatrix(s, nq, nr, gt);
+}
+
 void PrintTable(std::vector<Row> rows) {
   std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.m.auc_pr > b.m.auc_pr; });
   std::printf("\n%-28s %8s %8s %8s %8s  %s\n", "technique", "AUC-PR", "R@1", "R@5", "R@10", "source");
@@ -111,63 +134,28 @@ void PrintTable(std::vector<Row> rows) {
                 r.m.recall10, r.source.c_str());
 }
 
-int RunBench(const BenchOptions& o) {
-  cv::setNumThreads(1);  // one core: the issue's speed targets are single-threaded
-  const std::string data = ResolveDataDir(o.data_dir, "vpr_corridor_vprbench");
-  const std::string qdir = o.query_dir.empty() ? data + "/query" : o.query_dir;
-  const std::string rdir = o.ref_dir.empty() ? data + "/ref" : o.ref_dir;
-  const std::string gt_csv = o.gt_csv.empty() ? data + "/ground_truth.csv" : o.gt_csv;
-  const std::string scores_dir = o.scores_dir.empty() ? data + "/vprbench_precomputed_scores" : o.scores_dir;
-  DirdParams dp;
-  if (o.mode == "compat") dp.mode = DirdMode::kCompat;
-  else if (o.mode != "improved") throw Error("--mode must be improved or compat, got '" + o.mode + "'");
-  dp.norm_eps = o.eps;
-  const std::string tag = dp.mode == DirdMode::kCompat ? "DIRD compat" : "DIRD+";
+struct SeqOutcome {
+  VprMetrics ratio, prob;  // best-match score: the matcher's distinctiveness / its probability
+  int globals = 0;
+  LogisticFit fit;
+};
 
-  const auto qfiles = ListImages(qdir), rfiles = ListImages(rdir);
-  const VprGroundTruth gt = ReadVprGroundTruth(gt_csv);
-  if (gt.size() != qfiles.size())
-    throw Error(gt_csv + ": " + std::to_string(gt.size()) + " ground-truth rows but " +
-                std::to_string(qfiles.size()) + " query images in " + qdir);
-  std::vector<cv::Mat> qimg, rimg;
-  for (const auto& f : qfiles) qimg.push_back(ReadImage(f));
-  for (const auto& f : rfiles) rimg.push_back(ReadImage(f));
-  const int nq = static_cast<int>(qimg.size()), nr = static_cast<int>(rimg.size());
-  std::printf("placerec bench: %d queries (%s), %d references (%s), %dx%d px, DIRD %s mode\n", nq, qdir.c_str(), nr,
-              rdir.c_str(), qimg[0].cols, qimg[0].rows, o.mode.c_str());
+std::vector<uint8_t> DescribeAll(DirdExtractor* ex, const std::vector<cv::Mat>& images) {
+  const size_t B = static_cast<size_t>(ex->descriptor_bytes());
+  std::vector<uint8_t> d(images.size() * B);
+  for (size_t i = 0; i < images.size(); ++i) ex->Compute(images[i], cv::Mat(), &d[i * B]);
+  return d;
+}
 
-  // ---- descriptors ----
-  DirdExtractor ex(dp);
-  const int B = ex.descriptor_bytes();
-  std::vector<uint8_t> qd(static_cast<size_t>(nq) * B), rd(static_cast<size_t>(nr) * B);
-  Stopwatch sw;
-  for (int i = 0; i < nq; ++i) ex.Compute(qimg[i], cv::Mat(), &qd[static_cast<size_t>(i) * B]);
-  for (int i = 0; i < nr; ++i) ex.Compute(rimg[i], cv::Mat(), &rd[static_cast<size_t>(i) * B]);
-  const double extract_small_ms = sw.ElapsedMs() / (nq + nr);
-
-  std::vector<Row> rows;
-  // ---- single image: full L1 matrix, score = -distance (eq. 1; the logistic is monotone) ----
-  std::vector<double> s(static_cast<size_t>(nq) * nr);
-  for (int q = 0; q < nq; ++q)
-    for (int r = 0; r < nr; ++r)
-      s[static_cast<size_t>(q) * nr + r] = -double(L1Distance(&qd[size_t(q) * B], &rd[size_t(r) * B], B));
-  const VprMetrics single = EvaluateScoreMatrix(s, nq, nr, gt);
-  rows.push_back({tag + " single (ours)", "this run", single});
-
-  // ---- patch-normalised SAD baseline ----
-  std::vector<std::vector<float>> qs, rs;
-  for (const auto& im : qimg) qs.push_back(PatchSadDescriptor(im));
-  for (const auto& im : rimg) rs.push_back(PatchSadDescriptor(im));
-  std::vector<double> ssad(static_cast<size_t>(nq) * nr);
-  for (int q = 0; q < nq; ++q)
-    for (int r = 0; r < nr; ++r) ssad[size_t(q) * nr + r] = -PatchSadDistance(qs[q], rs[r]);
-  const VprMetrics sad = EvaluateScoreMatrix(ssad, nq, nr, gt);
-  rows.push_back({"patch-norm. SAD 64x48 (ours)", "this run", sad});
-
-  // ---- sequential: database of the references, logistic fitted on the reference traversal only
-  // (same place = index distance 1..2, the ground truth's tolerance; different = >= 3), then
-  // the windowed matcher over the queries in order. No parameter sees a query image.
+// Database of the references; logistic fitted on the reference traversal only (same place =
+// index distance 1..2, the ground truth's tolerance; different = >= 3); then the matcher over the
+// queries in order. No parameter sees a query image.
+SeqOutcome RunSequential(const DirdParams& dp, const std::vector<uint8_t>& qd, const std::vector<uint8_t>& rd,
+                         const MatcherParams& mp, const VprGroundTruth& gt) {
+  SeqOutcome out;
   PlaceDatabase db(1, dp);
+  const size_t B = static_cast<size_t>(db.descriptor_bytes());
+  const int nr = static_cast<int>(rd.size() / B), nq = static_cast<int>(qd.size() / B);
   for (int r = 0; r < nr; ++r) {
     PlaceNode n;
     n.id = r;
@@ -182,30 +170,142 @@ int RunBench(const BenchOptions& o) {
       fd.push_back(L1Distance(&rd[size_t(i) * B], &rd[size_t(j) * B], B));
       fy.push_back(j - i <= 2 ? 1 : 0);
     }
-  const LogisticFit fit = FitLogistic(fd, fy);
-  db.logistic()[0].d0 = fit.d0;
-  db.logistic()[0].alpha = fit.alpha;
-  MatcherParams mp;
+  out.fit = FitLogistic(fd, fy);
+  db.logistic()[0].d0 = out.fit.d0;
+  db.logistic()[0].alpha = out.fit.alpha;
+  PlaceMatcher matcher(db, mp);
+  std::vector<std::vector<int>> ranked;
+  std::vector<double> ratio, prob;
+  for (int q = 0; q < nq; ++q) {
+    const MatchResult m = matcher.Match(&qd[size_t(q) * B]);
+    std::vector<int> ids;
+    for (const auto& c : m.top) ids.push_back(c.node);
+    ranked.push_back(ids);
+    ratio.push_back(m.distinctiveness);
+    prob.push_back(m.probability);
+    out.globals += m.global ? 1 : 0;
+  }
+  out.ratio = EvaluateMatches(ranked, ratio, gt);
+  out.prob = EvaluateMatches(ranked, prob, gt);
+  return out;
+}
+
+std::vector<double> NegL1Matrix(const std::vector<uint8_t>& qd, const std::vector<uint8_t>& rd, size_t B) {
+  const size_t nq = qd.size() / B, nr = rd.size() / B;
+  std::vector<double> s(nq * nr);
+  for (size_t q = 0; q < nq; ++q)
+    for (size_t r = 0; r < nr; ++r) s[q * nr + r] = -double(L1Distance(&qd[q * B], &rd[r * B], B));
+  return s;
+}
+
+int RunBench(const BenchOptions& o) {
+  cv::setNumThreads(1);  // one core: the issue's speed targets are single-threaded
+  const std::string data = ResolveDataDir(o.data_dir, "vpr_corridor_vprbench");
+  const std::string qdir = o.query_dir.empty() ? data + "/query" : o.query_dir;
+  const std::string rdir = o.ref_dir.empty() ? data + "/ref" : o.ref_dir;
+  const std::string gt_csv = o.gt_csv.empty() ? data + "/ground_truth.csv" : o.gt_csv;
+  const std::string scores_dir = o.scores_dir.empty() ? data + "/vprbench_precomputed_scores" : o.scores_dir;
+  DirdParams dp;
+  if (o.mode == "compat") dp.mode = DirdMode::kCompat;
+  else if (o.mode != "improved") throw Error("--mode must be improved or compat, got '" + o.mode + "'");
+  dp.norm_eps = o.eps;
+  if (o.pooling == "dense") dp.pooling = DirdPooling::kDense;
+  else if (o.pooling != "sparse") throw Error("--pooling must be sparse or dense, got '" + o.pooling + "'");
+  dp.dense_stride_px = o.stride;
+  std::string err;
+  if (!dp.Validate(&err)) throw Error(err);
+  auto tag_of = [](const DirdParams& p) {
+    return std::string(p.mode == DirdMode::kCompat ? "DIRD compat" : p.pooling == DirdPooling::kDense ? "DIRD+ dense" : "DIRD+");
+  };
+
+  const auto qfiles = ListImages(qdir), rfiles = ListImages(rdir);
+  const VprGroundTruth gt = ReadVprGroundTruth(gt_csv);
+  if (gt.size() != qfiles.size())
+    throw Error(gt_csv + ": " + std::to_string(gt.size()) + " ground-truth rows but " +
+                std::to_string(qfiles.size()) + " query images in " + qdir);
+  std::vector<cv::Mat> qimg, rimg;
+  for (const auto& f : qfiles) qimg.push_back(ReadImage(f));
+  for (const auto& f : rfiles) rimg.push_back(ReadImage(f));
+  const int nq = static_cast<int>(qimg.size()), nr = static_cast<int>(rimg.size());
+  std::printf("placerec bench: %d queries (%s), %d references (%s), %dx%d px\n", nq, qdir.c_str(), nr, rdir.c_str(),
+              qimg[0].cols, qimg[0].rows);
+
+  MatcherParams mp;  // paper A's policy: window around the last match, global search every k frames
   mp.window_size = o.window;
   mp.sequence_length = o.seq_length;
   mp.min_probability = o.min_probability;
   mp.min_margin = o.min_margin;
   mp.global_every = o.global_every;
   mp.num_top = 10;
-  PlaceMatcher matcher(db, mp);
-  std::vector<std::vector<int>> ranked;
-  std::vector<double> best;
-  int n_global = 0;
-  for (int q = 0; q < nq; ++q) {
-    const MatchResult m = matcher.Match(&qd[size_t(q) * B]);
-    std::vector<int> ids;
-    for (const auto& c : m.top) ids.push_back(c.node);
-    ranked.push_back(ids);
-    best.push_back(m.probability);
-    n_global += m.global ? 1 : 0;
+  const int exclusion = mp.exclusion_radius;
+  const std::string seq_tag = " seq. w=" + std::to_string(o.window) + " L=" + std::to_string(o.seq_length);
+
+  // ---- the headline descriptor, then the other DIRD variants for comparison ----
+  std::vector<DirdParams> variants = {dp};
+  if (o.variants) {
+    DirdParams other = dp;
+    other.mode = DirdMode::kImproved;
+    other.pooling = dp.pooling == DirdPooling::kDense ? DirdPooling::kSparse : DirdPooling::kDense;
+    if (dp.mode == DirdMode::kImproved) variants.push_back(other);
+    DirdParams compat;
+    compat.mode = DirdMode::kCompat;
+    if (dp.mode != DirdMode::kCompat) variants.push_back(compat);
   }
-  const VprMetrics seq = EvaluateMatches(ranked, best, gt);
-  rows.push_back({tag + " seq. w=" + std::to_string(o.window) + " L=" + std::to_string(o.seq_length) + " (ours)", "this run", seq});
+  std::vector<Row> rows;
+  JsonObject res;
+  DirdExtractor ex(dp);
+  const int B = ex.descriptor_bytes();
+  double extract_small_ms = 0;
+  for (size_t v = 0; v < variants.size(); ++v) {
+    DirdExtractor vex(variants[v]);
+    Stopwatch sw;
+    const auto qd = DescribeAll(&vex, qimg), rd = DescribeAll(&vex, rimg);
+    if (v == 0) extract_small_ms = sw.ElapsedMs() / (nq + nr);
+    const std::string tag = tag_of(variants[v]);
+    const auto s = NegL1Matrix(qd, rd, static_cast<size_t>(vex.descriptor_bytes()));
+    const VprMetrics raw = EvaluateScoreMatrix(s, nq, nr, gt), ratio = RatioScore(s, nq, nr, exclusion, gt);
+    const SeqOutcome seq = RunSequential(variants[v], qd, rd, mp, gt);
+    rows.push_back({tag + " single (ratio)", "this run", ratio});
+    rows.push_back({tag + " single (-L1)", "this run", raw});
+    rows.push_back({tag + seq_tag + " (ratio)", "this run", seq.ratio});
+    rows.push_back({tag + seq_tag + " (prob)", "this run", seq.prob});
+    std::printf("%s: logistic fitted on the reference traversal d0 = %.0f, alpha = %.3g (%zu same / %zu other pairs); "
+                "%d of %d queries ran a global search\n",
+                tag.c_str(), seq.fit.d0, seq.fit.alpha, seq.fit.positives, seq.fit.negatives, seq.globals, nq);
+    if (v == 0) {
+      res.Add("auc_pr_single", ratio.auc_pr).Add("auc_pr_seq", seq.ratio.auc_pr);
+      res.Add("recall1_single", ratio.recall1).Add("recall1_seq", seq.ratio.recall1);
+      res.Add("recall5_single", ratio.recall5).Add("recall10_single", ratio.recall10);
+      res.Add("recall5_seq", seq.ratio.recall5).Add("recall10_seq", seq.ratio.recall10);
+      res.Add("auc_pr_single_raw", raw.auc_pr).Add("auc_pr_seq_prob", seq.prob.auc_pr);
+      // The confidence-triggered global search of the issue, with the reference-fitted logistic.
+      MatcherParams trig = mp;
+      trig.min_margin = MatcherParams().min_margin;
+      const SeqOutcome t = RunSequential(variants[v], qd, rd, trig, gt);
+      rows.push_back({tag + seq_tag + " conf.-trig. (ratio)", "this run", t.ratio});
+      res.Add("auc_pr_seq_conftrigger", t.ratio.auc_pr).Add("recall1_seq_conftrigger", t.ratio.recall1);
+      std::printf("%s with the confidence trigger (margin >= %.2f): %d of %d queries ran a global search\n", tag.c_str(),
+                  trig.min_margin, t.globals, nq);
+    } else {
+      const std::string key = variants[v].mode == DirdMode::kCompat ? "compat"
+                              : variants[v].pooling == DirdPooling::kDense ? "dense" : "sparse";
+      res.Add("auc_pr_single_" + key, ratio.auc_pr).Add("auc_pr_single_raw_" + key, raw.auc_pr);
+      res.Add("auc_pr_seq_" + key, seq.ratio.auc_pr).Add("recall1_single_" + key, ratio.recall1);
+      res.Add("recall1_seq_" + key, seq.ratio.recall1);
+    }
+  }
+
+  // ---- patch-normalised SAD baseline ----
+  std::vector<std::vector<float>> qs, rs;
+  for (const auto& im : qimg) qs.push_back(PatchSadDescriptor(im));
+  for (const auto& im : rimg) rs.push_back(PatchSadDescriptor(im));
+  std::vector<double> ssad(static_cast<size_t>(nq) * nr);
+  for (int q = 0; q < nq; ++q)
+    for (int r = 0; r < nr; ++r) ssad[size_t(q) * nr + r] = -PatchSadDistance(qs[q], rs[r]);
+  const VprMetrics sad = EvaluateScoreMatrix(ssad, nq, nr, gt), sad_ratio = RatioScore(ssad, nq, nr, exclusion, gt);
+  rows.push_back({"patch-norm. SAD 64x48 (-SAD)", "this run", sad});
+  rows.push_back({"patch-norm. SAD 64x48 (ratio)", "this run", sad_ratio});
+  res.Add("auc_pr_sad", sad.auc_pr).Add("auc_pr_sad_ratio", sad_ratio.auc_pr).Add("recall1_sad", sad.recall1);
 
   // ---- published descriptors: VPR-Bench score matrices through the same evaluation ----
   if (fs::is_directory(scores_dir)) {
@@ -225,16 +325,10 @@ int RunBench(const BenchOptions& o) {
     std::printf("(no published score matrices at %s: their rows are skipped)\n", scores_dir.c_str());
   }
   PrintTable(rows);
-  std::printf("\nlogistic fit on the reference traversal: d0 = %.0f, alpha = %.3g (%zu same-place / %zu other pairs)\n",
-              fit.d0, fit.alpha, fit.positives, fit.negatives);
-  std::printf("sequential matcher: %d of %d queries ran a global search\n", n_global, nq);
-
-  JsonObject res;
-  res.Add("auc_pr_single", single.auc_pr).Add("auc_pr_seq", seq.auc_pr);
-  res.Add("recall1_single", single.recall1).Add("recall5_single", single.recall5).Add("recall10_single", single.recall10);
-  res.Add("recall1_seq", seq.recall1).Add("recall5_seq", seq.recall5).Add("recall10_seq", seq.recall10);
-  res.Add("auc_pr_sad", sad.auc_pr).Add("recall1_sad", sad.recall1);
-  res.Add("mode", o.mode).Add("window", o.window).Add("seq_length", o.seq_length).Add("extract_small_ms", extract_small_ms);
+  std::printf("(ratio) = best-match score 1 - d_best / d_rival, rival outside +-%d refs; (-L1) = raw distance;\n"
+              "(prob) = the matcher's eq. (4) probability. Same top-N, hence same Recall@N.\n", exclusion);
+  res.Add("mode", o.mode).Add("pooling", o.pooling).Add("window", o.window).Add("seq_length", o.seq_length);
+  res.Add("extract_small_ms", extract_small_ms);
 
   if (o.timing) {
     // ---- extraction on a 1024 x 768 camera image (a reference image scaled up: real content) ----
@@ -331,12 +425,15 @@ void RegisterPlacerecBench(cli::Cli& cli) {
   b->add_option("--gt", o->gt_csv, "ground truth CSV `query_index,matching_ref_indices`");
   b->add_option("--scores", o->scores_dir, "folder of published <technique>_scores.csv matrices");
   b->add_option("--mode", o->mode, "DIRD mode: improved | compat")->capture_default_str();
+  b->add_option("--pooling", o->pooling, "DIRD+ pooling: sparse (reference pattern) | dense")->capture_default_str();
+  b->add_option("--stride", o->stride, "dense pooling sample step [px]")->capture_default_str();
   b->add_option("--eps", o->eps, "DIRD+ per-pixel normalisation floor [grey levels]")->capture_default_str();
   b->add_option("--window", o->window, "sequential search window w [nodes]")->capture_default_str();
   b->add_option("--seq-length", o->seq_length, "sequence score length [frames], 1 = single-frame eq. (4)")->capture_default_str();
   b->add_option("--min-prob", o->min_probability, "matcher confidence test: minimum probability")->capture_default_str();
   b->add_option("--min-margin", o->min_margin, "matcher confidence test: minimum margin to the rival")->capture_default_str();
   b->add_option("--global-every", o->global_every, "matcher: forced global search period [frames]")->capture_default_str();
+  b->add_flag("!--no-variants", o->variants, "only the headline descriptor (no dense/compat comparison rows)");
   b->add_option("--repeats", o->timing_repeats, "extraction timing repeats")->capture_default_str();
   b->add_flag("!--no-timing", o->timing, "skip the timing runs");
   b->add_flag("--scaling", o->scaling, "add the 1k..100k-node global search scaling table (needs ~2 GB)");

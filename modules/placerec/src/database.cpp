@@ -1,6 +1,6 @@
 // Place database file. Layout (little endian, version 1):
 //   "MLPLACDB" | u32 version | u32 num_cameras | u32 descriptor_bytes |
-//   u8 dird_mode, 3 x u8 zero | i32 work_width | i32 work_height | f32 norm_eps | u64 num_nodes |
+//   u8 dird_mode, u8 dird_pooling, u8 dense_stride_px, u8 zero | i32 work_width | i32 work_height | f32 norm_eps | u64 num_nodes |
 //   num_cameras x (f64 d0, f64 alpha, f64 weight) |
 //   num_nodes x (i32 id, i32 source_frame, f64 x, f64 y, f64 heading_rad, u8 on_road) |
 //   num_nodes x num_cameras x descriptor_bytes | u64 FNV-1a of everything before it.
@@ -92,7 +92,9 @@ std::string PlaceDatabase::Serialise() const {
   Put<uint32_t>(&s, static_cast<uint32_t>(num_cameras_));
   Put<uint32_t>(&s, static_cast<uint32_t>(descriptor_bytes_));
   Put<uint8_t>(&s, static_cast<uint8_t>(dird_.mode));
-  for (int i = 0; i < 3; ++i) Put<uint8_t>(&s, 0);
+  Put<uint8_t>(&s, static_cast<uint8_t>(dird_.pooling));
+  Put<uint8_t>(&s, static_cast<uint8_t>(dird_.dense_stride_px));
+  Put<uint8_t>(&s, 0);
   Put<int32_t>(&s, dird_.work_width);
   Put<int32_t>(&s, dird_.work_height);
   Put<float>(&s, dird_.norm_eps);
@@ -147,13 +149,17 @@ PlaceDatabase PlaceDatabase::Parse(const std::string& bytes, const std::string& 
   const uint32_t descriptor_bytes = r.Get<uint32_t>();
   DirdParams dird;
   const uint8_t mode = r.Get<uint8_t>();
-  for (int i = 0; i < 3; ++i) r.Get<uint8_t>();
+  const uint8_t pooling = r.Get<uint8_t>();
+  dird.dense_stride_px = r.Get<uint8_t>();
+  r.Get<uint8_t>();
   dird.work_width = r.Get<int32_t>();
   dird.work_height = r.Get<int32_t>();
   dird.norm_eps = r.Get<float>();
   const uint64_t num_nodes = r.Get<uint64_t>();
   if (mode > 1) throw Error(where + "field dird_mode = " + std::to_string(mode) + ", expected 0 (compat) or 1 (improved)");
   dird.mode = static_cast<DirdMode>(mode);
+  if (pooling > 1) throw Error(where + "field dird_pooling = " + std::to_string(pooling) + ", expected 0 (sparse) or 1 (dense)");
+  dird.pooling = static_cast<DirdPooling>(pooling);
   std::string err;
   if (num_cameras < 1 || num_cameras > static_cast<uint32_t>(kMaxCameras))
     throw Error(where + "field num_cameras = " + std::to_string(num_cameras) + ", expected 1.." +

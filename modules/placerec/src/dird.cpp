@@ -102,6 +102,10 @@ bool DirdParams::Validate(std::string* error) const {
   if (work_height <= 0 || work_height % kDirdTilePx != 0)
     return fail("dird.work_height must be a positive multiple of 48 px, got " + std::to_string(work_height));
   if (!(norm_eps > 0.f)) return fail("dird.norm_eps must be > 0 grey levels");
+  if (pooling == DirdPooling::kDense && mode == DirdMode::kCompat)
+    return fail("dird.pooling dense needs the improved mode (compat reproduces the reference)");
+  if (pooling == DirdPooling::kDense && (dense_stride_px < 1 || (kDirdTilePx / 3) % dense_stride_px != 0))
+    return fail("dird.dense_stride_px must divide the 16 px cell, got " + std::to_string(dense_stride_px));
   return true;
 }
 
@@ -226,24 +230,37 @@ void DirdExtractor::Compute(const cv::Mat& image, const cv::Mat& mask, uint8_t* 
 
   const int tiles_x = params_.work_width / kDirdTilePx, tiles_y = params_.work_height / kDirdTilePx;
   float r[kChannels];
+  const bool dense = params_.pooling == DirdPooling::kDense;
+  const int stride = params_.dense_stride_px, cell_px = kDirdTilePx / 3;
+  const int per_cell = (cell_px / stride) * (cell_px / stride);
+  // Dense pooling averages over the cell; scaling by 12 / samples keeps the reference's byte range.
+  const float scale = dense ? static_cast<float>(kFineSamples) / static_cast<float>(per_cell) : 1.f;
   for (int tx = 0; tx < tiles_x; ++tx) {    // key points: x outer,
     for (int ty = 0; ty < tiles_y; ++ty) {  // y inner (reference order)
       const int u = kDirdTilePx / 2 + kDirdTilePx * tx, v = kDirdTilePx / 2 + kDirdTilePx * ty;
       uint8_t* kp = out + (tx * tiles_y + ty) * kDirdBytesPerKeypoint;
       int cell = 0;
-      for (int dc = -kCellSpacingPx; dc <= kCellSpacingPx; dc += kCellSpacingPx) {    // column outer,
-        for (int dr = -kCellSpacingPx; dr <= kCellSpacingPx; dr += kCellSpacingPx) {  // row inner
+      for (int ci = -1; ci <= 1; ++ci) {    // column outer,
+        for (int cj = -1; cj <= 1; ++cj) {  // row inner
           float s[kChannels] = {}, a[kChannels] = {};
-          for (const auto& o : kFineOffsets) {
-            ResponseAt(u + dc + o[1], v + dr + o[0], r);
+          auto add = [&](int x, int y) {
+            ResponseAt(x, y, r);
             for (int j = 0; j < kChannels; ++j) {
               s[j] += r[j];
               a[j] += std::fabs(r[j]);
             }
+          };
+          if (dense) {
+            // The 3 x 3 cells of 16 px tile the whole 48 px tile (no gaps between key points).
+            const int x0 = u - kDirdTilePx / 2 + (ci + 1) * cell_px, y0 = v - kDirdTilePx / 2 + (cj + 1) * cell_px;
+            for (int yy = y0 + stride / 2; yy < y0 + cell_px; yy += stride)
+              for (int xx = x0 + stride / 2; xx < x0 + cell_px; xx += stride) add(xx, yy);
+          } else {
+            for (const auto& o : kFineOffsets) add(u + ci * kCellSpacingPx + o[1], v + cj * kCellSpacingPx + o[0]);
           }
           for (int j = 0; j < kChannels; ++j) {
-            kp[2 * (j + kChannels * cell)] = DirdQuantise(s[j]);
-            kp[2 * (j + kChannels * cell) + 1] = DirdQuantise(a[j]);
+            kp[2 * (j + kChannels * cell)] = DirdQuantise(scale * s[j]);
+            kp[2 * (j + kChannels * cell) + 1] = DirdQuantise(scale * a[j]);
           }
           ++cell;
         }

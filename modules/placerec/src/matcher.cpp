@@ -71,6 +71,7 @@ MatchResult PlaceMatcher::SearchRange(const uint8_t* query, size_t begin, size_t
   r.node = static_cast<int>(begin + best);
   r.probability = scores_[best];
   r.confidence = scores_[best] - rival;
+  r.distinctiveness = scores_[best] > 0 ? 1.0 - rival / scores_[best] : 0.0;
   r.confident = r.probability >= params_.min_probability && r.confidence >= params_.min_margin;
   r.num_compared = static_cast<int>(n);
   // Top list: partial selection by score (ties broken by the lower index, as max_element does).
@@ -134,6 +135,7 @@ MatchResult PlaceMatcher::Rank(const std::vector<uint32_t>& nodes, const std::ve
   r.node = static_cast<int>(nodes[best]);
   r.probability = scores[best];
   r.confidence = scores[best] - rival;
+  r.distinctiveness = scores[best] > 0 ? 1.0 - rival / scores[best] : 0.0;
   r.confident = r.probability >= params_.min_probability && r.confidence >= params_.min_margin;
   r.global = global;
   for (size_t i = 0; i < std::min(idx.size(), static_cast<size_t>(params_.num_top)); ++i)

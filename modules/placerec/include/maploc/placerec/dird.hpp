@@ -27,11 +27,21 @@ enum class DirdMode : uint8_t {
   kImproved = 1,
 };
 
+enum class DirdPooling : uint8_t {
+  /// Reference: 12 fixed samples in each of 3 x 3 cells spaced 13 px around the key point.
+  kSparse = 0,
+  /// DIRD+ option: every dense_stride_px-th pixel of 3 x 3 cells of 16 px that tile the whole
+  /// 48 px tile; sums scaled by 12 / samples so the bytes keep the reference's range.
+  kDense = 1,
+};
+
 struct DirdParams {
   DirdMode mode = DirdMode::kImproved;
   int work_width = 192;   // working image width [px]; a multiple of the 48 px tile
   int work_height = 192;  // working image height [px]; 240 gives 4 x 5 tiles for portrait sensors
   float norm_eps = 1e-3f; // improved mode: r / max(||r||, eps) [grey levels]
+  DirdPooling pooling = DirdPooling::kSparse;
+  int dense_stride_px = 2;  // dense pooling sample step [px]; divides 16
   /// Valid when the working size is a positive multiple of 48 px in both directions.
   bool Validate(std::string* error) const;
 };

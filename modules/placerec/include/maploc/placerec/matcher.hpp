@@ -37,6 +37,7 @@ struct MatchResult {
   int node = -1;             // best node (eq. 5), -1 for an empty database
   double probability = 0;    // eq. (4) sum / sum of weights [0, 1]
   double confidence = 0;     // probability minus the best rival outside the exclusion zone [0, 1]
+  double distinctiveness = 0;  // 1 - rival / probability (a ratio test on the scores) [0, 1]
   bool confident = false;    // passed min_probability and min_margin
   bool global = false;       // searched the whole database
   int num_compared = 0;      // nodes scored for this query (window + global when both ran)
