@@ -56,7 +56,20 @@ Taps AreaTaps(int n_in, int n_out) {
 // arithmetic (sum of weights 256, so 255 x 256 fits), then horizontal taps on the few output rows.
 // cv::resize(INTER_AREA) takes ~0.9 ms for 1024 x 768 -> 192 x 192 (non-integer ratio).
 void AreaResample(const cv::Mat& src, int out_w, int out_h, cv::Mat* dst, std::vector<uint16_t>* acc_buf) {
-  const Taps ty = AreaTaps(src.rows, out_h), tx = AreaTaps(src.cols, out_w);
+  // Taps depend only on the sizes: cached per thread so that steady-state extraction does not
+  // allocate (a camera's image size does not change between frames).
+  struct Cache {
+    int in_w = -1, in_h = -1, out_w = -1, out_h = -1;
+    Taps tx, ty;
+  };
+  thread_local Cache cache;
+  if (cache.in_w != src.cols || cache.in_h != src.rows || cache.out_w != out_w || cache.out_h != out_h) {
+    cache.tx = AreaTaps(src.cols, out_w);
+    cache.ty = AreaTaps(src.rows, out_h);
+    cache.in_w = src.cols, cache.in_h = src.rows, cache.out_w = out_w, cache.out_h = out_h;
+  }
+  const Taps& tx = cache.tx;
+  const Taps& ty = cache.ty;
   dst->create(out_h, out_w, CV_8UC1);
   const int cols = src.cols;
   acc_buf->resize(static_cast<size_t>(cols) + 16);
