@@ -86,3 +86,46 @@ TEST_CASE("placedb fit gives a positive steepness and a d0 between same and diff
   CHECK(fits[0].negatives > 0);
   CHECK_THROWS(BuildPlaceDatabase(k.frames, p, [](int) { return std::vector<cv::Mat>(); }, nullptr));
 }
+
+TEST_CASE("Six-camera frames: per-camera descriptors, masks and matching", "[placerec][placedb]") {
+  // Six "cameras" = six vertical strips of each KITTI frame (a stand-in for a Ladybug2 head), with
+  // a mask blanking the bottom third of the last one (e.g. the car body).
+  Kitti k;
+  const auto six = [&](int f) {
+    const cv::Mat img = cv::imread(k.seq.left_images[f], cv::IMREAD_GRAYSCALE);
+    std::vector<cv::Mat> cams;
+    const int w = img.cols / 6;
+    for (int c = 0; c < 6; ++c) cams.push_back(img(cv::Rect(c * w, 0, w, img.rows)).clone());
+    return cams;
+  };
+  const cv::Mat probe = six(0)[5];
+  cv::Mat mask(probe.size(), CV_8UC1, cv::Scalar(255));
+  mask(cv::Rect(0, 2 * probe.rows / 3, probe.cols, probe.rows - 2 * probe.rows / 3)).setTo(0);
+  std::vector<cv::Mat> masks(6);
+  masks[5] = mask;
+  PlaceDbBuildParams p;
+  p.spacing_m = 3.0;
+  p.num_cameras = 6;
+  const PlaceDatabase db = BuildPlaceDatabase(k.frames, p, six, nullptr, masks);
+  REQUIRE(db.num_cameras() == 6);
+  REQUIRE(db.size() >= 5);
+  // Camera c of node k is the descriptor of strip c of its frame (camera-major layout).
+  DirdExtractor ex(db.dird());
+  const auto strips = six(db.node(2).source_frame);
+  for (int c = 0; c < 6; ++c) {
+    const auto d = ex.Compute(strips[c], masks[c]);
+    CHECK(std::equal(d.begin(), d.end(), db.Descriptor(2, c)));
+  }
+  // A frame between nodes matches a nearby node with all six cameras summed (eq. 4).
+  const int frame = db.node(3).source_frame + 1;
+  std::vector<uint8_t> q;
+  const auto qs = six(frame);
+  for (int c = 0; c < 6; ++c) {
+    const auto d = ex.Compute(qs[c], masks[c]);
+    q.insert(q.end(), d.begin(), d.end());
+  }
+  PlaceMatcher m(db, MatcherParams());
+  const MatchResult r = m.SearchGlobal(q.data());
+  REQUIRE(r.node >= 0);
+  CHECK(std::hypot(db.node(r.node).x - k.frames[frame].x, db.node(r.node).y - k.frames[frame].y) <= 3.0 + 1.5);
+}
