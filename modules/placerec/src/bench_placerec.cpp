@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <random>
 
+#include <time.h>
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -81,16 +83,29 @@ PlaceDatabase RandomDatabase(size_t nodes, int cameras) {
   return db;
 }
 
-// Median time of fn() over `repeats` calls [ms].
+// CPU time of the calling thread [ms]: on a machine shared by many busy processes the wall
+// clock mostly measures the time we were not scheduled, the thread clock what the work costs.
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+double g_last_wall_ms = 0;  // wall-clock median of the last MedianMs (includes preemption)
+
+// Median thread-CPU time of fn() over `repeats` calls [ms]; the wall median goes to g_last_wall_ms.
 template <typename F>
 double MedianMs(int repeats, F&& fn, std::vector<double>* all = nullptr) {
-  std::vector<double> t;
+  std::vector<double> t, w;
   for (int i = 0; i < repeats; ++i) {
+    const double c0 = ThreadCpuMs();
     Stopwatch sw;
     fn(i);
-    t.push_back(sw.ElapsedMs());
+    w.push_back(sw.ElapsedMs());
+    t.push_back(ThreadCpuMs() - c0);
   }
   if (all) *all = t;
+  g_last_wall_ms = Percentile(w, 50);
   return Percentile(t, 50);
 }
 
@@ -258,9 +273,9 @@ int RunBench(const BenchOptions& o) {
   double extract_small_ms = 0;
   for (size_t v = 0; v < variants.size(); ++v) {
     DirdExtractor vex(variants[v]);
-    Stopwatch sw;
+    const double c0 = ThreadCpuMs();
     const auto qd = DescribeAll(&vex, qimg), rd = DescribeAll(&vex, rimg);
-    if (v == 0) extract_small_ms = sw.ElapsedMs() / (nq + nr);
+    if (v == 0) extract_small_ms = (ThreadCpuMs() - c0) / (nq + nr);
     const std::string tag = tag_of(variants[v]);
     const auto s = NegL1Matrix(qd, rd, static_cast<size_t>(vex.descriptor_bytes()));
     const VprMetrics raw = EvaluateScoreMatrix(s, nq, nr, gt), ratio = RatioScore(s, nq, nr, exclusion, gt);
@@ -338,7 +353,7 @@ int RunBench(const BenchOptions& o) {
     std::vector<uint8_t> out(static_cast<size_t>(B));
     std::vector<double> all;
     const double extract_ms = MedianMs(o.timing_repeats, [&](int) { ex.Compute(big_gray, cv::Mat(), out.data()); }, &all);
-    const double extract_p90 = Percentile(all, 90);
+    const double extract_p90 = Percentile(all, 90), extract_wall = g_last_wall_ms;
     const double extract_bgr_ms = MedianMs(o.timing_repeats, [&](int) { ex.Compute(big_bgr, cv::Mat(), out.data()); });
 
     // ---- search: 10,000 nodes x 6 cameras of random descriptors ----
@@ -350,9 +365,9 @@ int RunBench(const BenchOptions& o) {
     int sink = 0;
     bm.SearchGlobal(q.data());  // warm-up
     const double global_ms = MedianMs(15, [&](int) { sink += bm.SearchGlobal(q.data()).node; }, &all);
-    const double global_p90 = Percentile(all, 90);
+    const double global_p90 = Percentile(all, 90), global_wall = g_last_wall_ms;
     uint64_t sink2 = 0;
-    const double stream_ms = StreamMs(big, N, 15, &sink2);
+    const double stream_ms = StreamMs(big, N, 15, &sink2), stream_wall = g_last_wall_ms;
     MatcherParams wp;
     wp.window_size = 20;
     PlaceMatcher wm(big, wp);
@@ -362,18 +377,43 @@ int RunBench(const BenchOptions& o) {
     // the steady state when the vehicle advances by a node or less per frame.
     const double window_cold_us =
         1e3 * MedianMs(500, [&](int) { const size_t b = pos(rng); sink += wm.SearchRange(q.data(), b, b + 21).node; });
+    const double window_cold_wall = 1e3 * g_last_wall_ms;
     const double window_warm_us = 1e3 * MedianMs(500, [&](int) { sink += wm.SearchRange(q.data(), 5000, 5021).node; });
-    std::printf("\ntimings (one thread; medians; the 2-core machine is shared, expect +-30 %%)\n");
-    std::printf("  DIRD extraction 1024x768 grey   %8.3f ms  (p90 %.3f, %d runs)\n", extract_ms, extract_p90, o.timing_repeats);
+    // Tracking along the database with the matcher (window of 20 + sequence score over L frames):
+    // per-frame Match() time of the windowed frames (the first frame is a global search).
+    MatcherParams tp = wp;
+    tp.sequence_length = o.seq_length;
+    tp.global_every = 0;
+    tp.min_probability = 0;
+    tp.min_margin = 0;
+    PlaceMatcher tm(big, tp);
+    std::vector<double> track_us;
+    for (size_t t = 1000; t < 1400; ++t) {
+      const double c0 = ThreadCpuMs();
+      const MatchResult r = tm.Match(big.NodeDescriptors(t));
+      if (!r.global) track_us.push_back(1e3 * (ThreadCpuMs() - c0));
+      sink += r.node;
+    }
+    const double track_seq_us = Percentile(track_us, 50), track_seq_p90 = Percentile(track_us, 90);
+    std::printf("\ntimings (one thread; medians of thread CPU time, wall-clock medians in brackets: the 2-core\n"
+                "machine is shared with many compiling processes, so wall time is dominated by preemption)\n");
+    std::printf("  DIRD extraction 1024x768 grey   %8.3f ms  (p90 %.3f, %d runs; wall %.3f)\n", extract_ms, extract_p90,
+                o.timing_repeats, extract_wall);
     std::printf("  DIRD extraction 1024x768 BGR    %8.3f ms  (incl. grey conversion)\n", extract_bgr_ms);
     std::printf("  DIRD extraction %dx%d           %8.3f ms\n", qimg[0].cols, qimg[0].rows, extract_small_ms);
-    std::printf("  global search 10k x 6 cams      %8.3f ms  (p90 %.3f; %.0f MB)\n", global_ms, global_p90,
-                N * 6.0 * B / 1e6);
-    std::printf("  streaming read, same bytes      %8.3f ms  (bandwidth floor, %.1f GB/s): search / floor = %.2f\n",
-                stream_ms, N * 6.0 * B / stream_ms / 1e6, global_ms / stream_ms);
-    std::printf("  window search 21 x 6 cams       %8.1f us cold, %.1f us warm\n", window_cold_us, window_warm_us);
+    std::printf("  global search 10k x 6 cams      %8.3f ms  (p90 %.3f; %.0f MB; wall %.3f)\n", global_ms, global_p90,
+                N * 6.0 * B / 1e6, global_wall);
+    std::printf("  streaming read, same bytes      %8.3f ms  (bandwidth floor, %.1f GB/s; wall %.3f): search / floor = %.2f\n",
+                stream_ms, N * 6.0 * B / stream_ms / 1e6, stream_wall, global_ms / stream_ms);
+    std::printf("  window search 21 x 6 cams       %8.1f us cold (wall %.1f), %.1f us warm\n", window_cold_us,
+                window_cold_wall, window_warm_us);
     res.Add("extract_ms", extract_ms).Add("extract_bgr_ms", extract_bgr_ms);
     res.Add("global_search_10k_ms", global_ms).Add("stream_floor_10k_ms", stream_ms);
+    res.Add("extract_wall_ms", extract_wall).Add("global_search_10k_wall_ms", global_wall);
+    res.Add("timing_clock", "thread_cpu");
+    std::printf("  tracking Match() w=20 L=%d       %8.1f us median, p90 %.1f (sequence score, 400 frames)\n",
+                o.seq_length, track_seq_us, track_seq_p90);
+    res.Add("track_match_us", track_seq_us);
     res.Add("window_search_us", window_cold_us).Add("window_search_warm_us", window_warm_us);
     if (sink == -12345 || sink2 == 1) std::printf(" ");
   }
@@ -394,7 +434,9 @@ std::string RunScaling(int max_nodes) {
   std::vector<uint8_t> q(6 * static_cast<size_t>(db.descriptor_bytes()));
   FillRandom(q.data(), q.size(), 99);
   std::printf("\nscaling (random descriptors, 6 cameras x 3456 B per node, one thread, medians)\n");
-  std::printf("%10s %10s %12s %12s %10s %14s\n", "nodes", "MB", "global ms", "stream ms", "ratio", "ns per SAD");
+  std::printf("(thread CPU time; wall-clock in the last column)\n");
+  std::printf("%10s %10s %12s %12s %10s %14s %12s\n", "nodes", "MB", "global ms", "stream ms", "ratio", "ns per SAD",
+              "wall ms");
   std::vector<std::string> items;
   int sink = 0;
   uint64_t sink2 = 0;
@@ -402,10 +444,16 @@ std::string RunScaling(int max_nodes) {
     const int reps = n >= 30000 ? 5 : 11;
     m.SearchRange(q.data(), 0, n);
     const double g = MedianMs(reps, [&](int) { sink += m.SearchRange(q.data(), 0, n).node; });
+    const double gw = g_last_wall_ms;
     const double st = StreamMs(db, n, reps, &sink2);
     const double mb = n * 6.0 * db.descriptor_bytes() / 1e6;
-    std::printf("%10zu %10.0f %12.3f %12.3f %10.2f %14.1f\n", n, mb, g, st, g / st, g * 1e6 / (n * 6.0));
-    items.push_back(JsonObject().Add("nodes", static_cast<long long>(n)).Add("global_ms", g).Add("stream_ms", st).Str());
+    std::printf("%10zu %10.0f %12.3f %12.3f %10.2f %14.1f %12.3f\n", n, mb, g, st, g / st, g * 1e6 / (n * 6.0), gw);
+    items.push_back(JsonObject()
+                        .Add("nodes", static_cast<long long>(n))
+                        .Add("global_ms", g)
+                        .Add("stream_ms", st)
+                        .Add("global_wall_ms", gw)
+                        .Str());
   }
   if (sink == -1 || sink2 == 1) std::printf(" ");
   return JsonList(items);
