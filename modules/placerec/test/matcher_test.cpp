@@ -122,3 +122,34 @@ TEST_CASE("Matcher flags a query from nowhere as not confident", "[placerec][mat
   CHECK_FALSE(m.tracking());
   CHECK(r.num_compared == 50);
 }
+
+TEST_CASE("Sequence score resolves a perceptually aliased node", "[placerec][matcher]") {
+  // Node 5 looks exactly like node 40 (aliasing). Arriving at 40 along 36..39, the single-frame
+  // score ties (the lower index wins), the sequence score follows the traversal.
+  for (int cameras : {1, 6}) {
+    Fixture f(cameras, 60);
+    const size_t bytes = static_cast<size_t>(cameras) * 3456;
+    PlaceDatabase aliased(cameras, DirdParams());
+    for (size_t k = 0; k < f.db.size(); ++k) aliased.Add(f.db.node(k), f.db.NodeDescriptors(k == 5 ? 40 : k));
+    aliased.logistic() = f.db.logistic();
+    MatcherParams p;
+    p.sequence_length = 5;
+    p.sequence_speeds = {1.0};
+    p.global_every = 1;  // a global search every frame: no help from the window
+    PlaceMatcher seq(aliased, p);
+    PlaceMatcher single(aliased, MatcherParams());
+    MatchResult r;
+    for (int t = 36; t <= 40; ++t) {
+      const std::vector<uint8_t> q(aliased.NodeDescriptors(t), aliased.NodeDescriptors(t) + bytes);
+      r = seq.Match(q.data());
+      if (t == 40) {
+        const MatchResult s = single.SearchGlobal(q.data());
+        CHECK(s.node == 5);  // tie, lower index
+        CHECK(s.confidence == Approx(0.0).margin(1e-6));
+      }
+    }
+    CHECK(r.node == 40);
+    CHECK(r.global);
+    CHECK(r.confidence > 0.5);  // the alias scores 1 now and ~0 for the 4 earlier frames
+  }
+}
