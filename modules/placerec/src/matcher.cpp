@@ -20,7 +20,7 @@ bool MatcherParams::Validate(std::string* error) const {
   if (!(min_margin >= 0 && min_margin <= 1)) return fail("matcher.min_margin must be in [0, 1]");
   if (exclusion_radius < 0) return fail("matcher.exclusion_radius must be >= 0 nodes");
   if (max_unconfident < 1) return fail("matcher.max_unconfident must be >= 1 frame");
-  if (num_top < 1) return fail("matcher.num_top must be >= 1");
+  if (num_top < 1 || num_top > kMaxTop) return fail("matcher.num_top must be 1.." + std::to_string(kMaxTop));
   if (sequence_length < 1) return fail("matcher.sequence_length must be >= 1 frame");
   if (sequence_speeds.empty()) return fail("matcher.sequence_speeds must list at least one speed");
   for (double v : sequence_speeds)
@@ -76,7 +76,8 @@ MatchResult PlaceMatcher::SearchRange(const uint8_t* query, size_t begin, size_t
   r.num_compared = static_cast<int>(n);
   // Top list: partial selection by score (ties broken by the lower index, as max_element does).
   const size_t top = std::min(n, static_cast<size_t>(params_.num_top));
-  std::vector<uint32_t> idx(n);
+  std::vector<uint32_t>& idx = idx_;
+  idx.resize(n);
   for (size_t i = 0; i < n; ++i) idx[i] = static_cast<uint32_t>(i);
   auto better = [&](uint32_t a, uint32_t b) { return scores_[a] > scores_[b] || (scores_[a] == scores_[b] && a < b); };
   std::partial_sort(idx.begin(), idx.begin() + static_cast<long>(top), idx.end(), better);
@@ -116,15 +117,16 @@ float PlaceMatcher::SequenceScore(size_t k) {
   return best;
 }
 
-MatchResult PlaceMatcher::Rank(const std::vector<uint32_t>& nodes, const std::vector<float>& scores, bool global) const {
+MatchResult PlaceMatcher::Rank(const std::vector<uint32_t>& nodes, const std::vector<float>& scores, bool global) {
   MatchResult r;
   if (nodes.empty()) return r;
-  std::vector<uint32_t> idx(nodes.size());
+  std::vector<uint32_t>& idx = idx_;
+  idx.resize(nodes.size());
   for (size_t i = 0; i < idx.size(); ++i) idx[i] = static_cast<uint32_t>(i);
   auto better = [&](uint32_t a, uint32_t b) {
     return scores[a] > scores[b] || (scores[a] == scores[b] && nodes[a] < nodes[b]);
   };
-  std::sort(idx.begin(), idx.end(), better);
+  std::sort(idx.begin(), idx.end(), better);  // windows and candidate lists are short
   const uint32_t best = idx[0];
   float rival = 0.f;
   for (uint32_t i : idx)
@@ -144,8 +146,10 @@ MatchResult PlaceMatcher::Rank(const std::vector<uint32_t>& nodes, const std::ve
 }
 
 MatchResult PlaceMatcher::SequenceSearch(size_t begin, size_t end) {
-  std::vector<uint32_t> nodes;
-  std::vector<float> scores;
+  std::vector<uint32_t>& nodes = cand_nodes_;
+  std::vector<float>& scores = cand_scores_;
+  nodes.clear();
+  scores.clear();
   for (size_t k = begin; k < end; ++k) {
     nodes.push_back(static_cast<uint32_t>(k));
     scores.push_back(SequenceScore(k));
@@ -162,13 +166,15 @@ MatchResult PlaceMatcher::SequenceGlobal() {
   const size_t n = db_.size();
   Score(f.query.data(), 0, n, f.p.data());
   std::fill(f.stamp.begin(), f.stamp.end(), f.gen);
-  std::vector<uint32_t> idx(n);
+  std::vector<uint32_t>& idx = cand_nodes_;
+  idx.resize(n);
   for (size_t i = 0; i < n; ++i) idx[i] = static_cast<uint32_t>(i);
   const size_t m = std::min(n, static_cast<size_t>(params_.global_candidates));
   std::partial_sort(idx.begin(), idx.begin() + static_cast<long>(m), idx.end(),
                     [&](uint32_t a, uint32_t b) { return f.p[a] > f.p[b] || (f.p[a] == f.p[b] && a < b); });
   idx.resize(m);
-  std::vector<float> scores;
+  std::vector<float>& scores = cand_scores_;
+  scores.clear();
   for (uint32_t k : idx) scores.push_back(SequenceScore(k));
   MatchResult r = Rank(idx, scores, true);
   r.num_compared = static_cast<int>(n);

@@ -11,6 +11,26 @@
 
 namespace maploc::placerec {
 
+constexpr int kMaxTop = 32;  // capacity of MatchResult::top
+
+/// Fixed-capacity list (no allocation: a MatchResult is built in the real-time path).
+template <class T, size_t N>
+class FixedList {
+ public:
+  void push_back(const T& v) {
+    if (n_ < N) items_[n_++] = v;
+  }
+  size_t size() const { return n_; }
+  bool empty() const { return n_ == 0; }
+  const T& operator[](size_t i) const { return items_[i]; }
+  const T* begin() const { return items_; }
+  const T* end() const { return items_ + n_; }
+
+ private:
+  T items_[N] = {};
+  size_t n_ = 0;
+};
+
 struct MatcherParams {
   int window_size = 20;          // w of eq. (2): nodes k0 - w/2 .. k0 + w/2 are searched [nodes]
   int global_every = 50;         // a global search at least every k frames [frames], 0 = never forced
@@ -18,7 +38,7 @@ struct MatcherParams {
   double min_margin = 0.02;      // confidence test: best minus the best outside the exclusion [0, 1]
   int exclusion_radius = 3;      // nodes within this index distance of the best are not rivals [nodes]
   int max_unconfident = 3;       // consecutive unconfident frames before tracking is declared lost
-  int num_top = 5;               // best nodes reported [-]
+  int num_top = 5;               // best nodes reported [-], at most kMaxTop
   // Optional sequence score (algorithms.md §1.5 step 3, SeqSLAM-like): the eq. (4) score averaged
   // along a straight line of the last sequence_length frames, k - v tau, with the best speed v
   // from sequence_speeds. 1 = off (paper A's single-frame score).
@@ -41,7 +61,7 @@ struct MatchResult {
   bool confident = false;    // passed min_probability and min_margin
   bool global = false;       // searched the whole database
   int num_compared = 0;      // nodes scored for this query (window + global when both ran)
-  std::vector<MatchCandidate> top;  // best num_top nodes, best first
+  FixedList<MatchCandidate, kMaxTop> top;  // best num_top nodes, best first
 };
 
 class PlaceMatcher {
@@ -69,7 +89,11 @@ class PlaceMatcher {
   const PlaceDatabase& db_;
   MatcherParams params_;
   double weight_sum_ = 0;
+  // Scratch buffers: sized on first use, reused afterwards (no allocation in steady state).
   mutable std::vector<float> scores_;
+  mutable std::vector<uint32_t> idx_;
+  std::vector<uint32_t> cand_nodes_;
+  std::vector<float> cand_scores_;
   // Sequence history: per frame slot the query and a lazily filled eq. (4) score per node
   // (valid when stamp == gen, so that recycling a slot costs nothing).
   struct Frame {
@@ -80,7 +104,7 @@ class PlaceMatcher {
   };
   float FrameScore(int tau, size_t k);
   float SequenceScore(size_t k);
-  MatchResult Rank(const std::vector<uint32_t>& nodes, const std::vector<float>& scores, bool global) const;
+  MatchResult Rank(const std::vector<uint32_t>& nodes, const std::vector<float>& scores, bool global);
   MatchResult SequenceSearch(size_t begin, size_t end);
   MatchResult SequenceGlobal();
   std::vector<Frame> history_;
