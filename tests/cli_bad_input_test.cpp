@@ -256,6 +256,10 @@ TEST_CASE("cli help of every command carries an example", "[cli]") {
 }
 
 TEST_CASE("cli spy builds a launcher command with our jar", "[cli]") {
+  if (!fs::exists(fs::path(MAPLOC_BINARY_DIR) / "share/java/maploc_lcmtypes.jar")) {
+    WARN("no JDK at build time: the lcm-spy jar was not built");  // scripts/setup installs one
+    return;
+  }
   const Result r = Run("spy --print-command --url memq://");
   REQUIRE(r.code == 0);
   CHECK_THAT(r.out, Catch::Contains("maploc_lcmtypes.jar") && Catch::Contains("lcm-spy -l memq://"));
