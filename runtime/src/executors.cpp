@@ -18,8 +18,11 @@ namespace {
 // Lockstep without a log starts its clock here (2011-09-30 12:00 UTC, the day KITTI 06 was
 // recorded) so that runs are reproducible and utimes look like real capture times.
 constexpr int64_t kLockstepStartUtime = 1317384000000000;
-// After the data ends, downstream modules get this long to finish what is in their mailboxes.
-constexpr int kDrainMs = 500;
+// After the data ends, downstream modules finish what is in their mailboxes: the run stops once
+// every mailbox has been empty for kSettleMs (messages still in flight on the bus), or after
+// kMaxDrainMs whatever happens.
+constexpr int64_t kSettleMs = 300;
+constexpr int64_t kMaxDrainMs = 5000;
 
 bool AnyPending(const ModuleSlot& s) {
   for (const auto& in : s.ports->inputs())
@@ -142,7 +145,13 @@ int Runtime::Impl::RunThreaded(const RunOptions& opt, std::atomic<bool>& stop, R
       if (s->module->IsSource() && !s->ended.load()) sources_done = false;
     const bool data_ended = (log && replay_done.load()) || (!log && sources_done);
     if (data_ended && data_end_ns == 0) data_end_ns = SteadyNowNs();
-    if (data_end_ns != 0 && SteadyNowNs() - data_end_ns > int64_t{kDrainMs} * 1000000) break;
+    if (data_end_ns != 0) {
+      // Let downstream modules empty their mailboxes (bounded, so a stuck module cannot hang us).
+      const int64_t since_ms = (SteadyNowNs() - data_end_ns) / 1000000;
+      bool pending = false;
+      for (auto& s : slots) pending = pending || AnyPending(*s);
+      if ((!pending && since_ms >= kSettleMs) || since_ms >= kMaxDrainMs) break;
+    }
   }
   if (stop.load()) spdlog::info("stop requested: shutting down");
   stop_modules = true;

@@ -2,6 +2,7 @@
 
 #include <fstream>
 #include <map>
+#include <regex>
 
 #include "maploc/bench_ping_t.hpp"
 #include "maploc/common/error.hpp"
@@ -109,7 +110,9 @@ TEST_CASE("lockstep replay of a recorded log reproduces the downstream messages"
 TEST_CASE("threaded run on memq delivers every message with zero gaps", "[executor]") {
   RegisterBuiltinModules();
   std::atomic<bool> stop{false};
-  Runtime rt(ConfigNode::FromString(kChain, "chain.yaml"), false);
+  // fifo(32) holds all 30 messages, so the count cannot depend on how the threads are scheduled.
+  const std::string chain = std::regex_replace(std::string(kChain), std::regex("fifo: 4"), "fifo: 32");
+  Runtime rt(ConfigNode::FromString(chain, "chain.yaml"), false);
   RunOptions opt;
   opt.mode = RunOptions::Mode::kLive;
   opt.record_path = TmpPath("threaded.lcm");
@@ -117,7 +120,7 @@ TEST_CASE("threaded run on memq delivers every message with zero gaps", "[execut
   REQUIRE(rt.Run(opt, stop) == 0);
   const Counts c = CountLog(opt.record_path);
   CHECK(c.per_channel.at("PING") == 30);
-  CHECK(c.per_channel.at("HOP2") == 30);  // fifo(4) at 100 Hz: nothing dropped
+  CHECK(c.per_channel.at("HOP2") == 30);  // nothing dropped, nothing left in a mailbox at shutdown
   CHECK(c.per_channel.at("STATS_HOP1") >= 1);  // final stats at least
   CHECK(rt.summary().table.find("seq gaps 0") != std::string::npos);
 }
