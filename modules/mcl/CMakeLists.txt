@@ -10,7 +10,7 @@ endif()
 
 # Scenario generator, replay/evaluator, benchmarks and plots (LCM logs, OpenCV PNGs).
 add_library(maploc_mcl_cli STATIC src/mcl_cli.cpp src/scenario.cpp src/replay.cpp src/eval.cpp
-            src/bench.cpp src/plot.cpp)
+            src/bench.cpp src/plot.cpp src/mcl_node.cpp)
 target_link_libraries(maploc_mcl_cli PUBLIC maploc_runtime maploc_mcl maploc_map maploc_lcmtypes
                       opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(maploc_mcl_cli PRIVATE MAPLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

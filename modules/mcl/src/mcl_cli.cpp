@@ -85,6 +85,7 @@ void RegisterScenario(cli::Cli& cli) {
 }  // namespace mcl
 
 void RegisterMclCli(cli::Cli& cli) {
+  mcl::RegisterMclModule();
   mcl::RegisterScenario(cli);
   mcl::RegisterEvalCli(cli);
   mcl::RegisterBenchCli(cli);

@@ -21,6 +21,8 @@ std::shared_ptr<const map::Map> LoadMapCached(const std::string& osm);
 void AddScenarioOptions(CLI::App* cmd, ScenarioParams* p, std::string* vo);
 void RegisterEvalCli(cli::Cli& cli);
 void RegisterBenchCli(cli::Cli& cli);
+/// Registers the `mcl` runtime module (mcl_node.cpp).
+void RegisterMclModule();
 
 // ---- minimal OpenCV line plots ----
 struct Series {
