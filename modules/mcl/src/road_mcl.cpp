@@ -366,7 +366,8 @@ bool RoadMcl::MeasurementUpdate() {
     LowVarianceResample(w_, u01_(rng_), &resample_idx_);
     const size_t n = params_.num_particles < static_cast<int>(x_.size()) ? params_.num_particles : x_.size();
     // After an exhaustive init the set shrinks to the tracking size here.
-    std::vector<int> idx(n);
+    std::vector<int>& idx = gather_idx_;
+    idx.resize(n);
     for (size_t m = 0; m < n; ++m) idx[m] = resample_idx_[(m * resample_idx_.size()) / n];
     auto gather = [&](std::vector<float>& v) {
       tmp_.resize(n);
@@ -397,7 +398,8 @@ void RoadMcl::ComputeEstimate(FilterOutput* out) {
   // heading within 45 deg of it: unimodal pieces of a multi-modal cloud (intersections,
   // both driving directions at init).
   const double b = params_.mode_bin_m;
-  std::vector<std::pair<int64_t, float>> bins(n);
+  std::vector<std::pair<int64_t, float>>& bins = bins_;  // member: no allocation in steady state
+  bins.resize(n);
   for (size_t i = 0; i < n; ++i) {
     const int64_t bx = static_cast<int64_t>(std::floor(x_[i] / b)) & 0xFFFFFF;
     const int64_t by = static_cast<int64_t>(std::floor(y_[i] / b)) & 0xFFFFFF;

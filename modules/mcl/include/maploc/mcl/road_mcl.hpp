@@ -150,6 +150,8 @@ class RoadMcl : public LocalizationFilter {
   std::vector<float> costs_;
   std::vector<int> resample_idx_;
   std::vector<float> tmp_;
+  std::vector<int> gather_idx_;
+  std::vector<std::pair<int64_t, float>> bins_;
 
   // VO trajectory in the odometry frame [VO units], points every window_spacing_m (in metres,
   // using the current scale estimate), and the same in the current body frame.
