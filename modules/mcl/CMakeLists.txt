@@ -24,3 +24,4 @@ if(TARGET maploc_mcl_pathmap_cli)  # maploc bench pathmap (modules/mcl/pathmap)
 endif()
 
 maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp DEPS maploc_mcl)
+maploc_add_test(mcl_scenario_test SOURCES test/scenario_test.cpp DEPS maploc_mcl_cli)

@@ -1,0 +1,174 @@
+// Scenario generator and replay on the bundled KITTI 06 micro data set (data/kitti_06, frames
+// 0-39), plus the evaluator's statistics on hand-made inputs.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <map>
+
+#include <unistd.h>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include "maploc/common/error.hpp"
+#include "maploc/ground_truth_t.hpp"
+#include "maploc/landmark_obs_t.hpp"
+#include "maploc/map/map.hpp"
+#include "maploc/mcl/road_mcl.hpp"
+#include "maploc/place_match_t.hpp"
+#include "maploc/vo_delta_t.hpp"
+#include "../src/replay.hpp"
+#include "../src/scenario.hpp"
+
+using namespace maploc;
+using namespace maploc::mcl;
+namespace fs = std::filesystem;
+
+namespace {
+
+// The bundled files arranged in the layout of ../shared/data (symlinks in the build tree).
+std::string BundledDataDir() {
+  const fs::path src = fs::path(MAPLOC_SOURCE_DIR) / "data" / "kitti_06";
+  const fs::path dst = fs::path(MAPLOC_BINARY_DIR) / "mcl_test_data";
+  const std::map<std::string, std::string> files = {
+      {"kitti_odometry_ground_truth/poses/06.txt", "poses.txt"},
+      {"kitti_odometry_ground_truth/times/06.txt", "times.txt"},
+      {"kitti_gps_osm_karlsruhe/gps_per_odometry_frame/06.csv", "gps.csv"},
+      {"kitti_gps_osm_karlsruhe/osm/kitti_06.osm", "kitti_06.osm"}};
+  for (const auto& [rel, name] : files) {
+    const fs::path to = dst / rel;
+    fs::create_directories(to.parent_path());
+    if (fs::exists(to)) continue;
+    // ctest runs the cases of this file in parallel processes: copy, then rename atomically.
+    const fs::path tmp = to.string() + ".tmp" + std::to_string(::getpid());
+    fs::copy_file(src / name, tmp, fs::copy_options::overwrite_existing);
+    fs::rename(tmp, to);
+  }
+  return dst.string();
+}
+
+const map::Map& BundledMap() {
+  static const map::Map m = map::Map::Compile(BundledDataDir() + "/kitti_gps_osm_karlsruhe/osm/kitti_06.osm", map::MapParams{});
+  return m;
+}
+
+}  // namespace
+
+TEST_CASE("scenario log from the bundled KITTI 06 frames", "[mcl][scenario]") {
+  const std::string dir = BundledDataDir();
+  const Drive drive = LoadDrive(dir, "06", BundledMap());
+  REQUIRE(drive.T_map_body.size() == 40);
+  // GT -> GPS rigid fit: the data README reports 1.13 m RMS / 1.85 m max over the whole drive
+  // (mostly the GPS-camera lever arm); 40 frames must not be worse than that max plus 0.5 m.
+  REQUIRE(drive.align_rms_m < 2.35);
+  ScenarioParams p;
+  p.lm_clutter = 1.0;
+  const std::string log_path = std::string(MAPLOC_BINARY_DIR) + "/mcl_test_data/s06.lcmlog";
+  const ScenarioSummary s = GenerateScenario(drive, BundledMap(), p, log_path);
+  REQUIRE(s.frames == 40);
+  REQUIRE(s.vo_msgs == 39);
+  REQUIRE(s.gt_msgs == 40);
+  // 1 Hz from t = 0.5 s over ~4 s of driving.
+  REQUIRE(s.place_msgs >= 3);
+  REQUIRE(s.place_msgs <= 4);
+  lcm::LogFile log(log_path, "r");
+  REQUIRE(log.good());
+  std::map<std::string, int> count;
+  int not_simulated = 0;
+  double vo_len = 0;
+  while (const lcm::LogEvent* ev = log.readNextEvent()) {
+    ++count[ev->channel];
+    if (ev->channel == "VO_DELTA") {
+      vo_delta_t v;
+      REQUIRE(v.decode(ev->data, 0, ev->datalen) == ev->datalen);
+      not_simulated += !v.simulated;
+      REQUIRE(v.kind == vo_delta_t::KIND_STEREO);
+      vo_len += std::hypot(v.dx, v.dy);
+    } else if (ev->channel == "PLACE_MATCH") {
+      place_match_t m;
+      REQUIRE(m.decode(ev->data, 0, ev->datalen) == ev->datalen);
+      not_simulated += !m.simulated;
+    } else if (ev->channel == "GROUND_TRUTH") {
+      ground_truth_t g;
+      REQUIRE(g.decode(ev->data, 0, ev->datalen) == ev->datalen);
+      not_simulated += !g.simulated;
+      REQUIRE(g.has_map_pose);
+    } else if (ev->channel == "LANDMARK_OBS") {
+      landmark_obs_t o;
+      REQUIRE(o.decode(ev->data, 0, ev->datalen) == ev->datalen);
+      not_simulated += !o.simulated;
+    }
+  }
+  REQUIRE(not_simulated == 0);
+  REQUIRE(count["CONFIG"] == 1);
+  REQUIRE(count["LANDMARK_OBS"] == 40);
+  // Stereo VO length vs the true length: scale error std 2 % (x 0.8) -> 5 sigma = 10 %.
+  const double gt_len = drive.distance_m.back();
+  REQUIRE(std::abs(vo_len - gt_len) < 0.1 * gt_len);
+}
+
+TEST_CASE("mono scenario divides the increments by the true scale", "[mcl][scenario]") {
+  const Drive drive = LoadDrive(BundledDataDir(), "06", BundledMap());
+  ScenarioParams p;
+  p.mono = true;
+  p.mono_scale = 0.5;
+  const std::string log_path = std::string(MAPLOC_BINARY_DIR) + "/mcl_test_data/s06m.lcmlog";
+  GenerateScenario(drive, BundledMap(), p, log_path);
+  lcm::LogFile log(log_path, "r");
+  double raw = 0;
+  while (const lcm::LogEvent* ev = log.readNextEvent())
+    if (ev->channel == "VO_DELTA") {
+      vo_delta_t v;
+      v.decode(ev->data, 0, ev->datalen);
+      REQUIRE(v.kind == vo_delta_t::KIND_MONO);
+      REQUIRE(v.ground_scale > 0);
+      raw += std::hypot(v.dx, v.dy);
+    }
+  // raw units = metres / 0.5: 10 % as above plus the 0.2 %/sqrt(m) scale drift over ~40 m.
+  REQUIRE(std::abs(raw * 0.5 - drive.distance_m.back()) < 0.12 * drive.distance_m.back());
+}
+
+TEST_CASE("replaying the bundled scenario initialises the road filter near the truth", "[mcl][scenario]") {
+  const Drive drive = LoadDrive(BundledDataDir(), "06", BundledMap());
+  const std::string log_path = std::string(MAPLOC_BINARY_DIR) + "/mcl_test_data/s06r.lcmlog";
+  ScenarioParams p;
+  p.pr_alias = 0.0;  // every place match correct: the init must then land near the truth
+  GenerateScenario(drive, BundledMap(), p, log_path);
+  RoadMclParams rp;
+  rp.num_particles = 500;
+  RoadMcl filter(rp, FieldFromMap(BundledMap()));
+  const ReplayResult r = ReplayLog(log_path, {&filter}, {"road"});
+  REQUIRE(r.steps.size() == 39);
+  REQUIRE(r.decode_errors == 0);
+  const FilterOutput& last = r.steps.back().out[0];
+  REQUIRE(last.state != FilterState::kNotInitialized);
+  // Init within 3 init sigmas of a place <= 1 m (DGPS noise) + 2.5 m (node spacing / 2) off the
+  // truth, then ~35 m of VO at 2.5 %: bound 3 * 7 + 3.5 + 1 m.
+  const double err = std::hypot(last.x - r.steps.back().gt.x, last.y - r.steps.back().gt.y);
+  REQUIRE(err < 25.5);
+}
+
+TEST_CASE("missing data files give an error naming the file", "[mcl][scenario]") {
+  REQUIRE_THROWS_WITH(LoadDrive("/nonexistent/data", "00", BundledMap()), Catch::Contains("/nonexistent/data"));
+  const std::string dir = BundledDataDir();
+  REQUIRE_THROWS_WITH(LoadDrive(dir, "99", BundledMap()), Catch::Contains("99.txt"));
+}
+
+TEST_CASE("time to localize and error statistics on hand-made series", "[mcl][eval]") {
+  std::vector<double> t, e;
+  for (int i = 0; i <= 100; ++i) {
+    t.push_back(i);
+    e.push_back(i < 20 ? 50.0 : (i == 30 ? 12.0 : 2.0));  // one spike at t = 30
+  }
+  // Good from 20, broken at 30, good again from 31 to the end (70 s >= 30 s hold).
+  REQUIRE(TimeToLocalize(t, e, 10.0, 30.0) == Approx(31.0));
+  e[30] = 2.0;
+  REQUIRE(TimeToLocalize(t, e, 10.0, 30.0) == Approx(20.0));
+  std::vector<double> never(t.size(), 20.0);
+  REQUIRE(std::isnan(TimeToLocalize(t, never, 10.0, 30.0)));
+  const ErrorStats s = ComputeStats({1.0, 2.0, 3.0, NAN, 10.0}, {1.0, 3.0});
+  REQUIRE(s.n == 4);
+  REQUIRE(s.mean_m == Approx(4.0));
+  REQUIRE(s.max_m == Approx(10.0));
+  REQUIRE(s.heading_mean_deg == Approx(2.0));
+}
