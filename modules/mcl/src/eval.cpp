@@ -211,6 +211,17 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
                  100.0 * e.scale_cover, static_cast<int>(e.scale_n));
   }
   fmt::print("  (integrated / on-road rows: frames from the time to localize on, error < 10 m held 30 s)\n");
+  // Kidnapping: time from the jump until the error is < 5 m and stays so for 10 s.
+  double kidnap_recovery_s = NAN;
+  if (ss.kidnap_frame > 0 && ss.kidnap_frame - 1 < static_cast<int>(r.steps.size())) {
+    const double tk = r.steps[ss.kidnap_frame - 1].t_s;
+    std::vector<double> tt, ee;
+    for (size_t i = 0; i < r.steps.size(); ++i)
+      if (r.steps[i].t_s >= tk) { tt.push_back(r.steps[i].t_s); ee.push_back(evals[0].err[i]); }
+    kidnap_recovery_s = TimeToLocalize(tt, ee, 5.0, 10.0) - tk;
+    fmt::print("  kidnapping: ground truth jumped {:.0f} m at t = {:.1f} s; error back under 5 m (held 10 s) after {:.1f} s\n",
+               ss.kidnap_jump_m, tk, kidnap_recovery_s);
+  }
 
   // ---- outputs: TUM, PNGs ----
   std::vector<double> t;
@@ -306,6 +317,7 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
     if (std::isfinite(evals[i].scale_cover)) j.Add(k + "_scale_coverage", evals[i].scale_cover);
   }
   if (std::isfinite(main.scale_cover)) j.Add("ggd_scale_coverage_3sigma", main.scale_cover);
+  if (ss.kidnap_frame > 0) j.Add("kidnap_jump_m", ss.kidnap_jump_m).Add("kidnap_recovery_s", kidnap_recovery_s);
   PrintResult(j);
   *exit_code = 0;
 }
