@@ -95,7 +95,7 @@ void RoadMcl::EstimateScale() {
   for (size_t i = 0; i < s_.size(); ++i) v += w_[i] * (s_[i] - m) * (s_[i] - m);
   v /= sw;
   scale_mean_ = m;
-  const double floor = (mono_ ? params_.min_scale_rel_std : 0.0) * m;
+  const double floor = params_.min_scale_rel_std * m;
   scale_std_ = std::max(std::sqrt(v), floor);
   // UGD: the moment-matched interval [a, b] (Jiang 2017's "parameter estimation" of [a, b]).
   ugd_a_ = m - std::sqrt(3.0) * scale_std_;
@@ -274,7 +274,8 @@ void RoadMcl::PredictParticles(double dx, double dy, double dheading, const Eige
                l22 = std::sqrt(std::max(0.0, syy - l21 * l21));
   const double sd_lat = noise_factor * params_.lateral_noise_m_per_sqrt_m * std::sqrt(d_m);
   const double sd_h = std::sqrt(shh + std::pow(noise_factor * params_.heading_noise_rad_per_sqrt_m, 2) * d_m);
-  const double sd_ls = mono_ ? noise_factor * params_.log_scale_noise_per_sqrt_m * std::sqrt(d_m) : 0.0;
+  // Stereo too: the VO scale error drifts along the drive (scale bias and drift of the VO).
+  const double sd_ls = noise_factor * (mono_ ? params_.log_scale_noise_per_sqrt_m : params_.stereo_log_scale_noise_per_sqrt_m) * std::sqrt(d_m);
   const double nf = noise_factor;
   for (size_t i = 0; i < x_.size(); ++i) {
     // GGD sample: Y = S X, X ~ N(EX, Sigma_X), S the particle's scale (eq. 6).

@@ -67,6 +67,7 @@ void ApplyOverrides(const std::map<std::string, std::string>& overrides, RoadMcl
   dbl("lateral_noise_m_per_sqrt_m", &p->lateral_noise_m_per_sqrt_m);
   dbl("heading_noise_rad_per_sqrt_m", &p->heading_noise_rad_per_sqrt_m);
   dbl("log_scale_noise_per_sqrt_m", &p->log_scale_noise_per_sqrt_m);
+  dbl("stereo_log_scale_noise_per_sqrt_m", &p->stereo_log_scale_noise_per_sqrt_m);
   dbl("off_road_noise_factor", &p->off_road_noise_factor);
   dbl("stereo_scale_std", &p->stereo_scale_std);
   dbl("mono_scale_prior", &p->mono_scale_prior);

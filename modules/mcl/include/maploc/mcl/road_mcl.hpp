@@ -55,6 +55,7 @@ struct RoadMclParams {
   double lateral_noise_m_per_sqrt_m = 0.05;  // extra lateral diffusion [m / sqrt(m)]
   double heading_noise_rad_per_sqrt_m = 0.0035;  // heading diffusion [rad / sqrt(m)] (0.2 deg)
   double log_scale_noise_per_sqrt_m = 0.002;     // scale random walk (mono) [1 / sqrt(m)]
+  double stereo_log_scale_noise_per_sqrt_m = 0.0005; // scale random walk (stereo) [1 / sqrt(m)]
   double off_road_noise_factor = 3.0;  // diffusion multiplier while off road [-]
   // Scale.
   double stereo_scale_std = 0.02;      // stereo: s ~ N(1, this^2) (absorbs VO scale bias) [-]
