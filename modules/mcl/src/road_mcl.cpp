@@ -95,7 +95,7 @@ void RoadMcl::EstimateScale() {
   for (size_t i = 0; i < s_.size(); ++i) v += w_[i] * (s_[i] - m) * (s_[i] - m);
   v /= sw;
   scale_mean_ = m;
-  const double floor = (mono_ ? params_.min_scale_rel_std : 0.0) * m;
+  const double floor = params_.min_scale_rel_std * m;
   scale_std_ = std::max(std::sqrt(v), floor);
   // UGD: the moment-matched interval [a, b] (Jiang 2017's "parameter estimation" of [a, b]).
   ugd_a_ = m - std::sqrt(3.0) * scale_std_;
@@ -274,7 +274,8 @@ void RoadMcl::PredictParticles(double dx, double dy, double dheading, const Eige
                l22 = std::sqrt(std::max(0.0, syy - l21 * l21));
   const double sd_lat = noise_factor * params_.lateral_noise_m_per_sqrt_m * std::sqrt(d_m);
   const double sd_h = std::sqrt(shh + std::pow(noise_factor * params_.heading_noise_rad_per_sqrt_m, 2) * d_m);
-  const double sd_ls = mono_ ? noise_factor * params_.log_scale_noise_per_sqrt_m * std::sqrt(d_m) : 0.0;
+  // Stereo too: the VO scale error drifts along the drive (scale bias and drift of the VO).
+  const double sd_ls = noise_factor * (mono_ ? params_.log_scale_noise_per_sqrt_m : params_.stereo_log_scale_noise_per_sqrt_m) * std::sqrt(d_m);
   const double nf = noise_factor;
   for (size_t i = 0; i < x_.size(); ++i) {
     // GGD sample: Y = S X, X ~ N(EX, Sigma_X), S the particle's scale (eq. 6).
@@ -366,7 +367,8 @@ bool RoadMcl::MeasurementUpdate() {
     LowVarianceResample(w_, u01_(rng_), &resample_idx_);
     const size_t n = params_.num_particles < static_cast<int>(x_.size()) ? params_.num_particles : x_.size();
     // After an exhaustive init the set shrinks to the tracking size here.
-    std::vector<int> idx(n);
+    std::vector<int>& idx = gather_idx_;
+    idx.resize(n);
     for (size_t m = 0; m < n; ++m) idx[m] = resample_idx_[(m * resample_idx_.size()) / n];
     auto gather = [&](std::vector<float>& v) {
       tmp_.resize(n);
@@ -397,7 +399,8 @@ void RoadMcl::ComputeEstimate(FilterOutput* out) {
   // heading within 45 deg of it: unimodal pieces of a multi-modal cloud (intersections,
   // both driving directions at init).
   const double b = params_.mode_bin_m;
-  std::vector<std::pair<int64_t, float>> bins(n);
+  std::vector<std::pair<int64_t, float>>& bins = bins_;  // member: no allocation in steady state
+  bins.resize(n);
   for (size_t i = 0; i < n; ++i) {
     const int64_t bx = static_cast<int64_t>(std::floor(x_[i] / b)) & 0xFFFFFF;
     const int64_t by = static_cast<int64_t>(std::floor(y_[i] / b)) & 0xFFFFFF;

@@ -55,6 +55,7 @@ struct RoadMclParams {
   double lateral_noise_m_per_sqrt_m = 0.05;  // extra lateral diffusion [m / sqrt(m)]
   double heading_noise_rad_per_sqrt_m = 0.0035;  // heading diffusion [rad / sqrt(m)] (0.2 deg)
   double log_scale_noise_per_sqrt_m = 0.002;     // scale random walk (mono) [1 / sqrt(m)]
+  double stereo_log_scale_noise_per_sqrt_m = 0.0005; // scale random walk (stereo) [1 / sqrt(m)]
   double off_road_noise_factor = 3.0;  // diffusion multiplier while off road [-]
   // Scale.
   double stereo_scale_std = 0.02;      // stereo: s ~ N(1, this^2) (absorbs VO scale bias) [-]
@@ -150,6 +151,8 @@ class RoadMcl : public LocalizationFilter {
   std::vector<float> costs_;
   std::vector<int> resample_idx_;
   std::vector<float> tmp_;
+  std::vector<int> gather_idx_;
+  std::vector<std::pair<int64_t, float>> bins_;
 
   // VO trajectory in the odometry frame [VO units], points every window_spacing_m (in metres,
   // using the current scale estimate), and the same in the current body frame.
