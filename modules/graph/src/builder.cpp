@@ -113,7 +113,22 @@ void GraphBuilder::AddOdometry(const OdometryInput& in) {
   while (static_cast<int>(odom_history_.size()) > params_.odom_history) odom_history_.pop_front();
   last_utime_ = in.utime;
   last_T_odom_body_ = in.T_odom_body;
-  if (!started_) return;
+  if (!started_) {
+    if (params_.start_without_global_pose) {
+      // Dead reckoning until the first global pose: map frame = odometry frame for now.
+      Keyframe kf;
+      kf.utime = in.utime;
+      kf.pose_id = 0;
+      kf.T_odom_body = in.T_odom_body;
+      graph_.AddPose(kf.pose_id, in.T_odom_body);
+      keyframes_.push_back(kf);
+      ++counters_.keyframes;
+      started_ = true;
+      T_kf_cur_ = SE2();
+      cov_kf_cur_.setZero();
+    }
+    return;
+  }
 
   // Mean from the integrated pose (robust to a lost message), covariance by first-order
   // propagation of T_kf_cur (+) d: Sigma' = F Sigma F^T + G Q G^T.
@@ -191,12 +206,28 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
     ++counters_.keyframes;
     ++counters_.priors_added;
     started_ = true;
+    aligned_ = true;
     T_kf_cur_ = SE2();
     cov_kf_cur_.setZero();
     return;
   }
   Keyframe& kf = keyframes_.back();
   const SE2 z = in.T_map_body * Between(T_odom_mcl, kf.T_odom_body);
+  if (!aligned_) {
+    // First global pose: move the dead-reckoning graph rigidly so the newest keyframe sits on it.
+    const SE2 T_map_odom = z * graph_.variables()[graph_.VariableIndex(kf.pose_id)].pose().Inverse();
+    for (Variable& v : graph_.mutable_variables()) {
+      if (v.type == VariableType::kPose) {
+        v.value = (T_map_odom * v.pose()).vector();
+      } else {
+        v.value.head<2>() = T_map_odom * Eigen::Vector2d(v.value.head<2>());
+      }
+    }
+    aligned_ = true;
+    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, z, cov.inverse(), kernel);
+    ++counters_.priors_added;
+    return;
+  }
   const SE2 x = graph_.variables()[graph_.VariableIndex(kf.pose_id)].pose();
   const Eigen::Vector3d e = PosePriorError(x, z, nullptr);
   // Gate against the estimate: the MCL may jump to a wrong mode (algorithms.md §5.1 item 4).
@@ -261,7 +292,7 @@ void GraphBuilder::AddLandmarkEdges(const Keyframe& kf) {
 }
 
 void GraphBuilder::AssociateFeatures() {
-  if (!features_) return;
+  if (!features_ || !aligned_) return;  // map features live in the map frame
   std::vector<int32_t> used;
   for (const auto& [tid, st] : landmark_of_track_) {
     if (st.feature_id >= 0) used.push_back(st.feature_id);
@@ -333,7 +364,7 @@ Summary GraphBuilder::Optimize() {
   if (!started_) {
     Summary s;
     s.termination = Termination::kNoVariables;
-    s.message = "waiting for the first valid global pose";
+    s.message = "no keyframe yet";
     return s;
   }
   const Summary s = solver_.Solve(graph_);
@@ -387,7 +418,7 @@ SmoothedPose GraphBuilder::Smoothed() const {
   Eigen::Matrix3d F, G;
   ComposeJacobians(T_map_kf, T_kf_cur_, &F, &G);
   out.cov = F * smoothed_.cov * F.transpose() + G * cov_kf_cur_ * G.transpose();
-  out.valid = true;
+  out.valid = aligned_;
   return out;
 }
 

@@ -66,6 +66,7 @@ class GraphNode : public Module {
  public:
   void Configure(const ConfigNode& cfg) override {
     BuilderParams& p = params_;
+    p.start_without_global_pose = cfg.Get("start_without_global_pose", p.start_without_global_pose);
     p.keyframe_distance_m = cfg.Get("keyframe_distance_m", p.keyframe_distance_m);
     p.keyframe_angle_rad = cfg.Get("keyframe_angle_deg", p.keyframe_angle_rad * 180.0 / M_PI) * M_PI / 180.0;
     p.prior_cov_inflation = cfg.Get("prior_cov_inflation", p.prior_cov_inflation);
@@ -209,8 +210,8 @@ class GraphNode : public Module {
     *c_budget_ = c.time_budget_hits;
     *c_failures_ = c.solver_failures;
     *c_bad_ = c.bad_input;
-    if (!builder_->started()) return;
     const SmoothedPose sp = builder_->Smoothed();
+    if (!sp.valid) return;  // not yet in the map frame
     pose_smoothed_t& m = pose_out_->msg();
     m.utime = sp.utime;
     m.x = sp.T_map_body.x;

@@ -162,15 +162,17 @@ TEST_CASE("The builder counts bad input instead of throwing", "[graph][builder]"
   g.cov(0, 0) = -1;  // not a covariance
   b.AddGlobalPose(g);
   REQUIRE(b.counters().bad_input == 1);
-  REQUIRE_FALSE(b.started());
-  REQUIRE(b.Optimize().termination == Termination::kNoVariables);
+  REQUIRE(b.started());  // dead reckoning from the first VO frame
+  REQUIRE_FALSE(b.aligned());
+  REQUIRE_FALSE(b.Smoothed().valid);
+  REQUIRE(b.Optimize().termination == Termination::kNoVariables);  // one pose, the gauge
   g.cov = Eigen::Matrix3d::Identity();
   g.utime = 5'000'000;  // no VO frame near this time
   b.AddGlobalPose(g);
   REQUIRE(b.counters().priors_unmatched_time == 1);
   g.utime = 1;
   b.AddGlobalPose(g);
-  REQUIRE(b.started());
+  REQUIRE(b.aligned());
   o.utime = 2;
   o.T_odom_body = SE2(std::nan(""), 0, 0);
   b.AddOdometry(o);
@@ -179,4 +181,46 @@ TEST_CASE("The builder counts bad input instead of throwing", "[graph][builder]"
   BuilderParams bad;
   bad.keyframe_distance_m = -1;
   REQUIRE_THROWS_WITH(GraphBuilder(bad), Catch::Contains("keyframe_distance_m"));
+}
+
+TEST_CASE("Dead reckoning before the first global pose is moved rigidly into the map frame", "[graph][builder]") {
+  // 20 m straight with exact odometry and a landmark seen on the way, then one global pose: the
+  // whole graph (poses and landmark) must land on the ground truth of the map frame.
+  GraphBuilder b(BuilderParams{});
+  const SE2 T_map_odom(50, -20, 0.7);
+  const Eigen::Vector2d l_odom(10, 5);
+  for (int k = 0; k <= 40; ++k) {
+    OdometryInput o;
+    o.utime = 1000 + int64_t{k} * 100'000;
+    o.T_prev_cur = k == 0 ? SE2() : SE2(0.5, 0, 0);
+    o.T_odom_body = SE2(0.5 * k, 0, 0);
+    o.cov = Eigen::Matrix3d::Identity() * 1e-6;
+    b.AddOdometry(o);
+    TracksInput t;
+    t.utime = o.utime;
+    TrackObservation obs;
+    obs.track_id = 3;
+    obs.p_odom = l_odom;
+    obs.cov = 0.01 * Eigen::Matrix2d::Identity();
+    obs.observed = true;
+    t.tracks.push_back(obs);
+    b.AddTracks(t);
+  }
+  REQUIRE(b.Optimize().IsSolutionUsable());
+  REQUIRE_FALSE(b.Smoothed().valid);
+  GlobalPoseInput g;
+  g.utime = 1000 + 40 * 100'000;
+  g.valid = true;
+  g.T_map_body = T_map_odom * SE2(20, 0, 0);
+  g.cov = Eigen::Matrix3d::Identity() * 0.01;
+  b.AddGlobalPose(g);
+  REQUIRE(b.aligned());
+  REQUIRE(b.Optimize().IsSolutionUsable());
+  const SmoothedPose sp = b.Smoothed();
+  REQUIRE(sp.valid);
+  REQUIRE((sp.T_map_body.translation() - g.T_map_body.translation()).norm() < 1e-6);
+  const Variable& first = b.graph().variables()[b.graph().VariableIndex(0)];
+  REQUIRE((first.value.head<2>() - T_map_odom.translation()).norm() < 1e-6);
+  REQUIRE(b.Landmarks().size() == 1);
+  REQUIRE((b.Landmarks()[0].p_map - T_map_odom * l_odom).norm() < 1e-6);
 }

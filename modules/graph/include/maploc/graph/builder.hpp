@@ -24,6 +24,10 @@
 namespace maploc::graph {
 
 struct BuilderParams {
+  /// Paper B Fig. 4: keyframes and landmarks are added from the first VO frame on (graph in the
+  /// odometry frame, gauge on the first pose); the first valid global pose moves the whole graph
+  /// rigidly into the map frame. Off: the graph starts at the first valid global pose.
+  bool start_without_global_pose = true;
   double keyframe_distance_m = 0.2;       // new keyframe after this much translation [m] (paper B)
   double keyframe_angle_rad = 20.0 * M_PI / 180.0;  // ... or this much rotation [rad] (paper B)
   double min_odom_sigma_xy_m = 0.005;     // floor of the propagated odometry std per step [m]
@@ -152,6 +156,8 @@ class GraphBuilder {
   const BuilderCounters& counters() const { return counters_; }
   const Graph& graph() const { return graph_; }
   bool started() const { return started_; }
+  /// In the map frame (a global pose has been used); outputs are valid only then.
+  bool aligned() const { return aligned_; }
 
  private:
   struct Keyframe {
@@ -187,8 +193,8 @@ class GraphBuilder {
   Solver solver_;
   BuilderCounters counters_;
 
-  bool started_ = false;           // waits for the first valid global pose
-  GlobalPoseInput first_global_;
+  bool started_ = false;           // the graph has its first keyframe
+  bool aligned_ = false;           // ... and is in the map frame
   std::deque<std::pair<int64_t, SE2>> odom_history_;
   std::vector<Keyframe> keyframes_;
   SE2 T_kf_cur_;                   // motion since the last keyframe
