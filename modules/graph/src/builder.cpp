@@ -118,7 +118,7 @@ void GraphBuilder::AddOdometry(const OdometryInput& in) {
       // Dead reckoning until the first global pose: map frame = odometry frame for now.
       Keyframe kf;
       kf.utime = in.utime;
-      kf.pose_id = 0;
+      kf.pose_id = next_pose_id_++;
       kf.T_odom_body = in.T_odom_body;
       graph_.AddPose(kf.pose_id, in.T_odom_body);
       keyframes_.push_back(kf);
@@ -146,7 +146,7 @@ void GraphBuilder::AddKeyframe(const OdometryInput& in) {
   const Keyframe& prev = keyframes_.back();
   Keyframe kf;
   kf.utime = in.utime;
-  kf.pose_id = static_cast<int64_t>(keyframes_.size());
+  kf.pose_id = next_pose_id_++;
   kf.T_odom_body = in.T_odom_body;
   const SE2 T_map_prev = graph_.variables()[graph_.VariableIndex(prev.pose_id)].pose();
   graph_.AddPose(kf.pose_id, T_map_prev * T_kf_cur_);
@@ -194,21 +194,7 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
   const Eigen::Matrix3d cov = params_.prior_cov_inflation * in.cov;
   const RobustKernel kernel = RobustKernel::Dcs(params_.prior_dcs_phi);
   if (!started_) {
-    // The graph starts at the newest VO frame, placed by the first valid global pose.
-    Keyframe kf;
-    kf.utime = last_utime_;
-    kf.pose_id = 0;
-    kf.T_odom_body = last_T_odom_body_;
-    const SE2 T_map_kf = in.T_map_body * Between(T_odom_mcl, last_T_odom_body_);
-    graph_.AddPose(kf.pose_id, T_map_kf);
-    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, T_map_kf, cov.inverse(), kernel);
-    keyframes_.push_back(kf);
-    ++counters_.keyframes;
-    ++counters_.priors_added;
-    started_ = true;
-    aligned_ = true;
-    T_kf_cur_ = SE2();
-    cov_kf_cur_.setZero();
+    StartAtGlobalPose(in, T_odom_mcl, cov, kernel);
     return;
   }
   Keyframe& kf = keyframes_.back();
@@ -233,9 +219,18 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
   // Gate against the estimate: the MCL may jump to a wrong mode (algorithms.md §5.1 item 4).
   const Eigen::Matrix3d S = cov + smoothed_.cov;
   const double d2 = e.dot(S.inverse() * e);
-  if (d2 > params_.prior_gate_chi2 && consecutive_gated_ < params_.prior_max_consecutive_gated) {
-    ++counters_.priors_gated;
-    ++consecutive_gated_;
+  if (d2 > params_.prior_gate_chi2) {
+    if (consecutive_gated_ < params_.prior_max_consecutive_gated) {
+      ++counters_.priors_gated;
+      ++consecutive_gated_;
+      return;
+    }
+    // The filter has disagreed for long: it relocalised (kidnapping, re-initialisation). Its
+    // history in the graph is wrong in the new frame, so the graph restarts on the new estimate.
+    ++counters_.resets;
+    consecutive_gated_ = 0;
+    ResetGraph();
+    StartAtGlobalPose(in, T_odom_mcl, cov, kernel);
     return;
   }
   consecutive_gated_ = 0;
@@ -245,6 +240,36 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
     kf.prior_edge = graph_.AddPosePrior(kf.pose_id, z, cov.inverse(), kernel);
   }
   ++counters_.priors_added;
+}
+
+void GraphBuilder::StartAtGlobalPose(const GlobalPoseInput& in, const SE2& T_odom_mcl, const Eigen::Matrix3d& cov,
+                                     const RobustKernel& kernel) {
+  // The graph starts at the newest VO frame, placed by the global pose.
+  Keyframe kf;
+  kf.utime = last_utime_;
+  kf.pose_id = next_pose_id_++;
+  kf.T_odom_body = last_T_odom_body_;
+  const SE2 T_map_kf = in.T_map_body * Between(T_odom_mcl, last_T_odom_body_);
+  graph_.AddPose(kf.pose_id, T_map_kf);
+  kf.prior_edge = graph_.AddPosePrior(kf.pose_id, T_map_kf, cov.inverse(), kernel);
+  keyframes_.push_back(kf);
+  ++counters_.keyframes;
+  ++counters_.priors_added;
+  started_ = true;
+  aligned_ = true;
+  T_kf_cur_ = SE2();
+  cov_kf_cur_.setZero();
+}
+
+void GraphBuilder::ResetGraph() {
+  graph_.Clear();
+  keyframes_.clear();
+  landmark_of_track_.clear();
+  pending_tracks_.clear();
+  landmarks_out_.clear();
+  smoothed_ = SmoothedPose();
+  fixed_until_ = 0;
+  started_ = aligned_ = false;
 }
 
 void GraphBuilder::AddTracks(const TracksInput& in) {
@@ -276,7 +301,7 @@ void GraphBuilder::AddLandmarkEdges(const Keyframe& kf) {
     auto it = landmark_of_track_.find(track_id);
     if (it == landmark_of_track_.end()) {
       LandmarkState st;
-      st.var_id = kLandmarkIdBase + static_cast<int64_t>(landmark_of_track_.size());
+      st.var_id = kLandmarkIdBase + next_landmark_id_++;
       st.class_id = p.obs.class_id;
       graph_.AddPoint(st.var_id, T_map_kf * z);
       it = landmark_of_track_.emplace(track_id, st).first;

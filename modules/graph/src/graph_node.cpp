@@ -116,6 +116,7 @@ class GraphNode : public Module {
     c_failures_ = ports.AddCounter("solver_failures");
     c_bad_ = ports.AddCounter("bad_input");
     c_exceptions_ = ports.AddCounter("exceptions");
+    c_resets_ = ports.AddCounter("resets");
     log_ = &ports.log();
     ports.SetPeriodic(rate_hz_);
   }
@@ -210,6 +211,7 @@ class GraphNode : public Module {
     *c_budget_ = c.time_budget_hits;
     *c_failures_ = c.solver_failures;
     *c_bad_ = c.bad_input;
+    *c_resets_ = c.resets;
     const SmoothedPose sp = builder_->Smoothed();
     if (!sp.valid) return;  // not yet in the map frame
     pose_smoothed_t& m = pose_out_->msg();
@@ -266,7 +268,7 @@ class GraphNode : public Module {
   Output<map_update_t>* map_out_ = nullptr;
   int64_t *c_keyframes_ = nullptr, *c_landmarks_ = nullptr, *c_priors_ = nullptr, *c_gated_ = nullptr,
           *c_unmatched_ = nullptr, *c_fixed_ = nullptr, *c_budget_ = nullptr, *c_failures_ = nullptr,
-          *c_bad_ = nullptr, *c_exceptions_ = nullptr;
+          *c_bad_ = nullptr, *c_exceptions_ = nullptr, *c_resets_ = nullptr;
   RtLog* log_ = nullptr;
   std::vector<OdometryInput> odo_;
   std::vector<GlobalPoseInput> mcl_;

@@ -224,3 +224,35 @@ TEST_CASE("Dead reckoning before the first global pose is moved rigidly into the
   REQUIRE(b.Landmarks().size() == 1);
   REQUIRE((b.Landmarks()[0].p_map - T_map_odom * l_odom).norm() < 1e-6);
 }
+
+TEST_CASE("A jumping global pose is gated until it persists", "[graph][builder]") {
+  BuilderParams p;
+  GraphBuilder b(p);
+  for (int k = 0; k <= 200; ++k) {
+    OdometryInput o;
+    o.utime = int64_t{k} * 100'000;
+    o.T_prev_cur = k == 0 ? SE2() : SE2(0.3, 0, 0);
+    o.T_odom_body = SE2(0.3 * k, 0, 0);
+    o.cov = Eigen::Matrix3d::Identity() * 1e-6;
+    b.AddOdometry(o);
+    GlobalPoseInput g;
+    g.utime = o.utime;
+    g.valid = true;
+    // The filter jumps 30 m sideways (a wrong mode) from frame 100 on.
+    g.T_map_body = SE2(0.3 * k, k >= 100 ? 30.0 : 0.0, 0);
+    g.cov = Eigen::Matrix3d::Identity() * 0.25;
+    b.AddGlobalPose(g);
+    if (k % 5 == 4) b.Optimize();
+    if (k == 100 + p.prior_max_consecutive_gated - 1) {
+      // Mahalanobis distance of a 30 m jump with sigma sqrt(3 * 0.25) m: far beyond chi2(3, 0.999).
+      REQUIRE(b.counters().priors_gated == p.prior_max_consecutive_gated);
+      REQUIRE(std::abs(b.Smoothed().T_map_body.y) < 0.5);
+    }
+  }
+  // A persisting jump is a relocalisation: after prior_max_consecutive_gated rejections the graph
+  // restarts on the filter and follows it.
+  REQUIRE(b.counters().priors_gated == p.prior_max_consecutive_gated);
+  REQUIRE(b.counters().resets == 1);
+  REQUIRE(std::abs(b.Smoothed().T_map_body.y - 30.0) < 0.5);
+  REQUIRE(b.graph().num_poses() < 110);  // only the keyframes since the restart
+}

@@ -36,7 +36,8 @@ struct BuilderParams {
   double lost_odom_sigma_theta_rad = 0.2; // ... [rad]
   double prior_cov_inflation = 3.0;       // MCL covariance x this: correlated priors (algorithms.md §4)
   double prior_gate_chi2 = 16.27;         // chi2(3, 0.999): Mahalanobis gate of an MCL prior [-]
-  int prior_max_consecutive_gated = 10;   // after this many gated priors accept again (relocalised) [-]
+  int prior_max_consecutive_gated = 10;   // after this many gated priors in a row the graph restarts
+                                          // on the filter (it relocalised) [-]
   double prior_dcs_phi = 1.0;             // DCS kernel on priors (multi-modal MCL) [-]
   double max_time_offset_s = 0.06;        // MCL / tracks must match a VO frame within this [s]
   double landmark_min_sigma_m = 0.05;     // floor of a landmark observation's std [m]
@@ -136,6 +137,7 @@ struct BuilderCounters {
   int64_t feature_constraints = 0, landmarks_fixed = 0;
   int64_t optimizations = 0, solver_failures = 0, time_budget_hits = 0, covariance_failures = 0;
   int64_t bad_input = 0;      // non-finite or non-PD covariance values
+  int64_t resets = 0;         // graph restarted on a persistently disagreeing (relocalised) filter
 };
 
 class GraphBuilder {
@@ -185,6 +187,9 @@ class GraphBuilder {
   void AddKeyframe(const OdometryInput& in);
   void AddLandmarkEdges(const Keyframe& kf);
   void AssociateFeatures();
+  void StartAtGlobalPose(const GlobalPoseInput& in, const SE2& T_odom_mcl, const Eigen::Matrix3d& cov,
+                         const RobustKernel& kernel);
+  void ResetGraph();
   void UpdateOutputs();
 
   BuilderParams params_;
@@ -204,7 +209,9 @@ class GraphBuilder {
   int consecutive_gated_ = 0;
   std::map<int32_t, PendingTrack> pending_tracks_;   // observed since the last keyframe
   std::map<int32_t, LandmarkState> landmark_of_track_;
-  int fixed_until_ = 0;            // keyframes [0, fixed_until_) are fixed by the window
+  int fixed_until_ = 0;
+  int64_t next_pose_id_ = 0;       // ids stay unique across resets
+  int64_t next_landmark_id_ = 0;            // keyframes [0, fixed_until_) are fixed by the window
 
   SmoothedPose smoothed_;
   std::vector<LandmarkEstimate> landmarks_out_;

@@ -103,6 +103,16 @@ class Graph {
   int AddPointPrior(int64_t point_id, const Eigen::Vector2d& p_map_feature,
                     const Eigen::Matrix2d& information, RobustKernel kernel = {});
 
+  /// Removes everything; the structure version keeps counting (a solver never mistakes the
+  /// new graph for the old pattern).
+  void Clear() {
+    variables_.clear();
+    edges_.clear();
+    index_of_id_.clear();
+    num_poses_ = 0;
+    ++structure_version_;
+  }
+
   /// Fixing or freeing a variable changes the sparsity pattern (structure_version()).
   void SetFixed(int64_t id, bool fixed);
   /// Changes an edge's measurement / information / kernel (the pattern stays).
