@@ -113,7 +113,22 @@ void GraphBuilder::AddOdometry(const OdometryInput& in) {
   while (static_cast<int>(odom_history_.size()) > params_.odom_history) odom_history_.pop_front();
   last_utime_ = in.utime;
   last_T_odom_body_ = in.T_odom_body;
-  if (!started_) return;
+  if (!started_) {
+    if (params_.start_without_global_pose) {
+      // Dead reckoning until the first global pose: map frame = odometry frame for now.
+      Keyframe kf;
+      kf.utime = in.utime;
+      kf.pose_id = next_pose_id_++;
+      kf.T_odom_body = in.T_odom_body;
+      graph_.AddPose(kf.pose_id, in.T_odom_body);
+      keyframes_.push_back(kf);
+      ++counters_.keyframes;
+      started_ = true;
+      T_kf_cur_ = SE2();
+      cov_kf_cur_.setZero();
+    }
+    return;
+  }
 
   // Mean from the integrated pose (robust to a lost message), covariance by first-order
   // propagation of T_kf_cur (+) d: Sigma' = F Sigma F^T + G Q G^T.
@@ -131,7 +146,7 @@ void GraphBuilder::AddKeyframe(const OdometryInput& in) {
   const Keyframe& prev = keyframes_.back();
   Keyframe kf;
   kf.utime = in.utime;
-  kf.pose_id = static_cast<int64_t>(keyframes_.size());
+  kf.pose_id = next_pose_id_++;
   kf.T_odom_body = in.T_odom_body;
   const SE2 T_map_prev = graph_.variables()[graph_.VariableIndex(prev.pose_id)].pose();
   graph_.AddPose(kf.pose_id, T_map_prev * T_kf_cur_);
@@ -179,32 +194,43 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
   const Eigen::Matrix3d cov = params_.prior_cov_inflation * in.cov;
   const RobustKernel kernel = RobustKernel::Dcs(params_.prior_dcs_phi);
   if (!started_) {
-    // The graph starts at the newest VO frame, placed by the first valid global pose.
-    Keyframe kf;
-    kf.utime = last_utime_;
-    kf.pose_id = 0;
-    kf.T_odom_body = last_T_odom_body_;
-    const SE2 T_map_kf = in.T_map_body * Between(T_odom_mcl, last_T_odom_body_);
-    graph_.AddPose(kf.pose_id, T_map_kf);
-    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, T_map_kf, cov.inverse(), kernel);
-    keyframes_.push_back(kf);
-    ++counters_.keyframes;
-    ++counters_.priors_added;
-    started_ = true;
-    T_kf_cur_ = SE2();
-    cov_kf_cur_.setZero();
+    StartAtGlobalPose(in, T_odom_mcl, cov, kernel);
     return;
   }
   Keyframe& kf = keyframes_.back();
   const SE2 z = in.T_map_body * Between(T_odom_mcl, kf.T_odom_body);
+  if (!aligned_) {
+    // First global pose: move the dead-reckoning graph rigidly so the newest keyframe sits on it.
+    const SE2 T_map_odom = z * graph_.variables()[graph_.VariableIndex(kf.pose_id)].pose().Inverse();
+    for (Variable& v : graph_.mutable_variables()) {
+      if (v.type == VariableType::kPose) {
+        v.value = (T_map_odom * v.pose()).vector();
+      } else {
+        v.value.head<2>() = T_map_odom * Eigen::Vector2d(v.value.head<2>());
+      }
+    }
+    aligned_ = true;
+    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, z, cov.inverse(), kernel);
+    ++counters_.priors_added;
+    return;
+  }
   const SE2 x = graph_.variables()[graph_.VariableIndex(kf.pose_id)].pose();
   const Eigen::Vector3d e = PosePriorError(x, z, nullptr);
   // Gate against the estimate: the MCL may jump to a wrong mode (algorithms.md §5.1 item 4).
   const Eigen::Matrix3d S = cov + smoothed_.cov;
   const double d2 = e.dot(S.inverse() * e);
-  if (d2 > params_.prior_gate_chi2 && consecutive_gated_ < params_.prior_max_consecutive_gated) {
-    ++counters_.priors_gated;
-    ++consecutive_gated_;
+  if (d2 > params_.prior_gate_chi2) {
+    if (consecutive_gated_ < params_.prior_max_consecutive_gated) {
+      ++counters_.priors_gated;
+      ++consecutive_gated_;
+      return;
+    }
+    // The filter has disagreed for long: it relocalised (kidnapping, re-initialisation). Its
+    // history in the graph is wrong in the new frame, so the graph restarts on the new estimate.
+    ++counters_.resets;
+    consecutive_gated_ = 0;
+    ResetGraph();
+    StartAtGlobalPose(in, T_odom_mcl, cov, kernel);
     return;
   }
   consecutive_gated_ = 0;
@@ -214,6 +240,36 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
     kf.prior_edge = graph_.AddPosePrior(kf.pose_id, z, cov.inverse(), kernel);
   }
   ++counters_.priors_added;
+}
+
+void GraphBuilder::StartAtGlobalPose(const GlobalPoseInput& in, const SE2& T_odom_mcl, const Eigen::Matrix3d& cov,
+                                     const RobustKernel& kernel) {
+  // The graph starts at the newest VO frame, placed by the global pose.
+  Keyframe kf;
+  kf.utime = last_utime_;
+  kf.pose_id = next_pose_id_++;
+  kf.T_odom_body = last_T_odom_body_;
+  const SE2 T_map_kf = in.T_map_body * Between(T_odom_mcl, last_T_odom_body_);
+  graph_.AddPose(kf.pose_id, T_map_kf);
+  kf.prior_edge = graph_.AddPosePrior(kf.pose_id, T_map_kf, cov.inverse(), kernel);
+  keyframes_.push_back(kf);
+  ++counters_.keyframes;
+  ++counters_.priors_added;
+  started_ = true;
+  aligned_ = true;
+  T_kf_cur_ = SE2();
+  cov_kf_cur_.setZero();
+}
+
+void GraphBuilder::ResetGraph() {
+  graph_.Clear();
+  keyframes_.clear();
+  landmark_of_track_.clear();
+  pending_tracks_.clear();
+  landmarks_out_.clear();
+  smoothed_ = SmoothedPose();
+  fixed_until_ = 0;
+  started_ = aligned_ = false;
 }
 
 void GraphBuilder::AddTracks(const TracksInput& in) {
@@ -245,7 +301,7 @@ void GraphBuilder::AddLandmarkEdges(const Keyframe& kf) {
     auto it = landmark_of_track_.find(track_id);
     if (it == landmark_of_track_.end()) {
       LandmarkState st;
-      st.var_id = kLandmarkIdBase + static_cast<int64_t>(landmark_of_track_.size());
+      st.var_id = kLandmarkIdBase + next_landmark_id_++;
       st.class_id = p.obs.class_id;
       graph_.AddPoint(st.var_id, T_map_kf * z);
       it = landmark_of_track_.emplace(track_id, st).first;
@@ -261,7 +317,7 @@ void GraphBuilder::AddLandmarkEdges(const Keyframe& kf) {
 }
 
 void GraphBuilder::AssociateFeatures() {
-  if (!features_) return;
+  if (!features_ || !aligned_) return;  // map features live in the map frame
   std::vector<int32_t> used;
   for (const auto& [tid, st] : landmark_of_track_) {
     if (st.feature_id >= 0) used.push_back(st.feature_id);
@@ -333,7 +389,7 @@ Summary GraphBuilder::Optimize() {
   if (!started_) {
     Summary s;
     s.termination = Termination::kNoVariables;
-    s.message = "waiting for the first valid global pose";
+    s.message = "no keyframe yet";
     return s;
   }
   const Summary s = solver_.Solve(graph_);
@@ -387,7 +443,7 @@ SmoothedPose GraphBuilder::Smoothed() const {
   Eigen::Matrix3d F, G;
   ComposeJacobians(T_map_kf, T_kf_cur_, &F, &G);
   out.cov = F * smoothed_.cov * F.transpose() + G * cov_kf_cur_ * G.transpose();
-  out.valid = true;
+  out.valid = aligned_;
   return out;
 }
 

@@ -66,6 +66,7 @@ class GraphNode : public Module {
  public:
   void Configure(const ConfigNode& cfg) override {
     BuilderParams& p = params_;
+    p.start_without_global_pose = cfg.Get("start_without_global_pose", p.start_without_global_pose);
     p.keyframe_distance_m = cfg.Get("keyframe_distance_m", p.keyframe_distance_m);
     p.keyframe_angle_rad = cfg.Get("keyframe_angle_deg", p.keyframe_angle_rad * 180.0 / M_PI) * M_PI / 180.0;
     p.prior_cov_inflation = cfg.Get("prior_cov_inflation", p.prior_cov_inflation);
@@ -115,6 +116,7 @@ class GraphNode : public Module {
     c_failures_ = ports.AddCounter("solver_failures");
     c_bad_ = ports.AddCounter("bad_input");
     c_exceptions_ = ports.AddCounter("exceptions");
+    c_resets_ = ports.AddCounter("resets");
     log_ = &ports.log();
     ports.SetPeriodic(rate_hz_);
   }
@@ -209,8 +211,9 @@ class GraphNode : public Module {
     *c_budget_ = c.time_budget_hits;
     *c_failures_ = c.solver_failures;
     *c_bad_ = c.bad_input;
-    if (!builder_->started()) return;
+    *c_resets_ = c.resets;
     const SmoothedPose sp = builder_->Smoothed();
+    if (!sp.valid) return;  // not yet in the map frame
     pose_smoothed_t& m = pose_out_->msg();
     m.utime = sp.utime;
     m.x = sp.T_map_body.x;
@@ -265,7 +268,7 @@ class GraphNode : public Module {
   Output<map_update_t>* map_out_ = nullptr;
   int64_t *c_keyframes_ = nullptr, *c_landmarks_ = nullptr, *c_priors_ = nullptr, *c_gated_ = nullptr,
           *c_unmatched_ = nullptr, *c_fixed_ = nullptr, *c_budget_ = nullptr, *c_failures_ = nullptr,
-          *c_bad_ = nullptr, *c_exceptions_ = nullptr;
+          *c_bad_ = nullptr, *c_exceptions_ = nullptr, *c_resets_ = nullptr;
   RtLog* log_ = nullptr;
   std::vector<OdometryInput> odo_;
   std::vector<GlobalPoseInput> mcl_;
