@@ -115,7 +115,7 @@ Motion MonoOdometry::Process(const cv::Mat& image, int64_t utime) {
     m.matches = static_cast<int>(p0.size());
     const cv::Matx33d K(camera_.fx, 0, camera_.cx, 0, camera_.fy, camera_.cy, 0, 0, 1);
     cv::Mat mask, R, t;
-    const cv::Mat E = cv::findEssentialMat(p0, p1, K, cv::RANSAC, params_.ransac_confidence, params_.ransac_threshold_px, mask);
+    const cv::Mat E = cv::findEssentialMat(p0, p1, K, cv::USAC_ACCURATE, params_.ransac_confidence, params_.ransac_threshold_px, mask);
     int inliers = 0;
     if (E.rows == 3 && E.cols == 3) inliers = cv::recoverPose(E, p0, p1, K, R, t, mask);
     if (inliers < params_.min_inliers) {

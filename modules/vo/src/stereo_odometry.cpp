@@ -2,15 +2,33 @@
 
 #include <algorithm>
 #include <cmath>
+#include <ctime>
 
 #include <fmt/format.h>
 #include <opencv2/features2d.hpp>
 #include <opencv2/video/tracking.hpp>
 
 #include "maploc/common/error.hpp"
-#include "maploc/common/time.hpp"
 
 namespace maploc::vo {
+namespace {
+// Profiling only (never used by the algorithm): CPU time of this thread, so the phase figures
+// stay meaningful on a shared, loaded core.
+class CpuStopwatch {
+ public:
+  CpuStopwatch() { Restart(); }
+  void Restart() { start_ = Now(); }
+  double ElapsedMs() const { return Now() - start_; }
+
+ private:
+  static double Now() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+  }
+  double start_ = 0;
+};
+}  // namespace
 
 const char* StatusName(Status s) {
   switch (s) {
@@ -70,6 +88,14 @@ bool StereoParams::Set(const std::string& key, const std::string& value, std::st
     if (error) *error = fmt::format("stereo parameter '{}': '{}' is not a number", key, value);
     return false;
   }
+  if (key == "detect_half_resolution") {
+    if (value != "true" && value != "false") {
+      if (error) *error = fmt::format("stereo parameter 'detect_half_resolution': expected true or false, got '{}'", value);
+      return false;
+    }
+    detect_half_resolution = value == "true";
+    return true;
+  }
   if (key == "reweighting") {
     if (value != "true" && value != "false") {
       if (error) *error = fmt::format("stereo parameter 'reweighting': expected true or false, got '{}'", value);
@@ -98,7 +124,8 @@ void StereoOdometry::Reset() {
   velocity_ = Eigen::Isometry3d::Identity();
 }
 
-void DetectBucketed(const cv::Mat& left, const StereoParams& params_, std::vector<cv::Point2f>* pts) {
+void DetectBucketed(const cv::Mat& left, const StereoParams& params_, std::vector<cv::Point2f>* pts,
+                    const cv::Mat& half) {
   const int b = params_.bucket_px, cols = (left.cols + b - 1) / b, rows = (left.rows + b - 1) / b;
   std::vector<int> count(cols * rows, 0);
   // Occupancy at the minimum feature distance: a new corner needs its cell and the 8 around free.
@@ -117,23 +144,47 @@ void DetectBucketed(const cv::Mat& left, const StereoParams& params_, std::vecto
     mark(p);
   }
   std::vector<cv::KeyPoint> kps;
-  cv::FAST(left, kps, params_.fast_threshold, true);
-  std::sort(kps.begin(), kps.end(), [](const cv::KeyPoint& a, const cv::KeyPoint& c) { return a.response > c.response; });
+  if (!half.empty()) {
+    // Corners of the half-resolution image (4x fewer pixels): LK tracks the patch, not the
+    // corner, so a 1 px (full-resolution) location offset costs nothing downstream.
+    cv::FAST(half, kps, params_.fast_threshold, true);
+    for (auto& kp : kps) kp.pt = kp.pt * 2.0f + cv::Point2f(0.5f, 0.5f);
+  } else {
+    cv::FAST(left, kps, params_.fast_threshold, true);
+  }
+  // Counting sort of the corners by bucket, then strongest-first within each bucket: O(n) plus
+  // small per-bucket sorts instead of one global sort of thousands of corners.
   const int border = params_.border_px;
-  for (const auto& kp : kps) {
-    const auto& p = kp.pt;
+  const int nb = cols * rows;
+  std::vector<int> start(nb + 1, 0), order(kps.size());
+  std::vector<int> bucket_of(kps.size(), -1);
+  for (size_t i = 0; i < kps.size(); ++i) {
+    const auto& p = kps[i].pt;
     if (p.x < border || p.y < border || p.x >= left.cols - border || p.y >= left.rows - border) continue;
     const int bi = (static_cast<int>(p.y) / b) * cols + static_cast<int>(p.x) / b;
     if (count[bi] >= params_.max_per_bucket) continue;
-    const int cx = static_cast<int>(p.x) / d + 1, cy = static_cast<int>(p.y) / d + 1;
-    bool free = true;
-    for (int dy = -1; dy <= 1 && free; ++dy)
-      for (int dx = -1; dx <= 1; ++dx)
-        if (occ[(cy + dy) * oc + cx + dx]) { free = false; break; }
-    if (!free) continue;
-    ++count[bi];
-    occ[cy * oc + cx] = 1;
-    pts->push_back(p);
+    bucket_of[i] = bi;
+    ++start[bi + 1];
+  }
+  for (int i = 0; i < nb; ++i) start[i + 1] += start[i];
+  std::vector<int> fill(start.begin(), start.end() - 1);
+  for (size_t i = 0; i < kps.size(); ++i)
+    if (bucket_of[i] >= 0) order[fill[bucket_of[i]]++] = static_cast<int>(i);
+  for (int bi = 0; bi < nb; ++bi) {
+    auto first = order.begin() + start[bi], last = order.begin() + start[bi + 1];
+    std::sort(first, last, [&](int a, int c) { return kps[a].response > kps[c].response; });
+    for (auto it = first; it != last && count[bi] < params_.max_per_bucket; ++it) {
+      const auto& p = kps[*it].pt;
+      const int cx = static_cast<int>(p.x) / d + 1, cy = static_cast<int>(p.y) / d + 1;
+      bool free = true;
+      for (int dy = -1; dy <= 1 && free; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+          if (occ[(cy + dy) * oc + cx + dx]) { free = false; break; }
+      if (!free) continue;
+      ++count[bi];
+      occ[cy * oc + cx] = 1;
+      pts->push_back(p);
+    }
   }
 }
 
@@ -193,7 +244,7 @@ bool EstimateMotionRansac(const CameraModel& camera_, const std::vector<StereoOb
 }
 
 Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_t utime) {
-  Stopwatch total, phase;
+  CpuStopwatch total, phase;
   profile_ = StereoProfile{};
   Motion m;
   m.utime = utime;
@@ -281,7 +332,7 @@ Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_
 
   // 2. New features in empty buckets.
   const size_t tracked = cur_left.size();
-  DetectBucketed(left, params_, &cur_left);
+  DetectBucketed(left, params_, &cur_left, params_.detect_half_resolution && pyr_left.size() > 2 ? pyr_left[2] : cv::Mat());
   for (size_t i = tracked; i < cur_left.size(); ++i) {
     guess_right.push_back(cur_left[i]);
     track_of.push_back(-1);

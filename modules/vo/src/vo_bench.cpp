@@ -134,7 +134,7 @@ int RunVoBench(const BenchOptions& o) {
               [&] { std::vector<double> v; for (auto& m : motions) v.push_back(m.matches); return Percentile(v, 50); }());
   PrintTiming("wall time per frame", times_ms);
   PrintTiming("CPU time per frame", cpu_ms);
-  PrintTiming("  pyramids", t_pyr);
+  PrintTiming("  pyramids (CPU)", t_pyr);
   PrintTiming("  temporal LK", t_track);
   PrintTiming("  FAST + buckets", t_detect);
   PrintTiming("  stereo LK", t_stereo);

@@ -27,7 +27,8 @@ struct StereoParams {
   // Features
   int bucket_px = 48;             // side of a feature bucket [px]
   int max_per_bucket = 3;         // features kept per bucket [-]
-  int fast_threshold = 15;        // FAST intensity threshold [grey levels]
+  int fast_threshold = 20;        // FAST intensity threshold [grey levels]
+  bool detect_half_resolution = false;  // FAST on the half-resolution pyramid level (4x fewer pixels)
   int min_feature_distance_px = 8;  // minimum distance between features [px]
   int border_px = 10;             // no features this close to the image border [px]
   // Lucas-Kanade
@@ -63,14 +64,16 @@ struct StereoParams {
   bool Set(const std::string& key, const std::string& value, std::string* error);
 };
 
-/// Time spent in each phase of the last Process() call [ms].
+/// CPU time of the calling thread spent in each phase of the last Process() call [ms].
 struct StereoProfile {
   double pyramid_ms = 0, track_ms = 0, detect_ms = 0, stereo_ms = 0, estimate_ms = 0, total_ms = 0;
 };
 
 /// Appends FAST corners (strongest first) to *pts until every params.bucket_px bucket holds
 /// params.max_per_bucket features, keeping min_feature_distance_px from all features.
-void DetectBucketed(const cv::Mat& image, const StereoParams& params, std::vector<cv::Point2f>* pts);
+/// When `half` (the image at half resolution) is given, corners are detected there.
+void DetectBucketed(const cv::Mat& image, const StereoParams& params, std::vector<cv::Point2f>* pts,
+                    const cv::Mat& half = cv::Mat());
 
 /// 3-point RANSAC (hypotheses solved by Gauss-Newton from T_guess, which is also scored as a
 /// hypothesis), adaptive iteration bound for 99.9 % confidence, then two rounds of refinement
