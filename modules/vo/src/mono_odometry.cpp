@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 
+#include <Eigen/Eigenvalues>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -43,6 +45,45 @@ double GroundHeightVote(const std::vector<cv::Point3d>& points, double pitch_rad
     }
   }
   return best;
+}
+
+double GroundPlaneDistance(const std::vector<cv::Point3d>& points, unsigned seed) {
+  const int n = static_cast<int>(points.size());
+  if (n < 3) return 0.0;
+  std::vector<double> ys;
+  for (const auto& p : points) ys.push_back(p.y);
+  std::nth_element(ys.begin(), ys.begin() + n / 2, ys.end());
+  const double gate = 0.05 * std::abs(ys[n / 2]) + 1e-9;
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  auto to_e = [](const cv::Point3d& p) { return Eigen::Vector3d(p.x, p.y, p.z); };
+  std::vector<int> best, cur;
+  for (int it = 0; it < 200; ++it) {
+    const int a = pick(rng), b = pick(rng), c = pick(rng);
+    if (a == b || b == c || a == c) continue;
+    Eigen::Vector3d nrm = (to_e(points[b]) - to_e(points[a])).cross(to_e(points[c]) - to_e(points[a]));
+    if (nrm.norm() < 1e-12) continue;
+    nrm.normalize();
+    if (std::abs(nrm.y()) < std::cos(20.0 * M_PI / 180)) continue;  // not a road-like plane
+    const double d = nrm.dot(to_e(points[a]));
+    cur.clear();
+    for (int i = 0; i < n; ++i)
+      if (std::abs(nrm.dot(to_e(points[i])) - d) < gate) cur.push_back(i);
+    if (cur.size() > best.size()) best.swap(cur);
+  }
+  if (static_cast<int>(best.size()) < std::max(3, n / 2)) return 0.0;
+  // Least squares: the normal is the smallest eigenvector of the inliers' scatter.
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (int i : best) mean += to_e(points[i]);
+  mean /= best.size();
+  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+  for (int i : best) {
+    const Eigen::Vector3d q = to_e(points[i]) - mean;
+    S += q * q.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(S);
+  const Eigen::Vector3d nrm = es.eigenvectors().col(0);
+  return std::abs(nrm.dot(mean));
 }
 
 MonoOdometry::MonoOdometry(const CameraModel& camera, const MonoParams& params) : camera_(camera), params_(params) {
@@ -183,7 +224,8 @@ Motion MonoOdometry::Process(const cv::Mat& image, int64_t utime) {
             if (X.z > 0 && X.y > 0) pts.push_back(X);
           }
           if (static_cast<int>(pts.size()) >= params_.min_ground_points) {
-            const double d = GroundHeightVote(pts, params_.camera_pitch_rad);
+            double d = params_.fit_ground_plane ? GroundPlaneDistance(pts) : 0.0;
+            if (!(d > 0)) d = GroundHeightVote(pts, params_.camera_pitch_rad);
             if (d > 0) m.ground_scale = params_.camera_height_m / d;
           }
         }

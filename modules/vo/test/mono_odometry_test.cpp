@@ -72,3 +72,20 @@ TEST_CASE("mono VO degenerate input gives a status", "[vo][mono][degenerate]") {
   const auto m = vo.Process(img, 4);  // identical frames: no parallax
   REQUIRE(m.status != Status::kOk);
 }
+
+TEST_CASE("ground plane fit recovers the camera height of a tilted road with outliers", "[vo][mono]") {
+  std::mt19937 rng(12);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  std::uniform_real_distribution<double> z(5, 30), x(-3, 3), off(0.2, 1.2);
+  const double b = 2.0 * M_PI / 180;  // camera pitched 2 deg down: a fixed-pitch vote is biased
+  std::vector<cv::Point3d> pts;
+  auto add = [&](double x0, double y0, double z0) {
+    pts.emplace_back(x0, std::cos(b) * y0 - std::sin(b) * z0, std::sin(b) * y0 + std::cos(b) * z0);
+  };
+  for (int i = 0; i < 120; ++i) add(x(rng), 1.5 + noise(rng), z(rng));
+  for (int i = 0; i < 40; ++i) add(x(rng), off(rng), z(rng));
+  // 120 inliers with 0.01 noise: the least-squares plane distance is good to ~0.01/sqrt(120) plus
+  // the tilt of the fitted normal; 0.02 is generous and far below the 2 deg bias (~0.3 at 10 m).
+  REQUIRE(GroundPlaneDistance(pts) == Approx(1.5).margin(0.02));
+  REQUIRE(GroundPlaneDistance({}) == 0.0);
+}

@@ -27,6 +27,8 @@ struct MonoParams {
   double camera_height_m = 0.0;     // camera above the road [m]; <= 0 disables the ground scale
   double camera_pitch_rad = 0.0;    // camera pitch, negative = looking down [rad]
   int min_ground_points = 15;       // ground points needed for a scale estimate [-]
+  bool fit_ground_plane = true;     // RANSAC plane fit (pitch and roll estimated) instead of the
+                                    // fixed-pitch height vote; the vote is the fallback
 
   bool Validate(std::string* error) const;
 };
@@ -35,6 +37,12 @@ struct MonoParams {
 /// 0 maximising sum_j exp(-(d_j - d_i)^2 / (2 sigma^2)), sigma = median/50, among the points
 /// d_i = n^T (y_i, z_i) > median/100 with n = (cos(-pitch), sin(-pitch)); 0 when none qualify.
 double GroundHeightVote(const std::vector<cv::Point3d>& points, double pitch_rad);
+
+/// Ground plane by 3-point RANSAC among points (camera frame, y down) whose plane normal is within
+/// 20 deg of the camera's y axis, refined by least squares on the inliers (gate: 5 % of the median
+/// height). Returns the camera's distance to the plane (> 0), or 0 when no plane is supported by
+/// at least half of the points.
+double GroundPlaneDistance(const std::vector<cv::Point3d>& points, unsigned seed = 1);
 
 class MonoOdometry {
  public:
