@@ -32,7 +32,7 @@ struct StereoParams {
   int min_feature_distance_px = 8;  // minimum distance between features [px]
   int border_px = 10;             // no features this close to the image border [px]
   // Lucas-Kanade
-  int klt_window = 11;            // window side [px] (odd)
+  int klt_window = 9;            // window side [px] (odd)
   int klt_levels = 3;             // pyramid levels above the base for temporal tracking [-]
   int stereo_levels = 4;          // pyramid levels for the left-right match of new features (disparity up to ~150 px) [-]
   int tracked_stereo_levels = 1;  // the same for tracked features, whose disparity is predicted [-]
