@@ -173,7 +173,14 @@ mcl::FilterOutput PathMapFilter::Update(const mcl::FilterInput& in) {
         // Paper A's mutual check (not in paper B), so both modes use the place matches alike.
         const SE2& e = mcl_.estimate().T_map_body;
         if (std::hypot(e.x - in.place.x, e.y - in.place.y) > params_.mutual_check_eps_m) {
-          if (++disagree_count_ >= params_.mutual_check_count) {
+          // The disagreeing matches must also agree with each other (an aliased match lands at
+          // a random wrong place; n_c of them in a row would otherwise re-initialize wrongly).
+          const bool consistent = disagree_count_ > 0 &&
+                                  std::hypot(in.place.x - disagree_x_, in.place.y - disagree_y_) <= params_.mutual_check_eps_m;
+          disagree_count_ = consistent ? disagree_count_ + 1 : 1;
+          disagree_x_ = in.place.x;
+          disagree_y_ = in.place.y;
+          if (disagree_count_ >= params_.mutual_check_count) {
             InitFromPlace(in.place);
             ++counters_.reinits;
             reinit_this_step_ = true;

@@ -146,3 +146,30 @@ TEST_CASE("Kidnapping: the mutual check re-initializes from place matches", "[pa
   // Re-converged on the landmarks: same 3-sigma bound as the core convergence tests.
   REQUIRE(err < 3 * std::hypot(sp.landmark_sigma_m, sp.feature_map_sigma_m));
 }
+
+TEST_CASE("Aliased place matches scattered over the map do not re-initialize", "[pathmap][filter]") {
+  SyntheticParams sp;
+  sp.length_m = 600;
+  const SyntheticWorld w = MakeSyntheticWorld(sp);
+  PathMapFilterParams p;
+  p.mcl.num_particles = 500;
+  auto index = std::make_shared<const PathMapIndex>(w.map, p.index);
+  PathMapFilter f(p, index);
+  int64_t t = 0;
+  mcl::FilterOutput out;
+  for (size_t k = 0; k < 120; ++k) {
+    mcl::FilterInput in = InputAt(w, k, t += 100000);
+    if (k == 0) {
+      in.has_place = true;
+      in.place = PlaceAt(w.truth[0]);
+    }
+    // Three consecutive disagreeing matches, each > eps (25 m) from the others: aliasing.
+    if (k == 60 || k == 70 || k == 80) {
+      in.has_place = true;
+      in.place = PlaceAt(w.truth[k == 60 ? 300 : (k == 70 ? 400 : 500)]);
+    }
+    out = f.Update(in);
+  }
+  REQUIRE(out.counters.reinits == 0);
+  REQUIRE(std::hypot(out.x - w.truth[120].x, out.y - w.truth[120].y) < 3 * std::hypot(sp.landmark_sigma_m, sp.feature_map_sigma_m));
+}

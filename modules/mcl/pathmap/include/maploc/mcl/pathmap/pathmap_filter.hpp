@@ -60,6 +60,7 @@ class PathMapFilter : public mcl::LocalizationFilter {
   mcl::FilterCounters counters_;
   std::vector<LandmarkObs> landmarks_;
   int disagree_count_ = 0;
+  double disagree_x_ = 0.0, disagree_y_ = 0.0;  // last disagreeing place match [m]
   bool reinit_this_step_ = false;
   bool on_road_ = true;
 };
