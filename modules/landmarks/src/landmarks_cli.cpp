@@ -9,6 +9,7 @@
 #include "landmarks_node.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/result.hpp"
+#include "maploc/map/map.hpp"
 #include "maploc/runtime/cli.hpp"
 #include "maploc/runtime/config.hpp"
 
@@ -18,8 +19,9 @@ namespace {
 struct EvalCliOptions {
   landmarks::EvalOptions eval;
   std::string features_csv;
+  std::string osm_path;
   std::string config_path;
-  double detection_prob = -1, clutter_density = -1, max_range_m = -1;
+  double detection_prob = -1, clutter_density = -1, max_range_m = -1, extra_motion_sigma_rel = -1;
 };
 
 int RunEval(const EvalCliOptions& o) {
@@ -32,13 +34,24 @@ int RunEval(const EvalCliOptions& o) {
   if (o.detection_prob >= 0) params.tracker.detection_prob = o.detection_prob;
   if (o.clutter_density >= 0) params.tracker.clutter_density = o.clutter_density;
   if (o.max_range_m >= 0) params.tracker.max_range_m = o.max_range_m;
+  if (o.extra_motion_sigma_rel >= 0) params.tracker.extra_motion_sigma_rel = o.extra_motion_sigma_rel;
   std::string why;
   if (!params.tracker.Validate(&why)) throw Error("tracker parameters: " + why);
-  const std::vector<landmarks::TruthFeature> features = landmarks::ReadTruthFeatures(o.features_csv);
+  std::vector<landmarks::TruthFeature> features;
+  if (!o.features_csv.empty()) {
+    features = landmarks::ReadTruthFeatures(o.features_csv);
+  } else if (!o.osm_path.empty()) {
+    // The map frame of `maploc scenario`: default map parameters on the drive's OSM extract.
+    const map::Map m = map::Map::Compile(o.osm_path, map::MapParams{});
+    for (const map::MapFeature& f : m.features().features()) features.push_back({f.p_map, -1});
+  } else {
+    throw Error("need --features CSV or --osm FILE for the true landmark positions");
+  }
   const landmarks::EvalResult r = landmarks::EvaluateLog(o.eval, params, features);
-  std::printf("maploc landmarks eval: %s, %zu true features, P_D %.2f, clutter %.4g/m^2, range %.0f m\n",
+  std::printf("maploc landmarks eval: %s, %zu true features, P_D %.2f, clutter %.4g/m^2, range %.0f m, "
+              "extra motion sigma %.3g m/m\n",
               o.eval.log_path.c_str(), features.size(), params.tracker.detection_prob,
-              params.tracker.clutter_density, params.tracker.max_range_m);
+              params.tracker.clutter_density, params.tracker.max_range_m, params.tracker.extra_motion_sigma_rel);
   std::printf("%-28s %12s\n", "metric", "value");
   std::printf("%-28s %12lld\n", "scans", static_cast<long long>(r.scans));
   std::printf("%-28s %12lld\n", "scans without truth", static_cast<long long>(r.scans_no_truth));
@@ -58,6 +71,8 @@ int RunEval(const EvalCliOptions& o) {
   j.Add("eval", "landmarks")
       .Add("log", o.eval.log_path)
       .Add("scans", static_cast<long long>(r.scans))
+      .Add("features", static_cast<long long>(features.size()))
+      .Add("extra_motion_sigma_rel", params.tracker.extra_motion_sigma_rel)
       .Add("mean_confirmed", r.mean_confirmed)
       .Add("precision", r.precision)
       .Add("recall", r.recall)
@@ -85,14 +100,17 @@ void RegisterLandmarksCli(cli::Cli& cli) {
       "eval",
       "Replay VO_DELTA + LANDMARK_OBS of a log through the tracker and score the confirmed tracks against "
       "GROUND_TRUTH and the true landmark positions.\n"
-      "Example: maploc landmarks eval --log out/scenario_00.lcm --features out/features_00.csv --detection-prob 0.8");
+      "Example: maploc landmarks eval --log /tmp/s00.lcmlog --osm ../shared/data/kitti_gps_osm_karlsruhe/osm/kitti_00.osm "
+      "--detection-prob 0.8");
   ev->add_option("--log", eo->eval.log_path, "LCM log with VO_DELTA, LANDMARK_OBS, GROUND_TRUTH")->required();
-  ev->add_option("--features", eo->features_csv, "true landmarks, CSV with header x_m,y_m[,class_id] (map frame)")
-      ->required();
+  ev->add_option("--features", eo->features_csv, "true landmarks, CSV with header x_m,y_m[,class_id] (map frame)");
+  ev->add_option("--osm", eo->osm_path, "or: the OSM extract the scenario was generated from (its point features)");
   ev->add_option("--config", eo->config_path, "YAML with the landmarks node's keys (tracker:, odometry:, ...)");
   ev->add_option("--detection-prob", eo->detection_prob, "overrides tracker.detection_prob");
   ev->add_option("--clutter-density", eo->clutter_density, "overrides tracker.clutter_density [1/m^2]");
   ev->add_option("--max-range", eo->max_range_m, "overrides tracker.max_range_m [m]");
+  ev->add_option("--extra-motion-sigma", eo->extra_motion_sigma_rel,
+                 "overrides tracker.extra_motion_sigma_rel [m/m] (unmodelled VO scale error)");
   ev->add_option("--match-radius", eo->eval.match_radius_m, "track-to-feature match radius [m]")
       ->capture_default_str();
   ev->callback([eo, &cli]() { cli.exit_code = RunEval(*eo); });

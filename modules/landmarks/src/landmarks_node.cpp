@@ -44,6 +44,8 @@ NodeParams ReadNodeParams(const ConfigNode& cfg) {
   t.min_meas_sigma_m = tc.Get("min_meas_sigma_m", t.min_meas_sigma_m);
   t.use_motion_noise = tc.Get("use_motion_noise", t.use_motion_noise);
   t.process_noise_m2_per_scan = tc.Get("process_noise_m2_per_scan", t.process_noise_m2_per_scan);
+  t.extra_motion_sigma_rel = tc.Get("extra_motion_sigma_rel", t.extra_motion_sigma_rel);
+  t.extra_motion_sigma_heading_per_m = tc.Get("extra_motion_sigma_heading_per_m", t.extra_motion_sigma_heading_per_m);
   t.confirm_m = tc.Get("confirm_m", t.confirm_m);
   t.confirm_n = tc.Get("confirm_n", t.confirm_n);
   t.max_consecutive_misses = tc.Get("max_consecutive_misses", t.max_consecutive_misses);

@@ -60,6 +60,10 @@ bool TrackerParams::Validate(std::string* error) const {
   if (!(min_meas_sigma_m > 0.0 && min_meas_sigma_m <= default_meas_sigma_m))
     return fail("min_meas_sigma_m must be in (0, default_meas_sigma_m] [m]");
   if (!(process_noise_m2_per_scan >= 0.0)) return fail("process_noise_m2_per_scan must be >= 0 [m^2]");
+  if (!(extra_motion_sigma_rel >= 0.0 && extra_motion_sigma_rel < 10.0))
+    return fail("extra_motion_sigma_rel must be in [0, 10) [m/m]");
+  if (!(extra_motion_sigma_heading_per_m >= 0.0 && extra_motion_sigma_heading_per_m < 10.0))
+    return fail("extra_motion_sigma_heading_per_m must be in [0, 10) [rad/m]");
   if (confirm_n < 1 || confirm_n > 31) return fail("confirm_n must be in [1, 31]");
   if (confirm_m < 1 || confirm_m > confirm_n) return fail("confirm_m must be in [1, confirm_n]");
   if (max_consecutive_misses < 1) return fail("max_consecutive_misses must be >= 1");
@@ -152,13 +156,19 @@ void Tracker::Predict(const MotionInput& motion) {
   // grows with the lever arm, so far landmarks become more uncertain under heading error.
   const bool drift = params_.use_motion_noise && have_last_utime_;
   const Eigen::Matrix2d q_iso = params_.process_noise_m2_per_scan * Eigen::Matrix2d::Identity();
+  Eigen::Matrix3d cov_rel = motion.cov_rel;
+  if (drift) {
+    const double len = (motion.T_odom_body.translation() - last_pose_.translation()).norm();
+    const double s_t = params_.extra_motion_sigma_rel * len, s_h = params_.extra_motion_sigma_heading_per_m * len;
+    cov_rel.diagonal() += Eigen::Vector3d(s_t * s_t, s_t * s_t, s_h * s_h);
+  }
   for (Track& t : tracks_) {
     t.existence *= params_.survival_prob;
     t.observed = false;
     t.cov_odom += q_iso;
     if (drift) {
       const Eigen::Matrix<double, 2, 3> G = DriftJacobian(last_pose_, motion.T_odom_body, t.p_odom);
-      t.cov_odom += G * motion.cov_rel * G.transpose();
+      t.cov_odom += G * cov_rel * G.transpose();
     }
     t.cov_odom = 0.5 * (t.cov_odom + t.cov_odom.transpose());
   }

@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include "maploc/common/error.hpp"
+#include "maploc/landmarks/motion.hpp"
 #include "test_util.hpp"
 
 using namespace maploc::landmarks;
@@ -242,4 +243,23 @@ TEST_CASE("Invalid parameters are rejected with the field name", "[landmarks][tr
   p.gate_chi2 = std::numeric_limits<double>::quiet_NaN();
   REQUIRE_FALSE(p.Validate(&why));
   REQUIRE(why.find("gate_chi2") != std::string::npos);
+}
+
+TEST_CASE("Extra motion noise per metre adds the lever-arm term of the drift Jacobian", "[landmarks][tracker]") {
+  // One track at (10, 5), then a 2 m straight step with zero VO covariance: with
+  // extra sigma s per metre the relative-motion covariance is diag((2s)², (2s)², (2h)²) and the
+  // track covariance grows by exactly G diag(...) G^T (G from the drift Jacobian).
+  TrackerParams p;
+  p.process_noise_m2_per_scan = 0.0;
+  p.extra_motion_sigma_rel = 0.05;
+  p.extra_motion_sigma_heading_per_m = 0.002;
+  Tracker tracker(p);
+  const int32_t id = tracker.Step(Scan(1, {Det(10, 5)}), At()).detection_track_id[0];
+  const Eigen::Matrix2d P0 = Find(tracker, id)->cov_odom;
+  tracker.Step(Scan(2, {}), At(2, 0, 0));
+  const Eigen::Matrix2d P1 = Find(tracker, id)->cov_odom;
+  const Eigen::Vector3d var(std::pow(0.1, 2), std::pow(0.1, 2), std::pow(0.004, 2));
+  const Eigen::Matrix<double, 2, 3> G = DriftJacobian(SE2(), SE2(2, 0, 0), Eigen::Vector2d(10, 5));
+  const Eigen::Matrix2d expected = P0 + G * var.asDiagonal() * G.transpose();
+  REQUIRE((P1 - expected).norm() < 1e-12);
 }

@@ -38,6 +38,12 @@ struct TrackerParams {
   // scans (the covariance of the relative VO motion) moves every track relative to the vehicle
   // and enters each track as process noise through its lever arm (see tracker.cpp, Predict).
   bool use_motion_noise = true;            // propagate the relative-motion covariance into tracks
+  // VO covariances usually model white noise only, while real (and `maploc scenario`) VO has a
+  // slowly varying scale error and heading-rate bias that displace a landmark linearly over its
+  // life. These add white motion noise per metre travelled between scans to cover it:
+  // var += (sigma * |translation|)² on x, y and heading. 0 = trust cov_planar as is.
+  double extra_motion_sigma_rel = 0.0;           // translation std per metre travelled [m/m]
+  double extra_motion_sigma_heading_per_m = 0.0;  // heading std per metre travelled [rad/m]
   double process_noise_m2_per_scan = 1e-6;  // extra isotropic random walk per scan [m²] (static landmarks: tiny)
 
   // --- Track management -------------------------------------------------------------------
