@@ -96,7 +96,8 @@ const SimScan& Simulator::Next() {
     // true = estimated - e (the convention of motion.hpp's DriftJacobian).
     const double w = params_.yaw_rate_amplitude_rps * std::sin(2.0 * M_PI * t_s_ / params_.yaw_rate_period_s);
     const SE2 d_true(params_.speed_mps * params_.scan_period_s, 0.0, w * params_.scan_period_s);
-    const SE2 d_est(d_true.x + params_.odo_sigma_xy_m * n01(rng_), d_true.y + params_.odo_sigma_xy_m * n01(rng_),
+    const double k = 1.0 + params_.odo_scale_bias;
+    const SE2 d_est(k * d_true.x + params_.odo_sigma_xy_m * n01(rng_), k * d_true.y + params_.odo_sigma_xy_m * n01(rng_),
                     d_true.theta + params_.odo_sigma_heading_rad * n01(rng_));
     T_world_body_ = T_world_body_ * d_true;
     T_odom_body_ = T_odom_body_ * d_est;

@@ -15,15 +15,18 @@ namespace {
 /// Runs one seed and returns, at the last scan, the NEES of the lowest-id confirmed track whose
 /// hits all came from one landmark (one sample per seed: tracks of one run share the odometry
 /// drift, runs are independent). Returns < 0 when no such track exists.
-double OneSeedNees(uint32_t seed, bool use_motion_noise, int scans) {
+double OneSeedNees(uint32_t seed, bool use_motion_noise, int scans, double scale_bias = 0.0,
+                   double extra_sigma_rel = 0.0) {
   SimParams sp;
   sp.seed = seed;
   sp.clutter_density = 0.0;
   sp.odo_sigma_xy_m = 0.02;
   sp.odo_sigma_heading_rad = 0.002;
+  sp.odo_scale_bias = scale_bias;
   Simulator sim(sp);
   TrackerParams tp = ParamsFor(sp);
   tp.use_motion_noise = use_motion_noise;
+  tp.extra_motion_sigma_rel = extra_sigma_rel;
   Tracker tracker(tp);
   Labels labels;
   for (int s = 0; s < scans; ++s) {
@@ -94,6 +97,30 @@ TEST_CASE("Odometry drift propagated into the tracks keeps them consistent", "[l
   REQUIRE(with > ChiSquareQuantile(2 * n, -kZ999));
   REQUIRE(with < ChiSquareQuantile(2 * n, kZ999));
   REQUIRE(without > ChiSquareQuantile(2 * n, kZ999));
+}
+
+TEST_CASE("An unmodelled odometry scale bias needs the extra motion noise", "[landmarks][sim]") {
+  // A 2 % scale error b moves a landmark by b metres per metre travelled in the odometry frame,
+  // linearly over the n = 2 R / step = 120 scans a landmark stays in view: far beyond the white
+  // 2 cm/step the VO covariance claims, so the chi-square(2K) bound is exceeded. White extra
+  // noise of s per metre grows as s sqrt(n) per metre against b n, so s = b sqrt(n) = 0.22 covers
+  // a track's whole life, and the same sum must fall below the upper bound again (one-sided:
+  // the inflation is deliberately conservative).
+  const int K = 40;
+  double plain = 0.0, inflated = 0.0;
+  int n = 0;
+  for (uint32_t seed = 300; seed < 300 + K; ++seed) {
+    const double a = OneSeedNees(seed, true, 200, 0.02, 0.0);
+    const double b = OneSeedNees(seed, true, 200, 0.02, 0.02 * std::sqrt(2.0 * 30.0 / 0.5));
+    if (a < 0 || b < 0) continue;
+    plain += a;
+    inflated += b;
+    ++n;
+  }
+  INFO("seeds " << n << " NEES plain " << plain << " inflated " << inflated);
+  REQUIRE(n >= K - 2);
+  REQUIRE(plain > ChiSquareQuantile(2 * n, kZ999));
+  REQUIRE(inflated < ChiSquareQuantile(2 * n, kZ999));
 }
 
 TEST_CASE("Every true landmark is confirmed and clutter tracks are confirmed rarely", "[landmarks][sim]") {

@@ -35,6 +35,7 @@ struct SimParams {
   double sigma_bearing_rad = 0.005;   // cross-range std = range * sigma_bearing (+ sigma_range_m floor)
   double odo_sigma_xy_m = 0.0;        // odometry std per step (each of dx, dy) [m]
   double odo_sigma_heading_rad = 0.0; // odometry heading std per step [rad]
+  double odo_scale_bias = 0.0;        // constant odometry scale error, NOT in cov_rel [-]
   int num_classes = 5;                // classes 1 .. num_classes-1 used for landmarks and clutter
   double width_sigma_m = 0.05;        // noise of the reported width [m]
 };
