@@ -67,6 +67,7 @@ int RunEval(const EvalCliOptions& o) {
   std::printf("%-28s %12.1f\n", "step p99 [us]", r.step_p99_us);
   std::printf("%-28s %12lld\n", "invalid detections", static_cast<long long>(r.counters.invalid_detections));
   std::printf("%-28s %12lld\n", "scans without VO pose", static_cast<long long>(r.odometry.no_pose));
+  std::printf("%-28s %12lld\n", "VO gaps (prev_utime)", static_cast<long long>(r.odometry.gaps));
   JsonObject j;
   j.Add("eval", "landmarks")
       .Add("log", o.eval.log_path)

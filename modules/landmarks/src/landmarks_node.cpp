@@ -109,6 +109,8 @@ void LandmarksNode::TakeVo() {
     s.utime = m.utime;
     s.prev_utime = m.prev_utime;
     s.lost = m.status == vo_delta_t::STATUS_LOST;
+    s.delta = SE2(m.dx, m.dy, m.dheading);
+    s.has_delta = true;
     for (int r = 0; r < 3; ++r) {
       for (int c = 0; c < 3; ++c) s.cov_delta(r, c) = m.cov_planar[3 * r + c];
     }

@@ -43,6 +43,16 @@ bool OdometryBuffer::Add(const VoSample& s) {
     counters_.out_of_order++;
     return false;
   }
+  if (size_ == 0 && s.has_delta && s.prev_utime < s.utime && std::isfinite(s.delta.x) &&
+      std::isfinite(s.delta.y) && std::isfinite(s.delta.theta)) {
+    // The first sample also tells where the previous frame was: a scan taken at that frame
+    // (the first of a log) gets a pose instead of being dropped.
+    Entry first;
+    first.utime = s.prev_utime;
+    first.T_odom_body = T * s.delta.Inverse();
+    ring_[head_] = first;
+    size_ = 1;
+  }
   Entry e;
   e.utime = s.utime;
   e.T_odom_body = T;

@@ -141,3 +141,22 @@ TEST_CASE("The buffer stays bounded on a long stream", "[landmarks][odometry]") 
   REQUIRE(buf.MotionAt(st.utime, &m));
   REQUIRE(m.T_odom_body.x == Approx(st.T.x));
 }
+
+TEST_CASE("The first VO sample also gives the pose of its previous frame", "[landmarks][odometry]") {
+  OdometryBuffer buf{OdometryParams{}};
+  VoSample s;
+  s.utime = 1100000;
+  s.prev_utime = 1000000;
+  s.delta = SE2(0.5, 0.1, 0.02);
+  s.has_delta = true;
+  s.T_odom_body = SE2(3.0, 2.0, 0.5) * s.delta;  // the VO started at (3, 2, 0.5)
+  s.cov_delta = Eigen::Vector3d(1e-4, 1e-4, 1e-6).asDiagonal();
+  REQUIRE(buf.Add(s));
+  MotionInput m;
+  REQUIRE(buf.MotionAt(1000000, &m));
+  REQUIRE(m.T_odom_body.x == Approx(3.0));
+  REQUIRE(m.T_odom_body.y == Approx(2.0));
+  REQUIRE(m.T_odom_body.theta == Approx(0.5));
+  REQUIRE(buf.MotionAt(1100000, &m));
+  REQUIRE((m.cov_rel - s.cov_delta).norm() < 1e-15);
+}

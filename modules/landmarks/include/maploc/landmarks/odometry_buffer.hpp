@@ -35,6 +35,8 @@ struct VoSample {
   bool lost = false;       // STATUS_LOST: the delta is meaningless
   Eigen::Matrix3d cov_delta = Eigen::Matrix3d::Zero();  // cov of (dx, dy, dheading), previous frame
   SE2 T_odom_body;         // integrated pose (odom_x, odom_y, odom_heading)
+  SE2 delta;               // (dx, dy, dheading): motion from prev_utime to utime
+  bool has_delta = false;  // the first sample then also gives the pose at prev_utime
 };
 
 struct OdometryCounters {
