@@ -44,6 +44,8 @@ NodeParams ReadNodeParams(const ConfigNode& cfg) {
   t.min_meas_sigma_m = tc.Get("min_meas_sigma_m", t.min_meas_sigma_m);
   t.use_motion_noise = tc.Get("use_motion_noise", t.use_motion_noise);
   t.process_noise_m2_per_scan = tc.Get("process_noise_m2_per_scan", t.process_noise_m2_per_scan);
+  t.extra_motion_sigma_rel = tc.Get("extra_motion_sigma_rel", t.extra_motion_sigma_rel);
+  t.extra_motion_sigma_heading_per_m = tc.Get("extra_motion_sigma_heading_per_m", t.extra_motion_sigma_heading_per_m);
   t.confirm_m = tc.Get("confirm_m", t.confirm_m);
   t.confirm_n = tc.Get("confirm_n", t.confirm_n);
   t.max_consecutive_misses = tc.Get("max_consecutive_misses", t.max_consecutive_misses);
@@ -107,6 +109,8 @@ void LandmarksNode::TakeVo() {
     s.utime = m.utime;
     s.prev_utime = m.prev_utime;
     s.lost = m.status == vo_delta_t::STATUS_LOST;
+    s.delta = SE2(m.dx, m.dy, m.dheading);
+    s.has_delta = true;
     for (int r = 0; r < 3; ++r) {
       for (int c = 0; c < 3; ++c) s.cov_delta(r, c) = m.cov_planar[3 * r + c];
     }
