@@ -36,20 +36,21 @@ PlaceMatcher::PlaceMatcher(const PlaceDatabase& db, const MatcherParams& params)
   if (!(weight_sum_ > 0)) throw Error("place matcher: the camera weights of the database sum to 0");
 }
 
-void PlaceMatcher::Score(const uint8_t* query, size_t begin, size_t end, float* scores) const {
+void PlaceMatcher::Score(const uint8_t* query, size_t begin, size_t end, double* scores) const {
   const int C = db_.num_cameras();
   const size_t B = static_cast<size_t>(db_.descriptor_bytes());
   const auto& lg = db_.logistic();
-  const float inv_weight_sum = static_cast<float>(1.0 / weight_sum_);
+  const double inv_weight_sum = 1.0 / weight_sum_;
   for (size_t k = begin; k < end; ++k) {
     const uint8_t* node = db_.NodeDescriptors(k);
-    float p = 0.f;
+    double p = 0.0;
     for (int c = 0; c < C; ++c) {
       if (lg[c].weight == 0) continue;
-      const float d = static_cast<float>(L1Distance(query + c * B, node + c * B, B));
+      const double d = L1Distance(query + c * B, node + c * B, B);
       // Eq. (3): 1 - 1 / (1 + exp(-alpha (d - d0))) = 1 / (1 + exp(alpha (d - d0))).
-      p += static_cast<float>(lg[c].weight) /
-           (1.f + std::exp(static_cast<float>(lg[c].alpha) * (d - static_cast<float>(lg[c].d0))));
+      // In double: a fitted alpha is steep enough that double exp would underflow (z > 87) for
+      // ordinary different-place distances, making every far node tie at 0.
+      p += lg[c].weight / (1.0 + std::exp(lg[c].alpha * (d - lg[c].d0)));
     }
     scores[k - begin] = p * inv_weight_sum;  // eq. (4), normalised to [0, 1]
   }
@@ -63,7 +64,7 @@ MatchResult PlaceMatcher::SearchRange(const uint8_t* query, size_t begin, size_t
   scores_.resize(n);
   Score(query, begin, end, scores_.data());
   const size_t best = static_cast<size_t>(std::max_element(scores_.begin(), scores_.end()) - scores_.begin());
-  float rival = 0.f;
+  double rival = 0.0;
   for (size_t i = 0; i < n; ++i) {
     const long gap = std::labs(static_cast<long>(i) - static_cast<long>(best));
     if (gap > params_.exclusion_radius) rival = std::max(rival, scores_[i]);
@@ -91,7 +92,7 @@ MatchResult PlaceMatcher::SearchGlobal(const uint8_t* query) const {
   return r;
 }
 
-float PlaceMatcher::FrameScore(int tau, size_t k) {
+double PlaceMatcher::FrameScore(int tau, size_t k) {
   Frame& f = history_[static_cast<size_t>((frame_ - tau) % params_.sequence_length)];
   if (f.stamp[k] != f.gen) {
     Score(f.query.data(), k, k + 1, &f.p[k]);
@@ -100,11 +101,11 @@ float PlaceMatcher::FrameScore(int tau, size_t k) {
   return f.p[k];
 }
 
-float PlaceMatcher::SequenceScore(size_t k) {
+double PlaceMatcher::SequenceScore(size_t k) {
   const int frames = static_cast<int>(std::min<int64_t>(params_.sequence_length, frame_ + 1));
-  float best = 0.f;
+  double best = 0.0;
   for (double v : params_.sequence_speeds) {
-    float sum = 0.f;
+    double sum = 0.0;
     int n = 0;
     for (int tau = 0; tau < frames; ++tau) {
       const long j = static_cast<long>(k) - std::lround(v * tau);
@@ -112,12 +113,12 @@ float PlaceMatcher::SequenceScore(size_t k) {
       sum += FrameScore(tau, static_cast<size_t>(j));
       ++n;
     }
-    best = std::max(best, sum / static_cast<float>(n));  // n >= 1: tau = 0 is node k itself
+    best = std::max(best, sum / static_cast<double>(n));  // n >= 1: tau = 0 is node k itself
   }
   return best;
 }
 
-MatchResult PlaceMatcher::Rank(const std::vector<uint32_t>& nodes, const std::vector<float>& scores, bool global) {
+MatchResult PlaceMatcher::Rank(const std::vector<uint32_t>& nodes, const std::vector<double>& scores, bool global) {
   MatchResult r;
   if (nodes.empty()) return r;
   std::vector<uint32_t>& idx = idx_;
@@ -128,7 +129,7 @@ MatchResult PlaceMatcher::Rank(const std::vector<uint32_t>& nodes, const std::ve
   };
   std::sort(idx.begin(), idx.end(), better);  // windows and candidate lists are short
   const uint32_t best = idx[0];
-  float rival = 0.f;
+  double rival = 0.0;
   for (uint32_t i : idx)
     if (std::labs(static_cast<long>(nodes[i]) - static_cast<long>(nodes[best])) > params_.exclusion_radius) {
       rival = scores[i];
@@ -147,7 +148,7 @@ MatchResult PlaceMatcher::Rank(const std::vector<uint32_t>& nodes, const std::ve
 
 MatchResult PlaceMatcher::SequenceSearch(size_t begin, size_t end) {
   std::vector<uint32_t>& nodes = cand_nodes_;
-  std::vector<float>& scores = cand_scores_;
+  std::vector<double>& scores = cand_scores_;
   nodes.clear();
   scores.clear();
   for (size_t k = begin; k < end; ++k) {
@@ -173,7 +174,7 @@ MatchResult PlaceMatcher::SequenceGlobal() {
   std::partial_sort(idx.begin(), idx.begin() + static_cast<long>(m), idx.end(),
                     [&](uint32_t a, uint32_t b) { return f.p[a] > f.p[b] || (f.p[a] == f.p[b] && a < b); });
   idx.resize(m);
-  std::vector<float>& scores = cand_scores_;
+  std::vector<double>& scores = cand_scores_;
   scores.clear();
   for (uint32_t k : idx) scores.push_back(SequenceScore(k));
   MatchResult r = Rank(idx, scores, true);
@@ -200,7 +201,7 @@ MatchResult PlaceMatcher::Match(const uint8_t* query) {
     const size_t bytes = static_cast<size_t>(db_.num_cameras()) * db_.descriptor_bytes();
     f.query.assign(query, query + bytes);
     if (f.p.size() != db_.size()) {
-      f.p.assign(db_.size(), 0.f);
+      f.p.assign(db_.size(), 0.0);
       f.stamp.assign(db_.size(), 0);
     }
     if (++f.gen == 0) {  // wrapped after 2^32 frames: restart the stamps

@@ -92,7 +92,7 @@ class PlacerecModule : public Module {
     m.top_probabilities.resize(r.top.size());
     for (size_t i = 0; i < r.top.size(); ++i) {
       m.top_node_ids[i] = r.top[i].node;
-      m.top_probabilities[i] = r.top[i].probability;
+      m.top_probabilities[i] = static_cast<float>(r.top[i].probability);
     }
     out_->Publish();
     if (r.global) ++*global_;

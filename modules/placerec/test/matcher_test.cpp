@@ -48,7 +48,7 @@ TEST_CASE("Matcher score is the normalised sum of per-camera logistics", "[place
   f.db.logistic()[4].d0 = 40000;
   PlaceMatcher m(f.db, MatcherParams());
   const auto q = f.Query(3, 10);
-  std::vector<float> s(5);
+  std::vector<double> s(5);
   m.Score(q.data(), 0, 5, s.data());
   for (int k = 0; k < 5; ++k) {
     double p = 0, w = 0;
@@ -152,4 +152,19 @@ TEST_CASE("Sequence score resolves a perceptually aliased node", "[placerec][mat
     CHECK(r.global);
     CHECK(r.confidence > 0.5);  // the alias scores 1 now and ~0 for the 4 earlier frames
   }
+}
+
+TEST_CASE("A steep fitted logistic still ranks far queries by distance", "[placerec][matcher]") {
+  // alpha (d - d0) ~ 125 for the right node and ~400 for the others: every probability is below
+  // float's range (e^-87), yet the nearest node must win (a float implementation ties at 0).
+  Fixture f(1, 20);
+  f.db.logistic()[0].d0 = 10000;
+  f.db.logistic()[0].alpha = 0.005;
+  PlaceMatcher m(f.db, MatcherParams());
+  const auto q = f.Query(13, 20);
+  const MatchResult r = m.SearchGlobal(q.data());
+  CHECK(r.node == 13);
+  CHECK(r.probability > 0.0);
+  CHECK(r.probability < 1e-40);
+  CHECK_FALSE(r.confident);
 }

@@ -50,7 +50,7 @@ struct MatcherParams {
 
 struct MatchCandidate {
   int node = -1;
-  float probability = 0;  // eq. (4) sum normalised by the sum of camera weights [0, 1]
+  double probability = 0;  // eq. (4) sum normalised by the sum of camera weights [0, 1]
 };
 
 struct MatchResult {
@@ -72,7 +72,7 @@ class PlaceMatcher {
 
   /// Eq. (4)/(1) for nodes [begin, end): scores[k - begin] = sum_c w_c p_c / sum_c w_c.
   /// query: num_cameras x descriptor_bytes, camera-major (the database's layout).
-  void Score(const uint8_t* query, size_t begin, size_t end, float* scores) const;
+  void Score(const uint8_t* query, size_t begin, size_t end, double* scores) const;
   /// Stateless search over [begin, end) with the confidence test (not thread-safe: scratch).
   MatchResult SearchRange(const uint8_t* query, size_t begin, size_t end) const;
   /// SearchRange over the whole database, flagged global.
@@ -90,21 +90,21 @@ class PlaceMatcher {
   MatcherParams params_;
   double weight_sum_ = 0;
   // Scratch buffers: sized on first use, reused afterwards (no allocation in steady state).
-  mutable std::vector<float> scores_;
+  mutable std::vector<double> scores_;
   mutable std::vector<uint32_t> idx_;
   std::vector<uint32_t> cand_nodes_;
-  std::vector<float> cand_scores_;
+  std::vector<double> cand_scores_;
   // Sequence history: per frame slot the query and a lazily filled eq. (4) score per node
   // (valid when stamp == gen, so that recycling a slot costs nothing).
   struct Frame {
     std::vector<uint8_t> query;
-    std::vector<float> p;
+    std::vector<double> p;
     std::vector<uint32_t> stamp;
     uint32_t gen = 0;
   };
-  float FrameScore(int tau, size_t k);
-  float SequenceScore(size_t k);
-  MatchResult Rank(const std::vector<uint32_t>& nodes, const std::vector<float>& scores, bool global);
+  double FrameScore(int tau, size_t k);
+  double SequenceScore(size_t k);
+  MatchResult Rank(const std::vector<uint32_t>& nodes, const std::vector<double>& scores, bool global);
   MatchResult SequenceSearch(size_t begin, size_t end);
   MatchResult SequenceGlobal();
   std::vector<Frame> history_;
