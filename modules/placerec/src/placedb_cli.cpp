@@ -1,16 +1,24 @@
 // `maploc placedb build|info|fit`: the files side of the place database (traversal folders,
 // position and label CSVs); the work is in placedb.cpp.
 #include <cmath>
+#include <cstdlib>
+#include <memory>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "bench_util.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/kitti.hpp"
+#include "maploc/ground_truth_t.hpp"
+#include "maploc/pano_frame_t.hpp"
 #include "maploc/placerec/placedb.hpp"
+#include "maploc/runtime/lcm_log.hpp"
+#include "maploc/stereo_frame_t.hpp"
 
 namespace fs = std::filesystem;
 
@@ -18,7 +26,8 @@ namespace maploc::placerec {
 namespace {
 
 struct SourceOptions {
-  std::string images_dir, poses_csv, kitti_dir;
+  std::string images_dir, poses_csv, kitti_dir, log;
+  std::string image_channel = "CAMERA_PANO", gt_channel = "GROUND_TRUTH";
   int cameras = 1;
   std::vector<std::string> masks;
 };
@@ -107,10 +116,102 @@ struct Source {
   int cameras = 1;
 };
 
+cv::Mat ImageToMat(const image_t& im, const std::string& where) {
+  if (im.pixel_format == image_t::FORMAT_PNG || im.pixel_format == image_t::FORMAT_JPEG) {
+    cv::Mat m = cv::imdecode(im.data, cv::IMREAD_GRAYSCALE);
+    if (m.empty()) throw Error(where + ": PNG/JPEG image cannot be decoded");
+    return m;
+  }
+  const int ch = im.pixel_format == image_t::FORMAT_GRAY8 ? 1 : im.pixel_format == image_t::FORMAT_BGR8 ? 3 : 0;
+  if (ch == 0) throw Error(where + ": unsupported pixel_format " + std::to_string(im.pixel_format));
+  if (im.width <= 0 || im.height <= 0 || im.stride < im.width * ch ||
+      static_cast<int64_t>(im.stride) * im.height > static_cast<int64_t>(im.data.size()))
+    throw Error(where + ": width/height/stride do not match the " + std::to_string(im.data.size()) + " data bytes");
+  return cv::Mat(im.height, im.width, ch == 1 ? CV_8UC1 : CV_8UC3, const_cast<uint8_t*>(im.data.data()),
+                 static_cast<size_t>(im.stride)).clone();
+}
+
+// Camera images of one log event: pano_frame_t (all cameras) or stereo_frame_t (left camera).
+bool DecodeImages(const runtime::LogEvent& ev, std::vector<cv::Mat>* images, int64_t* utime, const std::string& where) {
+  pano_frame_t pano;
+  if (pano.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) >= 0) {
+    *utime = pano.utime;
+    if (images)
+      for (size_t c = 0; c < pano.cameras.size(); ++c)
+        images->push_back(ImageToMat(pano.cameras[c], where + " camera " + std::to_string(c)));
+    return true;
+  }
+  stereo_frame_t st;
+  if (st.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) >= 0) {
+    *utime = st.utime;
+    if (images) images->push_back(ImageToMat(st.left, where + " left"));
+    return true;
+  }
+  return false;
+}
+
+// An LCM log: image frames on image_channel, positions from ground_truth_t on gt_channel (the
+// map pose when has_map_pose, else the KITTI pose projected as in --kitti), paired by utime.
+void OpenLog(const SourceOptions& o, Source* s) {
+  runtime::LogReader r(o.log);
+  runtime::LogEvent ev;
+  std::map<int64_t, TraversalFrame> gt;
+  std::vector<int64_t> image_utimes;
+  while (r.Next(&ev)) {
+    if (ev.channel == o.gt_channel) {
+      ground_truth_t g{};
+      if (g.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) < 0) continue;
+      TraversalFrame t;
+      if (g.has_map_pose) {
+        t.x = g.x, t.y = g.y, t.heading_rad = g.heading_rad, t.has_heading = true;
+      } else {
+        t.x = g.t_world_cam[11], t.y = -g.t_world_cam[3];
+      }
+      gt[g.utime] = t;
+    } else if (ev.channel == o.image_channel) {
+      int64_t utime = 0;
+      if (!DecodeImages(ev, nullptr, &utime, o.log)) continue;
+      image_utimes.push_back(utime);
+    }
+  }
+  if (image_utimes.empty())
+    throw Error("log " + o.log + ": no pano_frame_t / stereo_frame_t on channel " + o.image_channel);
+  if (gt.empty()) throw Error("log " + o.log + ": no ground_truth_t on channel " + o.gt_channel + " for the positions");
+  for (size_t k = 0; k < image_utimes.size(); ++k) {
+    auto it = gt.lower_bound(image_utimes[k] - 50000);  // same capture, within 50 ms
+    if (it == gt.end() || std::llabs(it->first - image_utimes[k]) > 50000) continue;
+    TraversalFrame t = it->second;
+    t.frame = static_cast<int>(k);
+    s->frames.push_back(t);
+  }
+  if (s->frames.empty()) throw Error("log " + o.log + ": no image frame has a ground-truth pose within 50 ms");
+  // Forward-only loader: frames are requested in increasing order.
+  auto reader = std::make_shared<runtime::LogReader>(o.log);
+  auto next = std::make_shared<int>(0);
+  const std::string channel = o.image_channel, path = o.log;
+  s->load = [reader, next, channel, path](int frame) {
+    if (frame < *next) {
+      reader->Rewind();
+      *next = 0;
+    }
+    runtime::LogEvent e;
+    while (reader->Next(&e)) {
+      if (e.channel != channel) continue;
+      std::vector<cv::Mat> images;
+      int64_t utime = 0;
+      if (!DecodeImages(e, &images, &utime, path)) continue;
+      if ((*next)++ == frame) return images;
+    }
+    throw Error("log " + path + ": image frame " + std::to_string(frame) + " not found on a second read");
+  };
+}
+
 Source OpenSource(const SourceOptions& o) {
   Source s;
   s.cameras = o.cameras;
-  if (!o.kitti_dir.empty()) {
+  if (!o.log.empty()) {
+    OpenLog(o, &s);
+  } else if (!o.kitti_dir.empty()) {
     // KITTI odometry folder: left camera, ground-truth poses; planar map frame x = forward (z),
     // y = left (-x) of the first camera.
     const kitti::Sequence seq = kitti::OpenSequence(o.kitti_dir);
@@ -126,7 +227,8 @@ Source OpenSource(const SourceOptions& o) {
     const auto files = seq.left_images;
     s.load = [files](int frame) { return std::vector<cv::Mat>{ReadImage(files.at(static_cast<size_t>(frame)), true)}; };
   } else {
-    if (o.images_dir.empty() || o.poses_csv.empty()) throw Error("give --kitti DIR, or --images DIR with --poses CSV");
+    if (o.images_dir.empty() || o.poses_csv.empty())
+      throw Error("give --kitti DIR, --log FILE, or --images DIR with --poses CSV");
     s.frames = ReadPosesCsv(o.poses_csv);
     std::vector<std::vector<std::string>> files;
     if (o.cameras == 1) {
@@ -159,6 +261,9 @@ void AddSourceOptions(CLI::App* app, SourceOptions* o) {
   app->add_option("--images", o->images_dir, "frames: images sorted by name (frame = index), or cam0..camN-1 subfolders");
   app->add_option("--poses", o->poses_csv, "positions CSV with header `frame,x,y[,heading_rad]` [m, rad]");
   app->add_option("--kitti", o->kitti_dir, "a KITTI odometry folder instead (image_0 + poses.txt)");
+  app->add_option("--log", o->log, "an LCM log instead: images (pano_frame_t or stereo_frame_t) + ground_truth_t");
+  app->add_option("--image-channel", o->image_channel, "log channel of the images")->capture_default_str();
+  app->add_option("--gt-channel", o->gt_channel, "log channel of the ground_truth_t positions")->capture_default_str();
   app->add_option("--cameras", o->cameras, "images per frame")->capture_default_str();
   app->add_option("--mask", o->masks, "per-camera mask image (non-zero = usable), once per camera");
 }
