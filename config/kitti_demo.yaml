@@ -9,3 +9,5 @@ modules:
     log: out/kitti_06.lcm # written by: maploc kitti2lcm --kitti data/kitti_06 --out out/kitti_06.lcm
     rate_hz: 10           # fixed replay rate [Hz] (the KITTI recording itself runs at 9.6 Hz)
     stamp: clock          # utime = publish time, so downstream latency is measured from here
+  vo:
+    calib: data/kitti_06/calib.txt   # KITTI calib.txt of the bundled frames (P0/P1, baseline 0.537 m)
