@@ -5,7 +5,7 @@ maploc_add_library(maploc_placerec
 
 add_library(maploc_placerec_cli STATIC
   src/placerec_cli.cpp src/placerec_node.cpp src/bench_placerec.cpp src/bench_util.cpp src/placedb_cli.cpp)
-target_link_libraries(maploc_placerec_cli PUBLIC maploc_runtime maploc_placerec PRIVATE opencv_imgcodecs)
+target_link_libraries(maploc_placerec_cli PUBLIC maploc_runtime maploc_placerec PRIVATE maploc_map opencv_imgcodecs)
 target_include_directories(maploc_placerec_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_definitions(maploc_placerec_cli PRIVATE MAPLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 

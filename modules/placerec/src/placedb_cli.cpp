@@ -15,6 +15,7 @@
 #include "maploc/common/error.hpp"
 #include "maploc/common/kitti.hpp"
 #include "maploc/ground_truth_t.hpp"
+#include "maploc/map/map.hpp"
 #include "maploc/pano_frame_t.hpp"
 #include "maploc/placerec/placedb.hpp"
 #include "maploc/runtime/lcm_log.hpp"
@@ -302,6 +303,8 @@ void RegisterPlacedbCli(cli::Cli& cli) {
   struct BuildOpts {
     SourceOptions src;
     std::string out, labels_csv, mode = "improved";
+    std::string osm, gps_csv;     // on-road label from the map: GNSS fix within road_distance_m
+    double road_distance_m = 5.0;  // of a drivable centre-line [m]
     double spacing_m = 2.0;
     int on_road = 1;
   };
@@ -315,6 +318,9 @@ void RegisterPlacedbCli(cli::Cli& cli) {
   build->add_option("--spacing", b->spacing_m, "node spacing [m]")->capture_default_str();
   build->add_option("--labels", b->labels_csv, "on-road labels CSV `frame,on_road` (0/1)");
   build->add_option("--on-road", b->on_road, "constant on-road label when no --labels (0/1)")->capture_default_str();
+  build->add_option("--osm", b->osm, "label from the map: on-road when the frame's GNSS fix (--gps) is within --road-distance of a drivable road");
+  build->add_option("--gps", b->gps_csv, "GNSS CSV `frame,raw_frame,lat_deg,lon_deg,alt_m` for --osm labels");
+  build->add_option("--road-distance", b->road_distance_m, "on-road threshold to the nearest drivable centre-line [m]")->capture_default_str();
   build->add_option("--mode", b->mode, "DIRD mode: improved | compat")->capture_default_str();
   build->callback([b, &cli] {
     PlaceDbBuildParams p;
@@ -324,7 +330,23 @@ void RegisterPlacedbCli(cli::Cli& cli) {
     else if (b->mode != "improved") throw Error("--mode must be improved or compat, got '" + b->mode + "'");
     const Source s = OpenSource(b->src);
     OnRoadLabel label;
-    if (!b->labels_csv.empty()) {
+    if (!b->osm.empty()) {
+      if (!b->labels_csv.empty()) throw Error("--osm and --labels are alternatives: give one");
+      if (b->gps_csv.empty()) throw Error("--osm needs --gps (the traversal's GNSS fixes, to place frames on the map)");
+      if (!(b->road_distance_m > 0)) throw Error("--road-distance must be positive, got " + std::to_string(b->road_distance_m));
+      // The map is projected around its own origin; GNSS fixes go through the same projection, so
+      // the label does not depend on the frame the traversal's positions are given in.
+      auto map = std::make_shared<const map::Map>(map::Map::Compile(b->osm, map::MapParams{}));
+      std::map<int, Eigen::Vector2d> fixes;
+      for (const auto& r : kitti::ReadGpsCsv(b->gps_csv)) fixes[r.frame] = map->projection().Forward({r.lat_deg, r.lon_deg});
+      const std::string file = b->gps_csv;
+      const double d_max = b->road_distance_m;
+      label = [map, fixes, file, d_max](const TraversalFrame& f) {
+        const auto it = fixes.find(f.frame);
+        if (it == fixes.end()) throw Error("gps " + file + ": no fix for frame " + std::to_string(f.frame));
+        return map->roads().NearestSegment(it->second).distance_m <= d_max;
+      };
+    } else if (!b->labels_csv.empty()) {
       const auto labels = ReadLabelsCsv(b->labels_csv);
       const std::string file = b->labels_csv;
       label = [labels, file](const TraversalFrame& f) {
