@@ -70,6 +70,8 @@ const std::map<std::string, Setter>& Setters() {
     MAPLOC_D("mutual_check_eps_m", mutual_check_eps_m);
     MAPLOC_I("mutual_check_count", mutual_check_count);
     MAPLOC_D("min_landmark_existence", min_landmark_existence);
+    MAPLOC_B("place_updates", place_updates);
+    MAPLOC_D("place_sigma_m", place_sigma_m);
     MAPLOC_D("max_vo_step_m", max_vo_step_m);
     MAPLOC_D("mono_default_scale", mono_default_scale);
 #undef MAPLOC_D
@@ -85,6 +87,7 @@ const std::map<std::string, Setter>& Setters() {
 bool PathMapFilterParams::Validate(std::string* error) const {
   if (!mcl.Validate(error) || !index.Validate(error)) return false;
   if (!(place_init_sigma_m > 0.0)) return Fail(error, "pathmap place_init_sigma_m must be > 0 [m]");
+  if (!(place_sigma_m > 0.0)) return Fail(error, "pathmap place_sigma_m must be > 0 [m]");
   if (!(mutual_check_eps_m > 0.0) || mutual_check_count < 1)
     return Fail(error, "pathmap mutual_check_eps_m must be > 0 [m] and mutual_check_count >= 1");
   if (!(ok_mode_weight >= 0.0 && ok_mode_weight <= 1.0)) return Fail(error, "pathmap ok_mode_weight must be in [0, 1]");
@@ -188,6 +191,9 @@ mcl::FilterOutput PathMapFilter::Update(const mcl::FilterInput& in) {
           }
         } else {
           disagree_count_ = 0;
+        }
+        if (params_.place_updates && !reinit_this_step_) {
+          mcl_.ApplyPositionLikelihood(in.place.x, in.place.y, params_.place_sigma_m);
         }
       }
     }

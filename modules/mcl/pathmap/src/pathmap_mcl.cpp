@@ -337,6 +337,20 @@ void PathMapMcl::ComputeEstimate() {
   if (!m.found) ++counters_.out_of_map;
 }
 
+void PathMapMcl::ApplyPositionLikelihood(double x, double y, double sigma_m) {
+  if (state_ != FilterState::kOk || !std::isfinite(x) || !std::isfinite(y) || !(sigma_m > 0.0)) {
+    ++counters_.bad_gnss;
+    return;
+  }
+  const double inv = 1.0 / (2.0 * sigma_m * sigma_m), floor = std::exp(-0.5 * params_.measurement.gate_chi2);
+  for (Particle& p : particles_) {
+    const double d2 = (p.x - x) * (p.x - x) + (p.y - y) * (p.y - y);
+    p.log_w += std::log(std::exp(-d2 * inv) + floor);
+  }
+  NormalizeAndMaybeResample();
+  ComputeEstimate();
+}
+
 const PathMapEstimate& PathMapMcl::Step(const OdometryStep& u, const LandmarkObs* lms, size_t num_landmarks) {
   ++counters_.steps;
   const bool odom_ok = std::isfinite(u.delta.x) && std::isfinite(u.delta.y) && std::isfinite(u.delta.theta);

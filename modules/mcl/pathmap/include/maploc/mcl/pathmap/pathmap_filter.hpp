@@ -28,6 +28,10 @@ struct PathMapFilterParams {
   bool init_uniform = false;       // uniform along the Path-Map at the first step (paper B)
   bool mutual_check = true;        // paper A's re-initialization from disagreeing place matches
   double mutual_check_eps_m = 25.0;  // [m]
+  /// Not in paper B: confident place matches also weigh the particles (robust Gaussian, see
+  /// PathMapMcl::ApplyPositionLikelihood), so both modes use the same inputs. Off = paper B.
+  bool place_updates = true;
+  double place_sigma_m = 4.0;      // std of a place match's position [m]
   int mutual_check_count = 3;      // consecutive disagreeing confident matches [-]
   double ok_mode_weight = 0.6;     // INITIALIZING -> OK once the dominant mode holds this [0, 1]
   double min_landmark_existence = 0.5;  // tracks below are ignored [0, 1]

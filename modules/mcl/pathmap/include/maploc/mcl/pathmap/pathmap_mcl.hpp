@@ -116,6 +116,11 @@ class PathMapMcl {
   bool InitFromGnss(const GnssPrior& prior);
   /// Uniform along the Path-Map (paper B, Sec. III-C.3).
   void InitUniform();
+  /// Robust position measurement (not in paper B; used for place matches): each weight is
+  /// multiplied by exp(-d^2 / (2 sigma^2)) + exp(-gate_chi2 / 2), d the particle's distance to
+  /// (x, y), so an aliased match far from the cloud changes nothing. Never throws; ignored
+  /// (counted as bad_gnss) for non-finite input or before initialization.
+  void ApplyPositionLikelihood(double x, double y, double sigma_m);
   /// Back to not initialized; the odometry trajectory and the counters are kept.
   void Reset() {
     state_ = FilterState::kNotInitialized;
