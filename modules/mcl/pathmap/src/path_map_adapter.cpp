@@ -62,7 +62,15 @@ std::vector<Eigen::Vector2d> SnapTrackToRoads(const map::RoadNetwork& roads,
       ++dropped;
       continue;
     }
-    out.push_back(hit.closest_map);
+    // Right-hand traffic: on a two-way road the route follows the right lane, lane_offset_m to
+    // the right of the centre-line in the direction of travel (oneway roads: the centre-line).
+    Eigen::Vector2d q = hit.closest_map;
+    const map::RoadWay& way = roads.ways()[roads.segments()[hit.segment].way];
+    if (p.lane_offset_m > 0.0 && way.oneway == map::Oneway::kNo && d.norm() > 1.0) {
+      const double h = hit.travel_heading_rad;
+      q += p.lane_offset_m * Eigen::Vector2d(std::sin(h), -std::cos(h));
+    }
+    out.push_back(q);
   }
   if (num_dropped) *num_dropped = dropped;
   return out;

@@ -29,10 +29,18 @@ void RegisterPathMapFilter() {
     PathMapFilterParams params;
     params.mcl.seed = ctx.seed;
     std::string track_path, cache_dir, source = "route";
+    RouteParams route;
     for (const auto& kv : ctx.params) {
       if (kv.first == "path_track") track_path = kv.second;
       else if (kv.first == "map_cache_dir") cache_dir = kv.second;
       else if (kv.first == "path_source") source = kv.second;
+      else if (kv.first == "lane_offset_m") {
+        try {
+          route.lane_offset_m = std::stod(kv.second);
+        } catch (const std::exception&) {
+          throw Error("pathmap parameter lane_offset_m: '" + kv.second + "' is not a number");
+        }
+      }
       else params.Set(kv.first, kv.second);
     }
     if (track_path.empty()) track_path = TrackNextToOsm(ctx.osm_path);
@@ -60,7 +68,7 @@ void RegisterPathMapFilter() {
     for (const auto& ll : map::ReadTrack(track_path)) track.push_back(m.projection().Forward(ll));
     map::PathMap path;
     if (source == "route") {
-      path = RoutePathMap(m, track, RouteParams{});
+      path = RoutePathMap(m, track, route);
     } else {
       path = map::PathMap::FromTrack(track, map::PathMapParams{});
       path.SetFeatures(m.features().features());

@@ -28,6 +28,9 @@ struct RouteParams {
   double heading_baseline_m = 5.0;  // track heading from fixes this far apart [m]
   double node_spacing_m = 1.0;    // Path-Map node spacing [m]
   double feature_attach_radius_m = 30.0;  // [m]
+  /// Two-way roads: the route is shifted this far right of the centre-line (right-hand traffic,
+  /// centre of the right lane); 0 keeps the centre-line [m].
+  double lane_offset_m = 0.0;
 };
 
 /// Track fixes (map frame) snapped onto the road network's centre-lines.
