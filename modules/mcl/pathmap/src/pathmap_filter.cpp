@@ -170,7 +170,8 @@ mcl::FilterOutput PathMapFilter::Update(const mcl::FilterInput& in) {
     } else {
       ++counters_.place_used;
       on_road_ = in.place.on_road;
-      if (mcl_.state() == FilterState::kNotInitialized && params_.init_from_place) {
+      const bool init_now = mcl_.state() == FilterState::kNotInitialized && params_.init_from_place;
+      if (init_now) {
         InitFromPlace(in.place);
       } else if (params_.mutual_check && mcl_.estimate().valid) {
         // Paper A's mutual check (not in paper B), so both modes use the place matches alike.
@@ -192,10 +193,9 @@ mcl::FilterOutput PathMapFilter::Update(const mcl::FilterInput& in) {
         } else {
           disagree_count_ = 0;
         }
-        if (params_.place_updates && !reinit_this_step_) {
-          mcl_.ApplyPositionLikelihood(in.place.x, in.place.y, params_.place_sigma_m);
-        }
       }
+      if (params_.place_updates && !init_now && !reinit_this_step_ && mcl_.state() == FilterState::kOk && mcl_.estimate().valid)
+        mcl_.ApplyPositionLikelihood(in.place.x, in.place.y, params_.place_sigma_m);
     }
   }
   if (mcl_.state() == FilterState::kNotInitialized && params_.init_uniform) {
