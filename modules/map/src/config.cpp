@@ -6,31 +6,14 @@
 #include <yaml-cpp/yaml.h>
 
 #include "maploc/common/error.hpp"
+#include "maploc/common/strings.hpp"
 #include "maploc/map/map.hpp"
 
 namespace maploc::map {
 namespace {
 
-size_t EditDistance(const std::string& a, const std::string& b) {
-  std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) prev[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    cur[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j)
-      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
-    std::swap(prev, cur);
-  }
-  return prev[b.size()];
-}
-
 std::string Closest(const std::string& key, const std::vector<std::string>& valid) {
-  std::string best;
-  size_t best_d = ~size_t{0};
-  for (const std::string& v : valid) {
-    const size_t d = EditDistance(key, v);
-    if (d < best_d) { best_d = d; best = v; }
-  }
-  return best;
+  return ClosestName(key, valid);
 }
 
 class Reader {

@@ -6,22 +6,12 @@
 #include <string>
 
 #include "maploc/common/error.hpp"
+#include "maploc/common/strings.hpp"
 #include "maploc/mcl/road_mcl.hpp"
 
 namespace maploc::mcl {
 namespace {
 
-size_t EditDistance(const std::string& a, const std::string& b) {
-  std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) prev[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    cur[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j)
-      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1])});
-    prev.swap(cur);
-  }
-  return prev[b.size()];
-}
 
 double ParseDouble(const std::string& key, const std::string& v) {
   try {
@@ -95,12 +85,9 @@ void ApplyOverrides(const std::map<std::string, std::string>& overrides, RoadMcl
   for (const auto& kv : overrides) {
     auto it = table.find(kv.first);
     if (it == table.end()) {
-      std::string best;
-      size_t best_d = 1000;
-      for (const auto& t : table) {
-        const size_t d = EditDistance(kv.first, t.first);
-        if (d < best_d) { best_d = d; best = t.first; }
-      }
+      std::vector<std::string> names;
+      for (const auto& t : table) names.push_back(t.first);
+      const std::string best = ClosestName(kv.first, names);
       throw Error("unknown mcl parameter '" + kv.first + "' (closest valid name: '" + best + "')");
     }
     it->second(kv.first, kv.second);

@@ -1,4 +1,5 @@
 #pragma once
+#include "maploc/common/strings.hpp"
 // Strict YAML configuration (STYLE.md practice 2, Drake's strict loading): a module reads its
 // keys through ConfigNode, which records every key asked for; after every module has been
 // configured, CheckAllUsed() rejects any key in the file that nobody asked for, naming the file,
@@ -57,7 +58,7 @@ class ConfigNode {
   std::vector<std::string> path_;  // keys from the document root to this mapping
 };
 
-/// Levenshtein distance (for "did you mean"): exposed for tests.
-int EditDistance(const std::string& a, const std::string& b);
+/// Levenshtein distance (for "did you mean"): the one in modules/common.
+using maploc::EditDistance;
 
 }  // namespace maploc::runtime

@@ -1,0 +1,35 @@
+#include "maploc/common/strings.hpp"
+
+#include <algorithm>
+
+namespace maploc {
+
+int EditDistance(const std::string& a, const std::string& b) {
+  std::vector<int> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = static_cast<int>(j);
+  for (size_t i = 1; i <= a.size(); ++i) {
+    int diag = row[0];
+    row[0] = static_cast<int>(i);
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const int up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+std::string ClosestName(const std::string& key, const std::vector<std::string>& candidates) {
+  std::string best;
+  int best_d = -1;
+  for (const std::string& c : candidates) {
+    const int d = EditDistance(key, c);
+    if (best_d < 0 || d < best_d) {
+      best_d = d;
+      best = c;
+    }
+  }
+  return best;
+}
+
+}  // namespace maploc
