@@ -250,6 +250,7 @@ ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
   std::vector<SE2> gt_seq, vo_seq;
   int seq_vo = 0, seq_pr = 0, seq_lm = 0, seq_gt = 0;
   double next_pr_s = 0.5;
+  int64_t prev_vo_utime = -1;  // capture time of the previous VO_DELTA's frame
   const auto& features = map.features();
 
   for (size_t k = 0; k < frames.size(); ++k) {
@@ -389,7 +390,7 @@ ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
     vo_delta_t vo{};
     vo.utime = utime;
     vo.seq = seq_vo++;
-    vo.prev_utime = utime - 100000;
+    vo.prev_utime = prev_vo_utime >= 0 ? prev_vo_utime : utime - 100000;  // first: one 10 Hz period
     vo.status = vo_delta_t::STATUS_OK;
     vo.kind = prm.mono ? vo_delta_t::KIND_MONO : vo_delta_t::KIND_STEREO;
     vo.simulated = true;
@@ -421,6 +422,7 @@ ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
     vo.parallax_px = 5.0f;
     vo.ground_scale = prm.mono ? static_cast<float>(scale * (1.0 + prm.ground_scale_rel_std * n01(rng))) : -1.0f;
     Write(log, "VO_DELTA", vo, utime);
+    prev_vo_utime = utime;
     ++sum.vo_msgs;
   }
   sum.frames = static_cast<int>(frames.size());
