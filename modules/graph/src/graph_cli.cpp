@@ -15,6 +15,7 @@
 #include "maploc/graph/solver.hpp"
 #include "maploc/runtime/cli.hpp"
 #include "bench_online.hpp"
+#include "eval_run.hpp"
 #include "graph_node.hpp"
 
 namespace maploc {
@@ -237,6 +238,19 @@ void RegisterGraphCli(cli::Cli& cli) {
   online->add_option("--mcl-tau", on->mcl_tau_s, "correlation time of the filter error [s]")->capture_default_str();
   online->add_option("--seed", on->seed, "random seed")->capture_default_str();
   online->callback([&cli, on]() { cli.exit_code = graph::RunBenchGraphOnline(*on); });
+
+  auto ev = std::make_shared<graph::EvalRunArgs>();
+  CLI::App* eval_run = cli.root->add_subcommand(
+      "eval-run",
+      "Filter (POSE_MCL) vs smoothed (POSE_SMOOTHED) position error against GROUND_TRUTH on a recorded run, "
+      "graph step p99 against its budget and the graph size at the end; last line RESULT {json}.\n"
+      "Example: maploc scenario --seq 07 --out /tmp/s07.lcm && maploc run --config config/kitti_scenario_chain.yaml "
+      "--replay /tmp/s07.lcm --lockstep --record /tmp/run07.lcm && maploc eval-run --log /tmp/run07.lcm");
+  eval_run->add_option("--log", ev->log, "run log written by maploc run --record")->required();
+  eval_run->add_option("--mcl-channel", ev->mcl_channel, "filter pose channel")->capture_default_str();
+  eval_run->add_option("--smoothed-channel", ev->smoothed_channel, "graph pose channel")->capture_default_str();
+  eval_run->add_option("--budget-ms", ev->budget_ms, "graph solve budget [ms] (default: max_solve_ms of the recorded CONFIG, else 60)");
+  eval_run->callback([&cli, ev]() { cli.exit_code = graph::RunEvalRun(*ev); });
 }
 
 }  // namespace maploc

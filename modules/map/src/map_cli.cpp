@@ -213,6 +213,10 @@ void RegisterInfo(CLI::App* map_cmd, int* exit_code) {
   auto o = std::make_shared<MapOptions>();
   auto path = std::make_shared<std::string>();
   cmd->add_option("--map", *path, "OSM extract or compiled .maploc-map file")->required();
+  auto features_csv = std::make_shared<std::string>();
+  cmd->add_option("--features-csv", *features_csv,
+                  "Also write the features as CSV id,x,y,cov_xx,cov_xy,cov_yy,cov_known (id = index; the graph "
+                  "node's features_csv; cov_known 0: OSM positions are not surveyed)");
   AddMapOptions(cmd, o.get());
   cmd->callback([=] {
     const bool compiled = path->size() > 11 && path->substr(path->size() - 11) == ".maploc-map";
@@ -241,6 +245,18 @@ void RegisterInfo(CLI::App* map_cmd, int* exit_code) {
                 map.distance().height(), map.distance().resolution_m(), map.distance().origin_map().x(),
                 map.distance().origin_map().y());
     std::printf("data        (c) OpenStreetMap contributors, ODbL 1.0\n");
+    if (!features_csv->empty()) {
+      std::FILE* f = std::fopen(features_csv->c_str(), "w");
+      if (!f) throw Error(*features_csv + ": cannot open for writing");
+      std::fprintf(f, "id,x,y,cov_xx,cov_xy,cov_yy,cov_known\n");
+      int id = 0;
+      for (const MapFeature& ft : map.features().features()) {
+        std::fprintf(f, "%d,%.4f,%.4f,%.6g,%.6g,%.6g,0\n", id++, ft.p_map.x(), ft.p_map.y(), ft.cov_m2(0, 0),
+                     ft.cov_m2(0, 1), ft.cov_m2(1, 1));
+      }
+      std::fclose(f);
+      std::printf("wrote %zu features to %s\n", map.features().size(), features_csv->c_str());
+    }
     *exit_code = 0;
   });
 }

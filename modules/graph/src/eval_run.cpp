@@ -1,0 +1,204 @@
+// `maploc eval-run --log RUN.lcm`: the online acceptance of issue 7 on a recorded run.
+//
+// Reads a run log recorded by `maploc run ... --record` (GROUND_TRUTH from the scenario,
+// POSE_MCL from the filter, POSE_SMOOTHED from the graph, STATS_GRAPH when the run was not in
+// lockstep), matches each estimate to the ground-truth frame with the same utime (both carry
+// the capture time of the VO frame they describe) and prints the planar position error per
+// estimator. The filter is reported twice: on all its outputs after the first STATE_OK and on
+// exactly the utimes the graph published (the paired comparison, the one that decides).
+// Graph timing: STATS_GRAPH step p99 when recorded; lockstep records leave STATS_* out (they are
+// wall-clock), so then the p99 of POSE_SMOOTHED.solve_ms (the Optimize() time of each step).
+#include "eval_run.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <lcm/lcm-cpp.hpp>
+
+#include "maploc/common/error.hpp"
+#include "maploc/common/result.hpp"
+#include "maploc/config_t.hpp"
+#include "maploc/ground_truth_t.hpp"
+#include "maploc/module_stats_t.hpp"
+#include "maploc/pose_mcl_t.hpp"
+#include "maploc/pose_smoothed_t.hpp"
+
+namespace maploc::graph {
+namespace {
+
+template <typename Msg>
+bool Decode(const lcm::LogEvent& ev, Msg* m) {
+  return m->decode(ev.data, 0, ev.datalen) >= 0;
+}
+
+struct Stats {
+  size_t n = 0;
+  double mean = NAN, median = NAN, max = NAN, rmse = NAN;
+};
+
+Stats Summarise(const std::vector<double>& e) {
+  Stats s;
+  s.n = e.size();
+  if (e.empty()) return s;
+  double sum = 0, sq = 0, mx = 0;
+  for (double v : e) {
+    sum += v;
+    sq += v * v;
+    mx = std::max(mx, v);
+  }
+  s.mean = sum / e.size();
+  s.rmse = std::sqrt(sq / e.size());
+  s.max = mx;
+  s.median = Percentile(e, 50.0);
+  return s;
+}
+
+/// `max_solve_ms: X` of the graph section in the effective config YAML (CONFIG message), or NAN.
+double BudgetFromConfig(const std::string& yaml) {
+  const size_t g = yaml.find("\n  graph:");
+  if (g == std::string::npos) return NAN;
+  const size_t k = yaml.find("max_solve_ms:", g);
+  if (k == std::string::npos) return NAN;
+  return std::atof(yaml.c_str() + k + 13);
+}
+
+}  // namespace
+
+int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
+  if (!std::filesystem::exists(a.log)) throw Error(a.log + ": run log not found");
+  lcm::LogFile log(a.log, "r");
+  if (!log.good()) throw Error(a.log + ": cannot open as an LCM log");
+  std::map<int64_t, ground_truth_t> gt;
+  std::vector<pose_mcl_t> mcl;
+  std::vector<pose_smoothed_t> sm;
+  std::vector<double> stats_p99;
+  long long stats_budget_hits = -1, stats_misses = 0, keyframes = -1, landmarks = -1, resets = -1;
+  double budget_ms = a.budget_ms;
+  size_t bad = 0;
+  while (const lcm::LogEvent* ev = log.readNextEvent()) {
+    const std::string& ch = ev->channel;
+    if (ch == "GROUND_TRUTH") {
+      ground_truth_t m;
+      if (!Decode(*ev, &m)) { ++bad; continue; }
+      if (m.has_map_pose) gt[m.utime] = m;
+    } else if (ch == a.mcl_channel) {
+      pose_mcl_t m;
+      if (!Decode(*ev, &m)) { ++bad; continue; }
+      mcl.push_back(m);
+    } else if (ch == a.smoothed_channel) {
+      pose_smoothed_t m;
+      if (!Decode(*ev, &m)) { ++bad; continue; }
+      sm.push_back(m);
+    } else if (ch == "STATS_GRAPH") {
+      module_stats_t m;
+      if (!Decode(*ev, &m)) { ++bad; continue; }
+      if (m.steps > 0) stats_p99.push_back(m.step_p99_ms);
+      stats_misses = m.deadline_misses;
+      for (int i = 0; i < m.num_counters; ++i) {
+        if (m.counter_names[i] == "time_budget_hits") stats_budget_hits = m.counter_values[i];
+        if (m.counter_names[i] == "keyframes") keyframes = m.counter_values[i];
+        if (m.counter_names[i] == "landmarks") landmarks = m.counter_values[i];
+        if (m.counter_names[i] == "resets") resets = m.counter_values[i];
+      }
+    } else if (ch == "CONFIG" && !(budget_ms > 0)) {
+      config_t m;
+      if (Decode(*ev, &m)) {
+        const double b = BudgetFromConfig(m.yaml);
+        if (b > 0) budget_ms = b;
+      }
+    }
+  }
+  if (gt.empty()) throw Error(a.log + ": no GROUND_TRUTH with a map pose (record a scenario replay)");
+  if (mcl.empty()) throw Error(a.log + ": no " + a.mcl_channel + " messages (was the mcl module running?)");
+  if (sm.empty()) throw Error(a.log + ": no " + a.smoothed_channel + " messages (was the graph module running?)");
+  if (!(budget_ms > 0)) budget_ms = 60.0;  // BuilderParams::max_solve_ms default
+
+  auto err_of = [&](int64_t utime, double x, double y, double* e) {
+    const auto it = gt.find(utime);
+    if (it == gt.end()) return false;
+    *e = std::hypot(x - it->second.x, y - it->second.y);
+    return true;
+  };
+  std::vector<double> e_filter_all, e_filter_paired, e_smoothed, solve_ms;
+  std::map<int64_t, double> filter_by_utime;
+  bool ok_seen = false;
+  size_t unmatched = 0;
+  for (const auto& m : mcl) {
+    ok_seen = ok_seen || m.state == pose_mcl_t::STATE_OK;
+    if (!ok_seen) continue;
+    double e;
+    if (!err_of(m.utime, m.x, m.y, &e)) { ++unmatched; continue; }
+    e_filter_all.push_back(e);
+    filter_by_utime[m.utime] = e;
+  }
+  long long budget_hits_msg = 0;
+  for (const auto& m : sm) {
+    solve_ms.push_back(m.solve_ms);
+    budget_hits_msg += m.termination == pose_smoothed_t::TERMINATION_TIME_BUDGET;
+    const auto f = filter_by_utime.find(m.utime);
+    double e;
+    if (f == filter_by_utime.end() || !err_of(m.utime, m.x, m.y, &e)) { ++unmatched; continue; }
+    e_smoothed.push_back(e);
+    e_filter_paired.push_back(f->second);
+  }
+  const Stats fa = Summarise(e_filter_all), fp = Summarise(e_filter_paired), ss = Summarise(e_smoothed);
+  const bool from_stats = !stats_p99.empty();
+  const double p99 = from_stats ? *std::max_element(stats_p99.begin(), stats_p99.end()) : Percentile(solve_ms, 99.0);
+  const double max_ms = *std::max_element(solve_ms.begin(), solve_ms.end());
+  const long long hits = stats_budget_hits >= 0 ? stats_budget_hits : budget_hits_msg;
+  const pose_smoothed_t& last = sm.back();
+
+  std::printf("run log %s: %zu ground-truth frames, %zu %s, %zu %s (%zu unmatched, %zu undecodable)\n",
+              a.log.c_str(), gt.size(), mcl.size(), a.mcl_channel.c_str(), sm.size(), a.smoothed_channel.c_str(),
+              unmatched, bad);
+  std::printf("%-28s %7s %9s %9s %9s %9s\n", "position error [m]", "n", "mean", "median", "max", "rmse");
+  auto row = [](const char* name, const Stats& s) {
+    std::printf("%-28s %7zu %9.3f %9.3f %9.3f %9.3f\n", name, s.n, s.mean, s.median, s.max, s.rmse);
+  };
+  row("filter (all, after OK)", fa);
+  row("filter (at graph outputs)", fp);
+  row("smoothed", ss);
+  std::printf("graph step: p99 %.2f ms (%s), max solve %.2f ms, budget %.1f ms, budget hits %lld%s\n", p99,
+              from_stats ? "max over STATS_GRAPH reports" : "POSE_SMOOTHED.solve_ms, no STATS_GRAPH in the log",
+              max_ms, budget_ms, hits, from_stats ? (", deadline misses " + std::to_string(stats_misses)).c_str() : "");
+  std::printf("graph at the end: %d poses, %d landmarks, chi2 %.3f%s\n", last.num_poses, last.num_landmarks,
+              last.chi2, resets >= 0 ? (", resets " + std::to_string(resets)).c_str() : "");
+  (void)keyframes;
+  (void)landmarks;
+  JsonObject r;
+  r.Add("log", a.log)
+      .Add("filter_mean_m", fp.mean)
+      .Add("filter_all_mean_m", fa.mean)
+      .Add("filter_rmse_m", fp.rmse)
+      .Add("smoothed_mean_m", ss.mean)
+      .Add("smoothed_rmse_m", ss.rmse)
+      .Add("smoothed_max_m", ss.max)
+      .Add("paired", static_cast<long long>(ss.n))
+      .Add("graph_step_p99_ms", p99)
+      .Add("graph_budget_ms", budget_ms)
+      .Add("graph_budget_hits", hits)
+      .Add("poses", last.num_poses)
+      .Add("landmarks", last.num_landmarks)
+      .AddBool("smoothed_better", ss.mean < fp.mean);
+  PrintResult(r);
+  if (summary) {
+    summary->filter_mean_m = fp.mean;
+    summary->filter_all_mean_m = fa.mean;
+    summary->smoothed_mean_m = ss.mean;
+    summary->paired = ss.n;
+    summary->graph_step_p99_ms = p99;
+    summary->graph_budget_ms = budget_ms;
+    summary->graph_budget_hits = hits;
+    summary->poses = last.num_poses;
+    summary->landmarks = last.num_landmarks;
+  }
+  return 0;
+}
+
+}  // namespace maploc::graph

@@ -1,0 +1,78 @@
+// `maploc eval-run` on a synthetic run log whose errors are known by construction.
+#include <cmath>
+
+#include <catch2/catch.hpp>
+
+#include "eval_run.hpp"
+#include "maploc/common/error.hpp"
+#include "maploc/ground_truth_t.hpp"
+#include "maploc/pose_mcl_t.hpp"
+#include "maploc/pose_smoothed_t.hpp"
+#include "maploc/runtime/lcm_log.hpp"
+
+using namespace maploc;
+
+namespace {
+template <class T>
+void WriteMsg(runtime::LogWriter& w, const std::string& channel, const T& m) {
+  std::vector<uint8_t> b(static_cast<size_t>(m.getEncodedSize()));
+  m.encode(b.data(), 0, static_cast<int>(b.size()));
+  w.Write(m.utime, channel, b.data(), b.size());
+}
+}  // namespace
+
+TEST_CASE("eval-run pairs filter and smoothed poses with ground truth by utime", "[graph][eval_run]") {
+  const std::string log = std::string(MAPLOC_BINARY_DIR) + "/tests/eval_run_in.lcm";
+  {
+    runtime::LogWriter w(log);
+    for (int i = 0; i < 100; ++i) {
+      const int64_t utime = 1'000'000 + int64_t{i} * 100'000;
+      ground_truth_t g{};
+      g.utime = utime;
+      g.x = i;
+      g.y = 0;
+      g.has_map_pose = true;
+      WriteMsg(w, "GROUND_TRUTH", g);
+      pose_mcl_t p{};
+      p.utime = utime;
+      p.state = i < 10 ? pose_mcl_t::STATE_INITIALIZING : pose_mcl_t::STATE_OK;
+      // Before OK: 100 m off (must be ignored); then 3 m off on even frames, 1 m on odd ones.
+      p.x = g.x;
+      p.y = i < 10 ? 100.0 : (i % 2 == 0 ? 3.0 : 1.0);
+      WriteMsg(w, "POSE_MCL", p);
+      if (i >= 10 && i % 5 == 0) {  // the graph at 2 Hz: every 5th frame (all even), 3-4-5 triangle: 0.5 m
+        pose_smoothed_t s{};
+        s.utime = utime;
+        s.x = g.x + 0.3;
+        s.y = 0.4;
+        s.num_poses = i;
+        s.num_landmarks = 7;
+        s.solve_ms = i == 95 ? 80.0f : 10.0f;
+        s.termination = i == 95 ? pose_smoothed_t::TERMINATION_TIME_BUDGET : pose_smoothed_t::TERMINATION_CONVERGED;
+        WriteMsg(w, "POSE_SMOOTHED", s);
+      }
+    }
+  }
+  graph::EvalRunArgs a;
+  a.log = log;
+  a.budget_ms = 60;
+  graph::EvalRunSummary s;
+  REQUIRE(graph::RunEvalRun(a, &s) == 0);
+  // Graph outputs at i = 10, 20, ..., 90 (9) plus 15, 25, ..., 95 (9): 18 pairs.
+  CHECK(s.paired == 18);
+  CHECK(s.smoothed_mean_m == Approx(0.5).epsilon(1e-6));
+  // Paired filter error: 3 m on even i, 1 m on odd i; half of the 18 utimes are odd.
+  CHECK(s.filter_mean_m == Approx(2.0).epsilon(1e-6));
+  // All filter outputs after the first OK: 90 frames, half 3 m, half 1 m.
+  CHECK(s.filter_all_mean_m == Approx(2.0).epsilon(1e-6));
+  CHECK(s.graph_budget_hits == 1);
+  CHECK(s.graph_budget_ms == 60.0);
+  CHECK(s.poses == 95);
+  CHECK(s.landmarks == 7);
+}
+
+TEST_CASE("eval-run names a missing log", "[graph][eval_run]") {
+  graph::EvalRunArgs a;
+  a.log = "/nonexistent/run.lcm";
+  CHECK_THROWS_WITH(graph::RunEvalRun(a), Catch::Contains("/nonexistent/run.lcm"));
+}
