@@ -81,6 +81,7 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
   long long stats_budget_hits = -1, stats_misses = 0, keyframes = -1, landmarks = -1, resets = -1;
   double budget_ms = a.budget_ms;
   size_t bad = 0;
+  std::string counters;  // of the last STATS_GRAPH report
   while (const lcm::LogEvent* ev = log.readNextEvent()) {
     const std::string& ch = ev->channel;
     if (ch == "GROUND_TRUTH") {
@@ -100,7 +101,9 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
       if (!Decode(*ev, &m)) { ++bad; continue; }
       if (m.steps > 0) stats_p99.push_back(m.step_p99_ms);
       stats_misses = m.deadline_misses;
+      counters.clear();
       for (int i = 0; i < m.num_counters; ++i) {
+        counters += " " + m.counter_names[i] + "=" + std::to_string(m.counter_values[i]);
         if (m.counter_names[i] == "time_budget_hits") stats_budget_hits = m.counter_values[i];
         if (m.counter_names[i] == "keyframes") keyframes = m.counter_values[i];
         if (m.counter_names[i] == "landmarks") landmarks = m.counter_values[i];
@@ -169,6 +172,7 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
               max_ms, budget_ms, hits, from_stats ? (", deadline misses " + std::to_string(stats_misses)).c_str() : "");
   std::printf("graph at the end: %d poses, %d landmarks, chi2 %.3f%s\n", last.num_poses, last.num_landmarks,
               last.chi2, resets >= 0 ? (", resets " + std::to_string(resets)).c_str() : "");
+  if (!counters.empty()) std::printf("graph counters:%s\n", counters.c_str());
   (void)keyframes;
   (void)landmarks;
   JsonObject r;
