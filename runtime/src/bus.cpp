@@ -8,8 +8,14 @@ namespace maploc::runtime {
 
 struct Bus::Sub {
   RawHandler handler;
-  void OnMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
-    handler(channel, static_cast<const uint8_t*>(rbuf->data), rbuf->data_size, rbuf->recv_utime);
+  // A plain function, not a member function: LCM's pointer-to-member overload of subscribe()
+  // (LCMMHUntypedSubscription::cb_func) is miscompiled by GCC 12.2 under
+  // -fsanitize=address,undefined: the non-virtual branch of the member-pointer call reads the
+  // handler object from a register that only the virtual branch sets (callee-saved garbage from
+  // liblcm), so OnMessage ran with a bogus `this` and crashed. subscribeFunction() has no
+  // member-pointer call and is equivalent.
+  static void OnMessage(const lcm::ReceiveBuffer* rbuf, const std::string& channel, Sub* self) {
+    self->handler(channel, static_cast<const uint8_t*>(rbuf->data), rbuf->data_size, rbuf->recv_utime);
   }
 };
 
@@ -31,7 +37,7 @@ int Bus::PublishRaw(const std::string& channel, const void* data, size_t size) {
 void Bus::Subscribe(const std::string& channel_regex, RawHandler handler, int lcm_queue_capacity) {
   auto sub = std::make_unique<Sub>();
   sub->handler = std::move(handler);
-  lcm::Subscription* s = lcm_->subscribe(channel_regex, &Sub::OnMessage, sub.get());
+  lcm::Subscription* s = lcm_->subscribeFunction(channel_regex, &Sub::OnMessage, sub.get());
   if (s != nullptr) s->setQueueCapacity(lcm_queue_capacity);
   subs_.push_back(std::move(sub));
 }
