@@ -282,3 +282,23 @@ TEST_CASE("cli replay in real time at speed 8 delivers every frame in order", "[
   CHECK(std::is_sorted(utimes.begin(), utimes.end()));
   CHECK_THAT(r.out, Catch::Contains("10 events replayed") || Catch::Contains("events replayed"));
 }
+
+// On-road labels from the map (placedb build --osm --gps): the bundled drive is a car on public
+// residential streets, so every GNSS fix lies within a road half-width (~3 m) plus the RTK
+// antenna lever arm (~1 m) of a drivable centre-line: 5 m must label every node on-road. A
+// threshold far below the antenna-to-camera lever arm of the KITTI car (~0.3-1 m) and the OSM
+// centre-line accuracy labels (almost) none.
+TEST_CASE("cli placedb build labels nodes on-road from the OSM map", "[cli][placerec]") {
+  const std::string common = "placedb build --kitti " + kData + " --spacing 2 --osm " + kData +
+                             "/kitti_06.osm --gps " + kData + "/gps.csv --out " + (kTmp / "onroad.pdb").string();
+  const Result wide = Run(common + " --road-distance 5");
+  REQUIRE(wide.code == 0);
+  REQUIRE_THAT(wide.out, Catch::Matches("[\\s\\S]*on-road ([0-9]+) of \\1\\b[\\s\\S]*"));
+  const Result tight = Run(common + " --road-distance 0.001");
+  REQUIRE(tight.code == 0);
+  REQUIRE_THAT(tight.out, Catch::Contains("on-road 0 of "));
+  const Result no_gps = Run("placedb build --kitti " + kData + " --osm " + kData + "/kitti_06.osm --out " +
+                            (kTmp / "x.pdb").string());
+  REQUIRE(no_gps.code == 1);
+  REQUIRE_THAT(no_gps.err, Catch::Contains("--osm needs --gps"));
+}
