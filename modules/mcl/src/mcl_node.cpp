@@ -19,6 +19,7 @@
 #include "maploc/runtime/registry.hpp"
 #include "maploc/vo_delta_t.hpp"
 #include "mcl_tools.hpp"
+#include "msg_convert.hpp"
 
 namespace maploc::mcl {
 namespace {
@@ -83,27 +84,11 @@ class MclNode : public Module {
       const vo_delta_t& v = vo_->msg();
       in_.utime = v.utime;
       in_.has_vo = true;
-      in_.vo.utime = v.utime;
-      in_.vo.prev_utime = v.prev_utime;
-      in_.vo.status = static_cast<VoStatus>(v.status);
-      in_.vo.kind = static_cast<VoKind>(v.kind);
-      in_.vo.dx = v.dx;
-      in_.vo.dy = v.dy;
-      in_.vo.dheading = v.dheading;
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) in_.vo.cov(r, c) = v.cov_planar[r * 3 + c];
-      in_.vo.ground_scale = v.ground_scale;
+      in_.vo = ToVoDelta(v);
       in_.has_place = have_place;
       if (have_place) {
         const place_match_t& p = place_->msg();
-        in_.place.utime = p.utime;
-        in_.place.node_id = p.node_id;
-        in_.place.x = p.x;
-        in_.place.y = p.y;
-        in_.place.heading_rad = p.heading_rad;
-        in_.place.probability = p.probability;
-        in_.place.confident = p.confident;
-        in_.place.on_road = p.on_road;
+        in_.place = ToPlaceMatch(p);
         have_place = false;
       }
       in_.has_landmarks = have_tracks;

@@ -16,6 +16,7 @@
 #include "maploc/landmark_obs_t.hpp"
 #include "maploc/place_match_t.hpp"
 #include "maploc/vo_delta_t.hpp"
+#include "msg_convert.hpp"
 
 namespace maploc::mcl {
 
@@ -64,14 +65,7 @@ ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilt
       place_match_t p{};
       if (!Decode(ev, &p)) { ++res.decode_errors; continue; }
       pending.has_place = true;
-      pending.place.utime = p.utime;
-      pending.place.node_id = p.node_id;
-      pending.place.x = p.x;
-      pending.place.y = p.y;
-      pending.place.heading_rad = p.heading_rad;
-      pending.place.probability = p.probability;
-      pending.place.confident = p.confident;
-      pending.place.on_road = p.on_road;
+      pending.place = ToPlaceMatch(p);
       PlaceRecord pr;
       pr.t_s = (p.utime - t0) * 1e-6;
       pr.x = p.x;
@@ -98,16 +92,7 @@ ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilt
       if (!Decode(ev, &v)) { ++res.decode_errors; continue; }
       pending.utime = v.utime;
       pending.has_vo = true;
-      pending.vo.utime = v.utime;
-      pending.vo.prev_utime = v.prev_utime;
-      pending.vo.status = static_cast<VoStatus>(v.status);
-      pending.vo.kind = static_cast<VoKind>(v.kind);
-      pending.vo.dx = v.dx;
-      pending.vo.dy = v.dy;
-      pending.vo.dheading = v.dheading;
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) pending.vo.cov(r, c) = v.cov_planar[r * 3 + c];
-      pending.vo.ground_scale = v.ground_scale;
+      pending.vo = ToVoDelta(v);
       if (first_ground_scale < 0) first_ground_scale = v.kind == vo_delta_t::KIND_MONO && v.ground_scale > 0 ? v.ground_scale : 1.0;
       const double s0 = first_ground_scale;
       vo_pose = vo_pose * SE2(v.dx * s0, v.dy * s0, v.dheading);
