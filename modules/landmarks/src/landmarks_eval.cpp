@@ -1,4 +1,5 @@
 #include "landmarks_eval.hpp"
+#include "obs_convert.hpp"
 
 #include <cmath>
 #include <cstdlib>
@@ -171,16 +172,7 @@ EvalResult EvaluateLog(const EvalOptions& opt, const NodeParams& params, const s
       ++n_obs;
       ObservationSet o;
       o.utime = m.utime;
-      for (int i = 0; i < m.num; ++i) {
-        Detection d;
-        d.x_body_m = m.x[i];
-        d.y_body_m = m.y[i];
-        d.cov_body << m.cov[i][0], m.cov[i][1], m.cov[i][1], m.cov[i][2];
-        d.class_id = m.class_id[i];
-        d.width_m = m.width[i];
-        d.height_m = m.height[i];
-        o.detections.push_back(d);
-      }
+      for (int i = 0; i < m.num; ++i) o.detections.push_back(DetectionFromObs(m, i));
       pending.push_back(std::move(o));
     }
     // As the node: an observation waits for the VO covering its time (or for a newer one).

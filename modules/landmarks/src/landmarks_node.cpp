@@ -1,4 +1,5 @@
 #include "landmarks_node.hpp"
+#include "obs_convert.hpp"
 
 #include <cmath>
 #include <limits>
@@ -139,15 +140,7 @@ void LandmarksNode::TakeObs() {
     ++pending_size_;
     o.utime = m.utime;
     o.detections.resize(n);  // within the reserved capacity unless a scan exceeds max_detections
-    for (size_t i = 0; i < n; ++i) {
-      Detection& d = o.detections[i];
-      d.x_body_m = m.x[i];
-      d.y_body_m = m.y[i];
-      d.cov_body << m.cov[i][0], m.cov[i][1], m.cov[i][1], m.cov[i][2];
-      d.class_id = m.class_id[i];
-      d.width_m = m.width[i];
-      d.height_m = m.height[i];
-    }
+    for (size_t i = 0; i < n; ++i) o.detections[i] = DetectionFromObs(m, static_cast<int>(i));
   }
 }
 
