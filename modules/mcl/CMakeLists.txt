@@ -23,5 +23,5 @@ if(TARGET maploc_mcl_pathmap_cli)  # maploc bench pathmap (modules/mcl/pathmap)
   target_link_libraries(maploc_mcl_cli PUBLIC maploc_mcl_pathmap_cli)
 endif()
 
-maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp DEPS maploc_mcl)
+maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp test/road_mcl_extensions_test.cpp DEPS maploc_mcl)
 maploc_add_test(mcl_scenario_test SOURCES test/scenario_test.cpp DEPS maploc_mcl_cli)

@@ -30,6 +30,10 @@ bool RoadMclParams::Validate(std::string* error) const {
   if (!(mutual_check_eps_m > 0) || mutual_check_count < 1) return fail("mutual_check_eps_m must be > 0 and mutual_check_count >= 1");
   if (!(exhaustive_spacing_m > 0) || exhaustive_headings < 1) return fail("exhaustive_spacing_m > 0 and exhaustive_headings >= 1 required");
   if (scale_redraw_fraction < 0 || scale_redraw_fraction > 1) return fail("scale_redraw_fraction must be in [0, 1]");
+  if (!(heading_bias_std_rad_per_m >= 0) || !(heading_bias_noise_per_sqrt_m >= 0))
+    return fail("heading_bias_std_rad_per_m and heading_bias_noise_per_sqrt_m must be >= 0");
+  if (!(place_sigma_m >= 0) || !(place_outlier_floor > 0) || max_place_anchors < 1 || place_anchor_spacing_m < 0)
+    return fail("place_sigma_m must be >= 0 (0 = off), place_outlier_floor > 0, max_place_anchors >= 1");
   return true;
 }
 
@@ -43,7 +47,7 @@ RoadMcl::RoadMcl(const RoadMclParams& params, const RoadField& field)
 }
 
 void RoadMcl::Reset() {
-  x_.clear(); y_.clear(); h_.clear(); s_.clear(); w_.clear();
+  x_.clear(); y_.clear(); h_.clear(); s_.clear(); b_.clear(); w_.clear();
   ClearWindow();
   state_ = FilterState::kNotInitialized;
   mutual_disagree_ = 0;
@@ -51,7 +55,8 @@ void RoadMcl::Reset() {
 
 void RoadMcl::ClearWindow() {
   window_odo_.clear();
-  window_odo_.push_back({odo_x_, odo_y_, odo_h_});
+  anchors_.clear();
+  window_odo_.push_back({odo_x_, odo_y_, odo_h_, travel_m_});
   since_point_m_ = since_update_m_ = window_m_ = 0.0;
   window_dirty_ = true;
 }
@@ -143,8 +148,9 @@ bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool hea
   }
   InitScale(scale_prior);
   const size_t n = params_.num_particles;
-  x_.resize(n); y_.resize(n); h_.resize(n); s_.resize(n); w_.assign(n, 1.0f / n);
+  x_.resize(n); y_.resize(n); h_.resize(n); s_.resize(n); b_.resize(n); w_.assign(n, 1.0f / n);
   for (size_t i = 0; i < n; ++i) {
+    b_[i] = static_cast<float>(params_.heading_bias_std_rad_per_m * n01_(rng_));
     const double u = u01_(rng_) * total;
     const size_t k = std::min<size_t>(std::lower_bound(cum.begin(), cum.end(), u) - cum.begin(),
                                       cells.size() - 1);
@@ -173,7 +179,7 @@ size_t RoadMcl::InitExhaustive(double scale_prior) {
   InitScale(scale_prior);
   const int step = std::max(1, static_cast<int>(std::lround(params_.exhaustive_spacing_m / field_.resolution_m)));
   const float on_road = static_cast<float>(params_.init_on_road_cell_factor * field_.resolution_m * step);
-  x_.clear(); y_.clear(); h_.clear(); s_.clear();
+  x_.clear(); y_.clear(); h_.clear(); s_.clear(); b_.clear();
   const int nh = params_.exhaustive_headings;
   for (int iy = 0; iy < field_.height; iy += step)
     for (int ix = 0; ix < field_.width; ix += step) {
@@ -184,6 +190,7 @@ size_t RoadMcl::InitExhaustive(double scale_prior) {
         y_.push_back(static_cast<float>(c.y()));
         h_.push_back(static_cast<float>(WrapAngle(-M_PI + 2.0 * M_PI * k / nh)));
         s_.push_back(static_cast<float>(SampleScale()));
+        b_.push_back(static_cast<float>(params_.heading_bias_std_rad_per_m * n01_(rng_)));
       }
     }
   w_.assign(x_.size(), x_.empty() ? 0.0f : 1.0f / x_.size());
@@ -195,7 +202,7 @@ size_t RoadMcl::InitExhaustive(double scale_prior) {
 
 void RoadMcl::SetParticles(const std::vector<ParticlePose>& p) {
   const size_t n = p.size();
-  x_.resize(n); y_.resize(n); h_.resize(n); s_.resize(n); w_.assign(n, n ? 1.0f / n : 0.0f);
+  x_.resize(n); y_.resize(n); h_.resize(n); s_.resize(n); b_.assign(n, 0.0f); w_.assign(n, n ? 1.0f / n : 0.0f);
   for (size_t i = 0; i < n; ++i) {
     x_[i] = p[i].x; y_[i] = p[i].y; h_[i] = p[i].heading_rad; s_[i] = p[i].scale;
   }
@@ -206,6 +213,8 @@ void RoadMcl::SetWindow(const std::vector<Eigen::Vector2f>& q) {
   qx_.resize(q.size());
   qy_.resize(q.size());
   for (size_t k = 0; k < q.size(); ++k) { qx_[k] = q[k].x(); qy_[k] = q[k].y(); }
+  jx_.assign(q.size(), 0.0f);  // a given window is rigid
+  jy_.assign(q.size(), 0.0f);
   window_dirty_ = false;
 }
 
@@ -223,7 +232,7 @@ void RoadMcl::AppendOdometry(double dx, double dy, double dheading) {
   since_point_m_ += step_m;
   since_update_m_ += step_m;
   if (since_point_m_ >= params_.window_spacing_m) {
-    window_odo_.push_back({odo_x_, odo_y_, odo_h_});
+    window_odo_.push_back({odo_x_, odo_y_, odo_h_, travel_m_});
     window_m_ += since_point_m_;
     since_point_m_ = 0;
     // Drop the oldest points beyond the window length / point cap.
@@ -235,7 +244,41 @@ void RoadMcl::AppendOdometry(double dx, double dy, double dheading) {
     }
     if (drop > 0) window_odo_.erase(window_odo_.begin(), window_odo_.begin() + drop);
   }
+  // Anchors older than the window leave it with their trajectory points.
+  size_t old = 0;
+  const double oldest_m = window_odo_.empty() ? travel_m_ : window_odo_.front().travel_m;
+  while (old < anchors_.size() && anchors_[old].travel_m < oldest_m) ++old;
+  if (old > 0) anchors_.erase(anchors_.begin(), anchors_.begin() + old);
   window_dirty_ = true;
+}
+
+void RoadMcl::AddPlaceAnchor(double x_m, double y_m) {
+  if (params_.place_sigma_m <= 0) return;
+  if (!anchors_.empty() && travel_m_ - anchors_.back().travel_m < params_.place_anchor_spacing_m) return;
+  if (anchors_.size() >= static_cast<size_t>(params_.max_place_anchors)) anchors_.erase(anchors_.begin());
+  anchors_.push_back({odo_x_, odo_y_, x_m, y_m, travel_m_});
+  window_dirty_ = true;
+}
+
+void RoadMcl::AddPlaceCosts(std::vector<double>* log_w) const {
+  // log(exp(-d^2 / (2 sp^2)) + f) per anchor: the particle's transformed past pose m = t + s R q
+  // against the matched place.
+  const size_t na = ax_.size();
+  if (na == 0) return;
+  const double inv = 1.0 / (2.0 * params_.place_sigma_m * params_.place_sigma_m);
+  const double f = params_.place_outlier_floor;
+  for (size_t i = 0; i < x_.size(); ++i) {
+    const double c = std::cos(h_[i]) * s_[i], sn = std::sin(h_[i]) * s_[i];
+    const double bi = b_[i];
+    double acc = 0;
+    for (size_t m = 0; m < na; ++m) {
+      const double px = ax_[m] + bi * ajx_[m], py = ay_[m] + bi * ajy_[m];
+      const double ex = x_[i] + c * px - sn * py - anchors_[m].x_m;
+      const double ey = y_[i] + sn * px + c * py - anchors_[m].y_m;
+      acc += std::log(std::exp(-(ex * ex + ey * ey) * inv) + f);
+    }
+    (*log_w)[i] += acc;
+  }
 }
 
 void RoadMcl::RebuildWindowBody() {
@@ -254,6 +297,43 @@ void RoadMcl::RebuildWindowBody() {
   }
   qx_.back() = 0.0f;
   qy_.back() = static_cast<float>(off);
+  // J_k = d q_k / d beta: walk back from the vehicle; segment v_j (towards the older point) at
+  // distance l_j (its midpoint, metres) turns by beta l_j, so q_k moves by sum l_j perp(v_j).
+  const size_t K = window_odo_.size();
+  jx_.assign(K + 1, 0.0f);
+  jy_.assign(K + 1, 0.0f);
+  {
+    double prev_x = 0, prev_y = 0, l = 0, jx = 0, jy = 0;
+    for (size_t kk = K; kk-- > 0;) {
+      const double ex = window_odo_[kk].x - odo_x_, ey = window_odo_[kk].y - odo_y_;
+      const double rx = c * ex + s * ey, ry = -s * ex + c * ey;
+      const double vx = rx - prev_x, vy = ry - prev_y;
+      const double seg = std::hypot(vx, vy) * scale_mean_;
+      const double lm = l + 0.5 * seg;
+      jx += lm * -vy;
+      jy += lm * vx;
+      l += seg;
+      jx_[kk] = static_cast<float>(jx);
+      jy_[kk] = static_cast<float>(jy);
+      prev_x = rx;
+      prev_y = ry;
+    }
+  }
+  ax_.resize(anchors_.size());
+  ay_.resize(anchors_.size());
+  ajx_.resize(anchors_.size());
+  ajy_.resize(anchors_.size());
+  for (size_t m = 0; m < anchors_.size(); ++m) {
+    const double ex = anchors_[m].odo_x - odo_x_, ey = anchors_[m].odo_y - odo_y_;
+    ax_[m] = static_cast<float>(c * ex + s * ey);
+    ay_[m] = static_cast<float>(-s * ex + c * ey);
+    // J of the window point recorded closest after the anchor (points are ~1 m apart).
+    const auto it = std::lower_bound(window_odo_.begin(), window_odo_.end(), anchors_[m].travel_m,
+                                     [](const OdoPoint& p, double t) { return p.travel_m < t; });
+    const size_t k = static_cast<size_t>(it - window_odo_.begin());
+    ajx_[m] = jx_[std::min(k, K)];
+    ajy_[m] = jy_[std::min(k, K)];
+  }
   window_dirty_ = false;
 }
 
@@ -277,18 +357,22 @@ void RoadMcl::PredictParticles(double dx, double dy, double dheading, const Eige
   // Stereo too: the VO scale error drifts along the drive (scale bias and drift of the VO).
   const double sd_ls = noise_factor * (mono_ ? params_.log_scale_noise_per_sqrt_m : params_.stereo_log_scale_noise_per_sqrt_m) * std::sqrt(d_m);
   const double nf = noise_factor;
+  const double sd_b = params_.heading_bias_std_rad_per_m > 0
+                          ? noise_factor * params_.heading_bias_noise_per_sqrt_m * std::sqrt(d_m) : 0.0;
   for (size_t i = 0; i < x_.size(); ++i) {
     // GGD sample: Y = S X, X ~ N(EX, Sigma_X), S the particle's scale (eq. 6).
     const double n1 = n01_(rng_), n2 = n01_(rng_);
     const double xx = dx + nf * l11 * n1;
     const double xy = dy + nf * (l21 * n1 + l22 * n2);
     const double s = s_[i];
-    const double hm = h_[i] + 0.5 * dheading;  // midpoint heading of the step
+    const double dh = dheading - b_[i] * d_m;  // heading-rate bias removed
+    const double hm = h_[i] + 0.5 * dh;         // midpoint heading of the step
     const double c = std::cos(hm), sn = std::sin(hm);
     const double lat = sd_lat * n01_(rng_);
     x_[i] += static_cast<float>(s * (c * xx - sn * xy) - sn * lat);
     y_[i] += static_cast<float>(s * (sn * xx + c * xy) + c * lat);
-    h_[i] = static_cast<float>(WrapAngle(h_[i] + dheading + sd_h * n01_(rng_)));
+    h_[i] = static_cast<float>(WrapAngle(h_[i] + dh + sd_h * n01_(rng_)));
+    if (sd_b > 0) b_[i] += static_cast<float>(sd_b * n01_(rng_));
     if (sd_ls > 0) s_[i] = static_cast<float>(s * std::exp(sd_ls * n01_(rng_)));
   }
 }
@@ -311,6 +395,12 @@ void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
   const float* grid = field_.dist_m;
   const float* qx = qx_.data();
   const float* qy = qy_.data();
+  // Without a bias Jacobian of this window (never expected: SetWindow and RebuildWindowBody fill
+  // it) the window stays rigid.
+  const bool bent = jx_.size() == k && jy_.size() == k;
+  const float* jxp = bent ? jx_.data() : qx;
+  const float* jyp = bent ? jy_.data() : qy;
+  const float bent_f = bent ? 1.0f : 0.0f;
   const float inv_k = 1.0f / static_cast<float>(k);
   for (size_t i = 0; i < n; ++i) {
     // Grid coordinates of m_k = t + s R(h) q_k, in cells: g = a + B q (2x3 affine, float).
@@ -318,10 +408,12 @@ void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
     const float c = std::cos(h_[i]) * sc, s = std::sin(h_[i]) * sc;
     const float ax = static_cast<float>((x_[i] - field_.x0_m) * inv_res);
     const float ay = static_cast<float>((y_[i] - field_.y0_m) * inv_res);
+    const float bi = b_[i] * bent_f;
     float sum = 0.0f;
     for (size_t j = 0; j < k; ++j) {
-      const float gx = ax + c * qx[j] - s * qy[j];
-      const float gy = ay + s * qx[j] + c * qy[j];
+      const float px = qx[j] + bi * jxp[j], py = qy[j] + bi * jyp[j];
+      const float gx = ax + c * px - s * py;
+      const float gy = ay + s * px + c * py;
       float d = tau;
       if (gx >= 0.0f && gy >= 0.0f && gx < gx_max && gy < gy_max) {
         const int ix = static_cast<int>(gx), iy = static_cast<int>(gy);
@@ -345,13 +437,15 @@ bool RoadMcl::MeasurementUpdate() {
   // trajectory window already carries the history; multiplying overlapping windows would count
   // the same road evidence many times).
   const double inv = 1.0 / (2.0 * params_.chamfer_sigma_m * params_.chamfer_sigma_m);
-  double cmin = std::numeric_limits<double>::infinity();
-  for (float c : costs_) cmin = std::min<double>(cmin, c);
+  log_w_.resize(x_.size());
+  for (size_t i = 0; i < x_.size(); ++i) log_w_[i] = -static_cast<double>(costs_[i]) * costs_[i] * inv;
+  AddPlaceCosts(&log_w_);
+  double lmax = -std::numeric_limits<double>::infinity();
+  for (double l : log_w_) if (std::isfinite(l)) lmax = std::max(lmax, l);
   double sum = 0;
   for (size_t i = 0; i < x_.size(); ++i) {
-    const double c = costs_[i];
     // NaN particles (never expected) get zero weight.
-    const double e = std::isfinite(c) ? std::exp(-(c * c - cmin * cmin) * inv) : 0.0;
+    const double e = std::isfinite(log_w_[i]) ? std::exp(log_w_[i] - lmax) : 0.0;
     w_[i] = static_cast<float>(e);
     sum += e;
   }
@@ -375,7 +469,7 @@ bool RoadMcl::MeasurementUpdate() {
       for (size_t m = 0; m < n; ++m) tmp_[m] = v[idx[m]];
       v.swap(tmp_);
     };
-    gather(x_); gather(y_); gather(h_); gather(s_);
+    gather(x_); gather(y_); gather(h_); gather(s_); gather(b_);
     w_.assign(n, 1.0f / n);
     ++counters_.resamples;
     resampled = true;
@@ -549,6 +643,7 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
   if (place_ok) {
     if (on_road_ && !in.place.on_road) ClearWindow();  // the off-road part is not matched
     on_road_ = in.place.on_road;
+    if (on_road_) AddPlaceAnchor(in.place.x, in.place.y);
   }
   // ---- measurement (on road only, every update_spacing_m) ----
   if (on_road_ && since_update_m_ >= params_.update_spacing_m && window_m_ >= params_.min_window_m) {

@@ -82,6 +82,17 @@ void ApplyOverrides(const std::map<std::string, std::string>& overrides, RoadMcl
   integer("mutual_check_count", &p->mutual_check_count);
   dbl("mutual_check_consistency_m", &p->mutual_check_consistency_m);
   dbl("max_vo_step_m", &p->max_vo_step_m);
+  dbl("heading_bias_std_rad_per_m", &p->heading_bias_std_rad_per_m);
+  dbl("heading_bias_noise_per_sqrt_m", &p->heading_bias_noise_per_sqrt_m);
+  table["seed"] = [p](const std::string& k, const std::string& v) {
+    const double d = ParseDouble(k, v);
+    if (d < 0 || d != static_cast<double>(static_cast<uint64_t>(d))) throw Error("mcl parameter '" + k + "': expected a non-negative integer, got '" + v + "'");
+    p->seed = static_cast<uint64_t>(d);
+  };
+  dbl("place_sigma_m", &p->place_sigma_m);
+  dbl("place_outlier_floor", &p->place_outlier_floor);
+  integer("max_place_anchors", &p->max_place_anchors);
+  dbl("place_anchor_spacing_m", &p->place_anchor_spacing_m);
   for (const auto& kv : overrides) {
     auto it = table.find(kv.first);
     if (it == table.end()) {

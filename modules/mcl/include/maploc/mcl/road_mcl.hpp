@@ -22,6 +22,20 @@
 //  - Off-road (place label): VO alone, inflated diffusion. Mutual check: re-initialise after
 //    mutual_check_count consecutive confident matches farther than mutual_check_eps_m.
 //  - Estimate: weighted mean of the dominant mode (heaviest spatial bin and its neighbourhood).
+//  - Place anchors (an extension of paper A, off with place_sigma_m = 0): the confident on-road
+//    place matches received while the window was driven are stored with the VO pose at that
+//    time. They are part of the trajectory the particle transforms into the map, so the window
+//    likelihood also scores how close the particle puts each past pose to its matched place:
+//    log w_i = -C_i^2/(2 sc^2) + sum_m log(exp(-d_im^2/(2 sp^2)) + f) (robust to aliasing: a wrong
+//    match far from every particle shifts all weights equally). This removes the along-track drift
+//    that the road shape cannot observe on long straights.
+//  - Heading-rate bias (an extension, off with heading_bias_std_rad_per_m = 0): VO heading drifts
+//    at a slowly varying rate beta [rad/m] (scenario.hpp's error model; real VO alike), which bends
+//    the whole window so no rigid transform fits a straight road. Each particle also carries beta:
+//    its prediction turns by dheading - beta * l, and its window is un-bent to first order,
+//    q_k(beta) = q_k + beta J_k with J_k = sum_j l_j perp(v_j) over the window segments v_j between
+//    point k and the vehicle (l_j: their distance back along the path). Resampling selects beta as
+//    it selects the scale.
 #include <cstdint>
 #include <random>
 #include <string>
@@ -45,17 +59,21 @@ struct RoadMclParams {
   double min_window_m = 10.0;          // no chamfer update on a shorter window [m]
   // Chamfer weight.
   double chamfer_tau_m = 15.0;         // truncation of the distance look-up [m]
-  double chamfer_sigma_m = 1.0;
+  // sigma_c: the OSM centre-line is ~1.5 m from the driven lane plus ~0.8 m mean map error (GPS
+  // vs OSM, data README: mean 0.8-1.4 m, p95 2-3 m), so the cost of a correct window is ~2 m.
+  double chamfer_sigma_m = 2.0;
   // Right-hand traffic: the vehicle drives this far right of the OSM centre-line, so the matched
   // trajectory points are shifted this far to the left of each past pose [m] (0 = off).
-  double lane_offset_m = 0.0;        // sigma_c of w = exp(-C^2 / (2 sigma_c^2)) [m]
+  double lane_offset_m = 0.0;         // [m]
   double resample_ess_fraction = 0.5;  // resample when ESS < this * N [-]
   // Motion model (per metre travelled).
   double trans_noise_frac = 0.02;      // std of the increment per unit length if VO gives none [-]
   double lateral_noise_m_per_sqrt_m = 0.05;  // extra lateral diffusion [m / sqrt(m)]
   double heading_noise_rad_per_sqrt_m = 0.0035;  // heading diffusion [rad / sqrt(m)] (0.2 deg)
   double log_scale_noise_per_sqrt_m = 0.002;     // scale random walk (mono) [1 / sqrt(m)]
-  double stereo_log_scale_noise_per_sqrt_m = 0.0005; // scale random walk (stereo) [1 / sqrt(m)]
+  // Stereo scale random walk: the VO scale error is OU with std 2 % and a 150 m correlation
+  // (scenario.hpp), i.e. a walk of 0.02 sqrt(2 / 150 m) = 0.0023 / sqrt(m) [1 / sqrt(m)].
+  double stereo_log_scale_noise_per_sqrt_m = 0.0023;
   double off_road_noise_factor = 3.0;  // diffusion multiplier while off road [-]
   // Scale.
   double stereo_scale_std = 0.02;      // stereo: s ~ N(1, this^2) (absorbs VO scale bias) [-]
@@ -83,6 +101,20 @@ struct RoadMclParams {
   // at most the distance driven plus this (aliased matches jump around at random) [m].
   double mutual_check_consistency_m = 15.0;
   double max_vo_step_m = 10.0;         // |increment| above this (in metres) is rejected [m]
+  // Heading-rate bias per particle: prior std (scenario's OU bias std: 1.7 x 0.01 deg/m) and its
+  // random walk (OU with a 100 m correlation: std * sqrt(2 / 100 m)). 0 = off.
+  double heading_bias_std_rad_per_m = 3.0e-4;        // [rad / m]
+  double heading_bias_noise_per_sqrt_m = 4.2e-5;     // [rad / m / sqrt(m)]
+  // Place anchors in the window likelihood (0 = off, pure paper A). sigma: the position error of
+  // a correct match (database spacing 5 m -> uniform +-2.5 m, std 1.44 m, plus DGPS ~1 m of the
+  // database nodes: ~1.8 m; taken 1.7x wider for matches recorded off the lane) [m].
+  double place_sigma_m = 3.0;
+  double place_outlier_floor = 0.05;   // f in log(exp(-d^2/2s^2) + f): aliased-match floor [-]
+  int max_place_anchors = 64;          // cap of anchors kept in the window [-]
+  // Travel between kept anchors: matches of a standing or slow vehicle repeat the same database
+  // node (fully correlated errors); one per database spacing keeps them independent [m].
+  // 15 m: about one match per second at urban speed, three database nodes apart.
+  double place_anchor_spacing_m = 15.0;
   uint64_t seed = 1;
 
   bool Validate(std::string* error) const;
@@ -133,6 +165,8 @@ class RoadMcl : public LocalizationFilter {
   void AppendOdometry(double dx, double dy, double dheading);
   void RebuildWindowBody();
   void ClearWindow();
+  void AddPlaceAnchor(double x_m, double y_m);
+  void AddPlaceCosts(std::vector<double>* log_w) const;
   void EstimateScale();
   void RedrawScales();
   void ComputeEstimate(FilterOutput* out);
@@ -147,7 +181,7 @@ class RoadMcl : public LocalizationFilter {
   std::uniform_real_distribution<double> u01_{0.0, 1.0};
 
   // Particles, structure of arrays (the chamfer loop is the hot path).
-  std::vector<float> x_, y_, h_, s_, w_;
+  std::vector<float> x_, y_, h_, s_, b_, w_;  // b_: heading-rate bias [rad/m]
   std::vector<float> costs_;
   std::vector<int> resample_idx_;
   std::vector<float> tmp_;
@@ -156,10 +190,17 @@ class RoadMcl : public LocalizationFilter {
 
   // VO trajectory in the odometry frame [VO units], points every window_spacing_m (in metres,
   // using the current scale estimate), and the same in the current body frame.
-  struct OdoPoint { double x, y, h; };
+  struct OdoPoint { double x, y, h, travel_m; };  // travel_m: travel_m_ when recorded
   std::vector<OdoPoint> window_odo_;  // oldest first
   std::vector<float> qx_, qy_;       // body frame, for the chamfer loop
+  std::vector<float> jx_, jy_;       // d q / d beta of each window point [VO units * m]
+  std::vector<float> ajx_, ajy_;     // the same at the place anchors
   bool window_dirty_ = true;
+  // Place anchors: VO pose when the match came [VO units], matched place [m, map], travel then.
+  struct PlaceAnchor { double odo_x, odo_y, x_m, y_m, travel_m; };
+  std::vector<PlaceAnchor> anchors_;       // oldest first
+  std::vector<float> ax_, ay_;            // anchors' VO positions in the current body frame
+  std::vector<double> log_w_;
   double odo_x_ = 0, odo_y_ = 0, odo_h_ = 0;  // integrated VO pose [VO units, rad]
   double since_point_m_ = 0, since_update_m_ = 0, window_m_ = 0;
 

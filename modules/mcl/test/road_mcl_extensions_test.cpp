@@ -1,0 +1,121 @@
+// Tests of the two extensions of paper A's filter (road_mcl.hpp): place anchors in the window
+// likelihood and the per-particle VO heading-rate bias. Each runs the same drive with the
+// extension on and off; the bounds come from the drive's geometry and its error model.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+
+#include "maploc/common/se2.hpp"
+#include "maploc/mcl/road_mcl.hpp"
+
+using namespace maploc;
+using namespace maploc::mcl;
+
+namespace {
+
+// A straight east-west road y = 0, 1 km long, 0.5 m cells.
+OwnedRoadField StraightRoad() {
+  return OwnedRoadField::FromFunction(
+      -100.0, -100.0, 0.5, 2400, 400, [](double, double y) { return static_cast<float>(std::abs(y)); },
+      [](double, double) { return 0.0; });
+}
+
+PlaceMatch PlaceAt(double x, double y) {
+  PlaceMatch p;
+  p.node_id = 1;
+  p.x = x;
+  p.y = y;
+  p.heading_rad = 0.0;
+  p.probability = 0.9;
+  p.confident = true;
+  return p;
+}
+
+// Drives `metres` east at 1 m per step along y = 0. The VO over-reports forward motion by
+// `scale_bias` and turns by `heading_rate_bias` [rad/m] it never made. A place match at the
+// true position (+- 1 m, uniform) every `place_every` steps; the first one initialises.
+FilterOutput DriveEast(RoadMcl* mcl, int metres, double scale_bias, double heading_rate_bias,
+                       int place_every) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  FilterInput first;
+  first.has_place = true;
+  first.place = PlaceAt(0.0, 0.0);
+  FilterOutput out = mcl->Update(first);
+  for (int i = 1; i <= metres; ++i) {
+    FilterInput in;
+    in.utime = i * 100000;
+    in.has_vo = true;
+    in.vo.utime = in.utime;
+    in.vo.dx = 1.0 + scale_bias;
+    in.vo.dheading = heading_rate_bias * 1.0;
+    if (place_every > 0 && i % place_every == 0) {
+      in.has_place = true;
+      in.place = PlaceAt(i + u(rng), u(rng));
+    }
+    out = mcl->Update(in);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("place anchors remove the along-track drift of a biased VO on a straight road", "[mcl]") {
+  // 5 % VO scale bias over 300 m: the road cannot observe the along-track error, so without
+  // anchors it is the bias not absorbed by the stereo scale prior (sigma 2 %): ~ 15 m.
+  // Anchors every 10 m (1 m noise, sigma_p 3 m) pin each past pose: the error is bounded by
+  // the anchor noise and the spacing, a few metres at most.
+  OwnedRoadField road = StraightRoad();
+  RoadMclParams p;
+  p.num_particles = 1000;
+  p.seed = 5;
+  p.place_anchor_spacing_m = 5.0;
+  RoadMcl with(p, road.field);
+  const FilterOutput a = DriveEast(&with, 300, 0.05, 0.0, 10);
+  p.place_sigma_m = 0.0;  // pure paper A
+  RoadMcl without(p, road.field);
+  const FilterOutput b = DriveEast(&without, 300, 0.05, 0.0, 10);
+  const double err_with = std::hypot(a.x - 300.0, a.y), err_without = std::hypot(b.x - 300.0, b.y);
+  INFO("with anchors " << err_with << " m, without " << err_without << " m");
+  REQUIRE(err_with < 3.0);
+  REQUIRE(err_without > 8.0);
+  REQUIRE(a.counters.reinits == 0);
+}
+
+TEST_CASE("the heading-rate bias un-bends a curved VO window on a straight road", "[mcl]") {
+  // VO turns 6e-4 rad/m (2 sigma of the prior) it never made: over a 200 m window the measured
+  // path bends by 0.12 rad. A rigid window fits the chord, so its current heading is off by about
+  // half the bend (0.06 rad); with the bias estimated the heading is back near the diffusion
+  // level (0.2 deg/sqrt(m) between updates) and the position stays on the road.
+  OwnedRoadField road = StraightRoad();
+  RoadMclParams p;
+  p.num_particles = 2000;
+  p.seed = 9;
+  p.place_sigma_m = 0.0;  // road evidence only
+  RoadMcl with(p, road.field);
+  const FilterOutput a = DriveEast(&with, 400, 0.0, 6e-4, 0);
+  p.heading_bias_std_rad_per_m = 0.0;
+  RoadMcl without(p, road.field);
+  const FilterOutput b = DriveEast(&without, 400, 0.0, 6e-4, 0);
+  const double h_with = std::abs(WrapAngle(a.heading_rad)), h_without = std::abs(WrapAngle(b.heading_rad));
+  INFO("heading error with bias " << h_with << " rad, without " << h_without << " rad; y " << a.y << " / " << b.y);
+  REQUIRE(h_with < 0.03);
+  REQUIRE(h_without > 0.03);
+  REQUIRE(std::abs(a.y) < 1.5);
+}
+
+TEST_CASE("place anchor parameters are validated", "[mcl]") {
+  OwnedRoadField road = StraightRoad();
+  RoadMclParams p;
+  p.place_sigma_m = -1.0;
+  REQUIRE_THROWS_WITH(RoadMcl(p, road.field), Catch::Contains("place_sigma_m"));
+  p = RoadMclParams();
+  p.heading_bias_std_rad_per_m = -1e-4;
+  REQUIRE_THROWS_WITH(RoadMcl(p, road.field), Catch::Contains("heading_bias"));
+  RoadMclParams q;
+  ApplyOverrides({{"place_sigma_m", "0"}, {"heading_bias_std_rad_per_m", "0"}, {"seed", "4"}}, &q);
+  REQUIRE(q.place_sigma_m == 0.0);
+  REQUIRE(q.seed == 4u);
+  REQUIRE_THROWS_WITH(ApplyOverrides({{"seed", "-3"}}, &q), Catch::Contains("non-negative integer"));
+}
