@@ -82,7 +82,15 @@ FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd) {
     }
   }
   e.err = err;
-  e.ttl_s = TimeToLocalize(t, err);
+  // Localized from the first frame on which the filter itself reports OK (paper A's state
+  // machine: NOT_INITIALIZED -> initialisation -> OK) and the error then stays < 10 m for 30 s.
+  std::vector<double> err_ttl = err;
+  bool seen_ok = false;
+  for (size_t i = 0; i < err_ttl.size(); ++i) {
+    seen_ok = seen_ok || r.steps[i].out[fi].state == FilterState::kOk;
+    if (!seen_ok) err_ttl[i] = NAN;
+  }
+  e.ttl_s = TimeToLocalize(t, err_ttl);
   std::vector<double> pi, hi, po, ho, pa, ha;
   int covered = 0, counted = 0;
   for (size_t i = 0; i < t.size(); ++i) {

@@ -30,8 +30,8 @@ bool RoadMclParams::Validate(std::string* error) const {
   if (!(mutual_check_eps_m > 0) || mutual_check_count < 1) return fail("mutual_check_eps_m must be > 0 and mutual_check_count >= 1");
   if (!(exhaustive_spacing_m > 0) || exhaustive_headings < 1) return fail("exhaustive_spacing_m > 0 and exhaustive_headings >= 1 required");
   if (scale_redraw_fraction < 0 || scale_redraw_fraction > 1) return fail("scale_redraw_fraction must be in [0, 1]");
-  if (!(heading_bias_std_rad_per_m >= 0) || !(heading_bias_noise_per_sqrt_m >= 0))
-    return fail("heading_bias_std_rad_per_m and heading_bias_noise_per_sqrt_m must be >= 0");
+  if (!(heading_bias_std_rad_per_m >= 0) || !(heading_bias_corr_m > 0))
+    return fail("heading_bias_std_rad_per_m must be >= 0 and heading_bias_corr_m > 0");
   if (!(place_sigma_m >= 0) || !(place_outlier_floor > 0) || max_place_anchors < 1 || place_anchor_spacing_m < 0)
     return fail("place_sigma_m must be >= 0 (0 = off), place_outlier_floor > 0, max_place_anchors >= 1");
   return true;
@@ -233,16 +233,14 @@ void RoadMcl::AppendOdometry(double dx, double dy, double dheading) {
   since_update_m_ += step_m;
   if (since_point_m_ >= params_.window_spacing_m) {
     window_odo_.push_back({odo_x_, odo_y_, odo_h_, travel_m_});
-    window_m_ += since_point_m_;
     since_point_m_ = 0;
-    // Drop the oldest points beyond the window length / point cap.
+    // Drop the oldest points beyond the point cap and the window length (measured on the
+    // points' own travel stamps, so the window keeps its length whatever the point spacing).
     const size_t cap = static_cast<size_t>(params_.max_window_points);
     size_t drop = window_odo_.size() > cap ? window_odo_.size() - cap : 0;
-    while (drop < window_odo_.size() && window_m_ > params_.window_length_m + params_.window_spacing_m) {
-      ++drop;
-      window_m_ -= params_.window_spacing_m;
-    }
+    while (drop + 1 < window_odo_.size() && travel_m_ - window_odo_[drop].travel_m > params_.window_length_m) ++drop;
     if (drop > 0) window_odo_.erase(window_odo_.begin(), window_odo_.begin() + drop);
+    window_m_ = travel_m_ - window_odo_.front().travel_m;
   }
   // Anchors older than the window leave it with their trajectory points.
   size_t old = 0;
@@ -357,8 +355,9 @@ void RoadMcl::PredictParticles(double dx, double dy, double dheading, const Eige
   // Stereo too: the VO scale error drifts along the drive (scale bias and drift of the VO).
   const double sd_ls = noise_factor * (mono_ ? params_.log_scale_noise_per_sqrt_m : params_.stereo_log_scale_noise_per_sqrt_m) * std::sqrt(d_m);
   const double nf = noise_factor;
-  const double sd_b = params_.heading_bias_std_rad_per_m > 0
-                          ? noise_factor * params_.heading_bias_noise_per_sqrt_m * std::sqrt(d_m) : 0.0;
+  // OU step over d_m: b <- rho b + std sqrt(1 - rho^2) n.
+  const double rho_b = std::exp(-d_m / params_.heading_bias_corr_m);
+  const double sd_b = params_.heading_bias_std_rad_per_m * std::sqrt(std::max(0.0, 1.0 - rho_b * rho_b));
   for (size_t i = 0; i < x_.size(); ++i) {
     // GGD sample: Y = S X, X ~ N(EX, Sigma_X), S the particle's scale (eq. 6).
     const double n1 = n01_(rng_), n2 = n01_(rng_);
@@ -372,7 +371,7 @@ void RoadMcl::PredictParticles(double dx, double dy, double dheading, const Eige
     x_[i] += static_cast<float>(s * (c * xx - sn * xy) - sn * lat);
     y_[i] += static_cast<float>(s * (sn * xx + c * xy) + c * lat);
     h_[i] = static_cast<float>(WrapAngle(h_[i] + dh + sd_h * n01_(rng_)));
-    if (sd_b > 0) b_[i] += static_cast<float>(sd_b * n01_(rng_));
+    if (sd_b > 0) b_[i] = static_cast<float>(rho_b * b_[i] + sd_b * n01_(rng_));
     if (sd_ls > 0) s_[i] = static_cast<float>(s * std::exp(sd_ls * n01_(rng_)));
   }
 }

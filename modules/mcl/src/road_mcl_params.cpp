@@ -83,7 +83,7 @@ void ApplyOverrides(const std::map<std::string, std::string>& overrides, RoadMcl
   dbl("mutual_check_consistency_m", &p->mutual_check_consistency_m);
   dbl("max_vo_step_m", &p->max_vo_step_m);
   dbl("heading_bias_std_rad_per_m", &p->heading_bias_std_rad_per_m);
-  dbl("heading_bias_noise_per_sqrt_m", &p->heading_bias_noise_per_sqrt_m);
+  dbl("heading_bias_corr_m", &p->heading_bias_corr_m);
   table["seed"] = [p](const std::string& k, const std::string& v) {
     const double d = ParseDouble(k, v);
     if (d < 0 || d != static_cast<double>(static_cast<uint64_t>(d))) throw Error("mcl parameter '" + k + "': expected a non-negative integer, got '" + v + "'");

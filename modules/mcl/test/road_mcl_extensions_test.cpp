@@ -84,24 +84,27 @@ TEST_CASE("place anchors remove the along-track drift of a biased VO on a straig
 }
 
 TEST_CASE("the heading-rate bias un-bends a curved VO window on a straight road", "[mcl]") {
-  // VO turns 6e-4 rad/m (2 sigma of the prior) it never made: over a 200 m window the measured
-  // path bends by 0.12 rad. A rigid window fits the chord, so its current heading is off by about
-  // half the bend (0.06 rad); with the bias estimated the heading is back near the diffusion
-  // level (0.2 deg/sqrt(m) between updates) and the position stays on the road.
+  // VO turns 4e-4 rad/m (1.3 sigma of the OU prior) it never made. Over a 200 m window the
+  // measured path bends by 0.08 rad; a rigid window fits the chord, so the current heading is off
+  // by about half the bend, 0.04 rad. With the bias estimated, the heading comes back to the
+  // diffusion level (0.2 deg/sqrt(m) between updates, ~0.01 rad).
   OwnedRoadField road = StraightRoad();
   RoadMclParams p;
   p.num_particles = 2000;
   p.seed = 9;
-  p.place_sigma_m = 0.0;  // road evidence only
+  p.window_length_m = 200.0;
+  p.max_window_points = 400;
+  p.chamfer_sigma_m = 0.5;  // an exact synthetic road: the window cost of the truth is ~0
+  p.place_sigma_m = 0.0;    // road evidence only
   RoadMcl with(p, road.field);
-  const FilterOutput a = DriveEast(&with, 400, 0.0, 6e-4, 0);
+  const FilterOutput a = DriveEast(&with, 250, 0.0, 4e-4, 0);
   p.heading_bias_std_rad_per_m = 0.0;
   RoadMcl without(p, road.field);
-  const FilterOutput b = DriveEast(&without, 400, 0.0, 6e-4, 0);
+  const FilterOutput b = DriveEast(&without, 250, 0.0, 4e-4, 0);
   const double h_with = std::abs(WrapAngle(a.heading_rad)), h_without = std::abs(WrapAngle(b.heading_rad));
   INFO("heading error with bias " << h_with << " rad, without " << h_without << " rad; y " << a.y << " / " << b.y);
-  REQUIRE(h_with < 0.03);
-  REQUIRE(h_without > 0.03);
+  REQUIRE(h_with < 0.02);
+  REQUIRE(h_without > 0.02);
   REQUIRE(std::abs(a.y) < 1.5);
 }
 

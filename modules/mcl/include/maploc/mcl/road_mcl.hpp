@@ -52,7 +52,12 @@ struct RoadMclParams {
   int num_particles = 2000;            // particles while tracking and at PR-aided init [-]
   ScaleModel scale_model = ScaleModel::kGgd;  // mono scale model (paper A: GGD; baseline UGD)
   // Trajectory window (algorithms.md §3.5b table).
-  double window_length_m = 200.0;      // matched trajectory length [m]
+  // Matched trajectory length [m]. Short enough that the VO's own shape error stays below
+  // sigma_c: a heading-rate error of 0.017 deg/m bows a window of length L by ~L^2 w / 8, i.e.
+  // 0.4 m at 100 m but 1.5 m at 200 m (the notes' 200 m assume the window is un-bent); long
+  // enough to hold a turn of urban blocks (~100 m). Seeds 1-3 of 00/05/07/09: 100 m 1.42 m mean,
+  // 130 m 1.45 m, 200 m 1.93 m.
+  double window_length_m = 100.0;
   double window_spacing_m = 1.0;       // spacing of matched trajectory points [m]
   int max_window_points = 200;         // cap on K [-]
   double update_spacing_m = 2.0;       // travel between chamfer updates [m]
@@ -101,10 +106,11 @@ struct RoadMclParams {
   // at most the distance driven plus this (aliased matches jump around at random) [m].
   double mutual_check_consistency_m = 15.0;
   double max_vo_step_m = 10.0;         // |increment| above this (in metres) is rejected [m]
-  // Heading-rate bias per particle: prior std (scenario's OU bias std: 1.7 x 0.01 deg/m) and its
-  // random walk (OU with a 100 m correlation: std * sqrt(2 / 100 m)). 0 = off.
+  // Heading-rate bias per particle, an Ornstein-Uhlenbeck process over distance like the VO's
+  // (scenario.hpp: std 1.7 x 0.01 deg/m, 100 m correlation): stationary std (0 = off) and
+  // correlation length. The mean reversion keeps the particles' biases plausible on long drives.
   double heading_bias_std_rad_per_m = 3.0e-4;        // [rad / m]
-  double heading_bias_noise_per_sqrt_m = 4.2e-5;     // [rad / m / sqrt(m)]
+  double heading_bias_corr_m = 100.0;                // [m]
   // Place anchors in the window likelihood (0 = off, pure paper A). sigma: the position error of
   // a correct match (database spacing 5 m -> uniform +-2.5 m, std 1.44 m, plus DGPS ~1 m of the
   // database nodes: ~1.8 m; taken 1.7x wider for matches recorded off the lane) [m].
