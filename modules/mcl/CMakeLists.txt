@@ -9,7 +9,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/pathmap/CMakeLists.txt)
 endif()
 
 # Scenario generator, replay/evaluator, benchmarks and plots (LCM logs, OpenCV PNGs).
-add_library(maploc_mcl_cli STATIC src/mcl_cli.cpp src/scenario.cpp src/replay.cpp src/eval.cpp
+add_library(maploc_mcl_cli STATIC src/mcl_cli.cpp src/scenario.cpp src/sim_features.cpp src/replay.cpp src/eval.cpp
             src/bench.cpp src/plot.cpp src/mcl_node.cpp)
 target_link_libraries(maploc_mcl_cli PUBLIC maploc_runtime maploc_mcl maploc_map maploc_lcmtypes
                       opencv_core opencv_imgproc opencv_imgcodecs)
@@ -25,3 +25,4 @@ endif()
 
 maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp DEPS maploc_mcl)
 maploc_add_test(mcl_scenario_test SOURCES test/scenario_test.cpp DEPS maploc_mcl_cli)
+maploc_add_test(mcl_sim_features_test SOURCES test/sim_features_test.cpp DEPS maploc_mcl_cli)

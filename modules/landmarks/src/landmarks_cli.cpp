@@ -38,7 +38,13 @@ int RunEval(const EvalCliOptions& o) {
   std::string why;
   if (!params.tracker.Validate(&why)) throw Error("tracker parameters: " + why);
   std::vector<landmarks::TruthFeature> features;
-  if (!o.features_csv.empty()) {
+  if (!o.features_csv.empty() && !o.osm_path.empty()) {
+    // A map feature CSV (map::ReadFeatureCsv: lat_deg,lon_deg or x_m,y_m, e.g. the simulated
+    // data/sim_features/XX.csv) in the map frame of `maploc scenario` on that extract.
+    const map::Map m = map::Map::Compile(o.osm_path, map::MapParams{});
+    for (const map::MapFeature& f : map::ReadFeatureCsv(o.features_csv, m.projection(), 1.0))
+      features.push_back({f.p_map, -1});
+  } else if (!o.features_csv.empty()) {
     features = landmarks::ReadTruthFeatures(o.features_csv);
   } else if (!o.osm_path.empty()) {
     // The map frame of `maploc scenario`: default map parameters on the drive's OSM extract.
@@ -104,8 +110,11 @@ void RegisterLandmarksCli(cli::Cli& cli) {
       "Example: maploc landmarks eval --log /tmp/s00.lcmlog --osm ../shared/data/kitti_gps_osm_karlsruhe/osm/kitti_00.osm "
       "--detection-prob 0.8");
   ev->add_option("--log", eo->eval.log_path, "LCM log with VO_DELTA, LANDMARK_OBS, GROUND_TRUTH")->required();
-  ev->add_option("--features", eo->features_csv, "true landmarks, CSV with header x_m,y_m[,class_id] (map frame)");
-  ev->add_option("--osm", eo->osm_path, "or: the OSM extract the scenario was generated from (its point features)");
+  ev->add_option("--features", eo->features_csv,
+                 "true landmarks, CSV with header x_m,y_m[,class_id] (map frame); with --osm: a map feature CSV\n"
+                 "(lat_deg,lon_deg or x_m,y_m, e.g. data/sim_features/07.csv) projected like `maploc scenario`");
+  ev->add_option("--osm", eo->osm_path,
+                 "the OSM extract the scenario was generated from (its point features, or the projection of --features)");
   ev->add_option("--config", eo->config_path, "YAML with the landmarks node's keys (tracker:, odometry:, ...)");
   ev->add_option("--detection-prob", eo->detection_prob, "overrides tracker.detection_prob");
   ev->add_option("--clutter-density", eo->clutter_density, "overrides tracker.clutter_density [1/m^2]");

@@ -22,6 +22,23 @@ namespace maploc::mcl {
 
 namespace fs = std::filesystem;
 
+// --param routing: "road.K=V" goes to the road filter only, "pathmap.K=V" to the pathmap filter
+// only, an unprefixed "K=V" to every filter of the run (so in --mode both it must be a key both
+// know; a factory still rejects unknown keys).
+std::map<std::string, std::string> RouteFilterParams(const std::map<std::string, std::string>& all, const std::string& filter) {
+  std::map<std::string, std::string> out;
+  for (const auto& kv : all) {
+    const auto dot = kv.first.find('.');
+    const std::string prefix = dot == std::string::npos ? "" : kv.first.substr(0, dot);
+    if (prefix == "road" || prefix == "pathmap") {
+      if (prefix == filter) out[kv.first.substr(dot + 1)] = kv.second;
+    } else {
+      out[kv.first] = kv.second;
+    }
+  }
+  return out;
+}
+
 namespace {
 
 struct EvalOptions {
@@ -42,6 +59,17 @@ std::map<std::string, std::string> ParseParams(const std::vector<std::string>& k
   return m;
 }
 
+std::unique_ptr<LocalizationFilter> MakeRoutedFilter(const std::string& name, const FilterContext& ctx,
+                                                     const std::string& mode) {
+  try {
+    return MakeFilter(name, ctx);
+  } catch (const Error& e) {
+    if (mode != "both") throw;
+    throw Error(std::string(e.what()) + " (--mode both: an unprefixed --param goes to both filters; give a "
+                "filter-specific key its filter's prefix, e.g. --param pathmap.lane_offset_m=1.75 or road.KEY=V)");
+  }
+}
+
 cv::Mat RoadRaster(const map::Map& m, double* x0, double* y0, double* res) {
   const auto& dt = m.distance();
   const int step = std::max(1, static_cast<int>(std::ceil(2000.0 / std::max(dt.width(), dt.height()))));
@@ -59,6 +87,7 @@ cv::Mat RoadRaster(const map::Map& m, double* x0, double* y0, double* res) {
 struct FilterEval {
   std::string name;
   ErrorStats integrated, on_road, all_after_init;
+  ErrorStats in_range;  // integrated frames with >= 1 map feature within lm_range_m of the truth
   double ttl_s = NAN;
   int reinits = 0;
   double step_p50_ms = 0, step_p99_ms = 0;
@@ -66,7 +95,7 @@ struct FilterEval {
   double scale_cover = NAN, scale_n = 0;  // mono: coverage of the true scale after localization
 };
 
-FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd) {
+FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd, const std::vector<bool>& in_range) {
   FilterEval e;
   e.name = r.filter_names[fi];
   std::vector<double> t, err, herr;
@@ -83,13 +112,14 @@ FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd) {
   }
   e.err = err;
   e.ttl_s = TimeToLocalize(t, err);
-  std::vector<double> pi, hi, po, ho, pa, ha;
+  std::vector<double> pi, hi, po, ho, pa, ha, pr, hr;
   int covered = 0, counted = 0;
   for (size_t i = 0; i < t.size(); ++i) {
     if (std::isfinite(err[i])) { pa.push_back(err[i]); ha.push_back(herr[i]); }
     if (!std::isfinite(e.ttl_s) || t[i] < e.ttl_s) continue;
     pi.push_back(err[i]);
     hi.push_back(herr[i]);
+    if (i < in_range.size() && in_range[i]) { pr.push_back(err[i]); hr.push_back(herr[i]); }
     const FilterOutput& o = r.steps[i].out[fi];
     if (o.state != FilterState::kOffRoad) { po.push_back(err[i]); ho.push_back(herr[i]); }
     if (mono && o.measurement_applied) {
@@ -108,6 +138,7 @@ FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd) {
   e.integrated = ComputeStats(pi, hi);
   e.on_road = ComputeStats(po, ho);
   e.all_after_init = ComputeStats(pa, ha);
+  e.in_range = ComputeStats(pr, hr);
   if (!r.steps.empty()) e.reinits = r.steps.back().out[fi].reinit_count;
   std::vector<double> ms;
   for (const auto& s : r.steps) ms.push_back(s.step_ms[fi]);
@@ -151,21 +182,26 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
   ctx.osm_path = paths.osm;
   ctx.seed = opt.scenario.seed;
   ctx.mono = mono;
-  ctx.params = ParseParams(opt.params);
   ctx.shared_map = m;
+  const std::map<std::string, std::string> all_params = ParseParams(opt.params);
+  FilterContext road_ctx = ctx, pathmap_ctx = ctx;
+  road_ctx.params = RouteFilterParams(all_params, "road");
+  pathmap_ctx.params = RouteFilterParams(all_params, "pathmap");
+  if (!opt.scenario.features_csv.empty() && !pathmap_ctx.params.count("features_csv"))
+    pathmap_ctx.params["features_csv"] = opt.scenario.features_csv;  // the scenario's features = paper B's map
   std::vector<std::unique_ptr<LocalizationFilter>> filters;
   std::vector<std::string> names;
   if (opt.mode == "road" || opt.mode == "both") {
-    filters.push_back(MakeFilter("road", ctx));
+    filters.push_back(MakeRoutedFilter("road", road_ctx, opt.mode));
     names.push_back(mono ? "road (GGD)" : "road");
   }
   if (opt.mode == "pathmap" || opt.mode == "both") {
-    filters.push_back(MakeFilter("pathmap", ctx));
+    filters.push_back(MakeRoutedFilter("pathmap", pathmap_ctx, opt.mode));
     names.push_back("pathmap");
   }
   int ugd_index = -1;
   if (mono && opt.ugd && opt.mode != "pathmap") {
-    FilterContext c2 = ctx;
+    FilterContext c2 = road_ctx;
     c2.params["scale_model"] = "ugd";
     filters.push_back(MakeFilter("road", c2));
     names.push_back("road (UGD baseline)");
@@ -187,8 +223,17 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
   for (const auto& p : r.places) pr_err.push_back(p.err_m);
   const ErrorStats pr = ComputeStats(pr_err, {});
   const ErrorStats vo = ComputeStats(vo_err, vo_herr);
+  // Frames where paper B's landmark term can act: >= 1 map feature (the scenario's: CSV or OSM)
+  // within the detection range of the true pose.
+  ScenarioParams fsp = opt.scenario;
+  const map::FeatureIndex features = LoadScenarioFeatures(*m, &fsp);
+  std::vector<bool> in_range;
+  for (const auto& s : r.steps)
+    in_range.push_back(!features.WithinRadius(s.gt.translation(), opt.scenario.lm_range_m).empty());
+  const long long n_in_range = std::count(in_range.begin(), in_range.end(), true);
   std::vector<FilterEval> evals;
-  for (size_t i = 0; i < filters.size(); ++i) evals.push_back(Evaluate(r, i, mono, static_cast<int>(i) == ugd_index));
+  for (size_t i = 0; i < filters.size(); ++i)
+    evals.push_back(Evaluate(r, i, mono, static_cast<int>(i) == ugd_index, in_range));
 
   fmt::print("maploc eval: seq {} ({} VO{}), {} steps, {:.0f} m, log {}\n", opt.seq, opt.vo,
              opt.scenario.odometry_path.empty() ? "" : ", real odometry " + fs::path(opt.scenario.odometry_path).filename().string(),
@@ -203,6 +248,7 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
     PrintRow(e.name + ": road-constrained, on road", e.on_road);
     PrintRow(e.name + ": integrated", e.integrated);
     PrintRow(e.name + ": every frame after init", e.all_after_init);
+    PrintRow(e.name + ": integrated, features in range", e.in_range);
     fmt::print("  {:<34s} time to localize {:.1f} s, re-inits {}, step p50 {:.3f} ms p99 {:.3f} ms\n", "",
                e.ttl_s, e.reinits, e.step_p50_ms, e.step_p99_ms);
     if (std::isfinite(e.scale_cover))
@@ -211,6 +257,11 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
                  100.0 * e.scale_cover, static_cast<int>(e.scale_n));
   }
   fmt::print("  (integrated / on-road rows: frames from the time to localize on, error < 10 m held 30 s)\n");
+  fmt::print("  (features in range: integrated frames with >= 1 map feature within {:.0f} m of the truth; {} of {} "
+             "frames; features: {})\n",
+             opt.scenario.lm_range_m, n_in_range, r.steps.size(),
+             fsp.features_csv.empty() ? std::string("OSM point features")
+                                      : fsp.features_csv + (fsp.features_simulated ? " (SIMULATED)" : " (surveyed)"));
   // Kidnapping: time from the jump until the error is < 5 m and stays so for 10 s.
   double kidnap_recovery_s = NAN;
   if (ss.kidnap_frame > 0 && ss.kidnap_frame - 1 < static_cast<int>(r.steps.size())) {
@@ -310,8 +361,12 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
   j.Add("vo_mean_m", vo.mean_m).Add("vo_max_m", vo.max_m).Add("pr_mean_m", pr.mean_m).Add("pr_median_m", pr.median_m);
   j.Add("step_p50_ms", main.step_p50_ms).Add("steps", static_cast<long long>(r.steps.size()));
   if (ss.frames > 0) j.Add("vo_t_rel_pct", ss.vo_t_rel_pct).Add("vo_r_rel_deg_per_m", ss.vo_r_rel_deg_per_m);
+  j.Add("in_range_mean_m", main.in_range.mean_m).Add("in_range_frames", n_in_range);
+  j.Add("features", fsp.features_csv.empty() ? std::string("osm") : fsp.features_csv);
+  j.AddBool("features_simulated", fsp.features_simulated);
   for (size_t i = 1; i < evals.size(); ++i) {
     const std::string k = static_cast<int>(i) == ugd_index ? "ugd" : "pathmap";
+    j.Add(k + "_in_range_mean_m", evals[i].in_range.mean_m);
     j.Add(k + "_mean_m", evals[i].integrated.mean_m).Add(k + "_median_m", evals[i].integrated.median_m);
     j.Add(k + "_max_m", evals[i].integrated.max_m).Add(k + "_time_to_localize_s", evals[i].ttl_s);
     if (std::isfinite(evals[i].scale_cover)) j.Add(k + "_scale_coverage", evals[i].scale_cover);
@@ -330,7 +385,8 @@ void RegisterEvalCli(cli::Cli& cli) {
       "Generate a scenario from a real KITTI drive, replay it through the filter(s) in log order and\n"
       "evaluate: paper A Table 1, heading error, time to localize, re-inits, PNGs, TUM trajectories.\n"
       "Example: maploc eval --seq 00 --out /tmp/eval00\n"
-      "Example: maploc eval --seq 07 --vo mono --out /tmp/eval07m   (adds the UGD baseline and Fig. 2)");
+      "Example: maploc eval --seq 07 --vo mono --out /tmp/eval07m   (adds the UGD baseline and Fig. 2)\n"
+      "Example: maploc eval --seq 07 --mode both --features data/sim_features/07.csv --param pathmap.lane_offset_m=1.75");
   auto o = std::make_shared<EvalOptions>();
   o->data = DefaultDataDir();
   cmd->add_option("--data", o->data, "Data folder with the layout of ../shared/data");
@@ -338,7 +394,9 @@ void RegisterEvalCli(cli::Cli& cli) {
   cmd->add_option("--mode", o->mode, "road | pathmap | both");
   cmd->add_option("--out", o->out, "Output folder (default eval_<seq>_<vo>)");
   cmd->add_option("--log", o->log, "Replay this scenario log instead of generating one");
-  cmd->add_option("--param", o->params, "Filter parameter override name=value (repeatable)");
+  cmd->add_option("--param", o->params,
+                  "Filter parameter override name=value (repeatable); road.name=value / pathmap.name=value go to\n"
+                  "that filter only, an unprefixed name to every filter of the run");
   cmd->add_flag("!--no-ugd", o->ugd, "Mono: do not run the UGD baseline");
   cmd->add_flag("!--no-png", o->png, "Skip the PNGs");
   AddScenarioOptions(cmd, &o->scenario, &o->vo);

@@ -1,5 +1,6 @@
 #pragma once
 // Internal declarations shared by the mcl CLI sources (scenario, eval, benchmarks, plots).
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -20,6 +21,11 @@ std::string DefaultDataDir();
 std::shared_ptr<const map::Map> LoadMapCached(const std::string& osm);
 void AddScenarioOptions(CLI::App* cmd, ScenarioParams* p, std::string* vo);
 void RegisterEvalCli(cli::Cli& cli);
+/// `maploc eval --param` routing (eval.cpp): "road.K=V" -> the road filter(s) only, "pathmap.K=V"
+/// -> the pathmap filter only, "K=V" -> every filter of the run. Returns the keys for `filter`
+/// ("road" or "pathmap") with the prefix removed.
+std::map<std::string, std::string> RouteFilterParams(const std::map<std::string, std::string>& all,
+                                                     const std::string& filter);
 void RegisterBenchCli(cli::Cli& cli);
 /// Registers the `mcl` runtime module (mcl_node.cpp).
 void RegisterMclModule();

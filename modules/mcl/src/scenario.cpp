@@ -16,6 +16,7 @@
 #include "maploc/map/map.hpp"
 #include "maploc/place_match_t.hpp"
 #include "maploc/vo_delta_t.hpp"
+#include "sim_features.hpp"
 
 namespace maploc::mcl {
 
@@ -107,6 +108,9 @@ std::string ScenarioParams::Describe() const {
     << "\n  pr_alias_min_m: " << pr_alias_min_m << "\n  on_road_max_m: " << on_road_max_m
     << "\n  lm_range_m: " << lm_range_m << "\n  lm_noise_m: " << lm_noise_m
     << "\n  lm_miss: " << lm_miss << "\n  lm_clutter: " << lm_clutter
+    << "\n  features_csv: '" << features_csv << "'\n  features_source: "
+    << (features_csv.empty() ? "osm" : (features_simulated ? "csv_simulated" : "csv_surveyed"))
+    << "\n  features_simulated: " << (features_simulated ? "true" : "false")
     << "\n  kidnap_at_s: " << kidnap_at_s << "\n  kidnap_m: " << kidnap_m
     << "\n  max_frames: " << max_frames << "\n  seed: " << seed
     << "\n  error_model: 'OU scale error (std trans_pct/100*0.8, 150 m), OU heading-rate bias (std "
@@ -165,6 +169,20 @@ int8_t ClassOfKind(const std::string& kind) {
   return landmark_obs_t::CLASS_UNKNOWN;
 }
 
+}  // namespace
+
+map::FeatureIndex LoadScenarioFeatures(const map::Map& map, ScenarioParams* prm) {
+  if (prm->features_csv.empty()) {
+    prm->features_simulated = false;
+    return map.features();
+  }
+  if (!fs::exists(prm->features_csv)) throw Error(prm->features_csv + ": feature CSV not found (--features)");
+  prm->features_simulated = FeatureCsvIsSimulated(prm->features_csv);
+  return map::FeatureIndex(map::ReadFeatureCsv(prm->features_csv, map.projection(), map.params().osm.feature_sigma_m));
+}
+
+namespace {
+
 struct DbNode {
   Eigen::Vector2d p;
   double heading;
@@ -174,7 +192,9 @@ struct DbNode {
 }  // namespace
 
 ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
-                                 const ScenarioParams& prm, const std::string& log_path) {
+                                 const ScenarioParams& prm_in, const std::string& log_path) {
+  ScenarioParams prm = prm_in;
+  const map::FeatureIndex features = LoadScenarioFeatures(map, &prm);
   std::mt19937_64 rng(prm.seed);
   std::normal_distribution<double> n01(0.0, 1.0);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
@@ -251,7 +271,6 @@ ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
   int seq_vo = 0, seq_pr = 0, seq_lm = 0, seq_gt = 0;
   double next_pr_s = 0.5;
   int64_t prev_vo_utime = -1;  // capture time of the previous VO_DELTA's frame
-  const auto& features = map.features();
 
   for (size_t k = 0; k < frames.size(); ++k) {
     const int f = frames[k];

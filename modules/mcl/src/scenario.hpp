@@ -21,6 +21,7 @@
 
 #include "maploc/common/kitti.hpp"
 #include "maploc/common/se2.hpp"
+#include "maploc/map/features.hpp"
 
 namespace maploc {
 namespace map { class Map; }
@@ -68,12 +69,22 @@ struct ScenarioParams {
   double lm_noise_m = 0.3;         // landmark position noise [m]
   double lm_miss = 0.2;            // miss probability [-]
   double lm_clutter = 0.3;         // clutter detections per scan (Poisson mean) [-]
+  /// Feature CSV (map::ReadFeatureCsv format, simulated or surveyed). When set, LANDMARK_OBS
+  /// come from these features INSTEAD of the extract's OSM point features, and the pathmap
+  /// filter of `maploc eval` loads the same CSV as its map features. "" = OSM point features.
+  std::string features_csv;
+  bool features_simulated = false;  // the CSV declares itself simulated (set by LoadScenarioFeatures)
   double kidnap_at_s = -1.0;       // >= 0: ground truth jumps kidnap_m at this time [s]
   double kidnap_m = 500.0;         // [m]
   int max_frames = 0;              // 0 = whole drive
   uint64_t seed = 1;
   std::string Describe() const;    // YAML, for the CONFIG message
 };
+
+/// The features LANDMARK_OBS are generated from: the CSV of params.features_csv when set (and
+/// params->features_simulated from its "# simulated" line), else the map's OSM point features.
+/// Throws maploc::Error naming the file on a malformed CSV.
+map::FeatureIndex LoadScenarioFeatures(const map::Map& map, ScenarioParams* params);
 
 /// What the generator did (for the table it prints).
 struct ScenarioSummary {
@@ -85,7 +96,7 @@ struct ScenarioSummary {
   double length_m = 0;
 };
 
-/// Writes the log. Throws maploc::Error when the output cannot be written.
+/// Writes the log (LANDMARK_OBS from LoadScenarioFeatures). Throws maploc::Error when the output cannot be written.
 ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
                                  const ScenarioParams& params, const std::string& log_path);
 

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <map>
 
 #include <unistd.h>
@@ -11,12 +12,14 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include "maploc/common/error.hpp"
+#include "maploc/config_t.hpp"
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/landmark_obs_t.hpp"
 #include "maploc/map/map.hpp"
 #include "maploc/mcl/road_mcl.hpp"
 #include "maploc/place_match_t.hpp"
 #include "maploc/vo_delta_t.hpp"
+#include "../src/mcl_tools.hpp"
 #include "../src/replay.hpp"
 #include "../src/scenario.hpp"
 
@@ -171,4 +174,81 @@ TEST_CASE("time to localize and error statistics on hand-made series", "[mcl][ev
   REQUIRE(s.mean_m == Approx(4.0));
   REQUIRE(s.max_m == Approx(10.0));
   REQUIRE(s.heading_mean_deg == Approx(2.0));
+}
+
+TEST_CASE("scenario LANDMARK_OBS come from a feature CSV instead of the OSM features", "[mcl][scenario][features]") {
+  const Drive drive = LoadDrive(BundledDataDir(), "06", BundledMap());
+  // Two features in map coordinates: A 10 m left of frame 20 (in range on part of the drive,
+  // checked per frame below), B 500 m away (never in range).
+  const SE2& T20 = drive.T_map_body[20];
+  const Eigen::Vector2d a = T20 * Eigen::Vector2d(0.0, 10.0);
+  const Eigen::Vector2d b = T20 * Eigen::Vector2d(500.0, 0.0);
+  const std::string csv = std::string(MAPLOC_BINARY_DIR) + "/mcl_test_data/features06.csv";
+  {
+    std::ofstream o(csv);
+    o << "id,kind,x_m,y_m\n# simulated test features\n";
+    o << "1,natural=tree," << a.x() << "," << a.y() << "\n2,highway=street_lamp," << b.x() << "," << b.y() << "\n";
+  }
+  ScenarioParams p;
+  p.features_csv = csv;
+  p.lm_miss = 0.0;
+  p.lm_clutter = 0.0;
+  p.lm_noise_m = 0.01;
+  p.lm_range_m = 30.0;
+  const std::string log_path = std::string(MAPLOC_BINARY_DIR) + "/mcl_test_data/s06f.lcmlog";
+  GenerateScenario(drive, BundledMap(), p, log_path);
+  lcm::LogFile log(log_path, "r");
+  REQUIRE(log.good());
+  int frame = 0, checked = 0;
+  bool config_ok = false;
+  while (const lcm::LogEvent* ev = log.readNextEvent()) {
+    if (ev->channel == "CONFIG") {
+      config_t c;
+      REQUIRE(c.decode(ev->data, 0, ev->datalen) == ev->datalen);
+      config_ok = c.yaml.find("features_simulated: true") != std::string::npos &&
+                  c.yaml.find(csv) != std::string::npos;
+    } else if (ev->channel == "LANDMARK_OBS") {
+      landmark_obs_t o;
+      REQUIRE(o.decode(ev->data, 0, ev->datalen) == ev->datalen);
+      const SE2& T = drive.T_map_body[frame++];
+      const Eigen::Vector2d pb = T.Inverse() * a;
+      // No miss, no clutter: exactly the CSV features in range (A or nothing), whatever the
+      // OSM extract holds.
+      const int expected = pb.norm() <= 30.0 ? 1 : 0;
+      REQUIRE(o.num == expected);
+      if (expected == 1) {
+        // 0.01 m noise per axis (+ float storage): 5 sigma.
+        REQUIRE(std::abs(o.x[0] - pb.x()) < 0.05);
+        REQUIRE(std::abs(o.y[0] - pb.y()) < 0.05);
+        REQUIRE(o.class_id[0] == landmark_obs_t::CLASS_TREE);
+        ++checked;
+      }
+    }
+  }
+  REQUIRE(config_ok);
+  REQUIRE(frame == 40);
+  REQUIRE(checked > 0);
+  // A missing CSV names the file.
+  p.features_csv = "/nonexistent/f.csv";
+  REQUIRE_THROWS_WITH(GenerateScenario(drive, BundledMap(), p, log_path), Catch::Contains("/nonexistent/f.csv"));
+}
+
+TEST_CASE("eval param routing gives each filter its own keys", "[mcl][eval]") {
+  const std::map<std::string, std::string> all = {
+      {"num_particles", "500"}, {"road.chamfer_sigma_m", "2"}, {"pathmap.lane_offset_m", "1.75"}, {"pathmap.x.y", "1"}};
+  const auto road = RouteFilterParams(all, "road");
+  const auto pm = RouteFilterParams(all, "pathmap");
+  REQUIRE(road == std::map<std::string, std::string>{{"num_particles", "500"}, {"chamfer_sigma_m", "2"}});
+  REQUIRE(pm == std::map<std::string, std::string>{{"num_particles", "500"}, {"lane_offset_m", "1.75"}, {"x.y", "1"}});
+  // End to end: a pathmap-only key given to the road factory throws (what --mode both did before
+  // the routing); routed, the road filter never sees it, while an unknown road key still throws.
+  RegisterRoadMclFactory();
+  FilterContext ctx;
+  ctx.shared_map = std::make_shared<const map::Map>(BundledMap());
+  ctx.params = {{"path_sigma_m", "1.5"}};  // a pathmap-only key
+  REQUIRE_THROWS(MakeFilter("road", ctx));
+  ctx.params = RouteFilterParams({{"pathmap.path_sigma_m", "1.5"}, {"num_particles", "300"}}, "road");
+  REQUIRE_NOTHROW(MakeFilter("road", ctx));
+  ctx.params = RouteFilterParams({{"road.no_such_key", "1"}}, "road");
+  REQUIRE_THROWS_WITH(MakeFilter("road", ctx), Catch::Contains("no_such_key"));
 }

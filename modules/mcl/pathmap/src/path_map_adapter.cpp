@@ -1,6 +1,8 @@
 #include "maploc/mcl/pathmap/path_map_adapter.hpp"
 
 #include <cmath>
+#include <fstream>
+#include <sstream>
 
 #include "maploc/common/error.hpp"
 
@@ -76,7 +78,8 @@ std::vector<Eigen::Vector2d> SnapTrackToRoads(const map::RoadNetwork& roads,
   return out;
 }
 
-map::PathMap RoutePathMap(const map::Map& m, const std::vector<Eigen::Vector2d>& track, const RouteParams& p) {
+map::PathMap RoutePathMap(const map::Map& m, const std::vector<Eigen::Vector2d>& track, const RouteParams& p,
+                          const std::vector<map::MapFeature>* features) {
   size_t dropped = 0;
   const std::vector<Eigen::Vector2d> snapped = SnapTrackToRoads(m.roads(), track, p, &dropped);
   if (snapped.size() < 2)
@@ -86,8 +89,49 @@ map::PathMap RoutePathMap(const map::Map& m, const std::vector<Eigen::Vector2d>&
   pp.node_spacing_m = p.node_spacing_m;
   pp.feature_attach_radius_m = p.feature_attach_radius_m;
   map::PathMap path = map::PathMap::FromTrack(snapped, pp);
-  path.SetFeatures(m.features().features());
+  path.SetFeatures(features ? *features : m.features().features());
   return path;
+}
+
+std::vector<double> ReadFeatureWidths(const std::string& path, size_t expected_rows) {
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot open the feature CSV");
+  std::string line;
+  if (!std::getline(in, line)) return {};
+  auto split = [](const std::string& l) {
+    std::vector<std::string> f;
+    std::stringstream ss(l);
+    std::string c;
+    while (std::getline(ss, c, ',')) {
+      while (!c.empty() && (c.back() == ' ' || c.back() == '\r')) c.pop_back();
+      while (!c.empty() && c.front() == ' ') c.erase(c.begin());
+      f.push_back(c);
+    }
+    return f;
+  };
+  const std::vector<std::string> header = split(line);
+  int col = -1;
+  for (size_t i = 0; i < header.size(); ++i)
+    if (header[i] == "width_m") col = static_cast<int>(i);
+  if (col < 0) return {};
+  std::vector<double> out;
+  int line_no = 1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() || line[0] == '#') continue;
+    const std::vector<std::string> f = split(line);
+    double w = -1.0;
+    if (col < static_cast<int>(f.size()) && !f[col].empty()) {
+      char* end = nullptr;
+      w = std::strtod(f[col].c_str(), &end);
+      if (*end != '\0' || !std::isfinite(w))
+        throw Error(path + ": line " + std::to_string(line_no) + ": column 'width_m' = '" + f[col] + "' is not a number");
+    }
+    out.push_back(w);
+  }
+  if (out.size() != expected_rows)
+    throw Error(path + ": " + std::to_string(out.size()) + " width_m rows but " + std::to_string(expected_rows) + " features");
+  return out;
 }
 
 }  // namespace maploc::pathmap

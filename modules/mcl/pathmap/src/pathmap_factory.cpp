@@ -28,12 +28,13 @@ void RegisterPathMapFilter() {
   mcl::RegisterFilterFactory("pathmap", [](const mcl::FilterContext& ctx) -> std::unique_ptr<mcl::LocalizationFilter> {
     PathMapFilterParams params;
     params.mcl.seed = ctx.seed;
-    std::string track_path, cache_dir, source = "route";
+    std::string track_path, cache_dir, source = "route", features_csv;
     RouteParams route;
     for (const auto& kv : ctx.params) {
       if (kv.first == "path_track") track_path = kv.second;
       else if (kv.first == "map_cache_dir") cache_dir = kv.second;
       else if (kv.first == "path_source") source = kv.second;
+      else if (kv.first == "features_csv") features_csv = kv.second;  // replaces the OSM point features
       else if (kv.first == "lane_offset_m") {
         try {
           route.lane_offset_m = std::stod(kv.second);
@@ -66,14 +67,27 @@ void RegisterPathMapFilter() {
     const map::Map& m = *shared;
     std::vector<Eigen::Vector2d> track;
     for (const auto& ll : map::ReadTrack(track_path)) track.push_back(m.projection().Forward(ll));
+    // Map features: the extract's OSM point features, or a feature CSV (simulated or surveyed,
+    // map::ReadFeatureCsv) whose optional width_m column feeds the dimension check.
+    std::vector<map::MapFeature> features = m.features().features();
+    std::vector<double> widths;
+    if (!features_csv.empty()) {
+      features = map::ReadFeatureCsv(features_csv, m.projection(), m.params().osm.feature_sigma_m);
+      widths = ReadFeatureWidths(features_csv, features.size());
+    }
     map::PathMap path;
     if (source == "route") {
-      path = RoutePathMap(m, track, route);
+      path = RoutePathMap(m, track, route, &features);
     } else {
       path = map::PathMap::FromTrack(track, map::PathMapParams{});
-      path.SetFeatures(m.features().features());
+      path.SetFeatures(features);
     }
-    auto index = std::make_shared<const PathMapIndex>(FromMapPathMap(path), params.index);
+    PathMapData data = FromMapPathMap(path);
+    if (!widths.empty()) {
+      // SetFeatures keeps the features' order (the ids are the CSV's rows).
+      for (size_t i = 0; i < data.features.size() && i < widths.size(); ++i) data.features[i].width_m = widths[i];
+    }
+    auto index = std::make_shared<const PathMapIndex>(std::move(data), params.index);
     return std::make_unique<PathMapFilter>(params, index);
   });
 }

@@ -38,9 +38,15 @@ std::vector<Eigen::Vector2d> SnapTrackToRoads(const map::RoadNetwork& roads,
                                               const std::vector<Eigen::Vector2d>& track_map,
                                               const RouteParams& params, size_t* num_dropped = nullptr);
 
-/// Path-Map of the OSM road route of a drive, with the map's point features attached.
-/// Throws maploc::Error when fewer than two fixes snap onto a road.
+/// Path-Map of the OSM road route of a drive, with the map's point features attached (or
+/// `features` when given, e.g. from a feature CSV). Throws maploc::Error when fewer than two
+/// fixes snap onto a road.
 map::PathMap RoutePathMap(const map::Map& map, const std::vector<Eigen::Vector2d>& track_map,
-                          const RouteParams& params);
+                          const RouteParams& params, const std::vector<map::MapFeature>* features = nullptr);
+
+/// The `width_m` column of a feature CSV (map::ReadFeatureCsv format), one value per data row in
+/// file order, -1 where absent; empty when the header has no width_m. Throws maploc::Error when
+/// the file cannot be read or the row count differs from `expected_rows`.
+std::vector<double> ReadFeatureWidths(const std::string& path, size_t expected_rows);
 
 }  // namespace maploc::pathmap
