@@ -64,6 +64,7 @@ int RunEval(const EvalCliOptions& o) {
   std::printf("%-28s %12.2f\n", "confirmed tracks per scan", r.mean_confirmed);
   std::printf("%-28s %12.3f\n", "precision (track samples)", r.precision);
   std::printf("%-28s %12.3f\n", "recall (features in range)", r.recall);
+  std::printf("%-28s %12.1f\n", "  detection range [m]", r.detection_range_m);
   std::printf("%-28s %12.3f\n", "rmse matched [m]", r.rmse_m);
   std::printf("%-28s %12.2f\n", "mean NEES (2 expected)", r.mean_nees);
   std::printf("%-28s %12.3f\n", "share NEES < 9.21 (0.99)", r.frac_nees_99);
@@ -83,6 +84,7 @@ int RunEval(const EvalCliOptions& o) {
       .Add("mean_confirmed", r.mean_confirmed)
       .Add("precision", r.precision)
       .Add("recall", r.recall)
+      .Add("detection_range_m", r.detection_range_m)
       .Add("rmse_m", r.rmse_m)
       .Add("mean_nees", r.mean_nees)
       .Add("frac_nees_99", r.frac_nees_99)
@@ -121,6 +123,8 @@ void RegisterLandmarksCli(cli::Cli& cli) {
   ev->add_option("--max-range", eo->max_range_m, "overrides tracker.max_range_m [m]");
   ev->add_option("--extra-motion-sigma", eo->extra_motion_sigma_rel,
                  "overrides tracker.extra_motion_sigma_rel [m/m] (unmodelled VO scale error)");
+  ev->add_option("--detection-range", eo->eval.detection_range_m,
+                 "detector range for the recall [m] (default: the log's CONFIG lm_range_m, else --max-range)");
   ev->add_option("--match-radius", eo->eval.match_radius_m, "track-to-feature match radius [m]")
       ->capture_default_str();
   ev->callback([eo, &cli]() { cli.exit_code = RunEval(*eo); });

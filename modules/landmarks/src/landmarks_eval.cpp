@@ -1,6 +1,7 @@
 #include "landmarks_eval.hpp"
 #include "obs_convert.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <deque>
@@ -14,6 +15,7 @@
 #include "maploc/common/error.hpp"
 #include "maploc/common/result.hpp"
 #include "maploc/common/time.hpp"
+#include "maploc/config_t.hpp"
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/runtime/lcm_log.hpp"
 
@@ -83,6 +85,7 @@ EvalResult EvaluateLog(const EvalOptions& opt, const NodeParams& params, const s
   std::set<int32_t> true_ids, all_ids;
   std::vector<int64_t> in_range_since(features.size(), -1);
   std::vector<int> near;  // features near the vehicle this scan
+  double detection_range = opt.detection_range_m > 0.0 ? opt.detection_range_m : params.tracker.max_range_m;
 
   auto process = [&](const ObservationSet& obs) {
     ++res.scans;
@@ -135,7 +138,10 @@ EvalResult EvaluateLog(const EvalOptions& opt, const NodeParams& params, const s
     for (size_t j = 0; j < near.size(); ++j) {
       const int k = near[j];
       const double r = (features[k].p_map - T_true.translation()).norm();
-      if (r > params.tracker.max_range_m || r < params.tracker.min_range_m) {
+      // Recall counts what the DETECTOR can see: the tracker's max_range_m (40 m default) is
+      // wider than `maploc scenario`'s 30 m, and features 30-40 m away, never detected, were
+      // counted as tracker misses (recall 0.80 instead of 1.00 on the seq 07 sim features).
+      if (r > std::min(params.tracker.max_range_m, detection_range) || r < params.tracker.min_range_m) {
         in_range_since[k] = -1;
         continue;
       }
@@ -148,7 +154,16 @@ EvalResult EvaluateLog(const EvalOptions& opt, const NodeParams& params, const s
 
   runtime::LogEvent ev;
   while (reader.Next(&ev)) {
-    if (ev.channel == params.vo_channel) {
+    if (ev.channel == "CONFIG" && opt.detection_range_m <= 0.0) {
+      config_t c{};
+      if (Decode(ev, &c)) {
+        const auto at = c.yaml.find("lm_range_m:");
+        if (at != std::string::npos) {
+          const double v = std::strtod(c.yaml.c_str() + at + 11, nullptr);
+          if (v > 0.0 && std::isfinite(v)) detection_range = v;
+        }
+      }
+    } else if (ev.channel == params.vo_channel) {
       vo_delta_t m{};
       if (!Decode(ev, &m)) continue;
       ++n_vo;
@@ -193,6 +208,7 @@ EvalResult EvaluateLog(const EvalOptions& opt, const NodeParams& params, const s
   const double scans_eval = static_cast<double>(std::max<int64_t>(1, res.scans - res.scans_no_truth));
   res.mean_confirmed = sum_confirmed / scans_eval;
   res.precision = n_conf_samples > 0 ? static_cast<double>(n_matched) / n_conf_samples : NAN;
+  res.detection_range_m = std::min(params.tracker.max_range_m, detection_range);
   res.recall = recall_samples > 0 ? static_cast<double>(recall_hits) / recall_samples : NAN;
   res.rmse_m = n_matched > 0 ? std::sqrt(se / n_matched) : NAN;
   res.mean_nees = n_matched > 0 ? nees_sum / n_matched : NAN;

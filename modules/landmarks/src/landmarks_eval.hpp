@@ -25,6 +25,10 @@ struct EvalOptions {
   std::string log_path;
   double match_radius_m = 2.0;   // a confirmed track within this of a true feature is a true track [m]
   double recall_after_s = 1.0;   // a feature counts as missed if in range this long without a track [s]
+  /// Range of the detector for the recall [m]: a feature farther than this cannot be detected,
+  /// so it is not a miss of the tracker. <= 0: the log's CONFIG `lm_range_m` (what `maploc
+  /// scenario` simulated) when present, else the tracker's max_range_m.
+  double detection_range_m = -1.0;
 };
 
 struct EvalResult {
@@ -32,6 +36,7 @@ struct EvalResult {
   double mean_confirmed = 0;     // confirmed tracks per scan
   double precision = 0;          // confirmed-track samples within match_radius of a feature
   double recall = 0;             // in-range feature samples (after recall_after_s) with a track
+  double detection_range_m = 0;  // the range the recall used [m]
   double rmse_m = 0;             // of matched confirmed tracks, map frame via the true pose
   double mean_nees = 0;          // of the same, with the track covariance rotated to the map
   double frac_nees_99 = 0;       // share of matched samples with NEES < 9.21

@@ -6,6 +6,7 @@
 
 #include "../src/landmarks_eval.hpp"
 #include "maploc/common/error.hpp"
+#include "maploc/config_t.hpp"
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/runtime/lcm_log.hpp"
 #include "test_util.hpp"
@@ -120,4 +121,57 @@ TEST_CASE("landmarks eval rejects malformed truth files and logs", "[landmarks][
   EvalOptions opt;
   opt.log_path = dir + "lm_empty_channels.lcm";
   REQUIRE_THROWS_WITH(EvaluateLog(opt, NodeParams{}, {}), Catch::Contains("GROUND_TRUTH"));
+}
+
+TEST_CASE("landmarks eval recall counts only features inside the detector range", "[landmarks][eval]") {
+  // A standing vehicle, truth features at 10 m and 35 m, the detector (range 30 m, CONFIG
+  // lm_range_m as `maploc scenario` writes it) sees the first every scan. The tracker's default
+  // max_range_m is 40 m: the 35 m feature cannot be detected, so it is not a tracker miss.
+  const std::string dir = std::string(MAPLOC_BINARY_DIR) + "/tests/";
+  const std::string log = dir + "landmarks_eval_range.lcm";
+  {
+    runtime::LogWriter w(log);
+    config_t cfg{};
+    cfg.utime = 1000000;
+    cfg.yaml = "scenario:\n  lm_range_m: 30\n  lm_noise_m: 0.05\n";
+    WriteMsg(&w, "CONFIG", cfg);
+    for (int s = 0; s < 50; ++s) {
+      const int64_t t = 1000000 + 100000 * (s + 1);
+      ground_truth_t gt{};
+      gt.utime = t;
+      gt.seq = s;
+      gt.has_map_pose = true;
+      WriteMsg(&w, "GROUND_TRUTH", gt);
+      landmark_obs_t obs{};
+      obs.utime = t;
+      obs.seq = s;
+      obs.num = 1;
+      obs.x = {10.0f};
+      obs.y = {0.0f};
+      obs.cov = {{0.0025f, 0.0f, 0.0025f}};
+      obs.class_id = {1};
+      obs.width = {-1.0f};
+      obs.height = {-1.0f};
+      WriteMsg(&w, "LANDMARK_OBS", obs);
+      vo_delta_t vo{};
+      vo.utime = t;
+      vo.prev_utime = t - 100000;
+      vo.cov_planar[0] = vo.cov_planar[4] = 1e-6;
+      vo.cov_planar[8] = 1e-8;
+      WriteMsg(&w, "VO_DELTA", vo);
+    }
+  }
+  std::vector<TruthFeature> truth = {{Eigen::Vector2d(10.0, 0.0), -1}, {Eigen::Vector2d(35.0, 0.0), -1}};
+  NodeParams np;
+  REQUIRE(np.tracker.max_range_m > 35.0);
+  EvalOptions opt;
+  opt.log_path = log;
+  const EvalResult r = EvaluateLog(opt, np, truth);
+  REQUIRE(r.detection_range_m == Approx(30.0));
+  REQUIRE(r.precision == Approx(1.0));
+  REQUIRE(r.recall == Approx(1.0));  // the 10 m feature is tracked on every counted scan
+  // Told the detector reaches 40 m, the 35 m feature counts and is never tracked: recall ~ 1/2.
+  opt.detection_range_m = 40.0;
+  const EvalResult r40 = EvaluateLog(opt, np, truth);
+  REQUIRE(r40.recall == Approx(0.5).margin(0.01));
 }
