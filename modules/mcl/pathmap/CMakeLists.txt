@@ -7,7 +7,7 @@ maploc_add_library(maploc_mcl_pathmap
   DEPS maploc_common maploc_mcl maploc_map Eigen3::Eigen)
 maploc_add_test(mcl_pathmap_test
   SOURCES test/path_map_test.cpp test/measurement_test.cpp test/pathmap_mcl_test.cpp
-          test/pathmap_filter_test.cpp
+          test/pathmap_filter_test.cpp test/adapter_test.cpp
   DEPS maploc_mcl_pathmap)
 
 # `maploc bench pathmap` (linked into maploc through maploc_mcl_cli).

@@ -36,9 +36,11 @@ PathMapData FromMapPathMap(const map::PathMap& path) {
     m.width_m = -1.0;  // OSM point features carry no dimension
     d.features.push_back(m);
   }
-  d.node_features.assign(nodes.size(), {});
-  for (size_t i = 0; i < nodes.size(); ++i)
-    for (int f : nodes[i].features) d.node_features[i].push_back(f);
+  // node_features stays EMPTY on purpose: map::PathMap attaches each feature to its single
+  // nearest node, so with 1 m node spacing almost every node "owns" 0 features, and the
+  // association limit of paper B (at most the node's feature count) would then discard nearly
+  // every landmark. Paper B's node owns the features observable from it: PathMapIndex counts
+  // those within PathIndexParams::node_feature_radius_m (the sensor range) when this is empty.
   return d;
 }
 

@@ -20,7 +20,8 @@ namespace maploc::pathmap {
 /// landmark_obs_t.CLASS_* of an OSM feature kind ("highway=street_lamp" -> pole, ...).
 int8_t ClassFromKind(const std::string& kind);
 
-/// Converts the nodes (one chain) and features (with their owning nodes) of a map::PathMap.
+/// Converts the nodes (one chain) and features of a map::PathMap. node_features is left empty:
+/// the index then gives each node the features within node_feature_radius_m (sensor range).
 PathMapData FromMapPathMap(const map::PathMap& path);
 
 struct RouteParams {
