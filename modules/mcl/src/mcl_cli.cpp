@@ -48,6 +48,9 @@ void AddScenarioOptions(CLI::App* cmd, ScenarioParams* p, std::string* vo) {
                   "Feature CSV (simulated, see scenario-features, or surveyed): LANDMARK_OBS come from it instead of\n"
                   "the OSM point features, and eval's pathmap filter uses it as its map features")
       ->check(CLI::ExistingFile);
+  cmd->add_option("--feature-map-error", p->feature_map_error_scale,
+                  "--features: the world's landmarks deviate from the CSV by N(0, (k sigma)^2) of each feature's\n"
+                  "declared covariance, drawn once per feature (0 = the CSV is exact)");
   cmd->add_option("--kidnap-at", p->kidnap_at_s, "Ground truth jumps --kidnap-m at this time [s] (< 0: off)");
   cmd->add_option("--kidnap-m", p->kidnap_m, "Kidnapping distance [m]");
   cmd->add_option("--max-frames", p->max_frames, "Use only the first N frames (0 = all)");

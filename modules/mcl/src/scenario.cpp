@@ -6,6 +6,8 @@
 #include <random>
 #include <sstream>
 
+#include <Eigen/Cholesky>
+
 #include <fmt/format.h>
 #include <lcm/lcm-cpp.hpp>
 
@@ -111,6 +113,7 @@ std::string ScenarioParams::Describe() const {
     << "\n  features_csv: '" << features_csv << "'\n  features_source: "
     << (features_csv.empty() ? "osm" : (features_simulated ? "csv_simulated" : "csv_surveyed"))
     << "\n  features_simulated: " << (features_simulated ? "true" : "false")
+    << "\n  feature_map_error_scale: " << (features_csv.empty() ? 0.0 : feature_map_error_scale)
     << "\n  kidnap_at_s: " << kidnap_at_s << "\n  kidnap_m: " << kidnap_m
     << "\n  max_frames: " << max_frames << "\n  seed: " << seed
     << "\n  error_model: 'OU scale error (std trans_pct/100*0.8, 150 m), OU heading-rate bias (std "
@@ -195,6 +198,23 @@ ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
                                  const ScenarioParams& prm_in, const std::string& log_path) {
   ScenarioParams prm = prm_in;
   const map::FeatureIndex features = LoadScenarioFeatures(map, &prm);
+  // Where the simulated world's landmarks really are: the CSV's positions plus a map error drawn
+  // from each feature's declared covariance (own generator: the other streams stay unchanged).
+  std::vector<Eigen::Vector2d> feature_truth;
+  {
+    std::mt19937_64 frng(prm.seed ^ 0x9e3779b97f4a7c15ull);
+    std::normal_distribution<double> fn(0.0, 1.0);
+    const double k = prm.features_csv.empty() ? 0.0 : prm.feature_map_error_scale;
+    for (const auto& ft : features.features()) {
+      Eigen::Vector2d e = Eigen::Vector2d::Zero();
+      if (k > 0.0) {
+        const Eigen::Matrix2d L = ft.cov_m2.llt().matrixL();
+        const double a = fn(frng), b = fn(frng);
+        e = k * (L * Eigen::Vector2d(a, b));
+      }
+      feature_truth.push_back(ft.p_map + e);
+    }
+  }
   std::mt19937_64 rng(prm.seed);
   std::normal_distribution<double> n01(0.0, 1.0);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
@@ -352,7 +372,7 @@ ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
         for (const auto& nb : features.WithinRadius(T.translation(), prm.lm_range_m)) {
           if (u01(rng) < prm.lm_miss) continue;
           const auto& ft = features.features()[nb.index];
-          const Eigen::Vector2d pb = T.Inverse() * ft.p_map;
+          const Eigen::Vector2d pb = T.Inverse() * feature_truth[nb.index];
           add(pb.x() + prm.lm_noise_m * n01(rng), pb.y() + prm.lm_noise_m * n01(rng), ClassOfKind(ft.kind));
         }
       }

@@ -74,6 +74,10 @@ struct ScenarioParams {
   /// filter of `maploc eval` loads the same CSV as its map features. "" = OSM point features.
   std::string features_csv;
   bool features_simulated = false;  // the CSV declares itself simulated (set by LoadScenarioFeatures)
+  /// CSV features only: the simulated world's landmark i lies at csv_i + e_i, e_i ~ N(0, k^2 C_i)
+  /// drawn once per feature (C_i the CSV's declared covariance), so the map is as accurate as it
+  /// claims, not exact. 0 = the CSV positions are the truth [-].
+  double feature_map_error_scale = 1.0;
   double kidnap_at_s = -1.0;       // >= 0: ground truth jumps kidnap_m at this time [s]
   double kidnap_m = 500.0;         // [m]
   int max_frames = 0;              // 0 = whole drive

@@ -191,6 +191,7 @@ TEST_CASE("scenario LANDMARK_OBS come from a feature CSV instead of the OSM feat
   }
   ScenarioParams p;
   p.features_csv = csv;
+  p.feature_map_error_scale = 0.0;  // the CSV positions are the truth (checked to 5 sigma below)
   p.lm_miss = 0.0;
   p.lm_clutter = 0.0;
   p.lm_noise_m = 0.01;
@@ -228,6 +229,29 @@ TEST_CASE("scenario LANDMARK_OBS come from a feature CSV instead of the OSM feat
   REQUIRE(config_ok);
   REQUIRE(frame == 40);
   REQUIRE(checked > 0);
+  // With the map error on, the world's landmark is the CSV position plus ONE draw from its
+  // declared covariance (no columns: the map's default 2 m): the body-frame offset from the CSV
+  // position is the same vector (rotated into each body frame) on every frame.
+  p.feature_map_error_scale = 1.0;
+  GenerateScenario(drive, BundledMap(), p, log_path);
+  {
+    lcm::LogFile log2(log_path, "r");
+    int f2 = 0;
+    std::vector<Eigen::Vector2d> offsets_map;
+    while (const lcm::LogEvent* ev = log2.readNextEvent()) {
+      if (ev->channel != "LANDMARK_OBS") continue;
+      landmark_obs_t o;
+      REQUIRE(o.decode(ev->data, 0, ev->datalen) == ev->datalen);
+      const SE2& T = drive.T_map_body[f2++];
+      if (o.num == 1) offsets_map.push_back(T * Eigen::Vector2d(o.x[0], o.y[0]) - a);
+    }
+    REQUIRE(offsets_map.size() > 2);
+    REQUIRE(offsets_map[0].norm() > 0.1);  // a 2 m draw below 0.1 m has probability 0.1 %
+    for (const auto& d : offsets_map) {
+      REQUIRE((d - offsets_map[0]).norm() < 0.1);  // 0.01 m noise per axis, float storage
+      REQUIRE(d.norm() < 5 * 2.0 * 1.5);           // well inside 5 sigma of a 2 m draw
+    }
+  }
   // A missing CSV names the file.
   p.features_csv = "/nonexistent/f.csv";
   REQUIRE_THROWS_WITH(GenerateScenario(drive, BundledMap(), p, log_path), Catch::Contains("/nonexistent/f.csv"));
