@@ -35,6 +35,9 @@ class MclNode : public Module {
     particles_out_ = cfg.Get("particles_out", particles_out_);
     num_particles_ = cfg.Get("num_particles", num_particles_);
     seed_ = cfg.Get("seed", seed_);
+    // pathmap only: a feature CSV (simulated or surveyed) as the Path-Map's features, the same
+    // file `maploc scenario --features` observed.
+    features_csv_ = cfg.Get("features_csv", features_csv_);
     if (osm_.empty()) throw Error(cfg.Where("osm") + ": the OSM extract of the map is required");
     // "../shared/data/..." means the project's data folder wherever the checkout is.
     const std::string kShared = "../shared/data/";
@@ -54,6 +57,11 @@ class MclNode : public Module {
     ctx.seed = static_cast<uint64_t>(seed_);
     ctx.shared_map = LoadMapCached(osm_);
     if (filter_ == "road") ctx.params["num_particles"] = std::to_string(num_particles_);
+    if (!features_csv_.empty()) {
+      if (filter_ != "pathmap") throw Error(cfg.Where("features_csv") + ": only the pathmap filter uses map features");
+      if (!std::filesystem::exists(features_csv_)) throw Error(cfg.Where("features_csv") + ": " + features_csv_ + ": file not found");
+      ctx.params["features_csv"] = features_csv_;
+    }
     filter_impl_ = MakeFilter(filter_, ctx);
     in_.landmarks.reserve(256);
     particles_.reserve(particles_out_);
@@ -156,7 +164,7 @@ class MclNode : public Module {
   }
 
  private:
-  std::string osm_, filter_ = "road";
+  std::string osm_, filter_ = "road", features_csv_;
   double rate_hz_ = 10.0;
   int particles_out_ = 200, num_particles_ = 1000, seed_ = 1;
   std::unique_ptr<LocalizationFilter> filter_impl_;

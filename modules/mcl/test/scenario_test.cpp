@@ -20,6 +20,8 @@
 #include "maploc/place_match_t.hpp"
 #include "maploc/vo_delta_t.hpp"
 #include "../src/mcl_tools.hpp"
+#include "maploc/runtime/config.hpp"
+#include "maploc/runtime/registry.hpp"
 #include "../src/replay.hpp"
 #include "../src/scenario.hpp"
 
@@ -275,4 +277,22 @@ TEST_CASE("eval param routing gives each filter its own keys", "[mcl][eval]") {
   REQUIRE_NOTHROW(MakeFilter("road", ctx));
   ctx.params = RouteFilterParams({{"road.no_such_key", "1"}}, "road");
   REQUIRE_THROWS_WITH(MakeFilter("road", ctx), Catch::Contains("no_such_key"));
+}
+
+TEST_CASE("mcl node passes features_csv to the pathmap filter only", "[mcl][node][features]") {
+  const std::string dir = BundledDataDir();
+  const std::string osm = dir + "/kitti_gps_osm_karlsruhe/osm/kitti_06.osm";
+  const std::string csv = std::string(MAPLOC_BINARY_DIR) + "/mcl_test_data/node_features06.csv";
+  {
+    std::ofstream o(csv);
+    o << "id,kind,x_m,y_m\n# simulated\n1,natural=tree,0,0\n";
+  }
+  RegisterMclModule();
+  auto cfg = [&](const std::string& filter, const std::string& f) {
+    return runtime::ConfigNode::FromString("osm: " + osm + "\nfilter: " + filter + "\nfeatures_csv: " + f + "\n", "test");
+  };
+  REQUIRE_THROWS_WITH(runtime::CreateModule("mcl")->Configure(cfg("road", csv)), Catch::Contains("pathmap"));
+  REQUIRE_THROWS_WITH(runtime::CreateModule("mcl")->Configure(cfg("pathmap", "/nonexistent/f.csv")),
+                      Catch::Contains("/nonexistent/f.csv"));
+  REQUIRE_NOTHROW(runtime::CreateModule("mcl")->Configure(cfg("pathmap", csv)));
 }
