@@ -1,6 +1,8 @@
 #include "maploc/mcl/pathmap/path_map_adapter.hpp"
 
 #include <cmath>
+#include <fstream>
+#include <sstream>
 
 #include "maploc/common/error.hpp"
 
@@ -34,9 +36,11 @@ PathMapData FromMapPathMap(const map::PathMap& path) {
     m.width_m = -1.0;  // OSM point features carry no dimension
     d.features.push_back(m);
   }
-  d.node_features.assign(nodes.size(), {});
-  for (size_t i = 0; i < nodes.size(); ++i)
-    for (int f : nodes[i].features) d.node_features[i].push_back(f);
+  // node_features stays EMPTY on purpose: map::PathMap attaches each feature to its single
+  // nearest node, so with 1 m node spacing almost every node "owns" 0 features, and the
+  // association limit of paper B (at most the node's feature count) would then discard nearly
+  // every landmark. Paper B's node owns the features observable from it: PathMapIndex counts
+  // those within PathIndexParams::node_feature_radius_m (the sensor range) when this is empty.
   return d;
 }
 
@@ -76,7 +80,8 @@ std::vector<Eigen::Vector2d> SnapTrackToRoads(const map::RoadNetwork& roads,
   return out;
 }
 
-map::PathMap RoutePathMap(const map::Map& m, const std::vector<Eigen::Vector2d>& track, const RouteParams& p) {
+map::PathMap RoutePathMap(const map::Map& m, const std::vector<Eigen::Vector2d>& track, const RouteParams& p,
+                          const std::vector<map::MapFeature>* features) {
   size_t dropped = 0;
   const std::vector<Eigen::Vector2d> snapped = SnapTrackToRoads(m.roads(), track, p, &dropped);
   if (snapped.size() < 2)
@@ -86,8 +91,49 @@ map::PathMap RoutePathMap(const map::Map& m, const std::vector<Eigen::Vector2d>&
   pp.node_spacing_m = p.node_spacing_m;
   pp.feature_attach_radius_m = p.feature_attach_radius_m;
   map::PathMap path = map::PathMap::FromTrack(snapped, pp);
-  path.SetFeatures(m.features().features());
+  path.SetFeatures(features ? *features : m.features().features());
   return path;
+}
+
+std::vector<double> ReadFeatureWidths(const std::string& path, size_t expected_rows) {
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot open the feature CSV");
+  std::string line;
+  if (!std::getline(in, line)) return {};
+  auto split = [](const std::string& l) {
+    std::vector<std::string> f;
+    std::stringstream ss(l);
+    std::string c;
+    while (std::getline(ss, c, ',')) {
+      while (!c.empty() && (c.back() == ' ' || c.back() == '\r')) c.pop_back();
+      while (!c.empty() && c.front() == ' ') c.erase(c.begin());
+      f.push_back(c);
+    }
+    return f;
+  };
+  const std::vector<std::string> header = split(line);
+  int col = -1;
+  for (size_t i = 0; i < header.size(); ++i)
+    if (header[i] == "width_m") col = static_cast<int>(i);
+  if (col < 0) return {};
+  std::vector<double> out;
+  int line_no = 1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() || line[0] == '#') continue;
+    const std::vector<std::string> f = split(line);
+    double w = -1.0;
+    if (col < static_cast<int>(f.size()) && !f[col].empty()) {
+      char* end = nullptr;
+      w = std::strtod(f[col].c_str(), &end);
+      if (*end != '\0' || !std::isfinite(w))
+        throw Error(path + ": line " + std::to_string(line_no) + ": column 'width_m' = '" + f[col] + "' is not a number");
+    }
+    out.push_back(w);
+  }
+  if (out.size() != expected_rows)
+    throw Error(path + ": " + std::to_string(out.size()) + " width_m rows but " + std::to_string(expected_rows) + " features");
+  return out;
 }
 
 }  // namespace maploc::pathmap
