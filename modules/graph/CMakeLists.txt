@@ -10,7 +10,7 @@ target_include_directories(maploc_graph_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/
 target_compile_definitions(maploc_graph_cli PRIVATE MAPLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 maploc_add_test(graph_test
-  SOURCES test/edges_test.cpp test/solver_test.cpp test/io_test.cpp test/builder_test.cpp
+  SOURCES test/edges_test.cpp test/solver_test.cpp test/io_test.cpp test/builder_test.cpp test/odom_model_test.cpp
   DEPS maploc_graph)
 maploc_add_test(graph_node_test
   SOURCES test/graph_node_test.cpp test/eval_run_test.cpp

@@ -26,6 +26,37 @@ Eigen::Matrix3d Embed(const Eigen::Matrix2d& m) {
 
 }  // namespace
 
+double OuIntegratedVariance(double sigma, double corr, double span) {
+  if (!(sigma > 0) || !(corr > 0) || !(span > 0)) return 0.0;
+  const double r = span / corr;
+  // r - 1 + exp(-r) loses all digits for small r: its series r^2/2 - r^3/6 + r^4/24 there.
+  const double f = r < 1e-3 ? r * r * (0.5 - r / 6.0 + r * r / 24.0) : r - 1.0 + std::exp(-r);
+  return 2.0 * sigma * sigma * corr * corr * f;
+}
+
+Eigen::Matrix3d OdometryBiasCovariance(const SE2& step, const BuilderParams& p) {
+  Eigen::Matrix3d Q = Eigen::Matrix3d::Zero();
+  const Eigen::Vector2d d = step.translation();
+  const double l = d.norm();
+  if (!(l > 0)) return Q;
+  auto per_metre = [&](double sigma, double corr) {
+    const double span = p.odom_bias_match_m > 0 ? p.odom_bias_match_m : corr;
+    return OuIntegratedVariance(sigma, corr, span) / span;
+  };
+  // Scale error e_s: the increment is (1 + e_s) d, so the error e_s d lies along d.
+  Q.topLeftCorner<2, 2>() = per_metre(p.odom_scale_bias_std, p.odom_scale_bias_corr_m) / l * d * d.transpose();
+  // Heading-rate bias w [rad/m]: dtheta error w l.
+  Q(2, 2) = per_metre(p.odom_heading_bias_std_rad_per_m, p.odom_heading_bias_corr_m) * l;
+  return Q;
+}
+
+double CorrelatedPriorInflation(double dt_s, double tau_s) {
+  if (!(tau_s > 0)) return 1.0;
+  if (!(dt_s > 0)) dt_s = 1e-3;  // same-time estimates: as good as fully correlated
+  const double rho = std::exp(-dt_s / tau_s);
+  return (1.0 + rho) / (1.0 - rho);
+}
+
 bool BuilderParams::Validate(std::string* why) const {
   auto fail = [&](const std::string& m) {
     if (why) *why = m;
@@ -36,6 +67,13 @@ bool BuilderParams::Validate(std::string* why) const {
   if (!(min_odom_sigma_xy_m > 0) || !(min_odom_sigma_theta_rad > 0)) return fail("min_odom_sigma_* must be > 0");
   if (!(lost_odom_sigma_xy_m > 0) || !(lost_odom_sigma_theta_rad > 0)) return fail("lost_odom_sigma_* must be > 0");
   if (!(prior_cov_inflation >= 1)) return fail("prior_cov_inflation must be >= 1");
+  if (!(odom_scale_bias_std >= 0)) return fail("odom_scale_bias_std must be >= 0");
+  if (!(odom_heading_bias_std_rad_per_m >= 0)) return fail("odom_heading_bias_std_deg_per_m must be >= 0");
+  if (!(odom_scale_bias_corr_m > 0)) return fail("odom_scale_bias_corr_m must be > 0");
+  if (!(odom_heading_bias_corr_m > 0)) return fail("odom_heading_bias_corr_m must be > 0");
+  if (!(odom_bias_match_m >= 0)) return fail("odom_bias_match_m must be >= 0");
+  if (!(prior_interval_s >= 0)) return fail("prior_interval_s must be >= 0");
+  if (!(prior_correlation_s >= 0)) return fail("prior_correlation_s must be >= 0");
   if (!(prior_gate_chi2 > 0)) return fail("prior_gate_chi2 must be > 0");
   if (prior_max_consecutive_gated < 0) return fail("prior_max_consecutive_gated must be >= 0");
   if (!(prior_dcs_phi > 0) || !(feature_dcs_phi > 0)) return fail("*_dcs_phi must be > 0");
@@ -109,6 +147,7 @@ void GraphBuilder::AddOdometry(const OdometryInput& in) {
   }
   Q.diagonal() += Eigen::Vector3d(std::pow(params_.min_odom_sigma_xy_m, 2), std::pow(params_.min_odom_sigma_xy_m, 2),
                                   std::pow(params_.min_odom_sigma_theta_rad, 2));
+  if (!lost) Q += OdometryBiasCovariance(in.T_prev_cur, params_);
   odom_history_.emplace_back(in.utime, in.T_odom_body);
   while (static_cast<int>(odom_history_.size()) > params_.odom_history) odom_history_.pop_front();
   last_utime_ = in.utime;
@@ -191,6 +230,8 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
     ++counters_.priors_unmatched_time;
     return;
   }
+  // cov: one estimate's uncertainty (gates it); cov_prior adds its correlation with the
+  // previous prior (the information it carries).
   const Eigen::Matrix3d cov = params_.prior_cov_inflation * in.cov;
   const RobustKernel kernel = RobustKernel::Dcs(params_.prior_dcs_phi);
   if (!started_) {
@@ -198,6 +239,14 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
     return;
   }
   Keyframe& kf = keyframes_.back();
+  const bool replaces = kf.prior_edge >= 0;
+  const int64_t prev_utime = replaces ? kf.prev_prior_utime : last_prior_utime_;
+  const double dt_s = prev_utime >= 0 ? (in.utime - prev_utime) * 1e-6 : HUGE_VAL;
+  if (!replaces && params_.prior_interval_s > 0 && dt_s < params_.prior_interval_s) {
+    ++counters_.priors_subsampled;
+    return;
+  }
+  const Eigen::Matrix3d cov_prior = CorrelatedPriorInflation(dt_s, params_.prior_correlation_s) * cov;
   const SE2 z = in.T_map_body * Between(T_odom_mcl, kf.T_odom_body);
   if (!aligned_) {
     // First global pose: move the dead-reckoning graph rigidly so the newest keyframe sits on it.
@@ -210,7 +259,9 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
       }
     }
     aligned_ = true;
-    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, z, cov.inverse(), kernel);
+    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, z, cov_prior.inverse(), kernel);
+    kf.prev_prior_utime = prev_utime;
+    last_prior_utime_ = in.utime;
     ++counters_.priors_added;
     return;
   }
@@ -234,11 +285,13 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
     return;
   }
   consecutive_gated_ = 0;
-  if (kf.prior_edge >= 0) {
-    graph_.UpdateEdge(kf.prior_edge, z.vector(), cov.inverse(), kernel);  // the newest estimate wins
+  if (replaces) {
+    graph_.UpdateEdge(kf.prior_edge, z.vector(), cov_prior.inverse(), kernel);  // the newest estimate wins
   } else {
-    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, z, cov.inverse(), kernel);
+    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, z, cov_prior.inverse(), kernel);
+    kf.prev_prior_utime = prev_utime;
   }
+  last_prior_utime_ = in.utime;
   ++counters_.priors_added;
 }
 
@@ -252,6 +305,7 @@ void GraphBuilder::StartAtGlobalPose(const GlobalPoseInput& in, const SE2& T_odo
   const SE2 T_map_kf = in.T_map_body * Between(T_odom_mcl, last_T_odom_body_);
   graph_.AddPose(kf.pose_id, T_map_kf);
   kf.prior_edge = graph_.AddPosePrior(kf.pose_id, T_map_kf, cov.inverse(), kernel);
+  last_prior_utime_ = in.utime;
   keyframes_.push_back(kf);
   ++counters_.keyframes;
   ++counters_.priors_added;
@@ -269,6 +323,7 @@ void GraphBuilder::ResetGraph() {
   landmarks_out_.clear();
   smoothed_ = SmoothedPose();
   fixed_until_ = 0;
+  last_prior_utime_ = -1;
   started_ = aligned_ = false;
 }
 

@@ -11,6 +11,8 @@
 #include "eval_run.hpp"
 
 #include <algorithm>
+#include <array>
+#include <iterator>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -69,6 +71,30 @@ double BudgetFromConfig(const std::string& yaml) {
 }
 
 }  // namespace
+
+double ErrorCorrelationTime(const std::vector<std::array<double, 2>>& errors, double dt_s) {
+  const size_t n = errors.size();
+  if (n < 3 || !(dt_s > 0)) return NAN;
+  double mx = 0, my = 0;
+  for (const auto& e : errors) {
+    mx += e[0];
+    my += e[1];
+  }
+  mx /= n;
+  my /= n;
+  auto r = [&](size_t lag) {
+    double s = 0;
+    for (size_t t = 0; t + lag < n; ++t) s += (errors[t][0] - mx) * (errors[t + lag][0] - mx) +
+                                             (errors[t][1] - my) * (errors[t + lag][1] - my);
+    return s / (n - lag);
+  };
+  const double r0 = r(0);
+  if (!(r0 > 0)) return NAN;
+  for (size_t lag = 1; lag < n / 2; ++lag) {
+    if (r(lag) < std::exp(-1.0) * r0) return lag * dt_s;
+  }
+  return NAN;
+}
 
 int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
   if (!std::filesystem::exists(a.log)) throw Error(a.log + ": run log not found");
@@ -130,6 +156,7 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
   };
   std::vector<double> e_filter_all, e_filter_paired, e_smoothed, solve_ms;
   std::map<int64_t, double> filter_by_utime;
+  std::map<int64_t, std::array<double, 2>> filter_vec_by_utime;
   bool ok_seen = false;
   size_t unmatched = 0;
   for (const auto& m : mcl) {
@@ -139,7 +166,16 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
     if (!err_of(m.utime, m.x, m.y, &e)) { ++unmatched; continue; }
     e_filter_all.push_back(e);
     filter_by_utime[m.utime] = e;
+    const ground_truth_t& g = gt.at(m.utime);
+    filter_vec_by_utime[m.utime] = {m.x - g.x, m.y - g.y};
   }
+  std::vector<std::array<double, 2>> filter_vec;
+  std::vector<double> intervals_s;
+  for (auto it = filter_vec_by_utime.begin(); it != filter_vec_by_utime.end(); ++it) {
+    filter_vec.push_back(it->second);
+    if (it != filter_vec_by_utime.begin()) intervals_s.push_back((it->first - std::prev(it)->first) * 1e-6);
+  }
+  const double corr_s = intervals_s.empty() ? NAN : ErrorCorrelationTime(filter_vec, Percentile(intervals_s, 50.0));
   long long budget_hits_msg = 0;
   for (const auto& m : sm) {
     solve_ms.push_back(m.solve_ms);
@@ -173,6 +209,7 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
   std::printf("graph at the end: %d poses, %d landmarks, chi2 %.3f%s\n", last.num_poses, last.num_landmarks,
               last.chi2, resets >= 0 ? (", resets " + std::to_string(resets)).c_str() : "");
   if (!counters.empty()) std::printf("graph counters:%s\n", counters.c_str());
+  std::printf("filter error correlation time (autocorrelation < 1/e): %.1f s\n", corr_s);
   (void)keyframes;
   (void)landmarks;
   JsonObject r;
@@ -189,6 +226,7 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
       .Add("graph_budget_hits", hits)
       .Add("poses", last.num_poses)
       .Add("landmarks", last.num_landmarks)
+      .Add("filter_error_corr_s", corr_s)
       .AddBool("smoothed_better", ss.mean < fp.mean);
   PrintResult(r);
   if (summary) {
@@ -201,6 +239,7 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
     summary->graph_budget_hits = hits;
     summary->poses = last.num_poses;
     summary->landmarks = last.num_landmarks;
+    summary->filter_error_corr_s = corr_s;
   }
   return 0;
 }

@@ -1,6 +1,8 @@
 #pragma once
 // `maploc eval-run`: filter vs smoothed error against GROUND_TRUTH on a recorded run (issue 7).
+#include <array>
 #include <string>
+#include <vector>
 
 namespace maploc::graph {
 
@@ -20,7 +22,15 @@ struct EvalRunSummary {
   double graph_step_p99_ms = 0, graph_budget_ms = 0;
   long long graph_budget_hits = 0;
   int poses = 0, landmarks = 0;
+  /// Correlation time of the filter's position error (after its first STATE_OK): the first lag
+  /// at which the normalised autocorrelation of the mean-removed error vector drops below 1/e,
+  /// times the median output interval [s]; NAN when undefined. What BuilderParams::
+  /// prior_correlation_s should be set to.
+  double filter_error_corr_s = 0;
 };
+
+/// The correlation time above for error vectors sampled every dt_s (in time order).
+double ErrorCorrelationTime(const std::vector<std::array<double, 2>>& errors, double dt_s);
 
 /// Prints the table and the RESULT line; throws maploc::Error on a missing / unusable log.
 int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary = nullptr);

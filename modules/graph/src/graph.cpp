@@ -269,4 +269,15 @@ double Graph::RobustCost() const {
   return sum;
 }
 
+void Graph::Costs(double* chi2, double* robust_cost) const {
+  double c = 0.0, r = 0.0;
+  for (size_t i = 0; i < edges_.size(); ++i) {
+    const double s = EdgeChi2(static_cast<int>(i));
+    c += s;
+    r += edges_[i].kernel.Rho(s);
+  }
+  *chi2 = c;
+  *robust_cost = r;
+}
+
 }  // namespace maploc::graph

@@ -173,6 +173,7 @@ int RunBenchGraph(const BenchArgs& args) {
         .Add("nnz_h", static_cast<long long>(s.nnz_h))
         .Add("nnz_l", static_cast<long long>(s.nnz_l))
         .Add("iterations", s.iterations)
+        .Add("factorizations", s.factorizations)
         .AddRaw("chi2_initial", Num10(s.chi2_initial))
         .AddRaw("chi2_final", Num10(s.chi2_final))
         .Add("ms_per_iteration", per_iter)

@@ -70,6 +70,15 @@ class GraphNode : public Module {
     p.keyframe_distance_m = cfg.Get("keyframe_distance_m", p.keyframe_distance_m);
     p.keyframe_angle_rad = cfg.Get("keyframe_angle_deg", p.keyframe_angle_rad * 180.0 / M_PI) * M_PI / 180.0;
     p.prior_cov_inflation = cfg.Get("prior_cov_inflation", p.prior_cov_inflation);
+    p.prior_interval_s = cfg.Get("prior_interval_s", p.prior_interval_s);
+    p.prior_correlation_s = cfg.Get("prior_correlation_s", p.prior_correlation_s);
+    p.odom_scale_bias_std = cfg.Get("odom_scale_bias_std", p.odom_scale_bias_std);
+    p.odom_scale_bias_corr_m = cfg.Get("odom_scale_bias_corr_m", p.odom_scale_bias_corr_m);
+    p.odom_heading_bias_std_rad_per_m =
+        cfg.Get("odom_heading_bias_std_deg_per_m", p.odom_heading_bias_std_rad_per_m * 180.0 / M_PI) * M_PI / 180.0;
+    p.odom_heading_bias_corr_m = cfg.Get("odom_heading_bias_corr_m", p.odom_heading_bias_corr_m);
+    p.odom_bias_match_m = cfg.Get("odom_bias_match_m", p.odom_bias_match_m);
+    p.feature_min_observations = cfg.Get("feature_min_observations", p.feature_min_observations);
     p.prior_gate_chi2 = cfg.Get("prior_gate_chi2", p.prior_gate_chi2);
     p.feature_gate_chi2 = cfg.Get("feature_gate_chi2", p.feature_gate_chi2);
     p.feature_assoc_sigma_m = cfg.Get("feature_assoc_sigma_m", p.feature_assoc_sigma_m);

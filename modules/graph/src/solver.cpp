@@ -124,8 +124,7 @@ Summary Solver::Solve(Graph& graph) {
   Stopwatch sw;
   double cost = m.n > 0 ? m.Linearize(graph) : graph.RobustCost();
   s.linearize_ms += sw.ElapsedMs();
-  s.cost_initial = graph.RobustCost();
-  s.chi2_initial = graph.Chi2();
+  graph.Costs(&s.chi2_initial, &s.cost_initial);
   // Tolerances stay relative to the whole cost, of which the skipped edges are a constant part.
   const double constant_cost = std::max(0.0, s.cost_initial - cost);
   double lambda = 0.0;
@@ -135,8 +134,7 @@ Summary Solver::Solve(Graph& graph) {
     if (opt.method == Method::kGaussNewton && s.factorization_failures > 0) {
       s.message += "; H was singular, GN ran with damping " + std::to_string(lambda);
     }
-    s.chi2_final = graph.Chi2();
-    s.cost_final = graph.RobustCost();
+    graph.Costs(&s.chi2_final, &s.cost_final);
     if (m.L != nullptr) {
       s.factorization_used = m.L->is_super ? "supernodal LL'" : (m.L->is_ll ? "simplicial LL'" : "simplicial LDL'");
     }
@@ -184,6 +182,7 @@ Summary Solver::Solve(Graph& graph) {
     sw.Restart();
     m.SetDamping(lambda, opt.damping, opt.min_diagonal);
     bool ok = m.Factorize();
+    ++s.factorizations;
     s.factorize_ms += sw.ElapsedMs();
     if (!ok) {
       ++s.factorization_failures;

@@ -169,6 +169,7 @@ struct Solver::Impl {
     hdiag.assign(n, 0.0);
     diag_index.assign(n, 0);
     s->pattern_ms += sw.ElapsedMs();
+    sw.Restart();
     if (n == 0) {
       graph = &gr;
       version = gr.structure_version();
@@ -192,7 +193,7 @@ struct Solver::Impl {
     }
     Hp[n] = pos;
     std::memset(H->x, 0, sizeof(double) * pos);
-    s->pattern_ms += sw.ElapsedMs();
+    s->pattern_ms += sw.ElapsedMs();  // (restarted after the first part above)
     sw.Restart();
     c.supernodal = opt.factorization == Factorization::kSimplicial  ? CHOLMOD_SIMPLICIAL
                    : opt.factorization == Factorization::kSupernodal ? CHOLMOD_SUPERNODAL
@@ -236,11 +237,22 @@ struct Solver::Impl {
     }
   }
 
-  template <int D, int DA, int DB>
-  void AddOff(int b, int off, const Eigen::Matrix<double, D, DA>& Ja,
-              const Eigen::Matrix<double, D, DB>& Jb, const Eigen::Matrix<double, D, D>& WO) {
-    // Block H(a, b) with a before b in column order: rows of a, columns of variable b.
-    const Eigen::Matrix<double, DA, DB> Hb = Ja.transpose() * WO * Jb;
+  /// Adds a diagonal block Hb (upper triangle) and gradient gb of free variable v.
+  template <int DA>
+  void AddDiagBlock(int v, const Eigen::Matrix<double, DA, DA>& Hb, const Eigen::Matrix<double, DA, 1>& gb) {
+    const int* Hp = static_cast<const int*>(H->p);
+    double* Hx = static_cast<double*>(H->x);
+    const int c0 = col0[v];
+    for (int cc = 0; cc < DA; ++cc) {
+      double* col = Hx + Hp[c0 + cc] + diag_off[v];
+      for (int r = 0; r <= cc; ++r) col[r] += Hb(r, cc);
+      g[c0 + cc] += gb(cc);
+    }
+  }
+
+  /// Adds the off-diagonal block Hb = H(a, b), a before b in column order, in b's columns.
+  template <int DA, int DB>
+  void AddOffBlock(int b, int off, const Eigen::Matrix<double, DA, DB>& Hb) {
     const int* Hp = static_cast<const int*>(H->p);
     double* Hx = static_cast<double*>(H->x);
     for (int cc = 0; cc < DB; ++cc) {
@@ -255,13 +267,16 @@ struct Solver::Impl {
                  double w) {
     const Eigen::Matrix<double, D, D> WO = w * ed.information.topLeftCorner<D, D>();
     const int a = ed.var0, b = ed.var1;
-    if (col0[a] >= 0) AddDiag<D, DA>(a, Ja, WO, e);
-    if (col0[b] >= 0) AddDiag<D, DB>(b, Jb, WO, e);
+    // J^T W once per side; the three blocks and both gradients reuse them.
+    const Eigen::Matrix<double, DA, D> JtWa = Ja.transpose().lazyProduct(WO);
+    const Eigen::Matrix<double, DB, D> JtWb = Jb.transpose().lazyProduct(WO);
+    if (col0[a] >= 0) AddDiagBlock<DA>(a, JtWa.lazyProduct(Ja), JtWa * e);
+    if (col0[b] >= 0) AddDiagBlock<DB>(b, JtWb.lazyProduct(Jb), JtWb * e);
     if (edge_off[k] >= 0) {
       if (edge_swap[k]) {
-        AddOff<D, DB, DA>(a, edge_off[k], Jb, Ja, WO);
+        AddOffBlock<DB, DA>(a, edge_off[k], JtWb.lazyProduct(Ja));
       } else {
-        AddOff<D, DA, DB>(b, edge_off[k], Ja, Jb, WO);
+        AddOffBlock<DA, DB>(b, edge_off[k], JtWa.lazyProduct(Jb));
       }
     }
   }

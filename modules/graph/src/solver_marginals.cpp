@@ -79,7 +79,7 @@ std::string Summary::FullReport() const {
      << ", " << factor_flops / 1e6 << " Mflop per factorisation"
      << (analyzed ? " (analysed in this call)" : " (analysis reused)") << "\n"
      << "  iterations       " << iterations << " (" << successful_iterations << " accepted, "
-     << factorization_failures << " factorisation failures)\n"
+     << factorization_failures << " factorisation failures, " << factorizations << " factorisations)\n"
      << "  chi2             " << chi2_initial << " -> " << chi2_final << " (robust cost " << cost_initial << " -> "
      << cost_final << ")\n"
      << "  time [ms]        pattern " << pattern_ms << ", analyze " << analyze_ms << ", linearize " << linearize_ms

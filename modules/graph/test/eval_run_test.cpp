@@ -1,5 +1,6 @@
 // `maploc eval-run` on a synthetic run log whose errors are known by construction.
 #include <cmath>
+#include <random>
 
 #include <catch2/catch.hpp>
 
@@ -69,6 +70,30 @@ TEST_CASE("eval-run pairs filter and smoothed poses with ground truth by utime",
   CHECK(s.graph_budget_ms == 60.0);
   CHECK(s.poses == 95);
   CHECK(s.landmarks == 7);
+  // The filter error alternates 3 m / 1 m: around its mean the autocorrelation at one lag is -1,
+  // below 1/e at the first lag, so the correlation time is one output interval.
+  CHECK(s.filter_error_corr_s == Approx(0.1).epsilon(1e-9));
+}
+
+TEST_CASE("Error correlation time of an AR(1) sequence is its time constant", "[graph][eval_run]") {
+  // rho = exp(-dt / tau) per sample: the autocorrelation exp(-lag dt / tau) reaches 1/e at tau.
+  const double dt = 0.1, tau = 1.0, rho = std::exp(-dt / tau);
+  std::mt19937 rng(2);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  std::vector<std::array<double, 2>> e(20000);
+  double x = 0, y = 0;
+  for (auto& v : e) {
+    x = rho * x + std::sqrt(1 - rho * rho) * n01(rng);
+    y = rho * y + std::sqrt(1 - rho * rho) * n01(rng);
+    v = {x + 5.0, y};  // a constant bias does not change it
+  }
+  // The first lag below 1/e is tau / dt = 10 samples, or one more from the estimate's noise
+  // (std of the autocorrelation estimate ~ sqrt((1 + rho^2) / (1 - rho^2) / N) = 0.023,
+  // the slope of exp(-t / tau) at tau is 0.037 per sample).
+  const double t = graph::ErrorCorrelationTime(e, dt);
+  CHECK(t >= tau - 2 * dt);
+  CHECK(t <= tau + 2 * dt);
+  CHECK(std::isnan(graph::ErrorCorrelationTime({{1.0, 0.0}}, dt)));
 }
 
 TEST_CASE("eval-run names a missing log", "[graph][eval_run]") {

@@ -32,9 +32,28 @@ struct BuilderParams {
   double keyframe_angle_rad = 20.0 * M_PI / 180.0;  // ... or this much rotation [rad] (paper B)
   double min_odom_sigma_xy_m = 0.005;     // floor of the propagated odometry std per step [m]
   double min_odom_sigma_theta_rad = 0.001;  // ... [rad]
+  // Slowly varying VO bias (algorithms.md §4; the scenario's VO: Ornstein-Uhlenbeck scale error
+  // and heading-rate bias over distance, modules/mcl/src/scenario.hpp). A white per-step
+  // covariance makes the graph over-trust VO over long spans, so each step of length l gets the
+  // extra variance q l, with q = OuIntegratedVariance(sigma, corr, L*) / L*: the accumulated
+  // variance of a chain of steps then equals that of the integrated bias at span L* (and bounds
+  // it from above for shorter spans). 0 std: white model only.
+  double odom_scale_bias_std = 0.0;       // stationary std of the relative scale error [-]
+  double odom_scale_bias_corr_m = 150.0;  // its correlation length [m]
+  double odom_heading_bias_std_rad_per_m = 0.0;  // stationary std of the heading-rate bias [rad/m]
+  double odom_heading_bias_corr_m = 100.0;       // its correlation length [m]
+  double odom_bias_match_m = 0.0;         // L*: span where the variances match [m]; 0: each
+                                          // correlation length
   double lost_odom_sigma_xy_m = 1.0;      // std of a step whose VO was lost [m]
   double lost_odom_sigma_theta_rad = 0.2; // ... [rad]
   double prior_cov_inflation = 3.0;       // MCL covariance x this: correlated priors (algorithms.md §4)
+  // The filter's estimates are correlated in time (its error is VO drift between corrections):
+  // a prior at most every prior_interval_s, its covariance also x (1 + rho) / (1 - rho) with
+  // rho = exp(-dt / prior_correlation_s), dt the time since the previous prior: the variance of
+  // the mean of an AR(1) sequence is sigma^2 / N (1 + rho) / (1 - rho), so N such priors carry
+  // the information the correlated sequence really has. 0: independent priors.
+  double prior_interval_s = 0.0;          // minimum time between two priors [s]; 0: every keyframe
+  double prior_correlation_s = 0.0;       // correlation time of the filter's error [s]; 0: white
   double prior_gate_chi2 = 16.27;         // chi2(3, 0.999): Mahalanobis gate of an MCL prior [-]
   int prior_max_consecutive_gated = 10;   // after this many gated priors in a row the graph restarts
                                           // on the filter (it relocalised) [-]
@@ -57,6 +76,20 @@ struct BuilderParams {
 
   bool Validate(std::string* why) const;
 };
+
+/// Variance of the integral over a span L of a stationary Ornstein-Uhlenbeck process with std
+/// sigma and correlation length corr: 2 sigma^2 corr^2 (L / corr - 1 + exp(-L / corr)).
+/// (sigma^2 L^2 for L << corr, 2 sigma^2 corr L for L >> corr.)
+double OuIntegratedVariance(double sigma, double corr, double span);
+
+/// The extra covariance of one odometry step (dx, dy, dtheta) from the bias model of the params:
+/// q_s / l d d^T on the translation (a scale error is along the motion) and q_w l on the
+/// heading, l = |d|.
+Eigen::Matrix3d OdometryBiasCovariance(const SE2& step, const BuilderParams& params);
+
+/// Inflation of a prior's covariance for an AR(1)-correlated sequence: (1 + rho) / (1 - rho),
+/// rho = exp(-dt / tau); 1 when tau <= 0.
+double CorrelatedPriorInflation(double dt_s, double tau_s);
 
 /// One VO step (VO_DELTA): the planar motion since the previous frame and the integrated pose.
 struct OdometryInput {
@@ -133,6 +166,7 @@ struct LandmarkEstimate {
 struct BuilderCounters {
   int64_t odometry = 0, keyframes = 0, lost_odometry = 0;
   int64_t priors_added = 0, priors_gated = 0, priors_unmatched_time = 0, priors_invalid = 0;
+  int64_t priors_subsampled = 0;  // skipped by prior_interval_s
   int64_t tracks_msgs = 0, landmark_edges = 0, landmarks = 0, tracks_unmatched_time = 0;
   int64_t feature_constraints = 0, landmarks_fixed = 0;
   int64_t optimizations = 0, solver_failures = 0, time_budget_hits = 0, covariance_failures = 0;
@@ -167,6 +201,7 @@ class GraphBuilder {
     int64_t pose_id = 0;
     SE2 T_odom_body;
     int prior_edge = -1;
+    int64_t prev_prior_utime = -1;  // capture time of the prior before this keyframe's one
   };
   struct LandmarkState {
     int64_t var_id = 0;
@@ -207,6 +242,7 @@ class GraphBuilder {
   int64_t last_utime_ = 0;
   SE2 last_T_odom_body_;
   int consecutive_gated_ = 0;
+  int64_t last_prior_utime_ = -1;  // capture time of the newest prior in the graph
   std::map<int32_t, PendingTrack> pending_tracks_;   // observed since the last keyframe
   std::map<int32_t, LandmarkState> landmark_of_track_;
   int fixed_until_ = 0;

@@ -134,6 +134,8 @@ class Graph {
   /// sum e^T Omega e over all edges (no kernel) and sum rho(e^T Omega e) (with kernels).
   double Chi2() const;
   double RobustCost() const;
+  /// Both in one pass over the edges.
+  void Costs(double* chi2, double* robust_cost) const;
   /// e^T Omega e of one edge at the current values.
   double EdgeChi2(int edge_index) const;
 

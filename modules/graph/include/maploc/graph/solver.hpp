@@ -97,6 +97,7 @@ struct Summary {
   int iterations = 0;              // outer iterations run (accepted + rejected)
   int successful_iterations = 0;
   int factorization_failures = 0;  // CHOLMOD_NOT_POSDEF, answered by raising lambda
+  int factorizations = 0;          // numeric factorisations run
   double chi2_initial = 0.0, chi2_final = 0.0;  // sum e^T Omega e
   double cost_initial = 0.0, cost_final = 0.0;  // sum rho(e^T Omega e)
 
