@@ -4,7 +4,7 @@ maploc_add_library(maploc_graph
   DEPS maploc_common Eigen3::Eigen CHOLMOD::CHOLMOD)
 
 add_library(maploc_graph_cli STATIC src/graph_cli.cpp src/graph_node.cpp src/bench_online.cpp src/eval_run.cpp)
-target_link_libraries(maploc_graph_cli PUBLIC maploc_runtime maploc_graph maploc_lcmtypes)
+target_link_libraries(maploc_graph_cli PUBLIC maploc_runtime maploc_graph maploc_lcmtypes maploc_map)
 target_include_directories(maploc_graph_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 # Default data path <project>/../shared/data (see graph_cli.cpp).
 target_compile_definitions(maploc_graph_cli PRIVATE MAPLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -176,7 +176,8 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
     if (it != filter_vec_by_utime.begin()) intervals_s.push_back((it->first - std::prev(it)->first) * 1e-6);
   }
   const double corr_s = intervals_s.empty() ? NAN : ErrorCorrelationTime(filter_vec, Percentile(intervals_s, 50.0));
-  long long budget_hits_msg = 0;
+  long long budget_hits_msg = 0, restarts = 0;
+  for (size_t i = 1; i < sm.size(); ++i) restarts += sm[i].num_poses < sm[i - 1].num_poses;
   for (const auto& m : sm) {
     solve_ms.push_back(m.solve_ms);
     budget_hits_msg += m.termination == pose_smoothed_t::TERMINATION_TIME_BUDGET;
@@ -206,8 +207,9 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
   std::printf("graph step: p99 %.2f ms (%s), max solve %.2f ms, budget %.1f ms, budget hits %lld%s\n", p99,
               from_stats ? "max over STATS_GRAPH reports" : "POSE_SMOOTHED.solve_ms, no STATS_GRAPH in the log",
               max_ms, budget_ms, hits, from_stats ? (", deadline misses " + std::to_string(stats_misses)).c_str() : "");
-  std::printf("graph at the end: %d poses, %d landmarks, chi2 %.3f%s\n", last.num_poses, last.num_landmarks,
-              last.chi2, resets >= 0 ? (", resets " + std::to_string(resets)).c_str() : "");
+  std::printf("graph at the end: %d poses, %d landmarks, chi2 %.3f%s; restarts seen (pose count drops) %lld\n",
+              last.num_poses, last.num_landmarks, last.chi2,
+              resets >= 0 ? (", resets " + std::to_string(resets)).c_str() : "", restarts);
   if (!counters.empty()) std::printf("graph counters:%s\n", counters.c_str());
   std::printf("filter error correlation time (autocorrelation < 1/e): %.1f s\n", corr_s);
   (void)keyframes;
@@ -227,6 +229,7 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
       .Add("poses", last.num_poses)
       .Add("landmarks", last.num_landmarks)
       .Add("filter_error_corr_s", corr_s)
+      .Add("graph_restarts", restarts)
       .AddBool("smoothed_better", ss.mean < fp.mean);
   PrintResult(r);
   if (summary) {

@@ -5,12 +5,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "maploc/common/error.hpp"
 #include "maploc/common/time.hpp"
 #include "maploc/landmark_tracks_t.hpp"
+#include "maploc/map/features.hpp"
+#include "maploc/map/map.hpp"
 #include "maploc/map_update_t.hpp"
 #include "maploc/pose_mcl_t.hpp"
 #include "maploc/pose_smoothed_t.hpp"
@@ -50,6 +53,40 @@ std::vector<MapFeature> ReadFeatureCsv(const std::string& path) {
     }
     m.cov_known = known != 0;
     out.push_back(m);
+  }
+  return out;
+}
+
+namespace {
+/// "../shared/..." as the mcl node resolves it: relative to the start directory, else from a
+/// worktree (<root>/wt/<name>) one level higher.
+std::string ResolveShared(const std::string& path) {
+  const std::string kShared = "../shared/";
+  if (path.rfind(kShared, 0) != 0 || std::filesystem::exists(path)) return path;
+  const std::filesystem::path up = std::filesystem::path(MAPLOC_SOURCE_DIR) / ".." / ".." / path;
+  return std::filesystem::exists(up) ? up.lexically_normal().string() : path;
+}
+}  // namespace
+
+std::vector<MapFeature> LoadFeatures(const std::string& path, const std::string& osm_path, bool cov_known) {
+  std::ifstream f(path);
+  if (!f) throw Error(path + ": cannot open map feature file");
+  std::string header;
+  std::getline(f, header);
+  if (header.rfind("id,x,y,", 0) == 0) return ReadFeatureCsv(path);
+  if (osm_path.empty()) {
+    throw Error(path + ": a map-module feature CSV (header '" + header.substr(0, 40) +
+                "') needs the graph's osm key for its projection");
+  }
+  const map::Map m = map::Map::Compile(ResolveShared(osm_path), map::MapParams{});
+  std::vector<MapFeature> out;
+  for (const map::MapFeature& mf : map::ReadFeatureCsv(path, m.projection(), 0.3)) {
+    MapFeature g;
+    g.id = static_cast<int32_t>(mf.id);
+    g.p_map = mf.p_map;
+    g.cov = mf.cov_m2;
+    g.cov_known = cov_known;
+    out.push_back(g);
   }
   return out;
 }
@@ -95,11 +132,15 @@ class GraphNode : public Module {
     pose_channel_ = cfg.Get("pose_channel", pose_channel_);
     map_channel_ = cfg.Get("map_update_channel", map_channel_);
     const std::string features_csv = cfg.Get("features_csv", std::string());
+    const std::string osm = cfg.Get("osm", std::string());
+    const bool features_cov_known = cfg.Get("features_cov_known", true);
     std::string why;
     if (!params_.Validate(&why)) throw Error(cfg.Where(why.substr(0, why.find(' '))) + ": " + why);
     if (!(rate_hz_ > 0.0 && rate_hz_ <= 10.0)) throw Error(cfg.Where("optimize_hz") + ": must be in (0, 10] [Hz]");
     std::shared_ptr<const FeatureMap> features;
-    if (!features_csv.empty()) features = std::make_shared<PointFeatureMap>(ReadFeatureCsv(features_csv));
+    if (!features_csv.empty()) {
+      features = std::make_shared<PointFeatureMap>(LoadFeatures(features_csv, osm, features_cov_known));
+    }
     builder_ = std::make_unique<GraphBuilder>(params_, features);
     odo_.reserve(256);
     mcl_.reserve(256);

@@ -15,4 +15,11 @@ void RegisterGraphNode();
 /// '#' or "id" are skipped. Throws maploc::Error naming file and line.
 std::vector<MapFeature> ReadFeatureCsv(const std::string& path);
 
+/// The node's `features_csv`: the format above when the header starts with "id,x,y,", else the
+/// map module's feature CSV (map::ReadFeatureCsv: id,kind,lat_deg,lon_deg|x_m,y_m[,sxx_m2,..]),
+/// projected with the map compiled from osm_path (default MapParams, the projection the mcl
+/// node uses; osm_path is then required). cov_known applies to the map-module format. Throws
+/// maploc::Error naming the file.
+std::vector<MapFeature> LoadFeatures(const std::string& path, const std::string& osm_path, bool cov_known);
+
 }  // namespace maploc::graph
