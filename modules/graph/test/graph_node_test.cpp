@@ -7,6 +7,8 @@
 
 #include "graph_node.hpp"
 #include "maploc/common/error.hpp"
+#include "maploc/landmark_tracks_t.hpp"
+#include "maploc/map_update_t.hpp"
 #include "maploc/pose_mcl_t.hpp"
 #include "maploc/pose_smoothed_t.hpp"
 #include "maploc/runtime/lcm_log.hpp"
@@ -138,4 +140,175 @@ TEST_CASE("map feature CSV errors name file and line", "[graph][node]") {
   REQUIRE(features[0].cov_known);
   REQUIRE_FALSE(features[1].cov_known);
   REQUIRE(features[1].cov(0, 1) == 0.01);
+}
+
+namespace {
+
+struct FeatureRun {
+  double mean_error_m = 0;   // smoothed position error after the start-up
+  int outputs = 0;
+  int fixed_on_features = 0; // MAP_UPDATE landmarks with a feature id, at the feature position
+  int landmarks = 0;
+};
+
+// 60 s at 10 Hz and 1 m/s on a straight road with surveyed poles every 10 m, 5 m left and right;
+// the filter is off by a constant (0.6, -0.5) m (a correlated error the priors cannot average
+// away); the tracker reports every pole within 15 m at 0.1 m noise in the odometry frame.
+FeatureRun RunWithFeatures(bool with_features) {
+  const std::string dir = std::string(MAPLOC_BINARY_DIR) + "/tests/";
+  const std::string log = dir + "graph_node_features_in.lcm";
+  const std::string csv = dir + "graph_node_features.csv";
+  const SE2 T0(300, -40, 0.3);
+  std::vector<Eigen::Vector2d> poles;
+  for (int k = 0; k < 7; ++k) {
+    for (double side : {5.0, -5.0}) poles.push_back(T0 * Eigen::Vector2d(5.0 + 10.0 * k + (side > 0 ? 0 : 5), side));
+  }
+  {
+    std::ofstream f(csv);
+    f.precision(12);
+    f << "id,x,y,cov_xx,cov_xy,cov_yy,cov_known\n";
+    for (size_t j = 0; j < poles.size(); ++j) f << 500 + j << "," << poles[j].x() << "," << poles[j].y() << ",0.0025,0,0.0025,1\n";
+  }
+  std::vector<SE2> truth;
+  {
+    LogWriter w(log);
+    std::mt19937 rng(8);
+    std::normal_distribution<double> n(0.0, 1.0);
+    SE2 T = T0, T_odom;
+    for (int i = 0; i < 600; ++i) {
+      const int64_t utime = 1'500'000'000'000'000 + int64_t{i} * 100'000;
+      const SE2 d = i == 0 ? SE2() : SE2(0.1, 0.0, 0.0);
+      T = T * d;
+      const SE2 dn = i == 0 ? SE2() : SE2(d.x + 0.002 * n(rng), d.y + 0.002 * n(rng), d.theta + 0.0005 * n(rng));
+      T_odom = T_odom * dn;
+      vo_delta_t v{};
+      v.utime = utime;
+      v.prev_utime = utime - 100'000;
+      v.status = vo_delta_t::STATUS_OK;
+      v.dx = dn.x;
+      v.dy = dn.y;
+      v.dheading = dn.theta;
+      v.cov_planar[0] = v.cov_planar[4] = 0.002 * 0.002;
+      v.cov_planar[8] = 0.0005 * 0.0005;
+      v.odom_x = T_odom.x;
+      v.odom_y = T_odom.y;
+      v.odom_heading = T_odom.theta;
+      v.q_prev_cur[0] = 1;
+      WriteMsg(w, "VO_DELTA", v);
+      pose_mcl_t p{};
+      p.utime = utime;
+      p.state = pose_mcl_t::STATE_OK;
+      p.mode_weight = 1.0f;
+      p.x = T.x + 0.6 + 0.05 * n(rng);
+      p.y = T.y - 0.5 + 0.05 * n(rng);
+      p.heading_rad = T.theta + 0.005 * n(rng);
+      p.cov[0] = p.cov[4] = 1.0;  // what a filter with a lane-level error would claim
+      p.cov[8] = 0.01;
+      WriteMsg(w, "POSE_MCL", p);
+      landmark_tracks_t t{};
+      t.utime = utime;
+      t.odom_x = T_odom.x;
+      t.odom_y = T_odom.y;
+      t.odom_heading = T_odom.theta;
+      for (size_t j = 0; j < poles.size(); ++j) {
+        const Eigen::Vector2d p_body = T.Inverse() * poles[j];
+        if (p_body.norm() > 15.0) continue;
+        const Eigen::Vector2d meas = p_body + Eigen::Vector2d(0.1 * n(rng), 0.1 * n(rng));
+        const Eigen::Vector2d p_odom = T_odom * meas;
+        t.track_id.push_back(static_cast<int32_t>(j));
+        t.x.push_back(p_odom.x());
+        t.y.push_back(p_odom.y());
+        t.cov.push_back({0.01f, 0.0f, 0.01f});
+        t.x_body.push_back(static_cast<float>(meas.x()));
+        t.y_body.push_back(static_cast<float>(meas.y()));
+        t.existence.push_back(1.0f);
+        t.class_id.push_back(0);
+        t.width.push_back(0.2f);
+        t.hits.push_back(i);
+      }
+      t.num = static_cast<int32_t>(t.track_id.size());
+      WriteMsg(w, "LANDMARK_TRACKS", t);
+      truth.push_back(T);
+    }
+  }
+  const std::string cfg = std::string("modules:\n  graph: {type: graph, optimize_hz: 2") +
+                          (with_features ? ", features_csv: " + csv : std::string()) + "}\n";
+  Runtime rt(ConfigNode::FromString(cfg, "graph.yaml"), true);
+  RunOptions opt;
+  opt.mode = RunOptions::Mode::kLockstep;
+  opt.replay_log = log;
+  opt.record_path = dir + "graph_node_features_out.lcm";
+  opt.progress = false;
+  opt.quiet = true;
+  std::atomic<bool> stop{false};
+  REQUIRE(rt.Run(opt, stop) == 0);
+  FeatureRun out;
+  double sum = 0;
+  int n_eval = 0;
+  map_update_t last_update;
+  LogEvent ev;
+  for (LogReader r(opt.record_path); r.Next(&ev);) {
+    if (ev.channel == "MAP_UPDATE") REQUIRE(last_update.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) > 0);
+    if (ev.channel != "POSE_SMOOTHED") continue;
+    pose_smoothed_t m;
+    REQUIRE(m.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) > 0);
+    ++out.outputs;
+    const int i = static_cast<int>((m.utime - 1'500'000'000'000'000) / 100'000);
+    if (i >= 200) {  // after 20 m: the first poles have been seen from 10 keyframes
+      sum += std::hypot(m.x - truth[i].x, m.y - truth[i].y);
+      ++n_eval;
+    }
+  }
+  out.mean_error_m = n_eval > 0 ? sum / n_eval : NAN;
+  out.landmarks = last_update.num;
+  for (int k = 0; k < last_update.num; ++k) {
+    const int fid = last_update.feature_id[k];
+    if (fid < 0) continue;
+    const Eigen::Vector2d& f = poles.at(static_cast<size_t>(fid - 500));
+    REQUIRE(last_update.track_id[k] == fid - 500);  // matched to its own pole
+    if (std::hypot(last_update.x[k] - f.x(), last_update.y[k] - f.y()) < 1e-6) ++out.fixed_on_features;
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("graph node removes a filter bias with landmarks fixed on surveyed map features", "[graph][node][features]") {
+  graph::RegisterGraphNode();
+  const double bias_m = std::hypot(0.6, 0.5);
+  const FeatureRun without = RunWithFeatures(false);
+  const FeatureRun with = RunWithFeatures(true);
+  INFO("mean error without features " << without.mean_error_m << " m, with " << with.mean_error_m << " m; "
+       << with.fixed_on_features << " of " << with.landmarks << " landmarks fixed");
+  // Without map features, odometry, landmarks and priors all agree with the biased frame: the
+  // smoothed pose keeps the filter's constant error (at least half of it, whatever the noise).
+  REQUIRE(without.mean_error_m > 0.5 * bias_m);
+  REQUIRE(without.fixed_on_features == 0);
+  // Eq. 12 with known feature covariance: matched landmarks become fixed nodes at the surveyed
+  // positions (error 0.05 m), each observed at 0.1 m from several keyframes; the priors (1 m,
+  // x3) carry ~1/300 of one landmark's information per keyframe, so the bias leaks in far below
+  // a quarter of it. Poles passed 10 m before the end are seen from >= 10 keyframes: all of
+  // the first 12 (of 14) should be matched.
+  REQUIRE(with.fixed_on_features >= 10);
+  REQUIRE(with.mean_error_m < 0.25 * bias_m);
+  REQUIRE(with.outputs == without.outputs);
+}
+
+TEST_CASE("features_csv in the map module's format is projected with the osm key's map", "[graph][node][features]") {
+  const std::string path = std::string(MAPLOC_BINARY_DIR) + "/tests/graph_features_map_format.csv";
+  {
+    std::ofstream f(path);
+    f << "id,kind,x_m,y_m,sxx_m2,sxy_m2,syy_m2\n# simulated\n7,natural=tree,12.5,-3.25,0.09,0,0.04\n";
+  }
+  const std::string osm = std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_06/kitti_06.osm";
+  const auto features = graph::LoadFeatures(path, osm, true);
+  REQUIRE(features.size() == 1);
+  CHECK(features[0].id == 7);
+  CHECK(features[0].p_map.x() == 12.5);   // x_m,y_m are already map coordinates
+  CHECK(features[0].p_map.y() == -3.25);
+  CHECK(features[0].cov(0, 0) == Approx(0.09));
+  CHECK(features[0].cov(1, 1) == Approx(0.04));
+  CHECK(features[0].cov_known);
+  CHECK_FALSE(graph::LoadFeatures(path, osm, false)[0].cov_known);
+  REQUIRE_THROWS_WITH(graph::LoadFeatures(path, "", true), Catch::Contains("osm key"));
 }
