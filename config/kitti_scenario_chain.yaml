@@ -2,12 +2,14 @@
 #   VO_DELTA, PLACE_MATCH --mcl--> POSE_MCL
 #   LANDMARK_OBS, VO_DELTA --landmarks--> LANDMARK_TRACKS
 #   VO_DELTA, POSE_MCL, LANDMARK_TRACKS --graph--> POSE_SMOOTHED, MAP_UPDATE (2 Hz)
-# Paths are relative to the directory maploc is started from (the project root, data in ../shared).
-#   maploc scenario --seq 07 --out out/s07.lcm
-#   maploc map info --map ../shared/data/kitti_gps_osm_karlsruhe/osm/kitti_07.osm --features-csv out/kitti_07_features.csv
+# The landmarks are SIMULATED roadside features (data/sim_features/README.md): the OSM extracts
+# have almost none near the drives. Results with them are results on simulated landmarks.
+# Run from the project root (data in ../shared; from a worktree the ../shared paths resolve too):
+#   maploc scenario --seq 07 --features data/sim_features/07.csv --out out/s07.lcm
 #   maploc run --config config/kitti_scenario_chain.yaml --replay out/s07.lcm --lockstep --record out/run07.lcm
 #   maploc eval-run --log out/run07.lcm
-# For another sequence change `osm` and `features_csv` (the map must be the scenario's).
+# Another sequence (00, 05, 09): the map and the features must be the scenario's, e.g.
+#   sed 's/07/00/g' config/kitti_scenario_chain.yaml > out/chain00.yaml   (then --config out/chain00.yaml)
 bus:
   url: "memq://"
   stats_period_s: 1.0
@@ -19,4 +21,25 @@ modules:
   graph:
     optimize_hz: 2            # DESIGN: 1-2 Hz
     max_solve_ms: 60          # solver budget per step [ms]
-    features_csv: out/kitti_07_features.csv   # maploc map info --features-csv (OSM point features)
+    # Eq. 12: landmarks matched to these features; their covariance (0.3 m) is declared, so
+    # matched landmarks become fixed nodes (paper B). The osm gives the projection (the mcl's).
+    osm: ../shared/data/kitti_gps_osm_karlsruhe/osm/kitti_07.osm
+    features_csv: data/sim_features/07.csv
+    features_cov_known: true
+    # The scenario's VO error (modules/mcl/src/scenario.hpp, trans_pct 2.5, rot 0.01 deg/m):
+    # OU scale error std 2.5 % x 0.8 = 2 %, correlation 150 m; OU heading-rate bias std
+    # 0.01 x 1.7 = 0.017 deg/m, correlation 100 m. The graph adds their OU-integrated variance
+    # matched at one correlation length (BuilderParams::odom_*_bias_*).
+    odom_scale_bias_std: 0.02
+    odom_scale_bias_corr_m: 150
+    odom_heading_bias_std_deg_per_m: 0.017
+    odom_heading_bias_corr_m: 100
+    # The filter's error is correlated in time: `maploc eval-run` measured 7-17 s (07 7.2,
+    # 00 16.9, 05 9.2, 09 8.8). One prior per second, inflated by (1 + rho) / (1 - rho),
+    # rho = exp(-1 s / 10 s), instead of the ad-hoc x3 on every keyframe.
+    prior_interval_s: 1.0
+    prior_correlation_s: 10
+    prior_cov_inflation: 1
+    # While map features anchored the graph within the last 100 keyframes, a persistently
+    # disagreeing filter is not followed (no restart).
+    reset_anchor_keyframes: 100

@@ -76,6 +76,7 @@ bool BuilderParams::Validate(std::string* why) const {
   if (!(prior_correlation_s >= 0)) return fail("prior_correlation_s must be >= 0");
   if (!(prior_gate_chi2 > 0)) return fail("prior_gate_chi2 must be > 0");
   if (prior_max_consecutive_gated < 0) return fail("prior_max_consecutive_gated must be >= 0");
+  if (reset_anchor_keyframes < 0) return fail("reset_anchor_keyframes must be >= 0");
   if (!(prior_dcs_phi > 0) || !(feature_dcs_phi > 0)) return fail("*_dcs_phi must be > 0");
   if (!(max_time_offset_s >= 0)) return fail("max_time_offset_s must be >= 0");
   if (!(landmark_min_sigma_m > 0)) return fail("landmark_min_sigma_m must be > 0");
@@ -276,6 +277,13 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
       ++consecutive_gated_;
       return;
     }
+    const int newest = static_cast<int>(keyframes_.size()) - 1;
+    if (params_.reset_anchor_keyframes > 0 && last_anchor_keyframe_ >= 0 &&
+        newest - last_anchor_keyframe_ <= params_.reset_anchor_keyframes) {
+      ++counters_.priors_gated;
+      ++counters_.resets_refused;
+      return;
+    }
     // The filter has disagreed for long: it relocalised (kidnapping, re-initialisation). Its
     // history in the graph is wrong in the new frame, so the graph restarts on the new estimate.
     ++counters_.resets;
@@ -324,6 +332,7 @@ void GraphBuilder::ResetGraph() {
   smoothed_ = SmoothedPose();
   fixed_until_ = 0;
   last_prior_utime_ = -1;
+  last_anchor_keyframe_ = -1;
   started_ = aligned_ = false;
 }
 
@@ -366,6 +375,7 @@ void GraphBuilder::AddLandmarkEdges(const Keyframe& kf) {
                                RobustKernel::Cauchy(params_.landmark_cauchy_delta));
     ++it->second.observations;
     it->second.last_keyframe = static_cast<int>(keyframes_.size()) - 1;
+    if (it->second.feature_id >= 0) last_anchor_keyframe_ = it->second.last_keyframe;
     ++counters_.landmark_edges;
   }
   pending_tracks_.clear();

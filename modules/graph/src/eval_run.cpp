@@ -176,6 +176,9 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
     if (it != filter_vec_by_utime.begin()) intervals_s.push_back((it->first - std::prev(it)->first) * 1e-6);
   }
   const double corr_s = intervals_s.empty() ? NAN : ErrorCorrelationTime(filter_vec, Percentile(intervals_s, 50.0));
+  std::FILE* series = a.series_csv.empty() ? nullptr : std::fopen(a.series_csv.c_str(), "w");
+  if (!a.series_csv.empty() && series == nullptr) throw Error(a.series_csv + ": cannot open for writing");
+  if (series) std::fprintf(series, "t_s,filter_m,smoothed_m,poses\n");
   long long budget_hits_msg = 0, restarts = 0;
   for (size_t i = 1; i < sm.size(); ++i) restarts += sm[i].num_poses < sm[i - 1].num_poses;
   for (const auto& m : sm) {
@@ -186,7 +189,9 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
     if (f == filter_by_utime.end() || !err_of(m.utime, m.x, m.y, &e)) { ++unmatched; continue; }
     e_smoothed.push_back(e);
     e_filter_paired.push_back(f->second);
+    if (series) std::fprintf(series, "%.2f,%.3f,%.3f,%d\n", (m.utime - sm.front().utime) * 1e-6, f->second, e, m.num_poses);
   }
+  if (series) std::fclose(series);
   const Stats fa = Summarise(e_filter_all), fp = Summarise(e_filter_paired), ss = Summarise(e_smoothed);
   const bool from_stats = !stats_p99.empty();
   const double p99 = from_stats ? *std::max_element(stats_p99.begin(), stats_p99.end()) : Percentile(solve_ms, 99.0);

@@ -11,6 +11,7 @@ struct EvalRunArgs {
   std::string mcl_channel = "POSE_MCL";
   std::string smoothed_channel = "POSE_SMOOTHED";
   double budget_ms = 0;                         // graph solve budget [ms]; 0 = from the CONFIG message
+  std::string series_csv;                       // optional per-output error series
 };
 
 /// What the RESULT line carries (errors are planar position errors [m]).

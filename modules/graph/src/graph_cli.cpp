@@ -250,6 +250,7 @@ void RegisterGraphCli(cli::Cli& cli) {
   eval_run->add_option("--log", ev->log, "run log written by maploc run --record")->required();
   eval_run->add_option("--mcl-channel", ev->mcl_channel, "filter pose channel")->capture_default_str();
   eval_run->add_option("--smoothed-channel", ev->smoothed_channel, "graph pose channel")->capture_default_str();
+  eval_run->add_option("--series", ev->series_csv, "also write utime_s,filter_m,smoothed_m,poses per graph output (CSV)");
   eval_run->add_option("--budget-ms", ev->budget_ms, "graph solve budget [ms] (default: max_solve_ms of the recorded CONFIG, else 60)");
   eval_run->callback([&cli, ev]() { cli.exit_code = graph::RunEvalRun(*ev); });
 }

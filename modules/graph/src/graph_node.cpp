@@ -63,7 +63,7 @@ namespace {
 std::string ResolveShared(const std::string& path) {
   const std::string kShared = "../shared/";
   if (path.rfind(kShared, 0) != 0 || std::filesystem::exists(path)) return path;
-  const std::filesystem::path up = std::filesystem::path(MAPLOC_SOURCE_DIR) / ".." / ".." / path;
+  const std::filesystem::path up = std::filesystem::path(MAPLOC_SOURCE_DIR) / ".." / path;
   return std::filesystem::exists(up) ? up.lexically_normal().string() : path;
 }
 }  // namespace
@@ -117,6 +117,8 @@ class GraphNode : public Module {
     p.odom_bias_match_m = cfg.Get("odom_bias_match_m", p.odom_bias_match_m);
     p.feature_min_observations = cfg.Get("feature_min_observations", p.feature_min_observations);
     p.prior_gate_chi2 = cfg.Get("prior_gate_chi2", p.prior_gate_chi2);
+    p.reset_anchor_keyframes = cfg.Get("reset_anchor_keyframes", p.reset_anchor_keyframes);
+    p.prior_max_consecutive_gated = cfg.Get("prior_max_consecutive_gated", p.prior_max_consecutive_gated);
     p.feature_gate_chi2 = cfg.Get("feature_gate_chi2", p.feature_gate_chi2);
     p.feature_assoc_sigma_m = cfg.Get("feature_assoc_sigma_m", p.feature_assoc_sigma_m);
     p.fix_landmarks_with_known_feature = cfg.Get("fix_landmarks_with_known_feature", p.fix_landmarks_with_known_feature);

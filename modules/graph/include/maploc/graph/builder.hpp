@@ -57,6 +57,10 @@ struct BuilderParams {
   double prior_gate_chi2 = 16.27;         // chi2(3, 0.999): Mahalanobis gate of an MCL prior [-]
   int prior_max_consecutive_gated = 10;   // after this many gated priors in a row the graph restarts
                                           // on the filter (it relocalised) [-]
+  /// No restart on the filter while the graph is anchored by the map itself: a landmark matched
+  /// to a map feature (eq. 12) was observed within this many keyframes. The disagreement is then
+  /// the filter's (its priors stay gated); 0: restart regardless (the filter is trusted more).
+  int reset_anchor_keyframes = 0;
   double prior_dcs_phi = 1.0;             // DCS kernel on priors (multi-modal MCL) [-]
   double max_time_offset_s = 0.06;        // MCL / tracks must match a VO frame within this [s]
   double landmark_min_sigma_m = 0.05;     // floor of a landmark observation's std [m]
@@ -172,6 +176,7 @@ struct BuilderCounters {
   int64_t optimizations = 0, solver_failures = 0, time_budget_hits = 0, covariance_failures = 0;
   int64_t bad_input = 0;      // non-finite or non-PD covariance values
   int64_t resets = 0;         // graph restarted on a persistently disagreeing (relocalised) filter
+  int64_t resets_refused = 0; // ... not restarted because map features anchored the graph
 };
 
 class GraphBuilder {
@@ -243,6 +248,7 @@ class GraphBuilder {
   SE2 last_T_odom_body_;
   int consecutive_gated_ = 0;
   int64_t last_prior_utime_ = -1;  // capture time of the newest prior in the graph
+  int last_anchor_keyframe_ = -1;  // newest keyframe that observed a landmark matched to a feature
   std::map<int32_t, PendingTrack> pending_tracks_;   // observed since the last keyframe
   std::map<int32_t, LandmarkState> landmark_of_track_;
   int fixed_until_ = 0;
