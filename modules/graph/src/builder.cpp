@@ -85,6 +85,7 @@ bool BuilderParams::Validate(std::string* why) const {
   if (!(feature_search_radius_m > 0)) return fail("feature_search_radius_m must be > 0");
   if (!(feature_assoc_sigma_m >= 0)) return fail("feature_assoc_sigma_m must be >= 0");
   if (feature_min_observations < 1) return fail("feature_min_observations must be >= 1");
+  if (feature_reuse_keyframes < 0) return fail("feature_reuse_keyframes must be >= 0");
   if (window_keyframes < 0) return fail("window_keyframes must be >= 0");
   if (!(max_solve_ms > 0)) return fail("max_solve_ms must be > 0");
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
@@ -383,9 +384,15 @@ void GraphBuilder::AddLandmarkEdges(const Keyframe& kf) {
 
 void GraphBuilder::AssociateFeatures() {
   if (!features_ || !aligned_) return;  // map features live in the map frame
+  const int newest = static_cast<int>(keyframes_.size()) - 1;
+  // Landmarks of a previous pass (not seen for feature_reuse_keyframes) neither hold their
+  // feature nor crowd a gate: the same object may come back under a new track id.
+  auto recent = [&](const LandmarkState& st) {
+    return params_.feature_reuse_keyframes <= 0 || newest - st.last_keyframe <= params_.feature_reuse_keyframes;
+  };
   std::vector<int32_t> used;
   for (const auto& [tid, st] : landmark_of_track_) {
-    if (st.feature_id >= 0) used.push_back(st.feature_id);
+    if (st.feature_id >= 0 && recent(st)) used.push_back(st.feature_id);
   }
   std::map<int32_t, Eigen::Matrix2d> cov_of_track;
   for (const auto& l : landmarks_out_) cov_of_track[l.track_id] = l.cov;
@@ -420,7 +427,7 @@ void GraphBuilder::AssociateFeatures() {
     const Eigen::Matrix2d S_inv = S.inverse();
     bool crowded = false;
     for (const auto& [tid2, st2] : landmark_of_track_) {
-      if (tid2 == tid) continue;
+      if (tid2 == tid || !recent(st2)) continue;
       const Eigen::Vector2d r = graph_.variables()[graph_.VariableIndex(st2.var_id)].point() - best.feature.p_map;
       if (r.dot(S_inv * r) <= params_.feature_gate_chi2) {
         crowded = true;

@@ -116,6 +116,7 @@ class GraphNode : public Module {
     p.odom_heading_bias_corr_m = cfg.Get("odom_heading_bias_corr_m", p.odom_heading_bias_corr_m);
     p.odom_bias_match_m = cfg.Get("odom_bias_match_m", p.odom_bias_match_m);
     p.feature_min_observations = cfg.Get("feature_min_observations", p.feature_min_observations);
+    p.feature_reuse_keyframes = cfg.Get("feature_reuse_keyframes", p.feature_reuse_keyframes);
     p.prior_gate_chi2 = cfg.Get("prior_gate_chi2", p.prior_gate_chi2);
     p.reset_anchor_keyframes = cfg.Get("reset_anchor_keyframes", p.reset_anchor_keyframes);
     p.prior_max_consecutive_gated = cfg.Get("prior_max_consecutive_gated", p.prior_max_consecutive_gated);

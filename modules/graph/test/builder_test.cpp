@@ -1,4 +1,5 @@
 // The online graph builder on a simulated drive with known ground truth.
+#include <map>
 #include <random>
 
 #include <Eigen/LU>
@@ -255,4 +256,67 @@ TEST_CASE("A jumping global pose is gated until it persists", "[graph][builder]"
   REQUIRE(b.counters().resets == 1);
   REQUIRE(std::abs(b.Smoothed().T_map_body.y - 30.0) < 0.5);
   REQUIRE(b.graph().num_poses() < 110);  // only the keyframes since the restart
+}
+
+namespace {
+// A pole passed twice under two track ids (a revisit: the tracker starts a new track); returns
+// the feature id each track's landmark was matched to (-1: none).
+std::map<int32_t, int32_t> RevisitMatches(int feature_reuse_keyframes) {
+  BuilderParams p;
+  p.feature_reuse_keyframes = feature_reuse_keyframes;
+  MapFeature pole;
+  pole.id = 42;
+  pole.p_map = Eigen::Vector2d(10.0, 5.0);
+  pole.cov = 0.01 * Eigen::Matrix2d::Identity();
+  pole.cov_known = true;
+  GraphBuilder b(p, std::make_shared<PointFeatureMap>(std::vector<MapFeature>{pole}));
+  std::mt19937 rng(4);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  for (int k = 0; k < 600; ++k) {  // 0.1 m per frame along x: 60 m, a keyframe every 2 frames
+    const int64_t utime = 1'000'000 + int64_t{k} * 100'000;
+    const SE2 T(0.1 * k, 0.0, 0.0);
+    OdometryInput o;
+    o.utime = utime;
+    o.T_prev_cur = k == 0 ? SE2() : SE2(0.1, 0.0, 0.0);
+    o.T_odom_body = T;
+    o.cov = 1e-6 * Eigen::Matrix3d::Identity();
+    b.AddOdometry(o);
+    GlobalPoseInput g;
+    g.utime = utime;
+    g.T_map_body = SE2(T.x + 0.3 * n01(rng), T.y + 0.3 * n01(rng), 0.0);
+    g.cov = Eigen::Vector3d(0.09, 0.09, 0.001).asDiagonal();
+    g.valid = true;
+    b.AddGlobalPose(g);
+    // Track 1 sees the pole for x in [0, 20) m, track 2 for x in [40, 60) m: 100 keyframes apart.
+    const double x = 0.1 * k;
+    if (x < 20.0 || x >= 40.0) {
+      TracksInput tr;
+      tr.utime = utime;
+      TrackObservation obs;
+      obs.track_id = x < 20.0 ? 1 : 2;
+      obs.p_odom = pole.p_map + Eigen::Vector2d(0.05 * n01(rng), 0.05 * n01(rng));
+      obs.cov = 0.01 * Eigen::Matrix2d::Identity();
+      obs.observed = true;
+      tr.tracks.push_back(obs);
+      b.AddTracks(tr);
+    }
+    if (k % 5 == 4) REQUIRE(b.Optimize().IsSolutionUsable());
+  }
+  std::map<int32_t, int32_t> out;
+  for (const LandmarkEstimate& l : b.Landmarks()) out[l.track_id] = l.feature_id;
+  return out;
+}
+}  // namespace
+
+TEST_CASE("A map feature is matched again on a revisit under a new track id", "[graph][builder]") {
+  // Reuse allowed after 50 keyframes: track 2 starts 100 keyframes after track 1 was last seen.
+  const auto reuse = RevisitMatches(50);
+  REQUIRE(reuse.size() == 2);
+  CHECK(reuse.at(1) == 42);
+  CHECK(reuse.at(2) == 42);
+  // Strict one feature - one landmark for the whole drive: the second pass stays unmatched.
+  const auto strict = RevisitMatches(0);
+  REQUIRE(strict.size() == 2);
+  CHECK(strict.at(1) == 42);
+  CHECK(strict.at(2) == -1);
 }

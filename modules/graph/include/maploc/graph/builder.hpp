@@ -70,6 +70,11 @@ struct BuilderParams {
   double feature_assoc_sigma_m = 0.5;     // Sigma_assoc added to the feature covariance [m]
   double feature_dcs_phi = 1.0;           // DCS kernel on feature constraints (wrong matches) [-]
   int feature_min_observations = 10;      // keyframes that saw a landmark before it is matched [-]
+  /// One-to-one association holds among landmarks seen within this many keyframes of each other:
+  /// a feature matched by a landmark last seen longer ago is free again (a revisit: the tracker
+  /// starts a new track on the same object), and such old landmarks do not crowd a gate.
+  /// 0: a feature is matched at most once for the whole drive.
+  int feature_reuse_keyframes = 50;
   bool fix_landmarks_with_known_feature = true;  // paper B: fixed node when Sigma_f is known
   int window_keyframes = 400;             // poses older than this many keyframes are fixed (and the
                                           // landmarks only they saw); 0: never
