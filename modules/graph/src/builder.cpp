@@ -390,9 +390,9 @@ void GraphBuilder::AssociateFeatures() {
   auto recent = [&](const LandmarkState& st) {
     return params_.feature_reuse_keyframes <= 0 || newest - st.last_keyframe <= params_.feature_reuse_keyframes;
   };
-  std::vector<int32_t> used;
+  std::vector<int32_t> used, used_before;  // by a recent landmark / only by earlier passes
   for (const auto& [tid, st] : landmark_of_track_) {
-    if (st.feature_id >= 0 && recent(st)) used.push_back(st.feature_id);
+    if (st.feature_id >= 0) (recent(st) ? used : used_before).push_back(st.feature_id);
   }
   std::map<int32_t, Eigen::Matrix2d> cov_of_track;
   for (const auto& l : landmarks_out_) cov_of_track[l.track_id] = l.cov;
@@ -413,7 +413,10 @@ void GraphBuilder::AssociateFeatures() {
     Candidate best{0, tid, {}};
     for (const MapFeature& f : features_->Near(l, params_.feature_search_radius_m)) {
       if (std::find(used.begin(), used.end(), f.id) != used.end()) continue;
-      const Eigen::Matrix2d S = f.cov + sa2 * Eigen::Matrix2d::Identity() + c->second;
+      // A feature an earlier pass matched: the graph already holds where it is (the old node is
+      // on it), so the revisiting landmark must agree with it without the Sigma_assoc allowance.
+      const bool revisit = std::find(used_before.begin(), used_before.end(), f.id) != used_before.end();
+      const Eigen::Matrix2d S = f.cov + (revisit ? 0.0 : sa2) * Eigen::Matrix2d::Identity() + c->second;
       const Eigen::Vector2d r = l - f.p_map;
       const double d2 = r.dot(S.inverse() * r);
       if (!(d2 <= params_.feature_gate_chi2)) continue;
