@@ -1,6 +1,6 @@
 # modules/graph: algorithm core (maploc_graph, no LCM), node adapter and CLI commands (maploc_graph_cli).
 maploc_add_library(maploc_graph
-  SOURCES src/graph.cpp src/edges.cpp src/solver.cpp src/solver_marginals.cpp src/io.cpp src/builder.cpp
+  SOURCES src/graph.cpp src/edges.cpp src/solver.cpp src/solver_init.cpp src/solver_marginals.cpp src/io.cpp src/builder.cpp
   DEPS maploc_common Eigen3::Eigen CHOLMOD::CHOLMOD)
 
 add_library(maploc_graph_cli STATIC src/graph_cli.cpp src/graph_node.cpp src/bench_online.cpp src/eval_run.cpp)

@@ -70,6 +70,7 @@ struct BenchArgs {
   double tau = -1.0;
   int max_iterations = 100;  // Victoria Park (chained-odometry start) needs ~90
   bool verbose = false;
+  bool no_linear_init = false;
 };
 
 graph::SolverOptions MakeOptions(const BenchArgs& a) {
@@ -115,6 +116,7 @@ graph::SolverOptions MakeOptions(const BenchArgs& a) {
   if (a.repeats < 1) throw Error("--repeats must be >= 1");
   o.max_iterations = a.max_iterations;
   if (a.tau > 0.0) o.initial_lambda_tau = a.tau;
+  o.linear_init = !a.no_linear_init;
   return o;
 }
 
@@ -174,6 +176,7 @@ int RunBenchGraph(const BenchArgs& args) {
         .Add("nnz_l", static_cast<long long>(s.nnz_l))
         .Add("iterations", s.iterations)
         .Add("factorizations", s.factorizations)
+        .AddBool("linear_init", s.linear_init)
         .AddRaw("chi2_initial", Num10(s.chi2_initial))
         .AddRaw("chi2_final", Num10(s.chi2_final))
         .Add("ms_per_iteration", per_iter)
@@ -217,6 +220,7 @@ void RegisterGraphCli(cli::Cli& cli) {
   bench->add_option("--max-iterations", args->max_iterations, "iteration limit")->capture_default_str();
   bench->add_option("--tau", args->tau, "LM initial damping factor tau (default: the solver's)");
   bench->add_flag("--verbose", args->verbose, "print the full solver summary per file");
+  bench->add_flag("--no-linear-init", args->no_linear_init, "start pose graphs from the file's values, not the linear (LAGO) estimate");
   bench->callback([&cli, args]() { cli.exit_code = RunBenchGraph(*args); });
 
   auto on = std::make_shared<graph::OnlineBenchArgs>();

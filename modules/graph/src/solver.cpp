@@ -121,12 +121,25 @@ Summary Solver::Solve(Graph& graph) {
     s.ordering_used = m.block_amd ? std::string("block AMD (CHOLMOD ") + OrderingName(m.L->ordering) + ")"
                                   : OrderingName(m.L->ordering);
   }
+  bool costs_known = false;
+  if (opt.linear_init && m.n > 0 && m.CanInitializeLinearly(graph)) {
+    Stopwatch isw;
+    graph.Costs(&s.chi2_initial, &s.cost_initial);  // of the given values
+    costs_known = true;
+    m.Save(graph, &m.backup);
+    double chi2_lin = 0.0, cost_lin = 0.0;
+    if (m.InitializeLinearly(graph)) graph.Costs(&chi2_lin, &cost_lin);
+    s.linear_init = std::isfinite(cost_lin) && cost_lin > 0.0 && cost_lin < s.cost_initial;
+    if (!s.linear_init) m.Restore(graph, m.backup);
+    s.init_ms = isw.ElapsedMs();
+  }
   Stopwatch sw;
   double cost = m.n > 0 ? m.Linearize(graph) : graph.RobustCost();
   s.linearize_ms += sw.ElapsedMs();
-  graph.Costs(&s.chi2_initial, &s.cost_initial);
-  // Tolerances stay relative to the whole cost, of which the skipped edges are a constant part.
-  const double constant_cost = std::max(0.0, s.cost_initial - cost);
+  if (!costs_known) graph.Costs(&s.chi2_initial, &s.cost_initial);
+  // Tolerances stay relative to the whole cost, of which the skipped edges are a constant part
+  // (none after a linear initialisation: every edge is active then).
+  const double constant_cost = s.linear_init ? 0.0 : std::max(0.0, s.cost_initial - cost);
   double lambda = 0.0;
   auto finish = [&](Termination t, const std::string& msg) {
     s.termination = t;

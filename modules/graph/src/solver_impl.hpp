@@ -426,6 +426,12 @@ struct Solver::Impl {
     return -1;
   }
 
+  /// Linear initialisation (solver_init.cpp): pure pose graphs with the gauge pose fixed.
+  bool CanInitializeLinearly(const Graph& gr) const;
+  /// Orientations, then positions, from linear least squares (LAGO); false leaves the graph
+  /// in an unspecified state (the caller restores it).
+  bool InitializeLinearly(Graph& gr);
+
   void EnsurePattern(const Graph& gr, const SolverOptions& opt, Summary* s) {
     const int gauge = ChooseGauge(gr, opt);
     if (graph != &gr || version != gr.structure_version() || gauge != gauge_var || H == nullptr) {

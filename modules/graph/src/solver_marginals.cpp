@@ -82,7 +82,8 @@ std::string Summary::FullReport() const {
      << factorization_failures << " factorisation failures, " << factorizations << " factorisations)\n"
      << "  chi2             " << chi2_initial << " -> " << chi2_final << " (robust cost " << cost_initial << " -> "
      << cost_final << ")\n"
-     << "  time [ms]        pattern " << pattern_ms << ", analyze " << analyze_ms << ", linearize " << linearize_ms
+     << "  start            " << (linear_init ? "linear (LAGO) initialisation" : "given values") << "\n"
+     << "  time [ms]        init " << init_ms << ", pattern " << pattern_ms << ", analyze " << analyze_ms << ", linearize " << linearize_ms
      << ", factorize " << factorize_ms << ", solve " << solve_ms << ", evaluate " << evaluate_ms << ", total "
      << total_ms << " (CPU " << total_cpu_ms << ")\n"
      << "  termination      " << TerminationName(termination) << ": " << message << "\n";

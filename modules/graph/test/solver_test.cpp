@@ -225,3 +225,55 @@ TEST_CASE("Robust kernels reject gross outlier loop closures on M3500", "[graph]
   REQUIRE(robust_error < 0.1 * plain_error);
   REQUIRE(robust_error < 2.0);
 }
+
+TEST_CASE("The linear initialisation solves a consistent pose graph exactly", "[graph][solver][init]") {
+  // Three laps of a 24-pose circle (heading winds through +-pi three times) with a loop closure
+  // from every pose to the same place one lap later; measurements exact, start all at zero.
+  // With exact measurements the regularised orientation problem and then the position problem
+  // have zero residual (LAGO, Carlone et al. 2014), so the start is already the optimum.
+  const int per_lap = 24, laps = 3, n = per_lap * laps;
+  std::vector<SE2> truth;
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * M_PI * i / per_lap;
+    truth.emplace_back(10 * std::cos(a), 10 * std::sin(a), a + M_PI / 2);
+  }
+  const Eigen::Matrix3d info = Eigen::Vector3d(100, 100, 400).asDiagonal();
+  auto make = [&]() {
+    Graph g;
+    g.AddPose(0, truth[0]);
+    for (int i = 1; i < n; ++i) g.AddPose(i, SE2());
+    for (int i = 1; i < n; ++i) g.AddOdometryEdge(i - 1, i, Between(truth[i - 1], truth[i]), info);
+    for (int i = 0; i + per_lap < n; ++i) g.AddOdometryEdge(i, i + per_lap, Between(truth[i], truth[i + per_lap]), info);
+    return g;
+  };
+  Graph g = make();
+  Solver solver;
+  const Summary s = solver.Solve(g);
+  INFO(s.FullReport());
+  REQUIRE(s.linear_init);
+  CHECK(s.chi2_initial > 1e4);
+  CHECK(s.chi2_final < 1e-12);
+  CHECK(s.iterations <= 1);  // nothing left for the nonlinear solve
+  for (int i = 0; i < n; ++i) {
+    const SE2 x = g.variables()[g.VariableIndex(i)].pose();
+    CHECK((x.translation() - truth[i].translation()).norm() < 1e-6);
+    CHECK(std::abs(WrapAngle(x.theta - truth[i].theta)) < 1e-9);
+  }
+  // Without it the same graph needs nonlinear iterations (and may not reach the optimum).
+  Graph g2 = make();
+  SolverOptions o;
+  o.linear_init = false;
+  Solver plain(o);
+  const Summary s2 = plain.Solve(g2);
+  CHECK_FALSE(s2.linear_init);
+  CHECK(s2.iterations > s.iterations);
+}
+
+TEST_CASE("The linear initialisation is not used on anchored graphs", "[graph][solver][init]") {
+  Graph g;
+  g.AddPose(0, SE2(), /*fixed=*/true);
+  g.AddPose(1, SE2(0.5, 0, 0));
+  g.AddOdometryEdge(0, 1, SE2(1, 0, 0), Eigen::Matrix3d::Identity());
+  Solver solver;
+  CHECK_FALSE(solver.Solve(g).linear_init);  // a fixed variable: the graph's own frame
+}

@@ -50,6 +50,10 @@ struct SolverOptions {
   /// After an accepted step, solve with the previous factor to predict the next decrease and
   /// stop when it is below cost_tolerance: saves the last factorisation (M3500: 4 instead of 5).
   bool use_chord_test = true;
+  /// Start pure pose graphs (poses and odometry edges only, gauge fixed by fix_gauge) from the
+  /// linear orientation-then-position estimate of LAGO (Carlone et al., IJRR 2014), kept only
+  /// when it lowers the cost: fewer nonlinear iterations from a poor odometry start.
+  bool linear_init = true;
   /// Fix the first pose when no variable is fixed and no unary edge anchors the graph, so the
   /// gauge is unique (g2o does the same for its files).
   bool fix_gauge = true;
@@ -93,6 +97,7 @@ struct Summary {
   int64_t nnz_l = 0;               // nonzeros of the factor
   double factor_flops = 0.0;       // flops of one numeric factorisation (CHOLMOD's estimate)
   bool analyzed = false;           // true when this Solve ran the symbolic analysis
+  bool linear_init = false;        // the nonlinear solve started from the linear estimate
 
   int iterations = 0;              // outer iterations run (accepted + rejected)
   int successful_iterations = 0;
@@ -101,6 +106,7 @@ struct Summary {
   double chi2_initial = 0.0, chi2_final = 0.0;  // sum e^T Omega e
   double cost_initial = 0.0, cost_final = 0.0;  // sum rho(e^T Omega e)
 
+  double init_ms = 0.0;      // linear initialisation (tried or used)
   double pattern_ms = 0.0;   // building the CSC pattern of H
   double analyze_ms = 0.0;   // cholmod_analyze
   double linearize_ms = 0.0; // errors, Jacobians, H and g

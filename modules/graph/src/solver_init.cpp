@@ -1,0 +1,192 @@
+// Linear initialisation of a pose graph (Carlone, Aragues, Castellanos, Bona, "A fast and
+// accurate approximation for planar pose graph optimization", IJRR 2014, LAGO):
+//  1. relative rotations regularised against a spanning tree: delta_ij = z_ij + 2 pi k_ij with
+//     k_ij = round((theta_j^tree - theta_i^tree - z_ij) / 2 pi), so that the orientation problem
+//     min sum w_ij (theta_j - theta_i - delta_ij)^2 is linear (no wrapping);
+//  2. positions given those orientations: min sum w_ij |t_j - t_i - R(theta_i) t_z|^2, linear.
+// Both are weighted graph Laplacians with the gauge pose removed, solved with CHOLMOD (one
+// analysis, two factorisations). The nonlinear solve starts from there.
+#include <cmath>
+#include <deque>
+#include <vector>
+
+#include "solver_impl.hpp"
+
+namespace maploc::graph {
+
+bool Solver::Impl::CanInitializeLinearly(const Graph& gr) const {
+  if (gauge_var < 0) return false;  // anchored graphs (fixed variables, priors) keep their values
+  for (const Variable& v : gr.variables()) {
+    if (v.type != VariableType::kPose || v.fixed) return false;
+  }
+  for (const Edge& e : gr.edges()) {
+    if (e.type != EdgeType::kOdometry) return false;
+  }
+  return gr.variables().size() > 1;
+}
+
+bool Solver::Impl::InitializeLinearly(Graph& gr) {
+  const auto& vars = gr.variables();
+  const auto& edges = gr.edges();
+  const int nv = static_cast<int>(vars.size());
+  const int root = gauge_var;
+  // Spanning tree by breadth-first search from the gauge pose.
+  std::vector<std::vector<int>> adj(nv);
+  for (size_t k = 0; k < edges.size(); ++k) {
+    adj[edges[k].var0].push_back(static_cast<int>(k));
+    adj[edges[k].var1].push_back(static_cast<int>(k));
+  }
+  std::vector<double> theta_tree(nv, 0.0);
+  std::vector<char> seen(nv, 0);
+  std::deque<int> queue{root};
+  theta_tree[root] = vars[root].value.z();
+  seen[root] = 1;
+  while (!queue.empty()) {
+    const int u = queue.front();
+    queue.pop_front();
+    for (int k : adj[u]) {
+      const Edge& e = edges[k];
+      const int w = e.var0 == u ? e.var1 : e.var0;
+      if (seen[w]) continue;
+      seen[w] = 1;
+      theta_tree[w] = e.var0 == u ? theta_tree[u] + e.measurement.z() : theta_tree[u] - e.measurement.z();
+      queue.push_back(w);
+    }
+  }
+  for (char s : seen) {
+    if (!s) return false;  // disconnected: leave the values alone
+  }
+  // Unknowns: every pose but the root.
+  std::vector<int> idx(nv, -1);
+  int n = 0;
+  for (int v = 0; v < nv; ++v) {
+    if (v != root) idx[v] = n++;
+  }
+  cholmod_triplet* T = cholmod_allocate_triplet(n, n, 3 * edges.size() + n, 1, CHOLMOD_REAL, &c);
+  if (T == nullptr) return false;
+  int* Ti = static_cast<int*>(T->i);
+  int* Tj = static_cast<int*>(T->j);
+  auto add = [&](int r, int cc) {  // upper triangle entry, value filled later
+    Ti[T->nnz] = std::min(r, cc);
+    Tj[T->nnz] = std::max(r, cc);
+    ++T->nnz;
+  };
+  // Same pattern for both problems: diagonal of every unknown plus one entry per edge.
+  for (int v = 0; v < nv; ++v) {
+    if (idx[v] >= 0) add(idx[v], idx[v]);
+  }
+  std::vector<int> edge_slot(edges.size(), -1);
+  for (size_t k = 0; k < edges.size(); ++k) {
+    const int a = idx[edges[k].var0], b = idx[edges[k].var1];
+    if (a >= 0 && b >= 0 && a != b) {
+      edge_slot[k] = static_cast<int>(T->nnz);
+      add(a, b);
+    }
+  }
+  auto fill = [&](const std::vector<double>& w) {
+    double* Tx = static_cast<double*>(T->x);
+    for (int v = 0, s = 0; v < nv; ++v) {
+      if (idx[v] >= 0) Tx[s++] = 0.0;
+    }
+    for (size_t k = 0; k < edges.size(); ++k) {
+      const int a = idx[edges[k].var0], b = idx[edges[k].var1];
+      if (a >= 0) Tx[a] += w[k];
+      if (b >= 0) Tx[b] += w[k];
+      if (edge_slot[k] >= 0) Tx[edge_slot[k]] = -w[k];
+    }
+  };
+  std::vector<double> w_rot(edges.size()), w_pos(edges.size());
+  for (size_t k = 0; k < edges.size(); ++k) {
+    w_rot[k] = std::max(edges[k].information(2, 2), 1e-12);
+    w_pos[k] = std::max(0.5 * (edges[k].information(0, 0) + edges[k].information(1, 1)), 1e-12);
+  }
+  bool ok = true;
+  cholmod_sparse* A = nullptr;
+  cholmod_factor* F = nullptr;
+  cholmod_dense* rhs = cholmod_zeros(n, 2, CHOLMOD_REAL, &c);
+  cholmod_dense* sol = nullptr;
+  // The solver's own common: its ordering settings are for H; save and restore them.
+  const int nmethods = c.nmethods, ordering = c.method[0].ordering, postorder = c.postorder;
+  c.nmethods = 1;
+  c.method[0].ordering = CHOLMOD_AMD;
+  c.postorder = 1;
+  std::vector<double> theta(nv, 0.0);
+  // 1. Orientations.
+  fill(w_rot);
+  T->stype = 1;
+  A = cholmod_triplet_to_sparse(T, T->nnz, &c);
+  ok = A != nullptr && rhs != nullptr;
+  if (ok) F = cholmod_analyze(A, &c);
+  ok = ok && F != nullptr && cholmod_factorize(A, F, &c) && c.status == CHOLMOD_OK;
+  if (ok) {
+    double* b = static_cast<double*>(rhs->x);
+    std::fill(b, b + 2 * static_cast<size_t>(n), 0.0);
+    for (size_t k = 0; k < edges.size(); ++k) {
+      const Edge& e = edges[k];
+      const double z = e.measurement.z();
+      const double delta =
+          z + 2 * M_PI * std::round((theta_tree[e.var1] - theta_tree[e.var0] - z) / (2 * M_PI));
+      // w (theta_1 - theta_0 - delta)^2: rhs += w delta at 1, -= at 0; a known root moves over.
+      const int a = idx[e.var0], bb = idx[e.var1];
+      if (bb >= 0) b[bb] += w_rot[k] * (delta + (a < 0 ? theta_tree[root] : 0.0));
+      if (a >= 0) b[a] -= w_rot[k] * (delta - (bb < 0 ? theta_tree[root] : 0.0));
+    }
+    sol = cholmod_solve(CHOLMOD_A, F, rhs, &c);
+    ok = sol != nullptr;
+  }
+  if (ok) {
+    const double* x = static_cast<const double*>(sol->x);
+    for (int v = 0; v < nv; ++v) theta[v] = idx[v] >= 0 ? x[idx[v]] : theta_tree[root];
+    cholmod_free_dense(&sol, &c);
+    // 2. Positions, the same pattern with the translation weights.
+    cholmod_free_sparse(&A, &c);
+    fill(w_pos);
+    A = cholmod_triplet_to_sparse(T, T->nnz, &c);
+    ok = A != nullptr && cholmod_factorize(A, F, &c) && c.status == CHOLMOD_OK;
+  }
+  if (ok) {
+    double* b = static_cast<double*>(rhs->x);
+    std::fill(b, b + 2 * static_cast<size_t>(n), 0.0);
+    const Vec3 root_value = vars[root].value;
+    for (size_t k = 0; k < edges.size(); ++k) {
+      const Edge& e = edges[k];
+      const double ci = std::cos(theta[e.var0]), si = std::sin(theta[e.var0]);
+      const double dx = ci * e.measurement.x() - si * e.measurement.y();
+      const double dy = si * e.measurement.x() + ci * e.measurement.y();
+      const int a = idx[e.var0], bb = idx[e.var1];
+      for (int d = 0; d < 2; ++d) {
+        const double delta = d == 0 ? dx : dy;
+        const double t_root = root_value(d);
+        double* bd = b + static_cast<size_t>(d) * n;
+        if (bb >= 0) bd[bb] += w_pos[k] * (delta + (a < 0 ? t_root : 0.0));
+        if (a >= 0) bd[a] -= w_pos[k] * (delta - (bb < 0 ? t_root : 0.0));
+      }
+    }
+    sol = cholmod_solve(CHOLMOD_A, F, rhs, &c);
+    ok = sol != nullptr;
+  }
+  if (ok) {
+    const double* x = static_cast<const double*>(sol->x);
+    auto& mv = gr.mutable_variables();
+    for (int v = 0; v < nv; ++v) {
+      if (idx[v] < 0) continue;
+      const double px = x[idx[v]], py = x[static_cast<size_t>(n) + idx[v]], th = WrapAngle(theta[v]);
+      if (!std::isfinite(px) || !std::isfinite(py) || !std::isfinite(th)) {
+        ok = false;
+        break;
+      }
+      mv[v].value = Vec3(px, py, th);
+    }
+  }
+  if (sol) cholmod_free_dense(&sol, &c);
+  if (rhs) cholmod_free_dense(&rhs, &c);
+  if (A) cholmod_free_sparse(&A, &c);
+  if (F) cholmod_free_factor(&F, &c);
+  cholmod_free_triplet(&T, &c);
+  c.nmethods = nmethods;
+  c.method[0].ordering = ordering;
+  c.postorder = postorder;
+  return ok;
+}
+
+}  // namespace maploc::graph
