@@ -45,6 +45,7 @@ struct Solver::Impl {
   std::vector<char> edge_swap; // per edge: var1 comes before var0 in column order
   std::vector<int> diag_index; // per column: position of H(c, c) in H->x
   std::vector<int> active_edges;  // edges touching a free variable
+  std::vector<int> block_order;   // free variables in elimination order (block AMD or graph order)
 
   /// Robust cost of the active edges (the rest is constant while iterating).
   double ActiveCost(const Graph& gr) const {
@@ -108,7 +109,8 @@ struct Solver::Impl {
     const int nv = static_cast<int>(vars.size());
     col0.assign(nv, -1);
     n = 0;
-    std::vector<int> order;  // free variables in elimination order
+    std::vector<int>& order = block_order;  // free variables in elimination order
+    order.clear();
     for (int v = 0; v < nv; ++v) {
       if (IsFree(gr, v)) order.push_back(v);
     }

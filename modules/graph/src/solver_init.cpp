@@ -107,16 +107,21 @@ bool Solver::Impl::InitializeLinearly(Graph& gr) {
   cholmod_dense* sol = nullptr;
   // The solver's own common: its ordering settings are for H; save and restore them.
   const int nmethods = c.nmethods, ordering = c.method[0].ordering, postorder = c.postorder;
+  // The Laplacian has the block graph of H: H's block elimination order fits it as well.
+  std::vector<int> perm;
+  if (static_cast<int>(block_order.size()) == n) {
+    for (int v : block_order) perm.push_back(idx[v]);
+  }
   c.nmethods = 1;
-  c.method[0].ordering = CHOLMOD_AMD;
-  c.postorder = 1;
+  c.method[0].ordering = perm.empty() ? CHOLMOD_AMD : CHOLMOD_GIVEN;
+  c.postorder = 0;
   std::vector<double> theta(nv, 0.0);
   // 1. Orientations.
   fill(w_rot);
   T->stype = 1;
   A = cholmod_triplet_to_sparse(T, T->nnz, &c);
   ok = A != nullptr && rhs != nullptr;
-  if (ok) F = cholmod_analyze(A, &c);
+  if (ok) F = perm.empty() ? cholmod_analyze(A, &c) : cholmod_analyze_p(A, perm.data(), nullptr, 0, &c);
   ok = ok && F != nullptr && cholmod_factorize(A, F, &c) && c.status == CHOLMOD_OK;
   if (ok) {
     double* b = static_cast<double*>(rhs->x);
