@@ -20,6 +20,8 @@
 #include "maploc/place_match_t.hpp"
 #include "maploc/vo_delta_t.hpp"
 #include "../src/mcl_tools.hpp"
+#include "maploc/runtime/config.hpp"
+#include "maploc/runtime/registry.hpp"
 #include "../src/replay.hpp"
 #include "../src/scenario.hpp"
 
@@ -191,6 +193,7 @@ TEST_CASE("scenario LANDMARK_OBS come from a feature CSV instead of the OSM feat
   }
   ScenarioParams p;
   p.features_csv = csv;
+  p.feature_map_error_scale = 0.0;  // the CSV positions are the truth (checked to 5 sigma below)
   p.lm_miss = 0.0;
   p.lm_clutter = 0.0;
   p.lm_noise_m = 0.01;
@@ -228,6 +231,29 @@ TEST_CASE("scenario LANDMARK_OBS come from a feature CSV instead of the OSM feat
   REQUIRE(config_ok);
   REQUIRE(frame == 40);
   REQUIRE(checked > 0);
+  // With the map error on, the world's landmark is the CSV position plus ONE draw from its
+  // declared covariance (no columns: the map's default 2 m): the body-frame offset from the CSV
+  // position is the same vector (rotated into each body frame) on every frame.
+  p.feature_map_error_scale = 1.0;
+  GenerateScenario(drive, BundledMap(), p, log_path);
+  {
+    lcm::LogFile log2(log_path, "r");
+    int f2 = 0;
+    std::vector<Eigen::Vector2d> offsets_map;
+    while (const lcm::LogEvent* ev = log2.readNextEvent()) {
+      if (ev->channel != "LANDMARK_OBS") continue;
+      landmark_obs_t o;
+      REQUIRE(o.decode(ev->data, 0, ev->datalen) == ev->datalen);
+      const SE2& T = drive.T_map_body[f2++];
+      if (o.num == 1) offsets_map.push_back(T * Eigen::Vector2d(o.x[0], o.y[0]) - a);
+    }
+    REQUIRE(offsets_map.size() > 2);
+    REQUIRE(offsets_map[0].norm() > 0.1);  // a 2 m draw below 0.1 m has probability 0.1 %
+    for (const auto& d : offsets_map) {
+      REQUIRE((d - offsets_map[0]).norm() < 0.1);  // 0.01 m noise per axis, float storage
+      REQUIRE(d.norm() < 5 * 2.0 * 1.5);           // well inside 5 sigma of a 2 m draw
+    }
+  }
   // A missing CSV names the file.
   p.features_csv = "/nonexistent/f.csv";
   REQUIRE_THROWS_WITH(GenerateScenario(drive, BundledMap(), p, log_path), Catch::Contains("/nonexistent/f.csv"));
@@ -251,4 +277,22 @@ TEST_CASE("eval param routing gives each filter its own keys", "[mcl][eval]") {
   REQUIRE_NOTHROW(MakeFilter("road", ctx));
   ctx.params = RouteFilterParams({{"road.no_such_key", "1"}}, "road");
   REQUIRE_THROWS_WITH(MakeFilter("road", ctx), Catch::Contains("no_such_key"));
+}
+
+TEST_CASE("mcl node passes features_csv to the pathmap filter only", "[mcl][node][features]") {
+  const std::string dir = BundledDataDir();
+  const std::string osm = dir + "/kitti_gps_osm_karlsruhe/osm/kitti_06.osm";
+  const std::string csv = std::string(MAPLOC_BINARY_DIR) + "/mcl_test_data/node_features06.csv";
+  {
+    std::ofstream o(csv);
+    o << "id,kind,x_m,y_m\n# simulated\n1,natural=tree,0,0\n";
+  }
+  RegisterMclModule();
+  auto cfg = [&](const std::string& filter, const std::string& f) {
+    return runtime::ConfigNode::FromString("osm: " + osm + "\nfilter: " + filter + "\nfeatures_csv: " + f + "\n", "test");
+  };
+  REQUIRE_THROWS_WITH(runtime::CreateModule("mcl")->Configure(cfg("road", csv)), Catch::Contains("pathmap"));
+  REQUIRE_THROWS_WITH(runtime::CreateModule("mcl")->Configure(cfg("pathmap", "/nonexistent/f.csv")),
+                      Catch::Contains("/nonexistent/f.csv"));
+  REQUIRE_NOTHROW(runtime::CreateModule("mcl")->Configure(cfg("pathmap", csv)));
 }
