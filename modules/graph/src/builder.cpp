@@ -26,6 +26,37 @@ Eigen::Matrix3d Embed(const Eigen::Matrix2d& m) {
 
 }  // namespace
 
+double OuIntegratedVariance(double sigma, double corr, double span) {
+  if (!(sigma > 0) || !(corr > 0) || !(span > 0)) return 0.0;
+  const double r = span / corr;
+  // r - 1 + exp(-r) loses all digits for small r: its series r^2/2 - r^3/6 + r^4/24 there.
+  const double f = r < 1e-3 ? r * r * (0.5 - r / 6.0 + r * r / 24.0) : r - 1.0 + std::exp(-r);
+  return 2.0 * sigma * sigma * corr * corr * f;
+}
+
+Eigen::Matrix3d OdometryBiasCovariance(const SE2& step, const BuilderParams& p) {
+  Eigen::Matrix3d Q = Eigen::Matrix3d::Zero();
+  const Eigen::Vector2d d = step.translation();
+  const double l = d.norm();
+  if (!(l > 0)) return Q;
+  auto per_metre = [&](double sigma, double corr) {
+    const double span = p.odom_bias_match_m > 0 ? p.odom_bias_match_m : corr;
+    return OuIntegratedVariance(sigma, corr, span) / span;
+  };
+  // Scale error e_s: the increment is (1 + e_s) d, so the error e_s d lies along d.
+  Q.topLeftCorner<2, 2>() = per_metre(p.odom_scale_bias_std, p.odom_scale_bias_corr_m) / l * d * d.transpose();
+  // Heading-rate bias w [rad/m]: dtheta error w l.
+  Q(2, 2) = per_metre(p.odom_heading_bias_std_rad_per_m, p.odom_heading_bias_corr_m) * l;
+  return Q;
+}
+
+double CorrelatedPriorInflation(double dt_s, double tau_s) {
+  if (!(tau_s > 0)) return 1.0;
+  if (!(dt_s > 0)) dt_s = 1e-3;  // same-time estimates: as good as fully correlated
+  const double rho = std::exp(-dt_s / tau_s);
+  return (1.0 + rho) / (1.0 - rho);
+}
+
 bool BuilderParams::Validate(std::string* why) const {
   auto fail = [&](const std::string& m) {
     if (why) *why = m;
@@ -36,8 +67,16 @@ bool BuilderParams::Validate(std::string* why) const {
   if (!(min_odom_sigma_xy_m > 0) || !(min_odom_sigma_theta_rad > 0)) return fail("min_odom_sigma_* must be > 0");
   if (!(lost_odom_sigma_xy_m > 0) || !(lost_odom_sigma_theta_rad > 0)) return fail("lost_odom_sigma_* must be > 0");
   if (!(prior_cov_inflation >= 1)) return fail("prior_cov_inflation must be >= 1");
+  if (!(odom_scale_bias_std >= 0)) return fail("odom_scale_bias_std must be >= 0");
+  if (!(odom_heading_bias_std_rad_per_m >= 0)) return fail("odom_heading_bias_std_deg_per_m must be >= 0");
+  if (!(odom_scale_bias_corr_m > 0)) return fail("odom_scale_bias_corr_m must be > 0");
+  if (!(odom_heading_bias_corr_m > 0)) return fail("odom_heading_bias_corr_m must be > 0");
+  if (!(odom_bias_match_m >= 0)) return fail("odom_bias_match_m must be >= 0");
+  if (!(prior_interval_s >= 0)) return fail("prior_interval_s must be >= 0");
+  if (!(prior_correlation_s >= 0)) return fail("prior_correlation_s must be >= 0");
   if (!(prior_gate_chi2 > 0)) return fail("prior_gate_chi2 must be > 0");
   if (prior_max_consecutive_gated < 0) return fail("prior_max_consecutive_gated must be >= 0");
+  if (reset_anchor_keyframes < 0) return fail("reset_anchor_keyframes must be >= 0");
   if (!(prior_dcs_phi > 0) || !(feature_dcs_phi > 0)) return fail("*_dcs_phi must be > 0");
   if (!(max_time_offset_s >= 0)) return fail("max_time_offset_s must be >= 0");
   if (!(landmark_min_sigma_m > 0)) return fail("landmark_min_sigma_m must be > 0");
@@ -46,6 +85,7 @@ bool BuilderParams::Validate(std::string* why) const {
   if (!(feature_search_radius_m > 0)) return fail("feature_search_radius_m must be > 0");
   if (!(feature_assoc_sigma_m >= 0)) return fail("feature_assoc_sigma_m must be >= 0");
   if (feature_min_observations < 1) return fail("feature_min_observations must be >= 1");
+  if (feature_reuse_keyframes < 0) return fail("feature_reuse_keyframes must be >= 0");
   if (window_keyframes < 0) return fail("window_keyframes must be >= 0");
   if (!(max_solve_ms > 0)) return fail("max_solve_ms must be > 0");
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
@@ -109,6 +149,7 @@ void GraphBuilder::AddOdometry(const OdometryInput& in) {
   }
   Q.diagonal() += Eigen::Vector3d(std::pow(params_.min_odom_sigma_xy_m, 2), std::pow(params_.min_odom_sigma_xy_m, 2),
                                   std::pow(params_.min_odom_sigma_theta_rad, 2));
+  if (!lost) Q += OdometryBiasCovariance(in.T_prev_cur, params_);
   odom_history_.emplace_back(in.utime, in.T_odom_body);
   while (static_cast<int>(odom_history_.size()) > params_.odom_history) odom_history_.pop_front();
   last_utime_ = in.utime;
@@ -191,6 +232,8 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
     ++counters_.priors_unmatched_time;
     return;
   }
+  // cov: one estimate's uncertainty (gates it); cov_prior adds its correlation with the
+  // previous prior (the information it carries).
   const Eigen::Matrix3d cov = params_.prior_cov_inflation * in.cov;
   const RobustKernel kernel = RobustKernel::Dcs(params_.prior_dcs_phi);
   if (!started_) {
@@ -198,6 +241,14 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
     return;
   }
   Keyframe& kf = keyframes_.back();
+  const bool replaces = kf.prior_edge >= 0;
+  const int64_t prev_utime = replaces ? kf.prev_prior_utime : last_prior_utime_;
+  const double dt_s = prev_utime >= 0 ? (in.utime - prev_utime) * 1e-6 : HUGE_VAL;
+  if (!replaces && params_.prior_interval_s > 0 && dt_s < params_.prior_interval_s) {
+    ++counters_.priors_subsampled;
+    return;
+  }
+  const Eigen::Matrix3d cov_prior = CorrelatedPriorInflation(dt_s, params_.prior_correlation_s) * cov;
   const SE2 z = in.T_map_body * Between(T_odom_mcl, kf.T_odom_body);
   if (!aligned_) {
     // First global pose: move the dead-reckoning graph rigidly so the newest keyframe sits on it.
@@ -210,7 +261,9 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
       }
     }
     aligned_ = true;
-    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, z, cov.inverse(), kernel);
+    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, z, cov_prior.inverse(), kernel);
+    kf.prev_prior_utime = prev_utime;
+    last_prior_utime_ = in.utime;
     ++counters_.priors_added;
     return;
   }
@@ -225,6 +278,13 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
       ++consecutive_gated_;
       return;
     }
+    const int newest = static_cast<int>(keyframes_.size()) - 1;
+    if (params_.reset_anchor_keyframes > 0 && last_anchor_keyframe_ >= 0 &&
+        newest - last_anchor_keyframe_ <= params_.reset_anchor_keyframes) {
+      ++counters_.priors_gated;
+      ++counters_.resets_refused;
+      return;
+    }
     // The filter has disagreed for long: it relocalised (kidnapping, re-initialisation). Its
     // history in the graph is wrong in the new frame, so the graph restarts on the new estimate.
     ++counters_.resets;
@@ -234,11 +294,13 @@ void GraphBuilder::AddGlobalPose(const GlobalPoseInput& in) {
     return;
   }
   consecutive_gated_ = 0;
-  if (kf.prior_edge >= 0) {
-    graph_.UpdateEdge(kf.prior_edge, z.vector(), cov.inverse(), kernel);  // the newest estimate wins
+  if (replaces) {
+    graph_.UpdateEdge(kf.prior_edge, z.vector(), cov_prior.inverse(), kernel);  // the newest estimate wins
   } else {
-    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, z, cov.inverse(), kernel);
+    kf.prior_edge = graph_.AddPosePrior(kf.pose_id, z, cov_prior.inverse(), kernel);
+    kf.prev_prior_utime = prev_utime;
   }
+  last_prior_utime_ = in.utime;
   ++counters_.priors_added;
 }
 
@@ -252,6 +314,7 @@ void GraphBuilder::StartAtGlobalPose(const GlobalPoseInput& in, const SE2& T_odo
   const SE2 T_map_kf = in.T_map_body * Between(T_odom_mcl, last_T_odom_body_);
   graph_.AddPose(kf.pose_id, T_map_kf);
   kf.prior_edge = graph_.AddPosePrior(kf.pose_id, T_map_kf, cov.inverse(), kernel);
+  last_prior_utime_ = in.utime;
   keyframes_.push_back(kf);
   ++counters_.keyframes;
   ++counters_.priors_added;
@@ -269,6 +332,8 @@ void GraphBuilder::ResetGraph() {
   landmarks_out_.clear();
   smoothed_ = SmoothedPose();
   fixed_until_ = 0;
+  last_prior_utime_ = -1;
+  last_anchor_keyframe_ = -1;
   started_ = aligned_ = false;
 }
 
@@ -311,6 +376,7 @@ void GraphBuilder::AddLandmarkEdges(const Keyframe& kf) {
                                RobustKernel::Cauchy(params_.landmark_cauchy_delta));
     ++it->second.observations;
     it->second.last_keyframe = static_cast<int>(keyframes_.size()) - 1;
+    if (it->second.feature_id >= 0) last_anchor_keyframe_ = it->second.last_keyframe;
     ++counters_.landmark_edges;
   }
   pending_tracks_.clear();
@@ -318,9 +384,15 @@ void GraphBuilder::AddLandmarkEdges(const Keyframe& kf) {
 
 void GraphBuilder::AssociateFeatures() {
   if (!features_ || !aligned_) return;  // map features live in the map frame
-  std::vector<int32_t> used;
+  const int newest = static_cast<int>(keyframes_.size()) - 1;
+  // Landmarks of a previous pass (not seen for feature_reuse_keyframes) neither hold their
+  // feature nor crowd a gate: the same object may come back under a new track id.
+  auto recent = [&](const LandmarkState& st) {
+    return params_.feature_reuse_keyframes <= 0 || newest - st.last_keyframe <= params_.feature_reuse_keyframes;
+  };
+  std::vector<int32_t> used, used_before;  // by a recent landmark / only by earlier passes
   for (const auto& [tid, st] : landmark_of_track_) {
-    if (st.feature_id >= 0) used.push_back(st.feature_id);
+    if (st.feature_id >= 0) (recent(st) ? used : used_before).push_back(st.feature_id);
   }
   std::map<int32_t, Eigen::Matrix2d> cov_of_track;
   for (const auto& l : landmarks_out_) cov_of_track[l.track_id] = l.cov;
@@ -341,7 +413,10 @@ void GraphBuilder::AssociateFeatures() {
     Candidate best{0, tid, {}};
     for (const MapFeature& f : features_->Near(l, params_.feature_search_radius_m)) {
       if (std::find(used.begin(), used.end(), f.id) != used.end()) continue;
-      const Eigen::Matrix2d S = f.cov + sa2 * Eigen::Matrix2d::Identity() + c->second;
+      // A feature an earlier pass matched: the graph already holds where it is (the old node is
+      // on it), so the revisiting landmark must agree with it without the Sigma_assoc allowance.
+      const bool revisit = std::find(used_before.begin(), used_before.end(), f.id) != used_before.end();
+      const Eigen::Matrix2d S = f.cov + (revisit ? 0.0 : sa2) * Eigen::Matrix2d::Identity() + c->second;
       const Eigen::Vector2d r = l - f.p_map;
       const double d2 = r.dot(S.inverse() * r);
       if (!(d2 <= params_.feature_gate_chi2)) continue;
@@ -355,7 +430,7 @@ void GraphBuilder::AssociateFeatures() {
     const Eigen::Matrix2d S_inv = S.inverse();
     bool crowded = false;
     for (const auto& [tid2, st2] : landmark_of_track_) {
-      if (tid2 == tid) continue;
+      if (tid2 == tid || !recent(st2)) continue;
       const Eigen::Vector2d r = graph_.variables()[graph_.VariableIndex(st2.var_id)].point() - best.feature.p_map;
       if (r.dot(S_inv * r) <= params_.feature_gate_chi2) {
         crowded = true;

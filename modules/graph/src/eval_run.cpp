@@ -11,6 +11,8 @@
 #include "eval_run.hpp"
 
 #include <algorithm>
+#include <array>
+#include <iterator>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -69,6 +71,30 @@ double BudgetFromConfig(const std::string& yaml) {
 }
 
 }  // namespace
+
+double ErrorCorrelationTime(const std::vector<std::array<double, 2>>& errors, double dt_s) {
+  const size_t n = errors.size();
+  if (n < 3 || !(dt_s > 0)) return NAN;
+  double mx = 0, my = 0;
+  for (const auto& e : errors) {
+    mx += e[0];
+    my += e[1];
+  }
+  mx /= n;
+  my /= n;
+  auto r = [&](size_t lag) {
+    double s = 0;
+    for (size_t t = 0; t + lag < n; ++t) s += (errors[t][0] - mx) * (errors[t + lag][0] - mx) +
+                                             (errors[t][1] - my) * (errors[t + lag][1] - my);
+    return s / (n - lag);
+  };
+  const double r0 = r(0);
+  if (!(r0 > 0)) return NAN;
+  for (size_t lag = 1; lag < n / 2; ++lag) {
+    if (r(lag) < std::exp(-1.0) * r0) return lag * dt_s;
+  }
+  return NAN;
+}
 
 int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
   if (!std::filesystem::exists(a.log)) throw Error(a.log + ": run log not found");
@@ -130,6 +156,7 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
   };
   std::vector<double> e_filter_all, e_filter_paired, e_smoothed, solve_ms;
   std::map<int64_t, double> filter_by_utime;
+  std::map<int64_t, std::array<double, 2>> filter_vec_by_utime;
   bool ok_seen = false;
   size_t unmatched = 0;
   for (const auto& m : mcl) {
@@ -139,8 +166,21 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
     if (!err_of(m.utime, m.x, m.y, &e)) { ++unmatched; continue; }
     e_filter_all.push_back(e);
     filter_by_utime[m.utime] = e;
+    const ground_truth_t& g = gt.at(m.utime);
+    filter_vec_by_utime[m.utime] = {m.x - g.x, m.y - g.y};
   }
-  long long budget_hits_msg = 0;
+  std::vector<std::array<double, 2>> filter_vec;
+  std::vector<double> intervals_s;
+  for (auto it = filter_vec_by_utime.begin(); it != filter_vec_by_utime.end(); ++it) {
+    filter_vec.push_back(it->second);
+    if (it != filter_vec_by_utime.begin()) intervals_s.push_back((it->first - std::prev(it)->first) * 1e-6);
+  }
+  const double corr_s = intervals_s.empty() ? NAN : ErrorCorrelationTime(filter_vec, Percentile(intervals_s, 50.0));
+  std::FILE* series = a.series_csv.empty() ? nullptr : std::fopen(a.series_csv.c_str(), "w");
+  if (!a.series_csv.empty() && series == nullptr) throw Error(a.series_csv + ": cannot open for writing");
+  if (series) std::fprintf(series, "t_s,filter_m,smoothed_m,poses\n");
+  long long budget_hits_msg = 0, restarts = 0;
+  for (size_t i = 1; i < sm.size(); ++i) restarts += sm[i].num_poses < sm[i - 1].num_poses;
   for (const auto& m : sm) {
     solve_ms.push_back(m.solve_ms);
     budget_hits_msg += m.termination == pose_smoothed_t::TERMINATION_TIME_BUDGET;
@@ -149,7 +189,9 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
     if (f == filter_by_utime.end() || !err_of(m.utime, m.x, m.y, &e)) { ++unmatched; continue; }
     e_smoothed.push_back(e);
     e_filter_paired.push_back(f->second);
+    if (series) std::fprintf(series, "%.2f,%.3f,%.3f,%d\n", (m.utime - sm.front().utime) * 1e-6, f->second, e, m.num_poses);
   }
+  if (series) std::fclose(series);
   const Stats fa = Summarise(e_filter_all), fp = Summarise(e_filter_paired), ss = Summarise(e_smoothed);
   const bool from_stats = !stats_p99.empty();
   const double p99 = from_stats ? *std::max_element(stats_p99.begin(), stats_p99.end()) : Percentile(solve_ms, 99.0);
@@ -170,9 +212,11 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
   std::printf("graph step: p99 %.2f ms (%s), max solve %.2f ms, budget %.1f ms, budget hits %lld%s\n", p99,
               from_stats ? "max over STATS_GRAPH reports" : "POSE_SMOOTHED.solve_ms, no STATS_GRAPH in the log",
               max_ms, budget_ms, hits, from_stats ? (", deadline misses " + std::to_string(stats_misses)).c_str() : "");
-  std::printf("graph at the end: %d poses, %d landmarks, chi2 %.3f%s\n", last.num_poses, last.num_landmarks,
-              last.chi2, resets >= 0 ? (", resets " + std::to_string(resets)).c_str() : "");
+  std::printf("graph at the end: %d poses, %d landmarks, chi2 %.3f%s; restarts seen (pose count drops) %lld\n",
+              last.num_poses, last.num_landmarks, last.chi2,
+              resets >= 0 ? (", resets " + std::to_string(resets)).c_str() : "", restarts);
   if (!counters.empty()) std::printf("graph counters:%s\n", counters.c_str());
+  std::printf("filter error correlation time (autocorrelation < 1/e): %.1f s\n", corr_s);
   (void)keyframes;
   (void)landmarks;
   JsonObject r;
@@ -189,6 +233,8 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
       .Add("graph_budget_hits", hits)
       .Add("poses", last.num_poses)
       .Add("landmarks", last.num_landmarks)
+      .Add("filter_error_corr_s", corr_s)
+      .Add("graph_restarts", restarts)
       .AddBool("smoothed_better", ss.mean < fp.mean);
   PrintResult(r);
   if (summary) {
@@ -201,6 +247,7 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
     summary->graph_budget_hits = hits;
     summary->poses = last.num_poses;
     summary->landmarks = last.num_landmarks;
+    summary->filter_error_corr_s = corr_s;
   }
   return 0;
 }

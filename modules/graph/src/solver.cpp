@@ -121,13 +121,25 @@ Summary Solver::Solve(Graph& graph) {
     s.ordering_used = m.block_amd ? std::string("block AMD (CHOLMOD ") + OrderingName(m.L->ordering) + ")"
                                   : OrderingName(m.L->ordering);
   }
+  bool costs_known = false;
+  if (opt.linear_init && m.n > 0 && m.CanInitializeLinearly(graph)) {
+    Stopwatch isw;
+    graph.Costs(&s.chi2_initial, &s.cost_initial);  // of the given values
+    costs_known = true;
+    m.Save(graph, &m.backup);
+    double chi2_lin = 0.0, cost_lin = 0.0;
+    if (m.InitializeLinearly(graph)) graph.Costs(&chi2_lin, &cost_lin);
+    s.linear_init = std::isfinite(cost_lin) && cost_lin > 0.0 && cost_lin < s.cost_initial;
+    if (!s.linear_init) m.Restore(graph, m.backup);
+    s.init_ms = isw.ElapsedMs();
+  }
   Stopwatch sw;
   double cost = m.n > 0 ? m.Linearize(graph) : graph.RobustCost();
   s.linearize_ms += sw.ElapsedMs();
-  s.cost_initial = graph.RobustCost();
-  s.chi2_initial = graph.Chi2();
-  // Tolerances stay relative to the whole cost, of which the skipped edges are a constant part.
-  const double constant_cost = std::max(0.0, s.cost_initial - cost);
+  if (!costs_known) graph.Costs(&s.chi2_initial, &s.cost_initial);
+  // Tolerances stay relative to the whole cost, of which the skipped edges are a constant part
+  // (none after a linear initialisation: every edge is active then).
+  const double constant_cost = s.linear_init ? 0.0 : std::max(0.0, s.cost_initial - cost);
   double lambda = 0.0;
   auto finish = [&](Termination t, const std::string& msg) {
     s.termination = t;
@@ -135,8 +147,7 @@ Summary Solver::Solve(Graph& graph) {
     if (opt.method == Method::kGaussNewton && s.factorization_failures > 0) {
       s.message += "; H was singular, GN ran with damping " + std::to_string(lambda);
     }
-    s.chi2_final = graph.Chi2();
-    s.cost_final = graph.RobustCost();
+    graph.Costs(&s.chi2_final, &s.cost_final);
     if (m.L != nullptr) {
       s.factorization_used = m.L->is_super ? "supernodal LL'" : (m.L->is_ll ? "simplicial LL'" : "simplicial LDL'");
     }
@@ -184,6 +195,7 @@ Summary Solver::Solve(Graph& graph) {
     sw.Restart();
     m.SetDamping(lambda, opt.damping, opt.min_diagonal);
     bool ok = m.Factorize();
+    ++s.factorizations;
     s.factorize_ms += sw.ElapsedMs();
     if (!ok) {
       ++s.factorization_failures;
