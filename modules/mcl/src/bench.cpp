@@ -142,6 +142,7 @@ void RunBenchMcl(const BenchOptions& o, int* exit_code) {
   fmt::print("  (timings on a shared 2-core VM: pin with taskset -c 1; p90/p50 = {:.2f} shows the noise)\n", f90 / f50);
   JsonObject j;
   j.Add("particles", static_cast<long long>(pp.size())).Add("points", static_cast<long long>(window_points));
+  j.Add("filter_window_points", static_cast<long long>(mcl.window_points()));
   j.Add("update_ms_p50", f50).Add("update_ms_p90", f90).Add("update_ms_min", fmin);
   j.Add("chamfer_ms_p50", c50).Add("naive_ms_p50", n50).Add("speedup_vs_naive", n50 / f50);
   j.AddBool("meets_4ms", f50 <= 4.0);

@@ -44,6 +44,7 @@ RoadMcl::RoadMcl(const RoadMclParams& params, const RoadField& field)
   if (!field_.valid()) throw Error("RoadMcl: the road distance map is empty");
   x_.reserve(params_.num_particles);
   last_.state = FilterState::kNotInitialized;
+
 }
 
 void RoadMcl::Reset() {
@@ -394,12 +395,22 @@ void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
   const float* grid = field_.dist_m;
   const float* qx = qx_.data();
   const float* qy = qy_.data();
-  // Without a bias Jacobian of this window (never expected: SetWindow and RebuildWindowBody fill
-  // it) the window stays rigid.
-  const bool bent = jx_.size() == k && jy_.size() == k;
-  const float* jxp = bent ? jx_.data() : qx;
-  const float* jyp = bent ? jy_.data() : qy;
-  const float bent_f = bent ? 1.0f : 0.0f;
+  // Beta bins: window k of the table is q + beta_k J (J = 0 for a window given by SetWindow).
+  const bool bent = jx_.size() == k && jy_.size() == k && params_.heading_bias_std_rad_per_m > 0;
+  const int nb = bent ? kBiasBins : 1;
+  const double b_lo = -4.0 * params_.heading_bias_std_rad_per_m;
+  const double b_step = bent ? -2.0 * b_lo / (kBiasBins - 1) : 1.0;
+  qxb_.resize(static_cast<size_t>(nb) * k);
+  qyb_.resize(static_cast<size_t>(nb) * k);
+  for (int bi = 0; bi < nb; ++bi) {
+    const float beta = bent ? static_cast<float>(b_lo + bi * b_step) : 0.0f;
+    float* ox = qxb_.data() + static_cast<size_t>(bi) * k;
+    float* oy = qyb_.data() + static_cast<size_t>(bi) * k;
+    for (size_t j = 0; j < k; ++j) {
+      ox[j] = qx[j] + (bent ? beta * jx_[j] : 0.0f);
+      oy[j] = qy[j] + (bent ? beta * jy_[j] : 0.0f);
+    }
+  }
   const float inv_k = 1.0f / static_cast<float>(k);
   for (size_t i = 0; i < n; ++i) {
     // Grid coordinates of m_k = t + s R(h) q_k, in cells: g = a + B q (2x3 affine, float).
@@ -407,12 +418,13 @@ void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
     const float c = std::cos(h_[i]) * sc, s = std::sin(h_[i]) * sc;
     const float ax = static_cast<float>((x_[i] - field_.x0_m) * inv_res);
     const float ay = static_cast<float>((y_[i] - field_.y0_m) * inv_res);
-    const float bi = b_[i] * bent_f;
+    const int bin = bent ? std::clamp(static_cast<int>(std::lround((b_[i] - b_lo) / b_step)), 0, nb - 1) : 0;
+    const float* wx = qxb_.data() + static_cast<size_t>(bin) * k;
+    const float* wy = qyb_.data() + static_cast<size_t>(bin) * k;
     float sum = 0.0f;
     for (size_t j = 0; j < k; ++j) {
-      const float px = qx[j] + bi * jxp[j], py = qy[j] + bi * jyp[j];
-      const float gx = ax + c * px - s * py;
-      const float gy = ay + s * px + c * py;
+      const float gx = ax + c * wx[j] - s * wy[j];
+      const float gy = ay + s * wx[j] + c * wy[j];
       float d = tau;
       if (gx >= 0.0f && gy >= 0.0f && gx < gx_max && gy < gy_max) {
         const int ix = static_cast<int>(gx), iy = static_cast<int>(gy);

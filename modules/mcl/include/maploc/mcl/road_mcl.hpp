@@ -157,6 +157,8 @@ class RoadMcl : public LocalizationFilter {
   /// One measurement update: costs -> weights -> maybe resample. Returns true if resampled.
   bool MeasurementUpdate();
   const std::vector<float>& weights() const { return w_; }
+  /// Points of the matched window (K of the chamfer cost), the vehicle's own included.
+  size_t window_points() const { return qx_.size(); }
   size_t size() const { return x_.size(); }
   double scale_mean() const { return scale_mean_; }
   double scale_std() const { return scale_std_; }
@@ -200,6 +202,10 @@ class RoadMcl : public LocalizationFilter {
   std::vector<OdoPoint> window_odo_;  // oldest first
   std::vector<float> qx_, qy_;       // body frame, for the chamfer loop
   std::vector<float> jx_, jy_;       // d q / d beta of each window point [VO units * m]
+  // The window un-bent for kBiasBins values of beta over +-4 std (the chamfer loop reads the
+  // bin of each particle's beta: the loop stays the rigid one; <= 0.2 m from the exact bend).
+  static constexpr int kBiasBins = 33;
+  mutable std::vector<float> qxb_, qyb_;
   std::vector<float> ajx_, ajy_;     // the same at the place anchors
   bool window_dirty_ = true;
   // Place anchors: VO pose when the match came [VO units], matched place [m, map], travel then.
