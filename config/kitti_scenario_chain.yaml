@@ -17,7 +17,14 @@ modules:
   mcl:
     osm: ../shared/data/kitti_gps_osm_karlsruhe/osm/kitti_07.osm
     filter: road
-  landmarks: {}
+  landmarks:
+    tracker:
+      # The tracker's motion model knows only the VO's white noise; the scenario's VO has a 2 %
+      # scale error, so tracks were overconfident (`maploc landmarks eval` mean NEES 12, expected
+      # 2). 4 % of the distance moved as extra motion noise gives NEES 3.3-3.9 and RMSE 0.19-0.20 m
+      # (00, 07); with it the graph's feature gate keeps passing and the smoother stays anchored
+      # (05 smoothed 1.38 -> 0.64 m).
+      extra_motion_sigma_rel: 0.04
   graph:
     optimize_hz: 2            # DESIGN: 1-2 Hz
     max_solve_ms: 60          # solver budget per step [ms]
