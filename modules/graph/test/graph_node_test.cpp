@@ -25,6 +25,24 @@ void WriteMsg(LogWriter& w, const std::string& channel, const T& m) {
   m.encode(b.data(), 0, static_cast<int>(b.size()));
   w.Write(m.utime, channel, b.data(), b.size());
 }
+
+// A VO_DELTA at 10 Hz: increment dn, integrated odometry T_odom, white covariance.
+vo_delta_t VoDeltaMsg(int64_t utime, const SE2& dn, const SE2& T_odom, double sigma_xy_m, double sigma_h_rad) {
+  vo_delta_t v{};
+  v.utime = utime;
+  v.prev_utime = utime - 100'000;
+  v.status = vo_delta_t::STATUS_OK;
+  v.dx = dn.x;
+  v.dy = dn.y;
+  v.dheading = dn.theta;
+  v.cov_planar[0] = v.cov_planar[4] = sigma_xy_m * sigma_xy_m;
+  v.cov_planar[8] = sigma_h_rad * sigma_h_rad;
+  v.odom_x = T_odom.x;
+  v.odom_y = T_odom.y;
+  v.odom_heading = T_odom.theta;
+  v.q_prev_cur[0] = 1;
+  return v;
+}
 }  // namespace
 
 TEST_CASE("graph node smooths POSE_MCL at 2 Hz in lockstep", "[graph][node]") {
@@ -43,20 +61,7 @@ TEST_CASE("graph node smooths POSE_MCL at 2 Hz in lockstep", "[graph][node]") {
       T = T * d;
       const SE2 dn = i == 0 ? SE2() : SE2(d.x + 0.002 * n(rng), d.y + 0.002 * n(rng), d.theta + 0.001 * n(rng));
       T_odom = T_odom * dn;
-      vo_delta_t v{};
-      v.utime = utime;
-      v.prev_utime = utime - 100'000;
-      v.status = vo_delta_t::STATUS_OK;
-      v.dx = dn.x;
-      v.dy = dn.y;
-      v.dheading = dn.theta;
-      v.cov_planar[0] = v.cov_planar[4] = 0.002 * 0.002;
-      v.cov_planar[8] = 0.001 * 0.001;
-      v.odom_x = T_odom.x;
-      v.odom_y = T_odom.y;
-      v.odom_heading = T_odom.theta;
-      v.q_prev_cur[0] = 1;
-      WriteMsg(w, "VO_DELTA", v);
+      WriteMsg(w, "VO_DELTA", VoDeltaMsg(utime, dn, T_odom, 0.002, 0.001));
       pose_mcl_t p{};
       p.utime = utime;
       p.state = pose_mcl_t::STATE_OK;
@@ -181,20 +186,7 @@ FeatureRun RunWithFeatures(bool with_features) {
       T = T * d;
       const SE2 dn = i == 0 ? SE2() : SE2(d.x + 0.002 * n(rng), d.y + 0.002 * n(rng), d.theta + 0.0005 * n(rng));
       T_odom = T_odom * dn;
-      vo_delta_t v{};
-      v.utime = utime;
-      v.prev_utime = utime - 100'000;
-      v.status = vo_delta_t::STATUS_OK;
-      v.dx = dn.x;
-      v.dy = dn.y;
-      v.dheading = dn.theta;
-      v.cov_planar[0] = v.cov_planar[4] = 0.002 * 0.002;
-      v.cov_planar[8] = 0.0005 * 0.0005;
-      v.odom_x = T_odom.x;
-      v.odom_y = T_odom.y;
-      v.odom_heading = T_odom.theta;
-      v.q_prev_cur[0] = 1;
-      WriteMsg(w, "VO_DELTA", v);
+      WriteMsg(w, "VO_DELTA", VoDeltaMsg(utime, dn, T_odom, 0.002, 0.0005));
       pose_mcl_t p{};
       p.utime = utime;
       p.state = pose_mcl_t::STATE_OK;
