@@ -33,7 +33,8 @@ bool RoadMclParams::Validate(std::string* error) const {
   if (!(heading_bias_std_rad_per_m >= 0) || !(heading_bias_corr_m > 0))
     return fail("heading_bias_std_rad_per_m must be >= 0 and heading_bias_corr_m > 0");
   if (!(place_sigma_m >= 0) || !(place_outlier_floor > 0) || max_place_anchors < 1 || place_anchor_spacing_m < 0)
-    return fail("place_sigma_m must be >= 0 (0 = off), place_outlier_floor > 0, max_place_anchors >= 1");
+    return fail("place_sigma_m must be >= 0 (0 = off), place_outlier_floor > 0, max_place_anchors >= 1, "
+                "place_anchor_spacing_m >= 0");
   return true;
 }
 
@@ -396,21 +397,26 @@ void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
   const float* qx = qx_.data();
   const float* qy = qy_.data();
   // Beta bins: window k of the table is q + beta_k J (J = 0 for a window given by SetWindow).
+  // With the bias off the loop reads q itself.
   const bool bent = jx_.size() == k && jy_.size() == k && params_.heading_bias_std_rad_per_m > 0;
   const int nb = bent ? kBiasBins : 1;
   const double b_lo = -4.0 * params_.heading_bias_std_rad_per_m;
   const double b_step = bent ? -2.0 * b_lo / (kBiasBins - 1) : 1.0;
-  qxb_.resize(static_cast<size_t>(nb) * k);
-  qyb_.resize(static_cast<size_t>(nb) * k);
-  for (int bi = 0; bi < nb; ++bi) {
-    const float beta = bent ? static_cast<float>(b_lo + bi * b_step) : 0.0f;
-    float* ox = qxb_.data() + static_cast<size_t>(bi) * k;
-    float* oy = qyb_.data() + static_cast<size_t>(bi) * k;
-    for (size_t j = 0; j < k; ++j) {
-      ox[j] = qx[j] + (bent ? beta * jx_[j] : 0.0f);
-      oy[j] = qy[j] + (bent ? beta * jy_[j] : 0.0f);
+  if (bent) {
+    qxb_.resize(static_cast<size_t>(nb) * k);
+    qyb_.resize(static_cast<size_t>(nb) * k);
+    for (int bi = 0; bi < nb; ++bi) {
+      const float beta = static_cast<float>(b_lo + bi * b_step);
+      float* ox = qxb_.data() + static_cast<size_t>(bi) * k;
+      float* oy = qyb_.data() + static_cast<size_t>(bi) * k;
+      for (size_t j = 0; j < k; ++j) {
+        ox[j] = qx[j] + beta * jx_[j];
+        oy[j] = qy[j] + beta * jy_[j];
+      }
     }
   }
+  const float* win_x = bent ? qxb_.data() : qx;
+  const float* win_y = bent ? qyb_.data() : qy;
   const float inv_k = 1.0f / static_cast<float>(k);
   for (size_t i = 0; i < n; ++i) {
     // Grid coordinates of m_k = t + s R(h) q_k, in cells: g = a + B q (2x3 affine, float).
@@ -419,8 +425,8 @@ void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
     const float ax = static_cast<float>((x_[i] - field_.x0_m) * inv_res);
     const float ay = static_cast<float>((y_[i] - field_.y0_m) * inv_res);
     const int bin = bent ? std::clamp(static_cast<int>(std::lround((b_[i] - b_lo) / b_step)), 0, nb - 1) : 0;
-    const float* wx = qxb_.data() + static_cast<size_t>(bin) * k;
-    const float* wy = qyb_.data() + static_cast<size_t>(bin) * k;
+    const float* wx = win_x + static_cast<size_t>(bin) * k;
+    const float* wy = win_y + static_cast<size_t>(bin) * k;
     float sum = 0.0f;
     for (size_t j = 0; j < k; ++j) {
       const float gx = ax + c * wx[j] - s * wy[j];
