@@ -3,7 +3,7 @@
 # LocalizationFilter wrapper and the "pathmap" factory (map module adapter).
 maploc_add_library(maploc_mcl_pathmap
   SOURCES src/path_map.cpp src/measurement.cpp src/pathmap_mcl.cpp src/synthetic.cpp
-          src/pathmap_filter.cpp src/path_map_adapter.cpp src/pathmap_factory.cpp
+          src/pathmap_filter.cpp src/pathmap_window_filter.cpp src/path_map_adapter.cpp src/pathmap_factory.cpp
   DEPS maploc_common maploc_mcl maploc_map Eigen3::Eigen)
 maploc_add_test(mcl_pathmap_test
   SOURCES test/path_map_test.cpp test/measurement_test.cpp test/pathmap_mcl_test.cpp

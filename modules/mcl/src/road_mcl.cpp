@@ -50,6 +50,7 @@ RoadMcl::RoadMcl(const RoadMclParams& params, const RoadField& field)
 
 void RoadMcl::Reset() {
   x_.clear(); y_.clear(); h_.clear(); s_.clear(); b_.clear(); w_.clear();
+  pending_log_w_.clear();
   ClearWindow();
   state_ = FilterState::kNotInitialized;
   mutual_disagree_ = 0;
@@ -172,6 +173,7 @@ bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool hea
     s_[i] = static_cast<float>(SampleScale());
   }
   ClearWindow();
+  pending_log_w_.clear();
   ++counters_.inits;
   state_ = FilterState::kInitializing;
   return true;
@@ -197,6 +199,7 @@ size_t RoadMcl::InitExhaustive(double scale_prior) {
     }
   w_.assign(x_.size(), x_.empty() ? 0.0f : 1.0f / x_.size());
   ClearWindow();
+  pending_log_w_.clear();
   ++counters_.inits;
   state_ = FilterState::kInitializing;
   return x_.size();
@@ -208,6 +211,7 @@ void RoadMcl::SetParticles(const std::vector<ParticlePose>& p) {
   for (size_t i = 0; i < n; ++i) {
     x_[i] = p[i].x; y_[i] = p[i].y; h_[i] = p[i].heading_rad; s_[i] = p[i].scale;
   }
+  pending_log_w_.clear();
   if (state_ == FilterState::kNotInitialized) state_ = FilterState::kInitializing;
 }
 
@@ -457,6 +461,8 @@ bool RoadMcl::MeasurementUpdate() {
   log_w_.resize(x_.size());
   for (size_t i = 0; i < x_.size(); ++i) log_w_[i] = -static_cast<double>(costs_[i]) * costs_[i] * inv;
   AddPlaceCosts(&log_w_);
+  if (pending_log_w_.size() == x_.size())
+    for (size_t i = 0; i < x_.size(); ++i) log_w_[i] += pending_log_w_[i];
   double lmax = -std::numeric_limits<double>::infinity();
   for (double l : log_w_) if (std::isfinite(l)) lmax = std::max(lmax, l);
   double sum = 0;
@@ -488,6 +494,7 @@ bool RoadMcl::MeasurementUpdate() {
     };
     gather(x_); gather(y_); gather(h_); gather(s_); gather(b_);
     w_.assign(n, 1.0f / n);
+    pending_log_w_.clear();  // the drawn set now carries that evidence
     ++counters_.resamples;
     resampled = true;
     EstimateScale();
@@ -661,6 +668,11 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
     if (on_road_ && !in.place.on_road) ClearWindow();  // the off-road part is not matched
     on_road_ = in.place.on_road;
     if (on_road_) AddPlaceAnchor(in.place.x, in.place.y);
+  }
+  // ---- extra measurement on the current poses (paper B's landmarks: pathmap window engine) ----
+  if (term_ && !x_.empty()) {
+    if (pending_log_w_.size() != x_.size()) pending_log_w_.assign(x_.size(), 0.0);
+    term_->AddLogLikelihood(in, x_.data(), y_.data(), h_.data(), x_.size(), pending_log_w_.data());
   }
   // ---- measurement (on road only, every update_spacing_m) ----
   if (on_road_ && since_update_m_ >= params_.update_spacing_m && window_m_ >= params_.min_window_m) {

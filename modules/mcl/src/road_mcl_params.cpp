@@ -26,8 +26,11 @@ double ParseDouble(const std::string& key, const std::string& v) {
 
 }  // namespace
 
-void ApplyOverrides(const std::map<std::string, std::string>& overrides, RoadMclParams* p) {
-  std::map<std::string, std::function<void(const std::string&, const std::string&)>> table;
+namespace {
+using OverrideTable = std::map<std::string, std::function<void(const std::string&, const std::string&)>>;
+
+OverrideTable MakeTable(RoadMclParams* p) {
+  OverrideTable table;
   auto dbl = [&](const char* name, double* f) {
     table[name] = [f](const std::string& k, const std::string& v) { *f = ParseDouble(k, v); };
   };
@@ -93,6 +96,19 @@ void ApplyOverrides(const std::map<std::string, std::string>& overrides, RoadMcl
   dbl("place_outlier_floor", &p->place_outlier_floor);
   integer("max_place_anchors", &p->max_place_anchors);
   dbl("place_anchor_spacing_m", &p->place_anchor_spacing_m);
+  return table;
+}
+}  // namespace
+
+std::vector<std::string> RoadMclParamNames() {
+  RoadMclParams p;
+  std::vector<std::string> names;
+  for (const auto& t : MakeTable(&p)) names.push_back(t.first);
+  return names;
+}
+
+void ApplyOverrides(const std::map<std::string, std::string>& overrides, RoadMclParams* p) {
+  const OverrideTable table = MakeTable(p);
   for (const auto& kv : overrides) {
     auto it = table.find(kv.first);
     if (it == table.end()) {

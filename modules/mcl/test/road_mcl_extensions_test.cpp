@@ -122,3 +122,60 @@ TEST_CASE("place anchor parameters are validated", "[mcl]") {
   REQUIRE(q.seed == 4u);
   REQUIRE_THROWS_WITH(ApplyOverrides({{"seed", "-3"}}, &q), Catch::Contains("non-negative integer"));
 }
+
+namespace {
+// Adds +1 to the log-likelihood of particle 0 on every step that carries landmarks.
+class FavourFirst : public ParticleLikelihood {
+ public:
+  bool AddLogLikelihood(const FilterInput& in, const float*, const float*, const float*, size_t n,
+                        double* log_w) override {
+    if (!in.has_landmarks || n == 0) return false;
+    log_w[0] += 1.0;
+    return true;
+  }
+};
+
+// Two particles on a field that is 0 everywhere (every chamfer cost is 0), a 20-point window.
+void TwoParticles(RoadMcl* mcl) {
+  mcl->SetParticles({{0.f, 0.f, 0.f, 1.f, 0.5f}, {5.f, 0.f, 0.f, 1.f, 0.5f}});
+  std::vector<Eigen::Vector2f> q;
+  for (int k = 0; k < 20; ++k) q.emplace_back(-static_cast<float>(k), 0.f);
+  mcl->SetWindow(q);
+}
+}  // namespace
+
+TEST_CASE("an extra particle likelihood weighs until a resample draws from it and never twice", "[mcl]") {
+  OwnedRoadField flat = OwnedRoadField::FromFunction(-50.0, -50.0, 0.5, 200, 200, [](double, double) { return 0.0f; },
+                                                     [](double, double) { return 0.0; });
+  FavourFirst term;
+  FilterInput in;
+  in.has_landmarks = true;
+  const float w0 = static_cast<float>(std::exp(1.0) / (1.0 + std::exp(1.0)));  // e / (1 + e)
+
+  RoadMclParams keep;
+  keep.num_particles = 10;  // the floor; SetParticles sets the two
+  keep.resample_ess_fraction = 1e-6;  // ESS >= 1: never resample
+  RoadMcl a(keep, flat.field);
+  a.SetParticleLikelihood(&term);
+  TwoParticles(&a);
+  a.Update(in);
+  REQUIRE_FALSE(a.MeasurementUpdate());
+  REQUIRE(a.weights()[0] == Approx(w0).epsilon(1e-5));
+  // No resample: the evidence stays in the weights of the next update (which replaces them).
+  REQUIRE_FALSE(a.MeasurementUpdate());
+  REQUIRE(a.weights()[0] == Approx(w0).epsilon(1e-5));
+
+  RoadMclParams always = keep;
+  always.resample_ess_fraction = 1.0;  // ESS 1.65 < 2: resample
+  RoadMcl b(always, flat.field);
+  b.SetParticleLikelihood(&term);
+  TwoParticles(&b);
+  b.Update(in);
+  REQUIRE(b.MeasurementUpdate());
+  // After the resample the drawn set carries the evidence: the next update (no new landmarks)
+  // must weigh by the window alone, i.e. uniformly on this flat field: ESS = N, no resample
+  // (counted twice, the old evidence would give ESS 1.65 < 2 and resample again).
+  REQUIRE_FALSE(b.MeasurementUpdate());
+  REQUIRE(b.weights()[0] == Approx(0.5f).epsilon(1e-5));
+  REQUIRE(b.weights()[1] == Approx(0.5f).epsilon(1e-5));
+}

@@ -9,6 +9,7 @@
 #include "maploc/common/error.hpp"
 #include "maploc/mcl/pathmap/path_map_adapter.hpp"
 #include "maploc/mcl/pathmap/pathmap_filter.hpp"
+#include "maploc/mcl/pathmap/pathmap_window_filter.hpp"
 
 namespace maploc::pathmap {
 namespace {
@@ -26,11 +27,20 @@ std::string TrackNextToOsm(const std::string& osm_path) {
 
 void RegisterPathMapFilter() {
   mcl::RegisterFilterFactory("pathmap", [](const mcl::FilterContext& ctx) -> std::unique_ptr<mcl::LocalizationFilter> {
+    // engine=window (default): paper B's landmark likelihood on paper A's trajectory particles
+    // (pathmap_window_filter.hpp); engine=pose: the pose-particle Path-Map MCL (eqs. 7-8).
+    std::string engine = "window";
+    if (auto it = ctx.params.find("engine"); it != ctx.params.end()) engine = it->second;
+    if (engine != "window" && engine != "pose")
+      throw Error("pathmap filter: engine '" + engine + "' (expected window or pose)");
     PathMapFilterParams params;
     params.mcl.seed = ctx.seed;
+    PathMapWindowParams wparams;
+    wparams.road.seed = ctx.seed;
     std::string track_path, cache_dir, source = "route", features_csv;
     RouteParams route;
     for (const auto& kv : ctx.params) {
+      if (kv.first == "engine") continue;
       if (kv.first == "path_track") track_path = kv.second;
       else if (kv.first == "map_cache_dir") cache_dir = kv.second;
       else if (kv.first == "path_source") source = kv.second;
@@ -42,7 +52,8 @@ void RegisterPathMapFilter() {
           throw Error("pathmap parameter lane_offset_m: '" + kv.second + "' is not a number");
         }
       }
-      else params.Set(kv.first, kv.second);
+      else if (engine == "pose") params.Set(kv.first, kv.second);
+      else wparams.Set(kv.first, kv.second);
     }
     if (track_path.empty()) track_path = TrackNextToOsm(ctx.osm_path);
     if (track_path.empty())
@@ -87,8 +98,12 @@ void RegisterPathMapFilter() {
       // SetFeatures keeps the features' order (the ids are the CSV's rows).
       for (size_t i = 0; i < data.features.size() && i < widths.size(); ++i) data.features[i].width_m = widths[i];
     }
-    auto index = std::make_shared<const PathMapIndex>(std::move(data), params.index);
-    return std::make_unique<PathMapFilter>(params, index);
+    if (engine == "pose") {
+      auto index = std::make_shared<const PathMapIndex>(std::move(data), params.index);
+      return std::make_unique<PathMapFilter>(params, index);
+    }
+    auto index = std::make_shared<const PathMapIndex>(std::move(data), wparams.index);
+    return std::make_unique<PathMapWindowFilter>(wparams, index, mcl::FieldFromMap(m), shared);
   });
 }
 

@@ -205,25 +205,9 @@ mcl::FilterOutput PathMapFilter::Update(const mcl::FilterInput& in) {
 
   // Landmarks in the vehicle frame.
   landmarks_.clear();
-  if (in.has_landmarks) {
-    for (const auto& l : in.landmarks) {
-      if (!(l.existence >= params_.min_landmark_existence)) continue;
-      if (!std::isfinite(l.x_body) || !std::isfinite(l.y_body) || !l.cov.allFinite() || !(l.cov(0, 0) > 0.0) ||
-          !(l.cov(0, 0) * l.cov(1, 1) - l.cov(0, 1) * l.cov(1, 0) > 0.0)) {
-        ++counters_.landmarks_rejected;
-        continue;
-      }
-      if (landmarks_.size() == landmarks_.capacity()) break;  // no allocation in the loop
-      LandmarkObs z;
-      z.x_body_m = l.x_body;
-      z.y_body_m = l.y_body;
-      z.cov_body = l.cov;
-      z.class_id = l.class_id;
-      z.width_m = l.width_m > 0.0 ? l.width_m : -1.0;
-      landmarks_.push_back(z);
-      ++counters_.landmarks_used;
-    }
-  }
+  if (in.has_landmarks)
+    SelectLandmarks(in.landmarks, params_.min_landmark_existence, &landmarks_, &counters_.landmarks_used,
+                    &counters_.landmarks_rejected);
 
   // Odometry.
   OdometryStep u;
@@ -282,6 +266,28 @@ mcl::FilterOutput PathMapFilter::Update(const mcl::FilterInput& in) {
                      {"bad_gnss", c.bad_gnss},            {"landmarks_associated", est.num_associated}};
   out.counters = counters_;
   return out;
+}
+
+void SelectLandmarks(const std::vector<mcl::LandmarkObservation>& in, double min_existence,
+                     std::vector<LandmarkObs>* out, int64_t* used, int64_t* rejected) {
+  out->clear();
+  for (const auto& l : in) {
+    if (!(l.existence >= min_existence)) continue;
+    if (!std::isfinite(l.x_body) || !std::isfinite(l.y_body) || !l.cov.allFinite() || !(l.cov(0, 0) > 0.0) ||
+        !(l.cov(0, 0) * l.cov(1, 1) - l.cov(0, 1) * l.cov(1, 0) > 0.0)) {
+      ++*rejected;
+      continue;
+    }
+    if (out->size() == out->capacity()) break;  // no allocation in the loop
+    LandmarkObs z;
+    z.x_body_m = l.x_body;
+    z.y_body_m = l.y_body;
+    z.cov_body = l.cov;
+    z.class_id = l.class_id;
+    z.width_m = l.width_m > 0.0 ? l.width_m : -1.0;
+    out->push_back(z);
+    ++*used;
+  }
 }
 
 void PathMapFilter::GetParticles(size_t max_count, std::vector<mcl::ParticlePose>* out) const {

@@ -6,6 +6,7 @@
 
 #include "maploc/common/error.hpp"
 #include "maploc/mcl/pathmap/pathmap_filter.hpp"
+#include "maploc/mcl/pathmap/pathmap_window_filter.hpp"
 #include "maploc/mcl/pathmap/synthetic.hpp"
 
 using namespace maploc::pathmap;
@@ -172,4 +173,108 @@ TEST_CASE("Aliased place matches scattered over the map do not re-initialize", "
   }
   REQUIRE(out.counters.reinits == 0);
   REQUIRE(std::hypot(out.x - w.truth[120].x, out.y - w.truth[120].y) < 3 * std::hypot(sp.landmark_sigma_m, sp.feature_map_sigma_m));
+}
+
+// ---- engine=window: paper B's landmark likelihood on paper A's trajectory particles ----
+
+namespace {
+
+// The road of the straight synthetic world (the path runs along +x from the origin).
+mcl::OwnedRoadField StraightRoadField() {
+  return mcl::OwnedRoadField::FromFunction(
+      -100.0, -100.0, 0.5, 1400, 400, [](double, double y) { return static_cast<float>(std::abs(y)); },
+      [](double, double) { return 0.0; });
+}
+
+// Drives the world with the VO over-reporting forward motion by `scale_bias`; one place match
+// (at the truth) initialises. Returns the final position error [m] and the last output.
+template <class Filter>
+double DriveBiased(Filter* f, const SyntheticWorld& w, double scale_bias, bool landmarks, mcl::FilterOutput* last) {
+  mcl::FilterInput first;
+  first.has_place = true;
+  first.place = PlaceAt(w.truth[0]);
+  *last = f->Update(first);
+  for (size_t k = 0; k < w.odometry.size(); ++k) {
+    mcl::FilterInput in = InputAt(w, k, static_cast<int64_t>(k + 1) * 100000);
+    in.vo.dx *= 1.0 + scale_bias;
+    in.vo.cov.setZero();  // the filters' own error model
+    if (!landmarks) {
+      in.has_landmarks = false;
+      in.landmarks.clear();
+    }
+    *last = f->Update(in);
+  }
+  const SE2& t = w.truth.back();
+  return std::hypot(last->x - t.x, last->y - t.y);
+}
+
+}  // namespace
+
+TEST_CASE("Window engine without landmarks is paper A step for step", "[pathmap][filter][window]") {
+  SyntheticParams sp;
+  sp.length_m = 300.0;
+  const SyntheticWorld w = MakeSyntheticWorld(sp);
+  const mcl::OwnedRoadField road = StraightRoadField();
+  PathMapWindowParams p;
+  p.road.num_particles = 500;
+  p.road.seed = 3;
+  PathMapWindowFilter b(p, std::make_shared<const PathMapIndex>(w.map, p.index), road.field, nullptr);
+  mcl::RoadMcl a(p.road, road.field);
+  mcl::FilterOutput oa, ob;
+  DriveBiased(&a, w, 0.0, false, &oa);
+  DriveBiased(&b, w, 0.0, false, &ob);
+  // Same seed, same inputs, the landmark term never called: the same random draws, so equal.
+  REQUIRE(ob.x == oa.x);
+  REQUIRE(ob.y == oa.y);
+  REQUIRE(ob.heading_rad == oa.heading_rad);
+  REQUIRE(ob.counters.measurement_updates == oa.counters.measurement_updates);
+  REQUIRE(b.Name() == "pathmap");
+}
+
+TEST_CASE("Window engine: map features remove the along-track drift a straight road leaves", "[pathmap][filter][window]") {
+  // 5 % VO scale bias over 300 m, one place match at the start: on a straight road the chamfer
+  // window cannot observe the along-track error, so paper A drifts by the part of the bias the
+  // stereo scale prior (sigma 2 %) does not absorb: several metres. Features every 15 m, seen
+  // within 25 m with 0.2 m noise against a 0.2 m map error: each association pins the
+  // along-track position to ~0.3 m, so the error stays well under 1.5 m (5 sigma).
+  SyntheticParams sp;
+  sp.length_m = 300.0;
+  const SyntheticWorld w = MakeSyntheticWorld(sp);
+  const mcl::OwnedRoadField road = StraightRoadField();
+  PathMapWindowParams p;
+  p.road.num_particles = 1000;
+  p.road.seed = 4;
+  p.road.place_sigma_m = 0.0;
+  PathMapWindowFilter b(p, std::make_shared<const PathMapIndex>(w.map, p.index), road.field, nullptr);
+  mcl::RoadMcl a(p.road, road.field);
+  mcl::FilterOutput oa, ob;
+  const double err_a = DriveBiased(&a, w, 0.05, true, &oa);
+  const double err_b = DriveBiased(&b, w, 0.05, true, &ob);
+  INFO("paper A " << err_a << " m, window engine " << err_b << " m");
+  CHECK(err_a > 3.0);
+  CHECK(err_b < 1.5);
+  int64_t steps = 0;
+  for (const auto& kv : ob.counters.extra)
+    if (kv.first == "landmark_steps") steps = kv.second;
+  CHECK(steps > 100);
+  CHECK(ob.counters.landmarks_used > 100);
+}
+
+TEST_CASE("Window engine parameters route to paper A or to the landmark model", "[pathmap][filter][window]") {
+  PathMapWindowParams p;
+  p.Set("num_particles", "700");
+  p.Set("chamfer_sigma_m", "2.5");
+  p.Set("gate_chi2", "13.8");
+  p.Set("node_feature_limit", "false");
+  REQUIRE(p.road.num_particles == 700);
+  REQUIRE(p.road.chamfer_sigma_m == 2.5);
+  REQUIRE(p.measurement.gate_chi2 == 13.8);
+  REQUIRE_FALSE(p.node_feature_limit);
+  REQUIRE_THROWS_AS(p.Set("gate_chi2", "x"), maploc::Error);
+  try {
+    p.Set("gate_chi", "1");
+    FAIL("an unknown name must throw");
+  } catch (const maploc::Error& e) {
+    REQUIRE(std::string(e.what()).find("gate_chi2") != std::string::npos);  // the closest name
+  }
 }

@@ -126,6 +126,25 @@ struct RoadMclParams {
   bool Validate(std::string* error) const;
 };
 
+/// An extra measurement on the particles' current poses, evaluated by the owner of the filter on
+/// every step whose input carries it (paper B's landmark likelihood on paper A's particles,
+/// modules/mcl/pathmap/pathmap_window_filter.hpp). The filter keeps the summed log-likelihood of
+/// each particle as pending evidence: it multiplies the window likelihood of every measurement
+/// update until a resample has drawn from it (the window likelihood replaces the weight at each
+/// update; the pending evidence must not be lost with it, nor counted twice after a resample).
+class ParticleLikelihood {
+ public:
+  virtual ~ParticleLikelihood() = default;
+  /// Adds log p(z | x_i, y_i, heading_i) (up to a constant shared by all particles) to log_w[i]
+  /// for the n particles (map frame [m, rad]); returns false when the input had nothing to
+  /// weigh (log_w untouched). Never throws.
+  virtual bool AddLogLikelihood(const FilterInput& in, const float* x, const float* y, const float* heading,
+                                size_t n, double* log_w) = 0;
+};
+
+/// Names of the parameters ApplyOverrides knows.
+std::vector<std::string> RoadMclParamNames();
+
 /// Applies "name" -> "value" overrides (FilterContext::params); throws maploc::Error naming an
 /// unknown key (with the closest valid one) or a bad value.
 void ApplyOverrides(const std::map<std::string, std::string>& overrides, RoadMclParams* params);
@@ -139,6 +158,8 @@ class RoadMcl : public LocalizationFilter {
   FilterOutput Update(const FilterInput& input) override;
   void Reset() override;
   void GetParticles(size_t max_count, std::vector<ParticlePose>* out) const override;
+  /// Sets (nullptr: clears) the extra per-step measurement; not owned, must outlive the filter.
+  void SetParticleLikelihood(ParticleLikelihood* term) { term_ = term; }
 
   // ---- pieces, public for tests and benchmarks ----
   /// PR-aided initialisation (paper A §2.2) around a map position; returns false when no road
@@ -213,6 +234,9 @@ class RoadMcl : public LocalizationFilter {
   std::vector<PlaceAnchor> anchors_;       // oldest first
   std::vector<float> ax_, ay_;            // anchors' VO positions in the current body frame
   std::vector<double> log_w_;
+  ParticleLikelihood* term_ = nullptr;
+  std::vector<double> pending_log_w_;  // term_'s evidence not yet drawn from by a resample
+  int64_t term_steps_ = 0;             // steps on which term_ weighed the particles
   double odo_x_ = 0, odo_y_ = 0, odo_h_ = 0;  // integrated VO pose [VO units, rad]
   double since_point_m_ = 0, since_update_m_ = 0, window_m_ = 0;
 

@@ -69,11 +69,19 @@ class PathMapFilter : public mcl::LocalizationFilter {
   bool on_road_ = true;
 };
 
+/// The usable landmarks of a filter input for the landmark likelihood: existence >= min_existence,
+/// finite, positive-definite covariance (else counted in *rejected); at most out->capacity() of
+/// them (no allocation); *used counts the kept ones.
+void SelectLandmarks(const std::vector<mcl::LandmarkObservation>& in, double min_existence,
+                     std::vector<LandmarkObs>* out, int64_t* used, int64_t* rejected);
+
 /// Registers the "pathmap" factory with maploc::mcl::RegisterFilterFactory. The factory reads
 /// FilterContext: osm_path (map module Map::LoadOrCompile), params["path_track"] (lat/lon CSV
 /// or KML of the drive whose OSM road route becomes the Path-Map; required), optional
 /// params["map_cache_dir"], params["path_source"] = "route" (default, OSM centre-lines) or
-/// "track" (the raw track, for comparison only), and any PathMapFilterParams name.
+/// "track" (the raw track, for comparison only), params["engine"] = "window" (default: paper B's
+/// landmark likelihood on paper A's particles, PathMapWindowFilter, which takes the RoadMcl and
+/// PathMapWindowParams names) or "pose" (this PathMapFilter, which takes PathMapFilterParams names).
 void RegisterPathMapFilter();
 
 }  // namespace maploc::pathmap
