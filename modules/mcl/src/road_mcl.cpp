@@ -35,6 +35,8 @@ bool RoadMclParams::Validate(std::string* error) const {
   if (!(place_sigma_m >= 0) || !(place_outlier_floor > 0) || max_place_anchors < 1 || place_anchor_spacing_m < 0)
     return fail("place_sigma_m must be >= 0 (0 = off), place_outlier_floor > 0, max_place_anchors >= 1, "
                 "place_anchor_spacing_m >= 0");
+  if (!(place_inject_fraction >= 0 && place_inject_fraction <= 0.5) || !(place_inject_sigma_m > 0))
+    return fail("place_inject_fraction must be in [0, 0.5] (0 = off) and place_inject_sigma_m > 0");
   return true;
 }
 
@@ -262,6 +264,29 @@ void RoadMcl::AddPlaceAnchor(double x_m, double y_m) {
   if (anchors_.size() >= static_cast<size_t>(params_.max_place_anchors)) anchors_.erase(anchors_.begin());
   anchors_.push_back({odo_x_, odo_y_, x_m, y_m, travel_m_});
   window_dirty_ = true;
+}
+
+void RoadMcl::InjectNearPlace(double px, double py) {
+  const size_t n = x_.size();
+  const size_t m = static_cast<size_t>(params_.place_inject_fraction * static_cast<double>(n));
+  if (m == 0) return;
+  // Injected particles carry no landmark evidence of their own: they start from the least
+  // favoured pending value so that they earn their weight from the window.
+  const bool pending = pending_log_w_.size() == n;
+  const double pending_min = pending ? *std::min_element(pending_log_w_.begin(), pending_log_w_.end()) : 0.0;
+  std::uniform_int_distribution<size_t> pick(0, n - 1);
+  const float sigma = static_cast<float>(params_.place_inject_sigma_m);
+  for (size_t j = 0; j < m; ++j) {
+    const size_t dst = pick(rng_), src = pick(rng_);
+    h_[dst] = h_[src]; s_[dst] = s_[src]; b_[dst] = b_[src];
+    x_[dst] = static_cast<float>(px) + sigma * static_cast<float>(n01_(rng_));
+    y_[dst] = static_cast<float>(py) + sigma * static_cast<float>(n01_(rng_));
+    w_[dst] = 1.0f / static_cast<float>(n);
+    if (pending) pending_log_w_[dst] = pending_min;
+  }
+  double sum = 0;
+  for (float v : w_) sum += v;
+  if (sum > 0) for (float& v : w_) v = static_cast<float>(v / sum);
 }
 
 void RoadMcl::AddPlaceCosts(std::vector<double>* log_w) const {
@@ -635,6 +660,7 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
   const double scale_prior = in.has_vo ? ScalePrior(in.vo) : params_.mono_scale_prior;
 
   // ---- NOT_INITIALIZED: wait for a confident on-road place (or initialise exhaustively) ----
+  const bool initialised_now = state_ == FilterState::kNotInitialized;
   if (state_ == FilterState::kNotInitialized) {
     if (vo_ok) AppendOdometry(dx, dy, dh);
     bool inited = false;
@@ -680,6 +706,10 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
     since_update_m_ = 0;
     out.measurement_applied = true;
   }
+  // After the update: the injected copies are judged by the next one, on the whole window (not
+  // on the step that initialised from this very match: the cloud is already around it).
+  if (place_ok && on_road_ && in.place.on_road && !initialised_now && !x_.empty())
+    InjectNearPlace(in.place.x, in.place.y);
   if (!on_road_) ClearWindow();
   // Particles off the grid (counted, they keep the truncated cost).
   if (!x_.empty() && !field_.Inside(x_[0], y_[0])) ++counters_.out_of_map;

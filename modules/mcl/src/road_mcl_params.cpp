@@ -96,6 +96,8 @@ OverrideTable MakeTable(RoadMclParams* p) {
   dbl("place_outlier_floor", &p->place_outlier_floor);
   integer("max_place_anchors", &p->max_place_anchors);
   dbl("place_anchor_spacing_m", &p->place_anchor_spacing_m);
+  dbl("place_inject_fraction", &p->place_inject_fraction);
+  dbl("place_inject_sigma_m", &p->place_inject_sigma_m);
   return table;
 }
 }  // namespace

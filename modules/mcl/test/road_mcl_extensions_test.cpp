@@ -74,6 +74,7 @@ TEST_CASE("place anchors remove the along-track drift of a biased VO on a straig
   RoadMcl with(p, road.field);
   const FilterOutput a = DriveEast(&with, 300, 0.05, 0.0, 10);
   p.place_sigma_m = 0.0;  // pure paper A
+  p.place_inject_fraction = 0.0;
   RoadMcl without(p, road.field);
   const FilterOutput b = DriveEast(&without, 300, 0.05, 0.0, 10);
   const double err_with = std::hypot(a.x - 300.0, a.y), err_without = std::hypot(b.x - 300.0, b.y);
@@ -178,4 +179,48 @@ TEST_CASE("an extra particle likelihood weighs until a resample draws from it an
   REQUIRE_FALSE(b.MeasurementUpdate());
   REQUIRE(b.weights()[0] == Approx(0.5f).epsilon(1e-5));
   REQUIRE(b.weights()[1] == Approx(0.5f).epsilon(1e-5));
+}
+
+TEST_CASE("place injection pulls back a cloud converged off by a translation", "[mcl]") {
+  // The whole cloud starts 8 m ahead of the truth on a straight road (as after a bad first
+  // match): every particle is equally wrong, so the anchors cannot re-weigh it back, and with
+  // the scale pinned (std 0.5 %, no walk) the scale selection can move it by at most
+  // 3 x 0.5 % x 120 m = 1.8 m. Injected copies at the matches (every 10 m, +-1 m) carry the
+  // same window shape 8 m back: the next update prefers them, so the error ends within the
+  // place noise and the injection spread (3 m), not at ~8 m.
+  OwnedRoadField road = StraightRoad();
+  RoadMclParams p;
+  p.num_particles = 1000;
+  p.seed = 9;
+  p.stereo_scale_std = 0.005;
+  p.stereo_log_scale_noise_per_sqrt_m = 0.0;
+  auto drive = [&](double inject) {
+    RoadMclParams q = p;
+    q.place_inject_fraction = inject;
+    RoadMcl mcl(q, road.field);
+    std::vector<ParticlePose> cloud(1000, {8.f, 0.f, 0.f, 1.f, 1e-3f});
+    std::mt19937_64 rng(3);
+    std::normal_distribution<float> n(0.f, 0.5f);
+    for (auto& c : cloud) { c.x += n(rng); c.y = 0.2f * n(rng); }
+    mcl.SetParticles(cloud);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    FilterOutput out;
+    for (int i = 1; i <= 120; ++i) {
+      FilterInput in;
+      in.utime = i * 100000;
+      in.has_vo = true;
+      in.vo.utime = in.utime;
+      in.vo.dx = 1.0;
+      if (i % 10 == 0) {
+        in.has_place = true;
+        in.place = PlaceAt(i + u(rng), u(rng));
+      }
+      out = mcl.Update(in);
+    }
+    return std::hypot(out.x - 120.0, out.y);
+  };
+  const double with = drive(0.05), without = drive(0.0);
+  INFO("with injection " << with << " m, without " << without << " m");
+  CHECK(without > 5.0);
+  CHECK(with < 3.0);
 }

@@ -121,6 +121,14 @@ struct RoadMclParams {
   // node (fully correlated errors); one per database spacing keeps them independent [m].
   // 15 m: about one match per second at urban speed, three database nodes apart.
   double place_anchor_spacing_m = 15.0;
+  // Place injection (an extension, 0 = off): each confident on-road place match replaces this
+  // share of the particles (random slots) by copies of random particles moved to the matched
+  // place +- place_inject_sigma_m. A copy keeps the trajectory shape (heading, scale, bias), so
+  // the next update judges it on the whole window and anchors: it survives only if the cloud
+  // was off by a translation (the failure after an aliased first match: the cloud converged a
+  // few metres off before the anchors accumulated, and nothing was left near the truth).
+  double place_inject_fraction = 0.05;  // [0, 0.5]
+  double place_inject_sigma_m = 3.0;    // [m]
   uint64_t seed = 1;
 
   bool Validate(std::string* error) const;
@@ -196,6 +204,7 @@ class RoadMcl : public LocalizationFilter {
   void ClearWindow();
   void AddPlaceAnchor(double x_m, double y_m);
   void AddPlaceCosts(std::vector<double>* log_w) const;
+  void InjectNearPlace(double x_m, double y_m);
   void EstimateScale();
   void RedrawScales();
   void ComputeEstimate(FilterOutput* out);
