@@ -75,7 +75,10 @@ struct RoadMclParams {
   double trans_noise_frac = 0.02;      // std of the increment per unit length if VO gives none [-]
   double lateral_noise_m_per_sqrt_m = 0.05;  // extra lateral diffusion [m / sqrt(m)]
   double heading_noise_rad_per_sqrt_m = 0.0035;  // heading diffusion [rad / sqrt(m)] (0.2 deg)
-  double log_scale_noise_per_sqrt_m = 0.002;     // scale random walk (mono) [1 / sqrt(m)]
+  // Mono scale random walk: the true scale walks at 0.002 / sqrt(m) and the VO's own OU scale
+  // error adds the stereo figure below, 0.0023 / sqrt(m): sqrt(0.002^2 + 0.0023^2) = 0.003.
+  // (0.002 alone: the true scale left the GGD 3-sigma interval on 1.6 % of 09's updates.)
+  double log_scale_noise_per_sqrt_m = 0.003;     // [1 / sqrt(m)]
   // Stereo scale random walk: the VO scale error is OU with std 2 % and a 150 m correlation
   // (scenario.hpp), i.e. a walk of 0.02 sqrt(2 / 150 m) = 0.0023 / sqrt(m) [1 / sqrt(m)].
   double stereo_log_scale_noise_per_sqrt_m = 0.0023;
