@@ -35,6 +35,10 @@ class MclNode : public Module {
     particles_out_ = cfg.Get("particles_out", particles_out_);
     num_particles_ = cfg.Get("num_particles", num_particles_);
     seed_ = cfg.Get("seed", seed_);
+    // Std of a track's latest measurement (x_body, y_body) in the vehicle frame [m]: the
+    // detector's noise (maploc scenario: lm_noise_m 0.3). The track's own covariance is the
+    // estimate's, in the odometry frame, and shrinks with every hit: not the measurement's.
+    landmark_sigma_m_ = cfg.Get("landmark_sigma_m", landmark_sigma_m_);
     // pathmap only: a feature CSV (simulated or surveyed) as the Path-Map's features, the same
     // file `maploc scenario --features` observed.
     features_csv_ = cfg.Get("features_csv", features_csv_);
@@ -48,6 +52,7 @@ class MclNode : public Module {
       throw Error(cfg.Where("filter") + ": expected road or pathmap, got '" + filter_ + "'");
     if (!(rate_hz_ > 0)) throw Error(cfg.Where("rate_hz_nominal") + ": must be > 0 [Hz]");
     if (particles_out_ < 0) throw Error(cfg.Where("particles_out") + ": must be >= 0");
+    if (!(landmark_sigma_m_ > 0)) throw Error(cfg.Where("landmark_sigma_m") + ": must be > 0 [m]");
     RegisterRoadMclFactory();
 #ifdef MAPLOC_HAVE_PATHMAP
     RegisterPathMapFilterFactory();
@@ -56,7 +61,7 @@ class MclNode : public Module {
     ctx.osm_path = osm_;
     ctx.seed = static_cast<uint64_t>(seed_);
     ctx.shared_map = LoadMapCached(osm_);
-    if (filter_ == "road") ctx.params["num_particles"] = std::to_string(num_particles_);
+    ctx.params["num_particles"] = std::to_string(num_particles_);
     if (!features_csv_.empty()) {
       if (filter_ != "pathmap") throw Error(cfg.Where("features_csv") + ": only the pathmap filter uses map features");
       if (!std::filesystem::exists(features_csv_)) throw Error(cfg.Where("features_csv") + ": " + features_csv_ + ": file not found");
@@ -109,7 +114,7 @@ class MclNode : public Module {
           o.track_id = t.track_id[i];
           o.x_body = t.x_body[i];
           o.y_body = t.y_body[i];
-          o.cov << t.cov[i][0], t.cov[i][1], t.cov[i][1], t.cov[i][2];
+          o.cov = Eigen::Matrix2d::Identity() * (landmark_sigma_m_ * landmark_sigma_m_);
           o.class_id = t.class_id[i];
           o.width_m = t.width[i];
           o.existence = t.existence[i];
@@ -165,7 +170,7 @@ class MclNode : public Module {
 
  private:
   std::string osm_, filter_ = "road", features_csv_;
-  double rate_hz_ = 10.0;
+  double rate_hz_ = 10.0, landmark_sigma_m_ = 0.3;
   int particles_out_ = 200, num_particles_ = 1000, seed_ = 1;
   std::unique_ptr<LocalizationFilter> filter_impl_;
   FilterInput in_;
