@@ -2,4 +2,4 @@
 maploc_add_library(maploc_common
   SOURCES src/kitti.cpp src/result.cpp src/strings.cpp
   DEPS Eigen3::Eigen fmt::fmt)
-maploc_add_test(common_test SOURCES test/se2_test.cpp test/kitti_test.cpp DEPS maploc_common)
+maploc_add_test(common_test SOURCES test/se2_test.cpp test/kitti_test.cpp test/strings_test.cpp DEPS maploc_common)

@@ -1,6 +1,8 @@
 #include "maploc/common/strings.hpp"
 
 #include <algorithm>
+#include <stdexcept>
+#include <string>
 
 namespace maploc {
 
@@ -30,6 +32,18 @@ std::string ClosestName(const std::string& key, const std::vector<std::string>& 
     }
   }
   return best;
+}
+
+bool ParseWholeDouble(const std::string& text, double* value) {
+  try {
+    size_t pos = 0;
+    const double d = std::stod(text, &pos);
+    if (pos != text.size()) return false;
+    *value = d;
+    return true;
+  } catch (const std::exception&) {
+    return false;
+  }
 }
 
 }  // namespace maploc

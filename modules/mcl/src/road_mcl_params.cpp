@@ -14,14 +14,9 @@ namespace {
 
 
 double ParseDouble(const std::string& key, const std::string& v) {
-  try {
-    size_t pos = 0;
-    const double d = std::stod(v, &pos);
-    if (pos != v.size()) throw std::invalid_argument(v);
-    return d;
-  } catch (const std::exception&) {
-    throw Error("mcl parameter '" + key + "': expected a number, got '" + v + "'");
-  }
+  double d = 0.0;
+  if (!ParseWholeDouble(v, &d)) throw Error("mcl parameter '" + key + "': expected a number, got '" + v + "'");
+  return d;
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "maploc/common/error.hpp"
+#include "maploc/common/strings.hpp"
 
 namespace maploc::pathmap {
 namespace {
@@ -18,13 +19,9 @@ bool Fail(std::string* error, const std::string& msg) {
 // Name -> setter table of the tunable parameters (one table: Set() and Names() agree).
 using Setter = std::function<void(PathMapFilterParams&, const std::string&)>;
 double ParseDouble(const std::string& name, const std::string& v) {
-  try {
-    size_t pos = 0;
-    const double d = std::stod(v, &pos);
-    if (pos == v.size()) return d;
-  } catch (const std::exception&) {
-  }
-  throw Error("pathmap parameter " + name + ": '" + v + "' is not a number");
+  double d = 0.0;
+  if (!ParseWholeDouble(v, &d)) throw Error("pathmap parameter " + name + ": '" + v + "' is not a number");
+  return d;
 }
 bool ParseBool(const std::string& name, const std::string& v) {
   if (v == "1" || v == "true" || v == "on" || v == "yes") return true;

@@ -13,13 +13,9 @@ namespace maploc::pathmap {
 namespace {
 
 double ParseNumber(const std::string& name, const std::string& v) {
-  try {
-    size_t pos = 0;
-    const double d = std::stod(v, &pos);
-    if (pos == v.size()) return d;
-  } catch (const std::exception&) {
-  }
-  throw Error("pathmap parameter " + name + ": '" + v + "' is not a number");
+  double d = 0.0;
+  if (!ParseWholeDouble(v, &d)) throw Error("pathmap parameter " + name + ": '" + v + "' is not a number");
+  return d;
 }
 
 using Setter = std::function<void(PathMapWindowParams&, const std::string&)>;

@@ -1,5 +1,6 @@
 #pragma once
-// "Did you mean ...?" support for strict configuration: the one edit distance of the project.
+// Strict configuration support: "did you mean ...?" (the one edit distance of the project) and
+// whole-string number parsing.
 #include <string>
 #include <vector>
 
@@ -10,5 +11,9 @@ int EditDistance(const std::string& a, const std::string& b);
 
 /// The candidate closest to `key` by EditDistance (the first of equals); "" when none.
 std::string ClosestName(const std::string& key, const std::vector<std::string>& candidates);
+
+/// Strict number parse for parameter overrides: true when the whole of `text` is one number
+/// (std::stod syntax, no trailing characters), stored in *value.
+bool ParseWholeDouble(const std::string& text, double* value);
 
 }  // namespace maploc
