@@ -64,7 +64,8 @@ std::unique_ptr<LocalizationFilter> MakeRoutedFilter(const std::string& name, co
   try {
     return MakeFilter(name, ctx);
   } catch (const Error& e) {
-    if (mode != "both") throw;
+    // The hint only helps for a key the other filter does not know.
+    if (mode != "both" || std::string(e.what()).find("unknown") == std::string::npos) throw;
     throw Error(std::string(e.what()) + " (--mode both: an unprefixed --param goes to both filters; give a "
                 "filter-specific key its filter's prefix, e.g. --param pathmap.lane_offset_m=1.75 or road.KEY=V)");
   }
@@ -203,9 +204,12 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
     filters.push_back(MakeRoutedFilter("road", road_ctx, opt.mode));
     names.push_back(mono ? "road (GGD)" : "road");
   }
+  // Paper B's engine: "window" (its landmark likelihood on paper A's particles, the default) or
+  // "pose" (the pose-particle Path-Map MCL); see modules/mcl/pathmap/pathmap_window_filter.hpp.
+  const std::string pathmap_engine = pathmap_ctx.params.count("engine") ? pathmap_ctx.params.at("engine") : "window";
   if (opt.mode == "pathmap" || opt.mode == "both") {
     filters.push_back(MakeRoutedFilter("pathmap", pathmap_ctx, opt.mode));
-    names.push_back("pathmap");
+    names.push_back(pathmap_engine == "window" ? "pathmap" : "pathmap (" + pathmap_engine + " engine)");
   }
   int ugd_index = -1;
   if (mono && opt.ugd && opt.mode != "pathmap") {
@@ -372,6 +376,7 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
   j.Add("in_range_mean_m", main.in_range.mean_m).Add("in_range_frames", n_in_range);
   j.Add("features", fsp.features_csv.empty() ? std::string("osm") : fsp.features_csv);
   j.AddBool("features_simulated", fsp.features_simulated);
+  if (opt.mode != "road") j.Add("pathmap_engine", pathmap_engine);
   for (size_t i = 1; i < evals.size(); ++i) {
     const std::string k = static_cast<int>(i) == ugd_index ? "ugd" : "pathmap";
     j.Add(k + "_in_range_mean_m", evals[i].in_range.mean_m);
