@@ -13,6 +13,7 @@
 #include "maploc/common/time.hpp"
 #include "maploc/map/map.hpp"
 #include "maploc/mcl/road_mcl.hpp"
+#include "chamfer_kernels.hpp"
 #include "mcl_tools.hpp"
 #include "scenario.hpp"
 
@@ -96,22 +97,45 @@ void RunBenchMcl(const BenchOptions& o, int* exit_code) {
     in.vo.dx = d.x; in.vo.dy = d.y; in.vo.dheading = d.theta;
     mcl.Update(in);
   }
-  std::vector<double> full_ms, chamfer_ms, naive_ms;
-  std::vector<float> costs;
+  std::vector<double> full_ms, chamfer_ms, naive_ms, full_scalar_ms, chamfer_scalar_ms, chamfer_avx512_ms;
+  std::vector<float> costs, costs_scalar;
   // Repeat one representative update: the same VO step (each call still samples, predicts,
-  // appends to the window, matches, weights, resamples and extracts the mode).
+  // appends to the window, matches, weights, resamples and extracts the mode). The chamfer
+  // kernel chosen for this CPU and the scalar loop alternate, so both see the same load.
   const SE2 d = Between(drive.T_map_body[end - 1], drive.T_map_body[end]);
   in.vo.dx = d.x; in.vo.dy = d.y; in.vo.dheading = d.theta;
   size_t window_points = 0;
+  SetChamferKernel(ChamferKernel::kAuto);
+  const ChamferKernel kernel = ActiveChamferKernel();
+  const bool avx512 = ChamferKernelSupported(ChamferKernel::kAvx512) && kernel != ChamferKernel::kAvx512;
+  double max_rel_diff = 0;
   for (int r = 0; r < o.repeats; ++r) {
+    // Full updates alternate between the two kernels (the window grows by one point per update,
+    // so the total number of updates stays that of a single-kernel run); the chamfer costs of
+    // both kernels are timed after every update.
+    SetChamferKernel(r % 2 == 0 ? ChamferKernel::kAuto : ChamferKernel::kScalar);
     Stopwatch sw;
     const FilterOutput out = mcl.Update(in);
-    full_ms.push_back(sw.ElapsedMs());
+    (r % 2 == 0 ? full_ms : full_scalar_ms).push_back(sw.ElapsedMs());
     (void)out;
+    SetChamferKernel(ChamferKernel::kAuto);
     sw.Restart();
     mcl.ComputeChamferCosts(&costs);
     chamfer_ms.push_back(sw.ElapsedMs());
+    SetChamferKernel(ChamferKernel::kScalar);
+    sw.Restart();
+    mcl.ComputeChamferCosts(&costs_scalar);
+    chamfer_scalar_ms.push_back(sw.ElapsedMs());
+    for (size_t i = 0; i < costs.size(); ++i)
+      max_rel_diff = std::max(max_rel_diff, std::abs(double(costs[i]) - costs_scalar[i]) / std::max(1e-6f, costs_scalar[i]));
+    if (avx512) {
+      SetChamferKernel(ChamferKernel::kAvx512);
+      sw.Restart();
+      mcl.ComputeChamferCosts(&costs);
+      chamfer_avx512_ms.push_back(sw.ElapsedMs());
+    }
   }
+  SetChamferKernel(ChamferKernel::kAuto);
   std::vector<ParticlePose> pp;
   mcl.GetParticles(o.particles, &pp);
   {
@@ -129,22 +153,35 @@ void RunBenchMcl(const BenchOptions& o, int* exit_code) {
   }
   const double f50 = Percentile(full_ms, 50), c50 = Percentile(chamfer_ms, 50), n50 = Percentile(naive_ms, 50);
   const double f90 = Percentile(full_ms, 90), fmin = *std::min_element(full_ms.begin(), full_ms.end());
+  const double fs50 = Percentile(full_scalar_ms, 50), cs50 = Percentile(chamfer_scalar_ms, 50);
+  auto row = [](const std::string& name, const std::vector<double>& v) {
+    fmt::print("  {:<48s} {:9.3f} {:9.3f} {:9.3f}\n", name, Percentile(v, 50), Percentile(v, 90),
+               *std::min_element(v.begin(), v.end()));
+  };
   fmt::print("maploc bench mcl: KITTI {} map, {} particles x {} trajectory points, {} repeats\n", o.seq,
              pp.size(), window_points, o.repeats);
-  fmt::print("  {:<44s} {:>9s} {:>9s} {:>9s}\n", "", "p50 [ms]", "p90", "min");
-  fmt::print("  {:<44s} {:9.3f} {:9.3f} {:9.3f}\n", "full update (predict+chamfer+resample+mode)", f50, f90, fmin);
-  fmt::print("  {:<44s} {:9.3f} {:9.3f} {:9.3f}\n", "chamfer costs only (SoA float)", c50, Percentile(chamfer_ms, 90),
-             *std::min_element(chamfer_ms.begin(), chamfer_ms.end()));
-  fmt::print("  {:<44s} {:9.3f} {:9.3f} {:9.3f}\n", "naive reference (AoS double, map look-up)", n50, Percentile(naive_ms, 90),
-             *std::min_element(naive_ms.begin(), naive_ms.end()));
+  fmt::print("  {:<48s} {:>9s} {:>9s} {:>9s}\n", "", "p50 [ms]", "p90", "min");
+  row(fmt::format("full update, {} chamfer (predict+chamfer+resample+mode)", ChamferKernelName(kernel)), full_ms);
+  row("full update, scalar chamfer", full_scalar_ms);
+  row(fmt::format("chamfer costs only, {} kernel", ChamferKernelName(kernel)), chamfer_ms);
+  row("chamfer costs only, scalar kernel", chamfer_scalar_ms);
+  if (avx512) row("chamfer costs only, avx512 kernel", chamfer_avx512_ms);
+  row("naive reference (AoS double, map look-up)", naive_ms);
   fmt::print("  speed-up of the full update over the naive chamfer+weights: {:.2f}x; {:.1f} ns per point\n", n50 / f50,
-             1e6 * c50 / (pp.size() * window_points));
+             1e6 * c50 / (pp.size() * mcl.window_points()));
+  fmt::print("  {} chamfer vs scalar: {:.2f}x on the costs, {:.2f}x on the full update; max rel. cost difference {:.1e}\n",
+             ChamferKernelName(kernel), cs50 / c50, fs50 / f50, max_rel_diff);
   fmt::print("  (timings on a shared 2-core VM: pin with taskset -c 1; p90/p50 = {:.2f} shows the noise)\n", f90 / f50);
   JsonObject j;
   j.Add("particles", static_cast<long long>(pp.size())).Add("points", static_cast<long long>(window_points));
   j.Add("filter_window_points", static_cast<long long>(mcl.window_points()));
   j.Add("update_ms_p50", f50).Add("update_ms_p90", f90).Add("update_ms_min", fmin);
   j.Add("chamfer_ms_p50", c50).Add("naive_ms_p50", n50).Add("speedup_vs_naive", n50 / f50);
+  j.Add("chamfer_kernel", ChamferKernelName(kernel));
+  j.Add("update_scalar_chamfer_ms_p50", fs50).Add("chamfer_scalar_ms_p50", cs50);
+  j.Add("chamfer_speedup_vs_scalar", cs50 / c50).Add("update_speedup_vs_scalar_chamfer", fs50 / f50);
+  if (avx512) j.Add("chamfer_avx512_ms_p50", Percentile(chamfer_avx512_ms, 50));
+  j.Add("chamfer_max_rel_diff_vs_scalar", max_rel_diff);
   j.AddBool("meets_4ms", f50 <= 4.0);
   PrintResult(j);
   *exit_code = 0;

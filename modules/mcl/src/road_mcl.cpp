@@ -8,6 +8,8 @@
 #include "maploc/common/se2.hpp"
 #include "maploc/mcl/sampling.hpp"
 
+#include "chamfer_kernels.hpp"
+
 namespace maploc::mcl {
 
 bool RoadMclParams::Validate(std::string* error) const {
@@ -389,11 +391,7 @@ void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
     std::fill(costs->begin(), costs->end(), 0.0f);
     return;
   }
-  const float tau = static_cast<float>(params_.chamfer_tau_m);
   const float inv_res = static_cast<float>(1.0 / field_.resolution_m);
-  const float gx_max = static_cast<float>(field_.width - 1), gy_max = static_cast<float>(field_.height - 1);
-  const int width = field_.width;
-  const float* grid = field_.dist_m;
   const float* qx = qx_.data();
   const float* qy = qy_.data();
   // Beta bins: window k of the table is q + beta_k J (J = 0 for a window given by SetWindow).
@@ -415,35 +413,41 @@ void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
       }
     }
   }
-  const float* win_x = bent ? qxb_.data() : qx;
-  const float* win_y = bent ? qyb_.data() : qy;
-  const float inv_k = 1.0f / static_cast<float>(k);
+  // Per particle the 2x3 affine map of window points to grid cells, g = a + B q (float), and the
+  // window bin of its beta; the point loop runs in a kernel of chamfer_kernels.cpp (scalar or
+  // SIMD, chosen at run time; identical terms, the sum differs by float rounding only).
+  // Scratch per thread: this is a const method and keeps road_mcl.hpp unchanged.
+  thread_local std::vector<float> affine;
+  thread_local std::vector<int> bins;
+  affine.resize(4 * n);
+  float* const ax = affine.data();
+  float* const ay = ax + n;
+  float* const cc = ay + n;
+  float* const ss = cc + n;
+  if (bent) bins.resize(n);
   for (size_t i = 0; i < n; ++i) {
-    // Grid coordinates of m_k = t + s R(h) q_k, in cells: g = a + B q (2x3 affine, float).
     const float sc = s_[i] * inv_res;
-    const float c = std::cos(h_[i]) * sc, s = std::sin(h_[i]) * sc;
-    const float ax = static_cast<float>((x_[i] - field_.x0_m) * inv_res);
-    const float ay = static_cast<float>((y_[i] - field_.y0_m) * inv_res);
-    const int bin = bent ? std::clamp(static_cast<int>(std::lround((b_[i] - b_lo) / b_step)), 0, nb - 1) : 0;
-    const float* wx = win_x + static_cast<size_t>(bin) * k;
-    const float* wy = win_y + static_cast<size_t>(bin) * k;
-    float sum = 0.0f;
-    for (size_t j = 0; j < k; ++j) {
-      const float gx = ax + c * wx[j] - s * wy[j];
-      const float gy = ay + s * wx[j] + c * wy[j];
-      float d = tau;
-      if (gx >= 0.0f && gy >= 0.0f && gx < gx_max && gy < gy_max) {
-        const int ix = static_cast<int>(gx), iy = static_cast<int>(gy);
-        const float fx = gx - static_cast<float>(ix), fy = gy - static_cast<float>(iy);
-        const float* p = grid + static_cast<size_t>(iy) * width + ix;
-        const float d0 = p[0] + fx * (p[1] - p[0]);
-        const float d1 = p[width] + fx * (p[width + 1] - p[width]);
-        d = std::min(d0 + fy * (d1 - d0), tau);
-      }
-      sum += d;
-    }
-    (*costs)[i] = sum * inv_k;
+    cc[i] = std::cos(h_[i]) * sc;
+    ss[i] = std::sin(h_[i]) * sc;
+    ax[i] = static_cast<float>((x_[i] - field_.x0_m) * inv_res);
+    ay[i] = static_cast<float>((y_[i] - field_.y0_m) * inv_res);
+    if (bent) bins[i] = std::clamp(static_cast<int>(std::lround((b_[i] - b_lo) / b_step)), 0, nb - 1);
   }
+  ChamferJob job;
+  job.grid = field_.dist_m;
+  job.width = field_.width;
+  job.height = field_.height;
+  job.tau = static_cast<float>(params_.chamfer_tau_m);
+  job.win_x = bent ? qxb_.data() : qx;
+  job.win_y = bent ? qyb_.data() : qy;
+  job.k = k;
+  job.n = n;
+  job.ax = ax;
+  job.ay = ay;
+  job.c = cc;
+  job.s = ss;
+  job.bin = bent ? bins.data() : nullptr;
+  RunChamferKernel(job, costs->data());
 }
 
 bool RoadMcl::MeasurementUpdate() {

@@ -1,0 +1,247 @@
+// Chamfer kernels (see chamfer_kernels.hpp). The SIMD versions are compiled for their ISA with
+// function-level target attributes, not with -mavx2 on the file: nothing else in this
+// translation unit (or an inline function from a header shared with other files) may pick up
+// AVX instructions, so the binary stays runnable on any x86-64 and the choice is made here at
+// run time from cpuid.
+#include "chamfer_kernels.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+
+#if (defined(__x86_64__) || defined(__i386__)) && (defined(__GNUC__) || defined(__clang__))
+#define MAPLOC_CHAMFER_X86 1
+#include <immintrin.h>
+#endif
+
+namespace maploc::mcl {
+namespace {
+
+// The reference loop (RoadMcl's original): one running float sum per particle.
+void ChamferScalar(const ChamferJob& job, float* costs) {
+  const float tau = job.tau;
+  const float gx_max = static_cast<float>(job.width - 1), gy_max = static_cast<float>(job.height - 1);
+  const int width = job.width;
+  const float* grid = job.grid;
+  const size_t k = job.k;
+  const float inv_k = 1.0f / static_cast<float>(k);
+  for (size_t i = 0; i < job.n; ++i) {
+    const size_t off = job.bin ? static_cast<size_t>(job.bin[i]) * k : 0;
+    const float* wx = job.win_x + off;
+    const float* wy = job.win_y + off;
+    const float ax = job.ax[i], ay = job.ay[i], c = job.c[i], s = job.s[i];
+    float sum = 0.0f;
+    for (size_t j = 0; j < k; ++j) {
+      const float gx = ax + c * wx[j] - s * wy[j];
+      const float gy = ay + s * wx[j] + c * wy[j];
+      float d = tau;
+      if (gx >= 0.0f && gy >= 0.0f && gx < gx_max && gy < gy_max) {
+        const int ix = static_cast<int>(gx), iy = static_cast<int>(gy);
+        const float fx = gx - static_cast<float>(ix), fy = gy - static_cast<float>(iy);
+        const float* p = grid + static_cast<size_t>(iy) * width + ix;
+        const float d0 = p[0] + fx * (p[1] - p[0]);
+        const float d1 = p[width] + fx * (p[width + 1] - p[width]);
+        d = std::min(d0 + fy * (d1 - d0), tau);
+      }
+      sum += d;
+    }
+    costs[i] = sum * inv_k;
+  }
+}
+
+#ifdef MAPLOC_CHAMFER_X86
+
+// 8 points per step. Per lane exactly the scalar term: the same products and sums in the same
+// order (target "avx2" without "fma", so GCC cannot contract a*b+c), the in-grid test as four
+// ordered compares (false for NaN, like the scalar ifs), truncation toward zero for the cell,
+// min(tau, d) with tau first (std::min(d, tau) returns d unless tau < d). Lanes off the grid
+// gather cell 0 (always valid) and are replaced by tau; the tail (k % 8 points) is loaded
+// masked and its lanes are zeroed before the sum.
+struct Avx2Consts {
+  __m256 tau, zero, gx_max, gy_max;
+  __m256i width;
+  const float *g00, *g01, *g10, *g11;
+};
+
+// One step of 8 points (window coordinates qx, qy) for the particle (ax, ay, c, s).
+__attribute__((target("avx2"))) inline __m256 Avx2Terms(const Avx2Consts& k, __m256 vax, __m256 vay, __m256 vc,
+                                                          __m256 vs, __m256 qx, __m256 qy) {
+  const __m256 gx = _mm256_sub_ps(_mm256_add_ps(vax, _mm256_mul_ps(vc, qx)), _mm256_mul_ps(vs, qy));
+  const __m256 gy = _mm256_add_ps(_mm256_add_ps(vay, _mm256_mul_ps(vs, qx)), _mm256_mul_ps(vc, qy));
+  const __m256 in = _mm256_and_ps(
+      _mm256_and_ps(_mm256_cmp_ps(gx, k.zero, _CMP_GE_OQ), _mm256_cmp_ps(gy, k.zero, _CMP_GE_OQ)),
+      _mm256_and_ps(_mm256_cmp_ps(gx, k.gx_max, _CMP_LT_OQ), _mm256_cmp_ps(gy, k.gy_max, _CMP_LT_OQ)));
+  const __m256i ix = _mm256_cvttps_epi32(gx), iy = _mm256_cvttps_epi32(gy);
+  const __m256 fx = _mm256_sub_ps(gx, _mm256_cvtepi32_ps(ix));
+  const __m256 fy = _mm256_sub_ps(gy, _mm256_cvtepi32_ps(iy));
+  const __m256i idx = _mm256_and_si256(_mm256_add_epi32(_mm256_mullo_epi32(iy, k.width), ix),
+                                       _mm256_castps_si256(in));
+  const __m256 p00 = _mm256_i32gather_ps(k.g00, idx, 4), p01 = _mm256_i32gather_ps(k.g01, idx, 4);
+  const __m256 p10 = _mm256_i32gather_ps(k.g10, idx, 4), p11 = _mm256_i32gather_ps(k.g11, idx, 4);
+  const __m256 d0 = _mm256_add_ps(p00, _mm256_mul_ps(fx, _mm256_sub_ps(p01, p00)));
+  const __m256 d1 = _mm256_add_ps(p10, _mm256_mul_ps(fx, _mm256_sub_ps(p11, p10)));
+  const __m256 d = _mm256_min_ps(k.tau, _mm256_add_ps(d0, _mm256_mul_ps(fy, _mm256_sub_ps(d1, d0))));
+  return _mm256_blendv_ps(k.tau, d, in);
+}
+
+__attribute__((target("avx2"))) void ChamferAvx2(const ChamferJob& job, float* costs) {
+  const Avx2Consts kc{_mm256_set1_ps(job.tau), _mm256_setzero_ps(), _mm256_set1_ps(static_cast<float>(job.width - 1)),
+                      _mm256_set1_ps(static_cast<float>(job.height - 1)), _mm256_set1_epi32(job.width),
+                      job.grid, job.grid + 1, job.grid + job.width, job.grid + job.width + 1};
+  const size_t k = job.k, k8 = k & ~static_cast<size_t>(7);
+  const float inv_k = 1.0f / static_cast<float>(k);
+  const __m256i tail = _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<int>(k - k8)),
+                                          _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  for (size_t i = 0; i < job.n; ++i) {
+    const size_t off = job.bin ? static_cast<size_t>(job.bin[i]) * k : 0;
+    const float* wx = job.win_x + off;
+    const float* wy = job.win_y + off;
+    const __m256 vax = _mm256_set1_ps(job.ax[i]), vay = _mm256_set1_ps(job.ay[i]);
+    const __m256 vc = _mm256_set1_ps(job.c[i]), vs = _mm256_set1_ps(job.s[i]);
+    __m256 acc = kc.zero;
+    size_t j = 0;
+    for (; j < k8; j += 8)
+      acc = _mm256_add_ps(acc, Avx2Terms(kc, vax, vay, vc, vs, _mm256_loadu_ps(wx + j), _mm256_loadu_ps(wy + j)));
+    if (j < k) {
+      const __m256 t = Avx2Terms(kc, vax, vay, vc, vs, _mm256_maskload_ps(wx + j, tail), _mm256_maskload_ps(wy + j, tail));
+      acc = _mm256_add_ps(acc, _mm256_and_ps(t, _mm256_castsi256_ps(tail)));
+    }
+    __m128 h = _mm_add_ps(_mm256_castps256_ps128(acc), _mm256_extractf128_ps(acc, 1));
+    h = _mm_add_ps(h, _mm_movehl_ps(h, h));
+    h = _mm_add_ss(h, _mm_shuffle_ps(h, h, 1));
+    costs[i] = _mm_cvtss_f32(h) * inv_k;
+  }
+}
+
+// GCC 12 flags the _mm512_undefined_*() pass-through operands of its own AVX-512 intrinsics as
+// "may be used uninitialized" once they are inlined (a false positive of the header).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+struct Avx512Consts {
+  __m512 tau, zero, gx_max, gy_max;
+  __m512i width;
+  const float *g00, *g01, *g10, *g11;
+};
+
+__attribute__((target("avx512f"))) inline __m512 Avx512Terms(const Avx512Consts& k, __m512 vax, __m512 vay,
+                                                               __m512 vc, __m512 vs, __m512 qx, __m512 qy) {
+  const __m512 gx = _mm512_sub_ps(_mm512_add_ps(vax, _mm512_mul_ps(vc, qx)), _mm512_mul_ps(vs, qy));
+  const __m512 gy = _mm512_add_ps(_mm512_add_ps(vay, _mm512_mul_ps(vs, qx)), _mm512_mul_ps(vc, qy));
+  const __mmask16 in = _mm512_cmp_ps_mask(gx, k.zero, _CMP_GE_OQ) & _mm512_cmp_ps_mask(gy, k.zero, _CMP_GE_OQ) &
+                       _mm512_cmp_ps_mask(gx, k.gx_max, _CMP_LT_OQ) & _mm512_cmp_ps_mask(gy, k.gy_max, _CMP_LT_OQ);
+  const __m512i ix = _mm512_cvttps_epi32(gx), iy = _mm512_cvttps_epi32(gy);
+  const __m512 fx = _mm512_sub_ps(gx, _mm512_cvtepi32_ps(ix));
+  const __m512 fy = _mm512_sub_ps(gy, _mm512_cvtepi32_ps(iy));
+  const __m512i idx = _mm512_add_epi32(_mm512_mullo_epi32(iy, k.width), ix);
+  const __m512 p00 = _mm512_mask_i32gather_ps(k.zero, in, idx, k.g00, 4);
+  const __m512 p01 = _mm512_mask_i32gather_ps(k.zero, in, idx, k.g01, 4);
+  const __m512 p10 = _mm512_mask_i32gather_ps(k.zero, in, idx, k.g10, 4);
+  const __m512 p11 = _mm512_mask_i32gather_ps(k.zero, in, idx, k.g11, 4);
+  const __m512 d0 = _mm512_add_ps(p00, _mm512_mul_ps(fx, _mm512_sub_ps(p01, p00)));
+  const __m512 d1 = _mm512_add_ps(p10, _mm512_mul_ps(fx, _mm512_sub_ps(p11, p10)));
+  const __m512 d = _mm512_min_ps(k.tau, _mm512_add_ps(d0, _mm512_mul_ps(fy, _mm512_sub_ps(d1, d0))));
+  return _mm512_mask_blend_ps(in, k.tau, d);
+}
+
+// The same with 16 lanes and mask registers (lanes off the grid are not gathered at all).
+__attribute__((target("avx512f"))) void ChamferAvx512(const ChamferJob& job, float* costs) {
+  const Avx512Consts kc{_mm512_set1_ps(job.tau), _mm512_setzero_ps(), _mm512_set1_ps(static_cast<float>(job.width - 1)),
+                        _mm512_set1_ps(static_cast<float>(job.height - 1)), _mm512_set1_epi32(job.width),
+                        job.grid, job.grid + 1, job.grid + job.width, job.grid + job.width + 1};
+  const size_t k = job.k, k16 = k & ~static_cast<size_t>(15);
+  const float inv_k = 1.0f / static_cast<float>(k);
+  const __mmask16 tail = static_cast<__mmask16>((1u << (k - k16)) - 1u);
+  for (size_t i = 0; i < job.n; ++i) {
+    const size_t off = job.bin ? static_cast<size_t>(job.bin[i]) * k : 0;
+    const float* wx = job.win_x + off;
+    const float* wy = job.win_y + off;
+    const __m512 vax = _mm512_set1_ps(job.ax[i]), vay = _mm512_set1_ps(job.ay[i]);
+    const __m512 vc = _mm512_set1_ps(job.c[i]), vs = _mm512_set1_ps(job.s[i]);
+    __m512 acc = kc.zero;
+    size_t j = 0;
+    for (; j < k16; j += 16)
+      acc = _mm512_add_ps(acc, Avx512Terms(kc, vax, vay, vc, vs, _mm512_loadu_ps(wx + j), _mm512_loadu_ps(wy + j)));
+    if (j < k) {
+      const __m512 t =
+          Avx512Terms(kc, vax, vay, vc, vs, _mm512_maskz_loadu_ps(tail, wx + j), _mm512_maskz_loadu_ps(tail, wy + j));
+      acc = _mm512_mask_add_ps(acc, tail, acc, t);
+    }
+    costs[i] = _mm512_reduce_add_ps(acc) * inv_k;
+  }
+}
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+
+#endif  // MAPLOC_CHAMFER_X86
+
+std::atomic<int> g_override{static_cast<int>(ChamferKernel::kAuto)};
+
+ChamferKernel FromEnvironmentOrCpu() {
+  const char* env = std::getenv("MAPLOC_CHAMFER");
+  if (env && *env) {
+    for (ChamferKernel k : {ChamferKernel::kScalar, ChamferKernel::kAvx2, ChamferKernel::kAvx512})
+      if (std::strcmp(env, ChamferKernelName(k)) == 0) return k;
+  }
+  // AVX2 first: on the machines measured so far the 16-lane gathers gave no gain over 8 lanes
+  // (see the README's benchmark notes); AVX-512 stays selectable by override.
+  if (ChamferKernelSupported(ChamferKernel::kAvx2)) return ChamferKernel::kAvx2;
+  return ChamferKernel::kScalar;
+}
+
+}  // namespace
+
+const char* ChamferKernelName(ChamferKernel kernel) {
+  switch (kernel) {
+    case ChamferKernel::kScalar: return "scalar";
+    case ChamferKernel::kAvx2: return "avx2";
+    case ChamferKernel::kAvx512: return "avx512";
+    case ChamferKernel::kAuto: break;
+  }
+  return "auto";
+}
+
+bool ChamferKernelSupported(ChamferKernel kernel) {
+#ifdef MAPLOC_CHAMFER_X86
+  // __builtin_cpu_supports also checks that the OS saves the YMM / ZMM state (XCR0).
+  if (kernel == ChamferKernel::kAvx2) return __builtin_cpu_supports("avx2");
+  if (kernel == ChamferKernel::kAvx512) return __builtin_cpu_supports("avx512f");
+#else
+  if (kernel == ChamferKernel::kAvx2 || kernel == ChamferKernel::kAvx512) return false;
+#endif
+  return true;
+}
+
+ChamferKernel ActiveChamferKernel() {
+  const auto o = static_cast<ChamferKernel>(g_override.load(std::memory_order_relaxed));
+  if (o != ChamferKernel::kAuto) return o;
+  static const ChamferKernel automatic = FromEnvironmentOrCpu();
+  return automatic;
+}
+
+void SetChamferKernel(ChamferKernel kernel) { g_override.store(static_cast<int>(kernel), std::memory_order_relaxed); }
+
+void RunChamferKernel(const ChamferJob& job, float* costs, ChamferKernel kernel) {
+  if (job.n == 0) return;
+  if (job.k == 0) {
+    std::fill(costs, costs + job.n, 0.0f);
+    return;
+  }
+  if (kernel == ChamferKernel::kAuto) kernel = ActiveChamferKernel();
+  // The SIMD kernels index the grid with 32-bit lanes.
+  const bool small_grid = static_cast<int64_t>(job.width) * job.height <= std::numeric_limits<int32_t>::max();
+  if (!small_grid || !ChamferKernelSupported(kernel)) kernel = ChamferKernel::kScalar;
+#ifdef MAPLOC_CHAMFER_X86
+  if (kernel == ChamferKernel::kAvx2) return ChamferAvx2(job, costs);
+  if (kernel == ChamferKernel::kAvx512) return ChamferAvx512(job, costs);
+#endif
+  ChamferScalar(job, costs);
+}
+
+}  // namespace maploc::mcl

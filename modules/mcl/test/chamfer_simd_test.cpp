@@ -1,0 +1,241 @@
+// The SIMD chamfer kernels (AVX2, AVX-512) against the scalar loop and against hand-computed
+// costs. Every kernel evaluates each point's term with the same float operations, so the costs
+// may differ only by the order of the float sum over the K terms: with u = 2^-24 and all terms
+// >= 0, each of the two sums is within (K - 1) u of the exact sum of the same terms and the final
+// scaling by 1/K adds u each, so |C_simd - C_scalar| <= (2 (K - 1) + 2) u C (plus one denormal
+// step for C = 0). Kernels this CPU cannot run fall back to the scalar loop and must then match
+// it bit for bit: both paths are tested on any machine.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include "../src/chamfer_kernels.hpp"
+#include "maploc/map/map.hpp"
+#include "maploc/mcl/road_mcl.hpp"
+
+using namespace maploc;
+using namespace maploc::mcl;
+
+namespace {
+
+constexpr ChamferKernel kSimdKernels[] = {ChamferKernel::kAvx2, ChamferKernel::kAvx512};
+
+double SumTolerance(size_t k, double cost) {
+  return (2.0 * (static_cast<double>(k) - 1.0) + 2.0) * std::ldexp(1.0, -24) * std::abs(cost) +
+         std::numeric_limits<float>::denorm_min();
+}
+
+// Restores the automatic kernel choice when a test leaves (also on a failed REQUIRE).
+struct KernelGuard {
+  ~KernelGuard() { SetChamferKernel(ChamferKernel::kAuto); }
+};
+
+void RequireSameCosts(const std::vector<float>& ref, const std::vector<float>& got, size_t k,
+                      ChamferKernel kernel) {
+  REQUIRE(got.size() == ref.size());
+  const bool native = ChamferKernelSupported(kernel);
+  size_t bad = 0;
+  for (size_t i = 0; i < ref.size(); ++i) {
+    const bool ok = native ? std::abs(got[i] - ref[i]) <= SumTolerance(k, ref[i])
+                           : std::memcmp(&got[i], &ref[i], sizeof(float)) == 0;  // the fallback is the scalar loop
+    if (!ok && bad++ < 5)
+      UNSCOPED_INFO(ChamferKernelName(kernel) << " particle " << i << ": " << got[i] << " vs scalar " << ref[i]
+                                              << " (K = " << k << ")");
+  }
+  CHECK(bad == 0);
+}
+
+const map::Map& Kitti06Map() {
+  static const map::Map m =
+      map::Map::Compile(std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_06/kitti_06.osm", map::MapParams{});
+  return m;
+}
+
+// An on-road cell near the grid centre (the distance map is 0 on the centre-lines).
+Eigen::Vector2d RoadPointNearCentre(const RoadField& f) {
+  double best = 1e18;
+  Eigen::Vector2d p(0, 0);
+  for (int iy = 0; iy < f.height; iy += 2)
+    for (int ix = 0; ix < f.width; ix += 2) {
+      if (f.Cell(ix, iy) > 0.5 * f.resolution_m) continue;
+      const double d = std::hypot(ix - f.width / 2.0, iy - f.height / 2.0);
+      if (d < best) { best = d; p = f.CellCentre(ix, iy); }
+    }
+  return p;
+}
+
+// Particles that stress the kernels: inside the map, straddling each grid edge (windows partly
+// off the grid), wholly outside, and non-finite.
+std::vector<ParticlePose> EdgeParticles(const RoadField& f, size_t n, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  const double w = (f.width - 1) * f.resolution_m, h = (f.height - 1) * f.resolution_m;
+  std::vector<ParticlePose> ps;
+  for (size_t i = 0; i < n; ++i) {
+    double x = f.x0_m + u(rng) * w, y = f.y0_m + u(rng) * h;
+    switch (i % 8) {
+      case 1: x = f.x0_m + (u(rng) - 0.5) * 40; break;      // west edge
+      case 2: x = f.x0_m + w + (u(rng) - 0.5) * 40; break;  // east edge
+      case 3: y = f.y0_m + (u(rng) - 0.5) * 40; break;      // south edge
+      case 4: y = f.y0_m + h + (u(rng) - 0.5) * 40; break;  // north edge
+      case 5: x = f.x0_m - 500 - 1000 * u(rng); break;      // off the grid
+      default: break;
+    }
+    ParticlePose p{static_cast<float>(x), static_cast<float>(y), static_cast<float>((u(rng) - 0.5) * 2 * M_PI),
+                   static_cast<float>(0.9 + 0.2 * u(rng)), 1.0f};
+    if (i == 6) p.x = std::numeric_limits<float>::quiet_NaN();
+    if (i == 14) p.heading_rad = std::numeric_limits<float>::infinity();
+    ps.push_back(p);
+  }
+  return ps;
+}
+
+// Drives a filter over the KITTI 06 map on a winding VO path so that its window (and, with the
+// bias model on, its 33 un-bent copies) is a real trajectory window of `steps` points.
+RoadMcl DrivenFilter(const RoadField& field, double bias_std, int steps) {
+  RoadMclParams p;
+  p.num_particles = 2000;
+  p.window_length_m = 1000;
+  p.max_window_points = 200;
+  p.heading_bias_std_rad_per_m = bias_std;
+  RoadMcl mcl(p, field);
+  const Eigen::Vector2d start = RoadPointNearCentre(field);
+  REQUIRE(mcl.InitFromPlace(start.x(), start.y(), 0.0, false, 1.0));
+  FilterInput in;
+  in.has_vo = true;
+  for (int i = 0; i < steps; ++i) {
+    in.vo.dx = 1.5;  // > window_spacing_m / scale: one window point per step
+    in.vo.dy = 0.0;
+    in.vo.dheading = 0.03 * std::sin(i / 15.0);
+    mcl.Update(in);
+  }
+  return mcl;
+}
+
+}  // namespace
+
+TEST_CASE("SIMD chamfer kernels match the scalar loop on the KITTI 06 map", "[mcl][chamfer]") {
+  KernelGuard guard;
+  const RoadField field = FieldFromMap(Kitti06Map());
+  for (double bias_std : {0.0, 3.0e-4}) {
+    CAPTURE(bias_std);
+    RoadMcl mcl = DrivenFilter(field, bias_std, 164);
+    const size_t k = mcl.window_points();
+    // The real filter's window of ~165 points; not a multiple of the lane counts (tails used).
+    INFO("window points " << k);
+    REQUIRE(k > 150);
+    REQUIRE(k % 16 != 0);
+    for (int set = 0; set < 2; ++set) {
+      // Set 0: the filter's own particles (spread headings and biases, several bias bins);
+      // set 1: edge, off-grid and non-finite particles.
+      if (set == 1) mcl.SetParticles(EdgeParticles(field, 3000, 7));
+      SetChamferKernel(ChamferKernel::kScalar);
+      REQUIRE(ActiveChamferKernel() == ChamferKernel::kScalar);
+      std::vector<float> ref;
+      mcl.ComputeChamferCosts(&ref);
+      // The scalar costs are means of terms in [0, tau]; off-grid particles cost tau exactly.
+      const float tau = static_cast<float>(mcl.params().chamfer_tau_m);
+      size_t off_grid = 0;
+      for (size_t i = 0; i < ref.size(); ++i) {
+        REQUIRE(ref[i] >= 0.0f);
+        REQUIRE(ref[i] <= tau * (1 + 1e-6f));
+        if (ref[i] == Approx(tau).epsilon(1e-6)) ++off_grid;
+      }
+      if (set == 1) REQUIRE(off_grid >= 3000 / 8);  // at least the off-grid eighth
+      for (ChamferKernel kernel : kSimdKernels) {
+        SetChamferKernel(kernel);
+        std::vector<float> got;
+        mcl.ComputeChamferCosts(&got);
+        RequireSameCosts(ref, got, k, kernel);
+      }
+    }
+  }
+}
+
+TEST_CASE("chamfer kernels give hand-computed costs for every tail length", "[mcl][chamfer]") {
+  // A plane d(ix, iy) = 0.5 ix + 0.25 iy [m] on a 9 x 7 grid: bilinear interpolation is exact,
+  // so a point at grid coordinates (gx, gy) costs min(0.5 gx + 0.25 gy, tau) inside
+  // [0, 8) x [0, 6) and tau elsewhere (the last row and column are excluded by the cell test).
+  const int w = 9, h = 7;
+  std::vector<float> grid(static_cast<size_t>(w) * h);
+  for (int iy = 0; iy < h; ++iy)
+    for (int ix = 0; ix < w; ++ix) grid[static_cast<size_t>(iy) * w + ix] = 0.5f * ix + 0.25f * iy;
+  const float tau = 3.0f;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<float> u(-2.0f, 10.0f);
+  for (size_t k = 1; k <= 40; ++k) {
+    CAPTURE(k);
+    // Identity particles (ax = ay = 0, c = 1, s = 0) read the window as grid coordinates; a
+    // second particle shifts and rotates it by 90 deg: g = (1 - qy, 2 + qx).
+    std::vector<float> qx(k), qy(k);
+    for (size_t j = 0; j < k; ++j) {
+      qx[j] = u(rng);
+      qy[j] = u(rng);
+      if (j % 5 == 0) qx[j] = static_cast<float>(w - 1);                          // on the excluded column
+      if (j % 7 == 0) qy[j] = 0.0f;                                               // on the first row
+      if (j % 11 == 3) qx[j] = std::nextafter(static_cast<float>(w - 1), 0.0f);  // just inside
+    }
+    const std::vector<float> ax = {0.0f, 1.0f}, ay = {0.0f, 2.0f}, c = {1.0f, 0.0f}, s = {0.0f, 1.0f};
+    ChamferJob job;
+    job.grid = grid.data();
+    job.width = w;
+    job.height = h;
+    job.tau = tau;
+    job.win_x = qx.data();
+    job.win_y = qy.data();
+    job.k = k;
+    job.n = 2;
+    job.ax = ax.data();
+    job.ay = ay.data();
+    job.c = c.data();
+    job.s = s.data();
+    auto expected = [&](int i) {
+      double sum = 0;
+      for (size_t j = 0; j < k; ++j) {
+        const double gx = i == 0 ? qx[j] : 1.0 - qy[j], gy = i == 0 ? qy[j] : 2.0 + qx[j];
+        const bool in = gx >= 0 && gy >= 0 && gx < w - 1 && gy < h - 1;
+        sum += in ? std::min(0.5 * gx + 0.25 * gy, static_cast<double>(tau)) : tau;
+      }
+      return sum / k;
+    };
+    for (ChamferKernel kernel : {ChamferKernel::kScalar, ChamferKernel::kAvx2, ChamferKernel::kAvx512}) {
+      CAPTURE(ChamferKernelName(kernel));
+      std::vector<float> costs(2, -1.0f);
+      RunChamferKernel(job, costs.data(), kernel);
+      // Float terms of a double formula: each term within a few u of 10 (grid values and
+      // coordinates below 10), the sum within K u tau.
+      for (int i = 0; i < 2; ++i) REQUIRE(costs[i] == Approx(expected(i)).margin(1e-5));
+    }
+  }
+}
+
+TEST_CASE("the scalar chamfer kernel can be forced and unsupported kernels fall back", "[mcl][chamfer]") {
+  KernelGuard guard;
+  SetChamferKernel(ChamferKernel::kScalar);
+  REQUIRE(ActiveChamferKernel() == ChamferKernel::kScalar);
+  SetChamferKernel(ChamferKernel::kAuto);
+  const ChamferKernel automatic = ActiveChamferKernel();
+  REQUIRE(automatic != ChamferKernel::kAuto);
+  REQUIRE(ChamferKernelSupported(automatic));
+  REQUIRE(ChamferKernelSupported(ChamferKernel::kScalar));
+  REQUIRE(std::string(ChamferKernelName(ChamferKernel::kAvx2)) == "avx2");
+  // An empty window costs 0 on every path.
+  const float cells[4] = {1.0f, 1.0f, 1.0f, 1.0f};
+  const float one = 1.0f, zero = 0.0f;
+  ChamferJob job;
+  job.grid = cells;
+  job.width = job.height = 2;
+  job.n = 1;
+  job.k = 0;
+  job.ax = job.ay = job.s = &zero;
+  job.c = &one;
+  for (ChamferKernel kernel : {ChamferKernel::kScalar, ChamferKernel::kAvx2, ChamferKernel::kAvx512}) {
+    float cost = -1.0f;
+    RunChamferKernel(job, &cost, kernel);
+    REQUIRE(cost == 0.0f);
+  }
+}
