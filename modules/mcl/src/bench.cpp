@@ -97,45 +97,43 @@ void RunBenchMcl(const BenchOptions& o, int* exit_code) {
     in.vo.dx = d.x; in.vo.dy = d.y; in.vo.dheading = d.theta;
     mcl.Update(in);
   }
-  std::vector<double> full_ms, chamfer_ms, naive_ms, full_scalar_ms, chamfer_scalar_ms, chamfer_avx512_ms;
+  std::vector<double> full_ms, naive_ms, full_scalar_ms;
+  // Chamfer costs alone with every kernel this CPU runs (scalar first: the reference).
+  SetChamferKernel(ChamferKernel::kAuto);
+  const ChamferKernel kernel = ActiveChamferKernel();
+  std::vector<ChamferKernel> kernels = {ChamferKernel::kScalar};
+  for (ChamferKernel k : {ChamferKernel::kAvx2, ChamferKernel::kAvx512})
+    if (ChamferKernelSupported(k)) kernels.push_back(k);
+  std::vector<std::vector<double>> kernel_ms(kernels.size());
   std::vector<float> costs, costs_scalar;
   // Repeat one representative update: the same VO step (each call still samples, predicts,
-  // appends to the window, matches, weights, resamples and extracts the mode). The chamfer
-  // kernel chosen for this CPU and the scalar loop alternate, so both see the same load.
+  // appends to the window, matches, weights, resamples and extracts the mode).
   const SE2 d = Between(drive.T_map_body[end - 1], drive.T_map_body[end]);
   in.vo.dx = d.x; in.vo.dy = d.y; in.vo.dheading = d.theta;
   size_t window_points = 0;
-  SetChamferKernel(ChamferKernel::kAuto);
-  const ChamferKernel kernel = ActiveChamferKernel();
-  const bool avx512 = ChamferKernelSupported(ChamferKernel::kAvx512) && kernel != ChamferKernel::kAvx512;
   double max_rel_diff = 0;
   for (int r = 0; r < o.repeats; ++r) {
-    // Full updates alternate between the two kernels (the window grows by one point per update,
-    // so the total number of updates stays that of a single-kernel run); the chamfer costs of
-    // both kernels are timed after every update.
+    // Full updates alternate between the automatic kernel and the scalar one, so both see the
+    // same machine load and the run makes as many updates as before (the window grows by one
+    // point per update); then the costs of the resulting state with every kernel.
     SetChamferKernel(r % 2 == 0 ? ChamferKernel::kAuto : ChamferKernel::kScalar);
     Stopwatch sw;
     const FilterOutput out = mcl.Update(in);
     (r % 2 == 0 ? full_ms : full_scalar_ms).push_back(sw.ElapsedMs());
     (void)out;
-    SetChamferKernel(ChamferKernel::kAuto);
-    sw.Restart();
-    mcl.ComputeChamferCosts(&costs);
-    chamfer_ms.push_back(sw.ElapsedMs());
-    SetChamferKernel(ChamferKernel::kScalar);
-    sw.Restart();
-    mcl.ComputeChamferCosts(&costs_scalar);
-    chamfer_scalar_ms.push_back(sw.ElapsedMs());
-    for (size_t i = 0; i < costs.size(); ++i)
-      max_rel_diff = std::max(max_rel_diff, std::abs(double(costs[i]) - costs_scalar[i]) / std::max(1e-6f, costs_scalar[i]));
-    if (avx512) {
-      SetChamferKernel(ChamferKernel::kAvx512);
+    for (size_t ki = 0; ki < kernels.size(); ++ki) {
+      SetChamferKernel(kernels[ki]);
       sw.Restart();
-      mcl.ComputeChamferCosts(&costs);
-      chamfer_avx512_ms.push_back(sw.ElapsedMs());
+      mcl.ComputeChamferCosts(ki == 0 ? &costs_scalar : &costs);
+      kernel_ms[ki].push_back(sw.ElapsedMs());
+      for (size_t i = 0; ki > 0 && i < costs.size(); ++i)
+        max_rel_diff = std::max(max_rel_diff, std::abs(double(costs[i]) - costs_scalar[i]) / std::max(1e-6f, costs_scalar[i]));
     }
   }
   SetChamferKernel(ChamferKernel::kAuto);
+  const size_t active = static_cast<size_t>(std::find(kernels.begin(), kernels.end(), kernel) - kernels.begin());
+  const std::vector<double>& chamfer_ms = kernel_ms[std::min(active, kernels.size() - 1)];
+  const std::vector<double>& chamfer_scalar_ms = kernel_ms[0];
   std::vector<ParticlePose> pp;
   mcl.GetParticles(o.particles, &pp);
   {
@@ -161,11 +159,12 @@ void RunBenchMcl(const BenchOptions& o, int* exit_code) {
   fmt::print("maploc bench mcl: KITTI {} map, {} particles x {} trajectory points, {} repeats\n", o.seq,
              pp.size(), window_points, o.repeats);
   fmt::print("  {:<48s} {:>9s} {:>9s} {:>9s}\n", "", "p50 [ms]", "p90", "min");
-  row(fmt::format("full update, {} chamfer (predict+chamfer+resample+mode)", ChamferKernelName(kernel)), full_ms);
+  fmt::print("  (full update = predict + window + chamfer + weights + resample + mode)\n");
+  row(fmt::format("full update, {} chamfer", ChamferKernelName(kernel)), full_ms);
   row("full update, scalar chamfer", full_scalar_ms);
-  row(fmt::format("chamfer costs only, {} kernel", ChamferKernelName(kernel)), chamfer_ms);
-  row("chamfer costs only, scalar kernel", chamfer_scalar_ms);
-  if (avx512) row("chamfer costs only, avx512 kernel", chamfer_avx512_ms);
+  for (size_t ki = 0; ki < kernels.size(); ++ki)
+    row(fmt::format("chamfer costs only, {} kernel{}", ChamferKernelName(kernels[ki]), ki == active ? " (used)" : ""),
+        kernel_ms[ki]);
   row("naive reference (AoS double, map look-up)", naive_ms);
   fmt::print("  speed-up of the full update over the naive chamfer+weights: {:.2f}x; {:.1f} ns per point\n", n50 / f50,
              1e6 * c50 / (pp.size() * mcl.window_points()));
@@ -178,9 +177,10 @@ void RunBenchMcl(const BenchOptions& o, int* exit_code) {
   j.Add("update_ms_p50", f50).Add("update_ms_p90", f90).Add("update_ms_min", fmin);
   j.Add("chamfer_ms_p50", c50).Add("naive_ms_p50", n50).Add("speedup_vs_naive", n50 / f50);
   j.Add("chamfer_kernel", ChamferKernelName(kernel));
-  j.Add("update_scalar_chamfer_ms_p50", fs50).Add("chamfer_scalar_ms_p50", cs50);
+  j.Add("update_scalar_chamfer_ms_p50", fs50);
+  for (size_t ki = 0; ki < kernels.size(); ++ki)
+    j.Add(fmt::format("chamfer_{}_ms_p50", ChamferKernelName(kernels[ki])), Percentile(kernel_ms[ki], 50));
   j.Add("chamfer_speedup_vs_scalar", cs50 / c50).Add("update_speedup_vs_scalar_chamfer", fs50 / f50);
-  if (avx512) j.Add("chamfer_avx512_ms_p50", Percentile(chamfer_avx512_ms, 50));
   j.Add("chamfer_max_rel_diff_vs_scalar", max_rel_diff);
   j.AddBool("meets_4ms", f50 <= 4.0);
   PrintResult(j);

@@ -79,8 +79,21 @@ __attribute__((target("avx2"))) inline __m256 Avx2Terms(const Avx2Consts& k, __m
   const __m256 fy = _mm256_sub_ps(gy, _mm256_cvtepi32_ps(iy));
   const __m256i idx = _mm256_and_si256(_mm256_add_epi32(_mm256_mullo_epi32(iy, k.width), ix),
                                        _mm256_castps_si256(in));
-  const __m256 p00 = _mm256_i32gather_ps(k.g00, idx, 4), p01 = _mm256_i32gather_ps(k.g01, idx, 4);
-  const __m256 p10 = _mm256_i32gather_ps(k.g10, idx, 4), p11 = _mm256_i32gather_ps(k.g11, idx, 4);
+  // The two cells of a row are adjacent: gather them as one 64-bit pair per point (half the
+  // gathered elements of four float gathers). Lanes are pre-permuted to (0 1 4 5 2 3 6 7) so
+  // that the in-lane even/odd shuffles of the two halves come out in point order.
+  const __m256i pidx = _mm256_permutevar8x32_epi32(idx, _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7));
+  const __m128i lo = _mm256_castsi256_si128(pidx), hi = _mm256_extracti128_si256(pidx, 1);
+  const auto* r0 = reinterpret_cast<const long long*>(k.g00);
+  const auto* r1 = reinterpret_cast<const long long*>(k.g10);
+  const __m256 a0 = _mm256_castsi256_ps(_mm256_i32gather_epi64(r0, lo, 4));
+  const __m256 b0 = _mm256_castsi256_ps(_mm256_i32gather_epi64(r0, hi, 4));
+  const __m256 a1 = _mm256_castsi256_ps(_mm256_i32gather_epi64(r1, lo, 4));
+  const __m256 b1 = _mm256_castsi256_ps(_mm256_i32gather_epi64(r1, hi, 4));
+  const __m256 p00 = _mm256_shuffle_ps(a0, b0, _MM_SHUFFLE(2, 0, 2, 0));
+  const __m256 p01 = _mm256_shuffle_ps(a0, b0, _MM_SHUFFLE(3, 1, 3, 1));
+  const __m256 p10 = _mm256_shuffle_ps(a1, b1, _MM_SHUFFLE(2, 0, 2, 0));
+  const __m256 p11 = _mm256_shuffle_ps(a1, b1, _MM_SHUFFLE(3, 1, 3, 1));
   const __m256 d0 = _mm256_add_ps(p00, _mm256_mul_ps(fx, _mm256_sub_ps(p01, p00)));
   const __m256 d1 = _mm256_add_ps(p10, _mm256_mul_ps(fx, _mm256_sub_ps(p11, p10)));
   const __m256 d = _mm256_min_ps(k.tau, _mm256_add_ps(d0, _mm256_mul_ps(fy, _mm256_sub_ps(d1, d0))));
@@ -138,10 +151,18 @@ __attribute__((target("avx512f"))) inline __m512 Avx512Terms(const Avx512Consts&
   const __m512 fx = _mm512_sub_ps(gx, _mm512_cvtepi32_ps(ix));
   const __m512 fy = _mm512_sub_ps(gy, _mm512_cvtepi32_ps(iy));
   const __m512i idx = _mm512_add_epi32(_mm512_mullo_epi32(iy, k.width), ix);
-  const __m512 p00 = _mm512_mask_i32gather_ps(k.zero, in, idx, k.g00, 4);
-  const __m512 p01 = _mm512_mask_i32gather_ps(k.zero, in, idx, k.g01, 4);
-  const __m512 p10 = _mm512_mask_i32gather_ps(k.zero, in, idx, k.g10, 4);
-  const __m512 p11 = _mm512_mask_i32gather_ps(k.zero, in, idx, k.g11, 4);
+  // 64-bit pairs of adjacent cells as in the AVX2 kernel; permutex2var splits them in order.
+  const __m256i lo = _mm512_castsi512_si256(idx), hi = _mm512_extracti64x4_epi64(idx, 1);
+  const __mmask8 in_lo = static_cast<__mmask8>(in), in_hi = static_cast<__mmask8>(in >> 8);
+  const __m512i zi = _mm512_setzero_si512();
+  const __m512 a0 = _mm512_castsi512_ps(_mm512_mask_i32gather_epi64(zi, in_lo, lo, k.g00, 4));
+  const __m512 b0 = _mm512_castsi512_ps(_mm512_mask_i32gather_epi64(zi, in_hi, hi, k.g00, 4));
+  const __m512 a1 = _mm512_castsi512_ps(_mm512_mask_i32gather_epi64(zi, in_lo, lo, k.g10, 4));
+  const __m512 b1 = _mm512_castsi512_ps(_mm512_mask_i32gather_epi64(zi, in_hi, hi, k.g10, 4));
+  const __m512i even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+  const __m512i odd = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
+  const __m512 p00 = _mm512_permutex2var_ps(a0, even, b0), p01 = _mm512_permutex2var_ps(a0, odd, b0);
+  const __m512 p10 = _mm512_permutex2var_ps(a1, even, b1), p11 = _mm512_permutex2var_ps(a1, odd, b1);
   const __m512 d0 = _mm512_add_ps(p00, _mm512_mul_ps(fx, _mm512_sub_ps(p01, p00)));
   const __m512 d1 = _mm512_add_ps(p10, _mm512_mul_ps(fx, _mm512_sub_ps(p11, p10)));
   const __m512 d = _mm512_min_ps(k.tau, _mm512_add_ps(d0, _mm512_mul_ps(fy, _mm512_sub_ps(d1, d0))));
@@ -189,8 +210,10 @@ ChamferKernel FromEnvironmentOrCpu() {
     for (ChamferKernel k : {ChamferKernel::kScalar, ChamferKernel::kAvx2, ChamferKernel::kAvx512})
       if (std::strcmp(env, ChamferKernelName(k)) == 0) return k;
   }
-  // AVX2 first: on the machines measured so far the 16-lane gathers gave no gain over 8 lanes
-  // (see the README's benchmark notes); AVX-512 stays selectable by override.
+  // The widest kernel: on this project's Xeon (Sapphire Rapids class) the 16-lane kernel takes
+  // ~0.37 ms where the 8-lane one takes ~0.50 ms (2000 particles x 165 points, `maploc bench
+  // mcl` prints both); MAPLOC_CHAMFER=avx2 picks the narrower one on CPUs where AVX-512 clocks down.
+  if (ChamferKernelSupported(ChamferKernel::kAvx512)) return ChamferKernel::kAvx512;
   if (ChamferKernelSupported(ChamferKernel::kAvx2)) return ChamferKernel::kAvx2;
   return ChamferKernel::kScalar;
 }

@@ -39,8 +39,7 @@ enum class ChamferKernel { kAuto = 0, kScalar, kAvx2, kAvx512 };
 void RunChamferKernel(const ChamferJob& job, float* costs, ChamferKernel kernel = ChamferKernel::kAuto);
 
 /// The kernel kAuto resolves to: the override set by SetChamferKernel, else the environment
-/// variable MAPLOC_CHAMFER=scalar|avx2|avx512, else the widest one the CPU supports (AVX2 is
-/// preferred over AVX-512 unless measured faster, see chamfer_kernels.cpp).
+/// variable MAPLOC_CHAMFER=scalar|avx2|avx512 (read once), else the widest one the CPU supports.
 ChamferKernel ActiveChamferKernel();
 /// Process-wide override for tests and benchmarks (kAuto: back to the automatic choice).
 void SetChamferKernel(ChamferKernel kernel);
