@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <vector>
 
 #if (defined(__x86_64__) || defined(__i386__)) && (defined(__GNUC__) || defined(__clang__))
 #define MAPLOC_CHAMFER_X86 1
@@ -54,19 +55,69 @@ void ChamferScalar(const ChamferJob& job, float* costs) {
 
 #ifdef MAPLOC_CHAMFER_X86
 
-// 8 points per step. Per lane exactly the scalar term: the same products and sums in the same
-// order (target "avx2" without "fma", so GCC cannot contract a*b+c), the in-grid test as four
-// ordered compares (false for NaN, like the scalar ifs), truncation toward zero for the cell,
-// min(tau, d) with tau first (std::min(d, tau) returns d unless tau < d). Lanes off the grid
-// gather cell 0 (always valid) and are replaced by tau; the tail (k % 8 points) is loaded
-// masked and its lanes are zeroed before the sum.
+// SIMD layout: one PARTICLE per lane, the window points in sequence. Each lane then sums its
+// terms in the scalar loop's order (0 + d_0 + d_1 + ...), and every term is computed with the
+// scalar loop's float operations in its order (target "avx2" without "fma" and
+// -ffp-contract=off: no a*b+c contraction), the in-grid test as four ordered compares (false
+// for NaN, like the scalar ifs), truncation toward zero for the cell, min(tau, d) with tau
+// first (std::min(d, tau) returns d unless tau < d). So every kernel returns the scalar costs
+// bit for bit, and a filter run does not depend on the CPU it runs on.
+//
+// Particles are grouped by window bin (a counting sort, see Groups): a lane group whose
+// particles share a bin reads each window point once and broadcasts it; a mixed group gathers
+// each lane's point. Lanes off the grid read cell 0 (always valid) or nothing and cost tau;
+// the last group is padded with NaN particles (tau, discarded).
+struct Groups {
+  std::vector<uint32_t> order;  // sorted position -> particle
+  std::vector<float> ax, ay, c, s;
+  std::vector<int> off;  // window offset bin * k of each sorted particle
+  std::vector<uint32_t> start;  // counting sort: first sorted position of each bin
+};
+
+void SortIntoGroups(const ChamferJob& job, size_t lanes, Groups* g) {
+  const size_t n = job.n, padded = (n + lanes - 1) / lanes * lanes;
+  g->order.resize(n);
+  if (job.bin) {
+    int nb = 0;
+    for (size_t i = 0; i < n; ++i) nb = std::max(nb, job.bin[i] + 1);
+    std::vector<uint32_t>& start = g->start;
+    start.assign(static_cast<size_t>(nb) + 1, 0);
+    for (size_t i = 0; i < n; ++i) ++start[static_cast<size_t>(job.bin[i]) + 1];
+    for (int b = 0; b < nb; ++b) start[b + 1] += start[b];
+    for (size_t i = 0; i < n; ++i) g->order[start[job.bin[i]]++] = static_cast<uint32_t>(i);
+  } else {
+    for (size_t i = 0; i < n; ++i) g->order[i] = static_cast<uint32_t>(i);
+  }
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  g->ax.assign(padded, nan);
+  g->ay.assign(padded, nan);
+  g->c.assign(padded, 0.0f);
+  g->s.assign(padded, 0.0f);
+  g->off.assign(padded, 0);
+  for (size_t m = 0; m < n; ++m) {
+    const uint32_t i = g->order[m];
+    g->ax[m] = job.ax[i];
+    g->ay[m] = job.ay[i];
+    g->c[m] = job.c[i];
+    g->s[m] = job.s[i];
+    g->off[m] = job.bin ? job.bin[i] * static_cast<int>(job.k) : 0;
+  }
+  // Padding lanes read the window of the group's first particle (keeps a group uniform).
+  for (size_t m = n; m < padded; ++m) g->off[m] = g->off[m - m % lanes];
+}
+
+Groups& ThreadGroups() {
+  thread_local Groups g;
+  return g;
+}
+
 struct Avx2Consts {
   __m256 tau, zero, gx_max, gy_max;
   __m256i width;
-  const float *g00, *g01, *g10, *g11;
+  const float *g00, *g10;
 };
 
-// One step of 8 points (window coordinates qx, qy) for the particle (ax, ay, c, s).
+// The terms of window point (qx, qy) for 8 particles (ax, ay, c, s per lane).
 __attribute__((target("avx2"))) inline __m256 Avx2Terms(const Avx2Consts& k, __m256 vax, __m256 vay, __m256 vc,
                                                           __m256 vs, __m256 qx, __m256 qy) {
   const __m256 gx = _mm256_sub_ps(_mm256_add_ps(vax, _mm256_mul_ps(vc, qx)), _mm256_mul_ps(vs, qy));
@@ -79,9 +130,9 @@ __attribute__((target("avx2"))) inline __m256 Avx2Terms(const Avx2Consts& k, __m
   const __m256 fy = _mm256_sub_ps(gy, _mm256_cvtepi32_ps(iy));
   const __m256i idx = _mm256_and_si256(_mm256_add_epi32(_mm256_mullo_epi32(iy, k.width), ix),
                                        _mm256_castps_si256(in));
-  // The two cells of a row are adjacent: gather them as one 64-bit pair per point (half the
+  // The two cells of a row are adjacent: gather them as one 64-bit pair per lane (half the
   // gathered elements of four float gathers). Lanes are pre-permuted to (0 1 4 5 2 3 6 7) so
-  // that the in-lane even/odd shuffles of the two halves come out in point order.
+  // that the in-lane even/odd shuffles of the two halves come out in lane order.
   const __m256i pidx = _mm256_permutevar8x32_epi32(idx, _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7));
   const __m128i lo = _mm256_castsi256_si128(pidx), hi = _mm256_extracti128_si256(pidx, 1);
   const auto* r0 = reinterpret_cast<const long long*>(k.g00);
@@ -101,31 +152,34 @@ __attribute__((target("avx2"))) inline __m256 Avx2Terms(const Avx2Consts& k, __m
 }
 
 __attribute__((target("avx2"))) void ChamferAvx2(const ChamferJob& job, float* costs) {
+  constexpr size_t kLanes = 8;
+  Groups& g = ThreadGroups();
+  SortIntoGroups(job, kLanes, &g);
   const Avx2Consts kc{_mm256_set1_ps(job.tau), _mm256_setzero_ps(), _mm256_set1_ps(static_cast<float>(job.width - 1)),
                       _mm256_set1_ps(static_cast<float>(job.height - 1)), _mm256_set1_epi32(job.width),
-                      job.grid, job.grid + 1, job.grid + job.width, job.grid + job.width + 1};
-  const size_t k = job.k, k8 = k & ~static_cast<size_t>(7);
-  const float inv_k = 1.0f / static_cast<float>(k);
-  const __m256i tail = _mm256_cmpgt_epi32(_mm256_set1_epi32(static_cast<int>(k - k8)),
-                                          _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
-  for (size_t i = 0; i < job.n; ++i) {
-    const size_t off = job.bin ? static_cast<size_t>(job.bin[i]) * k : 0;
-    const float* wx = job.win_x + off;
-    const float* wy = job.win_y + off;
-    const __m256 vax = _mm256_set1_ps(job.ax[i]), vay = _mm256_set1_ps(job.ay[i]);
-    const __m256 vc = _mm256_set1_ps(job.c[i]), vs = _mm256_set1_ps(job.s[i]);
+                      job.grid, job.grid + job.width};
+  const size_t k = job.k;
+  const __m256 inv_k = _mm256_set1_ps(1.0f / static_cast<float>(k));
+  alignas(32) float out[kLanes];
+  for (size_t m0 = 0; m0 < g.ax.size(); m0 += kLanes) {
+    const __m256 vax = _mm256_loadu_ps(&g.ax[m0]), vay = _mm256_loadu_ps(&g.ay[m0]);
+    const __m256 vc = _mm256_loadu_ps(&g.c[m0]), vs = _mm256_loadu_ps(&g.s[m0]);
     __m256 acc = kc.zero;
-    size_t j = 0;
-    for (; j < k8; j += 8)
-      acc = _mm256_add_ps(acc, Avx2Terms(kc, vax, vay, vc, vs, _mm256_loadu_ps(wx + j), _mm256_loadu_ps(wy + j)));
-    if (j < k) {
-      const __m256 t = Avx2Terms(kc, vax, vay, vc, vs, _mm256_maskload_ps(wx + j, tail), _mm256_maskload_ps(wy + j, tail));
-      acc = _mm256_add_ps(acc, _mm256_and_ps(t, _mm256_castsi256_ps(tail)));
+    if (g.off[m0] == g.off[m0 + kLanes - 1]) {  // sorted: the whole group has this window
+      const float* wx = job.win_x + g.off[m0];
+      const float* wy = job.win_y + g.off[m0];
+      for (size_t j = 0; j < k; ++j)
+        acc = _mm256_add_ps(acc, Avx2Terms(kc, vax, vay, vc, vs, _mm256_broadcast_ss(wx + j), _mm256_broadcast_ss(wy + j)));
+    } else {
+      const __m256i voff = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(&g.off[m0]));
+      for (size_t j = 0; j < k; ++j) {
+        const __m256i vj = _mm256_add_epi32(voff, _mm256_set1_epi32(static_cast<int>(j)));
+        acc = _mm256_add_ps(acc, Avx2Terms(kc, vax, vay, vc, vs, _mm256_i32gather_ps(job.win_x, vj, 4),
+                                           _mm256_i32gather_ps(job.win_y, vj, 4)));
+      }
     }
-    __m128 h = _mm_add_ps(_mm256_castps256_ps128(acc), _mm256_extractf128_ps(acc, 1));
-    h = _mm_add_ps(h, _mm_movehl_ps(h, h));
-    h = _mm_add_ss(h, _mm_shuffle_ps(h, h, 1));
-    costs[i] = _mm_cvtss_f32(h) * inv_k;
+    _mm256_store_ps(out, _mm256_mul_ps(acc, inv_k));
+    for (size_t l = 0; l < kLanes && m0 + l < job.n; ++l) costs[g.order[m0 + l]] = out[l];
   }
 }
 
@@ -138,9 +192,10 @@ __attribute__((target("avx2"))) void ChamferAvx2(const ChamferJob& job, float* c
 struct Avx512Consts {
   __m512 tau, zero, gx_max, gy_max;
   __m512i width;
-  const float *g00, *g01, *g10, *g11;
+  const float *g00, *g10;
 };
 
+// The same for 16 particles, with mask registers (lanes off the grid gather nothing).
 __attribute__((target("avx512f"))) inline __m512 Avx512Terms(const Avx512Consts& k, __m512 vax, __m512 vay,
                                                                __m512 vc, __m512 vs, __m512 qx, __m512 qy) {
   const __m512 gx = _mm512_sub_ps(_mm512_add_ps(vax, _mm512_mul_ps(vc, qx)), _mm512_mul_ps(vs, qy));
@@ -169,30 +224,35 @@ __attribute__((target("avx512f"))) inline __m512 Avx512Terms(const Avx512Consts&
   return _mm512_mask_blend_ps(in, k.tau, d);
 }
 
-// The same with 16 lanes and mask registers (lanes off the grid are not gathered at all).
 __attribute__((target("avx512f"))) void ChamferAvx512(const ChamferJob& job, float* costs) {
+  constexpr size_t kLanes = 16;
+  Groups& g = ThreadGroups();
+  SortIntoGroups(job, kLanes, &g);
   const Avx512Consts kc{_mm512_set1_ps(job.tau), _mm512_setzero_ps(), _mm512_set1_ps(static_cast<float>(job.width - 1)),
                         _mm512_set1_ps(static_cast<float>(job.height - 1)), _mm512_set1_epi32(job.width),
-                        job.grid, job.grid + 1, job.grid + job.width, job.grid + job.width + 1};
-  const size_t k = job.k, k16 = k & ~static_cast<size_t>(15);
-  const float inv_k = 1.0f / static_cast<float>(k);
-  const __mmask16 tail = static_cast<__mmask16>((1u << (k - k16)) - 1u);
-  for (size_t i = 0; i < job.n; ++i) {
-    const size_t off = job.bin ? static_cast<size_t>(job.bin[i]) * k : 0;
-    const float* wx = job.win_x + off;
-    const float* wy = job.win_y + off;
-    const __m512 vax = _mm512_set1_ps(job.ax[i]), vay = _mm512_set1_ps(job.ay[i]);
-    const __m512 vc = _mm512_set1_ps(job.c[i]), vs = _mm512_set1_ps(job.s[i]);
+                        job.grid, job.grid + job.width};
+  const size_t k = job.k;
+  const __m512 inv_k = _mm512_set1_ps(1.0f / static_cast<float>(k));
+  alignas(64) float out[kLanes];
+  for (size_t m0 = 0; m0 < g.ax.size(); m0 += kLanes) {
+    const __m512 vax = _mm512_loadu_ps(&g.ax[m0]), vay = _mm512_loadu_ps(&g.ay[m0]);
+    const __m512 vc = _mm512_loadu_ps(&g.c[m0]), vs = _mm512_loadu_ps(&g.s[m0]);
     __m512 acc = kc.zero;
-    size_t j = 0;
-    for (; j < k16; j += 16)
-      acc = _mm512_add_ps(acc, Avx512Terms(kc, vax, vay, vc, vs, _mm512_loadu_ps(wx + j), _mm512_loadu_ps(wy + j)));
-    if (j < k) {
-      const __m512 t =
-          Avx512Terms(kc, vax, vay, vc, vs, _mm512_maskz_loadu_ps(tail, wx + j), _mm512_maskz_loadu_ps(tail, wy + j));
-      acc = _mm512_mask_add_ps(acc, tail, acc, t);
+    if (g.off[m0] == g.off[m0 + kLanes - 1]) {
+      const float* wx = job.win_x + g.off[m0];
+      const float* wy = job.win_y + g.off[m0];
+      for (size_t j = 0; j < k; ++j)
+        acc = _mm512_add_ps(acc, Avx512Terms(kc, vax, vay, vc, vs, _mm512_set1_ps(wx[j]), _mm512_set1_ps(wy[j])));
+    } else {
+      const __m512i voff = _mm512_loadu_si512(&g.off[m0]);
+      for (size_t j = 0; j < k; ++j) {
+        const __m512i vj = _mm512_add_epi32(voff, _mm512_set1_epi32(static_cast<int>(j)));
+        acc = _mm512_add_ps(acc, Avx512Terms(kc, vax, vay, vc, vs, _mm512_i32gather_ps(vj, job.win_x, 4),
+                                             _mm512_i32gather_ps(vj, job.win_y, 4)));
+      }
     }
-    costs[i] = _mm512_reduce_add_ps(acc) * inv_k;
+    _mm512_store_ps(out, _mm512_mul_ps(acc, inv_k));
+    for (size_t l = 0; l < kLanes && m0 + l < job.n; ++l) costs[g.order[m0 + l]] = out[l];
   }
 }
 

@@ -5,10 +5,10 @@
 // time from the CPU (no global -march: the binary still runs on any x86-64). Internal header of
 // modules/mcl (tests and the benchmark include it by path).
 //
-// Every kernel computes each point's term with the same float operations in the same order
-// (no FMA contraction), so a term is bit-identical across kernels; only the order of the sum
-// over the K terms differs (one running sum vs 8 or 16 lane sums), i.e. the costs differ by
-// float rounding of the sum alone: |dC| <= 2 (K - 1) eps C with eps = 2^-24.
+// The SIMD kernels put one particle per lane and walk the window points in order, computing
+// every term with the scalar loop's float operations in its order and summing in its order, so
+// all kernels return the same costs bit for bit (tests/chamfer_simd_test.cpp): a filter run
+// does not depend on the CPU it runs on.
 #include <cstddef>
 
 namespace maploc::mcl {

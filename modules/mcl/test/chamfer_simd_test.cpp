@@ -1,12 +1,11 @@
 // The SIMD chamfer kernels (AVX2, AVX-512) against the scalar loop and against hand-computed
-// costs. Every kernel evaluates each point's term with the same float operations, so the costs
-// may differ only by the order of the float sum over the K terms: with u = 2^-24 and all terms
-// >= 0, each of the two sums is within (K - 1) u of the exact sum of the same terms and the final
-// scaling by 1/K adds u each, so |C_simd - C_scalar| <= (2 (K - 1) + 2) u C (plus one denormal
-// step for C = 0). Kernels this CPU cannot run fall back to the scalar loop and must then match
-// it bit for bit: both paths are tested on any machine.
+// costs. The SIMD kernels compute each particle's terms with the scalar loop's float operations
+// and sum them in its order (one particle per lane), so their costs must equal the scalar ones
+// bit for bit: there is no tolerance to derive. Kernels this CPU cannot run fall back to the
+// scalar loop (and then trivially match it); the scalar kernel can be forced on any machine.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -24,27 +23,17 @@ namespace {
 
 constexpr ChamferKernel kSimdKernels[] = {ChamferKernel::kAvx2, ChamferKernel::kAvx512};
 
-double SumTolerance(size_t k, double cost) {
-  return (2.0 * (static_cast<double>(k) - 1.0) + 2.0) * std::ldexp(1.0, -24) * std::abs(cost) +
-         std::numeric_limits<float>::denorm_min();
-}
-
 // Restores the automatic kernel choice when a test leaves (also on a failed REQUIRE).
 struct KernelGuard {
   ~KernelGuard() { SetChamferKernel(ChamferKernel::kAuto); }
 };
 
-void RequireSameCosts(const std::vector<float>& ref, const std::vector<float>& got, size_t k,
-                      ChamferKernel kernel) {
+void RequireSameCosts(const std::vector<float>& ref, const std::vector<float>& got, ChamferKernel kernel) {
   REQUIRE(got.size() == ref.size());
-  const bool native = ChamferKernelSupported(kernel);
   size_t bad = 0;
   for (size_t i = 0; i < ref.size(); ++i) {
-    const bool ok = native ? std::abs(got[i] - ref[i]) <= SumTolerance(k, ref[i])
-                           : std::memcmp(&got[i], &ref[i], sizeof(float)) == 0;  // the fallback is the scalar loop
-    if (!ok && bad++ < 5)
-      UNSCOPED_INFO(ChamferKernelName(kernel) << " particle " << i << ": " << got[i] << " vs scalar " << ref[i]
-                                              << " (K = " << k << ")");
+    if (std::memcmp(&got[i], &ref[i], sizeof(float)) == 0) continue;
+    if (bad++ < 5) UNSCOPED_INFO(ChamferKernelName(kernel) << " particle " << i << ": " << got[i] << " vs scalar " << ref[i]);
   }
   CHECK(bad == 0);
 }
@@ -118,7 +107,7 @@ RoadMcl DrivenFilter(const RoadField& field, double bias_std, int steps) {
 
 }  // namespace
 
-TEST_CASE("SIMD chamfer kernels match the scalar loop on the KITTI 06 map", "[mcl][chamfer]") {
+TEST_CASE("SIMD chamfer kernels equal the scalar loop bit for bit on the KITTI 06 map", "[mcl][chamfer]") {
   KernelGuard guard;
   const RoadField field = FieldFromMap(Kitti06Map());
   for (double bias_std : {0.0, 3.0e-4}) {
@@ -130,9 +119,10 @@ TEST_CASE("SIMD chamfer kernels match the scalar loop on the KITTI 06 map", "[mc
     REQUIRE(k > 150);
     REQUIRE(k % 16 != 0);
     for (int set = 0; set < 2; ++set) {
-      // Set 0: the filter's own particles (spread headings and biases, several bias bins);
-      // set 1: edge, off-grid and non-finite particles.
-      if (set == 1) mcl.SetParticles(EdgeParticles(field, 3000, 7));
+      // Set 0: the filter's own particles (spread headings and biases: many bias bins, so lane
+      // groups of one bin and mixed ones); set 1: 3001 edge, off-grid and non-finite particles
+      // (not a multiple of the lane counts: a padded last group).
+      if (set == 1) mcl.SetParticles(EdgeParticles(field, 3001, 7));
       SetChamferKernel(ChamferKernel::kScalar);
       REQUIRE(ActiveChamferKernel() == ChamferKernel::kScalar);
       std::vector<float> ref;
@@ -145,12 +135,12 @@ TEST_CASE("SIMD chamfer kernels match the scalar loop on the KITTI 06 map", "[mc
         REQUIRE(ref[i] <= tau * (1 + 1e-6f));
         if (ref[i] == Approx(tau).epsilon(1e-6)) ++off_grid;
       }
-      if (set == 1) REQUIRE(off_grid >= 3000 / 8);  // at least the off-grid eighth
+      if (set == 1) REQUIRE(off_grid >= 3001 / 8);  // at least the off-grid eighth
       for (ChamferKernel kernel : kSimdKernels) {
         SetChamferKernel(kernel);
         std::vector<float> got;
         mcl.ComputeChamferCosts(&got);
-        RequireSameCosts(ref, got, k, kernel);
+        RequireSameCosts(ref, got, kernel);
       }
     }
   }
@@ -159,12 +149,14 @@ TEST_CASE("SIMD chamfer kernels match the scalar loop on the KITTI 06 map", "[mc
 TEST_CASE("chamfer kernels give hand-computed costs for every tail length", "[mcl][chamfer]") {
   // A plane d(ix, iy) = 0.5 ix + 0.25 iy [m] on a 9 x 7 grid: bilinear interpolation is exact,
   // so a point at grid coordinates (gx, gy) costs min(0.5 gx + 0.25 gy, tau) inside
-  // [0, 8) x [0, 6) and tau elsewhere (the last row and column are excluded by the cell test).
+  // [0, 8) x [0, 6) and tau elsewhere (the last row and column are excluded by the cell test;
+  // tau = 4.5 lies inside the plane's range, so both the truncation and a wrongly included
+  // edge cell change the cost).
   const int w = 9, h = 7;
   std::vector<float> grid(static_cast<size_t>(w) * h);
   for (int iy = 0; iy < h; ++iy)
     for (int ix = 0; ix < w; ++ix) grid[static_cast<size_t>(iy) * w + ix] = 0.5f * ix + 0.25f * iy;
-  const float tau = 3.0f;
+  const float tau = 4.5f;
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<float> u(-2.0f, 10.0f);
   for (size_t k = 1; k <= 40; ++k) {
@@ -177,6 +169,8 @@ TEST_CASE("chamfer kernels give hand-computed costs for every tail length", "[mc
       qy[j] = u(rng);
       if (j % 5 == 0) qx[j] = static_cast<float>(w - 1);                          // on the excluded column
       if (j % 7 == 0) qy[j] = 0.0f;                                               // on the first row
+      if (j % 6 == 1) qy[j] = static_cast<float>(h - 1);                          // on the excluded row
+      if (j % 6 == 1 && j % 5 != 0) qx[j] = 0.5f * static_cast<float>(j % 4);
       if (j % 11 == 3) qx[j] = std::nextafter(static_cast<float>(w - 1), 0.0f);  // just inside
     }
     const std::vector<float> ax = {0.0f, 1.0f}, ay = {0.0f, 2.0f}, c = {1.0f, 0.0f}, s = {0.0f, 1.0f};
@@ -206,8 +200,8 @@ TEST_CASE("chamfer kernels give hand-computed costs for every tail length", "[mc
       CAPTURE(ChamferKernelName(kernel));
       std::vector<float> costs(2, -1.0f);
       RunChamferKernel(job, costs.data(), kernel);
-      // Float terms of a double formula: each term within a few u of 10 (grid values and
-      // coordinates below 10), the sum within K u tau.
+      // Float terms of a double formula: each term within a few float ulps of 10 (grid values
+      // and coordinates below 10), the sum within K ulps of tau.
       for (int i = 0; i < 2; ++i) REQUIRE(costs[i] == Approx(expected(i)).margin(1e-5));
     }
   }
@@ -237,5 +231,56 @@ TEST_CASE("the scalar chamfer kernel can be forced and unsupported kernels fall 
     float cost = -1.0f;
     RunChamferKernel(job, &cost, kernel);
     REQUIRE(cost == 0.0f);
+  }
+}
+
+TEST_CASE("chamfer kernels equal the scalar loop with a bin per particle and padded groups", "[mcl][chamfer]") {
+  // A random grid, three windows (bins) of 23 points and 37 particles whose bins change from
+  // particle to particle, so every SIMD lane group mixes windows and the last one is padded.
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  const int w = 40, h = 30;
+  std::vector<float> grid(static_cast<size_t>(w) * h);
+  for (float& v : grid) v = 20.0f * u(rng);
+  const size_t k = 23, n = 37;
+  std::vector<float> qx(3 * k), qy(3 * k);
+  for (size_t j = 0; j < 3 * k; ++j) {
+    qx[j] = 30.0f * u(rng) - 15.0f;
+    qy[j] = 30.0f * u(rng) - 15.0f;
+  }
+  std::vector<float> ax(n), ay(n), c(n), s(n);
+  std::vector<int> bin(n);
+  for (size_t i = 0; i < n; ++i) {
+    ax[i] = 50.0f * u(rng) - 5.0f;  // some windows leave the grid
+    ay[i] = 40.0f * u(rng) - 5.0f;
+    const float a = 6.2832f * u(rng), sc = 0.5f + u(rng);
+    c[i] = sc * std::cos(a);
+    s[i] = sc * std::sin(a);
+    bin[i] = static_cast<int>((i * 7 + i / 3) % 3);
+  }
+  ChamferJob job;
+  job.grid = grid.data();
+  job.width = w;
+  job.height = h;
+  job.tau = 15.0f;
+  job.win_x = qx.data();
+  job.win_y = qy.data();
+  job.k = k;
+  job.n = n;
+  job.ax = ax.data();
+  job.ay = ay.data();
+  job.c = c.data();
+  job.s = s.data();
+  job.bin = bin.data();
+  std::vector<float> ref(n);
+  RunChamferKernel(job, ref.data(), ChamferKernel::kScalar);
+  // The scalar costs are means of terms in [0, tau] and not all alike.
+  REQUIRE(*std::min_element(ref.begin(), ref.end()) >= 0.0f);
+  REQUIRE(*std::max_element(ref.begin(), ref.end()) <= 15.0f);
+  REQUIRE(*std::max_element(ref.begin(), ref.end()) > *std::min_element(ref.begin(), ref.end()) + 1.0f);
+  for (ChamferKernel kernel : kSimdKernels) {
+    std::vector<float> got(n, -1.0f);
+    RunChamferKernel(job, got.data(), kernel);
+    RequireSameCosts(ref, got, kernel);
   }
 }
