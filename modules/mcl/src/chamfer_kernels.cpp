@@ -268,7 +268,7 @@ ChamferKernel FromEnvironmentOrCpu() {
   const char* env = std::getenv("MAPLOC_CHAMFER");
   if (env && *env) {
     for (ChamferKernel k : {ChamferKernel::kScalar, ChamferKernel::kAvx2, ChamferKernel::kAvx512})
-      if (std::strcmp(env, ChamferKernelName(k)) == 0) return k;
+      if (std::strcmp(env, ChamferKernelName(k)) == 0 && ChamferKernelSupported(k)) return k;
   }
   // The widest kernel: on this project's Xeon (Sapphire Rapids class) the 16-lane kernel takes
   // ~0.37 ms where the 8-lane one takes ~0.50 ms (2000 particles x 165 points, `maploc bench

@@ -39,7 +39,8 @@ enum class ChamferKernel { kAuto = 0, kScalar, kAvx2, kAvx512 };
 void RunChamferKernel(const ChamferJob& job, float* costs, ChamferKernel kernel = ChamferKernel::kAuto);
 
 /// The kernel kAuto resolves to: the override set by SetChamferKernel, else the environment
-/// variable MAPLOC_CHAMFER=scalar|avx2|avx512 (read once), else the widest one the CPU supports.
+/// variable MAPLOC_CHAMFER=scalar|avx2|avx512 (read once; ignored when this CPU cannot run it),
+/// else the widest one the CPU supports.
 ChamferKernel ActiveChamferKernel();
 /// Process-wide override for tests and benchmarks (kAuto: back to the automatic choice).
 void SetChamferKernel(ChamferKernel kernel);
