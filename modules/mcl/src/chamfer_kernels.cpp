@@ -271,8 +271,9 @@ ChamferKernel FromEnvironmentOrCpu() {
       if (std::strcmp(env, ChamferKernelName(k)) == 0 && ChamferKernelSupported(k)) return k;
   }
   // The widest kernel: on this project's Xeon (Sapphire Rapids class) the 16-lane kernel takes
-  // ~0.37 ms where the 8-lane one takes ~0.50 ms (2000 particles x 165 points, `maploc bench
-  // mcl` prints both); MAPLOC_CHAMFER=avx2 picks the narrower one on CPUs where AVX-512 clocks down.
+  // ~0.36 ms where the 8-lane one takes ~0.51 ms and the scalar loop ~1.8 ms (2000 particles x
+  // 165 points, `maploc bench mcl` prints all three); MAPLOC_CHAMFER=avx2 picks the narrower one
+  // on CPUs where AVX-512 clocks down.
   if (ChamferKernelSupported(ChamferKernel::kAvx512)) return ChamferKernel::kAvx512;
   if (ChamferKernelSupported(ChamferKernel::kAvx2)) return ChamferKernel::kAvx2;
   return ChamferKernel::kScalar;

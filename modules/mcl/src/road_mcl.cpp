@@ -413,10 +413,10 @@ void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
       }
     }
   }
-  // Per particle the 2x3 affine map of window points to grid cells, g = a + B q (float), and the
-  // window bin of its beta; the point loop runs in a kernel of chamfer_kernels.cpp (scalar or
-  // SIMD, chosen at run time; identical terms, the sum differs by float rounding only).
-  // Scratch per thread: this is a const method and keeps road_mcl.hpp unchanged.
+  // Per particle the grid coordinates of m_k = t + s R(h) q_k, in cells, as the 2x3 affine map
+  // g = a + B q (float), and the window bin of its beta; the point loop runs in a kernel of
+  // chamfer_kernels.cpp (scalar or SIMD, chosen at run time from the CPU; all kernels give the
+  // same costs bit for bit). Scratch per thread: this is a const method, road_mcl.hpp unchanged.
   thread_local std::vector<float> affine;
   thread_local std::vector<int> bins;
   affine.resize(4 * n);
