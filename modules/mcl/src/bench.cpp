@@ -13,6 +13,7 @@
 #include "maploc/common/time.hpp"
 #include "maploc/map/map.hpp"
 #include "maploc/mcl/road_mcl.hpp"
+#include "chamfer_kernels.hpp"
 #include "mcl_tools.hpp"
 #include "scenario.hpp"
 
@@ -96,22 +97,43 @@ void RunBenchMcl(const BenchOptions& o, int* exit_code) {
     in.vo.dx = d.x; in.vo.dy = d.y; in.vo.dheading = d.theta;
     mcl.Update(in);
   }
-  std::vector<double> full_ms, chamfer_ms, naive_ms;
-  std::vector<float> costs;
+  std::vector<double> full_ms, naive_ms, full_scalar_ms;
+  // Chamfer costs alone with every kernel this CPU runs (scalar first: the reference).
+  SetChamferKernel(ChamferKernel::kAuto);
+  const ChamferKernel kernel = ActiveChamferKernel();
+  std::vector<ChamferKernel> kernels = {ChamferKernel::kScalar};
+  for (ChamferKernel k : {ChamferKernel::kAvx2, ChamferKernel::kAvx512})
+    if (ChamferKernelSupported(k)) kernels.push_back(k);
+  std::vector<std::vector<double>> kernel_ms(kernels.size());
+  std::vector<float> costs, costs_scalar;
   // Repeat one representative update: the same VO step (each call still samples, predicts,
   // appends to the window, matches, weights, resamples and extracts the mode).
   const SE2 d = Between(drive.T_map_body[end - 1], drive.T_map_body[end]);
   in.vo.dx = d.x; in.vo.dy = d.y; in.vo.dheading = d.theta;
   size_t window_points = 0;
+  double max_rel_diff = 0;
   for (int r = 0; r < o.repeats; ++r) {
+    // Full updates alternate between the automatic kernel and the scalar one, so both see the
+    // same machine load and the run makes as many updates as before (the window grows by one
+    // point per update); then the costs of the resulting state with every kernel.
+    SetChamferKernel(r % 2 == 0 ? ChamferKernel::kAuto : ChamferKernel::kScalar);
     Stopwatch sw;
     const FilterOutput out = mcl.Update(in);
-    full_ms.push_back(sw.ElapsedMs());
+    (r % 2 == 0 ? full_ms : full_scalar_ms).push_back(sw.ElapsedMs());
     (void)out;
-    sw.Restart();
-    mcl.ComputeChamferCosts(&costs);
-    chamfer_ms.push_back(sw.ElapsedMs());
+    for (size_t ki = 0; ki < kernels.size(); ++ki) {
+      SetChamferKernel(kernels[ki]);
+      sw.Restart();
+      mcl.ComputeChamferCosts(ki == 0 ? &costs_scalar : &costs);
+      kernel_ms[ki].push_back(sw.ElapsedMs());
+      for (size_t i = 0; ki > 0 && i < costs.size(); ++i)
+        max_rel_diff = std::max(max_rel_diff, std::abs(double(costs[i]) - costs_scalar[i]) / std::max(1e-6f, costs_scalar[i]));
+    }
   }
+  SetChamferKernel(ChamferKernel::kAuto);
+  const size_t active = static_cast<size_t>(std::find(kernels.begin(), kernels.end(), kernel) - kernels.begin());
+  const std::vector<double>& chamfer_ms = kernel_ms[std::min(active, kernels.size() - 1)];
+  const std::vector<double>& chamfer_scalar_ms = kernel_ms[0];
   std::vector<ParticlePose> pp;
   mcl.GetParticles(o.particles, &pp);
   {
@@ -129,22 +151,37 @@ void RunBenchMcl(const BenchOptions& o, int* exit_code) {
   }
   const double f50 = Percentile(full_ms, 50), c50 = Percentile(chamfer_ms, 50), n50 = Percentile(naive_ms, 50);
   const double f90 = Percentile(full_ms, 90), fmin = *std::min_element(full_ms.begin(), full_ms.end());
+  const double fs50 = Percentile(full_scalar_ms, 50), cs50 = Percentile(chamfer_scalar_ms, 50);
+  auto row = [](const std::string& name, const std::vector<double>& v) {
+    fmt::print("  {:<48s} {:9.3f} {:9.3f} {:9.3f}\n", name, Percentile(v, 50), Percentile(v, 90),
+               *std::min_element(v.begin(), v.end()));
+  };
   fmt::print("maploc bench mcl: KITTI {} map, {} particles x {} trajectory points, {} repeats\n", o.seq,
              pp.size(), window_points, o.repeats);
-  fmt::print("  {:<44s} {:>9s} {:>9s} {:>9s}\n", "", "p50 [ms]", "p90", "min");
-  fmt::print("  {:<44s} {:9.3f} {:9.3f} {:9.3f}\n", "full update (predict+chamfer+resample+mode)", f50, f90, fmin);
-  fmt::print("  {:<44s} {:9.3f} {:9.3f} {:9.3f}\n", "chamfer costs only (SoA float)", c50, Percentile(chamfer_ms, 90),
-             *std::min_element(chamfer_ms.begin(), chamfer_ms.end()));
-  fmt::print("  {:<44s} {:9.3f} {:9.3f} {:9.3f}\n", "naive reference (AoS double, map look-up)", n50, Percentile(naive_ms, 90),
-             *std::min_element(naive_ms.begin(), naive_ms.end()));
+  fmt::print("  {:<48s} {:>9s} {:>9s} {:>9s}\n", "", "p50 [ms]", "p90", "min");
+  fmt::print("  (full update = predict + window + chamfer + weights + resample + mode)\n");
+  row(fmt::format("full update, {} chamfer", ChamferKernelName(kernel)), full_ms);
+  row("full update, scalar chamfer", full_scalar_ms);
+  for (size_t ki = 0; ki < kernels.size(); ++ki)
+    row(fmt::format("chamfer costs only, {} kernel{}", ChamferKernelName(kernels[ki]), ki == active ? " (used)" : ""),
+        kernel_ms[ki]);
+  row("naive reference (AoS double, map look-up)", naive_ms);
   fmt::print("  speed-up of the full update over the naive chamfer+weights: {:.2f}x; {:.1f} ns per point\n", n50 / f50,
-             1e6 * c50 / (pp.size() * window_points));
+             1e6 * c50 / (pp.size() * mcl.window_points()));
+  fmt::print("  {} chamfer vs scalar: {:.2f}x on the costs, {:.2f}x on the full update; max rel. cost difference {:.1e}\n",
+             ChamferKernelName(kernel), cs50 / c50, fs50 / f50, max_rel_diff);
   fmt::print("  (timings on a shared 2-core VM: pin with taskset -c 1; p90/p50 = {:.2f} shows the noise)\n", f90 / f50);
   JsonObject j;
   j.Add("particles", static_cast<long long>(pp.size())).Add("points", static_cast<long long>(window_points));
   j.Add("filter_window_points", static_cast<long long>(mcl.window_points()));
   j.Add("update_ms_p50", f50).Add("update_ms_p90", f90).Add("update_ms_min", fmin);
   j.Add("chamfer_ms_p50", c50).Add("naive_ms_p50", n50).Add("speedup_vs_naive", n50 / f50);
+  j.Add("chamfer_kernel", ChamferKernelName(kernel));
+  j.Add("update_scalar_chamfer_ms_p50", fs50);
+  for (size_t ki = 0; ki < kernels.size(); ++ki)
+    j.Add(fmt::format("chamfer_{}_ms_p50", ChamferKernelName(kernels[ki])), Percentile(kernel_ms[ki], 50));
+  j.Add("chamfer_speedup_vs_scalar", cs50 / c50).Add("update_speedup_vs_scalar_chamfer", fs50 / f50);
+  j.Add("chamfer_max_rel_diff_vs_scalar", max_rel_diff);
   j.AddBool("meets_4ms", f50 <= 4.0);
   PrintResult(j);
   *exit_code = 0;
