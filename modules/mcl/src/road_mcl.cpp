@@ -37,8 +37,9 @@ bool RoadMclParams::Validate(std::string* error) const {
   if (!(place_sigma_m >= 0) || !(place_outlier_floor > 0) || max_place_anchors < 1 || place_anchor_spacing_m < 0)
     return fail("place_sigma_m must be >= 0 (0 = off), place_outlier_floor > 0, max_place_anchors >= 1, "
                 "place_anchor_spacing_m >= 0");
-  if (!(place_inject_fraction >= 0 && place_inject_fraction <= 0.5) || !(place_inject_sigma_m > 0))
-    return fail("place_inject_fraction must be in [0, 0.5] (0 = off) and place_inject_sigma_m > 0");
+  if (!(place_inject_fraction >= 0 && place_inject_fraction <= 0.5) || !(place_inject_sigma_m > 0) ||
+      !(place_inject_min_m >= 0))
+    return fail("place_inject_fraction must be in [0, 0.5] (0 = off), place_inject_sigma_m > 0, place_inject_min_m >= 0");
   return true;
 }
 
@@ -710,16 +711,18 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
     since_update_m_ = 0;
     out.measurement_applied = true;
   }
-  // After the update: the injected copies are judged by the next one, on the whole window (not
-  // on the step that initialised from this very match: the cloud is already around it).
-  if (place_ok && on_road_ && in.place.on_road && !initialised_now && !x_.empty())
-    InjectNearPlace(in.place.x, in.place.y);
   if (!on_road_) ClearWindow();
   // Particles off the grid (counted, they keep the truncated cost).
   if (!x_.empty() && !field_.Inside(x_[0], y_[0])) ++counters_.out_of_map;
 
   ComputeEstimate(&out);
   ess_ = EffectiveSampleSize(w_);
+  // Place injection after the estimate: the copies are judged by the next update, on the whole
+  // window. Only for a match that disagrees with the estimate (a correct cloud is left alone),
+  // and not on the step that initialised from this very match.
+  if (place_ok && on_road_ && in.place.on_road && !initialised_now && !x_.empty() &&
+      std::hypot(in.place.x - out.x, in.place.y - out.y) > params_.place_inject_min_m)
+    InjectNearPlace(in.place.x, in.place.y);
 
   // ---- state ----
   const double pos_std = std::sqrt(std::max(0.0, out.cov(0, 0) + out.cov(1, 1)));

@@ -93,6 +93,7 @@ OverrideTable MakeTable(RoadMclParams* p) {
   dbl("place_anchor_spacing_m", &p->place_anchor_spacing_m);
   dbl("place_inject_fraction", &p->place_inject_fraction);
   dbl("place_inject_sigma_m", &p->place_inject_sigma_m);
+  dbl("place_inject_min_m", &p->place_inject_min_m);
   return table;
 }
 }  // namespace

@@ -124,7 +124,7 @@ struct RoadMclParams {
   // node (fully correlated errors); one per database spacing keeps them independent [m].
   // 15 m: about one match per second at urban speed, three database nodes apart.
   double place_anchor_spacing_m = 15.0;
-  // Place injection (an extension, 0 = off): each confident on-road place match replaces this
+  // Place injection (an extension, 0 = off): a confident on-road place match replaces this
   // share of the particles (random slots) by copies of random particles moved to the matched
   // place +- place_inject_sigma_m. A copy keeps the trajectory shape (heading, scale, bias), so
   // the next update judges it on the whole window and anchors: it survives only if the cloud
@@ -132,6 +132,9 @@ struct RoadMclParams {
   // few metres off before the anchors accumulated, and nothing was left near the truth).
   double place_inject_fraction = 0.05;  // [0, 0.5]
   double place_inject_sigma_m = 3.0;    // [m]
+  // Only matches farther than this from the estimate inject: 2 place_sigma_m (a correct match
+  // is within ~1.8 m std of the truth, so a correct cloud is rarely disturbed) [m].
+  double place_inject_min_m = 6.0;
   uint64_t seed = 1;
 
   bool Validate(std::string* error) const;
