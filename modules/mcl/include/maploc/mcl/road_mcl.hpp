@@ -132,9 +132,10 @@ struct RoadMclParams {
   // few metres off before the anchors accumulated, and nothing was left near the truth).
   double place_inject_fraction = 0.05;  // [0, 0.5]
   double place_inject_sigma_m = 3.0;    // [m]
-  // Only matches farther than this from the estimate inject: 2 place_sigma_m (a correct match
-  // is within ~1.8 m std of the truth, so a correct cloud is rarely disturbed) [m].
-  double place_inject_min_m = 6.0;
+  // Only matches farther than this from the estimate inject [m]. 0: every match. Measured: 6 m
+  // (2 place_sigma_m) left a paper B run stuck 5.5 m off after wrong first associations for 16 s
+  // (00 seed 2, simulated features) and was no better on 52 paper A runs (means within 0.03 m).
+  double place_inject_min_m = 0.0;
   uint64_t seed = 1;
 
   bool Validate(std::string* error) const;
