@@ -1,7 +1,7 @@
 # The runtime: bus over LCM, module contract, executors, stats, strict config, the maploc process.
 maploc_add_library(maploc_runtime
   SOURCES src/config.cpp src/histogram.cpp src/mailbox.cpp src/clock.cpp src/module.cpp src/bus.cpp
-          src/lcm_log.cpp src/types.cpp src/runtime.cpp src/executors.cpp src/progress.cpp
+          src/lcm_log.cpp src/log_dispatch.cpp src/types.cpp src/runtime.cpp src/executors.cpp src/progress.cpp
           src/builtin_modules.cpp
   DEPS maploc_common maploc_lcmtypes CLI11::CLI11 spdlog::spdlog yaml-cpp Threads::Threads)
 
@@ -16,7 +16,7 @@ target_link_libraries(maploc PRIVATE maploc_runtime_cli
 
 maploc_add_test(runtime_test
   SOURCES test/config_test.cpp test/mailbox_test.cpp test/histogram_test.cpp test/clock_test.cpp
-          test/lcm_log_test.cpp test/executor_test.cpp test/example_module_test.cpp
+          test/lcm_log_test.cpp test/log_dispatch_test.cpp test/executor_test.cpp test/example_module_test.cpp
   DEPS maploc_runtime)
 
 # Own executable: it replaces the global operator new to count allocations.
