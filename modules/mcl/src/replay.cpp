@@ -6,7 +6,6 @@
 #include <fstream>
 
 #include <fmt/format.h>
-#include <lcm/lcm-cpp.hpp>
 
 #include "maploc/common/error.hpp"
 #include "maploc/common/result.hpp"
@@ -15,22 +14,14 @@
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/landmark_obs_t.hpp"
 #include "maploc/place_match_t.hpp"
+#include "maploc/runtime/log_dispatch.hpp"
 #include "maploc/vo_delta_t.hpp"
 #include "msg_convert.hpp"
 
 namespace maploc::mcl {
 
-namespace {
-template <typename Msg>
-bool Decode(const lcm::LogEvent* ev, Msg* msg) {
-  return msg->decode(ev->data, 0, ev->datalen) == ev->datalen;
-}
-}  // namespace
-
 ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilter*> filters,
                        const std::vector<std::string>& names) {
-  lcm::LogFile log(log_path, "r");
-  if (!log.good()) throw Error(log_path + ": cannot open the LCM log for reading");
   ReplayResult res;
   res.filter_names = names;
   FilterInput pending;
@@ -46,88 +37,89 @@ ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilt
   // Mono true scale: GT distance / raw VO distance over the last ~20 m.
   std::deque<std::pair<double, double>> scale_window;  // (gt step m, raw step)
   double win_gt = 0, win_raw = 0, true_scale = 1.0;
-  while (const lcm::LogEvent* ev = log.readNextEvent()) {
-    if (t0 < 0) t0 = ev->timestamp;
-    if (ev->channel == "CONFIG") {
-      config_t c;
-      if (Decode(ev, &c)) res.config_yaml = c.yaml; else ++res.decode_errors;
-    } else if (ev->channel == "GROUND_TRUTH") {
-      if (!Decode(ev, &gt)) { ++res.decode_errors; continue; }
-      const SE2 g(gt.x, gt.y, gt.heading_rad);
-      if (have_last_gt) {
-        const double step = (g.translation() - last_gt.translation()).norm();
-        if (step < 20.0) distance += step;  // a kidnapping jump is not driven distance
-      }
-      last_gt = g;
-      have_last_gt = have_gt = true;
-      if (!vo_started) { vo_pose = g; vo_started = true; }
-    } else if (ev->channel == "PLACE_MATCH") {
-      place_match_t p{};
-      if (!Decode(ev, &p)) { ++res.decode_errors; continue; }
-      pending.has_place = true;
-      pending.place = ToPlaceMatch(p);
-      PlaceRecord pr;
-      pr.t_s = (p.utime - t0) * 1e-6;
-      pr.x = p.x;
-      pr.y = p.y;
-      pr.err_m = have_gt ? std::hypot(p.x - gt.x, p.y - gt.y) : NAN;
-      res.places.push_back(pr);
-    } else if (ev->channel == "LANDMARK_OBS") {
-      landmark_obs_t lo{};
-      if (!Decode(ev, &lo)) { ++res.decode_errors; continue; }
-      pending.has_landmarks = true;
-      pending.landmarks.clear();
-      for (int i = 0; i < lo.num; ++i) {
-        LandmarkObservation o;
-        o.x_body = lo.x[i];
-        o.y_body = lo.y[i];
-        o.cov << lo.cov[i][0], lo.cov[i][1], lo.cov[i][1], lo.cov[i][2];
-        o.class_id = lo.class_id[i];
-        o.width_m = lo.width[i];
-        o.height_m = lo.height[i];
-        pending.landmarks.push_back(o);
-      }
-    } else if (ev->channel == "VO_DELTA") {
-      vo_delta_t v{};
-      if (!Decode(ev, &v)) { ++res.decode_errors; continue; }
-      pending.utime = v.utime;
-      pending.has_vo = true;
-      pending.vo = ToVoDelta(v);
-      if (first_ground_scale < 0) first_ground_scale = v.kind == vo_delta_t::KIND_MONO && v.ground_scale > 0 ? v.ground_scale : 1.0;
-      const double s0 = first_ground_scale;
-      vo_pose = vo_pose * SE2(v.dx * s0, v.dy * s0, v.dheading);
-      // True scale over the last 20 m (mono only meaningful).
-      if (v.kind == vo_delta_t::KIND_MONO && !res.steps.empty() && have_gt) {
-        const double g = std::hypot(gt.x - res.steps.back().gt.x, gt.y - res.steps.back().gt.y);
-        const double r = std::hypot(v.dx, v.dy);
-        if (g < 20.0) {
-          scale_window.push_back({g, r});
-          win_gt += g;
-          win_raw += r;
-          while (win_gt > 20.0 && scale_window.size() > 1) {
-            win_gt -= scale_window.front().first;
-            win_raw -= scale_window.front().second;
-            scale_window.pop_front();
-          }
-          if (win_raw > 0 && win_gt > 5.0) true_scale = win_gt / win_raw;
-        }
-      }
-      StepRecord rec;
-      rec.utime = v.utime;
-      rec.t_s = (v.utime - t0) * 1e-6;
-      rec.distance_m = distance;
-      rec.gt = SE2(gt.x, gt.y, gt.heading_rad);
-      rec.vo = vo_pose;
-      rec.true_scale = true_scale;
-      for (LocalizationFilter* f : filters) {
-        Stopwatch sw;
-        rec.out.push_back(f->Update(pending));
-        rec.step_ms.push_back(sw.ElapsedMs());
-      }
-      res.steps.push_back(std::move(rec));
-      pending = FilterInput();
+  runtime::LogDispatch log;
+  // Times are relative to the log's first event, whatever its channel.
+  log.OnAny([&](const runtime::LogEvent& ev) {
+    if (t0 < 0) t0 = ev.timestamp_us;
+  });
+  log.On<config_t>("CONFIG", [&](const config_t& c) { res.config_yaml = c.yaml; });
+  log.On<ground_truth_t>("GROUND_TRUTH", [&](const ground_truth_t& m) {
+    gt = m;
+    const SE2 g(gt.x, gt.y, gt.heading_rad);
+    if (have_last_gt) {
+      const double step = (g.translation() - last_gt.translation()).norm();
+      if (step < 20.0) distance += step;  // a kidnapping jump is not driven distance
     }
-  }
+    last_gt = g;
+    have_last_gt = have_gt = true;
+    if (!vo_started) { vo_pose = g; vo_started = true; }
+  });
+  log.On<place_match_t>("PLACE_MATCH", [&](const place_match_t& p) {
+    pending.has_place = true;
+    pending.place = ToPlaceMatch(p);
+    PlaceRecord pr;
+    pr.t_s = (p.utime - t0) * 1e-6;
+    pr.x = p.x;
+    pr.y = p.y;
+    pr.err_m = have_gt ? std::hypot(p.x - gt.x, p.y - gt.y) : NAN;
+    res.places.push_back(pr);
+  });
+  log.On<landmark_obs_t>("LANDMARK_OBS", [&](const landmark_obs_t& lo) {
+    pending.has_landmarks = true;
+    pending.landmarks.clear();
+    for (int i = 0; i < lo.num; ++i) {
+      LandmarkObservation o;
+      o.x_body = lo.x[i];
+      o.y_body = lo.y[i];
+      o.cov << lo.cov[i][0], lo.cov[i][1], lo.cov[i][1], lo.cov[i][2];
+      o.class_id = lo.class_id[i];
+      o.width_m = lo.width[i];
+      o.height_m = lo.height[i];
+      pending.landmarks.push_back(o);
+    }
+  });
+  log.On<vo_delta_t>("VO_DELTA", [&](const vo_delta_t& v) {
+    pending.utime = v.utime;
+    pending.has_vo = true;
+    pending.vo = ToVoDelta(v);
+    if (first_ground_scale < 0) first_ground_scale = v.kind == vo_delta_t::KIND_MONO && v.ground_scale > 0 ? v.ground_scale : 1.0;
+    const double s0 = first_ground_scale;
+    vo_pose = vo_pose * SE2(v.dx * s0, v.dy * s0, v.dheading);
+    // True scale over the last 20 m (mono only meaningful).
+    if (v.kind == vo_delta_t::KIND_MONO && !res.steps.empty() && have_gt) {
+      const double g = std::hypot(gt.x - res.steps.back().gt.x, gt.y - res.steps.back().gt.y);
+      const double r = std::hypot(v.dx, v.dy);
+      if (g < 20.0) {
+        scale_window.push_back({g, r});
+        win_gt += g;
+        win_raw += r;
+        while (win_gt > 20.0 && scale_window.size() > 1) {
+          win_gt -= scale_window.front().first;
+          win_raw -= scale_window.front().second;
+          scale_window.pop_front();
+        }
+        if (win_raw > 0 && win_gt > 5.0) true_scale = win_gt / win_raw;
+      }
+    }
+    StepRecord rec;
+    rec.utime = v.utime;
+    rec.t_s = (v.utime - t0) * 1e-6;
+    rec.distance_m = distance;
+    rec.gt = SE2(gt.x, gt.y, gt.heading_rad);
+    rec.vo = vo_pose;
+    rec.true_scale = true_scale;
+    for (LocalizationFilter* f : filters) {
+      Stopwatch sw;
+      rec.out.push_back(f->Update(pending));
+      rec.step_ms.push_back(sw.ElapsedMs());
+    }
+    res.steps.push_back(std::move(rec));
+    pending = FilterInput();
+  });
+  res.log = log.Run(log_path);  // throws maploc::Error naming the log when it cannot be read
+  res.decode_errors = res.log.total_decode_errors();
+  // A damaged log still replays what it holds; say so before the numbers are read as a full run.
+  if (!res.log.clean()) fmt::print(stderr, "warning: {}\n", res.log.Summary());
   return res;
 }
 

@@ -8,6 +8,7 @@
 
 #include "maploc/common/se2.hpp"
 #include "maploc/mcl/filter.hpp"
+#include "maploc/runtime/log_dispatch.hpp"
 
 namespace maploc::mcl {
 
@@ -32,12 +33,14 @@ struct ReplayResult {
   std::vector<StepRecord> steps;
   std::vector<PlaceRecord> places;
   std::vector<std::string> filter_names;
-  int64_t decode_errors = 0;
+  int64_t decode_errors = 0;      // events that did not decode, all channels (log.decode_errors)
+  runtime::LogDispatchStats log;  // what was read: events, damaged stretches, truncation, first problem
   std::string config_yaml;
 };
 
 /// Replays the log through the filters (each gets identical inputs). Throws maploc::Error when
-/// the log cannot be opened.
+/// the log cannot be opened or is not an LCM log; a damaged one replays what it holds, with a
+/// warning on stderr (file, damaged stretches, decode errors, first problem) and res.log filled.
 ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilter*> filters,
                        const std::vector<std::string>& names);
 
