@@ -21,8 +21,6 @@
 #include <string>
 #include <vector>
 
-#include <lcm/lcm-cpp.hpp>
-
 #include "maploc/common/error.hpp"
 #include "maploc/common/result.hpp"
 #include "maploc/config_t.hpp"
@@ -30,14 +28,10 @@
 #include "maploc/module_stats_t.hpp"
 #include "maploc/pose_mcl_t.hpp"
 #include "maploc/pose_smoothed_t.hpp"
+#include "maploc/runtime/log_dispatch.hpp"
 
 namespace maploc::graph {
 namespace {
-
-template <typename Msg>
-bool Decode(const lcm::LogEvent& ev, Msg* m) {
-  return m->decode(ev.data, 0, ev.datalen) >= 0;
-}
 
 struct Stats {
   size_t n = 0;
@@ -98,51 +92,40 @@ double ErrorCorrelationTime(const std::vector<std::array<double, 2>>& errors, do
 
 int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
   if (!std::filesystem::exists(a.log)) throw Error(a.log + ": run log not found");
-  lcm::LogFile log(a.log, "r");
-  if (!log.good()) throw Error(a.log + ": cannot open as an LCM log");
   std::map<int64_t, ground_truth_t> gt;
   std::vector<pose_mcl_t> mcl;
   std::vector<pose_smoothed_t> sm;
   std::vector<double> stats_p99;
   long long stats_budget_hits = -1, stats_misses = 0, keyframes = -1, landmarks = -1, resets = -1;
   double budget_ms = a.budget_ms;
-  size_t bad = 0;
   std::string counters;  // of the last STATS_GRAPH report
-  while (const lcm::LogEvent* ev = log.readNextEvent()) {
-    const std::string& ch = ev->channel;
-    if (ch == "GROUND_TRUTH") {
-      ground_truth_t m;
-      if (!Decode(*ev, &m)) { ++bad; continue; }
-      if (m.has_map_pose) gt[m.utime] = m;
-    } else if (ch == a.mcl_channel) {
-      pose_mcl_t m;
-      if (!Decode(*ev, &m)) { ++bad; continue; }
-      mcl.push_back(m);
-    } else if (ch == a.smoothed_channel) {
-      pose_smoothed_t m;
-      if (!Decode(*ev, &m)) { ++bad; continue; }
-      sm.push_back(m);
-    } else if (ch == "STATS_GRAPH") {
-      module_stats_t m;
-      if (!Decode(*ev, &m)) { ++bad; continue; }
-      if (m.steps > 0) stats_p99.push_back(m.step_p99_ms);
-      stats_misses = m.deadline_misses;
-      counters.clear();
-      for (int i = 0; i < m.num_counters; ++i) {
-        counters += " " + m.counter_names[i] + "=" + std::to_string(m.counter_values[i]);
-        if (m.counter_names[i] == "time_budget_hits") stats_budget_hits = m.counter_values[i];
-        if (m.counter_names[i] == "keyframes") keyframes = m.counter_values[i];
-        if (m.counter_names[i] == "landmarks") landmarks = m.counter_values[i];
-        if (m.counter_names[i] == "resets") resets = m.counter_values[i];
-      }
-    } else if (ch == "CONFIG" && !(budget_ms > 0)) {
-      config_t m;
-      if (Decode(*ev, &m)) {
-        const double b = BudgetFromConfig(m.yaml);
-        if (b > 0) budget_ms = b;
-      }
+  runtime::LogDispatch log;
+  log.On<ground_truth_t>("GROUND_TRUTH", [&](const ground_truth_t& m) {
+    if (m.has_map_pose) gt[m.utime] = m;
+  });
+  log.On<pose_mcl_t>(a.mcl_channel, [&](const pose_mcl_t& m) { mcl.push_back(m); });
+  log.On<pose_smoothed_t>(a.smoothed_channel, [&](const pose_smoothed_t& m) { sm.push_back(m); });
+  log.On<module_stats_t>("STATS_GRAPH", [&](const module_stats_t& m) {
+    if (m.steps > 0) stats_p99.push_back(m.step_p99_ms);
+    stats_misses = m.deadline_misses;
+    counters.clear();
+    for (int i = 0; i < m.num_counters; ++i) {
+      counters += " " + m.counter_names[i] + "=" + std::to_string(m.counter_values[i]);
+      if (m.counter_names[i] == "time_budget_hits") stats_budget_hits = m.counter_values[i];
+      if (m.counter_names[i] == "keyframes") keyframes = m.counter_values[i];
+      if (m.counter_names[i] == "landmarks") landmarks = m.counter_values[i];
+      if (m.counter_names[i] == "resets") resets = m.counter_values[i];
     }
-  }
+  });
+  log.On<config_t>("CONFIG", [&](const config_t& m) {
+    if (budget_ms > 0) return;  // --budget-ms, or the first CONFIG that names one, decides
+    const double b = BudgetFromConfig(m.yaml);
+    if (b > 0) budget_ms = b;
+  });
+  const runtime::LogDispatchStats read = log.Run(a.log);  // throws naming the log: not an LCM log
+  const size_t bad = static_cast<size_t>(read.total_decode_errors());
+  // A damaged run log is still evaluated on what it holds; say what was lost first.
+  if (!read.clean()) std::fprintf(stderr, "warning: %s\n", read.Summary().c_str());
   if (gt.empty()) throw Error(a.log + ": no GROUND_TRUTH with a map pose (record a scenario replay)");
   if (mcl.empty()) throw Error(a.log + ": no " + a.mcl_channel + " messages (was the mcl module running?)");
   if (sm.empty()) throw Error(a.log + ": no " + a.smoothed_channel + " messages (was the graph module running?)");
