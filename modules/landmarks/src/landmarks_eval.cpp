@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <deque>
 #include <fstream>
@@ -17,7 +18,7 @@
 #include "maploc/common/time.hpp"
 #include "maploc/config_t.hpp"
 #include "maploc/ground_truth_t.hpp"
-#include "maploc/runtime/lcm_log.hpp"
+#include "maploc/runtime/log_dispatch.hpp"
 
 namespace maploc::landmarks {
 
@@ -62,17 +63,7 @@ std::vector<TruthFeature> ReadTruthFeatures(const std::string& path) {
   return out;
 }
 
-namespace {
-
-template <class T>
-bool Decode(const runtime::LogEvent& ev, T* m) {
-  return m->decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) >= 0;
-}
-
-}  // namespace
-
 EvalResult EvaluateLog(const EvalOptions& opt, const NodeParams& params, const std::vector<TruthFeature>& features) {
-  runtime::LogReader reader(opt.log_path);
   Tracker tracker(params.tracker);
   OdometryBuffer odometry(params.odometry);
   std::map<int64_t, SE2> truth;
@@ -152,51 +143,54 @@ EvalResult EvaluateLog(const EvalOptions& opt, const NodeParams& params, const s
     }
   };
 
-  runtime::LogEvent ev;
-  while (reader.Next(&ev)) {
-    if (ev.channel == "CONFIG" && opt.detection_range_m <= 0.0) {
-      config_t c{};
-      if (Decode(ev, &c)) {
-        const auto at = c.yaml.find("lm_range_m:");
-        if (at != std::string::npos) {
-          const double v = std::strtod(c.yaml.c_str() + at + 11, nullptr);
-          if (v > 0.0 && std::isfinite(v)) detection_range = v;
-        }
-      }
-    } else if (ev.channel == params.vo_channel) {
-      vo_delta_t m{};
-      if (!Decode(ev, &m)) continue;
-      ++n_vo;
-      VoSample s;
-      s.utime = m.utime;
-      s.prev_utime = m.prev_utime;
-      s.lost = m.status == vo_delta_t::STATUS_LOST;
-      s.delta = SE2(m.dx, m.dy, m.dheading);
-      s.has_delta = true;
-      for (int r = 0; r < 9; ++r) s.cov_delta(r / 3, r % 3) = m.cov_planar[r];
-      s.T_odom_body = SE2(m.odom_x, m.odom_y, m.odom_heading);
-      odometry.Add(s);
-    } else if (ev.channel == "GROUND_TRUTH") {
-      ground_truth_t m{};
-      if (!Decode(ev, &m) || !m.has_map_pose) continue;
-      ++n_gt;
-      truth[m.utime] = SE2(m.x, m.y, m.heading_rad);
-    } else if (ev.channel == params.obs_channel) {
-      landmark_obs_t m{};
-      if (!Decode(ev, &m)) continue;
-      ++n_obs;
-      ObservationSet o;
-      o.utime = m.utime;
-      for (int i = 0; i < m.num; ++i) o.detections.push_back(DetectionFromObs(m, i));
-      pending.push_back(std::move(o));
-    }
-    // As the node: an observation waits for the VO covering its time (or for a newer one).
+  // As the node: an observation waits for the VO covering its time (or for a newer one). Only a
+  // VO or an observation can release one, so this runs after those two.
+  auto release = [&] {
     while (!pending.empty() && ((!odometry.empty() && odometry.newest_utime() >= pending.front().utime) ||
                                 pending.size() > static_cast<size_t>(params.obs_queue))) {
       process(pending.front());
       pending.pop_front();
     }
+  };
+  runtime::LogDispatch log;
+  if (opt.detection_range_m <= 0.0) {
+    log.On<config_t>("CONFIG", [&](const config_t& c) {
+      const auto at = c.yaml.find("lm_range_m:");
+      if (at != std::string::npos) {
+        const double v = std::strtod(c.yaml.c_str() + at + 11, nullptr);
+        if (v > 0.0 && std::isfinite(v)) detection_range = v;
+      }
+    });
   }
+  log.On<vo_delta_t>(params.vo_channel, [&](const vo_delta_t& m) {
+    ++n_vo;
+    VoSample s;
+    s.utime = m.utime;
+    s.prev_utime = m.prev_utime;
+    s.lost = m.status == vo_delta_t::STATUS_LOST;
+    s.delta = SE2(m.dx, m.dy, m.dheading);
+    s.has_delta = true;
+    for (int r = 0; r < 9; ++r) s.cov_delta(r / 3, r % 3) = m.cov_planar[r];
+    s.T_odom_body = SE2(m.odom_x, m.odom_y, m.odom_heading);
+    odometry.Add(s);
+    release();
+  });
+  log.On<ground_truth_t>("GROUND_TRUTH", [&](const ground_truth_t& m) {
+    if (!m.has_map_pose) return;
+    ++n_gt;
+    truth[m.utime] = SE2(m.x, m.y, m.heading_rad);
+  });
+  log.On<landmark_obs_t>(params.obs_channel, [&](const landmark_obs_t& m) {
+    ++n_obs;
+    ObservationSet o;
+    o.utime = m.utime;
+    for (int i = 0; i < m.num; ++i) o.detections.push_back(DetectionFromObs(m, i));
+    pending.push_back(std::move(o));
+    release();
+  });
+  const runtime::LogDispatchStats read = log.Run(opt.log_path);  // throws naming the log: not an LCM log
+  // A damaged log is still scored on what it holds; say what was lost first.
+  if (!read.clean()) std::fprintf(stderr, "warning: %s\n", read.Summary().c_str());
   while (!pending.empty()) {
     process(pending.front());
     pending.pop_front();
