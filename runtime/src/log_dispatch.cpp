@@ -58,8 +58,9 @@ LogDispatchStats LogDispatch::Run(const std::string& path) {
     if (st.first_problem.empty()) {
       st.first_problem = "log " + path + ": event " + std::to_string(ev.eventnum) + " on " + ev.channel +
                          " at byte " + std::to_string(ev.file_offset) + " does not decode (" +
-                         (bad_n < 0 ? std::string("decoder failed") : "decoded " + std::to_string(bad_n) + " bytes") +
-                         " of " + std::to_string(ev.data.size()) + ")";
+                         (bad_n < 0 ? std::string("the decoder rejects its ")
+                                    : "the message ends after " + std::to_string(bad_n) + " of its ") +
+                         std::to_string(ev.data.size()) + " bytes)";
     }
   }
   st.corrupted = reader.corrupted();

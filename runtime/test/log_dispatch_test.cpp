@@ -120,7 +120,7 @@ TEST_CASE("log dispatch counts undecodable events on their channel and delivers 
   CHECK_FALSE(s.clean());
   // The first problem is event 5's (the writer numbers events in order, NOISE included: 5 + 2).
   CHECK_THAT(s.first_problem, Catch::Contains(p) && Catch::Contains("event 6 on PING") &&
-                                  Catch::Contains("decoder failed"));
+                                  Catch::Contains("the decoder rejects its 16 bytes"));
   CHECK_THAT(s.Summary(), Catch::Contains("2 decode error(s) (GROUND_TRUTH 1, PING 1)"));
 }
 
