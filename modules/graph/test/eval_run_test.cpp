@@ -1,6 +1,9 @@
 // `maploc eval-run` on a synthetic run log whose errors are known by construction.
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <random>
+#include <vector>
 
 #include <catch2/catch.hpp>
 
@@ -100,4 +103,72 @@ TEST_CASE("eval-run names a missing log", "[graph][eval_run]") {
   graph::EvalRunArgs a;
   a.log = "/nonexistent/run.lcm";
   CHECK_THROWS_WITH(graph::RunEvalRun(a), Catch::Contains("/nonexistent/run.lcm"));
+}
+
+TEST_CASE("eval-run scores a damaged run log on the events it still holds", "[graph][eval_run]") {
+  const std::string log = std::string(MAPLOC_BINARY_DIR) + "/tests/eval_run_damaged.lcm";
+  auto utime_of = [](int i) { return 1'000'000 + int64_t{i} * 100'000; };
+  {
+    runtime::LogWriter w(log);
+    for (int i = 0; i < 100; ++i) {
+      ground_truth_t g{};
+      g.utime = utime_of(i);
+      g.x = i;
+      g.has_map_pose = true;
+      WriteMsg(w, "GROUND_TRUTH", g);
+      pose_mcl_t p{};
+      p.utime = g.utime;
+      p.state = pose_mcl_t::STATE_OK;
+      p.x = g.x;
+      p.y = i % 2 == 0 ? 3.0 : 1.0;  // 3 m off on even frames, 1 m on odd ones
+      if (i == 20) {
+        const uint8_t garbage[16] = {0xde, 0xad, 0xbe, 0xef};
+        w.Write(p.utime, "POSE_MCL", garbage, sizeof(garbage));  // does not decode
+      } else {
+        WriteMsg(w, "POSE_MCL", p);
+      }
+      if (i >= 10 && i % 10 == 0) {  // the graph every 10th frame, 0.5 m off
+        pose_smoothed_t s{};
+        s.utime = g.utime;
+        s.x = g.x + 0.3;
+        s.y = 0.4;
+        s.num_poses = i;
+        WriteMsg(w, "POSE_SMOOTHED", s);
+      }
+    }
+  }
+  // Break the sync word of GROUND_TRUTH at i = 50 (a damaged stretch up to the next event) and
+  // cut the file inside the last event (POSE_MCL at i = 99).
+  int64_t gt50 = -1;
+  {
+    runtime::LogReader r(log);
+    runtime::LogEvent ev;
+    while (r.Next(&ev))
+      if (ev.channel == "GROUND_TRUTH" && ev.timestamp_us == utime_of(50)) gt50 = ev.file_offset;
+  }
+  REQUIRE(gt50 > 0);
+  std::vector<char> bytes;
+  {
+    std::ifstream in(log, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  bytes[static_cast<size_t>(gt50)] = 0;
+  bytes.resize(bytes.size() - 5);
+  {
+    std::ofstream out(log, std::ios::binary | std::ios::trunc);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  }
+  graph::EvalRunArgs a;
+  a.log = log;
+  a.budget_ms = 60;
+  graph::EvalRunSummary s;
+  REQUIRE(graph::RunEvalRun(a, &s) == 0);
+  // Graph outputs at 10, 20, ..., 90; 20 lost its filter pose, 50 its ground truth: 7 pairs,
+  // all on even frames (3 m), the smoothed ones 0.5 m off.
+  CHECK(s.paired == 7);
+  CHECK(s.filter_mean_m == Approx(3.0).epsilon(1e-9));
+  CHECK(s.smoothed_mean_m == Approx(0.5).epsilon(1e-9));
+  // Filter outputs matched to ground truth: 100 minus 20 (undecodable), 50 (no truth), 99 (cut):
+  // 48 even frames at 3 m, 49 odd ones at 1 m. The damage after the first problem still counts.
+  CHECK(s.filter_all_mean_m == Approx((48 * 3.0 + 49 * 1.0) / 97).epsilon(1e-9));
 }
