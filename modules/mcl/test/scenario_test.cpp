@@ -21,6 +21,7 @@
 #include "maploc/vo_delta_t.hpp"
 #include "../src/mcl_tools.hpp"
 #include "maploc/runtime/config.hpp"
+#include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/registry.hpp"
 #include "../src/replay.hpp"
 #include "../src/scenario.hpp"
@@ -295,4 +296,33 @@ TEST_CASE("mcl node passes features_csv to the pathmap filter only", "[mcl][node
   REQUIRE_THROWS_WITH(runtime::CreateModule("mcl")->Configure(cfg("pathmap", "/nonexistent/f.csv")),
                       Catch::Contains("/nonexistent/f.csv"));
   REQUIRE_NOTHROW(runtime::CreateModule("mcl")->Configure(cfg("pathmap", csv)));
+}
+
+TEST_CASE("replaying a damaged scenario log goes on past the damage and reports it", "[mcl][scenario]") {
+  const Drive drive = LoadDrive(BundledDataDir(), "06", BundledMap());
+  const std::string log_path = std::string(MAPLOC_BINARY_DIR) + "/mcl_test_data/s06d.lcmlog";
+  GenerateScenario(drive, BundledMap(), ScenarioParams{}, log_path);
+  // Break the sync word of the 20th VO_DELTA: the reader skips to the next event.
+  int64_t vo20 = -1;
+  int n_vo = 0;
+  {
+    runtime::LogReader r(log_path);
+    runtime::LogEvent ev;
+    while (r.Next(&ev))
+      if (ev.channel == "VO_DELTA" && ++n_vo == 20) vo20 = ev.file_offset;
+  }
+  REQUIRE(n_vo == 39);  // 40 frames, a VO_DELTA between each pair
+  REQUIRE(vo20 > 0);
+  {
+    std::fstream f(log_path, std::ios::binary | std::ios::in | std::ios::out);
+    f.seekp(vo20);
+    f.put('\0');
+  }
+  RoadMcl filter(RoadMclParams{}, FieldFromMap(BundledMap()));
+  const ReplayResult r = ReplayLog(log_path, {&filter}, {"road"});
+  CHECK(r.steps.size() == 38);  // every VO_DELTA but the damaged one, the later ones included
+  CHECK(r.log.corrupted == 1);
+  CHECK_FALSE(r.log.truncated);
+  CHECK(r.decode_errors == 0);
+  CHECK_THAT(r.log.first_problem, Catch::Contains(log_path) && Catch::Contains("byte " + std::to_string(vo20)));
 }
