@@ -23,6 +23,16 @@ void WriteMsg(runtime::LogWriter& w, const std::string& channel, const T& m) {
   m.encode(b.data(), 0, static_cast<int>(b.size()));
   w.Write(m.utime, channel, b.data(), b.size());
 }
+
+// `maploc eval-run --log LOG --budget-ms 60`, which must succeed.
+graph::EvalRunSummary EvalRun(const std::string& log) {
+  graph::EvalRunArgs a;
+  a.log = log;
+  a.budget_ms = 60;
+  graph::EvalRunSummary s;
+  REQUIRE(graph::RunEvalRun(a, &s) == 0);
+  return s;
+}
 }  // namespace
 
 TEST_CASE("eval-run pairs filter and smoothed poses with ground truth by utime", "[graph][eval_run]") {
@@ -57,11 +67,7 @@ TEST_CASE("eval-run pairs filter and smoothed poses with ground truth by utime",
       }
     }
   }
-  graph::EvalRunArgs a;
-  a.log = log;
-  a.budget_ms = 60;
-  graph::EvalRunSummary s;
-  REQUIRE(graph::RunEvalRun(a, &s) == 0);
+  const graph::EvalRunSummary s = EvalRun(log);
   // Graph outputs at i = 10, 20, ..., 90 (9) plus 15, 25, ..., 95 (9): 18 pairs.
   CHECK(s.paired == 18);
   CHECK(s.smoothed_mean_m == Approx(0.5).epsilon(1e-6));
@@ -158,11 +164,7 @@ TEST_CASE("eval-run scores a damaged run log on the events it still holds", "[gr
     std::ofstream out(log, std::ios::binary | std::ios::trunc);
     out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   }
-  graph::EvalRunArgs a;
-  a.log = log;
-  a.budget_ms = 60;
-  graph::EvalRunSummary s;
-  REQUIRE(graph::RunEvalRun(a, &s) == 0);
+  const graph::EvalRunSummary s = EvalRun(log);
   // Graph outputs at 10, 20, ..., 90; 20 lost its filter pose, 50 its ground truth: 7 pairs,
   // all on even frames (3 m), the smoothed ones 0.5 m off.
   CHECK(s.paired == 7);
