@@ -93,7 +93,8 @@ struct FilterEval {
   int reinits = 0;
   double step_p50_ms = 0, step_p99_ms = 0;
   std::vector<double> err;
-  double scale_cover = NAN, scale_n = 0;  // mono: coverage of the true scale after localization
+  double scale_cover = NAN, scale_n = 0;  // mono: coverage of the true scale (20 m) after localization
+  double scale_cover_window = NAN;        // ... of the true scale over the filter's window
 };
 
 FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd, const std::vector<bool>& in_range) {
@@ -122,7 +123,7 @@ FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd, const
   }
   e.ttl_s = TimeToLocalize(t, err_ttl);
   std::vector<double> pi, hi, po, ho, pa, ha, pr, hr;
-  int covered = 0, counted = 0;
+  int covered = 0, covered_window = 0, counted = 0;
   for (size_t i = 0; i < t.size(); ++i) {
     if (std::isfinite(err[i])) { pa.push_back(err[i]); ha.push_back(herr[i]); }
     if (!std::isfinite(e.ttl_s) || t[i] < e.ttl_s) continue;
@@ -131,16 +132,12 @@ FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd, const
     if (i < in_range.size() && in_range[i]) { pr.push_back(err[i]); hr.push_back(herr[i]); }
     const FilterOutput& o = r.steps[i].out[fi];
     if (o.state != FilterState::kOffRoad) { po.push_back(err[i]); ho.push_back(herr[i]); }
-    if (mono && o.measurement_applied) {
-      const double ts = r.steps[i].true_scale;
-      bool in;
-      if (ugd) {
-        // UGD interval [a, b] moment-matched: mean +- sqrt(3) sigma.
-        in = std::abs(ts - o.scale_mean) <= std::sqrt(3.0) * o.scale_std;
-      } else {
-        in = std::abs(ts - o.scale_mean) <= 3.0 * o.scale_std;
-      }
-      covered += in;
+    if (mono && o.measurement_applied && std::isfinite(r.steps[i].true_scale) &&
+        std::isfinite(r.steps[i].true_scale_window)) {
+      // GGD: mean +- 3 sigma; UGD: the interval [a, b] moment-matched, mean +- sqrt(3) sigma.
+      const double half = (ugd ? std::sqrt(3.0) : 3.0) * o.scale_std;
+      covered += std::abs(r.steps[i].true_scale - o.scale_mean) <= half;
+      covered_window += std::abs(r.steps[i].true_scale_window - o.scale_mean) <= half;
       ++counted;
     }
   }
@@ -153,7 +150,11 @@ FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd, const
   for (const auto& s : r.steps) ms.push_back(s.step_ms[fi]);
   e.step_p50_ms = Percentile(ms, 50);
   e.step_p99_ms = Percentile(ms, 99);
-  if (counted > 0) { e.scale_cover = static_cast<double>(covered) / counted; e.scale_n = counted; }
+  if (counted > 0) {
+    e.scale_cover = static_cast<double>(covered) / counted;
+    e.scale_cover_window = static_cast<double>(covered_window) / counted;
+    e.scale_n = counted;
+  }
   return e;
 }
 
@@ -223,7 +224,14 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
   for (auto& f : filters) raw.push_back(f.get());
 
   // ---- replay in log order ----
-  const ReplayResult r = ReplayLog(log_path, raw, names);
+  // The mono scale reference over the road filter's window (its window_length_m).
+  double scale_window_m = RoadMclParams{}.window_length_m;
+  if (road_ctx.params.count("window_length_m")) {
+    RoadMclParams rp;
+    ApplyOverrides({{"window_length_m", road_ctx.params.at("window_length_m")}}, &rp);
+    scale_window_m = rp.window_length_m;
+  }
+  const ReplayResult r = ReplayLog(log_path, raw, names, scale_window_m);
   if (r.steps.empty()) throw Error(log_path + ": no VO_DELTA messages in the log");
 
   // ---- evaluate ----
@@ -264,9 +272,11 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
     fmt::print("  {:<34s} time to localize {:.1f} s, re-inits {}, step p50 {:.3f} ms p99 {:.3f} ms\n", "",
                e.ttl_s, e.reinits, e.step_p50_ms, e.step_p99_ms);
     if (std::isfinite(e.scale_cover))
-      fmt::print("  {:<34s} true scale inside the {} on {:.1f} % of {} updates\n", "",
+      fmt::print("  {:<34s} true scale over the last {:.0f} m (the filter's window) inside the {} on {:.1f} % of {}\n"
+                 "  {:<34s} updates; over the last 20 m (runs ahead of the window when the scale moves): {:.1f} %\n",
+                 "", scale_window_m,
                  static_cast<int>(&e - &evals[0]) == ugd_index ? "UGD interval [a, b]" : "GGD 3-sigma interval",
-                 100.0 * e.scale_cover, static_cast<int>(e.scale_n));
+                 100.0 * e.scale_cover_window, static_cast<int>(e.scale_n), "", 100.0 * e.scale_cover);
   }
   fmt::print("  (integrated / on-road rows: frames from the time to localize on, error < 10 m held 30 s)\n");
   fmt::print("  (features in range: integrated frames with >= 1 map feature within {:.0f} m of the truth; {} of {} "
@@ -336,9 +346,14 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
                "distance travelled [m]", "error [m]", errs);
     if (mono) {
       std::vector<Series> fig2;
-      Series tr{"true scale", {}, {}, cv::Scalar(0, 0, 0), true};
-      for (const auto& s : r.steps) { tr.x.push_back(s.distance_m); tr.y.push_back(s.true_scale); }
+      Series tr{"true scale (last 20 m)", {}, {}, cv::Scalar(0, 0, 0), true};
+      Series tw{fmt::format("true scale (last {:.0f} m)", scale_window_m), {}, {}, cv::Scalar(120, 120, 120), false, 2};
+      for (const auto& s : r.steps) {
+        tr.x.push_back(s.distance_m); tr.y.push_back(s.true_scale);
+        tw.x.push_back(s.distance_m); tw.y.push_back(s.true_scale_window);
+      }
       fig2.push_back(tr);
+      fig2.push_back(tw);
       for (size_t i = 0; i < evals.size(); ++i) {
         const bool is_ugd = static_cast<int>(i) == ugd_index;
         Series lo{names[i] + (is_ugd ? " a" : " mean-3sd"), {}, {}, colors[i % 3], false, 1};
@@ -382,9 +397,15 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
     j.Add(k + "_in_range_mean_m", evals[i].in_range.mean_m);
     j.Add(k + "_mean_m", evals[i].integrated.mean_m).Add(k + "_median_m", evals[i].integrated.median_m);
     j.Add(k + "_max_m", evals[i].integrated.max_m).Add(k + "_time_to_localize_s", evals[i].ttl_s);
-    if (std::isfinite(evals[i].scale_cover)) j.Add(k + "_scale_coverage", evals[i].scale_cover);
+    if (std::isfinite(evals[i].scale_cover)) {
+      j.Add(k + "_scale_coverage", evals[i].scale_cover);
+      j.Add(k + "_scale_coverage_window", evals[i].scale_cover_window);
+    }
   }
-  if (std::isfinite(main.scale_cover)) j.Add("ggd_scale_coverage_3sigma", main.scale_cover);
+  if (std::isfinite(main.scale_cover)) {
+    j.Add("ggd_scale_coverage_3sigma", main.scale_cover);
+    j.Add("ggd_scale_coverage_3sigma_window", main.scale_cover_window);
+  }
   if (ss.kidnap_frame > 0) j.Add("kidnap_jump_m", ss.kidnap_jump_m).Add("kidnap_recovery_s", kidnap_recovery_s);
   PrintResult(j);
   *exit_code = 0;

@@ -19,9 +19,35 @@
 #include "msg_convert.hpp"
 
 namespace maploc::mcl {
+namespace {
+
+// Sum of a / sum of b over the trailing pairs whose a sums to at most `length` (at least one).
+class TrailingRatio {
+ public:
+  explicit TrailingRatio(double length) : length_(length) {}
+  void Add(double a, double b) {
+    pairs_.push_back({a, b});
+    sum_a_ += a;
+    sum_b_ += b;
+    while (pairs_.size() > 1 && sum_a_ > length_) {
+      sum_a_ -= pairs_.front().first;
+      sum_b_ -= pairs_.front().second;
+      pairs_.pop_front();
+    }
+  }
+  bool Ready(double min_a) const { return sum_b_ > 0 && sum_a_ > min_a; }
+  double Ratio() const { return sum_a_ / sum_b_; }
+
+ private:
+  double length_;
+  std::deque<std::pair<double, double>> pairs_;
+  double sum_a_ = 0, sum_b_ = 0;
+};
+
+}  // namespace
 
 ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilter*> filters,
-                       const std::vector<std::string>& names) {
+                       const std::vector<std::string>& names, double scale_window_m) {
   ReplayResult res;
   res.filter_names = names;
   FilterInput pending;
@@ -35,8 +61,9 @@ ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilt
   bool have_last_gt = false;
   double first_ground_scale = -1;
   // Mono true scale: GT distance / raw VO distance over the last ~20 m.
-  std::deque<std::pair<double, double>> scale_window;  // (gt step m, raw step)
-  double win_gt = 0, win_raw = 0, true_scale = 1.0;
+  // Mono true scale: GT distance / raw VO distance over the last 20 m and over the window.
+  TrailingRatio local(20.0), window(scale_window_m);
+  double true_scale = NAN, true_scale_window = NAN;  // NaN until 5 m of VO are in
   runtime::LogDispatch log;
   // Times are relative to the log's first event, whatever its channel.
   log.OnAny([&](const runtime::LogEvent& ev) {
@@ -89,16 +116,11 @@ ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilt
     if (v.kind == vo_delta_t::KIND_MONO && !res.steps.empty() && have_gt) {
       const double g = std::hypot(gt.x - res.steps.back().gt.x, gt.y - res.steps.back().gt.y);
       const double r = std::hypot(v.dx, v.dy);
-      if (g < 20.0) {
-        scale_window.push_back({g, r});
-        win_gt += g;
-        win_raw += r;
-        while (win_gt > 20.0 && scale_window.size() > 1) {
-          win_gt -= scale_window.front().first;
-          win_raw -= scale_window.front().second;
-          scale_window.pop_front();
-        }
-        if (win_raw > 0 && win_gt > 5.0) true_scale = win_gt / win_raw;
+      if (g < 20.0) {  // a kidnapping jump is no VO step
+        local.Add(g, r);
+        window.Add(g, r);
+        if (local.Ready(5.0)) true_scale = local.Ratio();
+        if (window.Ready(5.0)) true_scale_window = window.Ratio();
       }
     }
     StepRecord rec;
@@ -108,6 +130,7 @@ ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilt
     rec.gt = SE2(gt.x, gt.y, gt.heading_rad);
     rec.vo = vo_pose;
     rec.true_scale = true_scale;
+    rec.true_scale_window = true_scale_window;
     for (LocalizationFilter* f : filters) {
       Stopwatch sw;
       rec.out.push_back(f->Update(pending));

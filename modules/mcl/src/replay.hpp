@@ -2,6 +2,7 @@
 // Replay of a scenario log through LocalizationFilters, in log order (the lockstep mode of
 // DESIGN §5 for one module: one thread, no bus, bit-identical on every run), and the error
 // statistics of the evaluator.
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -18,7 +19,10 @@ struct StepRecord {
   double distance_m = 0;     // ground-truth path length so far (jumps excluded) [m]
   SE2 gt;
   SE2 vo;                    // VO dead reckoning from the true initial pose
-  double true_scale = 1.0;   // mono: metres per VO unit over the last 20 m (from GT)
+  double true_scale = NAN;   // mono: metres per VO unit over the last 20 m (from GT); NaN before 5 m
+  // Mono: the same over the last scale_window_m of travel: the scale of the filter's matched
+  // trajectory window, the quantity one similarity transform of that window estimates.
+  double true_scale_window = NAN;
   std::vector<FilterOutput> out;  // one per filter
   std::vector<double> step_ms;
 };
@@ -41,8 +45,10 @@ struct ReplayResult {
 /// Replays the log through the filters (each gets identical inputs). Throws maploc::Error when
 /// the log cannot be opened or is not an LCM log; a damaged one replays what it holds, with a
 /// warning on stderr (file, damaged stretches, decode errors, first problem) and res.log filled.
+/// scale_window_m: travel over which StepRecord::true_scale_window is measured (the filter's
+/// window_length_m).
 ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilter*> filters,
-                       const std::vector<std::string>& names);
+                       const std::vector<std::string>& names, double scale_window_m = 100.0);
 
 /// Errors of one estimate over a run (paper A Table 1 columns + heading + time to localize).
 struct ErrorStats {

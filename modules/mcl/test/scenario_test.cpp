@@ -132,6 +132,19 @@ TEST_CASE("mono scenario divides the increments by the true scale", "[mcl][scena
     }
   // raw units = metres / 0.5: 10 % as above plus the 0.2 %/sqrt(m) scale drift over ~40 m.
   REQUIRE(std::abs(raw * 0.5 - drive.distance_m.back()) < 0.12 * drive.distance_m.back());
+
+  // The evaluator's true-scale references: undefined before 5 m of VO; the window one (100 m,
+  // longer than this ~35 m drive) is then GT length / raw length over everything replayed so
+  // far: at the end the whole drive less its first increment (1 of 39, < 5 %).
+  RoadMclParams rp;
+  rp.num_particles = 100;
+  RoadMcl filter(rp, FieldFromMap(BundledMap()));
+  const ReplayResult r = ReplayLog(log_path, {&filter}, {"road"}, 100.0);
+  REQUIRE_FALSE(std::isfinite(r.steps.front().true_scale_window));
+  REQUIRE(std::isfinite(r.steps.back().true_scale));
+  const double whole = drive.distance_m.back() / raw;
+  REQUIRE(std::abs(r.steps.back().true_scale_window - whole) < 0.05 * whole);
+  REQUIRE(std::abs(r.steps.back().true_scale - 0.5) < 0.12 * 0.5);
 }
 
 TEST_CASE("replaying the bundled scenario initialises the road filter near the truth", "[mcl][scenario]") {
