@@ -164,15 +164,7 @@ EvalResult EvaluateLog(const EvalOptions& opt, const NodeParams& params, const s
   }
   log.On<vo_delta_t>(params.vo_channel, [&](const vo_delta_t& m) {
     ++n_vo;
-    VoSample s;
-    s.utime = m.utime;
-    s.prev_utime = m.prev_utime;
-    s.lost = m.status == vo_delta_t::STATUS_LOST;
-    s.delta = SE2(m.dx, m.dy, m.dheading);
-    s.has_delta = true;
-    for (int r = 0; r < 9; ++r) s.cov_delta(r / 3, r % 3) = m.cov_planar[r];
-    s.T_odom_body = SE2(m.odom_x, m.odom_y, m.odom_heading);
-    odometry.Add(s);
+    odometry.Add(VoSampleFromMsg(m));
     release();
   });
   log.On<ground_truth_t>("GROUND_TRUTH", [&](const ground_truth_t& m) {

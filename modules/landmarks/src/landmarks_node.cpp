@@ -106,17 +106,7 @@ void LandmarksNode::TakeVo() {
   while (vo_in_->Take()) {
     const vo_delta_t& m = vo_in_->msg();
     if (m.kind == vo_delta_t::KIND_MONO) ++*c_vo_mono_;  // raw units: used as is, counted
-    VoSample s;
-    s.utime = m.utime;
-    s.prev_utime = m.prev_utime;
-    s.lost = m.status == vo_delta_t::STATUS_LOST;
-    s.delta = SE2(m.dx, m.dy, m.dheading);
-    s.has_delta = true;
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c) s.cov_delta(r, c) = m.cov_planar[3 * r + c];
-    }
-    s.T_odom_body = SE2(m.odom_x, m.odom_y, std::isfinite(m.odom_heading) ? m.odom_heading : NAN);
-    if (!odometry_->Add(s)) ++*c_vo_rejected_;
+    if (!odometry_->Add(VoSampleFromMsg(m))) ++*c_vo_rejected_;
   }
 }
 
