@@ -278,3 +278,29 @@ TEST_CASE("Window engine parameters route to paper A or to the landmark model", 
     REQUIRE(std::string(e.what()).find("gate_chi2") != std::string::npos);  // the closest name
   }
 }
+
+TEST_CASE("Window engine counts NaN landmarks and VO and keeps going", "[pathmap][filter][window]") {
+  const SyntheticWorld w = MakeSyntheticWorld(SyntheticParams{});
+  const mcl::OwnedRoadField road = StraightRoadField();
+  PathMapWindowParams p;
+  p.road.num_particles = 200;
+  PathMapWindowFilter f(p, std::make_shared<const PathMapIndex>(w.map, p.index), road.field, nullptr);
+  mcl::FilterInput first;
+  first.has_place = true;
+  first.place = PlaceAt(w.truth[0]);
+  REQUIRE(f.Update(first).state != mcl::FilterState::kNotInitialized);
+  mcl::FilterInput in = InputAt(w, 0, 100000);
+  in.has_landmarks = true;
+  in.landmarks.resize(2);
+  in.landmarks[0].x_body = std::numeric_limits<double>::quiet_NaN();
+  in.landmarks[1].cov(0, 0) = -1.0;  // not positive definite
+  mcl::FilterOutput out = f.Update(in);
+  REQUIRE(out.counters.landmarks_rejected == 2);
+  REQUIRE(out.counters.landmarks_used == 0);
+  in = InputAt(w, 1, 200000);
+  in.vo.dx = std::numeric_limits<double>::infinity();
+  out = f.Update(in);
+  REQUIRE(out.counters.vo_rejected == 1);
+  REQUIRE(std::isfinite(out.x));
+  REQUIRE(std::isfinite(out.y));
+}
