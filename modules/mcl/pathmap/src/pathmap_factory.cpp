@@ -2,6 +2,7 @@
 // from the OSM road route of the drive (separate file: only executables that register the
 // factory link the map module's Path-Map code).
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -39,6 +40,7 @@ void RegisterPathMapFilter() {
     wparams.road.seed = ctx.seed;
     std::string track_path, cache_dir, source = "route", features_csv;
     RouteParams route;
+    std::map<std::string, std::string> window_overrides;
     for (const auto& kv : ctx.params) {
       if (kv.first == "engine") continue;
       if (kv.first == "path_track") track_path = kv.second;
@@ -53,8 +55,9 @@ void RegisterPathMapFilter() {
         }
       }
       else if (engine == "pose") params.Set(kv.first, kv.second);
-      else wparams.Set(kv.first, kv.second);
+      else window_overrides[kv.first] = kv.second;
     }
+    wparams.Apply(window_overrides);
     if (track_path.empty()) track_path = TrackNextToOsm(ctx.osm_path);
     if (track_path.empty())
       throw Error("pathmap filter: params[\"path_track\"] is required (lat/lon CSV or KML of the drive whose OSM "

@@ -67,22 +67,30 @@ bool PathMapWindowParams::Validate(std::string* error) const {
   return true;
 }
 
-void PathMapWindowParams::Set(const std::string& name, const std::string& value) {
+void PathMapWindowParams::Apply(const std::map<std::string, std::string>& overrides) {
   const std::vector<std::string> road_names = mcl::RoadMclParamNames();
-  if (std::find(road_names.begin(), road_names.end(), name) != road_names.end()) {
-    mcl::ApplyOverrides({{name, value}}, &road);
-    return;
-  }
   const auto& t = LandmarkSetters();
-  const auto it = t.find(name);
-  if (it == t.end()) {
-    std::vector<std::string> all = road_names;
-    for (const auto& kv : t) all.push_back(kv.first);
-    throw Error("pathmap (engine window): unknown parameter '" + name + "' (closest valid name: '" +
-                ClosestName(name, all) + "')");
+  std::map<std::string, std::string> road_overrides;
+  for (const auto& [name, value] : overrides) {
+    if (std::find(road_names.begin(), road_names.end(), name) != road_names.end()) {
+      road_overrides[name] = value;
+      continue;
+    }
+    const auto it = t.find(name);
+    if (it == t.end()) {
+      std::vector<std::string> all = road_names;
+      for (const auto& kv : t) all.push_back(kv.first);
+      throw Error("pathmap (engine window): unknown parameter '" + name + "' (closest valid name: '" +
+                  ClosestName(name, all) + "')");
+    }
+    it->second(*this, value);
   }
-  it->second(*this, value);
+  // All of paper A's overrides at once: ApplyOverrides validates the combination (e.g. ugd_low
+  // below ugd_high), which one key at a time could not.
+  if (!road_overrides.empty()) mcl::ApplyOverrides(road_overrides, &road);
 }
+
+void PathMapWindowParams::Set(const std::string& name, const std::string& value) { Apply({{name, value}}); }
 
 PathMapWindowFilter::PathMapWindowFilter(const PathMapWindowParams& params, std::shared_ptr<const PathMapIndex> map,
                                          const mcl::RoadField& field, std::shared_ptr<const void> keep_alive)

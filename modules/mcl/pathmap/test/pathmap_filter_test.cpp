@@ -271,6 +271,12 @@ TEST_CASE("Window engine parameters route to paper A or to the landmark model", 
   REQUIRE(p.measurement.gate_chi2 == 13.8);
   REQUIRE_FALSE(p.node_feature_limit);
   REQUIRE_THROWS_AS(p.Set("gate_chi2", "x"), maploc::Error);
+  // Paper A's keys are validated together: ugd_low 3 alone is above the default ugd_high 2.
+  REQUIRE_THROWS_AS(p.Set("ugd_low", "3"), maploc::Error);
+  p.Apply({{"ugd_low", "3"}, {"ugd_high", "4"}, {"knn", "3"}});
+  REQUIRE(p.road.ugd_low == 3.0);
+  REQUIRE(p.road.ugd_high == 4.0);
+  REQUIRE(p.measurement.knn == 3);
   try {
     p.Set("gate_chi", "1");
     FAIL("an unknown name must throw");

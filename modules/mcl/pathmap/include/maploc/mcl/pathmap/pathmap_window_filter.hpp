@@ -38,10 +38,13 @@ struct PathMapWindowParams {
   bool node_feature_limit = true;
 
   bool Validate(std::string* error) const;
-  /// Routes one "name" -> "value": a RoadMcl name to `road`, else a landmark/index name
-  /// (gate_chi2, knn, dimension_mismatch_weight, width_tolerance_m, width_tolerance_rel,
-  /// min_landmark_existence, node_feature_limit, search_radius_m, heading_weight_m_per_deg).
-  /// Throws maploc::Error naming the known names for an unknown one.
+  /// Routes "name" -> "value" overrides: RoadMcl names to `road` (applied and validated together),
+  /// the others to the landmark model / index (gate_chi2, knn, dimension_mismatch_weight,
+  /// width_tolerance_m, width_tolerance_rel, min_landmark_existence, node_feature_limit,
+  /// search_radius_m, heading_weight_m_per_deg). Throws maploc::Error naming the closest known
+  /// name for an unknown one, or the bad value.
+  void Apply(const std::map<std::string, std::string>& overrides);
+  /// One override (Apply of one pair).
   void Set(const std::string& name, const std::string& value);
 };
 
