@@ -8,6 +8,7 @@
 #include <catch2/catch.hpp>
 
 #include "../src/landmarks_node.hpp"
+#include "../src/obs_convert.hpp"
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/runtime.hpp"
 #include "test_util.hpp"
@@ -64,16 +65,7 @@ landmark_obs_t ToObs(const ObservationSet& o, int seq) {
 ObservationSet FromObs(const landmark_obs_t& m) {
   ObservationSet o;
   o.utime = m.utime;
-  for (int i = 0; i < m.num; ++i) {
-    Detection d;
-    d.x_body_m = m.x[i];
-    d.y_body_m = m.y[i];
-    d.cov_body << m.cov[i][0], m.cov[i][1], m.cov[i][1], m.cov[i][2];
-    d.class_id = m.class_id[i];
-    d.width_m = m.width[i];
-    d.height_m = m.height[i];
-    o.detections.push_back(d);
-  }
+  for (int i = 0; i < m.num; ++i) o.detections.push_back(DetectionFromObs(m, i));
   return o;
 }
 

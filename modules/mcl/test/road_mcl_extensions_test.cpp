@@ -34,15 +34,19 @@ PlaceMatch PlaceAt(double x, double y) {
 
 // Drives `metres` east at 1 m per step along y = 0. The VO over-reports forward motion by
 // `scale_bias` and turns by `heading_rate_bias` [rad/m] it never made. A place match at the
-// true position (+- 1 m, uniform) every `place_every` steps; the first one initialises.
+// true position (+- 1 m, uniform) every `place_every` steps; with `initialise` a first one at
+// the start initialises (else the particles must already be set).
 FilterOutput DriveEast(RoadMcl* mcl, int metres, double scale_bias, double heading_rate_bias,
-                       int place_every) {
+                       int place_every, bool initialise = true) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  FilterInput first;
-  first.has_place = true;
-  first.place = PlaceAt(0.0, 0.0);
-  FilterOutput out = mcl->Update(first);
+  FilterOutput out;
+  if (initialise) {
+    FilterInput first;
+    first.has_place = true;
+    first.place = PlaceAt(0.0, 0.0);
+    out = mcl->Update(first);
+  }
   for (int i = 1; i <= metres; ++i) {
     FilterInput in;
     in.utime = i * 100000;
@@ -203,20 +207,7 @@ TEST_CASE("place injection pulls back a cloud converged off by a translation", "
     std::normal_distribution<float> n(0.f, 0.5f);
     for (auto& c : cloud) { c.x += n(rng); c.y = 0.2f * n(rng); }
     mcl.SetParticles(cloud);
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
-    FilterOutput out;
-    for (int i = 1; i <= 120; ++i) {
-      FilterInput in;
-      in.utime = i * 100000;
-      in.has_vo = true;
-      in.vo.utime = in.utime;
-      in.vo.dx = 1.0;
-      if (i % 10 == 0) {
-        in.has_place = true;
-        in.place = PlaceAt(i + u(rng), u(rng));
-      }
-      out = mcl.Update(in);
-    }
+    const FilterOutput out = DriveEast(&mcl, 120, 0.0, 0.0, 10, false);
     return std::hypot(out.x - 120.0, out.y);
   };
   const double with = drive(0.05), without = drive(0.0);
