@@ -25,6 +25,19 @@ function(maploc_add_library name)
   target_link_libraries(${name} PUBLIC ${A_DEPS})
 endfunction()
 
+# maploc_add_adapter(NAME DIR SOURCES ... [DEPS ...]): a module's node adapter (DIR node) or its
+# commands, benchmarks and plots (DIR tools): a static library whose folder holds its headers.
+function(maploc_add_adapter name dir)
+  cmake_parse_arguments(A "" "" "SOURCES;DEPS" ${ARGN})
+  list(TRANSFORM A_SOURCES PREPEND ${dir}/)
+  add_library(${name} STATIC ${A_SOURCES})
+  target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/${dir})
+  target_link_libraries(${name} PUBLIC ${A_DEPS})
+  target_compile_definitions(${name} PRIVATE
+    MAPLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    MAPLOC_BINARY_DIR="${CMAKE_BINARY_DIR}")
+endfunction()
+
 # maploc_add_test(NAME SOURCES ... [DEPS ...]): a Catch2 v2 test executable whose test cases
 # are registered one by one with ctest. Tests find bundled data through MAPLOC_SOURCE_DIR.
 function(maploc_add_test name)

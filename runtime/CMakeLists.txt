@@ -11,8 +11,8 @@ target_link_libraries(maploc_runtime_cli PUBLIC maploc_runtime maploc_tools)
 
 add_executable(maploc src/main.cpp)
 target_link_libraries(maploc PRIVATE maploc_runtime_cli
-  maploc_camera_cli maploc_vo_cli maploc_placerec_cli maploc_map_cli
-  maploc_mcl_cli maploc_landmarks_cli maploc_graph_cli)
+  maploc_camera_tools maploc_vo_tools maploc_placerec_tools maploc_map_tools
+  maploc_mcl_tools maploc_landmarks_tools maploc_graph_tools)
 
 maploc_add_test(runtime_test
   SOURCES test/config_test.cpp test/mailbox_test.cpp test/histogram_test.cpp test/clock_test.cpp

@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <map>
 
-#include "maploc/camera/camera_messages.hpp"
+#include "camera_messages.hpp"
 #include "maploc/camera/stereo_source.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/kitti.hpp"

@@ -1,9 +1,9 @@
-# modules/camera: core (maploc_camera: KITTI frames, no LCM), node adapter and CLI hook (maploc_camera_cli).
+# modules/camera: core (maploc_camera: KITTI frame source), node adapter (maploc_camera_node),
+# module registration (maploc_camera_tools).
 maploc_add_library(maploc_camera
   SOURCES src/stereo_source.cpp
-  DEPS maploc_common maploc_lcmtypes opencv_core opencv_imgcodecs)
+  DEPS maploc_common opencv_core opencv_imgcodecs)
+maploc_add_adapter(maploc_camera_node node SOURCES camera_node.cpp DEPS maploc_runtime maploc_camera maploc_lcmtypes)
+maploc_add_adapter(maploc_camera_tools tools SOURCES camera_cli.cpp DEPS maploc_camera_node)
 
-add_library(maploc_camera_cli STATIC src/camera_cli.cpp src/camera_node.cpp)
-target_link_libraries(maploc_camera_cli PUBLIC maploc_runtime maploc_camera)
-
-maploc_add_test(camera_test SOURCES test/camera_test.cpp DEPS maploc_camera_cli)
+maploc_add_test(camera_test SOURCES test/camera_test.cpp DEPS maploc_camera_node)

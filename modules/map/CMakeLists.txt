@@ -1,14 +1,13 @@
-# modules/map: the digital map (issue 5). maploc_map = algorithm core (no LCM, no threads):
-# OSM loading, projection, road network, distance map, Path-Map, features, cache, config.
-# maploc_map_cli = `maploc map compile|info|render|gps-check` and `maploc bench map`.
+# modules/map: the digital map. maploc_map = algorithm core (no LCM, no threads): OSM loading,
+# projection, road network, distance map, Path-Map, features, cache, config.
+# maploc_map_tools = `maploc map compile|info|render|gps-check` and `maploc bench map`.
 maploc_add_library(maploc_map
   SOURCES src/projection.cpp src/osm.cpp src/road_network.cpp src/edt.cpp src/distance_map.cpp
           src/features.cpp src/path_map.cpp src/map.cpp src/map_cache.cpp src/config.cpp
   DEPS maploc_common Eigen3::Eigen Osmium::Osmium GeographicLib::GeographicLib yaml-cpp)
 
-add_library(maploc_map_cli STATIC src/map_cli.cpp src/map_render.cpp src/map_bench.cpp)
-target_link_libraries(maploc_map_cli PUBLIC maploc_runtime maploc_map opencv_core opencv_imgproc opencv_imgcodecs)
-target_compile_definitions(maploc_map_cli PRIVATE MAPLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+maploc_add_adapter(maploc_map_tools tools SOURCES map_cli.cpp map_render.cpp map_bench.cpp
+  DEPS maploc_runtime maploc_map opencv_core opencv_imgproc opencv_imgcodecs)
 
 maploc_add_test(map_test
   SOURCES test/projection_test.cpp test/edt_test.cpp test/road_test.cpp test/path_map_test.cpp

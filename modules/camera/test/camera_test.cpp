@@ -5,7 +5,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "maploc/camera/camera_node.hpp"
+#include "camera_node.hpp"
 #include "maploc/camera/stereo_source.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/ground_truth_t.hpp"

@@ -4,7 +4,7 @@
 
 #include <catch2/catch.hpp>
 
-#include "../src/landmarks_eval.hpp"
+#include "landmarks_eval.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/config_t.hpp"
 #include "maploc/ground_truth_t.hpp"

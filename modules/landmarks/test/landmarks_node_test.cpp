@@ -7,8 +7,8 @@
 
 #include <catch2/catch.hpp>
 
-#include "../src/landmarks_node.hpp"
-#include "../src/obs_convert.hpp"
+#include "landmarks_node.hpp"
+#include "obs_convert.hpp"
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/runtime.hpp"
 #include "test_util.hpp"

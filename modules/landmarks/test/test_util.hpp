@@ -7,7 +7,7 @@
 #include <Eigen/LU>
 #include <catch2/catch.hpp>
 
-#include "maploc/landmarks/simulator.hpp"
+#include "maploc/sim/landmark_simulator.hpp"
 #include "maploc/landmarks/tracker.hpp"
 
 namespace maploc::landmarks::test {

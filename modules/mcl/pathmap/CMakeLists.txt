@@ -10,7 +10,5 @@ maploc_add_test(mcl_pathmap_test
           test/pathmap_filter_test.cpp test/adapter_test.cpp
   DEPS maploc_mcl_pathmap)
 
-# `maploc bench pathmap` (linked into maploc through maploc_mcl_cli).
-add_library(maploc_mcl_pathmap_cli STATIC src/pathmap_cli.cpp)
-target_link_libraries(maploc_mcl_pathmap_cli PUBLIC maploc_runtime maploc_mcl_pathmap)
-target_compile_definitions(maploc_mcl_pathmap_cli PRIVATE MAPLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# `maploc bench pathmap` (linked into maploc through maploc_mcl_tools).
+maploc_add_adapter(maploc_mcl_pathmap_tools tools SOURCES pathmap_cli.cpp DEPS maploc_runtime maploc_mcl_pathmap)

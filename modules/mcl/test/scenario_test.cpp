@@ -19,12 +19,12 @@
 #include "maploc/mcl/road_mcl.hpp"
 #include "maploc/place_match_t.hpp"
 #include "maploc/vo_delta_t.hpp"
-#include "../src/mcl_tools.hpp"
+#include "mcl_tools.hpp"
 #include "maploc/runtime/config.hpp"
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/registry.hpp"
-#include "../src/replay.hpp"
-#include "../src/scenario.hpp"
+#include "replay.hpp"
+#include "maploc/sim/scenario.hpp"
 
 using namespace maploc;
 using namespace maploc::mcl;

@@ -1,7 +1,7 @@
 #include <catch2/catch.hpp>
 
 #include "maploc/placerec/logistic_fit.hpp"
-#include "maploc/placerec/vpr_eval.hpp"
+#include "vpr_eval.hpp"
 
 #include <cmath>
 #include <random>

@@ -9,7 +9,7 @@
 #include "maploc/pano_frame_t.hpp"
 #include "maploc/place_match_t.hpp"
 #include "maploc/placerec/placedb.hpp"
-#include "maploc/placerec/placerec_node.hpp"
+#include "placerec_node.hpp"
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/runtime.hpp"
 

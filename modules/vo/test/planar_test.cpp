@@ -6,7 +6,7 @@
 #include "maploc/common/kitti.hpp"
 #include "maploc/vo/camera_model.hpp"
 #include "maploc/vo/planar.hpp"
-#include "maploc/vo/trajectory.hpp"
+#include "maploc/eval/trajectory.hpp"
 #include "test_util.hpp"
 
 using namespace maploc;

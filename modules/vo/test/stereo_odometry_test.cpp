@@ -7,7 +7,7 @@
 
 #include "maploc/common/kitti.hpp"
 #include "maploc/vo/stereo_odometry.hpp"
-#include "maploc/vo/trajectory.hpp"
+#include "maploc/eval/trajectory.hpp"
 #include "render.hpp"
 
 using namespace maploc;

@@ -7,7 +7,7 @@
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/runtime.hpp"
 #include "maploc/stereo_frame_t.hpp"
-#include "maploc/vo/trajectory.hpp"
+#include "maploc/eval/trajectory.hpp"
 #include "maploc/vo_delta_t.hpp"
 #include "vo_node.hpp"
 

@@ -1,6 +1,0 @@
-#include "maploc/camera/camera_node.hpp"
-#include "maploc/runtime/cli.hpp"
-
-namespace maploc {
-void RegisterCameraCli(cli::Cli& /*cli*/) { camera::RegisterCameraModule(); }
-}  // namespace maploc

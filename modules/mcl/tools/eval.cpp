@@ -1,0 +1,440 @@
+// `maploc eval`: generate -> replay in lockstep -> evaluate (paper A Table 1, heading error, time
+// to localize, re-initialisations, PNGs, Fig. 2 for mono, TUM trajectories, RESULT line).
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <memory>
+
+#include <fmt/format.h>
+#include <opencv2/core.hpp>
+
+#include "maploc/common/error.hpp"
+#include "maploc/common/result.hpp"
+#include "maploc/map/map.hpp"
+#include "maploc/mcl/filter.hpp"
+#include "maploc/mcl/road_mcl.hpp"
+#include "mcl_tools.hpp"
+#include "replay.hpp"
+#include "maploc/sim/scenario.hpp"
+
+namespace maploc::mcl {
+
+namespace fs = std::filesystem;
+
+// --param routing: "road.K=V" goes to the road filter only, "pathmap.K=V" to the pathmap filter
+// only, an unprefixed "K=V" to every filter of the run (so in --mode both it must be a key both
+// know; a factory still rejects unknown keys).
+std::map<std::string, std::string> RouteFilterParams(const std::map<std::string, std::string>& all, const std::string& filter) {
+  std::map<std::string, std::string> out;
+  for (const auto& kv : all) {
+    const auto dot = kv.first.find('.');
+    const std::string prefix = dot == std::string::npos ? "" : kv.first.substr(0, dot);
+    if (prefix == "road" || prefix == "pathmap") {
+      if (prefix == filter) out[kv.first.substr(dot + 1)] = kv.second;
+    } else {
+      out[kv.first] = kv.second;
+    }
+  }
+  return out;
+}
+
+namespace {
+
+struct EvalOptions {
+  std::string data, seq = "00", vo = "stereo", mode = "road", out, log;
+  std::vector<std::string> params;  // k=v for every filter
+  bool ugd = true;                  // mono: also run the UGD baseline (Fig. 2)
+  bool png = true;
+  ScenarioParams scenario;
+};
+
+std::map<std::string, std::string> ParseParams(const std::vector<std::string>& kv) {
+  std::map<std::string, std::string> m;
+  for (const auto& s : kv) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos || eq == 0) throw Error("--param '" + s + "': expected name=value");
+    m[s.substr(0, eq)] = s.substr(eq + 1);
+  }
+  return m;
+}
+
+std::unique_ptr<LocalizationFilter> MakeRoutedFilter(const std::string& name, const FilterContext& ctx,
+                                                     const std::string& mode) {
+  try {
+    return MakeFilter(name, ctx);
+  } catch (const Error& e) {
+    // The hint only helps for a key the other filter does not know.
+    if (mode != "both" || std::string(e.what()).find("unknown") == std::string::npos) throw;
+    throw Error(std::string(e.what()) + " (--mode both: an unprefixed --param goes to both filters; give a "
+                "filter-specific key its filter's prefix, e.g. --param pathmap.lane_offset_m=1.75 or road.KEY=V)");
+  }
+}
+
+cv::Mat RoadRaster(const map::Map& m, double* x0, double* y0, double* res) {
+  const auto& dt = m.distance();
+  const int step = std::max(1, static_cast<int>(std::ceil(2000.0 / std::max(dt.width(), dt.height()))));
+  (void)step;
+  cv::Mat img(dt.height(), dt.width(), CV_8U, cv::Scalar(0));
+  for (int iy = 0; iy < dt.height(); ++iy)
+    for (int ix = 0; ix < dt.width(); ++ix)
+      if (dt.CellDistance(ix, iy) < 2.0f) img.at<uint8_t>(iy, ix) = 255;
+  *x0 = dt.origin_map().x();
+  *y0 = dt.origin_map().y();
+  *res = dt.resolution_m();
+  return img;
+}
+
+struct FilterEval {
+  std::string name;
+  ErrorStats integrated, on_road, all_after_init;
+  ErrorStats in_range;  // integrated frames with >= 1 map feature within lm_range_m of the truth
+  double ttl_s = NAN;
+  int reinits = 0;
+  double step_p50_ms = 0, step_p99_ms = 0;
+  std::vector<double> err;
+  double scale_cover = NAN, scale_n = 0;  // mono: coverage of the true scale (20 m) after localization
+  double scale_cover_window = NAN;        // ... of the true scale over the filter's window
+};
+
+FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd, const std::vector<bool>& in_range) {
+  FilterEval e;
+  e.name = r.filter_names[fi];
+  std::vector<double> t, err, herr;
+  for (const auto& s : r.steps) {
+    const FilterOutput& o = s.out[fi];
+    t.push_back(s.t_s);
+    if (o.state == FilterState::kNotInitialized) {
+      err.push_back(NAN);
+      herr.push_back(NAN);
+    } else {
+      err.push_back(std::hypot(o.x - s.gt.x, o.y - s.gt.y));
+      herr.push_back(std::abs(WrapAngle(o.heading_rad - s.gt.theta)) * 180.0 / M_PI);
+    }
+  }
+  e.err = err;
+  // Localized from the first frame on which the filter itself reports OK (paper A's state
+  // machine: NOT_INITIALIZED -> initialisation -> OK) and the error then stays < 10 m for 30 s.
+  std::vector<double> err_ttl = err;
+  bool seen_ok = false;
+  for (size_t i = 0; i < err_ttl.size(); ++i) {
+    seen_ok = seen_ok || r.steps[i].out[fi].state == FilterState::kOk;
+    if (!seen_ok) err_ttl[i] = NAN;
+  }
+  e.ttl_s = TimeToLocalize(t, err_ttl);
+  std::vector<double> pi, hi, po, ho, pa, ha, pr, hr;
+  int covered = 0, covered_window = 0, counted = 0;
+  for (size_t i = 0; i < t.size(); ++i) {
+    if (std::isfinite(err[i])) { pa.push_back(err[i]); ha.push_back(herr[i]); }
+    if (!std::isfinite(e.ttl_s) || t[i] < e.ttl_s) continue;
+    pi.push_back(err[i]);
+    hi.push_back(herr[i]);
+    if (i < in_range.size() && in_range[i]) { pr.push_back(err[i]); hr.push_back(herr[i]); }
+    const FilterOutput& o = r.steps[i].out[fi];
+    if (o.state != FilterState::kOffRoad) { po.push_back(err[i]); ho.push_back(herr[i]); }
+    if (mono && o.measurement_applied && std::isfinite(r.steps[i].true_scale) &&
+        std::isfinite(r.steps[i].true_scale_window)) {
+      // GGD: mean +- 3 sigma; UGD: the interval [a, b] moment-matched, mean +- sqrt(3) sigma.
+      const double half = (ugd ? std::sqrt(3.0) : 3.0) * o.scale_std;
+      covered += std::abs(r.steps[i].true_scale - o.scale_mean) <= half;
+      covered_window += std::abs(r.steps[i].true_scale_window - o.scale_mean) <= half;
+      ++counted;
+    }
+  }
+  e.integrated = ComputeStats(pi, hi);
+  e.on_road = ComputeStats(po, ho);
+  e.all_after_init = ComputeStats(pa, ha);
+  e.in_range = ComputeStats(pr, hr);
+  if (!r.steps.empty()) e.reinits = r.steps.back().out[fi].reinit_count;
+  std::vector<double> ms;
+  for (const auto& s : r.steps) ms.push_back(s.step_ms[fi]);
+  e.step_p50_ms = Percentile(ms, 50);
+  e.step_p99_ms = Percentile(ms, 99);
+  if (counted > 0) {
+    e.scale_cover = static_cast<double>(covered) / counted;
+    e.scale_cover_window = static_cast<double>(covered_window) / counted;
+    e.scale_n = counted;
+  }
+  return e;
+}
+
+void PrintRow(const std::string& name, const ErrorStats& s) {
+  fmt::print("  {:<34s} {:8.2f} {:8.2f} {:8.2f} {:8.2f}   {:7d}\n", name, s.mean_m, s.median_m, s.max_m,
+             s.heading_mean_deg, s.n);
+}
+
+void RunEval(const EvalOptions& opt, int* exit_code) {
+  if (opt.mode != "road" && opt.mode != "pathmap" && opt.mode != "both")
+    throw Error("--mode '" + opt.mode + "': expected road, pathmap or both");
+  const bool mono = opt.vo == "mono";
+  const std::string out_dir = opt.out.empty() ? fmt::format("eval_{}_{}", opt.seq, opt.vo) : opt.out;
+  fs::create_directories(out_dir);
+  const DrivePaths paths = DrivePathsFor(opt.data, opt.seq);
+  std::shared_ptr<const map::Map> m = LoadMapCached(paths.osm);
+  const Drive drive = LoadDrive(opt.data, opt.seq, *m);
+
+  // ---- generate ----
+  std::string log_path = opt.log;
+  ScenarioSummary ss;
+  if (log_path.empty()) {
+    ScenarioParams sp = opt.scenario;
+    sp.mono = mono;
+    log_path = out_dir + fmt::format("/scenario_{}_{}.lcmlog", opt.seq, opt.vo);
+    ss = GenerateScenario(drive, *m, sp, log_path);
+  }
+
+  // ---- filters ----
+  RegisterRoadMclFactory();
+#ifdef MAPLOC_HAVE_PATHMAP
+  RegisterPathMapFilterFactory();
+#endif
+  FilterContext ctx;
+  ctx.osm_path = paths.osm;
+  ctx.seed = opt.scenario.seed;
+  ctx.mono = mono;
+  ctx.shared_map = m;
+  const std::map<std::string, std::string> all_params = ParseParams(opt.params);
+  FilterContext road_ctx = ctx, pathmap_ctx = ctx;
+  road_ctx.params = RouteFilterParams(all_params, "road");
+  pathmap_ctx.params = RouteFilterParams(all_params, "pathmap");
+  if (!opt.scenario.features_csv.empty() && !pathmap_ctx.params.count("features_csv"))
+    pathmap_ctx.params["features_csv"] = opt.scenario.features_csv;  // the scenario's features = paper B's map
+  std::vector<std::unique_ptr<LocalizationFilter>> filters;
+  std::vector<std::string> names;
+  if (opt.mode == "road" || opt.mode == "both") {
+    filters.push_back(MakeRoutedFilter("road", road_ctx, opt.mode));
+    names.push_back(mono ? "road (GGD)" : "road");
+  }
+  // Paper B's engine: "window" (its landmark likelihood on paper A's particles, the default) or
+  // "pose" (the pose-particle Path-Map MCL); see modules/mcl/pathmap/pathmap_window_filter.hpp.
+  const std::string pathmap_engine = pathmap_ctx.params.count("engine") ? pathmap_ctx.params.at("engine") : "window";
+  if (opt.mode == "pathmap" || opt.mode == "both") {
+    filters.push_back(MakeRoutedFilter("pathmap", pathmap_ctx, opt.mode));
+    names.push_back(pathmap_engine == "window" ? "pathmap" : "pathmap (" + pathmap_engine + " engine)");
+  }
+  int ugd_index = -1;
+  if (mono && opt.ugd && opt.mode != "pathmap") {
+    FilterContext c2 = road_ctx;
+    c2.params["scale_model"] = "ugd";
+    filters.push_back(MakeFilter("road", c2));
+    names.push_back("road (UGD baseline)");
+    ugd_index = static_cast<int>(filters.size()) - 1;
+  }
+  std::vector<LocalizationFilter*> raw;
+  for (auto& f : filters) raw.push_back(f.get());
+
+  // ---- replay in log order ----
+  // The mono scale reference over the road filter's window (its window_length_m).
+  double scale_window_m = RoadMclParams{}.window_length_m;
+  if (road_ctx.params.count("window_length_m")) {
+    RoadMclParams rp;
+    ApplyOverrides({{"window_length_m", road_ctx.params.at("window_length_m")}}, &rp);
+    scale_window_m = rp.window_length_m;
+  }
+  const ReplayResult r = ReplayLog(log_path, raw, names, scale_window_m);
+  if (r.steps.empty()) throw Error(log_path + ": no VO_DELTA messages in the log");
+
+  // ---- evaluate ----
+  std::vector<double> vo_err, vo_herr, pr_err;
+  for (const auto& s : r.steps) {
+    vo_err.push_back(std::hypot(s.vo.x - s.gt.x, s.vo.y - s.gt.y));
+    vo_herr.push_back(std::abs(WrapAngle(s.vo.theta - s.gt.theta)) * 180.0 / M_PI);
+  }
+  for (const auto& p : r.places) pr_err.push_back(p.err_m);
+  const ErrorStats pr = ComputeStats(pr_err, {});
+  const ErrorStats vo = ComputeStats(vo_err, vo_herr);
+  // Frames where paper B's landmark term can act: >= 1 map feature (the scenario's: CSV or OSM)
+  // within the detection range of the true pose.
+  ScenarioParams fsp = opt.scenario;
+  const map::FeatureIndex features = LoadScenarioFeatures(*m, &fsp);
+  std::vector<bool> in_range;
+  for (const auto& s : r.steps)
+    in_range.push_back(!features.WithinRadius(s.gt.translation(), opt.scenario.lm_range_m).empty());
+  const long long n_in_range = std::count(in_range.begin(), in_range.end(), true);
+  std::vector<FilterEval> evals;
+  for (size_t i = 0; i < filters.size(); ++i)
+    evals.push_back(Evaluate(r, i, mono, static_cast<int>(i) == ugd_index, in_range));
+
+  fmt::print("maploc eval: seq {} ({} VO{}), {} steps, {:.0f} m, log {}\n", opt.seq, opt.vo,
+             opt.scenario.odometry_path.empty() ? "" : ", real odometry " + fs::path(opt.scenario.odometry_path).filename().string(),
+             r.steps.size(), r.steps.back().distance_m, log_path);
+  if (ss.frames > 0 && ss.kidnap_frame < 0)
+    fmt::print("  generated VO: KITTI metric t_rel {:.2f} %  r_rel {:.4f} deg/m; {} place matches ({} aliased)\n",
+               ss.vo_t_rel_pct, ss.vo_r_rel_deg_per_m, ss.place_msgs, ss.place_aliased);
+  fmt::print("\n  Table 1 (paper A)                    mean   median      max  head[deg]  frames\n");
+  PrintRow("place recognition (all matches)", pr);
+  PrintRow("visual odometry (true start pose)", vo);
+  for (const auto& e : evals) {
+    PrintRow(e.name + ": road-constrained, on road", e.on_road);
+    PrintRow(e.name + ": integrated", e.integrated);
+    PrintRow(e.name + ": every frame after init", e.all_after_init);
+    PrintRow(e.name + ": integrated, features in range", e.in_range);
+    fmt::print("  {:<34s} time to localize {:.1f} s, re-inits {}, step p50 {:.3f} ms p99 {:.3f} ms\n", "",
+               e.ttl_s, e.reinits, e.step_p50_ms, e.step_p99_ms);
+    if (std::isfinite(e.scale_cover))
+      fmt::print("  {:<34s} true scale over the last {:.0f} m (the filter's window) inside the {} on {:.1f} % of {}\n"
+                 "  {:<34s} updates; over the last 20 m (runs ahead of the window when the scale moves): {:.1f} %\n",
+                 "", scale_window_m,
+                 static_cast<int>(&e - &evals[0]) == ugd_index ? "UGD interval [a, b]" : "GGD 3-sigma interval",
+                 100.0 * e.scale_cover_window, static_cast<int>(e.scale_n), "", 100.0 * e.scale_cover);
+  }
+  fmt::print("  (integrated / on-road rows: frames from the time to localize on, error < 10 m held 30 s)\n");
+  fmt::print("  (features in range: integrated frames with >= 1 map feature within {:.0f} m of the truth; {} of {} "
+             "frames; features: {})\n",
+             opt.scenario.lm_range_m, n_in_range, r.steps.size(),
+             fsp.features_csv.empty() ? std::string("OSM point features")
+                                      : fsp.features_csv + (fsp.features_simulated ? " (SIMULATED)" : " (surveyed)"));
+  // Kidnapping: time from the jump until the error is < 5 m and stays so for 10 s.
+  double kidnap_recovery_s = NAN;
+  if (ss.kidnap_frame > 0 && ss.kidnap_frame - 1 < static_cast<int>(r.steps.size())) {
+    const double tk = r.steps[ss.kidnap_frame - 1].t_s;
+    std::vector<double> tt, ee;
+    for (size_t i = 0; i < r.steps.size(); ++i)
+      if (r.steps[i].t_s >= tk) { tt.push_back(r.steps[i].t_s); ee.push_back(evals[0].err[i]); }
+    kidnap_recovery_s = TimeToLocalize(tt, ee, 5.0, 10.0) - tk;
+    fmt::print("  kidnapping: ground truth jumped {:.0f} m at t = {:.1f} s; error back under 5 m (held 10 s) after {:.1f} s\n",
+               ss.kidnap_jump_m, tk, kidnap_recovery_s);
+  }
+
+  // ---- outputs: TUM, PNGs ----
+  std::vector<double> t;
+  std::vector<SE2> gt, vop;
+  for (const auto& s : r.steps) { t.push_back(s.t_s); gt.push_back(s.gt); vop.push_back(s.vo); }
+  WriteTum(out_dir + "/gt.tum", t, gt);
+  WriteTum(out_dir + "/vo.tum", t, vop);
+  std::vector<Series> traj, errs;
+  double bx0, by0, bres;
+  cv::Mat bg = RoadRaster(*m, &bx0, &by0, &bres);
+  {
+    Series sg{"ground truth", {}, {}, cv::Scalar(0, 160, 0)};
+    Series sv{"visual odometry", {}, {}, cv::Scalar(0, 0, 220)};
+    for (const auto& s : r.steps) { sg.x.push_back(s.gt.x); sg.y.push_back(s.gt.y); sv.x.push_back(s.vo.x); sv.y.push_back(s.vo.y); }
+    Series sp{"place recognition", {}, {}, cv::Scalar(220, 120, 0), true};
+    for (const auto& p : r.places) { sp.x.push_back(p.x); sp.y.push_back(p.y); }
+    traj = {sg, sv, sp};
+    Series ev{"visual odometry", {}, vo_err, cv::Scalar(0, 0, 220)};
+    for (const auto& s : r.steps) ev.x.push_back(s.distance_m);
+    errs.push_back(ev);
+  }
+  const cv::Scalar colors[] = {cv::Scalar(200, 0, 200), cv::Scalar(0, 140, 255), cv::Scalar(120, 120, 0)};
+  for (size_t i = 0; i < evals.size(); ++i) {
+    std::vector<SE2> est;
+    std::vector<bool> valid;
+    Series st{names[i], {}, {}, colors[i % 3], false, 2};
+    Series se{names[i], {}, {}, colors[i % 3]};
+    for (const auto& s : r.steps) {
+      const FilterOutput& o = s.out[i];
+      const bool ok = o.state != FilterState::kNotInitialized;
+      est.emplace_back(o.x, o.y, o.heading_rad);
+      valid.push_back(ok);
+      st.x.push_back(ok ? o.x : NAN);
+      st.y.push_back(ok ? o.y : NAN);
+      se.x.push_back(s.distance_m);
+      se.y.push_back(ok ? std::min(std::hypot(o.x - s.gt.x, o.y - s.gt.y), 100.0) : NAN);
+    }
+    std::string file = names[i];
+    for (char& c : file) if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+    WriteTum(out_dir + "/" + file + ".tum", t, est, &valid);
+    traj.push_back(st);
+    errs.push_back(se);
+  }
+  if (opt.png) {
+    PlotSeries(out_dir + "/trajectories.png", fmt::format("KITTI {} on OSM ({} VO) - roads (c) OpenStreetMap contributors", opt.seq, opt.vo),
+               "east [m]", "north [m]", traj, true, &bg, bx0, by0, bres);
+    for (auto& s : errs) for (double& v : s.y) v = std::min(v, 100.0);
+    PlotSeries(out_dir + "/error_over_distance.png", fmt::format("KITTI {}: position error (clipped at 100 m)", opt.seq),
+               "distance travelled [m]", "error [m]", errs);
+    if (mono) {
+      std::vector<Series> fig2;
+      Series tr{"true scale (last 20 m)", {}, {}, cv::Scalar(0, 0, 0), true};
+      Series tw{fmt::format("true scale (last {:.0f} m)", scale_window_m), {}, {}, cv::Scalar(120, 120, 120), false, 2};
+      for (const auto& s : r.steps) {
+        tr.x.push_back(s.distance_m); tr.y.push_back(s.true_scale);
+        tw.x.push_back(s.distance_m); tw.y.push_back(s.true_scale_window);
+      }
+      fig2.push_back(tr);
+      fig2.push_back(tw);
+      for (size_t i = 0; i < evals.size(); ++i) {
+        const bool is_ugd = static_cast<int>(i) == ugd_index;
+        Series lo{names[i] + (is_ugd ? " a" : " mean-3sd"), {}, {}, colors[i % 3], false, 1};
+        Series hi{names[i] + (is_ugd ? " b" : " mean+3sd"), {}, {}, colors[i % 3], false, 1};
+        Series mu{names[i] + " mean", {}, {}, colors[i % 3], false, 2};
+        for (const auto& s : r.steps) {
+          const FilterOutput& o = s.out[i];
+          if (o.state == FilterState::kNotInitialized) continue;
+          const double k = is_ugd ? std::sqrt(3.0) : 3.0;
+          mu.x.push_back(s.distance_m); mu.y.push_back(o.scale_mean);
+          lo.x.push_back(s.distance_m); lo.y.push_back(o.scale_mean - k * o.scale_std);
+          hi.x.push_back(s.distance_m); hi.y.push_back(o.scale_mean + k * o.scale_std);
+        }
+        fig2.push_back(mu); fig2.push_back(lo); fig2.push_back(hi);
+      }
+      PlotSeries(out_dir + "/fig2_scale.png", fmt::format("Fig. 2: KITTI {} mono scale, GGD (mean +- 3 sd) vs UGD [a, b]", opt.seq),
+                 "distance travelled [m]", "scale [m per VO unit]", fig2);
+    }
+  }
+  fmt::print("  outputs in {}: trajectories.png error_over_distance.png{} *.tum\n", out_dir, mono ? " fig2_scale.png" : "");
+
+  // ---- RESULT ----
+  const FilterEval& main = evals[0];
+  JsonObject j;
+  j.Add("seq", opt.seq).Add("vo", opt.vo).Add("mode", opt.mode).Add("filter", main.name);
+  j.Add("mean_m", main.integrated.mean_m).Add("median_m", main.integrated.median_m).Add("max_m", main.integrated.max_m);
+  j.Add("rmse_m", main.integrated.rmse_m);
+  j.Add("heading_mean_deg", main.integrated.heading_mean_deg);
+  j.Add("reinits", main.reinits).Add("time_to_localize_s", main.ttl_s);
+  j.Add("on_road_mean_m", main.on_road.mean_m).Add("all_after_init_mean_m", main.all_after_init.mean_m);
+  j.Add("all_after_init_max_m", main.all_after_init.max_m);
+  j.Add("vo_mean_m", vo.mean_m).Add("vo_max_m", vo.max_m).Add("pr_mean_m", pr.mean_m).Add("pr_median_m", pr.median_m);
+  j.Add("step_p50_ms", main.step_p50_ms).Add("steps", static_cast<long long>(r.steps.size()));
+  if (ss.frames > 0) j.Add("vo_t_rel_pct", ss.vo_t_rel_pct).Add("vo_r_rel_deg_per_m", ss.vo_r_rel_deg_per_m);
+  j.Add("in_range_mean_m", main.in_range.mean_m).Add("in_range_frames", n_in_range);
+  j.Add("features", fsp.features_csv.empty() ? std::string("osm") : fsp.features_csv);
+  j.AddBool("features_simulated", fsp.features_simulated);
+  if (opt.mode != "road") j.Add("pathmap_engine", pathmap_engine);
+  for (size_t i = 1; i < evals.size(); ++i) {
+    const std::string k = static_cast<int>(i) == ugd_index ? "ugd" : "pathmap";
+    j.Add(k + "_in_range_mean_m", evals[i].in_range.mean_m);
+    j.Add(k + "_mean_m", evals[i].integrated.mean_m).Add(k + "_median_m", evals[i].integrated.median_m);
+    j.Add(k + "_max_m", evals[i].integrated.max_m).Add(k + "_time_to_localize_s", evals[i].ttl_s);
+    if (std::isfinite(evals[i].scale_cover)) {
+      j.Add(k + "_scale_coverage", evals[i].scale_cover);
+      j.Add(k + "_scale_coverage_window", evals[i].scale_cover_window);
+    }
+  }
+  if (std::isfinite(main.scale_cover)) {
+    j.Add("ggd_scale_coverage_3sigma", main.scale_cover);
+    j.Add("ggd_scale_coverage_3sigma_window", main.scale_cover_window);
+  }
+  if (ss.kidnap_frame > 0) j.Add("kidnap_jump_m", ss.kidnap_jump_m).Add("kidnap_recovery_s", kidnap_recovery_s);
+  PrintResult(j);
+  *exit_code = 0;
+}
+
+}  // namespace
+
+void RegisterEvalCli(cli::Cli& cli) {
+  auto* cmd = cli.root->add_subcommand(
+      "eval",
+      "Generate a scenario from a real KITTI drive, replay it through the filter(s) in log order and\n"
+      "evaluate: paper A Table 1, heading error, time to localize, re-inits, PNGs, TUM trajectories.\n"
+      "Example: maploc eval --seq 00 --out /tmp/eval00\n"
+      "Example: maploc eval --seq 07 --vo mono --out /tmp/eval07m   (adds the UGD baseline and Fig. 2)\n"
+      "Example: maploc eval --seq 07 --mode both --features data/sim_features/07.csv --param pathmap.lane_offset_m=1.75");
+  auto o = std::make_shared<EvalOptions>();
+  o->data = DefaultDataDir();
+  cmd->add_option("--data", o->data, "Data folder with the layout of ../shared/data");
+  cmd->add_option("--seq", o->seq, "KITTI odometry sequence (00, 05, 07, 09, ...)");
+  cmd->add_option("--mode", o->mode, "road | pathmap | both");
+  cmd->add_option("--out", o->out, "Output folder (default eval_<seq>_<vo>)");
+  cmd->add_option("--log", o->log, "Replay this scenario log instead of generating one");
+  cmd->add_option("--param", o->params,
+                  "Filter parameter override name=value (repeatable); road.name=value / pathmap.name=value go to\n"
+                  "that filter only, an unprefixed name to every filter of the run");
+  cmd->add_flag("!--no-ugd", o->ugd, "Mono: do not run the UGD baseline");
+  cmd->add_flag("!--no-png", o->png, "Skip the PNGs");
+  AddScenarioOptions(cmd, &o->scenario, &o->vo);
+  cmd->callback([&cli, o] { RunEval(*o, &cli.exit_code); });
+}
+
+}  // namespace maploc::mcl

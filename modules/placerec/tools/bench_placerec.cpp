@@ -1,0 +1,504 @@
+// `maploc bench placerec`: VPR-Bench protocol on a query/reference image pair of traversals
+// (default: ../shared/data/vpr_corridor_vprbench), published descriptors' rows recomputed with
+// the same AUC-PR code, a patch-normalised SAD baseline, and extraction / search timings.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+
+#include <time.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "bench_util.hpp"
+#include "maploc/common/error.hpp"
+#include "maploc/common/result.hpp"
+#include "maploc/common/time.hpp"
+#include "maploc/placerec/dird.hpp"
+#include "maploc/placerec/l1.hpp"
+#include "maploc/placerec/logistic_fit.hpp"
+#include "maploc/placerec/matcher.hpp"
+#include "maploc/placerec/sad_baseline.hpp"
+#include "vpr_eval.hpp"
+#include "maploc/runtime/cli.hpp"
+
+namespace fs = std::filesystem;
+
+namespace maploc::placerec {
+namespace {
+
+struct BenchOptions {
+  std::string data_dir;  // default for the three below
+  std::string query_dir, ref_dir, gt_csv, scores_dir;
+  std::string mode = "improved";
+  float eps = DirdParams().norm_eps;
+  std::string pooling = "sparse";
+  int stride = DirdParams().dense_stride_px;
+  int window = 10;            // sequential window w [nodes]
+  int seq_length = 5;         // sequence score length [frames]
+  // Paper A's policy by default: the reference-fitted logistic is not calibrated for another
+  // traversal, so no absolute confidence trigger (a separate row shows the triggered variant).
+  double min_probability = 0.0;
+  double min_margin = 0.0;
+  int global_every = MatcherParams().global_every;
+  bool variants = true;
+  int timing_repeats = 200;   // extraction repeats
+  bool timing = true;
+  bool scaling = false;
+  int scaling_max = 100000;   // largest database of the scaling table [nodes]
+};
+
+struct Row {
+  std::string name, source;
+  VprMetrics m;
+};
+
+// A fast deterministic byte generator for the random databases of the timing runs.
+void FillRandom(uint8_t* p, size_t n, uint64_t seed) {
+  uint64_t s = seed * 0x9E3779B97F4A7C15ull + 1;
+  for (size_t i = 0; i < n; ++i) {
+    s ^= s << 13;
+    s ^= s >> 7;
+    s ^= s << 17;
+    p[i] = static_cast<uint8_t>(s >> 24);
+  }
+}
+
+PlaceDatabase RandomDatabase(size_t nodes, int cameras) {
+  PlaceDatabase db(cameras, DirdParams());
+  db.Reserve(nodes);
+  std::vector<uint8_t> d(static_cast<size_t>(cameras) * db.descriptor_bytes());
+  for (size_t k = 0; k < nodes; ++k) {
+    FillRandom(d.data(), d.size(), k + 1);
+    PlaceNode n;
+    n.id = static_cast<int32_t>(k);
+    db.Add(n, d.data());
+  }
+  for (auto& l : db.logistic()) {
+    l.d0 = 3456 * 60.0;  // random bytes differ by ~85 on average: every p is ~0, which costs the same
+    l.alpha = 1.0 / 4000;
+  }
+  return db;
+}
+
+// CPU time of the calling thread [ms]: on a machine shared by many busy processes the wall
+// clock mostly measures the time we were not scheduled, the thread clock what the work costs.
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+double g_last_wall_ms = 0;  // wall-clock median of the last MedianMs (includes preemption)
+
+// Median thread-CPU time of fn() over `repeats` calls [ms]; the wall median goes to g_last_wall_ms.
+template <typename F>
+double MedianMs(int repeats, F&& fn, std::vector<double>* all = nullptr) {
+  std::vector<double> t, w;
+  for (int i = 0; i < repeats; ++i) {
+    const double c0 = ThreadCpuMs();
+    Stopwatch sw;
+    fn(i);
+    w.push_back(sw.ElapsedMs());
+    t.push_back(ThreadCpuMs() - c0);
+  }
+  if (all) *all = t;
+  g_last_wall_ms = Percentile(w, 50);
+  return Percentile(t, 50);
+}
+
+// Streaming read of the descriptor array with the same instruction (psadbw against a zero
+// vector held in cache): the memory-bandwidth floor of a global search on this machine.
+double StreamMs(const PlaceDatabase& db, size_t nodes, int repeats, uint64_t* sink) {
+  const size_t bytes = nodes * db.num_cameras() * static_cast<size_t>(db.descriptor_bytes());
+  static std::vector<uint8_t> zeros;
+  zeros.assign(static_cast<size_t>(db.descriptor_bytes()), 0);
+  return MedianMs(repeats, [&](int) {
+    uint64_t s = 0;
+    for (size_t off = 0; off < bytes; off += zeros.size())
+      s += L1Distance(db.NodeDescriptors(0) + off, zeros.data(), zeros.size());
+    *sink += s;
+  });
+}
+
+// Distinctiveness score of the best match (Lowe's ratio test, applied to places): 1 - d_best /
+// d_rival with the rival the best reference outside +-exclusion of the best. Uses only the query's
+// own distances to the database; same ranking of references as -d, different AUC-PR.
+VprMetrics RatioScore(const std::vector<double>& neg_dist, int nq, int nr, int exclusion, const VprGroundTruth& gt) {
+  std::vector<double> s(neg_dist.size());
+  for (int q = 0; q < nq; ++q) {
+    const double* row = &neg_dist[size_t(q) * nr];
+    const int best = static_cast<int>(std::max_element(row, row + nr) - row);
+    double rival = -1e300;
+    for (int r = 0; r < nr; ++r)
+      if (std::abs(r - best) > exclusion) rival = std::max(rival, row[r]);
+    const double ratio = rival > -1e300 && rival < 0 ? 1.0 - row[best] / rival : 0.0;  // row = -d
+    // Keep the ranking of the row (for Recall@N) and put the distinctiveness on top of it.
+    for (int r = 0; r < nr; ++r) s[size_t(q) * nr + r] = r == best ? 1.0 + ratio : row[r] / (1.0 + std::fabs(row[r]));
+  }
+  return EvaluateScoreMatrix(s, nq, nr, gt);
+}
+
+void PrintTable(std::vector<Row> rows) {
+  std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.m.auc_pr > b.m.auc_pr; });
+  std::printf("\n%-28s %8s %8s %8s %8s  %s\n", "technique", "AUC-PR", "R@1", "R@5", "R@10", "source");
+  for (const auto& r : rows)
+    std::printf("%-28s %8.3f %8.3f %8.3f %8.3f  %s\n", r.name.c_str(), r.m.auc_pr, r.m.recall1, r.m.recall5,
+                r.m.recall10, r.source.c_str());
+}
+
+struct SeqOutcome {
+  VprMetrics ratio, prob;  // best-match score: the matcher's distinctiveness / its probability
+  int globals = 0;
+  LogisticFit fit;
+};
+
+std::vector<uint8_t> DescribeAll(DirdExtractor* ex, const std::vector<cv::Mat>& images) {
+  const size_t B = static_cast<size_t>(ex->descriptor_bytes());
+  std::vector<uint8_t> d(images.size() * B);
+  for (size_t i = 0; i < images.size(); ++i) ex->Compute(images[i], cv::Mat(), &d[i * B]);
+  return d;
+}
+
+// Database of the references; logistic fitted on the reference traversal only (same place =
+// index distance 1..2, the ground truth's tolerance; different = >= 3); then the matcher over the
+// queries in order. No parameter sees a query image.
+SeqOutcome RunSequential(const DirdParams& dp, const std::vector<uint8_t>& qd, const std::vector<uint8_t>& rd,
+                         const MatcherParams& mp, const VprGroundTruth& gt) {
+  SeqOutcome out;
+  PlaceDatabase db(1, dp);
+  const size_t B = static_cast<size_t>(db.descriptor_bytes());
+  const int nr = static_cast<int>(rd.size() / B), nq = static_cast<int>(qd.size() / B);
+  for (int r = 0; r < nr; ++r) {
+    PlaceNode n;
+    n.id = r;
+    n.source_frame = r;
+    n.x = r;
+    db.Add(n, &rd[size_t(r) * B]);
+  }
+  std::vector<double> fd;
+  std::vector<int> fy;
+  for (int i = 0; i < nr; ++i)
+    for (int j = i + 1; j < nr; ++j) {
+      fd.push_back(L1Distance(&rd[size_t(i) * B], &rd[size_t(j) * B], B));
+      fy.push_back(j - i <= 2 ? 1 : 0);
+    }
+  out.fit = FitLogistic(fd, fy);
+  db.logistic()[0].d0 = out.fit.d0;
+  db.logistic()[0].alpha = out.fit.alpha;
+  PlaceMatcher matcher(db, mp);
+  std::vector<std::vector<int>> ranked;
+  std::vector<double> ratio, prob;
+  for (int q = 0; q < nq; ++q) {
+    const MatchResult m = matcher.Match(&qd[size_t(q) * B]);
+    std::vector<int> ids;
+    for (const auto& c : m.top) ids.push_back(c.node);
+    ranked.push_back(ids);
+    ratio.push_back(m.distinctiveness);
+    prob.push_back(m.probability);
+    out.globals += m.global ? 1 : 0;
+  }
+  out.ratio = EvaluateMatches(ranked, ratio, gt);
+  out.prob = EvaluateMatches(ranked, prob, gt);
+  return out;
+}
+
+std::vector<double> NegL1Matrix(const std::vector<uint8_t>& qd, const std::vector<uint8_t>& rd, size_t B) {
+  const size_t nq = qd.size() / B, nr = rd.size() / B;
+  std::vector<double> s(nq * nr);
+  for (size_t q = 0; q < nq; ++q)
+    for (size_t r = 0; r < nr; ++r) s[q * nr + r] = -double(L1Distance(&qd[q * B], &rd[r * B], B));
+  return s;
+}
+
+int RunBench(const BenchOptions& o) {
+  cv::setNumThreads(1);  // one core: the issue's speed targets are single-threaded
+  const std::string data = ResolveDataDir(o.data_dir, "vpr_corridor_vprbench");
+  const std::string qdir = o.query_dir.empty() ? data + "/query" : o.query_dir;
+  const std::string rdir = o.ref_dir.empty() ? data + "/ref" : o.ref_dir;
+  const std::string gt_csv = o.gt_csv.empty() ? data + "/ground_truth.csv" : o.gt_csv;
+  const std::string scores_dir = o.scores_dir.empty() ? data + "/vprbench_precomputed_scores" : o.scores_dir;
+  DirdParams dp;
+  if (o.mode == "compat") dp.mode = DirdMode::kCompat;
+  else if (o.mode != "improved") throw Error("--mode must be improved or compat, got '" + o.mode + "'");
+  dp.norm_eps = o.eps;
+  if (o.pooling == "dense") dp.pooling = DirdPooling::kDense;
+  else if (o.pooling != "sparse") throw Error("--pooling must be sparse or dense, got '" + o.pooling + "'");
+  dp.dense_stride_px = o.stride;
+  std::string err;
+  if (!dp.Validate(&err)) throw Error(err);
+  auto tag_of = [](const DirdParams& p) {
+    return std::string(p.mode == DirdMode::kCompat ? "DIRD compat" : p.pooling == DirdPooling::kDense ? "DIRD+ dense" : "DIRD+");
+  };
+
+  const auto qfiles = ListImages(qdir), rfiles = ListImages(rdir);
+  const VprGroundTruth gt = ReadVprGroundTruth(gt_csv);
+  if (gt.size() != qfiles.size())
+    throw Error(gt_csv + ": " + std::to_string(gt.size()) + " ground-truth rows but " +
+                std::to_string(qfiles.size()) + " query images in " + qdir);
+  std::vector<cv::Mat> qimg, rimg;
+  for (const auto& f : qfiles) qimg.push_back(ReadImage(f));
+  for (const auto& f : rfiles) rimg.push_back(ReadImage(f));
+  const int nq = static_cast<int>(qimg.size()), nr = static_cast<int>(rimg.size());
+  std::printf("placerec bench: %d queries (%s), %d references (%s), %dx%d px\n", nq, qdir.c_str(), nr, rdir.c_str(),
+              qimg[0].cols, qimg[0].rows);
+
+  MatcherParams mp;  // paper A's policy: window around the last match, global search every k frames
+  mp.window_size = o.window;
+  mp.sequence_length = o.seq_length;
+  mp.min_probability = o.min_probability;
+  mp.min_margin = o.min_margin;
+  mp.global_every = o.global_every;
+  mp.num_top = 10;
+  const int exclusion = mp.exclusion_radius;
+  const std::string seq_tag = " seq. w=" + std::to_string(o.window) + " L=" + std::to_string(o.seq_length);
+
+  // ---- the headline descriptor, then the other DIRD variants for comparison ----
+  std::vector<DirdParams> variants = {dp};
+  if (o.variants) {
+    DirdParams other = dp;
+    other.mode = DirdMode::kImproved;
+    other.pooling = dp.pooling == DirdPooling::kDense ? DirdPooling::kSparse : DirdPooling::kDense;
+    if (dp.mode == DirdMode::kImproved) variants.push_back(other);
+    DirdParams compat;
+    compat.mode = DirdMode::kCompat;
+    if (dp.mode != DirdMode::kCompat) variants.push_back(compat);
+  }
+  std::vector<Row> rows;
+  JsonObject res;
+  DirdExtractor ex(dp);
+  const int B = ex.descriptor_bytes();
+  double extract_small_ms = 0;
+  for (size_t v = 0; v < variants.size(); ++v) {
+    DirdExtractor vex(variants[v]);
+    const double c0 = ThreadCpuMs();
+    const auto qd = DescribeAll(&vex, qimg), rd = DescribeAll(&vex, rimg);
+    if (v == 0) extract_small_ms = (ThreadCpuMs() - c0) / (nq + nr);
+    const std::string tag = tag_of(variants[v]);
+    const auto s = NegL1Matrix(qd, rd, static_cast<size_t>(vex.descriptor_bytes()));
+    const VprMetrics raw = EvaluateScoreMatrix(s, nq, nr, gt), ratio = RatioScore(s, nq, nr, exclusion, gt);
+    const SeqOutcome seq = RunSequential(variants[v], qd, rd, mp, gt);
+    rows.push_back({tag + " single (ratio)", "this run", ratio});
+    rows.push_back({tag + " single (-L1)", "this run", raw});
+    rows.push_back({tag + seq_tag + " (ratio)", "this run", seq.ratio});
+    rows.push_back({tag + seq_tag + " (prob)", "this run", seq.prob});
+    std::printf("%s: logistic fitted on the reference traversal d0 = %.0f, alpha = %.3g (%zu same / %zu other pairs); "
+                "%d of %d queries ran a global search\n",
+                tag.c_str(), seq.fit.d0, seq.fit.alpha, seq.fit.positives, seq.fit.negatives, seq.globals, nq);
+    if (v == 0) {
+      res.Add("auc_pr_single", ratio.auc_pr).Add("auc_pr_seq", seq.ratio.auc_pr);
+      res.Add("recall1_single", ratio.recall1).Add("recall1_seq", seq.ratio.recall1);
+      res.Add("recall5_single", ratio.recall5).Add("recall10_single", ratio.recall10);
+      res.Add("recall5_seq", seq.ratio.recall5).Add("recall10_seq", seq.ratio.recall10);
+      res.Add("auc_pr_single_raw", raw.auc_pr).Add("auc_pr_seq_prob", seq.prob.auc_pr);
+      // The confidence-triggered global search of the issue, with the reference-fitted logistic.
+      MatcherParams trig = mp;
+      trig.min_margin = MatcherParams().min_margin;
+      const SeqOutcome t = RunSequential(variants[v], qd, rd, trig, gt);
+      rows.push_back({tag + seq_tag + " conf.-trig. (ratio)", "this run", t.ratio});
+      res.Add("auc_pr_seq_conftrigger", t.ratio.auc_pr).Add("recall1_seq_conftrigger", t.ratio.recall1);
+      std::printf("%s with the confidence trigger (margin >= %.2f): %d of %d queries ran a global search\n", tag.c_str(),
+                  trig.min_margin, t.globals, nq);
+    } else {
+      const std::string key = variants[v].mode == DirdMode::kCompat ? "compat"
+                              : variants[v].pooling == DirdPooling::kDense ? "dense" : "sparse";
+      res.Add("auc_pr_single_" + key, ratio.auc_pr).Add("auc_pr_single_raw_" + key, raw.auc_pr);
+      res.Add("auc_pr_seq_" + key, seq.ratio.auc_pr).Add("recall1_single_" + key, ratio.recall1);
+      res.Add("recall1_seq_" + key, seq.ratio.recall1);
+    }
+  }
+
+  // ---- patch-normalised SAD baseline ----
+  std::vector<std::vector<float>> qs, rs;
+  for (const auto& im : qimg) qs.push_back(PatchSadDescriptor(im));
+  for (const auto& im : rimg) rs.push_back(PatchSadDescriptor(im));
+  std::vector<double> ssad(static_cast<size_t>(nq) * nr);
+  for (int q = 0; q < nq; ++q)
+    for (int r = 0; r < nr; ++r) ssad[size_t(q) * nr + r] = -PatchSadDistance(qs[q], rs[r]);
+  const VprMetrics sad = EvaluateScoreMatrix(ssad, nq, nr, gt), sad_ratio = RatioScore(ssad, nq, nr, exclusion, gt);
+  rows.push_back({"patch-norm. SAD 64x48 (-SAD)", "this run", sad});
+  rows.push_back({"patch-norm. SAD 64x48 (ratio)", "this run", sad_ratio});
+  res.Add("auc_pr_sad", sad.auc_pr).Add("auc_pr_sad_ratio", sad_ratio.auc_pr).Add("recall1_sad", sad.recall1);
+
+  // ---- published descriptors: VPR-Bench score matrices through the same evaluation ----
+  if (fs::is_directory(scores_dir)) {
+    std::vector<std::string> files;
+    for (const auto& e : fs::directory_iterator(scores_dir)) {
+      const std::string name = e.path().filename().string();
+      if (name.size() > 11 && name.substr(name.size() - 11) == "_scores.csv") files.push_back(e.path().string());
+    }
+    std::sort(files.begin(), files.end());
+    for (const auto& f : files) {
+      int rr = 0, cc = 0;
+      const auto m = ReadMatrixCsv(f, &rr, &cc);
+      const std::string name = fs::path(f).filename().string();
+      rows.push_back({name.substr(0, name.size() - 11), "VPR-Bench matrix", EvaluateScoreMatrix(m, rr, cc, gt)});
+    }
+  } else {
+    std::printf("(no published score matrices at %s: their rows are skipped)\n", scores_dir.c_str());
+  }
+  PrintTable(rows);
+  std::printf("(ratio) = best-match score 1 - d_best / d_rival, rival outside +-%d refs; (-L1) = raw distance;\n"
+              "(prob) = the matcher's eq. (4) probability. Same top-N, hence same Recall@N.\n", exclusion);
+  res.Add("mode", o.mode).Add("pooling", o.pooling).Add("window", o.window).Add("seq_length", o.seq_length);
+  res.Add("extract_small_ms", extract_small_ms);
+
+  if (o.timing) {
+    // ---- extraction on a 1024 x 768 camera image (a reference image scaled up: real content) ----
+    cv::Mat big_bgr, big_gray;
+    cv::resize(rimg[0], big_bgr, cv::Size(1024, 768), 0, 0, cv::INTER_LINEAR);
+    cv::cvtColor(big_bgr, big_gray, cv::COLOR_BGR2GRAY);
+    std::vector<uint8_t> out(static_cast<size_t>(B));
+    std::vector<double> all;
+    const double extract_ms = MedianMs(o.timing_repeats, [&](int) { ex.Compute(big_gray, cv::Mat(), out.data()); }, &all);
+    const double extract_p90 = Percentile(all, 90), extract_wall = g_last_wall_ms;
+    const double extract_bgr_ms = MedianMs(o.timing_repeats, [&](int) { ex.Compute(big_bgr, cv::Mat(), out.data()); });
+
+    // ---- search: 10,000 nodes x 6 cameras of random descriptors ----
+    const size_t N = 10000;
+    const PlaceDatabase big = RandomDatabase(N, 6);
+    PlaceMatcher bm(big, MatcherParams());
+    std::vector<uint8_t> q(6 * static_cast<size_t>(B));
+    FillRandom(q.data(), q.size(), 777);
+    int sink = 0;
+    bm.SearchGlobal(q.data());  // warm-up
+    const double global_ms = MedianMs(15, [&](int) { sink += bm.SearchGlobal(q.data()).node; }, &all);
+    const double global_p90 = Percentile(all, 90), global_wall = g_last_wall_ms;
+    uint64_t sink2 = 0;
+    const double stream_ms = StreamMs(big, N, 15, &sink2), stream_wall = g_last_wall_ms;
+    MatcherParams wp;
+    wp.window_size = 20;
+    PlaceMatcher wm(big, wp);
+    std::mt19937 rng(3);
+    std::uniform_int_distribution<size_t> pos(0, N - 30);
+    // Cold: a window at a random place (its descriptors not in cache); warm: the same window again,
+    // the steady state when the vehicle advances by a node or less per frame.
+    const double window_cold_us =
+        1e3 * MedianMs(500, [&](int) { const size_t b = pos(rng); sink += wm.SearchRange(q.data(), b, b + 21).node; });
+    const double window_cold_wall = 1e3 * g_last_wall_ms;
+    const double window_warm_us = 1e3 * MedianMs(500, [&](int) { sink += wm.SearchRange(q.data(), 5000, 5021).node; });
+    // Tracking along the database with the matcher (window of 20 + sequence score over L frames):
+    // per-frame Match() time of the windowed frames (the first frame is a global search).
+    MatcherParams tp = wp;
+    tp.sequence_length = o.seq_length;
+    tp.global_every = 0;
+    tp.min_probability = 0;
+    tp.min_margin = 0;
+    PlaceMatcher tm(big, tp);
+    std::vector<double> track_us;
+    for (size_t t = 1000; t < 1400; ++t) {
+      const double c0 = ThreadCpuMs();
+      const MatchResult r = tm.Match(big.NodeDescriptors(t));
+      if (!r.global) track_us.push_back(1e3 * (ThreadCpuMs() - c0));
+      sink += r.node;
+    }
+    const double track_seq_us = Percentile(track_us, 50), track_seq_p90 = Percentile(track_us, 90);
+    std::printf("\ntimings (one thread; medians of thread CPU time, wall-clock medians in brackets: the 2-core\n"
+                "machine is shared with many compiling processes, so wall time is dominated by preemption)\n");
+    std::printf("  DIRD extraction 1024x768 grey   %8.3f ms  (p90 %.3f, %d runs; wall %.3f)\n", extract_ms, extract_p90,
+                o.timing_repeats, extract_wall);
+    std::printf("  DIRD extraction 1024x768 BGR    %8.3f ms  (incl. grey conversion)\n", extract_bgr_ms);
+    std::printf("  DIRD extraction %dx%d           %8.3f ms\n", qimg[0].cols, qimg[0].rows, extract_small_ms);
+    std::printf("  global search 10k x 6 cams      %8.3f ms  (p90 %.3f; %.0f MB; wall %.3f)\n", global_ms, global_p90,
+                N * 6.0 * B / 1e6, global_wall);
+    std::printf("  streaming read, same bytes      %8.3f ms  (bandwidth floor, %.1f GB/s; wall %.3f): search / floor = %.2f\n",
+                stream_ms, N * 6.0 * B / stream_ms / 1e6, stream_wall, global_ms / stream_ms);
+    std::printf("  window search 21 x 6 cams       %8.1f us cold (wall %.1f), %.1f us warm\n", window_cold_us,
+                window_cold_wall, window_warm_us);
+    res.Add("extract_ms", extract_ms).Add("extract_bgr_ms", extract_bgr_ms);
+    res.Add("global_search_10k_ms", global_ms).Add("stream_floor_10k_ms", stream_ms);
+    res.Add("extract_wall_ms", extract_wall).Add("global_search_10k_wall_ms", global_wall);
+    res.Add("timing_clock", "thread_cpu");
+    std::printf("  tracking Match() w=20 L=%d       %8.1f us median, p90 %.1f (sequence score, 400 frames)\n",
+                o.seq_length, track_seq_us, track_seq_p90);
+    res.Add("track_match_us", track_seq_us);
+    res.Add("window_search_us", window_cold_us).Add("window_search_warm_us", window_warm_us);
+    if (sink == -12345 || sink2 == 1) std::printf(" ");
+  }
+  if (o.scaling) res.AddRaw("scaling", RunScaling(o.scaling_max));
+  PrintResult(res);
+  return 0;
+}
+
+}  // namespace
+
+std::string RunScaling(int max_nodes) {
+  std::vector<size_t> sizes;
+  for (size_t n : {1000u, 3000u, 10000u, 30000u, 100000u})
+    if (n <= static_cast<size_t>(max_nodes)) sizes.push_back(n);
+  if (sizes.empty()) throw Error("--scaling-max must be >= 1000 nodes");
+  const PlaceDatabase db = RandomDatabase(sizes.back(), 6);
+  PlaceMatcher m(db, MatcherParams());
+  std::vector<uint8_t> q(6 * static_cast<size_t>(db.descriptor_bytes()));
+  FillRandom(q.data(), q.size(), 99);
+  std::printf("\nscaling (random descriptors, 6 cameras x 3456 B per node, one thread, medians)\n");
+  std::printf("(thread CPU time; wall-clock in the last column)\n");
+  std::printf("%10s %10s %12s %12s %10s %14s %12s\n", "nodes", "MB", "global ms", "stream ms", "ratio", "ns per SAD",
+              "wall ms");
+  std::vector<std::string> items;
+  int sink = 0;
+  uint64_t sink2 = 0;
+  for (size_t n : sizes) {
+    const int reps = n >= 30000 ? 5 : 11;
+    m.SearchRange(q.data(), 0, n);
+    const double g = MedianMs(reps, [&](int) { sink += m.SearchRange(q.data(), 0, n).node; });
+    const double gw = g_last_wall_ms;
+    const double st = StreamMs(db, n, reps, &sink2);
+    const double mb = n * 6.0 * db.descriptor_bytes() / 1e6;
+    std::printf("%10zu %10.0f %12.3f %12.3f %10.2f %14.1f %12.3f\n", n, mb, g, st, g / st, g * 1e6 / (n * 6.0), gw);
+    items.push_back(JsonObject()
+                        .Add("nodes", static_cast<long long>(n))
+                        .Add("global_ms", g)
+                        .Add("stream_ms", st)
+                        .Add("global_wall_ms", gw)
+                        .Str());
+  }
+  if (sink == -1 || sink2 == 1) std::printf(" ");
+  return JsonList(items);
+}
+
+void RegisterPlacerecBench(cli::Cli& cli) {
+  auto o = std::make_shared<BenchOptions>();
+  CLI::App* b = cli.bench->add_subcommand(
+      "placerec",
+      "VPR-Bench protocol (AUC-PR, Recall@1/5/10, single image and sequential window) with the published\n"
+      "descriptors' rows, a patch-normalised SAD baseline, extraction and search timings.\n"
+      "Example: taskset -c 1 maploc bench placerec --query ../shared/data/vpr_corridor_vprbench/query "
+      "--ref ../shared/data/vpr_corridor_vprbench/ref --gt ../shared/data/vpr_corridor_vprbench/ground_truth.csv");
+  b->add_option("--data", o->data_dir, "data set folder with query/, ref/, ground_truth.csv (default ../shared/data/vpr_corridor_vprbench)");
+  b->add_option("--query", o->query_dir, "query images (sorted by name)");
+  b->add_option("--ref", o->ref_dir, "reference images (sorted by name)");
+  b->add_option("--gt", o->gt_csv, "ground truth CSV `query_index,matching_ref_indices`");
+  b->add_option("--scores", o->scores_dir, "folder of published <technique>_scores.csv matrices");
+  b->add_option("--mode", o->mode, "DIRD mode: improved | compat")->capture_default_str();
+  b->add_option("--pooling", o->pooling, "DIRD+ pooling: sparse (reference pattern) | dense")->capture_default_str();
+  b->add_option("--stride", o->stride, "dense pooling sample step [px]")->capture_default_str();
+  b->add_option("--eps", o->eps, "DIRD+ per-pixel normalisation floor [grey levels]")->capture_default_str();
+  b->add_option("--window", o->window, "sequential search window w [nodes]")->capture_default_str();
+  b->add_option("--seq-length", o->seq_length, "sequence score length [frames], 1 = single-frame eq. (4)")->capture_default_str();
+  b->add_option("--min-prob", o->min_probability, "matcher confidence test: minimum probability")->capture_default_str();
+  b->add_option("--min-margin", o->min_margin, "matcher confidence test: minimum margin to the rival")->capture_default_str();
+  b->add_option("--global-every", o->global_every, "matcher: forced global search period [frames]")->capture_default_str();
+  b->add_flag("!--no-variants", o->variants, "only the headline descriptor (no dense/compat comparison rows)");
+  b->add_option("--repeats", o->timing_repeats, "extraction timing repeats")->capture_default_str();
+  b->add_flag("!--no-timing", o->timing, "skip the timing runs");
+  b->add_flag("--scaling", o->scaling, "add the 1k..100k-node global search scaling table (needs ~2 GB)");
+  b->add_option("--scaling-max", o->scaling_max, "largest database of the scaling table [nodes]")->capture_default_str();
+  b->callback([o, &cli] { cli.exit_code = RunBench(*o); });
+  CLI::App* s = cli.bench->add_subcommand(
+      "placerec-scaling",
+      "Global search time vs database size (1k..100k nodes x 6 cameras, random descriptors).\n"
+      "Example: taskset -c 1 maploc bench placerec-scaling --max 30000");
+  auto max_nodes = std::make_shared<int>(100000);
+  s->add_option("--max", *max_nodes, "largest database [nodes]")->capture_default_str();
+  s->callback([max_nodes, &cli] {
+    JsonObject r;
+    r.AddRaw("scaling", RunScaling(*max_nodes));
+    PrintResult(r);
+    cli.exit_code = 0;
+  });
+}
+
+}  // namespace maploc::placerec

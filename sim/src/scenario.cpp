@@ -1,0 +1,476 @@
+#include "maploc/sim/scenario.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <random>
+#include <sstream>
+
+#include <Eigen/Cholesky>
+
+#include <fmt/format.h>
+#include <lcm/lcm-cpp.hpp>
+
+#include "maploc/common/error.hpp"
+#include "maploc/config_t.hpp"
+#include "maploc/ground_truth_t.hpp"
+#include "maploc/landmark_obs_t.hpp"
+#include "maploc/map/map.hpp"
+#include "maploc/place_match_t.hpp"
+#include "maploc/vo_delta_t.hpp"
+#include "maploc/sim/sim_features.hpp"
+
+namespace maploc::mcl {
+
+namespace fs = std::filesystem;
+
+DrivePaths DrivePathsFor(const std::string& dir, const std::string& seq) {
+  DrivePaths p;
+  p.poses = dir + "/kitti_odometry_ground_truth/poses/" + seq + ".txt";
+  p.times = dir + "/kitti_odometry_ground_truth/times/" + seq + ".txt";
+  p.gps = dir + "/kitti_gps_osm_karlsruhe/gps_per_odometry_frame/" + seq + ".csv";
+  p.osm = dir + "/kitti_gps_osm_karlsruhe/osm/kitti_" + seq + ".osm";
+  return p;
+}
+
+SE2 PlanarFromKitti(const kitti::Pose34& p) {
+  // KITTI camera: x right, y down, z forward. Plane: forward = z, left = -x.
+  return SE2(p(2, 3), -p(0, 3), std::atan2(-p(0, 2), p(2, 2)));
+}
+
+Drive LoadDrive(const std::string& data_dir, const std::string& seq, const map::Map& map) {
+  const DrivePaths paths = DrivePathsFor(data_dir, seq);
+  if (!fs::exists(data_dir))
+    throw Error("data directory " + data_dir + " does not exist (expected the layout of ../shared/data; pass --data DIR)");
+  for (const auto& f : {paths.poses, paths.gps})
+    if (!fs::exists(f)) throw Error(f + ": file not found (sequence " + seq + " in " + data_dir + ")");
+  Drive d;
+  d.seq = seq;
+  d.osm_path = paths.osm;
+  d.poses = kitti::ReadPoses(paths.poses);
+  if (d.poses.size() < 2) throw Error(paths.poses + ": fewer than 2 poses");
+  if (fs::exists(paths.times)) {
+    d.times_s = kitti::ReadTimes(paths.times);
+    d.times_from_file = true;
+    if (d.times_s.size() != d.poses.size())
+      throw Error(fmt::format("{}: {} times but {} poses in {}", paths.times, d.times_s.size(), d.poses.size(), paths.poses));
+  } else {
+    d.times_s.resize(d.poses.size());
+    for (size_t i = 0; i < d.poses.size(); ++i) d.times_s[i] = 0.1 * i;  // 10 Hz
+  }
+  const std::vector<kitti::GpsRow> gps = kitti::ReadGpsCsv(paths.gps);
+  // Least-squares 2-D rigid fit planar GT -> projected GPS (Procrustes).
+  std::vector<Eigen::Vector2d> p, q;
+  for (const auto& g : gps) {
+    if (g.frame < 0 || g.frame >= static_cast<int>(d.poses.size())) continue;
+    const SE2 s = PlanarFromKitti(d.poses[g.frame]);
+    p.push_back(s.translation());
+    q.push_back(map.projection().Forward({g.lat_deg, g.lon_deg}));
+  }
+  if (p.size() < 2) throw Error(paths.gps + ": fewer than 2 rows match the frames of " + paths.poses);
+  Eigen::Vector2d pm = Eigen::Vector2d::Zero(), qm = Eigen::Vector2d::Zero();
+  for (size_t i = 0; i < p.size(); ++i) { pm += p[i]; qm += q[i]; }
+  pm /= p.size(); qm /= q.size();
+  double sc = 0, ss = 0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    const Eigen::Vector2d a = p[i] - pm, b = q[i] - qm;
+    sc += a.x() * b.x() + a.y() * b.y();
+    ss += a.x() * b.y() - a.y() * b.x();
+  }
+  const double th = std::atan2(ss, sc);
+  const SE2 R(0, 0, th);
+  const Eigen::Vector2d t = qm - R * pm;
+  const SE2 T_map_plane(t.x(), t.y(), th);
+  double sum2 = 0, mx = 0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    const double e = ((T_map_plane * p[i]) - q[i]).norm();
+    sum2 += e * e;
+    mx = std::max(mx, e);
+  }
+  d.align_rms_m = std::sqrt(sum2 / p.size());
+  d.align_max_m = mx;
+  d.align_heading_deg = th * 180.0 / M_PI;
+  double dist = 0;
+  for (size_t i = 0; i < d.poses.size(); ++i) {
+    d.T_map_body.push_back(T_map_plane * PlanarFromKitti(d.poses[i]));
+    if (i > 0) dist += (d.T_map_body[i].translation() - d.T_map_body[i - 1].translation()).norm();
+    d.distance_m.push_back(dist);
+  }
+  return d;
+}
+
+std::string ScenarioParams::Describe() const {
+  std::ostringstream o;
+  o << "scenario:\n  vo: " << (mono ? "mono" : "stereo") << "\n  trans_pct: " << trans_pct
+    << "\n  rot_deg_per_m: " << rot_deg_per_m << "\n  mono_scale: " << mono_scale
+    << "\n  mono_scale_drift_per_sqrt_m: " << mono_scale_drift_per_sqrt_m
+    << "\n  ground_scale_rel_std: " << ground_scale_rel_std << "\n  odometry: '" << odometry_path
+    << "'\n  pr_rate_hz: " << pr_rate_hz << "\n  pr_alias: " << pr_alias
+    << "\n  pr_db_spacing_m: " << pr_db_spacing_m << "\n  pr_db_noise_m: " << pr_db_noise_m
+    << "\n  pr_alias_min_m: " << pr_alias_min_m << "\n  on_road_max_m: " << on_road_max_m
+    << "\n  lm_range_m: " << lm_range_m << "\n  lm_noise_m: " << lm_noise_m
+    << "\n  lm_miss: " << lm_miss << "\n  lm_clutter: " << lm_clutter
+    << "\n  features_csv: '" << features_csv << "'\n  features_source: "
+    << (features_csv.empty() ? "osm" : (features_simulated ? "csv_simulated" : "csv_surveyed"))
+    << "\n  features_simulated: " << (features_simulated ? "true" : "false")
+    << "\n  feature_map_error_scale: " << (features_csv.empty() ? 0.0 : feature_map_error_scale)
+    << "\n  kidnap_at_s: " << kidnap_at_s << "\n  kidnap_m: " << kidnap_m
+    << "\n  max_frames: " << max_frames << "\n  seed: " << seed
+    << "\n  error_model: 'OU scale error (std trans_pct/100*0.8, 150 m), OU heading-rate bias (std "
+       "rot_deg_per_m*1.7, 100 m), white 0.01 m/sqrt(m), 0.02 deg/sqrt(m)'\n";
+  return o.str();
+}
+
+void KittiSegmentError(const std::vector<SE2>& gt, const std::vector<SE2>& est, double* t_rel,
+                       double* r_rel) {
+  std::vector<double> dist(gt.size(), 0.0);
+  for (size_t i = 1; i < gt.size(); ++i)
+    dist[i] = dist[i - 1] + (gt[i].translation() - gt[i - 1].translation()).norm();
+  double st = 0, sr = 0;
+  int n = 0;
+  for (size_t first = 0; first < gt.size(); first += 10) {
+    for (double len = 100; len <= 800; len += 100) {
+      size_t last = first;
+      while (last < gt.size() && dist[last] < dist[first] + len) ++last;
+      if (last >= gt.size()) break;
+      const SE2 dg = Between(gt[first], gt[last]);
+      const SE2 de = Between(est[first], est[last]);
+      const SE2 err = Between(de, dg);
+      st += err.translation().norm() / len;
+      sr += std::abs(err.theta) / len;
+      ++n;
+    }
+  }
+  *t_rel = n ? 100.0 * st / n : 0.0;
+  *r_rel = n ? (sr / n) * 180.0 / M_PI : 0.0;
+}
+
+namespace {
+
+constexpr int64_t kEpochUs = 1317600000000000LL;  // 2011-10-03, the KITTI recording days
+
+template <typename Msg>
+void Write(lcm::LogFile& log, const std::string& channel, const Msg& msg, int64_t utime) {
+  std::vector<uint8_t> buf(msg.getEncodedSize());
+  msg.encode(buf.data(), 0, static_cast<int>(buf.size()));
+  lcm::LogEvent ev;
+  ev.eventnum = 0;
+  ev.timestamp = utime;
+  ev.channel = channel;
+  ev.datalen = static_cast<int32_t>(buf.size());
+  ev.data = buf.data();
+  if (log.writeEvent(&ev) != 0) throw Error("cannot write event " + channel + " to the log");
+}
+
+int8_t ClassOfKind(const std::string& kind) {
+  if (kind.find("street_lamp") != std::string::npos || kind.find("street_light") != std::string::npos)
+    return landmark_obs_t::CLASS_POLE;
+  if (kind.find("traffic_signals") != std::string::npos) return landmark_obs_t::CLASS_TRAFFIC_LIGHT;
+  if (kind.find("traffic_sign") != std::string::npos || kind.find("bus_stop") != std::string::npos)
+    return landmark_obs_t::CLASS_SIGN;
+  if (kind.find("tree") != std::string::npos) return landmark_obs_t::CLASS_TREE;
+  return landmark_obs_t::CLASS_UNKNOWN;
+}
+
+}  // namespace
+
+map::FeatureIndex LoadScenarioFeatures(const map::Map& map, ScenarioParams* prm) {
+  if (prm->features_csv.empty()) {
+    prm->features_simulated = false;
+    return map.features();
+  }
+  if (!fs::exists(prm->features_csv)) throw Error(prm->features_csv + ": feature CSV not found (--features)");
+  prm->features_simulated = FeatureCsvIsSimulated(prm->features_csv);
+  return map::FeatureIndex(map::ReadFeatureCsv(prm->features_csv, map.projection(), map.params().osm.feature_sigma_m));
+}
+
+namespace {
+
+struct DbNode {
+  Eigen::Vector2d p;
+  double heading;
+  bool on_road;
+};
+
+}  // namespace
+
+ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
+                                 const ScenarioParams& prm_in, const std::string& log_path) {
+  ScenarioParams prm = prm_in;
+  const map::FeatureIndex features = LoadScenarioFeatures(map, &prm);
+  // Where the simulated world's landmarks really are: the CSV's positions plus a map error drawn
+  // from each feature's declared covariance (own generator: the other streams stay unchanged).
+  std::vector<Eigen::Vector2d> feature_truth;
+  {
+    std::mt19937_64 frng(prm.seed ^ 0x9e3779b97f4a7c15ull);
+    std::normal_distribution<double> fn(0.0, 1.0);
+    const double k = prm.features_csv.empty() ? 0.0 : prm.feature_map_error_scale;
+    for (const auto& ft : features.features()) {
+      Eigen::Vector2d e = Eigen::Vector2d::Zero();
+      if (k > 0.0) {
+        const Eigen::Matrix2d L = ft.cov_m2.llt().matrixL();
+        const double a = fn(frng), b = fn(frng);
+        e = k * (L * Eigen::Vector2d(a, b));
+      }
+      feature_truth.push_back(ft.p_map + e);
+    }
+  }
+  std::mt19937_64 rng(prm.seed);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  ScenarioSummary sum;
+
+  // ---- frame order (with an optional kidnapping: jump to the frame ~kidnap_m away) ----
+  std::vector<int> frames;
+  const int n_all = static_cast<int>(drive.T_map_body.size());
+  int kidnap_src = -1;
+  for (int i = 0; i < n_all; ++i) {
+    if (prm.kidnap_at_s >= 0 && kidnap_src < 0 && drive.times_s[i] >= prm.kidnap_at_s) {
+      kidnap_src = i;
+      int best = -1;
+      double best_e = 1e18;
+      for (int j = 0; j + 300 < n_all; ++j) {  // leave >= 30 s of driving after the jump
+        const double e = std::abs((drive.T_map_body[j].translation() - drive.T_map_body[i].translation()).norm() - prm.kidnap_m);
+        if (e < best_e) { best_e = e; best = j; }
+      }
+      if (best < 0) throw Error("kidnapping: the drive has no frame about " + std::to_string(prm.kidnap_m) + " m away");
+      sum.kidnap_frame = static_cast<int>(frames.size());
+      sum.kidnap_jump_m = (drive.T_map_body[best].translation() - drive.T_map_body[i].translation()).norm();
+      for (int j = best; j < n_all; ++j) frames.push_back(j);
+      break;
+    }
+    frames.push_back(i);
+  }
+  if (prm.max_frames > 0 && static_cast<int>(frames.size()) > prm.max_frames) frames.resize(prm.max_frames);
+
+  // ---- real odometry trajectory (instead of the error model) ----
+  std::vector<SE2> real_odo;
+  if (!prm.odometry_path.empty()) {
+    const auto poses = kitti::ReadPoses(prm.odometry_path);
+    if (poses.size() != drive.poses.size())
+      throw Error(fmt::format("{}: {} poses, expected {} (one per frame of sequence {})", prm.odometry_path,
+                              poses.size(), drive.poses.size(), drive.seq));
+    for (const auto& p : poses) real_odo.push_back(PlanarFromKitti(p));
+  }
+
+  // ---- place database along the drive ----
+  std::vector<DbNode> db;
+  double last_d = -1e9;
+  for (int i = 0; i < n_all; ++i) {
+    if (drive.distance_m[i] - last_d < prm.pr_db_spacing_m) continue;
+    last_d = drive.distance_m[i];
+    DbNode nd;
+    nd.p = drive.T_map_body[i].translation() + prm.pr_db_noise_m * Eigen::Vector2d(n01(rng), n01(rng));
+    nd.heading = drive.T_map_body[i].theta;
+    nd.on_road = map.distance().Distance(nd.p.x(), nd.p.y()) <= prm.on_road_max_m;
+    db.push_back(nd);
+  }
+
+  fs::path out(log_path);
+  if (out.has_parent_path()) fs::create_directories(out.parent_path());
+  lcm::LogFile log(log_path, "w");
+  if (!log.good()) throw Error(log_path + ": cannot open the log for writing");
+
+  config_t cfg;
+  cfg.utime = kEpochUs;
+  cfg.seq = 0;
+  cfg.source_file = drive.osm_path;
+  cfg.yaml = prm.Describe() + fmt::format("  drive: {}\n  align_rms_m: {:.3f}\n", drive.seq, drive.align_rms_m);
+  cfg.version = "maploc scenario 1";
+  Write(log, "CONFIG", cfg, cfg.utime);
+
+  // ---- error-model state ----
+  const double ks = 0.8, kr = 1.7;  // see the header: calibrated against the KITTI metric
+  double e_s = prm.trans_pct / 100.0 * ks * n01(rng);
+  double w_bias = prm.rot_deg_per_m * kr * M_PI / 180.0 * n01(rng);
+  double log_s = std::log(prm.mono_scale);
+  SE2 odom;          // integrated (noisy) VO in the odometry frame [m or units]
+  SE2 odom_metric;   // the same in metres (for the segment metric)
+  double odom_dist = 0;
+  std::vector<SE2> gt_seq, vo_seq;
+  int seq_vo = 0, seq_pr = 0, seq_lm = 0, seq_gt = 0;
+  double next_pr_s = 0.5;
+  int64_t prev_vo_utime = -1;  // capture time of the previous VO_DELTA's frame
+
+  for (size_t k = 0; k < frames.size(); ++k) {
+    const int f = frames[k];
+    // Scenario time: the drive's own times, shifted after a kidnapping so they stay monotonic.
+    const double time_s = (sum.kidnap_frame >= 0 && static_cast<int>(k) >= sum.kidnap_frame)
+                              ? drive.times_s[frames[sum.kidnap_frame - 1]] + 0.1 * (k - sum.kidnap_frame + 1)
+                              : drive.times_s[f];
+    const int64_t utime = kEpochUs + static_cast<int64_t>(std::llround(time_s * 1e6));
+    const SE2& T = drive.T_map_body[f];
+
+    ground_truth_t gt;
+    gt.utime = utime;
+    gt.seq = seq_gt++;
+    gt.simulated = true;
+    gt.frame_index = f;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) gt.t_world_cam[r * 4 + c] = drive.poses[f](r, c);
+    gt.x = T.x;
+    gt.y = T.y;
+    gt.heading_rad = T.theta;
+    gt.has_map_pose = true;
+    Write(log, "GROUND_TRUTH", gt, utime);
+    ++sum.gt_msgs;
+
+    // ---- PLACE_MATCH at pr_rate_hz ----
+    if (prm.pr_rate_hz > 0 && time_s - drive.times_s[0] >= next_pr_s && !db.empty()) {
+      next_pr_s += 1.0 / prm.pr_rate_hz;
+      int best = 0;
+      double bd = 1e18;
+      for (size_t j = 0; j < db.size(); ++j) {
+        const double d = (db[j].p - T.translation()).squaredNorm();
+        if (d < bd) { bd = d; best = static_cast<int>(j); }
+      }
+      bool aliased = false;
+      if (u01(rng) < prm.pr_alias) {
+        for (int tries = 0; tries < 100; ++tries) {
+          const int j = static_cast<int>(u01(rng) * db.size()) % static_cast<int>(db.size());
+          if ((db[j].p - T.translation()).norm() >= prm.pr_alias_min_m) { best = j; aliased = true; break; }
+        }
+      }
+      place_match_t pm;
+      pm.utime = utime;
+      pm.seq = seq_pr++;
+      pm.simulated = true;
+      pm.node_id = best;
+      pm.x = db[best].p.x();
+      pm.y = db[best].p.y();
+      pm.heading_rad = db[best].heading;
+      pm.probability = static_cast<float>(aliased ? 0.5 + 0.35 * u01(rng) : 0.55 + 0.4 * u01(rng));
+      pm.confidence = static_cast<float>(0.2 + 0.5 * u01(rng));
+      pm.confident = true;
+      pm.on_road = db[best].on_road;
+      pm.search = place_match_t::SEARCH_GLOBAL;
+      pm.num_compared = static_cast<int32_t>(db.size());
+      pm.num_top = 1;
+      pm.top_node_ids = {best};
+      pm.top_probabilities = {pm.probability};
+      Write(log, "PLACE_MATCH", pm, utime);
+      ++sum.place_msgs;
+      sum.place_aliased += aliased;
+    }
+
+    // ---- LANDMARK_OBS: map features in range ----
+    {
+      landmark_obs_t lo;
+      lo.utime = utime;
+      lo.seq = seq_lm++;
+      lo.simulated = true;
+      auto add = [&](double xb, double yb, int8_t cls) {
+        lo.x.push_back(static_cast<float>(xb));
+        lo.y.push_back(static_cast<float>(yb));
+        const float v = static_cast<float>(prm.lm_noise_m * prm.lm_noise_m);
+        lo.cov.push_back({v, 0.0f, v});
+        lo.class_id.push_back(cls);
+        lo.width.push_back(-1.0f);
+        lo.height.push_back(-1.0f);
+      };
+      if (features.size() > 0) {
+        for (const auto& nb : features.WithinRadius(T.translation(), prm.lm_range_m)) {
+          if (u01(rng) < prm.lm_miss) continue;
+          const auto& ft = features.features()[nb.index];
+          const Eigen::Vector2d pb = T.Inverse() * feature_truth[nb.index];
+          add(pb.x() + prm.lm_noise_m * n01(rng), pb.y() + prm.lm_noise_m * n01(rng), ClassOfKind(ft.kind));
+        }
+      }
+      std::poisson_distribution<int> clutter(prm.lm_clutter > 0 ? prm.lm_clutter : 1e-9);
+      const int nc = prm.lm_clutter > 0 ? clutter(rng) : 0;
+      for (int c = 0; c < nc; ++c) {
+        const double r = prm.lm_range_m * std::sqrt(u01(rng)), a = 2 * M_PI * u01(rng);
+        add(r * std::cos(a), r * std::sin(a), landmark_obs_t::CLASS_UNKNOWN);
+      }
+      lo.num = static_cast<int32_t>(lo.x.size());
+      sum.landmark_dets += lo.num;
+      Write(log, "LANDMARK_OBS", lo, utime);
+      ++sum.landmark_msgs;
+    }
+
+    gt_seq.push_back(T);
+    if (k == 0) {
+      vo_seq.push_back(odom_metric);
+      continue;
+    }
+    // ---- VO_DELTA ----
+    const int fp = frames[k - 1];
+    // Across the kidnapping jump the vehicle keeps driving: the increment is that of the new
+    // stretch (f - 1 -> f), not the jump.
+    const int fa = (static_cast<int>(k) == sum.kidnap_frame) ? std::max(f - 1, 0) : fp;
+    SE2 d_true = Between(drive.T_map_body[fa], drive.T_map_body[f]);
+    SE2 d_meas;
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    const double len = d_true.translation().norm();
+    if (!real_odo.empty()) {
+      d_meas = Between(real_odo[fa], real_odo[f]);
+    } else {
+      const double as = std::exp(-len / 150.0), ar = std::exp(-len / 100.0);
+      e_s = e_s * as + prm.trans_pct / 100.0 * ks * std::sqrt(1 - as * as) * n01(rng);
+      w_bias = w_bias * ar + prm.rot_deg_per_m * kr * M_PI / 180.0 * std::sqrt(1 - ar * ar) * n01(rng);
+      const double sw = 0.01 * std::sqrt(len), sh = 0.02 * M_PI / 180.0 * std::sqrt(len);
+      d_meas = SE2((1 + e_s) * d_true.x + sw * n01(rng), (1 + e_s) * d_true.y + sw * n01(rng),
+                   d_true.theta + w_bias * len + sh * n01(rng));
+      cov(0, 0) = cov(1, 1) = sw * sw + std::pow(0.01 * len, 2);
+      cov(2, 2) = sh * sh;
+    }
+    odom_metric = odom_metric * d_meas;
+    vo_seq.push_back(odom_metric);
+    double scale = 1.0;
+    if (prm.mono) {
+      log_s += prm.mono_scale_drift_per_sqrt_m * std::sqrt(len) * n01(rng);
+      scale = std::exp(log_s);
+    }
+    const SE2 d_out(d_meas.x / scale, d_meas.y / scale, d_meas.theta);
+    if (prm.mono) cov.topLeftCorner<2, 2>() /= scale * scale;
+    odom = odom * d_out;
+    odom_dist += d_out.translation().norm();
+
+    vo_delta_t vo{};
+    vo.utime = utime;
+    vo.seq = seq_vo++;
+    vo.prev_utime = prev_vo_utime >= 0 ? prev_vo_utime : utime - 100000;  // first: one 10 Hz period
+    vo.status = vo_delta_t::STATUS_OK;
+    vo.kind = prm.mono ? vo_delta_t::KIND_MONO : vo_delta_t::KIND_STEREO;
+    vo.simulated = true;
+    // Camera frame: x right = -left, y down, z forward; yaw left = rotation about -y.
+    double tn = 1.0;
+    if (prm.mono) tn = std::max(1e-9, std::hypot(d_out.x, d_out.y));
+    vo.t_prev_cur[0] = -d_out.y / (prm.mono ? tn : 1.0);
+    vo.t_prev_cur[1] = 0.0;
+    vo.t_prev_cur[2] = d_out.x / (prm.mono ? tn : 1.0);
+    vo.q_prev_cur[0] = std::cos(d_out.theta / 2);
+    vo.q_prev_cur[1] = 0.0;
+    vo.q_prev_cur[2] = -std::sin(d_out.theta / 2);
+    vo.q_prev_cur[3] = 0.0;
+    for (double& c : vo.cov_6dof) c = 0.0;
+    vo.cov_6dof[0] = vo.cov_6dof[14] = cov(1, 1);
+    vo.cov_6dof[7] = 1e-4;
+    vo.cov_6dof[28] = cov(2, 2);
+    vo.dx = d_out.x;
+    vo.dy = d_out.y;
+    vo.dheading = d_out.theta;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) vo.cov_planar[r * 3 + c] = cov(r, c);
+    vo.odom_x = odom.x;
+    vo.odom_y = odom.y;
+    vo.odom_heading = odom.theta;
+    vo.odom_distance = odom_dist;
+    vo.inliers = 200;
+    vo.reproj_error_px = 0.5f;
+    vo.parallax_px = 5.0f;
+    vo.ground_scale = prm.mono ? static_cast<float>(scale * (1.0 + prm.ground_scale_rel_std * n01(rng))) : -1.0f;
+    Write(log, "VO_DELTA", vo, utime);
+    prev_vo_utime = utime;
+    ++sum.vo_msgs;
+  }
+  sum.frames = static_cast<int>(frames.size());
+  sum.length_m = 0;
+  for (size_t i = 1; i < gt_seq.size(); ++i)
+    if (static_cast<int>(i) != sum.kidnap_frame)
+      sum.length_m += (gt_seq[i].translation() - gt_seq[i - 1].translation()).norm();
+  if (sum.kidnap_frame < 0) KittiSegmentError(gt_seq, vo_seq, &sum.vo_t_rel_pct, &sum.vo_r_rel_deg_per_m);
+  return sum;
+}
+
+}  // namespace maploc::mcl
