@@ -1,0 +1,114 @@
+#pragma once
+// The strict YAML archive of the parameter structs (maploc/common/params.hpp): reads every field a
+// struct lists from one section of the config, through ConfigNode, so an unknown key, a wrong type
+// and an out-of-range value stop start-up naming the file, the key and what was expected, and
+// every value (default or read) is recorded in the effective config (`--print-config`, CONFIG).
+#include <cstdint>
+#include <sstream>
+#include <string>
+#include <vector>
+#include <type_traits>
+
+#include "maploc/common/error.hpp"
+#include "maploc/common/params.hpp"
+#include "maploc/common/strings.hpp"
+#include "maploc/runtime/config.hpp"
+
+namespace maploc::runtime {
+
+template <typename S>
+void ReadParams(const ConfigNode& node, S* p);
+
+class YamlReadArchive {
+ public:
+  explicit YamlReadArchive(ConfigNode node) : node_(std::move(node)) {}
+
+  template <typename T>
+  void Visit(const char* name, T* value, const char* unit, const char*, params::Range range = {}) {
+    if constexpr (std::is_same_v<T, bool> || std::is_same_v<T, std::string> ||
+                  std::is_same_v<T, double> || std::is_same_v<T, int> || std::is_same_v<T, int64_t>) {
+      *value = node_.Get(name, *value);
+    } else if constexpr (std::is_floating_point_v<T>) {
+      *value = static_cast<T>(node_.Get(name, static_cast<double>(*value)));
+    } else if constexpr (std::is_integral_v<T>) {
+      const int64_t v = node_.Get(name, static_cast<int64_t>(*value));
+      if (std::is_unsigned_v<T> && v < 0) throw Error(node_.Where(name) + ": expected a value >= 0, got " + std::to_string(v));
+      *value = static_cast<T>(v);
+    } else {
+      static_assert(std::is_same_v<T, bool>, "YamlReadArchive: unsupported field type");
+    }
+    if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
+      if (!range.Contains(static_cast<double>(*value))) {
+        std::string msg = node_.Where(name) + ": expected " + range.Str();
+        if (unit && *unit && std::string(unit) != "-") msg += " [" + std::string(unit) + "]";
+        throw Error(msg + ", got " + FormatValue(*value));
+      }
+    }
+  }
+
+  template <typename E>
+  void VisitEnum(const char* name, E* value, const params::Choices<E>& choices, const char*) {
+    const std::string s = node_.Get(name, std::string(params::ChoiceName(choices, *value)));
+    std::string names;
+    std::vector<std::string> candidates;
+    for (const auto& [n, v] : choices) {
+      if (s == n) {
+        *value = v;
+        return;
+      }
+      names += (names.empty() ? "" : ", ") + std::string(n);
+      candidates.emplace_back(n);
+    }
+    const std::string closest = ClosestName(s, candidates);
+    throw Error(node_.Where(name) + ": expected one of " + names + ", got '" + s + "'" +
+                (closest.empty() ? "" : " (did you mean '" + closest + "'?)"));
+  }
+
+  template <typename S>
+  void VisitStruct(const char* name, S* nested, const char*);
+
+ private:
+  template <typename T>
+  static std::string FormatValue(T v) {
+    std::ostringstream s;
+    s << +v;
+    return s.str();
+  }
+  ConfigNode node_;
+};
+
+/// Reads `*p` from `node` (a module's section or a nested mapping) field by field; keys absent
+/// keep the struct's values. Throws maploc::Error naming the file and the key.
+/// A struct with presets (params::Preset) also takes `preset: NAME`, applied first.
+template <typename S>
+void ReadParams(const ConfigNode& node, S* p) {
+  if constexpr (params::HasPresets<S>::value) {
+    const std::string name = node.Get("preset", std::string());
+    if (!name.empty()) {
+      std::string names;
+      std::vector<std::string> candidates;
+      bool found = false;
+      for (const params::Preset<S>& preset : S::Presets()) {
+        if (name == preset.name) {
+          preset.apply(p);
+          found = true;
+          break;
+        }
+        names += (names.empty() ? "" : ", ") + std::string(preset.name);
+        candidates.emplace_back(preset.name);
+      }
+      if (!found)
+        throw Error(node.Where("preset") + ": unknown preset '" + name + "', expected one of " + names +
+                    " (did you mean '" + ClosestName(name, candidates) + "'?)");
+    }
+  }
+  YamlReadArchive a(node);
+  p->Serialize(&a);
+}
+
+template <typename S>
+void YamlReadArchive::VisitStruct(const char* name, S* nested, const char*) {
+  ReadParams(node_.Child(name), nested);
+}
+
+}  // namespace maploc::runtime
