@@ -32,24 +32,18 @@ function(maploc_add_adapter name dir)
   list(TRANSFORM A_SOURCES PREPEND ${dir}/)
   add_library(${name} STATIC ${A_SOURCES})
   target_include_directories(${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/${dir})
-  target_link_libraries(${name} PUBLIC ${A_DEPS})
-  target_compile_definitions(${name} PRIVATE
-    MAPLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-    MAPLOC_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  target_link_libraries(${name} PUBLIC ${A_DEPS} maploc_build_paths)
 endfunction()
 
 # maploc_add_test(NAME SOURCES ... [DEPS ...]): a Catch2 v2 test executable whose test cases
-# are registered one by one with ctest. Tests find bundled data through MAPLOC_SOURCE_DIR.
+# are registered one by one with ctest. Tests find bundled data through MAPLOC_SOURCE_DIR (maploc/common/build_paths.hpp).
 function(maploc_add_test name)
   if(NOT MAPLOC_BUILD_TESTS)
     return()
   endif()
   cmake_parse_arguments(A "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${A_SOURCES})
-  target_link_libraries(${name} PRIVATE maploc_catch_main ${A_DEPS})
-  target_compile_definitions(${name} PRIVATE
-    MAPLOC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-    MAPLOC_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  target_link_libraries(${name} PRIVATE maploc_catch_main ${A_DEPS} maploc_build_paths)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   catch_discover_tests(${name} TEST_PREFIX "${name}:" WORKING_DIRECTORY ${CMAKE_BINARY_DIR}
     PROPERTIES ENVIRONMENT "LCM_DEFAULT_URL=memq://")

@@ -15,6 +15,7 @@
 
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/runtime/lcm_log.hpp"
+#include "maploc/common/build_paths.hpp"
 
 namespace fs = std::filesystem;
 using maploc::runtime::LogEvent;

@@ -7,6 +7,7 @@
 #include "maploc/runtime/runtime.hpp"
 #include "maploc/stereo_frame_t.hpp"
 #include "maploc/vo_delta_t.hpp"
+#include "maploc/common/build_paths.hpp"
 
 // ---- README example begins ----
 namespace example {

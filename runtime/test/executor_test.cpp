@@ -10,6 +10,7 @@
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/registry.hpp"
 #include "maploc/runtime/runtime.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc::runtime;
 

@@ -9,6 +9,7 @@
 #include "maploc/bench_ping_t.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/runtime/lcm_log.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using maploc::runtime::LogEvent;
 using maploc::runtime::LogReader;

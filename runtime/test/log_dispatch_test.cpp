@@ -10,6 +10,7 @@
 #include "maploc/common/error.hpp"
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/runtime/log_dispatch.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using maploc::bench_ping_t;
 using maploc::ground_truth_t;

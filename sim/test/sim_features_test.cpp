@@ -13,6 +13,7 @@
 #include "maploc/map/projection.hpp"
 #include "maploc/map/road_network.hpp"
 #include "maploc/sim/sim_features.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc;
 using namespace maploc::mcl;

@@ -12,6 +12,7 @@
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/runtime.hpp"
 #include "maploc/stereo_frame_t.hpp"
+#include "maploc/common/build_paths.hpp"
 
 namespace fs = std::filesystem;
 using namespace maploc;

@@ -5,6 +5,7 @@
 
 #include "maploc/common/error.hpp"
 #include "maploc/common/kitti.hpp"
+#include "maploc/common/build_paths.hpp"
 
 namespace fs = std::filesystem;
 

@@ -19,6 +19,7 @@
 #include "maploc/pose_smoothed_t.hpp"
 #include "maploc/runtime/registry.hpp"
 #include "maploc/vo_delta_t.hpp"
+#include "maploc/common/build_paths.hpp"
 
 namespace maploc::graph {
 

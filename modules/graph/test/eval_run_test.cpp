@@ -13,6 +13,7 @@
 #include "maploc/pose_mcl_t.hpp"
 #include "maploc/pose_smoothed_t.hpp"
 #include "maploc/runtime/lcm_log.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc;
 

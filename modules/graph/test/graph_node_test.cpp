@@ -14,6 +14,7 @@
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/runtime.hpp"
 #include "maploc/vo_delta_t.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc;
 using namespace maploc::runtime;

@@ -7,6 +7,7 @@
 #include "maploc/graph/edges.hpp"
 #include "maploc/graph/io.hpp"
 #include "maploc/graph/solver.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc;
 using namespace maploc::graph;

@@ -17,6 +17,7 @@
 #include "bench_online.hpp"
 #include "eval_run.hpp"
 #include "graph_node.hpp"
+#include "maploc/common/build_paths.hpp"
 
 namespace maploc {
 namespace {

@@ -10,6 +10,7 @@
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/runtime/lcm_log.hpp"
 #include "test_util.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc;
 using namespace maploc::landmarks;

@@ -10,6 +10,7 @@
 #include "maploc/common/time.hpp"
 #include "maploc/map/map.hpp"
 #include "maploc/runtime/cli.hpp"
+#include "maploc/common/build_paths.hpp"
 
 namespace maploc::map::cli_detail {
 

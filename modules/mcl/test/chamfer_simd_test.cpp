@@ -15,6 +15,7 @@
 #include "../src/chamfer_kernels.hpp"
 #include "maploc/map/map.hpp"
 #include "maploc/mcl/road_mcl.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc;
 using namespace maploc::mcl;

@@ -25,6 +25,7 @@
 #include "maploc/runtime/registry.hpp"
 #include "replay.hpp"
 #include "maploc/sim/scenario.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc;
 using namespace maploc::mcl;

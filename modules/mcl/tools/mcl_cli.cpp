@@ -14,6 +14,7 @@
 #include "maploc/sim/sim_features.hpp"
 #ifdef MAPLOC_HAVE_PATHMAP
 #include "pathmap_cli.hpp"
+#include "maploc/common/build_paths.hpp"
 #endif
 
 namespace maploc {

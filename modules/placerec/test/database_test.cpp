@@ -6,6 +6,7 @@
 
 #include "maploc/common/error.hpp"
 #include "maploc/placerec/database.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc::placerec;
 

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <random>
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc::placerec;
 

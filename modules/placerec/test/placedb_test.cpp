@@ -8,6 +8,7 @@
 #include "maploc/common/kitti.hpp"
 #include "maploc/placerec/matcher.hpp"
 #include "maploc/placerec/placedb.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc::placerec;
 

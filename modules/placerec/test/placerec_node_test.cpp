@@ -12,6 +12,7 @@
 #include "placerec_node.hpp"
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/runtime.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc;
 using namespace maploc::placerec;

@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "maploc/common/error.hpp"
+#include "maploc/common/build_paths.hpp"
 
 namespace fs = std::filesystem;
 

@@ -8,6 +8,7 @@
 #include "maploc/vo/planar.hpp"
 #include "maploc/eval/trajectory.hpp"
 #include "test_util.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc;
 using namespace maploc::vo;

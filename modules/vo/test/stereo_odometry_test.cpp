@@ -9,6 +9,7 @@
 #include "maploc/vo/stereo_odometry.hpp"
 #include "maploc/eval/trajectory.hpp"
 #include "render.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc;
 using namespace maploc::vo;

@@ -10,6 +10,7 @@
 #include "maploc/eval/trajectory.hpp"
 #include "maploc/vo_delta_t.hpp"
 #include "vo_node.hpp"
+#include "maploc/common/build_paths.hpp"
 
 using namespace maploc;
 

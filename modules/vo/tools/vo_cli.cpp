@@ -3,6 +3,7 @@
 #include "maploc/runtime/cli.hpp"
 #include "vo_bench.hpp"
 #include "vo_node.hpp"
+#include "maploc/common/build_paths.hpp"
 
 namespace maploc {
 

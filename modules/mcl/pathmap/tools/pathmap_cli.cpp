@@ -20,6 +20,7 @@
 #include "pathmap_cli.hpp"
 #include "maploc/mcl/pathmap/pathmap_mcl.hpp"
 #include "maploc/mcl/pathmap/synthetic.hpp"
+#include "maploc/common/build_paths.hpp"
 
 namespace maploc::pathmap {
 namespace {
