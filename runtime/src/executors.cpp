@@ -84,11 +84,69 @@ void ModuleLoop(ModuleSlot& s, const Clock& clock, const std::atomic<bool>& stop
   }
   s.PublishStats(clock.NowUs());
 }
+bool AnySourceModule(const std::vector<std::unique_ptr<ModuleSlot>>& slots) {
+  bool has_sources = false;
+  for (auto& s : slots) has_sources = has_sources || s->module->IsSource();
+  return has_sources;
+}
+
+bool AnySourceRunning(const std::vector<std::unique_ptr<ModuleSlot>>& slots) {
+  bool live_source = false;
+  for (auto& s : slots) live_source = live_source || (s->module->IsSource() && !s->ended.load());
+  return live_source;
+}
+
+bool AnyMailboxPending(const std::vector<std::unique_ptr<ModuleSlot>>& slots) {
+  bool pending = false;
+  for (auto& s : slots) pending = pending || AnyPending(*s);
+  return pending;
+}
+
+/// The threaded executor's end of data: the replay thread has played the whole log, or (live,
+/// no log) every source module has ended. Then downstream modules get kSettleMs of empty
+/// mailboxes, at most kMaxDrainMs, to finish.
+class EndOfData {
+ public:
+  EndOfData(const std::vector<std::unique_ptr<ModuleSlot>>& slots, bool replaying)
+      : slots_(slots), replaying_(replaying), has_sources_(AnySourceModule(slots)) {}
+
+  /// True once the run should stop (polled every 20 ms).
+  bool Reached(bool replay_done) {
+    const bool sources_done = has_sources_ && !AnySourceRunning(slots_);
+    const bool data_ended = (replaying_ && replay_done) || (!replaying_ && sources_done);
+    if (data_ended && data_end_ns_ == 0) data_end_ns_ = SteadyNowNs();
+    if (data_end_ns_ == 0) return false;
+    // Let downstream modules empty their mailboxes (bounded, so a stuck module cannot hang us).
+    const int64_t since_ms = (SteadyNowNs() - data_end_ns_) / 1000000;
+    return (!AnyMailboxPending(slots_) && since_ms >= kSettleMs) || since_ms >= kMaxDrainMs;
+  }
+
+ private:
+  const std::vector<std::unique_ptr<ModuleSlot>>& slots_;
+  bool replaying_;
+  bool has_sources_;
+  int64_t data_end_ns_ = 0;
+};
+
+/// Plays a log into the bus at the replay clock's pace (its own thread).
+void ReplayLoop(LogReader* log, const ChannelFilter& filter, const Clock& clock, Bus* bus,
+                const std::atomic<bool>& stop, const std::atomic<bool>& stop_modules, bool progress,
+                std::atomic<bool>* done) {
+  ProgressBar bar("replay", log->file_size(), progress);
+  LogEvent ev;
+  while (!stop.load() && !stop_modules.load() && log->Next(&ev)) {
+    if (!filter.Pass(ev.channel)) continue;
+    if (!clock.SleepUntilUs(ev.timestamp_us, stop_modules)) break;
+    bus->PublishRaw(ev.channel, ev.data.data(), ev.data.size());
+    bar.Update(log->offset());
+  }
+  bar.Finish();
+  *done = true;
+}
 }  // namespace
 
-int Runtime::Impl::RunThreaded(const RunOptions& opt, std::atomic<bool>& stop, RunSummary* summary) {
+std::unique_ptr<LogReader> Runtime::Impl::StartThreadedClock(const RunOptions& opt) {
   std::unique_ptr<LogReader> log;
-  const ChannelFilter filter(opt.replay_channels);
   if (opt.mode == RunOptions::Mode::kReplay) {
     log = std::make_unique<LogReader>(opt.replay_log);
     LogEvent first;
@@ -98,6 +156,27 @@ int Runtime::Impl::RunThreaded(const RunOptions& opt, std::atomic<bool>& stop, R
   } else {
     clock = std::make_unique<WallClock>();
   }
+  return log;
+}
+
+void Runtime::Impl::StopThreaded(std::thread* bus_thread, std::thread* log_thread, std::thread* replay_thread) {
+  stop_modules = true;
+  for (auto& s : slots) s->wake.Notify();
+  for (auto& s : slots)
+    if (s->worker.joinable()) s->worker.join();
+  if (replay_thread->joinable()) replay_thread->join();
+  for (auto& s : slots) s->module->Finish();
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the bus thread records the final STATS
+  stop_bus = true;
+  bus_thread->join();
+  stop_logging = true;
+  log_thread->join();
+  if (recorder) recorder->Flush();
+}
+
+int Runtime::Impl::RunThreaded(const RunOptions& opt, std::atomic<bool>& stop, RunSummary* summary) {
+  const ChannelFilter filter(opt.replay_channels);
+  std::unique_ptr<LogReader> log = StartThreadedClock(opt);
   Wire(opt);
   stop_modules = false;
   stop_bus = false;
@@ -121,54 +200,111 @@ int Runtime::Impl::RunThreaded(const RunOptions& opt, std::atomic<bool>& stop, R
   std::atomic<bool> replay_done{log == nullptr};
   std::thread replay_thread;
   if (log) {
-    replay_thread = std::thread([&] {
-      ProgressBar bar("replay", log->file_size(), opt.progress);
-      LogEvent ev;
-      while (!stop.load() && !stop_modules.load() && log->Next(&ev)) {
-        if (!filter.Pass(ev.channel)) continue;
-        if (!clock->SleepUntilUs(ev.timestamp_us, stop_modules)) break;
-        bus->PublishRaw(ev.channel, ev.data.data(), ev.data.size());
-        bar.Update(log->offset());
-      }
-      bar.Finish();
-      replay_done = true;
-    });
+    replay_thread = std::thread(
+        [&] { ReplayLoop(log.get(), filter, *clock, bus.get(), stop, stop_modules, opt.progress, &replay_done); });
   }
-  bool has_sources = false;
-  for (auto& s : slots) has_sources = has_sources || s->module->IsSource();
-  int64_t data_end_ns = 0;
+  EndOfData end(slots, log != nullptr);
   while (!stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (opt.duration_s > 0 && clock->NowUs() - start_us >= static_cast<int64_t>(opt.duration_s * 1e6)) break;
-    bool sources_done = has_sources;
-    for (auto& s : slots)
-      if (s->module->IsSource() && !s->ended.load()) sources_done = false;
-    const bool data_ended = (log && replay_done.load()) || (!log && sources_done);
-    if (data_ended && data_end_ns == 0) data_end_ns = SteadyNowNs();
-    if (data_end_ns != 0) {
-      // Let downstream modules empty their mailboxes (bounded, so a stuck module cannot hang us).
-      const int64_t since_ms = (SteadyNowNs() - data_end_ns) / 1000000;
-      bool pending = false;
-      for (auto& s : slots) pending = pending || AnyPending(*s);
-      if ((!pending && since_ms >= kSettleMs) || since_ms >= kMaxDrainMs) break;
-    }
+    if (end.Reached(replay_done.load())) break;
   }
   if (stop.load()) spdlog::info("stop requested: shutting down");
-  stop_modules = true;
-  for (auto& s : slots) s->wake.Notify();
-  for (auto& s : slots)
-    if (s->worker.joinable()) s->worker.join();
-  if (replay_thread.joinable()) replay_thread.join();
-  for (auto& s : slots) s->module->Finish();
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the bus thread records the final STATS
-  stop_bus = true;
-  bus_thread.join();
-  stop_logging = true;
-  log_thread.join();
-  if (recorder) recorder->Flush();
+  StopThreaded(&bus_thread, &log_thread, &replay_thread);
   Summarise(summary, log.get());
   return summary->problem.empty() ? 0 : 1;
 }
+
+namespace {
+/// The lockstep executor's state: one thread, a manual clock, the log's next event and the
+/// periodic modules' deadlines merged in time order (events first on a tie).
+class Lockstep {
+ public:
+  Lockstep(std::vector<std::unique_ptr<ModuleSlot>>& slots, Bus* bus, ManualClock* clock)
+      : slots_(slots), bus_(bus), clock_(clock) {}
+
+  /// Opens the replay log (if any) and starts the clock at its first event.
+  void OpenLog(const std::string& path) {
+    if (path.empty()) return;
+    log_ = std::make_unique<LogReader>(path);
+    have_event_ = log_->Next(&ev_);
+    if (!have_event_) throw Error("log " + path + " has no readable event");
+    clock_->Set(ev_.timestamp_us);
+  }
+  void SetBus(Bus* bus) { bus_ = bus; }
+  const LogReader* log() const { return log_.get(); }
+
+  /// Runs event-driven modules until no message is in flight.
+  void Drain() {
+    for (int guard = 0; guard < 100000; ++guard) {
+      bool any = false;
+      while (bus_->Handle(0) > 0) any = true;
+      for (auto& s : slots_) {
+        if (s->periodic() || !AnyPending(*s)) continue;
+        s->RunStep(StepContext{clock_->NowUs(), clock_->NowUs(), 0, true});
+        any = true;
+      }
+      if (!any) return;
+    }
+  }
+
+  /// The periodic module with the earliest deadline (first in config order on a tie), or null.
+  ModuleSlot* NextPeriodic() const {
+    ModuleSlot* next = nullptr;
+    for (auto& s : slots_)
+      if (s->periodic() && !s->ended.load() &&
+          (next == nullptr || s->timer.next_deadline_us() < next->timer.next_deadline_us()))
+        next = s.get();
+    return next;
+  }
+
+  /// True when the data is over: the log has ended and periodic modules have had one more period
+  /// each to consume the last inputs, or (no log) no source module runs any more.
+  bool DataOver(const ModuleSlot* next) {
+    if (log_ && !have_event_) {
+      if (log_end_us_ < 0) {
+        int64_t max_period = 0;
+        for (auto& s : slots_)
+          if (s->periodic()) max_period = std::max(max_period, s->timer.period_us());
+        log_end_us_ = clock_->NowUs() + max_period;
+      }
+      if (next == nullptr || next->timer.next_deadline_us() > log_end_us_) return true;
+    }
+    return !log_ && !AnySourceRunning(slots_);
+  }
+
+  /// One step in time order: the log's next event, or the next periodic module's deadline.
+  /// False when there is neither.
+  bool Advance(ModuleSlot* next, const ChannelFilter& filter, ProgressBar* bar) {
+    if (have_event_ && (next == nullptr || ev_.timestamp_us <= next->timer.next_deadline_us())) {
+      if (ev_.timestamp_us > clock_->NowUs()) clock_->Set(ev_.timestamp_us);
+      if (filter.Pass(ev_.channel)) {
+        bus_->PublishRaw(ev_.channel, ev_.data.data(), ev_.data.size());
+        Drain();
+      }
+      have_event_ = log_->Next(&ev_);
+      bar->Update(log_->offset());
+      return true;
+    }
+    if (next == nullptr) return false;
+    const int64_t deadline = next->timer.next_deadline_us();
+    clock_->Set(deadline);
+    next->RunStep(StepContext{deadline, deadline, 0, true});
+    next->timer.Advance(deadline);
+    Drain();
+    return true;
+  }
+
+ private:
+  std::vector<std::unique_ptr<ModuleSlot>>& slots_;
+  Bus* bus_;
+  ManualClock* clock_;
+  std::unique_ptr<LogReader> log_;
+  LogEvent ev_;
+  bool have_event_ = false;
+  int64_t log_end_us_ = -1;
+};
+}  // namespace
 
 int Runtime::Impl::RunLockstep(const RunOptions& opt, std::atomic<bool>& stop, RunSummary* summary) {
   auto manual = std::make_unique<ManualClock>(kLockstepStartUtime);
@@ -176,85 +312,31 @@ int Runtime::Impl::RunLockstep(const RunOptions& opt, std::atomic<bool>& stop, R
   clock = std::move(manual);
   bus_url = "memq://";  // private to this process: nothing else can perturb the order
   record_stats = false;  // STATS hold wall-clock step times: not reproducible, not recorded
-  std::unique_ptr<LogReader> log;
   const ChannelFilter filter(opt.replay_channels);
-  LogEvent ev;
-  bool have_event = false;
-  if (!opt.replay_log.empty()) {
-    log = std::make_unique<LogReader>(opt.replay_log);
-    have_event = log->Next(&ev);
-    if (!have_event) throw Error("log " + opt.replay_log + " has no readable event");
-    mclock->Set(ev.timestamp_us);
-  }
-  bool has_sources = false;
-  for (auto& s : slots) has_sources = has_sources || s->module->IsSource();
-  if (!log && !has_sources) throw Error("lockstep needs --replay LOG or a source module (e.g. camera) in the config");
+  Lockstep step(slots, nullptr, mclock);
+  step.OpenLog(opt.replay_log);
+  if (!step.log() && !AnySourceModule(slots))
+    throw Error("lockstep needs --replay LOG or a source module (e.g. camera) in the config");
   Wire(opt);
+  step.SetBus(bus.get());
   const int64_t t0 = mclock->NowUs();
   for (auto& s : slots)
     if (s->periodic()) s->timer = PeriodicTimer(t0, PeriodUs(s->rate_hz));
-
-  auto drain = [&] {
-    for (int guard = 0; guard < 100000; ++guard) {
-      bool any = false;
-      while (bus->Handle(0) > 0) any = true;
-      for (auto& s : slots) {
-        if (s->periodic() || !AnyPending(*s)) continue;
-        s->RunStep(StepContext{mclock->NowUs(), mclock->NowUs(), 0, true});
-        any = true;
-      }
-      if (!any) return;
-    }
-  };
   PublishConfig();
-  drain();
-  ProgressBar bar("lockstep", log ? log->file_size() : 0, opt.progress);
-  int64_t log_end_us = -1;
+  step.Drain();
+  ProgressBar bar("lockstep", step.log() ? step.log()->file_size() : 0, opt.progress);
   while (!stop.load()) {
-    ModuleSlot* next = nullptr;
-    for (auto& s : slots)
-      if (s->periodic() && !s->ended.load() && (next == nullptr || s->timer.next_deadline_us() < next->timer.next_deadline_us()))
-        next = s.get();
-    if (log && !have_event) {
-      // The log is over: periodic modules get one more period each to consume the last inputs.
-      if (log_end_us < 0) {
-        int64_t max_period = 0;
-        for (auto& s : slots)
-          if (s->periodic()) max_period = std::max(max_period, s->timer.period_us());
-        log_end_us = mclock->NowUs() + max_period;
-      }
-      if (next == nullptr || next->timer.next_deadline_us() > log_end_us) break;
-    }
-    if (!log) {
-      bool live_source = false;
-      for (auto& s : slots) live_source = live_source || (s->module->IsSource() && !s->ended.load());
-      if (!live_source) break;
-    }
+    ModuleSlot* next = step.NextPeriodic();
+    if (step.DataOver(next)) break;
     if (opt.duration_s > 0 && mclock->NowUs() - t0 >= static_cast<int64_t>(opt.duration_s * 1e6)) break;
-    if (have_event && (next == nullptr || ev.timestamp_us <= next->timer.next_deadline_us())) {
-      if (ev.timestamp_us > mclock->NowUs()) mclock->Set(ev.timestamp_us);
-      if (filter.Pass(ev.channel)) {
-        bus->PublishRaw(ev.channel, ev.data.data(), ev.data.size());
-        drain();
-      }
-      have_event = log->Next(&ev);
-      bar.Update(log->offset());
-    } else if (next != nullptr) {
-      const int64_t deadline = next->timer.next_deadline_us();
-      mclock->Set(deadline);
-      next->RunStep(StepContext{deadline, deadline, 0, true});
-      next->timer.Advance(deadline);
-      drain();
-    } else {
-      break;
-    }
+    if (!step.Advance(next, filter, &bar)) break;
   }
   bar.Finish();
   for (auto& s : slots) s->module->Finish();
-  drain();
+  step.Drain();
   DrainLogs();
   if (recorder) recorder->Flush();
-  Summarise(summary, log.get());
+  Summarise(summary, step.log());
   return summary->problem.empty() ? 0 : 1;
 }
 

@@ -69,6 +69,10 @@ struct Runtime::Impl {
   void PublishConfig();
   void DrainLogs();
   int RunThreaded(const RunOptions& opt, std::atomic<bool>& stop, RunSummary* summary);
+  /// The threaded executor's clock: a replay clock at the log's first event, or the wall clock.
+  std::unique_ptr<LogReader> StartThreadedClock(const RunOptions& opt);
+  /// Stops module workers, the replay, the bus and the logging thread, in that order.
+  void StopThreaded(std::thread* bus_thread, std::thread* log_thread, std::thread* replay_thread);
   int RunLockstep(const RunOptions& opt, std::atomic<bool>& stop, RunSummary* summary);
   void Summarise(RunSummary* summary, const LogReader* log);
 };
