@@ -25,3 +25,12 @@ if(MAPLOC_BUILD_TESTS)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sigint_shutdown.sh $<TARGET_FILE:maploc> ${CMAKE_BINARY_DIR}/tests/sigint)
   set_tests_properties(integration:sigint_clean_shutdown PROPERTIES TIMEOUT 60)
 endif()
+
+if(MAPLOC_BUILD_TESTS)
+  # The parameter mechanism: every parameter struct round-trips through YAML; strict rejection.
+  # The cores are linked so a core's struct joins the round trip with one line (AllParams).
+  maploc_add_test(params_test SOURCES params_test.cpp
+    DEPS maploc_runtime maploc_common maploc_camera maploc_vo maploc_placerec maploc_map maploc_mcl
+         maploc_mcl_pathmap maploc_landmarks maploc_graph)
+
+endif()

@@ -231,6 +231,22 @@ TEST_CASE("cli print-config shows defaults and check-config passes", "[cli]") {
   CHECK_THAT(r.out, Catch::Contains("ok (modules: camera)"));
 }
 
+TEST_CASE("cli param override sets a key as if the file had it and names --param in errors", "[cli]") {
+  const std::string cfg = WriteFile("param.yaml", "modules:\n  camera:\n    kitti: " + kData + "\n");
+  Result r = Run("run --config " + cfg + " --param modules.camera.rate_hz=5 --print-config");
+  REQUIRE(r.code == 0);
+  CHECK_THAT(r.out, Catch::Contains("rate_hz: 5"));
+  // The printed config is accepted back by --config.
+  const std::string printed = WriteFile("param_printed.yaml", r.out);
+  r = Run("run --config " + printed + " --check-config");
+  CHECK(r.code == 0);
+  CheckOneLineError(Run("run --config " + cfg + " --param modules.camera.rat_hz=5 --check-config"),
+                    "--param modules.camera.rat_hz=5: unknown key 'modules.camera.rat_hz' (did you mean "
+                    "'modules.camera.rate_hz'?)");
+  CheckOneLineError(Run("run --config " + cfg + " --param modules.camera.rate_hz=fast --check-config"),
+                    "--param modules.camera.rate_hz: expected a number, got 'fast'");
+}
+
 TEST_CASE("cli lockstep replay of a kitti log is bit-identical across runs", "[cli]") {
   const std::string cfg = WriteFile("replay.yaml",
                                     "bus: {url: 'memq://'}\nmodules:\n  camera: {log: unused.lcm}\n"

@@ -17,6 +17,8 @@ struct ConfigState {
   YAML::Node root;
   YAML::Node effective;
   std::map<std::string, std::set<std::string>> known;  // mapping path -> keys asked for
+  std::map<std::string, ParamDoc> docs;                 // dotted key -> what ReadParams knows of it
+  std::map<std::string, std::string> overrides;         // dotted key -> "PATH=VALUE" of --param
 };
 
 namespace {
@@ -88,7 +90,63 @@ ConfigNode ConfigNode::LoadFile(const std::string& path) {
 
 const std::string& ConfigNode::File() const { return state_->file; }
 
+namespace {
+std::vector<std::string> SplitPath(const std::string& dotted) {
+  std::vector<std::string> parts;
+  size_t start = 0;
+  while (true) {
+    const size_t dot = dotted.find('.', start);
+    parts.push_back(dotted.substr(start, dot == std::string::npos ? std::string::npos : dot - start));
+    if (dot == std::string::npos) return parts;
+    start = dot + 1;
+  }
+}
+
+// One `--param PATH=VALUE` into the document root, creating the mappings on the way.
+void ApplyOverride(ConfigState& s, const std::string& text) {
+  const size_t eq = text.find('=');
+  const std::string dotted = eq == std::string::npos ? "" : text.substr(0, eq);
+  const std::vector<std::string> path = SplitPath(dotted);
+  bool empty_part = false;
+  for (const auto& p : path) empty_part = empty_part || p.empty();
+  if (eq == std::string::npos || empty_part || eq + 1 == text.size())
+    throw Error("--param " + text + ": expected PATH=VALUE with a dotted key path (e.g. mcl.road.num_particles=500)");
+  YAML::Node value;
+  try {
+    value = YAML::Load(text.substr(eq + 1));
+  } catch (const YAML::Exception& e) {
+    throw Error("--param " + text + ": the value is not valid YAML: " + e.what());
+  }
+  std::vector<std::string> parent(path.begin(), path.end() - 1);
+  for (size_t i = 0; i < parent.size(); ++i) {
+    const std::vector<std::string> prefix(parent.begin(), parent.begin() + static_cast<std::ptrdiff_t>(i) + 1);
+    const YAML::Node n = Lookup(s.root, prefix);
+    if (n && !n.IsNull() && !n.IsMap())
+      throw Error("--param " + text + ": " + JoinPath(prefix) + " is not a mapping in " + s.file);
+  }
+  SetIn(s.root, parent, 0, path.back(), value);
+  s.overrides[dotted] = text;
+}
+}  // namespace
+
+void ConfigNode::ApplyOverrides(const std::vector<std::string>& overrides) {
+  for (const auto& text : overrides) ApplyOverride(*state_, text);
+}
+
+ConfigNode ConfigNode::FromOverrides(const std::vector<std::string>& overrides) {
+  ConfigNode n;
+  n.state_->file = "<--param>";
+  n.ApplyOverrides(overrides);
+  return n;
+}
+
+void ConfigNode::Describe(const std::string& key, const ParamDoc& doc) const {
+  state_->docs[JoinPath(path_, key)] = doc;
+}
+
 std::string ConfigNode::Where(const std::string& key) const {
+  const auto o = state_->overrides.find(JoinPath(path_, key));
+  if (o != state_->overrides.end()) return "--param " + JoinPath(path_, key);
   const YAML::Node n = Lookup(state_->root, path_);
   std::string line;
   if (n.IsMap() && n[key]) line = ":" + std::to_string(n[key].Mark().line + 1);
@@ -179,6 +237,13 @@ std::vector<std::string> ConfigNode::Keys() const {
 }
 
 namespace {
+// The first --param that set `dotted` or a key below it ("" when none did).
+std::string OverrideBelow(const ConfigState& s, const std::string& dotted) {
+  for (const auto& [path, text] : s.overrides)
+    if (path == dotted || path.rfind(dotted + ".", 0) == 0) return text;
+  return "";
+}
+
 void CheckNode(const ConfigState& s, const YAML::Node& n, std::vector<std::string>& path) {
   if (!n.IsMap()) return;
   const std::string here = JoinPath(path);
@@ -187,8 +252,10 @@ void CheckNode(const ConfigState& s, const YAML::Node& n, std::vector<std::strin
     const std::string key = kv.first.as<std::string>();
     const bool known = it != s.known.end() && it->second.count(key) > 0;
     if (!known) {
-      std::string msg = s.file + ":" + std::to_string(kv.first.Mark().line + 1) + ": unknown key '" +
-                        JoinPath(path, key) + "'";
+      const std::string param = OverrideBelow(s, JoinPath(path, key));
+      std::string msg = (param.empty() ? s.file + ":" + std::to_string(kv.first.Mark().line + 1)
+                                       : "--param " + param) +
+                        ": unknown key '" + JoinPath(path, key) + "'";
       std::string best;
       int best_d = 1 << 30;
       if (it != s.known.end()) {
@@ -231,9 +298,44 @@ void ConfigNode::CheckAllUsed() const {
   CheckNode(*state_, state_->root, path);
 }
 
+namespace {
+std::string DocComment(const ParamDoc& d, bool value) {
+  std::string c;
+  if (value) c = "default " + (d.default_value.empty() ? std::string("\"\"") : d.default_value);
+  if (!d.unit.empty()) c += (c.empty() ? "[" : " [") + d.unit + "]";
+  if (!d.doc.empty()) c += (c.empty() ? "" : " ") + d.doc;
+  return c;
+}
+
+// The effective tree in the order the keys were read, each documented key followed by its comment.
+void EmitEffective(YAML::Emitter& out, const ConfigState& s, const YAML::Node& n, std::vector<std::string>& path) {
+  out << YAML::BeginMap;
+  for (const auto& kv : n) {
+    const std::string key = kv.first.as<std::string>();
+    path.push_back(key);
+    const auto doc = s.docs.find(JoinPath(path));
+    out << YAML::Key << key << YAML::Value;
+    if (kv.second.IsMap()) {
+      if (doc != s.docs.end()) out << YAML::Comment(DocComment(doc->second, false));
+      EmitEffective(out, s, kv.second, path);
+    } else {
+      out << kv.second;
+      if (doc != s.docs.end()) out << YAML::Comment(DocComment(doc->second, true));
+    }
+    path.pop_back();
+  }
+  out << YAML::EndMap;
+}
+}  // namespace
+
 std::string ConfigNode::EffectiveYaml() const {
   YAML::Emitter out;
-  out << state_->effective;
+  if (state_->docs.empty()) {
+    out << state_->effective;  // exactly as before for configs read without ReadParams
+  } else {
+    std::vector<std::string> path;
+    EmitEffective(out, *state_, state_->effective, path);
+  }
   return std::string(out.c_str()) + "\n";
 }
 

@@ -1,6 +1,8 @@
 // `maploc run` (and, through RegisterToolsCli, the tools: kitti2lcm, top, spy, bench runtime).
 #include <cstdio>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -17,6 +19,7 @@ void RegisterToolsCli(cli::Cli& cli);  // tools/
 namespace {
 struct RunArgs {
   std::string config, replay, record, replay_channels;
+  std::vector<std::string> params;  // --param PATH=VALUE, in order
   double speed = 1.0, duration_s = 0;
   bool lockstep = false, print_config = false, check_config = false, no_progress = false, quiet = false;
   bool list_modules = false;
@@ -39,13 +42,17 @@ void RegisterRuntimeCli(cli::Cli& cli) {
       "lockstep (--lockstep: deterministic, as fast as possible).\n"
       "Example: maploc run --config config/kitti_demo.yaml --replay out/kitti_06.lcm --lockstep --record out/run.lcm");
   run->add_option("--config,-c", args->config, "YAML configuration file")->check(CLI::ExistingFile);
+  run->add_option("--param", args->params,
+                  "set a config value as if the file had it: PATH=VALUE with the YAML's dotted key path, "
+                  "e.g. --param mcl.road.num_particles=500 (repeatable; the last one of a path wins)")
+      ->allow_extra_args(false);
   run->add_option("--replay", args->replay, "LCM log to replay instead of the source modules (sensor drivers)");
   run->add_option("--replay-channels", args->replay_channels, "regex of the log channels to replay (default: all)");
   run->add_option("--speed", args->speed, "replay speed factor (real time = 1)")->check(CLI::PositiveNumber);
   run->add_flag("--lockstep", args->lockstep, "step all modules on one thread in log order (bit-identical output)");
   run->add_option("--record", args->record, "write every bus message to this LCM log");
   run->add_option("--duration", args->duration_s, "stop after this many seconds of clock time (0 = until the data ends)");
-  run->add_flag("--print-config", args->print_config, "print the effective configuration (all keys, defaults included) and exit");
+  run->add_flag("--print-config", args->print_config, "print the effective configuration (all keys, defaults included; parameter structs with default, unit and doc) and exit");
   run->add_flag("--check-config", args->check_config, "validate the configuration and exit");
   run->add_flag("--no-progress", args->no_progress, "no progress bar");
   run->add_flag("--quiet,-q", args->quiet, "no summary table");
@@ -58,7 +65,8 @@ void RegisterRuntimeCli(cli::Cli& cli) {
     }
     if (args->config.empty()) throw Error("--config FILE is required (example: maploc run --config config/kitti_demo.yaml)");
     if (args->lockstep && args->speed != 1.0) throw Error("--speed and --lockstep exclude each other");
-    const runtime::ConfigNode cfg = runtime::ConfigNode::LoadFile(args->config);
+    runtime::ConfigNode cfg = runtime::ConfigNode::LoadFile(args->config);
+    cfg.ApplyOverrides(args->params);
     const bool replay = !args->replay.empty();
     runtime::Runtime rt(cfg, replay);
     if (args->print_config) {

@@ -2,7 +2,11 @@
 // The strict YAML archive of the parameter structs (maploc/common/params.hpp): reads every field a
 // struct lists from one section of the config, through ConfigNode, so an unknown key, a wrong type
 // and an out-of-range value stop start-up naming the file, the key and what was expected, and
-// every value (default or read) is recorded in the effective config (`--print-config`, CONFIG).
+// every value (default or read) is recorded in the effective config (`--print-config`, CONFIG)
+// with the struct's default, unit and doc as a comment: `num_particles: 500  # default 1000 [-] ...`.
+// The default printed is the value the struct held before the key was read: its member
+// initializer, or the preset's value when the section selects one.
+#include <charconv>
 #include <cstdint>
 #include <sstream>
 #include <string>
@@ -24,7 +28,8 @@ class YamlReadArchive {
   explicit YamlReadArchive(ConfigNode node) : node_(std::move(node)) {}
 
   template <typename T>
-  void Visit(const char* name, T* value, const char* unit, const char*, params::Range range = {}) {
+  void Visit(const char* name, T* value, const char* unit, const char* doc, params::Range range = {}) {
+    node_.Describe(name, ParamDoc{FormatDefault(*value), unit ? unit : "", doc ? doc : ""});
     if constexpr (std::is_same_v<T, bool> || std::is_same_v<T, std::string> ||
                   std::is_same_v<T, double> || std::is_same_v<T, int> || std::is_same_v<T, int64_t>) {
       *value = node_.Get(name, *value);
@@ -47,17 +52,21 @@ class YamlReadArchive {
   }
 
   template <typename E>
-  void VisitEnum(const char* name, E* value, const params::Choices<E>& choices, const char*) {
-    const std::string s = node_.Get(name, std::string(params::ChoiceName(choices, *value)));
+  void VisitEnum(const char* name, E* value, const params::Choices<E>& choices, const char* doc) {
     std::string names;
     std::vector<std::string> candidates;
+    for (const auto& [n, v] : choices) {
+      names += (names.empty() ? "" : ", ") + std::string(n);
+      candidates.emplace_back(n);
+    }
+    const std::string def = params::ChoiceName(choices, *value);
+    node_.Describe(name, ParamDoc{def, "", std::string(doc ? doc : "") + " (one of " + names + ")"});
+    const std::string s = node_.Get(name, def);
     for (const auto& [n, v] : choices) {
       if (s == n) {
         *value = v;
         return;
       }
-      names += (names.empty() ? "" : ", ") + std::string(n);
-      candidates.emplace_back(n);
     }
     const std::string closest = ClosestName(s, candidates);
     throw Error(node_.Where(name) + ": expected one of " + names + ", got '" + s + "'" +
@@ -65,7 +74,23 @@ class YamlReadArchive {
   }
 
   template <typename S>
-  void VisitStruct(const char* name, S* nested, const char*);
+  void VisitStruct(const char* name, S* nested, const char* doc);
+
+  /// A default as the effective YAML's comment shows it (shortest text that reads back exactly).
+  template <typename T>
+  static std::string FormatDefault(const T& v) {
+    if constexpr (std::is_same_v<T, bool>) {
+      return v ? "true" : "false";
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      return v;
+    } else if constexpr (std::is_floating_point_v<T>) {
+      char buf[64];
+      const auto r = std::to_chars(buf, buf + sizeof(buf), static_cast<double>(v));
+      return std::string(buf, r.ptr);
+    } else {
+      return FormatValue(v);
+    }
+  }
 
  private:
   template <typename T>
@@ -83,10 +108,16 @@ class YamlReadArchive {
 template <typename S>
 void ReadParams(const ConfigNode& node, S* p) {
   if constexpr (params::HasPresets<S>::value) {
+    std::string names;
+    std::vector<std::string> candidates;
+    for (const params::Preset<S>& preset : S::Presets()) {
+      names += (names.empty() ? "" : ", ") + std::string(preset.name);
+      candidates.emplace_back(preset.name);
+    }
+    node.Describe("preset", ParamDoc{"", "", "named setting applied before the keys below: one of " + names +
+                                                 "; empty = the defaults"});
     const std::string name = node.Get("preset", std::string());
     if (!name.empty()) {
-      std::string names;
-      std::vector<std::string> candidates;
       bool found = false;
       for (const params::Preset<S>& preset : S::Presets()) {
         if (name == preset.name) {
@@ -94,8 +125,6 @@ void ReadParams(const ConfigNode& node, S* p) {
           found = true;
           break;
         }
-        names += (names.empty() ? "" : ", ") + std::string(preset.name);
-        candidates.emplace_back(preset.name);
       }
       if (!found)
         throw Error(node.Where("preset") + ": unknown preset '" + name + "', expected one of " + names +
@@ -107,7 +136,8 @@ void ReadParams(const ConfigNode& node, S* p) {
 }
 
 template <typename S>
-void YamlReadArchive::VisitStruct(const char* name, S* nested, const char*) {
+void YamlReadArchive::VisitStruct(const char* name, S* nested, const char* doc) {
+  node_.Describe(name, ParamDoc{"", "", doc ? doc : ""});
   ReadParams(node_.Child(name), nested);
 }
 
