@@ -1,0 +1,58 @@
+# The algorithm cores stay pure (DESIGN.md §2): no core target links lcm, the message types,
+# maploc_runtime or yaml-cpp, and no core source includes a message type (maploc/<name>_t.hpp),
+# <lcm/...>, <yaml-cpp/...> or maploc/runtime/... . Run by ctest (core_boundary):
+#   cmake -DCLOSURE=<build>/tests/core_link_closure.txt -DSOURCE_DIR=<src> -P tests/core_boundary.cmake
+# CLOSURE is written at configure time by tests/CMakeLists.txt: one line per core,
+# "<core>|<dep>=<who links it>;<dep>=<who links it>;...", the transitive link closure.
+cmake_minimum_required(VERSION 3.22)
+
+set(_forbidden_link "(^|[/:])lcm($|[-:.])|liblcm|maploc_lcmtypes|maploc_runtime|yaml-cpp")
+set(_forbidden_include "[<\"](maploc/[A-Za-z0-9_]+_t\\.hpp|lcm/|yaml-cpp/|maploc/runtime/)")
+set(_problems "")
+
+file(STRINGS "${CLOSURE}" _lines)
+foreach(_line IN LISTS _lines)
+  string(FIND "${_line}" "|" _bar)
+  string(SUBSTRING "${_line}" 0 ${_bar} _core)
+  math(EXPR _from "${_bar} + 1")
+  string(SUBSTRING "${_line}" ${_from} -1 _deps)
+  string(REPLACE "," ";" _deps "${_deps}")
+  foreach(_entry IN LISTS _deps)
+    string(FIND "${_entry}" "=" _eq)
+    string(SUBSTRING "${_entry}" 0 ${_eq} _dep)
+    math(EXPR _from "${_eq} + 1")
+    string(SUBSTRING "${_entry}" ${_from} -1 _via)
+    if(_dep MATCHES "${_forbidden_link}")
+      string(APPEND _problems "  ${_core} links ${_dep} (linked by ${_via})\n")
+    endif()
+  endforeach()
+endforeach()
+
+set(_dirs "")
+foreach(_m common camera vo placerec map mcl landmarks graph)
+  list(APPEND _dirs "${SOURCE_DIR}/modules/${_m}/src" "${SOURCE_DIR}/modules/${_m}/include")
+endforeach()
+list(APPEND _dirs "${SOURCE_DIR}/modules/mcl/pathmap/src")
+foreach(_dir IN LISTS _dirs)
+  if(NOT IS_DIRECTORY "${_dir}")
+    continue()
+  endif()
+  file(GLOB_RECURSE _files "${_dir}/*.cpp" "${_dir}/*.hpp" "${_dir}/*.h" "${_dir}/*.cc")
+  list(SORT _files)
+  foreach(_f IN LISTS _files)
+    file(STRINGS "${_f}" _includes REGEX "^[ \t]*#[ \t]*include")
+    foreach(_inc IN LISTS _includes)
+      if(_inc MATCHES "${_forbidden_include}")
+        file(RELATIVE_PATH _rel "${SOURCE_DIR}" "${_f}")
+        string(STRIP "${_inc}" _inc)
+        string(APPEND _problems "  ${_rel}: ${_inc}\n")
+      endif()
+    endforeach()
+  endforeach()
+endforeach()
+
+if(_problems)
+  message(FATAL_ERROR "algorithm cores reach the bus, the runtime or YAML (only node/ and tools/ may):\n${_problems}")
+endif()
+list(LENGTH _lines _n)
+message(STATUS "core boundary: ${_n} cores link and include none of lcm, lcmtypes, maploc_runtime, yaml-cpp")
