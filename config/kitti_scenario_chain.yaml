@@ -1,4 +1,4 @@
-# The whole localisation chain on a generated KITTI scenario (issue 7, online acceptance):
+# The whole localisation chain on a generated KITTI scenario, scored online (maploc eval-run):
 #   VO_DELTA, PLACE_MATCH --mcl--> POSE_MCL
 #   LANDMARK_OBS, VO_DELTA --landmarks--> LANDMARK_TRACKS
 #   VO_DELTA, POSE_MCL, LANDMARK_TRACKS --graph--> POSE_SMOOTHED, MAP_UPDATE (2 Hz)

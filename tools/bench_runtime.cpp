@@ -121,7 +121,7 @@ int RunBench(const Args& a) {
     res.Add(key + "_delivered", static_cast<long long>(received)).Add(key + "_sent", static_cast<long long>(sent));
   }
   res.Add("repeats", a.repeats);
-  // Issue 2 target: p99 per hop <= 0.2 ms on memq://.
+  // The runtime's budget: p99 per hop <= 0.2 ms on memq://.
   res.AddBool("memq_p99_target_met", memq_p99 <= 0.2);
   PrintResult(res);
   return 0;
