@@ -19,6 +19,8 @@ maploc_add_adapter(maploc_mcl_tools tools SOURCES mcl_cli.cpp replay.cpp eval.cp
   DEPS maploc_runtime maploc_mcl maploc_mcl_node maploc_mcl_pathmap maploc_mcl_pathmap_tools maploc_sim
        maploc_map maploc_lcmtypes opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(maploc_mcl_tools PRIVATE MAPLOC_HAVE_PATHMAP=1)
+# bench mcl times every chamfer kernel (a private header of the core).
+target_include_directories(maploc_mcl_tools PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 # The node finds the data folder and the map cache through the tools' helpers.
 target_include_directories(maploc_mcl_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools)
 target_link_libraries(maploc_mcl_node PUBLIC maploc_mcl_tools)
