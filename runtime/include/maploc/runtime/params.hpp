@@ -29,6 +29,8 @@ class YamlReadArchive {
 
   template <typename T>
   void Visit(const char* name, T* value, const char* unit, const char* doc, params::Range range = {}) {
+    static_assert(std::is_arithmetic_v<T> || std::is_same_v<T, std::string>,
+                  "YamlReadArchive: a field is arithmetic, bool or std::string (enums: VisitEnum)");
     node_.Describe(name, ParamDoc{FormatDefault(*value), unit ? unit : "", doc ? doc : ""});
     if constexpr (std::is_same_v<T, bool> || std::is_same_v<T, std::string> ||
                   std::is_same_v<T, double> || std::is_same_v<T, int> || std::is_same_v<T, int64_t>) {
@@ -39,8 +41,6 @@ class YamlReadArchive {
       const int64_t v = node_.Get(name, static_cast<int64_t>(*value));
       if (std::is_unsigned_v<T> && v < 0) throw Error(node_.Where(name) + ": expected a value >= 0, got " + std::to_string(v));
       *value = static_cast<T>(v);
-    } else {
-      static_assert(std::is_same_v<T, bool>, "YamlReadArchive: unsupported field type");
     }
     if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
       if (!range.Contains(static_cast<double>(*value))) {
