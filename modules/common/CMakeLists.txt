@@ -1,4 +1,5 @@
-# Shared math and small utilities (no LCM, no threads): SE(2), time, percentiles, KITTI files.
+# Shared math and small utilities (no LCM, no threads): SE(2) with Jacobians, numeric
+# Jacobians for tests, time, percentiles, KITTI files.
 maploc_add_library(maploc_common
   SOURCES src/kitti.cpp src/result.cpp src/strings.cpp
   DEPS Eigen3::Eigen fmt::fmt)

@@ -64,10 +64,4 @@ Eigen::Vector2d PointPriorError(const Eigen::Vector2d& l_j, const Eigen::Vector2
   return l_j - f;
 }
 
-void ComposeJacobians(const SE2& T, const SE2& d, Eigen::Matrix3d* F, Eigen::Matrix3d* G) {
-  const double c = std::cos(T.theta), s = std::sin(T.theta);
-  if (F != nullptr) *F << 1, 0, -s * d.x - c * d.y, 0, 1, c * d.x - s * d.y, 0, 0, 1;
-  if (G != nullptr) *G << c, -s, 0, s, c, 0, 0, 0, 1;
-}
-
 }  // namespace maploc::graph

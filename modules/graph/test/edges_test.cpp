@@ -5,6 +5,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "maploc/common/numeric_jacobian.hpp"
 #include "maploc/graph/edges.hpp"
 #include "maploc/graph/graph.hpp"
 
@@ -13,22 +14,8 @@ using namespace maploc::graph;
 
 namespace {
 
-// Central-difference Jacobian of f: R^n -> R^m at x (angles of the output wrapped).
-Eigen::MatrixXd NumericJacobian(const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f,
-                                const Eigen::VectorXd& x, int wrap_row = -1) {
-  constexpr double h = 1e-6;
-  const Eigen::VectorXd f0 = f(x);
-  Eigen::MatrixXd J(f0.size(), x.size());
-  for (int k = 0; k < x.size(); ++k) {
-    Eigen::VectorXd xp = x, xm = x;
-    xp[k] += h;
-    xm[k] -= h;
-    Eigen::VectorXd d = f(xp) - f(xm);
-    if (wrap_row >= 0) d[wrap_row] = WrapAngle(d[wrap_row]);
-    J.col(k) = d / (2 * h);
-  }
-  return J;
-}
+constexpr double kH = 1e-6;   // central-difference step
+constexpr int kAngleRow = 2;  // the heading row of a pose error: its differences are wrapped
 
 // Tolerance 1e-6 relative to the Jacobian's scale: central differences with h = 1e-6 have
 // truncation error O(h^2 |f'''|) ~ 1e-12 and round-off O(eps |f| / h) ~ 1e-10 |f|.
@@ -57,8 +44,8 @@ TEST_CASE("Odometry edge Jacobians match central differences", "[graph][jacobian
     auto fj = [&](const Eigen::VectorXd& v) -> Eigen::VectorXd {
       return OdometryError(xi, SE2(v[0], v[1], v[2]), z, nullptr, nullptr);
     };
-    RequireClose(A, NumericJacobian(fi, xi.vector(), 2));
-    RequireClose(B, NumericJacobian(fj, xj.vector(), 2));
+    RequireClose(A, NumericJacobian(fi, xi.vector(), kH, kAngleRow));
+    RequireClose(B, NumericJacobian(fj, xj.vector(), kH, kAngleRow));
   }
 }
 
@@ -91,7 +78,7 @@ TEST_CASE("Prior edge Jacobians match central differences", "[graph][jacobian]")
     auto f = [&](const Eigen::VectorXd& v) -> Eigen::VectorXd {
       return PosePriorError(SE2(v[0], v[1], v[2]), z, nullptr);
     };
-    RequireClose(J, NumericJacobian(f, x.vector(), 2));
+    RequireClose(J, NumericJacobian(f, x.vector(), kH, kAngleRow));
     const Eigen::Vector2d l = x.translation(), fz = z.translation();
     Eigen::Matrix2d Jl;
     PointPriorError(l, fz, &Jl);
@@ -99,19 +86,6 @@ TEST_CASE("Prior edge Jacobians match central differences", "[graph][jacobian]")
       return PointPriorError(Eigen::Vector2d(v[0], v[1]), fz, nullptr);
     };
     RequireClose(Jl, NumericJacobian(g, l));
-  }
-}
-
-TEST_CASE("Composition Jacobians for covariance propagation match central differences", "[graph][jacobian]") {
-  std::mt19937 rng(5);
-  for (int trial = 0; trial < 100; ++trial) {
-    const SE2 T = RandomPose(rng), d = RandomPose(rng);
-    Eigen::Matrix3d F, G;
-    ComposeJacobians(T, d, &F, &G);
-    auto fT = [&](const Eigen::VectorXd& v) -> Eigen::VectorXd { return (SE2(v[0], v[1], v[2]) * d).vector(); };
-    auto fd = [&](const Eigen::VectorXd& v) -> Eigen::VectorXd { return (T * SE2(v[0], v[1], v[2])).vector(); };
-    RequireClose(F, NumericJacobian(fT, T.vector(), 2));
-    RequireClose(G, NumericJacobian(fd, d.vector(), 2));
   }
 }
 

@@ -4,29 +4,10 @@
 
 namespace maploc::landmarks {
 
-Eigen::Matrix3d CompoundJacobianFirst(const SE2& T_a_b, const SE2& T_b_c) {
-  // x_c = x_b + c dx - s dy, y_c = y_b + s dx + c dy, theta_c = theta_b + dtheta.
-  const double c = std::cos(T_a_b.theta), s = std::sin(T_a_b.theta);
-  Eigen::Matrix3d J = Eigen::Matrix3d::Identity();
-  J(0, 2) = -s * T_b_c.x - c * T_b_c.y;
-  J(1, 2) = c * T_b_c.x - s * T_b_c.y;
-  return J;
-}
-
-Eigen::Matrix3d CompoundJacobianSecond(const SE2& T_a_b) {
-  const double c = std::cos(T_a_b.theta), s = std::sin(T_a_b.theta);
-  Eigen::Matrix3d J = Eigen::Matrix3d::Identity();
-  J(0, 0) = c;
-  J(0, 1) = -s;
-  J(1, 0) = s;
-  J(1, 1) = c;
-  return J;
-}
-
 void Compound(const SE2& T_a_b, const Eigen::Matrix3d& cov_ab, const SE2& T_b_c,
               const Eigen::Matrix3d& cov_bc, SE2* T_a_c, Eigen::Matrix3d* cov_ac) {
-  const Eigen::Matrix3d J1 = CompoundJacobianFirst(T_a_b, T_b_c);
-  const Eigen::Matrix3d J2 = CompoundJacobianSecond(T_a_b);
+  Eigen::Matrix3d J1, J2;
+  ComposeJacobians(T_a_b, T_b_c, &J1, &J2);
   *T_a_c = T_a_b * T_b_c;
   Eigen::Matrix3d cov = J1 * cov_ab * J1.transpose() + J2 * cov_bc * J2.transpose();
   *cov_ac = 0.5 * (cov + cov.transpose());

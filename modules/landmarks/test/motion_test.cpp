@@ -7,30 +7,8 @@
 using maploc::SE2;
 using namespace maploc::landmarks;
 
-namespace {
-Eigen::Vector3d Coords(const SE2& T) { return {T.x, T.y, T.theta}; }
-SE2 Perturb(const SE2& T, const Eigen::Vector3d& d) { return SE2(T.x + d.x(), T.y + d.y(), T.theta + d.z()); }
-}  // namespace
-
-TEST_CASE("Compounding Jacobians match central differences", "[landmarks][motion]") {
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<double> u(-5, 5), a(-3, 3);
-  const double h = 1e-6;
-  for (int trial = 0; trial < 100; ++trial) {
-    const SE2 A(u(rng), u(rng), a(rng)), B(u(rng), u(rng), a(rng));
-    const Eigen::Matrix3d J1 = CompoundJacobianFirst(A, B), J2 = CompoundJacobianSecond(A);
-    for (int k = 0; k < 3; ++k) {
-      Eigen::Vector3d d = Eigen::Vector3d::Zero();
-      d(k) = h;
-      Eigen::Vector3d n1 = (Coords(Perturb(A, d) * B) - Coords(Perturb(A, -d) * B)) / (2 * h);
-      Eigen::Vector3d n2 = (Coords(A * Perturb(B, d)) - Coords(A * Perturb(B, -d)) ) / (2 * h);
-      n1.z() = maploc::WrapAngle(n1.z() * 2 * h) / (2 * h);
-      n2.z() = maploc::WrapAngle(n2.z() * 2 * h) / (2 * h);
-      REQUIRE((J1.col(k) - n1).norm() < 1e-6);
-      REQUIRE((J2.col(k) - n2).norm() < 1e-6);
-    }
-  }
-}
+// The compounding Jacobians themselves (maploc::ComposeJacobians) are checked in
+// modules/common/test/se2_test.cpp.
 
 TEST_CASE("Drift Jacobian matches central differences of the exact drifted point", "[landmarks][motion]") {
   std::mt19937 rng(5);

@@ -40,12 +40,6 @@ PlanarDelta ToPlanar(const Eigen::Isometry3d& T, const Matrix6d& cov) {
   return d;
 }
 
-void ComposeJacobians(const SE2& p, const SE2& d, Eigen::Matrix3d* A, Eigen::Matrix3d* B) {
-  const double c = std::cos(p.theta), s = std::sin(p.theta);
-  *A << 1, 0, -s * d.x - c * d.y, 0, 1, c * d.x - s * d.y, 0, 0, 1;
-  *B << c, -s, 0, s, c, 0, 0, 0, 1;
-}
-
 void PlanarIntegrator::Add(const PlanarDelta& d) {
   Eigen::Matrix3d A, B;
   ComposeJacobians(pose_, d.delta, &A, &B);

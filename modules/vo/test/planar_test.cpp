@@ -7,12 +7,13 @@
 #include "maploc/vo/camera_model.hpp"
 #include "maploc/vo/planar.hpp"
 #include "maploc/eval/trajectory.hpp"
+#include "maploc/common/numeric_jacobian.hpp"
 #include "test_util.hpp"
 #include "maploc/common/build_paths.hpp"
 
 using namespace maploc;
 using namespace maploc::vo;
-using maploc::vo::test::NumericJacobian;
+using maploc::NumericJacobian;
 using maploc::vo::test::RandomPose;
 
 TEST_CASE("planar projection Jacobian matches central differences", "[vo][jacobian]") {
@@ -23,16 +24,6 @@ TEST_CASE("planar projection Jacobian matches central differences", "[vo][jacobi
     const auto Jn = NumericJacobian<3, 6>([&](const Vector6d& d) { return PlanarVector(Perturb(T, d)); }, Vector6d::Zero());
     REQUIRE((J - Jn).cwiseAbs().maxCoeff() < 1e-6);
   }
-}
-
-TEST_CASE("SE2 composition Jacobians match central differences", "[vo][jacobian]") {
-  const SE2 p(1.0, -2.0, 0.7), d(0.9, 0.1, 0.05);
-  Eigen::Matrix3d A, B;
-  ComposeJacobians(p, d, &A, &B);
-  const auto An = NumericJacobian<3, 3>([&](const Eigen::Vector3d& v) { return (SE2::FromVector(v) * d).vector(); }, p.vector());
-  const auto Bn = NumericJacobian<3, 3>([&](const Eigen::Vector3d& v) { return (p * SE2::FromVector(v)).vector(); }, d.vector());
-  REQUIRE((A - An).cwiseAbs().maxCoeff() < 1e-7);
-  REQUIRE((B - Bn).cwiseAbs().maxCoeff() < 1e-7);
 }
 
 TEST_CASE("camera forward and left-turn motion maps to vehicle x forward and a positive heading", "[vo][planar]") {

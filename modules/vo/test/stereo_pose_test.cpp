@@ -2,11 +2,12 @@
 
 #include "maploc/vo/stereo_odometry.hpp"
 #include "maploc/vo/stereo_pose.hpp"
+#include "maploc/common/numeric_jacobian.hpp"
 #include "test_util.hpp"
 
 using namespace maploc::vo;
 using maploc::vo::test::KittiLikeCamera;
-using maploc::vo::test::NumericJacobian;
+using maploc::NumericJacobian;
 using maploc::vo::test::RandomPose;
 
 namespace {

@@ -1,6 +1,6 @@
 #pragma once
-// Shared helpers of the vo tests: a KITTI-like camera, random poses, central differences.
-#include <functional>
+// Shared helpers of the vo tests: a KITTI-like camera, random poses (central differences:
+// maploc/common/numeric_jacobian.hpp).
 #include <random>
 
 #include <Eigen/Core>
@@ -28,20 +28,6 @@ inline Eigen::Isometry3d RandomPose(std::mt19937& rng, double t_scale, double r_
   T.linear() = ExpSO3(Eigen::Vector3d(n(rng), n(rng), n(rng)) * r_scale);
   T.translation() = Eigen::Vector3d(n(rng), n(rng), n(rng)) * t_scale;
   return T;
-}
-
-/// Central-difference Jacobian of f: R^m -> R^k at x (step h).
-template <int K, int M>
-Eigen::Matrix<double, K, M> NumericJacobian(const std::function<Eigen::Matrix<double, K, 1>(const Eigen::Matrix<double, M, 1>&)>& f,
-                                            const Eigen::Matrix<double, M, 1>& x, double h = 1e-6) {
-  Eigen::Matrix<double, K, M> J;
-  for (int j = 0; j < M; ++j) {
-    Eigen::Matrix<double, M, 1> a = x, b = x;
-    a[j] += h;
-    b[j] -= h;
-    J.col(j) = (f(a) - f(b)) / (2 * h);
-  }
-  return J;
 }
 
 }  // namespace maploc::vo::test

@@ -19,10 +19,6 @@ Eigen::Vector3d OdometryError(const SE2& x_i, const SE2& x_j, const SE2& z_i_j,
 Eigen::Vector3d OdometryError(const SE2& x_i, const SE2& x_j, const SE2& z_i_j, double cos_z, double sin_z,
                               Eigen::Matrix3d* J_i, Eigen::Matrix3d* J_j);
 
-/// Jacobians of the composition T (+) d = T * d with respect to T and to d, both in the additive
-/// (x, y, theta) parametrisation: used to propagate odometry covariances (F Sigma F^T + G Q G^T).
-void ComposeJacobians(const SE2& T, const SE2& d, Eigen::Matrix3d* F, Eigen::Matrix3d* G);
-
 /// Wraps an angle difference of already-wrapped angles to (-pi, pi] without fmod.
 inline double WrapSmallAngle(double a) {
   if (a > 4 * M_PI || a < -4 * M_PI) return WrapAngle(a);

@@ -8,12 +8,8 @@
 
 namespace maploc::landmarks {
 
-/// Jacobians of the compounding T_a_c = T_a_b * T_b_c in (x, y, theta) coordinates:
-/// J_first = d(T_a_c)/d(T_a_b), J_second = d(T_a_c)/d(T_b_c) (Smith-Self-Cheeseman).
-Eigen::Matrix3d CompoundJacobianFirst(const SE2& T_a_b, const SE2& T_b_c);
-Eigen::Matrix3d CompoundJacobianSecond(const SE2& T_a_b);
-
-/// T_a_c = T_a_b * T_b_c with covariance J1 cov_ab J1^T + J2 cov_bc J2^T (independent errors).
+/// T_a_c = T_a_b * T_b_c with covariance J1 cov_ab J1^T + J2 cov_bc J2^T (independent errors;
+/// J1, J2 of maploc::ComposeJacobians, Smith-Self-Cheeseman), symmetrised.
 void Compound(const SE2& T_a_b, const Eigen::Matrix3d& cov_ab, const SE2& T_b_c,
               const Eigen::Matrix3d& cov_bc, SE2* T_a_c, Eigen::Matrix3d* cov_ac);
 

@@ -28,7 +28,7 @@ Eigen::Matrix<double, 3, 6> ToPlanarJacobian(const Eigen::Isometry3d& T_prev_cur
 Eigen::Vector3d PlanarVector(const Eigen::Isometry3d& T_prev_cur);
 
 /// Integrated planar pose in the odometry frame with first-order covariance propagation:
-/// P' = A P A^T + B Q B^T, A = d(p (+) d)/dp, B = d(p (+) d)/dd.
+/// P' = A P A^T + B Q B^T, A = d(p (+) d)/dp, B = d(p (+) d)/dd (maploc::ComposeJacobians).
 class PlanarIntegrator {
  public:
   void Add(const PlanarDelta& d);
@@ -42,8 +42,5 @@ class PlanarIntegrator {
   Eigen::Matrix3d cov_ = Eigen::Matrix3d::Zero();
   double distance_m_ = 0.0;
 };
-
-/// Jacobians of the SE(2) composition p (+) d with respect to p and d.
-void ComposeJacobians(const SE2& p, const SE2& d, Eigen::Matrix3d* A, Eigen::Matrix3d* B);
 
 }  // namespace maploc::vo
