@@ -5,7 +5,7 @@ maploc_add_library(maploc_landmarks
   DEPS maploc_common Eigen3::Eigen)
 
 maploc_add_adapter(maploc_landmarks_node node SOURCES landmarks_node.cpp
-  DEPS maploc_runtime maploc_landmarks maploc_map maploc_lcmtypes)
+  DEPS maploc_runtime maploc_landmarks maploc_map maploc_common_node maploc_lcmtypes)
 maploc_add_adapter(maploc_landmarks_tools tools SOURCES landmarks_cli.cpp landmarks_bench.cpp landmarks_eval.cpp
   DEPS maploc_runtime maploc_landmarks maploc_landmarks_node maploc_sim maploc_map)
 

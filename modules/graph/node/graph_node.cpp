@@ -18,6 +18,7 @@
 #include "maploc/pose_mcl_t.hpp"
 #include "maploc/pose_smoothed_t.hpp"
 #include "maploc/runtime/registry.hpp"
+#include "maploc/common/odometry_msg.hpp"
 #include "maploc/vo_delta_t.hpp"
 #include "maploc/common/build_paths.hpp"
 
@@ -193,12 +194,7 @@ class GraphNode : public Module {
     events_.clear();
     while (vo_in_->Take()) {
       const vo_delta_t& m = vo_in_->msg();
-      OdometryInput o;
-      o.utime = m.utime;
-      o.T_prev_cur = SE2(m.dx, m.dy, m.dheading);
-      o.cov = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(m.cov_planar);
-      o.T_odom_body = SE2(m.odom_x, m.odom_y, m.odom_heading);
-      o.lost = m.status == vo_delta_t::STATUS_LOST;
+      const OdometryIncrement o = OdometryFromMsg(m);
       events_.push_back({o.utime, 0, static_cast<int>(odo_.size())});
       odo_.push_back(o);
     }
@@ -324,7 +320,7 @@ class GraphNode : public Module {
           *c_unmatched_ = nullptr, *c_fixed_ = nullptr, *c_budget_ = nullptr, *c_failures_ = nullptr,
           *c_bad_ = nullptr, *c_exceptions_ = nullptr, *c_resets_ = nullptr;
   RtLog* log_ = nullptr;
-  std::vector<OdometryInput> odo_;
+  std::vector<OdometryIncrement> odo_;
   std::vector<GlobalPoseInput> mcl_;
   std::vector<TracksInput> tracks_;
   std::vector<Event> events_;

@@ -129,10 +129,11 @@ bool GraphBuilder::OdomAt(int64_t utime, SE2* T) const {
   return best <= tol;
 }
 
-void GraphBuilder::AddOdometry(const OdometryInput& in) {
+void GraphBuilder::AddOdometry(const OdometryIncrement& in) {
   ++counters_.odometry;
-  bool lost = in.lost;
-  if (!Finite(in.T_odom_body) || !Finite(in.T_prev_cur)) {
+  bool lost = in.lost();
+  const SE2 T_prev_cur = in.T_prev_cur();
+  if (!Finite(in.T_odom_body) || !Finite(T_prev_cur)) {
     ++counters_.bad_input;
     return;  // nothing usable: the next integrated pose bridges the gap
   }
@@ -149,7 +150,7 @@ void GraphBuilder::AddOdometry(const OdometryInput& in) {
   }
   Q.diagonal() += Eigen::Vector3d(std::pow(params_.min_odom_sigma_xy_m, 2), std::pow(params_.min_odom_sigma_xy_m, 2),
                                   std::pow(params_.min_odom_sigma_theta_rad, 2));
-  if (!lost) Q += OdometryBiasCovariance(in.T_prev_cur, params_);
+  if (!lost) Q += OdometryBiasCovariance(T_prev_cur, params_);
   odom_history_.emplace_back(in.utime, in.T_odom_body);
   while (static_cast<int>(odom_history_.size()) > params_.odom_history) odom_history_.pop_front();
   last_utime_ = in.utime;
@@ -174,7 +175,7 @@ void GraphBuilder::AddOdometry(const OdometryInput& in) {
   // Mean from the integrated pose (robust to a lost message), covariance by first-order
   // propagation of T_kf_cur (+) d: Sigma' = F Sigma F^T + G Q G^T.
   Eigen::Matrix3d F, G;
-  ComposeJacobians(T_kf_cur_, in.T_prev_cur, &F, &G);
+  ComposeJacobians(T_kf_cur_, T_prev_cur, &F, &G);
   cov_kf_cur_ = F * cov_kf_cur_ * F.transpose() + G * Q * G.transpose();
   T_kf_cur_ = Between(keyframes_.back().T_odom_body, in.T_odom_body);
   if (std::hypot(T_kf_cur_.x, T_kf_cur_.y) >= params_.keyframe_distance_m ||
@@ -183,7 +184,7 @@ void GraphBuilder::AddOdometry(const OdometryInput& in) {
   }
 }
 
-void GraphBuilder::AddKeyframe(const OdometryInput& in) {
+void GraphBuilder::AddKeyframe(const OdometryIncrement& in) {
   const Keyframe& prev = keyframes_.back();
   Keyframe kf;
   kf.utime = in.utime;

@@ -70,14 +70,14 @@ TEST_CASE("The builder smooths noisy global poses below the filter's error", "[g
   int evaluated = 0;
   for (int k = 0; k < frames; ++k) {
     const int64_t utime = 1'000'000'000 + int64_t{k} * 100'000;
-    OdometryInput odo;
+    OdometryIncrement odo;
     odo.utime = utime;
     if (k > 0) {
       const SE2 d = Between(drive.truth[k - 1], drive.truth[k]);
-      odo.T_prev_cur = SE2(d.x + sigma_odom_xy * n01(rng), d.y + sigma_odom_xy * n01(rng),
-                           d.theta + heading_bias + sigma_odom_th * n01(rng));
+      odo.set_T_prev_cur(SE2(d.x + sigma_odom_xy * n01(rng), d.y + sigma_odom_xy * n01(rng),
+                           d.theta + heading_bias + sigma_odom_th * n01(rng)));
     }
-    T_odom = T_odom * odo.T_prev_cur;
+    T_odom = T_odom * odo.T_prev_cur();
     odo.T_odom_body = T_odom;
     odo.cov = Eigen::Vector3d(sigma_odom_xy * sigma_odom_xy, sigma_odom_xy * sigma_odom_xy,
                               std::pow(sigma_odom_th + heading_bias, 2)).asDiagonal();
@@ -152,7 +152,7 @@ TEST_CASE("The builder smooths noisy global poses below the filter's error", "[g
 
 TEST_CASE("The builder counts bad input instead of throwing", "[graph][builder]") {
   GraphBuilder b(BuilderParams{});
-  OdometryInput o;
+  OdometryIncrement o;
   o.utime = 1;
   o.cov = Eigen::Matrix3d::Identity() * 1e-4;
   b.AddOdometry(o);
@@ -191,9 +191,9 @@ TEST_CASE("Dead reckoning before the first global pose is moved rigidly into the
   const SE2 T_map_odom(50, -20, 0.7);
   const Eigen::Vector2d l_odom(10, 5);
   for (int k = 0; k <= 40; ++k) {
-    OdometryInput o;
+    OdometryIncrement o;
     o.utime = 1000 + int64_t{k} * 100'000;
-    o.T_prev_cur = k == 0 ? SE2() : SE2(0.5, 0, 0);
+    o.set_T_prev_cur(k == 0 ? SE2() : SE2(0.5, 0, 0));
     o.T_odom_body = SE2(0.5 * k, 0, 0);
     o.cov = Eigen::Matrix3d::Identity() * 1e-6;
     b.AddOdometry(o);
@@ -230,9 +230,9 @@ TEST_CASE("A jumping global pose is gated until it persists", "[graph][builder]"
   BuilderParams p;
   GraphBuilder b(p);
   for (int k = 0; k <= 200; ++k) {
-    OdometryInput o;
+    OdometryIncrement o;
     o.utime = int64_t{k} * 100'000;
-    o.T_prev_cur = k == 0 ? SE2() : SE2(0.3, 0, 0);
+    o.set_T_prev_cur(k == 0 ? SE2() : SE2(0.3, 0, 0));
     o.T_odom_body = SE2(0.3 * k, 0, 0);
     o.cov = Eigen::Matrix3d::Identity() * 1e-6;
     b.AddOdometry(o);
@@ -275,9 +275,9 @@ std::map<int32_t, int32_t> RevisitMatches(int feature_reuse_keyframes) {
   for (int k = 0; k < 600; ++k) {  // 0.1 m per frame along x: 60 m, a keyframe every 2 frames
     const int64_t utime = 1'000'000 + int64_t{k} * 100'000;
     const SE2 T(0.1 * k, 0.0, 0.0);
-    OdometryInput o;
+    OdometryIncrement o;
     o.utime = utime;
-    o.T_prev_cur = k == 0 ? SE2() : SE2(0.1, 0.0, 0.0);
+    o.set_T_prev_cur(k == 0 ? SE2() : SE2(0.1, 0.0, 0.0));
     o.T_odom_body = T;
     o.cov = 1e-6 * Eigen::Matrix3d::Identity();
     b.AddOdometry(o);

@@ -80,10 +80,10 @@ TEST_CASE("Odometry bias covariance accumulates to the OU variance at the match 
     GraphBuilder b(p);
     SE2 T;
     for (int k = 0; k <= 150; ++k) {
-      OdometryInput o;
+      OdometryIncrement o;
       o.utime = 1'000'000 + int64_t{k} * 100'000;
-      o.T_prev_cur = k == 0 ? SE2() : SE2(1.0, 0.0, 0.0);
-      T = T * o.T_prev_cur;
+      o.set_T_prev_cur(k == 0 ? SE2() : SE2(1.0, 0.0, 0.0));
+      T = T * o.T_prev_cur();
       o.T_odom_body = T;
       o.cov = 1e-14 * Eigen::Matrix3d::Identity();
       b.AddOdometry(o);
@@ -132,10 +132,10 @@ TEST_CASE("Priors are subsampled to prior_interval_s", "[graph][odom_model]") {
   // 30 s at 10 Hz, 1 m per frame: every frame is a keyframe with a filter estimate.
   for (int k = 0; k < 300; ++k) {
     const int64_t utime = 1'000'000 + int64_t{k} * 100'000;
-    OdometryInput o;
+    OdometryIncrement o;
     o.utime = utime;
-    o.T_prev_cur = k == 0 ? SE2() : SE2(1.0, 0.0, 0.0);
-    T = T * o.T_prev_cur;
+    o.set_T_prev_cur(k == 0 ? SE2() : SE2(1.0, 0.0, 0.0));
+    T = T * o.T_prev_cur();
     o.T_odom_body = T;
     o.cov = 1e-4 * Eigen::Matrix3d::Identity();
     b.AddOdometry(o);

@@ -99,23 +99,25 @@ int RunBenchGraphOnline(const OnlineBenchArgs& a) {
   for (int k = 0; k < frames; ++k) {
     const int64_t utime = 1'300'000'000'000'000 + int64_t{k} * 100'000;
     Stopwatch step;
-    OdometryInput o;
+    OdometryIncrement o;
     o.utime = utime;
+    SE2 T_prev_cur;
     if (k > 0) {
       if (!vo_traj.empty()) {
-        o.T_prev_cur = Between(vo_traj[k - 1], vo_traj[k]);
+        T_prev_cur = Between(vo_traj[k - 1], vo_traj[k]);
       } else {
         const SE2 d = Between(truth[k - 1], truth[k]);
         const double dist = std::hypot(d.x, d.y);
-        o.T_prev_cur = SE2(d.x * (1.0 + 0.01 * n01(rng)), d.y + 0.005 * dist * n01(rng),
-                           d.theta + 1e-4 * dist * n01(rng));
+        T_prev_cur = SE2(d.x * (1.0 + 0.01 * n01(rng)), d.y + 0.005 * dist * n01(rng),
+                         d.theta + 1e-4 * dist * n01(rng));
       }
     }
-    const double dist = std::hypot(o.T_prev_cur.x, o.T_prev_cur.y);
+    o.set_T_prev_cur(T_prev_cur);
+    const double dist = std::hypot(T_prev_cur.x, T_prev_cur.y);
     // 1 % of the step in translation, 0.01 deg/m in heading (a stereo VO's error level).
     o.cov = Eigen::Vector3d(std::pow(0.01 * dist + 0.002, 2), std::pow(0.01 * dist + 0.002, 2),
                             std::pow(1.7e-4 * dist + 1e-4, 2)).asDiagonal();
-    T_odom = T_odom * o.T_prev_cur;
+    T_odom = T_odom * T_prev_cur;
     o.T_odom_body = T_odom;
     builder.AddOdometry(o);
 

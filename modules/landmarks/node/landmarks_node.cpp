@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "maploc/common/error.hpp"
+#include "maploc/common/odometry_msg.hpp"
 #include "maploc/runtime/registry.hpp"
 
 namespace maploc::landmarks {
@@ -106,7 +107,7 @@ void LandmarksNode::TakeVo() {
   while (vo_in_->Take()) {
     const vo_delta_t& m = vo_in_->msg();
     if (m.kind == vo_delta_t::KIND_MONO) ++*c_vo_mono_;  // raw units: used as is, counted
-    if (!odometry_->Add(VoSampleFromMsg(m))) ++*c_vo_rejected_;
+    if (!odometry_->Add(OdometryFromMsg(m))) ++*c_vo_rejected_;
   }
 }
 

@@ -29,11 +29,11 @@ OdometryBuffer::OdometryBuffer(const OdometryParams& params) : params_(params) {
 
 int64_t OdometryBuffer::newest_utime() const { return size_ > 0 ? At(size_ - 1).utime : 0; }
 
-bool OdometryBuffer::Add(const VoSample& s) {
+bool OdometryBuffer::Add(const OdometryIncrement& s) {
   counters_.samples++;
   const SE2& T = s.T_odom_body;
   const bool finite = std::isfinite(T.x) && std::isfinite(T.y) && std::isfinite(T.theta) &&
-                      s.cov_delta.allFinite() && s.cov_delta.diagonal().minCoeff() >= 0.0 &&
+                      s.cov.allFinite() && s.cov.diagonal().minCoeff() >= 0.0 &&
                       std::abs(T.x) < params_.max_abs_coordinate_m && std::abs(T.y) < params_.max_abs_coordinate_m;
   if (!finite) {
     counters_.invalid++;
@@ -43,13 +43,14 @@ bool OdometryBuffer::Add(const VoSample& s) {
     counters_.out_of_order++;
     return false;
   }
-  if (size_ == 0 && s.has_delta && s.prev_utime < s.utime && std::isfinite(s.delta.x) &&
-      std::isfinite(s.delta.y) && std::isfinite(s.delta.theta)) {
+  const SE2 delta = s.T_prev_cur();
+  if (size_ == 0 && s.prev_utime < s.utime && std::isfinite(delta.x) && std::isfinite(delta.y) &&
+      std::isfinite(delta.theta)) {
     // The first sample also tells where the previous frame was: a scan taken at that frame
     // (the first of a log) gets a pose instead of being dropped.
     Entry first;
     first.utime = s.prev_utime;
-    first.T_odom_body = T * s.delta.Inverse();
+    first.T_odom_body = T * delta.Inverse();
     ring_[head_] = first;
     size_ = 1;
   }
@@ -58,7 +59,7 @@ bool OdometryBuffer::Add(const VoSample& s) {
   e.T_odom_body = T;
   if (size_ > 0) {
     const int64_t last = At(size_ - 1).utime;
-    Eigen::Matrix3d cov = 0.5 * (s.cov_delta + s.cov_delta.transpose());
+    Eigen::Matrix3d cov = 0.5 * (s.cov + s.cov.transpose());
     if (s.prev_utime != last) {
       // Lost message(s): the pose is still exact (integrated in the VO), the per-frame
       // covariance is scaled to the longer interval it now covers.
@@ -66,7 +67,7 @@ bool OdometryBuffer::Add(const VoSample& s) {
       const int64_t frame = s.utime - s.prev_utime, covered = s.utime - last;
       if (frame > 0 && covered > frame) cov *= static_cast<double>(covered) / static_cast<double>(frame);
     }
-    if (s.lost) {
+    if (s.lost()) {
       counters_.lost++;
       cov.diagonal() += Eigen::Vector3d(params_.lost_sigma_xy_m * params_.lost_sigma_xy_m,
                                         params_.lost_sigma_xy_m * params_.lost_sigma_xy_m,

@@ -83,7 +83,7 @@ TEST_CASE("landmarks node publishes the core's tracks from a replayed log", "[la
   const std::string out = std::string(MAPLOC_BINARY_DIR) + "/tests/landmarks_node_out.lcm";
   const int scans = 250;
   std::vector<landmark_obs_t> obs_msgs;
-  std::vector<VoSample> vo_samples;
+  std::vector<OdometryIncrement> vo_samples;
   {
     runtime::LogWriter w(in);
     int64_t prev = 0;
@@ -104,12 +104,12 @@ TEST_CASE("landmarks node publishes the core's tracks from a replayed log", "[la
         WriteMsg(&w, "VO_DELTA", bad);
       }
       obs_msgs.push_back(obs);
-      VoSample v;
+      OdometryIncrement v;
       v.utime = vo.utime;
       v.prev_utime = vo.prev_utime;
       v.T_odom_body = SE2(vo.odom_x, vo.odom_y, vo.odom_heading);
       for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 3; ++c) v.cov_delta(r, c) = vo.cov_planar[3 * r + c];
+        for (int c = 0; c < 3; ++c) v.cov(r, c) = vo.cov_planar[3 * r + c];
       }
       vo_samples.push_back(v);
     }

@@ -8,6 +8,7 @@
 #include "maploc/landmarks/odometry_buffer.hpp"
 
 using namespace maploc::landmarks;
+using maploc::OdometryIncrement;
 using maploc::SE2;
 
 namespace {
@@ -18,20 +19,20 @@ struct Stream {
   SE2 step{0.5, 0.0, 0.02};
   SE2 T;
   int64_t utime = 1000000;
-  VoSample Next() {
-    VoSample s;
+  OdometryIncrement Next() {
+    OdometryIncrement s;
     s.prev_utime = utime;
     utime += 100000;
     T = T * step;
     s.utime = utime;
     s.T_odom_body = T;
-    s.cov_delta = cov;
+    s.cov = cov;
     return s;
   }
 };
 
-VoSample First() {
-  VoSample s;
+OdometryIncrement First() {
+  OdometryIncrement s;
   s.utime = 1000000;
   s.prev_utime = 900000;
   return s;
@@ -88,15 +89,15 @@ TEST_CASE("A lost VO message keeps the pose and scales the covariance", "[landma
   MotionInput m;
   REQUIRE(buf.MotionAt(1000000, &m));
   st.Next();                  // lost
-  VoSample s = st.Next();     // covers 0.2 s, its own cov is for one 0.1 s frame
+  OdometryIncrement s = st.Next();  // covers 0.2 s, its own cov is for one 0.1 s frame
   REQUIRE(buf.Add(s));
   REQUIRE(buf.counters().gaps == 1);
   REQUIRE(buf.MotionAt(s.utime, &m));
   REQUIRE(m.T_odom_body.x == Approx(st.T.x));
   REQUIRE((m.cov_rel - 2.0 * st.cov).norm() < 1e-15);
   // STATUS_LOST adds the configured variance.
-  VoSample lost = st.Next();
-  lost.lost = true;
+  OdometryIncrement lost = st.Next();
+  lost.status = maploc::OdometryStatus::kLost;
   REQUIRE(buf.Add(lost));
   REQUIRE(buf.MotionAt(lost.utime, &m));
   REQUIRE(m.cov_rel(0, 0) == Approx(st.cov(0, 0) + 0.25));
@@ -108,11 +109,11 @@ TEST_CASE("Garbage VO samples and impossible queries are counted, never thrown",
   OdometryBuffer buf(p);
   MotionInput m;
   REQUIRE_FALSE(buf.MotionAt(1000000, &m));  // nothing yet
-  VoSample bad = First();
+  OdometryIncrement bad = First();
   bad.T_odom_body.x = std::numeric_limits<double>::quiet_NaN();
   REQUIRE_FALSE(buf.Add(bad));
   bad = First();
-  bad.cov_delta(1, 1) = -1.0;
+  bad.cov(1, 1) = -1.0;
   REQUIRE_FALSE(buf.Add(bad));
   REQUIRE(buf.counters().invalid == 2);
   REQUIRE(buf.Add(First()));
@@ -144,13 +145,12 @@ TEST_CASE("The buffer stays bounded on a long stream", "[landmarks][odometry]") 
 
 TEST_CASE("The first VO sample also gives the pose of its previous frame", "[landmarks][odometry]") {
   OdometryBuffer buf{OdometryParams{}};
-  VoSample s;
+  OdometryIncrement s;
   s.utime = 1100000;
   s.prev_utime = 1000000;
-  s.delta = SE2(0.5, 0.1, 0.02);
-  s.has_delta = true;
-  s.T_odom_body = SE2(3.0, 2.0, 0.5) * s.delta;  // the VO started at (3, 2, 0.5)
-  s.cov_delta = Eigen::Vector3d(1e-4, 1e-4, 1e-6).asDiagonal();
+  s.set_T_prev_cur(SE2(0.5, 0.1, 0.02));
+  s.T_odom_body = SE2(3.0, 2.0, 0.5) * s.T_prev_cur();  // the VO started at (3, 2, 0.5)
+  s.cov = Eigen::Vector3d(1e-4, 1e-4, 1e-6).asDiagonal();
   REQUIRE(buf.Add(s));
   MotionInput m;
   REQUIRE(buf.MotionAt(1000000, &m));
@@ -158,5 +158,5 @@ TEST_CASE("The first VO sample also gives the pose of its previous frame", "[lan
   REQUIRE(m.T_odom_body.y == Approx(2.0));
   REQUIRE(m.T_odom_body.theta == Approx(0.5));
   REQUIRE(buf.MotionAt(1100000, &m));
-  REQUIRE((m.cov_rel - s.cov_delta).norm() < 1e-15);
+  REQUIRE((m.cov_rel - s.cov).norm() < 1e-15);
 }

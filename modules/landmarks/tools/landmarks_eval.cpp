@@ -14,6 +14,7 @@
 #include <Eigen/LU>
 
 #include "maploc/common/error.hpp"
+#include "maploc/common/odometry_msg.hpp"
 #include "maploc/common/result.hpp"
 #include "maploc/common/time.hpp"
 #include "maploc/config_t.hpp"
@@ -164,7 +165,7 @@ EvalResult EvaluateLog(const EvalOptions& opt, const NodeParams& params, const s
   }
   log.On<vo_delta_t>(params.vo_channel, [&](const vo_delta_t& m) {
     ++n_vo;
-    odometry.Add(VoSampleFromMsg(m));
+    odometry.Add(OdometryFromMsg(m));
     release();
   });
   log.On<ground_truth_t>("GROUND_TRUTH", [&](const ground_truth_t& m) {

@@ -19,6 +19,7 @@
 #include "maploc/runtime/registry.hpp"
 #include "maploc/vo_delta_t.hpp"
 #include "mcl_tools.hpp"
+#include "maploc/common/odometry_msg.hpp"
 #include "msg_convert.hpp"
 
 namespace maploc::mcl {
@@ -97,7 +98,7 @@ class MclNode : public Module {
       const vo_delta_t& v = vo_->msg();
       in_.utime = v.utime;
       in_.has_vo = true;
-      in_.vo = ToVoDelta(v);
+      in_.vo = OdometryFromMsg(v);
       in_.has_place = have_place;
       if (have_place) {
         const place_match_t& p = place_->msg();

@@ -73,8 +73,8 @@ void RoadMcl::ClearWindow() {
 // Scale (GGD / UGD)
 // ---------------------------------------------------------------------------------------------
 
-double RoadMcl::ScalePrior(const VoDelta& vo) const {
-  if (vo.kind != VoKind::kMono) return 1.0;
+double RoadMcl::ScalePrior(const OdometryIncrement& vo) const {
+  if (vo.kind != OdometryKind::kMono) return 1.0;
   return (vo.ground_scale > 0 && std::isfinite(vo.ground_scale)) ? vo.ground_scale
                                                                  : params_.mono_scale_prior;
 }
@@ -634,11 +634,11 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
   bool vo_ok = false;
   double dx = 0, dy = 0, dh = 0;
   if (in.has_vo) {
-    const VoDelta& vo = in.vo;
-    if (vo.status == VoStatus::kLost) {
+    const OdometryIncrement& vo = in.vo;
+    if (vo.status == OdometryStatus::kLost) {
       ++counters_.vo_lost;
     } else if (!std::isfinite(vo.dx) || !std::isfinite(vo.dy) || !std::isfinite(vo.dheading) ||
-               std::hypot(vo.dx, vo.dy) * (vo.kind == VoKind::kMono ? scale_mean_ : 1.0) >
+               std::hypot(vo.dx, vo.dy) * (vo.kind == OdometryKind::kMono ? scale_mean_ : 1.0) >
                    params_.max_vo_step_m ||
                std::abs(vo.dheading) > M_PI / 2) {
       ++counters_.vo_rejected;
@@ -646,7 +646,7 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
       vo_ok = true;
       dx = vo.dx; dy = vo.dy; dh = vo.dheading;
       ++counters_.vo_used;
-      if (state_ == FilterState::kNotInitialized) mono_ = vo.kind == VoKind::kMono;
+      if (state_ == FilterState::kNotInitialized) mono_ = vo.kind == OdometryKind::kMono;
     }
   }
   // ---- place match ----

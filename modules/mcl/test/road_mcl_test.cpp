@@ -325,7 +325,7 @@ TEST_CASE("NaN and out-of-map inputs are counted and never crash", "[mcl]") {
   REQUIRE(std::isfinite(out.y));
   FilterInput lost;
   lost.has_vo = true;
-  lost.vo.status = VoStatus::kLost;
+  lost.vo.status = OdometryStatus::kLost;
   out = mcl.Update(lost);
   REQUIRE(out.counters.vo_lost == 1);
 }

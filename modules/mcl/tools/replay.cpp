@@ -16,6 +16,7 @@
 #include "maploc/place_match_t.hpp"
 #include "maploc/runtime/log_dispatch.hpp"
 #include "maploc/vo_delta_t.hpp"
+#include "maploc/common/odometry_msg.hpp"
 #include "msg_convert.hpp"
 
 namespace maploc::mcl {
@@ -108,7 +109,7 @@ ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilt
   log.On<vo_delta_t>("VO_DELTA", [&](const vo_delta_t& v) {
     pending.utime = v.utime;
     pending.has_vo = true;
-    pending.vo = ToVoDelta(v);
+    pending.vo = OdometryFromMsg(v);
     if (first_ground_scale < 0) first_ground_scale = v.kind == vo_delta_t::KIND_MONO && v.ground_scale > 0 ? v.ground_scale : 1.0;
     const double s0 = first_ground_scale;
     vo_pose = vo_pose * SE2(v.dx * s0, v.dy * s0, v.dheading);

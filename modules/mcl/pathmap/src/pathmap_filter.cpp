@@ -210,10 +210,10 @@ mcl::FilterOutput PathMapFilter::Update(const mcl::FilterInput& in) {
   OdometryStep u;
   bool have_u = false;
   if (in.has_vo) {
-    const mcl::VoDelta& v = in.vo;
-    const double scale = v.kind == mcl::VoKind::kMono
+    const OdometryIncrement& v = in.vo;
+    const double scale = v.kind == OdometryKind::kMono
                              ? (v.ground_scale > 0.0 ? v.ground_scale : params_.mono_default_scale) : 1.0;
-    if (v.status == mcl::VoStatus::kLost) {
+    if (v.status == OdometryStatus::kLost) {
       ++counters_.vo_lost;
     } else if (!std::isfinite(v.dx) || !std::isfinite(v.dy) || !std::isfinite(v.dheading) ||
                std::hypot(v.dx, v.dy) * scale > params_.max_vo_step_m || std::abs(v.dheading) > M_PI) {

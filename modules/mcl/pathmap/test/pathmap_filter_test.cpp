@@ -95,7 +95,7 @@ TEST_CASE("Filter initializes from a fix and counts bad VO and landmarks", "[pat
   REQUIRE(out.counters.vo_rejected == 1);
   REQUIRE(out.counters.landmarks_rejected == 1);
   in = InputAt(w, 3, 400000);
-  in.vo.status = mcl::VoStatus::kLost;
+  in.vo.status = maploc::OdometryStatus::kLost;
   out = f.Update(in);
   REQUIRE(out.counters.vo_lost == 1);
   std::vector<mcl::ParticlePose> parts;

@@ -17,6 +17,7 @@
 
 #include <Eigen/Core>
 
+#include "maploc/common/odometry.hpp"
 #include "maploc/common/se2.hpp"
 #include "maploc/graph/graph.hpp"
 #include "maploc/graph/solver.hpp"
@@ -100,15 +101,6 @@ Eigen::Matrix3d OdometryBiasCovariance(const SE2& step, const BuilderParams& par
 /// rho = exp(-dt / tau); 1 when tau <= 0.
 double CorrelatedPriorInflation(double dt_s, double tau_s);
 
-/// One VO step (VO_DELTA): the planar motion since the previous frame and the integrated pose.
-struct OdometryInput {
-  int64_t utime = 0;
-  SE2 T_prev_cur;             // planar motion in the previous vehicle frame
-  Eigen::Matrix3d cov;        // covariance of (dx, dy, dheading)
-  SE2 T_odom_body;            // integrated pose in the odometry frame
-  bool lost = false;          // VO lost: the step gets the lost_* covariance
-};
-
 /// The filter's global estimate (POSE_MCL).
 struct GlobalPoseInput {
   int64_t utime = 0;
@@ -189,7 +181,7 @@ class GraphBuilder {
   /// Throws maploc::Error when the parameters are invalid. The feature map may be null.
   explicit GraphBuilder(const BuilderParams& params, std::shared_ptr<const FeatureMap> features = nullptr);
 
-  void AddOdometry(const OdometryInput& in);
+  void AddOdometry(const OdometryIncrement& in);
   void AddGlobalPose(const GlobalPoseInput& in);
   void AddTracks(const TracksInput& in);
 
@@ -229,7 +221,7 @@ class GraphBuilder {
   };
 
   bool OdomAt(int64_t utime, SE2* T_odom_body) const;
-  void AddKeyframe(const OdometryInput& in);
+  void AddKeyframe(const OdometryIncrement& in);
   void AddLandmarkEdges(const Keyframe& kf);
   void AssociateFeatures();
   void StartAtGlobalPose(const GlobalPoseInput& in, const SE2& T_odom_mcl, const Eigen::Matrix3d& cov,

@@ -12,6 +12,7 @@
 
 #include <Eigen/Core>
 
+#include "maploc/common/odometry.hpp"
 #include "maploc/common/se2.hpp"
 #include "maploc/landmarks/tracker.hpp"
 
@@ -26,17 +27,6 @@ struct OdometryParams {
   double max_abs_coordinate_m = 1e6;    // integrated poses beyond this are garbage [m]
 
   bool Validate(std::string* error) const;
-};
-
-/// One VO sample (vo_delta_t, planar part), free of LCM.
-struct VoSample {
-  int64_t utime = 0;       // capture time of the current frame [us]
-  int64_t prev_utime = 0;  // capture time of the previous frame [us]
-  bool lost = false;       // STATUS_LOST: the delta is meaningless
-  Eigen::Matrix3d cov_delta = Eigen::Matrix3d::Zero();  // cov of (dx, dy, dheading), previous frame
-  SE2 T_odom_body;         // integrated pose (odom_x, odom_y, odom_heading)
-  SE2 delta;               // (dx, dy, dheading): motion from prev_utime to utime
-  bool has_delta = false;  // the first sample then also gives the pose at prev_utime
 };
 
 struct OdometryCounters {
@@ -56,8 +46,10 @@ class OdometryBuffer {
   /// Throws maploc::Error when the parameters do not validate.
   explicit OdometryBuffer(const OdometryParams& params);
 
-  /// Adds one VO sample; returns false (and counts why) when it is rejected. Never throws.
-  bool Add(const VoSample& sample);
+  /// Adds one VO sample (its motion, covariance and integrated pose; the first sample's motion
+  /// also gives the pose at prev_utime); returns false (and counts why) when it is rejected.
+  /// Never throws.
+  bool Add(const OdometryIncrement& sample);
 
   /// Motion for a scan at `utime`: the pose at that time and the covariance of the relative
   /// motion since the previous successful query (zero for the first). Returns false when no

@@ -18,31 +18,16 @@
 
 #include <Eigen/Core>
 
+#include "maploc/common/odometry.hpp"
+
 namespace maploc::mcl {
 
 // ------------------------------------------------------------------------------------------
 // Input
 // ------------------------------------------------------------------------------------------
 
-/// Matches vo_delta_t.STATUS_*.
-enum class VoStatus : int8_t { kOk = 0, kDegraded = 1, kLost = 2 };
-/// Matches vo_delta_t.KIND_*. Mono: dx, dy are in VO units (unknown global scale).
-enum class VoKind : int8_t { kStereo = 0, kMono = 1 };
-
-/// Planar VO increment of the vehicle between two frames (vehicle frame: x forward, y left).
-struct VoDelta {
-  int64_t utime = 0;       // capture time of the current frame [us]
-  int64_t prev_utime = 0;  // capture time of the previous frame [us]
-  VoStatus status = VoStatus::kOk;
-  VoKind kind = VoKind::kStereo;
-  double dx = 0.0;        // forward motion [m] (stereo) or [VO unit] (mono)
-  double dy = 0.0;        // leftward motion [m] or [VO unit]
-  double dheading = 0.0;  // heading change, counter-clockwise [rad]
-  /// Row-major covariance of (dx, dy, dheading) [m^2 or unit^2, rad^2]. Zero = use the filter's
-  /// configured error model.
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  double ground_scale = 0.0;  // mono: ground-plane scale estimate [m per VO unit], <= 0 if none
-};
+// The VO increment is maploc::OdometryIncrement (maploc/common/odometry.hpp); a zero covariance
+// there means: use the filter's configured error model.
 
 /// Best place-recognition match (paper A eqs. 3-5), the node position already in the map frame.
 struct PlaceMatch {
@@ -83,7 +68,7 @@ struct LandmarkObservation {
 struct FilterInput {
   int64_t utime = 0;  // step time = newest VO frame [us]
   bool has_vo = false;
-  VoDelta vo;
+  OdometryIncrement vo;
   bool has_place = false;
   PlaceMatch place;
   bool has_fix = false;

@@ -215,7 +215,7 @@ class RoadMcl : public LocalizationFilter {
   void EstimateScale();
   void RedrawScales();
   void ComputeEstimate(FilterOutput* out);
-  double ScalePrior(const VoDelta& vo) const;
+  double ScalePrior(const OdometryIncrement& vo) const;
   void InitScale(double prior);
   double SampleScale();
 
