@@ -31,10 +31,12 @@ struct Stream {
   }
 };
 
+// The first sample of a stream without a motion (prev_utime = utime, as the VO's first frame):
+// it gives the pose at its own time only.
 OdometryIncrement First() {
   OdometryIncrement s;
   s.utime = 1000000;
-  s.prev_utime = 900000;
+  s.prev_utime = 1000000;
   return s;
 }
 
