@@ -27,26 +27,28 @@ modules:
       extra_motion_sigma_rel: 0.04
   graph:
     optimize_hz: 2            # DESIGN: 1-2 Hz
-    max_solve_ms: 60          # solver budget per step [ms]
     # Eq. 12: landmarks matched to these features; their covariance (0.3 m) is declared, so
     # matched landmarks become fixed nodes (paper B). The osm gives the projection (the mcl's).
     osm: ../shared/data/kitti_gps_osm_karlsruhe/osm/kitti_07.osm
     features_csv: data/sim_features/07.csv
     features_cov_known: true
-    # The scenario's VO error (modules/mcl/src/scenario.hpp, trans_pct 2.5, rot 0.01 deg/m):
-    # OU scale error std 2.5 % x 0.8 = 2 %, correlation 150 m; OU heading-rate bias std
-    # 0.01 x 1.7 = 0.017 deg/m, correlation 100 m. The graph adds their OU-integrated variance
-    # matched at one correlation length (BuilderParams::odom_*_bias_*).
-    odom_scale_bias_std: 0.02
-    odom_scale_bias_corr_m: 150
-    odom_heading_bias_std_deg_per_m: 0.017
-    odom_heading_bias_corr_m: 100
-    # The filter's error is correlated in time: `maploc eval-run` measured 7-17 s (07 7.2,
-    # 00 16.9, 05 9.2, 09 8.8). One prior per second, inflated by (1 + rho) / (1 - rho),
-    # rho = exp(-1 s / 10 s), instead of the ad-hoc x3 on every keyframe.
-    prior_interval_s: 1.0
-    prior_correlation_s: 10
-    prior_cov_inflation: 1
-    # While map features anchored the graph within the last 100 keyframes, a persistently
-    # disagreeing filter is not followed (no restart).
-    reset_anchor_keyframes: 100
+    builder:
+      # The scenario's VO error (sim/include/maploc/sim/scenario.hpp, trans_pct 2.5, rot 0.01
+      # deg/m): OU scale error std 2.5 % x 0.8 = 2 %, correlation 150 m; OU heading-rate bias
+      # std 0.01 x 1.7 = 0.017 deg/m, correlation 100 m. The graph adds their OU-integrated
+      # variance matched at one correlation length (BuilderParams::odom_*_bias_*).
+      odom_scale_bias_std: 0.02
+      odom_scale_bias_corr_m: 150
+      odom_heading_bias_std_rad_per_m: 0.000296705972839036   # 0.017 deg/m
+      odom_heading_bias_corr_m: 100
+      # The filter's error is correlated in time: `maploc eval-run` measured 7-17 s (07 7.2,
+      # 00 16.9, 05 9.2, 09 8.8). One prior per second, inflated by (1 + rho) / (1 - rho),
+      # rho = exp(-1 s / 10 s), instead of the ad-hoc x3 on every keyframe.
+      prior_interval_s: 1.0
+      prior_correlation_s: 10
+      prior_cov_inflation: 1
+      # While map features anchored the graph within the last 100 keyframes, a persistently
+      # disagreeing filter is not followed (no restart).
+      reset_anchor_keyframes: 100
+      solver:
+        max_solve_ms: 60      # solver budget per step [ms]

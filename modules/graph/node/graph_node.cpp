@@ -17,6 +17,7 @@
 #include "maploc/map_update_t.hpp"
 #include "maploc/pose_mcl_t.hpp"
 #include "maploc/pose_smoothed_t.hpp"
+#include "maploc/runtime/params.hpp"
 #include "maploc/runtime/registry.hpp"
 #include "maploc/vo_delta_t.hpp"
 #include "maploc/common/build_paths.hpp"
@@ -103,49 +104,14 @@ struct Event {
 class GraphNode : public Module {
  public:
   void Configure(const ConfigNode& cfg) override {
-    BuilderParams& p = params_;
-    p.start_without_global_pose = cfg.Get("start_without_global_pose", p.start_without_global_pose);
-    p.keyframe_distance_m = cfg.Get("keyframe_distance_m", p.keyframe_distance_m);
-    p.keyframe_angle_rad = cfg.Get("keyframe_angle_deg", p.keyframe_angle_rad * 180.0 / M_PI) * M_PI / 180.0;
-    p.prior_cov_inflation = cfg.Get("prior_cov_inflation", p.prior_cov_inflation);
-    p.prior_interval_s = cfg.Get("prior_interval_s", p.prior_interval_s);
-    p.prior_correlation_s = cfg.Get("prior_correlation_s", p.prior_correlation_s);
-    p.odom_scale_bias_std = cfg.Get("odom_scale_bias_std", p.odom_scale_bias_std);
-    p.odom_scale_bias_corr_m = cfg.Get("odom_scale_bias_corr_m", p.odom_scale_bias_corr_m);
-    p.odom_heading_bias_std_rad_per_m =
-        cfg.Get("odom_heading_bias_std_deg_per_m", p.odom_heading_bias_std_rad_per_m * 180.0 / M_PI) * M_PI / 180.0;
-    p.odom_heading_bias_corr_m = cfg.Get("odom_heading_bias_corr_m", p.odom_heading_bias_corr_m);
-    p.odom_bias_match_m = cfg.Get("odom_bias_match_m", p.odom_bias_match_m);
-    p.feature_min_observations = cfg.Get("feature_min_observations", p.feature_min_observations);
-    p.feature_reuse_keyframes = cfg.Get("feature_reuse_keyframes", p.feature_reuse_keyframes);
-    p.prior_gate_chi2 = cfg.Get("prior_gate_chi2", p.prior_gate_chi2);
-    p.reset_anchor_keyframes = cfg.Get("reset_anchor_keyframes", p.reset_anchor_keyframes);
-    p.prior_max_consecutive_gated = cfg.Get("prior_max_consecutive_gated", p.prior_max_consecutive_gated);
-    p.feature_gate_chi2 = cfg.Get("feature_gate_chi2", p.feature_gate_chi2);
-    p.feature_assoc_sigma_m = cfg.Get("feature_assoc_sigma_m", p.feature_assoc_sigma_m);
-    p.fix_landmarks_with_known_feature = cfg.Get("fix_landmarks_with_known_feature", p.fix_landmarks_with_known_feature);
-    p.window_keyframes = cfg.Get("window_keyframes", p.window_keyframes);
-    p.max_solve_ms = cfg.Get("max_solve_ms", p.max_solve_ms);
-    p.max_iterations = cfg.Get("max_iterations", p.max_iterations);
-    p.compute_covariances = cfg.Get("compute_covariances", p.compute_covariances);
-    min_mode_weight_ = cfg.Get("min_mode_weight", min_mode_weight_);
-    rate_hz_ = cfg.Get("optimize_hz", rate_hz_);
-    vo_channel_ = cfg.Get("vo_channel", vo_channel_);
-    mcl_channel_ = cfg.Get("mcl_channel", mcl_channel_);
-    tracks_channel_ = cfg.Get("tracks_channel", tracks_channel_);
-    pose_channel_ = cfg.Get("pose_channel", pose_channel_);
-    map_channel_ = cfg.Get("map_update_channel", map_channel_);
-    const std::string features_csv = cfg.Get("features_csv", std::string());
-    const std::string osm = cfg.Get("osm", std::string());
-    const bool features_cov_known = cfg.Get("features_cov_known", true);
+    ReadParams(cfg, &p_);  // ranges are checked (file:line) as the keys are read
     std::string why;
-    if (!params_.Validate(&why)) throw Error(cfg.Where(why.substr(0, why.find(' '))) + ": " + why);
-    if (!(rate_hz_ > 0.0 && rate_hz_ <= 10.0)) throw Error(cfg.Where("optimize_hz") + ": must be in (0, 10] [Hz]");
+    if (!p_.builder.Validate(&why)) throw Error(cfg.Where("builder") + ": " + why);
     std::shared_ptr<const FeatureMap> features;
-    if (!features_csv.empty()) {
-      features = std::make_shared<PointFeatureMap>(LoadFeatures(features_csv, osm, features_cov_known));
+    if (!p_.features_csv.empty()) {
+      features = std::make_shared<PointFeatureMap>(LoadFeatures(p_.features_csv, p_.osm, p_.features_cov_known));
     }
-    builder_ = std::make_unique<GraphBuilder>(params_, features);
+    builder_ = std::make_unique<GraphBuilder>(p_.builder, features);
     odo_.reserve(256);
     mcl_.reserve(256);
     tracks_.reserve(64);
@@ -155,11 +121,11 @@ class GraphNode : public Module {
   void Connect(Ports& ports) override {
     // Every VO step matters (covariance propagation), so fifo mailboxes; 10 Hz inputs at a
     // 1-2 Hz optimisation rate need ~10 slots, 64 leaves room for a slow solve.
-    vo_in_ = ports.AddInput<vo_delta_t>(vo_channel_, InputPolicy::Fifo(64));
-    mcl_in_ = ports.AddInput<pose_mcl_t>(mcl_channel_, InputPolicy::Fifo(64));
-    tracks_in_ = ports.AddInput<landmark_tracks_t>(tracks_channel_, InputPolicy::Fifo(32));
-    pose_out_ = ports.AddOutput<pose_smoothed_t>(pose_channel_);
-    map_out_ = ports.AddOutput<map_update_t>(map_channel_);
+    vo_in_ = ports.AddInput<vo_delta_t>(p_.vo_channel, InputPolicy::Fifo(64));
+    mcl_in_ = ports.AddInput<pose_mcl_t>(p_.mcl_channel, InputPolicy::Fifo(64));
+    tracks_in_ = ports.AddInput<landmark_tracks_t>(p_.tracks_channel, InputPolicy::Fifo(32));
+    pose_out_ = ports.AddOutput<pose_smoothed_t>(p_.pose_channel);
+    map_out_ = ports.AddOutput<map_update_t>(p_.map_update_channel);
     c_keyframes_ = ports.AddCounter("keyframes");
     c_landmarks_ = ports.AddCounter("landmarks");
     c_priors_ = ports.AddCounter("priors_added");
@@ -172,7 +138,7 @@ class GraphNode : public Module {
     c_exceptions_ = ports.AddCounter("exceptions");
     c_resets_ = ports.AddCounter("resets");
     log_ = &ports.log();
-    ports.SetPeriodic(rate_hz_);
+    ports.SetPeriodic(p_.optimize_hz);
   }
 
   StepStatus Step(const StepContext& ctx) noexcept override {
@@ -208,7 +174,7 @@ class GraphNode : public Module {
       g.utime = m.utime;
       g.T_map_body = SE2(m.x, m.y, m.heading_rad);
       g.cov = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(m.cov);
-      g.valid = m.state == pose_mcl_t::STATE_OK && m.mode_weight >= min_mode_weight_;
+      g.valid = m.state == pose_mcl_t::STATE_OK && m.mode_weight >= p_.min_mode_weight;
       events_.push_back({g.utime, 1, static_cast<int>(mcl_.size())});
       mcl_.push_back(g);
     }
@@ -309,11 +275,7 @@ class GraphNode : public Module {
     map_out_->Publish();
   }
 
-  BuilderParams params_;
-  double rate_hz_ = 2.0;         // optimisation rate [Hz] (DESIGN: 1-2 Hz)
-  double min_mode_weight_ = 0.5; // POSE_MCL used as a prior only when this unimodal [0, 1]
-  std::string vo_channel_ = "VO_DELTA", mcl_channel_ = "POSE_MCL", tracks_channel_ = "LANDMARK_TRACKS";
-  std::string pose_channel_ = "POSE_SMOOTHED", map_channel_ = "MAP_UPDATE";
+  GraphNodeParams p_;
   std::unique_ptr<GraphBuilder> builder_;
   Input<vo_delta_t>* vo_in_ = nullptr;
   Input<pose_mcl_t>* mcl_in_ = nullptr;

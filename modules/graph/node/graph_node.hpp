@@ -7,6 +7,39 @@
 
 namespace maploc::graph {
 
+/// The `graph` section of a config: the node's own settings, and the builder (with its solver)
+/// as the nested section `builder: {..., solver: {...}}`.
+struct GraphNodeParams {
+  double optimize_hz = 2.0;        // optimisation rate (DESIGN: 1-2 Hz) [Hz]
+  double min_mode_weight = 0.5;    // POSE_MCL is a prior only when this unimodal [-]
+  std::string vo_channel = "VO_DELTA";
+  std::string mcl_channel = "POSE_MCL";
+  std::string tracks_channel = "LANDMARK_TRACKS";
+  std::string pose_channel = "POSE_SMOOTHED";
+  std::string map_update_channel = "MAP_UPDATE";
+  std::string features_csv;        // map features (ReadFeatureCsv / LoadFeatures); empty: none
+  std::string osm;                 // the map whose projection a map-module feature CSV needs
+  bool features_cov_known = true;  // map-module features: surveyed (matched landmarks are fixed)
+  BuilderParams builder;
+
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit("optimize_hz", &optimize_hz, "Hz", "optimisation rate", params::Range{0.0, 10.0, true, false});
+    a->Visit("min_mode_weight", &min_mode_weight, "-", "POSE_MCL is a prior only when its mode weight is this high",
+             params::Fraction());
+    a->Visit("vo_channel", &vo_channel, "-", "VO_DELTA input");
+    a->Visit("mcl_channel", &mcl_channel, "-", "POSE_MCL input");
+    a->Visit("tracks_channel", &tracks_channel, "-", "LANDMARK_TRACKS input");
+    a->Visit("pose_channel", &pose_channel, "-", "POSE_SMOOTHED output");
+    a->Visit("map_update_channel", &map_update_channel, "-", "MAP_UPDATE output");
+    a->Visit("features_csv", &features_csv, "-", "map features the landmarks are matched to (empty: none)");
+    a->Visit("osm", &osm, "-", "OSM extract whose projection a map-module feature CSV needs");
+    a->Visit("features_cov_known", &features_cov_known, "-",
+             "map-module features are surveyed: matched landmarks become fixed nodes");
+    a->VisitStruct("builder", &builder, "graph construction and solver (GraphBuilder)");
+  }
+};
+
 /// Registers the "graph" module type with the runtime.
 void RegisterGraphNode();
 

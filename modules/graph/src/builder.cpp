@@ -62,34 +62,12 @@ bool BuilderParams::Validate(std::string* why) const {
     if (why) *why = m;
     return false;
   };
-  if (!(keyframe_distance_m > 0)) return fail("keyframe_distance_m must be > 0");
-  if (!(keyframe_angle_rad > 0)) return fail("keyframe_angle_rad must be > 0");
-  if (!(min_odom_sigma_xy_m > 0) || !(min_odom_sigma_theta_rad > 0)) return fail("min_odom_sigma_* must be > 0");
-  if (!(lost_odom_sigma_xy_m > 0) || !(lost_odom_sigma_theta_rad > 0)) return fail("lost_odom_sigma_* must be > 0");
-  if (!(prior_cov_inflation >= 1)) return fail("prior_cov_inflation must be >= 1");
-  if (!(odom_scale_bias_std >= 0)) return fail("odom_scale_bias_std must be >= 0");
-  if (!(odom_heading_bias_std_rad_per_m >= 0)) return fail("odom_heading_bias_std_deg_per_m must be >= 0");
-  if (!(odom_scale_bias_corr_m > 0)) return fail("odom_scale_bias_corr_m must be > 0");
-  if (!(odom_heading_bias_corr_m > 0)) return fail("odom_heading_bias_corr_m must be > 0");
-  if (!(odom_bias_match_m >= 0)) return fail("odom_bias_match_m must be >= 0");
-  if (!(prior_interval_s >= 0)) return fail("prior_interval_s must be >= 0");
-  if (!(prior_correlation_s >= 0)) return fail("prior_correlation_s must be >= 0");
-  if (!(prior_gate_chi2 > 0)) return fail("prior_gate_chi2 must be > 0");
-  if (prior_max_consecutive_gated < 0) return fail("prior_max_consecutive_gated must be >= 0");
-  if (reset_anchor_keyframes < 0) return fail("reset_anchor_keyframes must be >= 0");
-  if (!(prior_dcs_phi > 0) || !(feature_dcs_phi > 0)) return fail("*_dcs_phi must be > 0");
-  if (!(max_time_offset_s >= 0)) return fail("max_time_offset_s must be >= 0");
-  if (!(landmark_min_sigma_m > 0)) return fail("landmark_min_sigma_m must be > 0");
-  if (!(landmark_cauchy_delta > 0)) return fail("landmark_cauchy_delta must be > 0");
-  if (!(feature_gate_chi2 > 0)) return fail("feature_gate_chi2 must be > 0");
-  if (!(feature_search_radius_m > 0)) return fail("feature_search_radius_m must be > 0");
-  if (!(feature_assoc_sigma_m >= 0)) return fail("feature_assoc_sigma_m must be >= 0");
-  if (feature_min_observations < 1) return fail("feature_min_observations must be >= 1");
-  if (feature_reuse_keyframes < 0) return fail("feature_reuse_keyframes must be >= 0");
-  if (window_keyframes < 0) return fail("window_keyframes must be >= 0");
-  if (!(max_solve_ms > 0)) return fail("max_solve_ms must be > 0");
-  if (max_iterations < 1) return fail("max_iterations must be >= 1");
-  if (odom_history < 2) return fail("odom_history must be >= 2");
+  const std::string range = params::Check(*this);
+  if (!range.empty()) return fail(range);
+  std::string solver_why;
+  if (!solver.Validate(&solver_why)) return fail("solver." + solver_why);
+  // Optimize() runs between messages at 1-2 Hz: it needs a budget, not "unlimited".
+  if (!(solver.max_solve_ms > 0)) return fail("solver.max_solve_ms must be > 0: the builder solves in a time budget [ms]");
   return true;
 }
 
@@ -109,10 +87,7 @@ GraphBuilder::GraphBuilder(const BuilderParams& params, std::shared_ptr<const Fe
     : params_(params), features_(std::move(features)) {
   std::string why;
   if (!params_.Validate(&why)) throw Error("graph builder params: " + why);
-  SolverOptions o;
-  o.max_solve_ms = params_.max_solve_ms;
-  o.max_iterations = params_.max_iterations;
-  solver_.set_options(o);
+  solver_.set_options(params_.solver);
 }
 
 bool GraphBuilder::OdomAt(int64_t utime, SE2* T) const {
@@ -382,81 +357,89 @@ void GraphBuilder::AddLandmarkEdges(const Keyframe& kf) {
   pending_tracks_.clear();
 }
 
+bool GraphBuilder::RecentLandmark(const LandmarkState& st, int newest) const {
+  return params_.feature_reuse_keyframes <= 0 || newest - st.last_keyframe <= params_.feature_reuse_keyframes;
+}
+
+bool GraphBuilder::BestFeatureInGate(const Eigen::Vector2d& l, const Eigen::Matrix2d& cov,
+                                     const std::vector<int32_t>& used, const std::vector<int32_t>& used_before,
+                                     FeatureCandidate* best) const {
+  const double sa2 = params_.feature_assoc_sigma_m * params_.feature_assoc_sigma_m;
+  int in_gate = 0;
+  for (const MapFeature& f : features_->Near(l, params_.feature_search_radius_m)) {
+    if (std::find(used.begin(), used.end(), f.id) != used.end()) continue;
+    // A feature an earlier pass matched: the graph already holds where it is (the old node is
+    // on it), so the revisiting landmark must agree with it without the Sigma_assoc allowance.
+    const bool revisit = std::find(used_before.begin(), used_before.end(), f.id) != used_before.end();
+    const Eigen::Matrix2d S = f.cov + (revisit ? 0.0 : sa2) * Eigen::Matrix2d::Identity() + cov;
+    const Eigen::Vector2d r = l - f.p_map;
+    const double d2 = r.dot(S.inverse() * r);
+    if (!(d2 <= params_.feature_gate_chi2)) continue;
+    if (in_gate++ == 0 || d2 < best->d2) *best = FeatureCandidate{d2, best->track_id, f};
+  }
+  // Two features inside the gate: ambiguous, wait until the landmark is better known.
+  return in_gate == 1;
+}
+
+bool GraphBuilder::FeatureCrowded(int32_t track_id, const MapFeature& f, const Eigen::Matrix2d& cov,
+                                  int newest) const {
+  const double sa2 = params_.feature_assoc_sigma_m * params_.feature_assoc_sigma_m;
+  const Eigen::Matrix2d S = f.cov + sa2 * Eigen::Matrix2d::Identity() + cov;
+  const Eigen::Matrix2d S_inv = S.inverse();
+  for (const auto& [tid2, st2] : landmark_of_track_) {
+    if (tid2 == track_id || !RecentLandmark(st2, newest)) continue;
+    const Eigen::Vector2d r = graph_.variables()[graph_.VariableIndex(st2.var_id)].point() - f.p_map;
+    if (r.dot(S_inv * r) <= params_.feature_gate_chi2) return true;
+  }
+  return false;
+}
+
+void GraphBuilder::AnchorOnFeature(LandmarkState* st, const MapFeature& f) {
+  const double sa2 = params_.feature_assoc_sigma_m * params_.feature_assoc_sigma_m;
+  st->feature_id = f.id;
+  const Eigen::Matrix2d Sf = f.cov + sa2 * Eigen::Matrix2d::Identity();
+  if (f.cov_known && params_.fix_landmarks_with_known_feature) {
+    graph_.mutable_variables()[graph_.VariableIndex(st->var_id)].value.head<2>() = f.p_map;
+    graph_.SetFixed(st->var_id, true);
+    st->cov = f.cov;  // the node is now the surveyed feature
+    ++counters_.landmarks_fixed;
+  } else if (IsPd(Embed(Sf), 2)) {
+    st->feature_edge = graph_.AddPointPrior(st->var_id, f.p_map, Sf.inverse(), RobustKernel::Dcs(params_.feature_dcs_phi));
+    ++counters_.feature_constraints;
+  }
+}
+
 void GraphBuilder::AssociateFeatures() {
   if (!features_ || !aligned_) return;  // map features live in the map frame
   const int newest = static_cast<int>(keyframes_.size()) - 1;
   // Landmarks of a previous pass (not seen for feature_reuse_keyframes) neither hold their
   // feature nor crowd a gate: the same object may come back under a new track id.
-  auto recent = [&](const LandmarkState& st) {
-    return params_.feature_reuse_keyframes <= 0 || newest - st.last_keyframe <= params_.feature_reuse_keyframes;
-  };
   std::vector<int32_t> used, used_before;  // by a recent landmark / only by earlier passes
   for (const auto& [tid, st] : landmark_of_track_) {
-    if (st.feature_id >= 0) (recent(st) ? used : used_before).push_back(st.feature_id);
+    if (st.feature_id >= 0) (RecentLandmark(st, newest) ? used : used_before).push_back(st.feature_id);
   }
   std::map<int32_t, Eigen::Matrix2d> cov_of_track;
   for (const auto& l : landmarks_out_) cov_of_track[l.track_id] = l.cov;
-  const double sa2 = params_.feature_assoc_sigma_m * params_.feature_assoc_sigma_m;
-  struct Candidate {
-    double d2;
-    int32_t track_id;
-    MapFeature feature;
-  };
-  std::vector<Candidate> candidates;
+  std::vector<FeatureCandidate> candidates;
   for (auto& [tid, st] : landmark_of_track_) {
     if (st.feature_id >= 0 || st.observations < params_.feature_min_observations) continue;
     const auto c = cov_of_track.find(tid);
     // Only landmarks with a marginal covariance: a guessed one makes the gate meaningless.
     if (c == cov_of_track.end() || !c->second.allFinite() || !(c->second.trace() > 0)) continue;
     const Eigen::Vector2d l = graph_.variables()[graph_.VariableIndex(st.var_id)].point();
-    int in_gate = 0;
-    Candidate best{0, tid, {}};
-    for (const MapFeature& f : features_->Near(l, params_.feature_search_radius_m)) {
-      if (std::find(used.begin(), used.end(), f.id) != used.end()) continue;
-      // A feature an earlier pass matched: the graph already holds where it is (the old node is
-      // on it), so the revisiting landmark must agree with it without the Sigma_assoc allowance.
-      const bool revisit = std::find(used_before.begin(), used_before.end(), f.id) != used_before.end();
-      const Eigen::Matrix2d S = f.cov + (revisit ? 0.0 : sa2) * Eigen::Matrix2d::Identity() + c->second;
-      const Eigen::Vector2d r = l - f.p_map;
-      const double d2 = r.dot(S.inverse() * r);
-      if (!(d2 <= params_.feature_gate_chi2)) continue;
-      if (in_gate++ == 0 || d2 < best.d2) best = Candidate{d2, tid, f};
-    }
-    // Two features inside the gate: ambiguous, wait until the landmark is better known.
-    if (in_gate != 1) continue;
+    FeatureCandidate best{0, tid, {}};
+    if (!BestFeatureInGate(l, c->second, used, used_before, &best)) continue;
     // Another landmark inside the same feature's gate: ambiguous the other way round (a
     // landmark missing from the map next to one that is in it).
-    const Eigen::Matrix2d S = best.feature.cov + sa2 * Eigen::Matrix2d::Identity() + c->second;
-    const Eigen::Matrix2d S_inv = S.inverse();
-    bool crowded = false;
-    for (const auto& [tid2, st2] : landmark_of_track_) {
-      if (tid2 == tid || !recent(st2)) continue;
-      const Eigen::Vector2d r = graph_.variables()[graph_.VariableIndex(st2.var_id)].point() - best.feature.p_map;
-      if (r.dot(S_inv * r) <= params_.feature_gate_chi2) {
-        crowded = true;
-        break;
-      }
-    }
-    if (!crowded) candidates.push_back(best);
+    if (!FeatureCrowded(tid, best.feature, c->second, newest)) candidates.push_back(best);
   }
   // Greedy one-to-one assignment in ascending Mahalanobis distance (paper B, algorithms.md §4).
-  std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) { return a.d2 < b.d2; });
-  for (const Candidate& cand : candidates) {
+  std::sort(candidates.begin(), candidates.end(),
+            [](const FeatureCandidate& a, const FeatureCandidate& b) { return a.d2 < b.d2; });
+  for (const FeatureCandidate& cand : candidates) {
     if (std::find(used.begin(), used.end(), cand.feature.id) != used.end()) continue;
-    LandmarkState& st = landmark_of_track_[cand.track_id];
-    const MapFeature& f = cand.feature;
-    st.feature_id = f.id;
-    used.push_back(f.id);
-    const Eigen::Matrix2d Sf = f.cov + sa2 * Eigen::Matrix2d::Identity();
-    if (f.cov_known && params_.fix_landmarks_with_known_feature) {
-      graph_.mutable_variables()[graph_.VariableIndex(st.var_id)].value.head<2>() = f.p_map;
-      graph_.SetFixed(st.var_id, true);
-      st.cov = f.cov;  // the node is now the surveyed feature
-      ++counters_.landmarks_fixed;
-    } else if (IsPd(Embed(Sf), 2)) {
-      st.feature_edge = graph_.AddPointPrior(st.var_id, f.p_map, Sf.inverse(), RobustKernel::Dcs(params_.feature_dcs_phi));
-      ++counters_.feature_constraints;
-    }
+    used.push_back(cand.feature.id);
+    AnchorOnFeature(&landmark_of_track_[cand.track_id], cand.feature);
   }
 }
 

@@ -12,6 +12,7 @@
 #include "maploc/pose_mcl_t.hpp"
 #include "maploc/pose_smoothed_t.hpp"
 #include "maploc/runtime/lcm_log.hpp"
+#include "maploc/runtime/params.hpp"
 #include "maploc/runtime/runtime.hpp"
 #include "maploc/vo_delta_t.hpp"
 #include "maploc/common/build_paths.hpp"
@@ -119,7 +120,7 @@ TEST_CASE("graph node smooths POSE_MCL at 2 Hz in lockstep", "[graph][node]") {
 
 TEST_CASE("graph node rejects a bad parameter naming the key", "[graph][node]") {
   graph::RegisterGraphNode();
-  REQUIRE_THROWS_WITH(Runtime(ConfigNode::FromString("modules:\n  graph: {type: graph, keyframe_distance_m: -1}\n",
+  REQUIRE_THROWS_WITH(Runtime(ConfigNode::FromString("modules:\n  graph: {type: graph, builder: {keyframe_distance_m: -1}}\n",
                                                      "bad.yaml"),
                               true),
                       Catch::Contains("keyframe_distance_m"));
@@ -304,4 +305,27 @@ TEST_CASE("features_csv in the map module's format is projected with the osm key
   CHECK(features[0].cov_known);
   CHECK_FALSE(graph::LoadFeatures(path, osm, false)[0].cov_known);
   REQUIRE_THROWS_WITH(graph::LoadFeatures(path, "", true), Catch::Contains("osm key"));
+}
+
+TEST_CASE("graph section reaches the builder and its solver, range errors name file:line", "[graph][node][params]") {
+  graph::GraphNodeParams p;
+  ReadParams(ConfigNode::FromString("optimize_hz: 1\nbuilder:\n  min_odom_sigma_xy_m: 0.01\n  odom_history: 64\n"
+                                    "  solver: {method: gauss-newton, ordering: amd, max_iterations: 3}\n",
+                                    "graph.yaml"),
+             &p);
+  CHECK(p.optimize_hz == 1.0);
+  CHECK(p.builder.min_odom_sigma_xy_m == 0.01);
+  CHECK(p.builder.odom_history == 64);
+  CHECK(p.builder.solver.method == graph::Method::kGaussNewton);
+  CHECK(p.builder.solver.ordering == graph::Ordering::kAmd);
+  CHECK(p.builder.solver.max_iterations == 3);
+  CHECK(p.builder.solver.max_solve_ms == graph::OnlineSolverOptions().max_solve_ms);  // default kept
+  std::string why;
+  CHECK(p.builder.Validate(&why));
+  graph::GraphNodeParams q;
+  REQUIRE_THROWS_WITH(ReadParams(ConfigNode::FromString("builder:\n  solver: {max_iterations: 0}\n", "bad.yaml"), &q),
+                      Catch::Contains("bad.yaml:2") && Catch::Contains("max_iterations"));
+  q.builder.solver.max_solve_ms = 0;  // unlimited is a valid SolverOptions, not a valid builder budget
+  REQUIRE_FALSE(q.builder.Validate(&why));
+  CHECK(why.find("solver.max_solve_ms") != std::string::npos);
 }

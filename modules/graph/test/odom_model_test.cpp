@@ -58,7 +58,7 @@ TEST_CASE("Odometry bias covariance accumulates to the OU variance at the match 
   p.min_odom_sigma_theta_rad = 1e-9;
   p.compute_covariances = true;
   p.window_keyframes = 0;
-  p.max_iterations = 3;
+  p.solver.max_iterations = 3;
   SECTION("per-step formula") {
     // A step along x: the scale part is all along-track, proportional to the length.
     const Eigen::Matrix3d Q = OdometryBiasCovariance(SE2(2.0, 0.0, 0.0), p);

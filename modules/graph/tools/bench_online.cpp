@@ -37,41 +37,56 @@ struct Landmark {
   bool surveyed;
 };
 
-}  // namespace
+/// The drive: planar ground truth and, when given, the VO trajectory of the same frames.
+struct Drive {
+  std::vector<SE2> truth, vo;
+  int frames = 0;
+};
 
-int RunBenchGraphOnline(const OnlineBenchArgs& a) {
+Drive LoadDrive(const OnlineBenchArgs& a) {
   const std::string gt_path = a.data_dir + "/kitti_odometry_ground_truth/poses/" + a.seq + ".txt";
   if (!fs::exists(gt_path)) throw Error(gt_path + ": KITTI ground truth not found (set --data)");
   const auto gt34 = kitti::ReadPoses(gt_path);
-  std::vector<SE2> truth;
-  for (const auto& P : gt34) truth.push_back(Planar(P));
-  std::vector<SE2> vo_traj;
+  Drive d;
+  for (const auto& P : gt34) d.truth.push_back(Planar(P));
   if (!a.odometry.empty()) {
     const auto vo34 = kitti::ReadPoses(a.odometry);
     if (vo34.size() != gt34.size()) {
       throw Error(a.odometry + ": " + std::to_string(vo34.size()) + " poses, expected " +
                   std::to_string(gt34.size()) + " (one per ground-truth frame)");
     }
-    for (const auto& P : vo34) vo_traj.push_back(Planar(P));
+    for (const auto& P : vo34) d.vo.push_back(Planar(P));
   }
-  int frames = static_cast<int>(truth.size());
-  if (a.max_frames > 0) frames = std::min(frames, a.max_frames);
-  if (!(a.rate_hz > 0 && a.rate_hz <= 10)) throw Error("--rate must be in (0, 10] Hz");
-  const int frames_per_step = std::max(1, static_cast<int>(std::lround(10.0 / a.rate_hz)));
+  d.frames = static_cast<int>(d.truth.size());
+  if (a.max_frames > 0) d.frames = std::min(d.frames, a.max_frames);
+  return d;
+}
 
-  std::mt19937 rng(a.seed);
-  std::normal_distribution<double> n01(0.0, 1.0);
-  std::uniform_real_distribution<double> u01(0.0, 1.0);
-  // Landmarks every ~landmark_spacing m of road, 4-10 m to either side.
+/// One random stream for the whole run (the draws' order is the benchmark's definition).
+struct Noise {
+  explicit Noise(unsigned seed) : rng(seed) {}
+  std::mt19937 rng;
+  std::normal_distribution<double> n01{0.0, 1.0};
+  std::uniform_real_distribution<double> u01{0.0, 1.0};
+};
+
+/// Landmarks every ~spacing m of road, 4-10 m to either side, half of them surveyed.
+std::vector<Landmark> SimulateLandmarks(const Drive& d, double spacing_m, Noise* noise) {
+  auto& rng = noise->rng;
+  auto& u01 = noise->u01;
   std::vector<Landmark> lms;
   double since = 0.0;
-  for (int k = 1; k < frames; ++k) {
-    since += (truth[k].translation() - truth[k - 1].translation()).norm();
-    if (since < a.landmark_spacing_m) continue;
+  for (int k = 1; k < d.frames; ++k) {
+    since += (d.truth[k].translation() - d.truth[k - 1].translation()).norm();
+    if (since < spacing_m) continue;
     since = 0.0;
     const double side = (u01(rng) < 0.5 ? -1.0 : 1.0) * (4.0 + 6.0 * u01(rng));
-    lms.push_back({truth[k] * Eigen::Vector2d(0.0, side), u01(rng) < 0.5});
+    lms.push_back({d.truth[k] * Eigen::Vector2d(0.0, side), u01(rng) < 0.5});
   }
+  return lms;
+}
+
+std::vector<MapFeature> SurveyedFeatures(const std::vector<Landmark>& lms) {
   std::vector<MapFeature> features;
   for (size_t j = 0; j < lms.size(); ++j) {
     if (!lms[j].surveyed) continue;
@@ -82,92 +97,78 @@ int RunBenchGraphOnline(const OnlineBenchArgs& a) {
     f.cov_known = true;
     features.push_back(f);
   }
-  BuilderParams bp;
-  bp.max_solve_ms = a.budget_ms;
-  bp.window_keyframes = a.window;
-  GraphBuilder builder(bp, std::make_shared<PointFeatureMap>(features));
+  return features;
+}
 
-  const double dt = 0.1;
-  const double phi = std::exp(-dt / a.mcl_tau_s);  // AR(1) coefficient of the filter's error
-  Eigen::Vector3d mcl_err(0, 0, 0);
-  SE2 T_odom;
+/// Frame k's VO step (the VO trajectory's, else GT with 1 % error); integrates *T_odom.
+OdometryInput SimulatedOdometry(const Drive& d, int k, int64_t utime, Noise* noise, SE2* T_odom) {
+  auto& rng = noise->rng;
+  auto& n01 = noise->n01;
+  OdometryInput o;
+  o.utime = utime;
+  if (k > 0) {
+    if (!d.vo.empty()) {
+      o.T_prev_cur = Between(d.vo[k - 1], d.vo[k]);
+    } else {
+      const SE2 dd = Between(d.truth[k - 1], d.truth[k]);
+      const double dist = std::hypot(dd.x, dd.y);
+      o.T_prev_cur = SE2(dd.x * (1.0 + 0.01 * n01(rng)), dd.y + 0.005 * dist * n01(rng),
+                         dd.theta + 1e-4 * dist * n01(rng));
+    }
+  }
+  const double dist = std::hypot(o.T_prev_cur.x, o.T_prev_cur.y);
+  // 1 % of the step in translation, 0.01 deg/m in heading (a stereo VO's error level).
+  o.cov = Eigen::Vector3d(std::pow(0.01 * dist + 0.002, 2), std::pow(0.01 * dist + 0.002, 2),
+                          std::pow(1.7e-4 * dist + 1e-4, 2)).asDiagonal();
+  *T_odom = *T_odom * o.T_prev_cur;
+  o.T_odom_body = *T_odom;
+  return o;
+}
+
+/// The landmarks ahead and in range of the true pose, with range-dependent noise.
+TracksInput SimulatedTracks(const OnlineBenchArgs& a, const std::vector<Landmark>& lms, const SE2& Tt,
+                            const SE2& T_odom, int64_t utime, Noise* noise) {
+  auto& rng = noise->rng;
+  auto& n01 = noise->n01;
+  TracksInput tr;
+  tr.utime = utime;
+  for (size_t j = 0; j < lms.size(); ++j) {
+    const Eigen::Vector2d p_body = Tt.Inverse() * lms[j].p;
+    if (p_body.norm() > a.landmark_range_m || p_body.x() < 0.0) continue;  // ahead, in range
+    TrackObservation t;
+    t.track_id = static_cast<int32_t>(j);
+    const double sigma = 0.1 + 0.01 * p_body.norm();
+    t.p_odom = T_odom * (p_body + Eigen::Vector2d(sigma * n01(rng), sigma * n01(rng)));
+    t.cov = sigma * sigma * Eigen::Matrix2d::Identity();
+    t.observed = true;
+    tr.tracks.push_back(t);
+  }
+  return tr;
+}
+
+struct OnlineStats {
   std::vector<double> step_ms;
   int budget_hits = 0;
   double se_smoothed = 0, se_mcl = 0;
   int n_eval = 0;
   Summary last;
-  for (int k = 0; k < frames; ++k) {
-    const int64_t utime = 1'300'000'000'000'000 + int64_t{k} * 100'000;
-    Stopwatch step;
-    OdometryInput o;
-    o.utime = utime;
-    if (k > 0) {
-      if (!vo_traj.empty()) {
-        o.T_prev_cur = Between(vo_traj[k - 1], vo_traj[k]);
-      } else {
-        const SE2 d = Between(truth[k - 1], truth[k]);
-        const double dist = std::hypot(d.x, d.y);
-        o.T_prev_cur = SE2(d.x * (1.0 + 0.01 * n01(rng)), d.y + 0.005 * dist * n01(rng),
-                           d.theta + 1e-4 * dist * n01(rng));
-      }
-    }
-    const double dist = std::hypot(o.T_prev_cur.x, o.T_prev_cur.y);
-    // 1 % of the step in translation, 0.01 deg/m in heading (a stereo VO's error level).
-    o.cov = Eigen::Vector3d(std::pow(0.01 * dist + 0.002, 2), std::pow(0.01 * dist + 0.002, 2),
-                            std::pow(1.7e-4 * dist + 1e-4, 2)).asDiagonal();
-    T_odom = T_odom * o.T_prev_cur;
-    o.T_odom_body = T_odom;
-    builder.AddOdometry(o);
+};
 
-    const double s_xy = a.mcl_sigma_m, s_th = a.mcl_sigma_deg * M_PI / 180.0;
-    const double q = std::sqrt(1.0 - phi * phi);
-    mcl_err = phi * mcl_err + q * Eigen::Vector3d(s_xy * n01(rng), s_xy * n01(rng), s_th * n01(rng));
-    const SE2& Tt = truth[k];
-    GlobalPoseInput g;
-    g.utime = utime;
-    g.valid = true;
-    g.T_map_body = SE2(Tt.x + mcl_err.x(), Tt.y + mcl_err.y(), Tt.theta + mcl_err.z());
-    g.cov = Eigen::Vector3d(s_xy * s_xy, s_xy * s_xy, s_th * s_th).asDiagonal();
-    builder.AddGlobalPose(g);
-
-    TracksInput tr;
-    tr.utime = utime;
-    for (size_t j = 0; j < lms.size(); ++j) {
-      const Eigen::Vector2d p_body = Tt.Inverse() * lms[j].p;
-      if (p_body.norm() > a.landmark_range_m || p_body.x() < 0.0) continue;  // ahead, in range
-      TrackObservation t;
-      t.track_id = static_cast<int32_t>(j);
-      const double sigma = 0.1 + 0.01 * p_body.norm();
-      t.p_odom = T_odom * (p_body + Eigen::Vector2d(sigma * n01(rng), sigma * n01(rng)));
-      t.cov = sigma * sigma * Eigen::Matrix2d::Identity();
-      t.observed = true;
-      tr.tracks.push_back(t);
-    }
-    builder.AddTracks(tr);
-    if (k % frames_per_step == frames_per_step - 1) {
-      last = builder.Optimize();
-      if (last.termination == Termination::kTimeBudget) ++budget_hits;
-      step_ms.push_back(step.ElapsedMs());
-      const SmoothedPose sp = builder.Smoothed();
-      if (sp.valid && k > 100) {
-        se_smoothed += (sp.T_map_body.translation() - Tt.translation()).squaredNorm();
-        se_mcl += (g.T_map_body.translation() - Tt.translation()).squaredNorm();
-        ++n_eval;
-      }
-    }
-  }
+void Report(const OnlineBenchArgs& a, int frames, size_t num_landmarks, size_t num_features,
+            const GraphBuilder& builder, const OnlineStats& st) {
   const BuilderCounters& c = builder.counters();
-  const double rms_s = std::sqrt(se_smoothed / std::max(1, n_eval));
-  const double rms_m = std::sqrt(se_mcl / std::max(1, n_eval));
+  const std::vector<double>& step_ms = st.step_ms;
+  const double rms_s = std::sqrt(st.se_smoothed / std::max(1, st.n_eval));
+  const double rms_m = std::sqrt(st.se_mcl / std::max(1, st.n_eval));
   std::printf("bench graph-online: KITTI %s, %d frames, odometry %s, simulated filter error sigma %.2f m / %.2f deg "
               "(AR(1), tau %.1f s), %zu landmarks (%zu surveyed), %.1f Hz, budget %.0f ms, window %d keyframes\n",
               a.seq.c_str(), frames, a.odometry.empty() ? "GT + 1% error model" : a.odometry.c_str(), a.mcl_sigma_m,
-              a.mcl_sigma_deg, a.mcl_tau_s, lms.size(), features.size(), a.rate_hz, a.budget_ms, a.window);
+              a.mcl_sigma_deg, a.mcl_tau_s, num_landmarks, num_features, a.rate_hz, a.budget_ms, a.window);
   std::printf("  steps %zu   step time p50 %.2f ms   p99 %.2f ms   max %.2f ms   budget hits %d\n", step_ms.size(),
-              Percentile(step_ms, 50), Percentile(step_ms, 99), Percentile(step_ms, 100), budget_hits);
+              Percentile(step_ms, 50), Percentile(step_ms, 99), Percentile(step_ms, 100), st.budget_hits);
   std::printf("  graph at the end: %d poses, %d landmarks, %zu edges (last solve: %d unknowns, %d iterations)\n",
               builder.graph().num_poses(), builder.graph().num_points(), builder.graph().edges().size(),
-              last.num_unknowns, last.iterations);
+              st.last.num_unknowns, st.last.iterations);
   std::printf("  position RMS vs ground truth: smoothed %.3f m   filter (simulated) %.3f m   ratio %.3f\n", rms_s, rms_m,
               rms_s / rms_m);
   std::printf("  priors %lld (gated %lld)   landmark edges %lld   landmarks fixed on features %lld   bad input %lld\n",
@@ -184,7 +185,7 @@ int RunBenchGraphOnline(const OnlineBenchArgs& a) {
       .Add("step_ms_p50", Percentile(step_ms, 50))
       .Add("step_ms_p99", Percentile(step_ms, 99))
       .Add("step_ms_max", Percentile(step_ms, 100))
-      .Add("budget_hits", budget_hits)
+      .Add("budget_hits", st.budget_hits)
       .Add("poses", builder.graph().num_poses())
       .Add("landmarks", builder.graph().num_points())
       .Add("edges", static_cast<long long>(builder.graph().edges().size()))
@@ -192,6 +193,60 @@ int RunBenchGraphOnline(const OnlineBenchArgs& a) {
       .Add("filter_rms_m", rms_m)
       .Add("landmarks_fixed", static_cast<long long>(c.landmarks_fixed));
   PrintResult(r);
+}
+
+}  // namespace
+
+int RunBenchGraphOnline(const OnlineBenchArgs& a) {
+  const Drive drive = LoadDrive(a);
+  const int frames = drive.frames;
+  if (!(a.rate_hz > 0 && a.rate_hz <= 10)) throw Error("--rate must be in (0, 10] Hz");
+  const int frames_per_step = std::max(1, static_cast<int>(std::lround(10.0 / a.rate_hz)));
+
+  Noise noise(a.seed);
+  const std::vector<Landmark> lms = SimulateLandmarks(drive, a.landmark_spacing_m, &noise);
+  const std::vector<MapFeature> features = SurveyedFeatures(lms);
+  BuilderParams bp;
+  bp.solver.max_solve_ms = a.budget_ms;
+  bp.window_keyframes = a.window;
+  GraphBuilder builder(bp, std::make_shared<PointFeatureMap>(features));
+
+  auto& rng = noise.rng;
+  auto& n01 = noise.n01;
+  const double dt = 0.1;
+  const double phi = std::exp(-dt / a.mcl_tau_s);  // AR(1) coefficient of the filter's error
+  Eigen::Vector3d mcl_err(0, 0, 0);
+  SE2 T_odom;
+  OnlineStats st;
+  for (int k = 0; k < frames; ++k) {
+    const int64_t utime = 1'300'000'000'000'000 + int64_t{k} * 100'000;
+    Stopwatch step;
+    builder.AddOdometry(SimulatedOdometry(drive, k, utime, &noise, &T_odom));
+
+    const double s_xy = a.mcl_sigma_m, s_th = a.mcl_sigma_deg * M_PI / 180.0;
+    const double q = std::sqrt(1.0 - phi * phi);
+    mcl_err = phi * mcl_err + q * Eigen::Vector3d(s_xy * n01(rng), s_xy * n01(rng), s_th * n01(rng));
+    const SE2& Tt = drive.truth[k];
+    GlobalPoseInput g;
+    g.utime = utime;
+    g.valid = true;
+    g.T_map_body = SE2(Tt.x + mcl_err.x(), Tt.y + mcl_err.y(), Tt.theta + mcl_err.z());
+    g.cov = Eigen::Vector3d(s_xy * s_xy, s_xy * s_xy, s_th * s_th).asDiagonal();
+    builder.AddGlobalPose(g);
+
+    builder.AddTracks(SimulatedTracks(a, lms, Tt, T_odom, utime, &noise));
+    if (k % frames_per_step != frames_per_step - 1) continue;
+    st.last = builder.Optimize();
+    if (st.last.termination == Termination::kTimeBudget) ++st.budget_hits;
+    st.step_ms.push_back(step.ElapsedMs());
+    const SmoothedPose sp = builder.Smoothed();
+    if (sp.valid && k > 100) {
+      st.se_smoothed += (sp.T_map_body.translation() - Tt.translation()).squaredNorm();
+      st.se_mcl += (g.T_map_body.translation() - Tt.translation()).squaredNorm();
+      ++st.n_eval;
+    }
+  }
+  Report(a, frames, lms.size(), features.size(), builder, st);
   return 0;
 }
 

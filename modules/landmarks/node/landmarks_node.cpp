@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "maploc/common/error.hpp"
+#include "maploc/runtime/params.hpp"
 #include "maploc/runtime/registry.hpp"
 
 namespace maploc::landmarks {
@@ -14,61 +15,13 @@ using RtStatus = runtime::StepStatus;
 
 NodeParams ReadNodeParams(const ConfigNode& cfg) {
   NodeParams p;
-  p.obs_channel = cfg.Get("obs_channel", p.obs_channel);
-  p.vo_channel = cfg.Get("vo_channel", p.vo_channel);
-  p.output_channel = cfg.Get("output_channel", p.output_channel);
-  p.obs_queue = cfg.Get("obs_queue", p.obs_queue);
-  p.vo_queue = cfg.Get("vo_queue", p.vo_queue);
-  p.max_wait_us = cfg.Get("max_wait_us", p.max_wait_us);
-  p.publish_empty = cfg.Get("publish_empty", p.publish_empty);
-  if (p.obs_queue < 1 || p.obs_queue > 1024) throw Error(cfg.Where("obs_queue") + ": must be in [1, 1024]");
-  if (p.vo_queue < 1 || p.vo_queue > 100000) throw Error(cfg.Where("vo_queue") + ": must be in [1, 100000]");
-  if (p.max_wait_us < 0) throw Error(cfg.Where("max_wait_us") + ": must be >= 0 [us]");
-
-  TrackerParams& t = p.tracker;
-  const ConfigNode tc = cfg.Child("tracker");
-  t.gate_chi2 = tc.Get("gate_chi2", t.gate_chi2);
-  const std::string assoc = tc.Get("association", std::string("hungarian"));
-  if (assoc == "hungarian") {
-    t.association = Association::kHungarian;
-  } else if (assoc == "greedy") {
-    t.association = Association::kGreedy;
-  } else {
-    throw Error(tc.Where("association") + ": expected 'hungarian' or 'greedy', got '" + assoc + "'");
-  }
-  t.detection_prob = tc.Get("detection_prob", t.detection_prob);
-  t.clutter_density = tc.Get("clutter_density", t.clutter_density);
-  t.max_range_m = tc.Get("max_range_m", t.max_range_m);
-  t.min_range_m = tc.Get("min_range_m", t.min_range_m);
-  t.half_fov_rad = tc.Get("half_fov_rad", t.half_fov_rad);
-  t.default_meas_sigma_m = tc.Get("default_meas_sigma_m", t.default_meas_sigma_m);
-  t.min_meas_sigma_m = tc.Get("min_meas_sigma_m", t.min_meas_sigma_m);
-  t.use_motion_noise = tc.Get("use_motion_noise", t.use_motion_noise);
-  t.process_noise_m2_per_scan = tc.Get("process_noise_m2_per_scan", t.process_noise_m2_per_scan);
-  t.extra_motion_sigma_rel = tc.Get("extra_motion_sigma_rel", t.extra_motion_sigma_rel);
-  t.extra_motion_sigma_heading_per_m = tc.Get("extra_motion_sigma_heading_per_m", t.extra_motion_sigma_heading_per_m);
-  t.confirm_m = tc.Get("confirm_m", t.confirm_m);
-  t.confirm_n = tc.Get("confirm_n", t.confirm_n);
-  t.max_consecutive_misses = tc.Get("max_consecutive_misses", t.max_consecutive_misses);
-  t.initial_existence = tc.Get("initial_existence", t.initial_existence);
-  t.survival_prob = tc.Get("survival_prob", t.survival_prob);
-  t.delete_existence = tc.Get("delete_existence", t.delete_existence);
-  t.delete_range_m = tc.Get("delete_range_m", t.delete_range_m);
-  t.max_tracks = tc.Get("max_tracks", t.max_tracks);
-  t.max_detections = tc.Get("max_detections", t.max_detections);
-  t.num_classes = tc.Get("num_classes", t.num_classes);
-  t.max_abs_coordinate_m = tc.Get("max_abs_coordinate_m", t.max_abs_coordinate_m);
+  runtime::ReadParams(cfg, &p);  // ranges are checked (file:line) as the keys are read
+  // The cross-field conditions; their messages start with the field's name.
   std::string why;
-  if (!t.Validate(&why)) throw Error(tc.Where(why.substr(0, why.find(' '))) + ": " + why);
-
-  OdometryParams& o = p.odometry;
+  const ConfigNode tc = cfg.Child("tracker");
+  if (!p.tracker.Validate(&why)) throw Error(tc.Where(why.substr(0, why.find(' '))) + ": " + why);
   const ConfigNode oc = cfg.Child("odometry");
-  o.capacity = oc.Get("capacity", o.capacity);
-  o.max_extrapolation_us = oc.Get("max_extrapolation_us", o.max_extrapolation_us);
-  o.lost_sigma_xy_m = oc.Get("lost_sigma_xy_m", o.lost_sigma_xy_m);
-  o.lost_sigma_heading_rad = oc.Get("lost_sigma_heading_rad", o.lost_sigma_heading_rad);
-  o.max_abs_coordinate_m = oc.Get("max_abs_coordinate_m", o.max_abs_coordinate_m);
-  if (!o.Validate(&why)) throw Error(oc.Where(why.substr(0, why.find(' '))) + ": " + why);
+  if (!p.odometry.Validate(&why)) throw Error(oc.Where(why.substr(0, why.find(' '))) + ": " + why);
   return p;
 }
 

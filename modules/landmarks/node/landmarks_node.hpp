@@ -29,10 +29,25 @@ struct NodeParams {
   bool publish_empty = true;         // publish a message even when no track is confirmed
   TrackerParams tracker;
   OdometryParams odometry;
+
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->Visit("obs_channel", &obs_channel, "-", "LANDMARK_OBS input");
+    a->Visit("vo_channel", &vo_channel, "-", "VO_DELTA input");
+    a->Visit("output_channel", &output_channel, "-", "LANDMARK_TRACKS output");
+    a->Visit("obs_queue", &obs_queue, "-", "observation sets waiting for their VO (fifo)", Between(1, 1024));
+    a->Visit("vo_queue", &vo_queue, "-", "VO messages between steps (fifo)", Between(1, 100000));
+    a->Visit("max_wait_us", &max_wait_us, "us", "an observation older than this stops waiting for VO", NonNegative());
+    a->Visit("publish_empty", &publish_empty, "-", "publish even when no track is confirmed");
+    a->VisitStruct("tracker", &tracker, "the multi-target tracker");
+    a->VisitStruct("odometry", &odometry, "the VO buffer giving each scan its pose and motion");
+  }
 };
 
-/// Reads the node's keys (every TrackerParams / OdometryParams field under its own name).
-/// Throws maploc::Error naming the key for a bad value.
+/// Reads the node's section: its own keys, `tracker: {...}` (TrackerParams) and
+/// `odometry: {...}` (OdometryParams), every field under its own name. Throws maploc::Error
+/// naming the file and the key for a bad value.
 NodeParams ReadNodeParams(const runtime::ConfigNode& cfg);
 
 class LandmarksNode : public runtime::Module {

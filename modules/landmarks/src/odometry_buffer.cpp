@@ -9,16 +9,9 @@
 namespace maploc::landmarks {
 
 bool OdometryParams::Validate(std::string* error) const {
-  auto fail = [&](const std::string& msg) {
-    if (error) *error = msg;
-    return false;
-  };
-  if (capacity < 2 || capacity > 100000) return fail("capacity must be in [2, 100000]");
-  if (max_extrapolation_us < 0) return fail("max_extrapolation_us must be >= 0 [us]");
-  if (!(lost_sigma_xy_m >= 0.0) || !(lost_sigma_heading_rad >= 0.0))
-    return fail("lost_sigma_xy_m and lost_sigma_heading_rad must be >= 0");
-  if (!(max_abs_coordinate_m > 0.0)) return fail("max_abs_coordinate_m must be > 0 [m]");
-  return true;
+  const std::string range = params::Check(*this);
+  if (!range.empty() && error) *error = range;
+  return range.empty();
 }
 
 OdometryBuffer::OdometryBuffer(const OdometryParams& params) : params_(params) {

@@ -51,30 +51,13 @@ bool TrackerParams::Validate(std::string* error) const {
     if (error) *error = msg;
     return false;
   };
-  if (!(gate_chi2 > 0.0)) return fail("gate_chi2 must be > 0 (chi-square 2 dof, e.g. 9.21)");
-  if (!(detection_prob > 0.0 && detection_prob < 1.0)) return fail("detection_prob must be in (0, 1)");
-  if (!(clutter_density >= 0.0 && Finite(clutter_density))) return fail("clutter_density must be >= 0 [1/m^2]");
-  if (!(min_range_m >= 0.0 && max_range_m > min_range_m)) return fail("min_range_m must be >= 0 and < max_range_m [m]");
-  if (!(half_fov_rad > 0.0 && half_fov_rad <= M_PI + 1e-12)) return fail("half_fov_rad must be in (0, pi]");
-  if (!(default_meas_sigma_m > 0.0)) return fail("default_meas_sigma_m must be > 0 [m]");
-  if (!(min_meas_sigma_m > 0.0 && min_meas_sigma_m <= default_meas_sigma_m))
-    return fail("min_meas_sigma_m must be in (0, default_meas_sigma_m] [m]");
-  if (!(process_noise_m2_per_scan >= 0.0)) return fail("process_noise_m2_per_scan must be >= 0 [m^2]");
-  if (!(extra_motion_sigma_rel >= 0.0 && extra_motion_sigma_rel < 10.0))
-    return fail("extra_motion_sigma_rel must be in [0, 10) [m/m]");
-  if (!(extra_motion_sigma_heading_per_m >= 0.0 && extra_motion_sigma_heading_per_m < 10.0))
-    return fail("extra_motion_sigma_heading_per_m must be in [0, 10) [rad/m]");
-  if (confirm_n < 1 || confirm_n > 31) return fail("confirm_n must be in [1, 31]");
-  if (confirm_m < 1 || confirm_m > confirm_n) return fail("confirm_m must be in [1, confirm_n]");
-  if (max_consecutive_misses < 1) return fail("max_consecutive_misses must be >= 1");
-  if (!(initial_existence > 0.0 && initial_existence < 1.0)) return fail("initial_existence must be in (0, 1)");
-  if (!(survival_prob > 0.0 && survival_prob <= 1.0)) return fail("survival_prob must be in (0, 1]");
-  if (!(delete_existence >= 0.0 && delete_existence < initial_existence))
-    return fail("delete_existence must be in [0, initial_existence)");
+  const std::string range = params::Check(*this);
+  if (!range.empty()) return fail(range);
+  if (!(max_range_m > min_range_m)) return fail("min_range_m must be < max_range_m [m]");
+  if (!(min_meas_sigma_m <= default_meas_sigma_m)) return fail("min_meas_sigma_m must be <= default_meas_sigma_m [m]");
+  if (confirm_m > confirm_n) return fail("confirm_m must be in [1, confirm_n]");
+  if (!(delete_existence < initial_existence)) return fail("delete_existence must be < initial_existence");
   if (!(delete_range_m >= max_range_m)) return fail("delete_range_m must be >= max_range_m [m]");
-  if (max_tracks < 1 || max_tracks > 100000) return fail("max_tracks must be in [1, 100000]");
-  if (max_detections < 1 || max_detections > 100000) return fail("max_detections must be in [1, 100000]");
-  if (num_classes < 1 || num_classes > 128) return fail("num_classes must be in [1, 128]");
   if (!(max_abs_coordinate_m > max_range_m)) return fail("max_abs_coordinate_m must be > max_range_m [m]");
   return true;
 }

@@ -183,3 +183,16 @@ TEST_CASE("landmarks node rejects bad configuration naming the key", "[landmarks
                       Catch::Contains("association"));
   REQUIRE_THROWS_WITH(make("modules:\n  landmarks:\n    tracker: {gate_chi: 9}\n"), Catch::Contains("gate_chi2"));
 }
+
+TEST_CASE("landmarks section reaches every struct, range errors name file:line", "[landmarks][node][params]") {
+  const NodeParams p = ReadNodeParams(runtime::ConfigNode::FromString(
+      "obs_queue: 4\ntracker: {association: greedy, half_fov_rad: 1.5, max_tracks: 64}\nodometry: {capacity: 32}\n",
+      "lm.yaml"));
+  CHECK(p.obs_queue == 4);
+  CHECK(p.tracker.association == Association::kGreedy);
+  CHECK(p.tracker.half_fov_rad == 1.5);
+  CHECK(p.tracker.max_tracks == 64);
+  CHECK(p.odometry.capacity == 32);
+  REQUIRE_THROWS_WITH(ReadNodeParams(runtime::ConfigNode::FromString("odometry:\n  capacity: 1\n", "bad.yaml")),
+                      Catch::Contains("bad.yaml:2") && Catch::Contains("capacity"));
+}

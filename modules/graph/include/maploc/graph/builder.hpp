@@ -17,11 +17,22 @@
 
 #include <Eigen/Core>
 
+#include "maploc/common/params.hpp"
 #include "maploc/common/se2.hpp"
 #include "maploc/graph/graph.hpp"
 #include "maploc/graph/solver.hpp"
 
 namespace maploc::graph {
+
+/// The solver as the builder runs it: at most 10 iterations in 60 ms per Optimize() (each
+/// solve is warm-started from the previous one, so a few iterations suffice); the other options
+/// are SolverOptions' defaults.
+inline SolverOptions OnlineSolverOptions() {
+  SolverOptions o;
+  o.max_iterations = 10;
+  o.max_solve_ms = 60.0;
+  return o;
+}
 
 struct BuilderParams {
   /// Paper B Fig. 4: keyframes and landmarks are added from the first VO frame on (graph in the
@@ -33,11 +44,11 @@ struct BuilderParams {
   double min_odom_sigma_xy_m = 0.005;     // floor of the propagated odometry std per step [m]
   double min_odom_sigma_theta_rad = 0.001;  // ... [rad]
   // Slowly varying VO bias (algorithms.md §4; the scenario's VO: Ornstein-Uhlenbeck scale error
-  // and heading-rate bias over distance, modules/mcl/src/scenario.hpp). A white per-step
-  // covariance makes the graph over-trust VO over long spans, so each step of length l gets the
-  // extra variance q l, with q = OuIntegratedVariance(sigma, corr, L*) / L*: the accumulated
-  // variance of a chain of steps then equals that of the integrated bias at span L* (and bounds
-  // it from above for shorter spans). 0 std: white model only.
+  // and heading-rate bias over distance, maploc/sim/scenario.hpp). A white per-step covariance
+  // makes the graph over-trust VO over long spans, so each step of length l gets the extra
+  // variance q l, with q = OuIntegratedVariance(sigma, corr, L*) / L*: the accumulated variance
+  // of a chain of steps then equals that of the integrated bias at span L* (and bounds it from
+  // above for shorter spans). 0 std: white model only.
   double odom_scale_bias_std = 0.0;       // stationary std of the relative scale error [-]
   double odom_scale_bias_corr_m = 150.0;  // its correlation length [m]
   double odom_heading_bias_std_rad_per_m = 0.0;  // stationary std of the heading-rate bias [rad/m]
@@ -78,11 +89,71 @@ struct BuilderParams {
   bool fix_landmarks_with_known_feature = true;  // paper B: fixed node when Sigma_f is known
   int window_keyframes = 400;             // poses older than this many keyframes are fixed (and the
                                           // landmarks only they saw); 0: never
-  double max_solve_ms = 60.0;             // solver budget per Optimize() [ms]
-  int max_iterations = 10;                // per Optimize() [-]
   bool compute_covariances = true;        // marginals of the newest pose and the landmarks
   int odom_history = 512;                 // VO frames kept for time lookups [-]
+  /// The solver of each Optimize(); its max_solve_ms is the time budget (must be > 0 here) and
+  /// max_iterations the iteration limit per Optimize().
+  SolverOptions solver = OnlineSolverOptions();
 
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->Visit("start_without_global_pose", &start_without_global_pose, "-",
+             "build the graph in the odometry frame before the first global pose (paper B Fig. 4)");
+    a->Visit("keyframe_distance_m", &keyframe_distance_m, "m", "new keyframe after this much translation", Positive());
+    a->Visit("keyframe_angle_rad", &keyframe_angle_rad, "rad", "... or this much rotation", Positive());
+    a->Visit("min_odom_sigma_xy_m", &min_odom_sigma_xy_m, "m", "floor of the odometry std per step", Positive());
+    a->Visit("min_odom_sigma_theta_rad", &min_odom_sigma_theta_rad, "rad", "floor of the odometry heading std per step",
+             Positive());
+    a->Visit("odom_scale_bias_std", &odom_scale_bias_std, "-", "stationary std of the VO scale error (0: white model)",
+             NonNegative());
+    a->Visit("odom_scale_bias_corr_m", &odom_scale_bias_corr_m, "m", "correlation length of the scale error", Positive());
+    a->Visit("odom_heading_bias_std_rad_per_m", &odom_heading_bias_std_rad_per_m, "rad/m",
+             "stationary std of the VO heading-rate bias (0: white model)", NonNegative());
+    a->Visit("odom_heading_bias_corr_m", &odom_heading_bias_corr_m, "m", "correlation length of the heading-rate bias",
+             Positive());
+    a->Visit("odom_bias_match_m", &odom_bias_match_m, "m",
+             "span where the bias and chained-step variances match (0: each correlation length)", NonNegative());
+    a->Visit("lost_odom_sigma_xy_m", &lost_odom_sigma_xy_m, "m", "std of a step whose VO was lost", Positive());
+    a->Visit("lost_odom_sigma_theta_rad", &lost_odom_sigma_theta_rad, "rad", "heading std of a step whose VO was lost",
+             Positive());
+    a->Visit("prior_cov_inflation", &prior_cov_inflation, "-", "MCL covariance times this (correlated priors)",
+             AtLeast(1.0));
+    a->Visit("prior_interval_s", &prior_interval_s, "s", "minimum time between two priors (0: every keyframe)",
+             NonNegative());
+    a->Visit("prior_correlation_s", &prior_correlation_s, "s",
+             "correlation time of the filter's error, inflates each prior (0: white)", NonNegative());
+    a->Visit("prior_gate_chi2", &prior_gate_chi2, "-", "Mahalanobis gate of an MCL prior (chi2(3, 0.999))", Positive());
+    a->Visit("prior_max_consecutive_gated", &prior_max_consecutive_gated, "-",
+             "gated priors in a row before the graph restarts on the filter", NonNegative());
+    a->Visit("reset_anchor_keyframes", &reset_anchor_keyframes, "-",
+             "no restart while a map-matched landmark was seen within this many keyframes (0: restart regardless)",
+             NonNegative());
+    a->Visit("prior_dcs_phi", &prior_dcs_phi, "-", "DCS kernel on priors (multi-modal MCL)", Positive());
+    a->Visit("max_time_offset_s", &max_time_offset_s, "s", "MCL / tracks must match a VO frame within this",
+             NonNegative());
+    a->Visit("landmark_min_sigma_m", &landmark_min_sigma_m, "m", "floor of a landmark observation's std", Positive());
+    a->Visit("landmark_cauchy_delta", &landmark_cauchy_delta, "-", "Cauchy kernel on pose-landmark edges", Positive());
+    a->Visit("feature_gate_chi2", &feature_gate_chi2, "-", "landmark-to-map-feature gate (chi2(2, 0.99), paper B)",
+             Positive());
+    a->Visit("feature_search_radius_m", &feature_search_radius_m, "m", "nearest map feature within this", Positive());
+    a->Visit("feature_assoc_sigma_m", &feature_assoc_sigma_m, "m", "Sigma_assoc added to the feature covariance",
+             NonNegative());
+    a->Visit("feature_dcs_phi", &feature_dcs_phi, "-", "DCS kernel on feature constraints (wrong matches)", Positive());
+    a->Visit("feature_min_observations", &feature_min_observations, "-",
+             "keyframes that saw a landmark before it is matched", AtLeast(1));
+    a->Visit("feature_reuse_keyframes", &feature_reuse_keyframes, "-",
+             "a feature matched by a landmark last seen longer ago is free again (0: matched once)", NonNegative());
+    a->Visit("fix_landmarks_with_known_feature", &fix_landmarks_with_known_feature, "-",
+             "a landmark matched to a surveyed feature becomes a fixed node (paper B)");
+    a->Visit("window_keyframes", &window_keyframes, "-", "poses older than this many keyframes are fixed (0: never)",
+             NonNegative());
+    a->Visit("compute_covariances", &compute_covariances, "-", "marginals of the newest pose and the landmarks");
+    a->Visit("odom_history", &odom_history, "-", "VO frames kept for time lookups", AtLeast(2));
+    a->VisitStruct("solver", &solver, "the solver of each Optimize(): max_solve_ms is its time budget");
+  }
+
+  /// Ranges (Serialize) and the cross-field conditions; on failure a one-line reason naming the field.
   bool Validate(std::string* why) const;
 };
 
@@ -227,11 +298,26 @@ class GraphBuilder {
     TrackObservation obs;
     int64_t utime = 0;
   };
+  struct FeatureCandidate {
+    double d2;
+    int32_t track_id;
+    MapFeature feature;
+  };
 
   bool OdomAt(int64_t utime, SE2* T_odom_body) const;
   void AddKeyframe(const OdometryInput& in);
   void AddLandmarkEdges(const Keyframe& kf);
   void AssociateFeatures();
+  /// Seen within feature_reuse_keyframes of the newest keyframe (holds its feature, crowds gates).
+  bool RecentLandmark(const LandmarkState& st, int newest) const;
+  /// The nearest free feature in the gate of landmark l (covariance cov) into *best; false
+  /// unless exactly one feature is inside the gate.
+  bool BestFeatureInGate(const Eigen::Vector2d& l, const Eigen::Matrix2d& cov, const std::vector<int32_t>& used,
+                         const std::vector<int32_t>& used_before, FeatureCandidate* best) const;
+  /// Another recent landmark inside feature f's gate.
+  bool FeatureCrowded(int32_t track_id, const MapFeature& f, const Eigen::Matrix2d& cov, int newest) const;
+  /// Eq. 12: the landmark fixed on a surveyed feature, else a robust prior towards it.
+  void AnchorOnFeature(LandmarkState* st, const MapFeature& f);
   void StartAtGlobalPose(const GlobalPoseInput& in, const SE2& T_odom_mcl, const Eigen::Matrix3d& cov,
                          const RobustKernel& kernel);
   void ResetGraph();

@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include "maploc/common/params.hpp"
 #include "maploc/graph/graph.hpp"
 
 namespace maploc::graph {
@@ -28,6 +29,22 @@ enum class Damping : int8_t { kIdentity = 0, kDiagonal = 1 };
 
 const char* MethodName(Method m);
 const char* FactorizationName(Factorization f);
+
+/// The names of the options' values in a config file (and of `maploc bench graph`'s flags).
+inline params::Choices<Method> MethodChoices() {
+  return {{"levenberg-marquardt", Method::kLevenbergMarquardt}, {"gauss-newton", Method::kGaussNewton}};
+}
+inline params::Choices<Factorization> FactorizationChoices() {
+  return {{"auto", Factorization::kAuto}, {"simplicial", Factorization::kSimplicial},
+          {"supernodal", Factorization::kSupernodal}};
+}
+inline params::Choices<Ordering> OrderingChoices() {
+  return {{"block-amd", Ordering::kBlockAmd}, {"default", Ordering::kDefault}, {"amd", Ordering::kAmd},
+          {"metis", Ordering::kMetis},        {"nesdis", Ordering::kNesdis},   {"natural", Ordering::kNatural}};
+}
+inline params::Choices<Damping> DampingChoices() {
+  return {{"diagonal", Damping::kDiagonal}, {"identity", Damping::kIdentity}};
+}
 
 struct SolverOptions {
   Method method = Method::kLevenbergMarquardt;  // GN was non-monotone on DLR (algorithms.md §5.2)
@@ -58,6 +75,30 @@ struct SolverOptions {
   /// gauge is unique (g2o does the same for its files).
   bool fix_gauge = true;
 
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->VisitEnum("method", &method, MethodChoices(), "Gauss-Newton or Levenberg-Marquardt");
+    a->VisitEnum("factorization", &factorization, FactorizationChoices(), "CHOLMOD factorisation");
+    a->VisitEnum("damping", &damping, DampingChoices(), "LM damping matrix D in (H + lambda D)");
+    a->VisitEnum("ordering", &ordering, OrderingChoices(), "fill-reducing ordering");
+    a->Visit("max_iterations", &max_iterations, "-", "outer iterations (accepted or rejected steps)", AtLeast(1));
+    a->Visit("max_solve_ms", &max_solve_ms, "ms", "wall-time budget of a solve (<= 0: unlimited)");
+    a->Visit("step_tolerance", &step_tolerance, "-", "stop when ||dx|| < tol (||x|| + tol)", NonNegative());
+    a->Visit("cost_tolerance", &cost_tolerance, "-", "stop when the relative cost decrease is below this",
+             NonNegative());
+    a->Visit("gradient_tolerance", &gradient_tolerance, "-", "stop when max |g| is below this", NonNegative());
+    a->Visit("initial_lambda_tau", &initial_lambda_tau, "-", "initial LM damping (x max(diag H) for identity damping)",
+             Positive());
+    a->Visit("min_diagonal", &min_diagonal, "-", "clamp of diag(H) entries in diagonal damping", Positive());
+    a->Visit("max_consecutive_rejections", &max_consecutive_rejections, "-", "LM gives up after this many rejected steps",
+             AtLeast(1));
+    a->Visit("use_chord_test", &use_chord_test, "-", "predict the next decrease with the previous factor");
+    a->Visit("linear_init", &linear_init, "-", "start pure pose graphs from the linear (LAGO) estimate");
+    a->Visit("fix_gauge", &fix_gauge, "-", "fix the first pose when nothing anchors the graph");
+  }
+
+  /// Ranges (Serialize) and the cross-field conditions; on failure a one-line reason naming the field.
   bool Validate(std::string* why) const;
 };
 
@@ -149,6 +190,7 @@ class Solver {
 
  private:
   struct Impl;
+  class SolveRun;  // one Solve() (solver.cpp)
   SolverOptions options_;
   std::unique_ptr<Impl> impl_;
 };

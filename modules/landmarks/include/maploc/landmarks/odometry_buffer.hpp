@@ -12,6 +12,7 @@
 
 #include <Eigen/Core>
 
+#include "maploc/common/params.hpp"
 #include "maploc/common/se2.hpp"
 #include "maploc/landmarks/tracker.hpp"
 
@@ -25,6 +26,19 @@ struct OdometryParams {
   double lost_sigma_heading_rad = 0.05;  // ... [rad]
   double max_abs_coordinate_m = 1e6;    // integrated poses beyond this are garbage [m]
 
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->Visit("capacity", &capacity, "-", "VO samples kept", Between(2, 100000));
+    a->Visit("max_extrapolation_us", &max_extrapolation_us, "us",
+             "a scan this much newer than the last VO holds the last pose", NonNegative());
+    a->Visit("lost_sigma_xy_m", &lost_sigma_xy_m, "m", "std added per VO sample with STATUS_LOST", NonNegative());
+    a->Visit("lost_sigma_heading_rad", &lost_sigma_heading_rad, "rad", "heading std added per lost VO sample",
+             NonNegative());
+    a->Visit("max_abs_coordinate_m", &max_abs_coordinate_m, "m", "integrated poses beyond this are garbage", Positive());
+  }
+
+  /// The ranges of Serialize; on failure a one-line reason naming the field.
   bool Validate(std::string* error) const;
 };
 

@@ -1,7 +1,11 @@
 #pragma once
 // Parameters of the landmark tracker (multi-target tracking of static 2-D landmarks in the
 // odometry frame). Every field documents its unit and why the default is what it is.
+#include <cmath>
+#include <limits>
 #include <string>
+
+#include "maploc/common/params.hpp"
 
 namespace maploc::landmarks {
 
@@ -17,6 +21,10 @@ enum class Association {
   /// kept as the speed baseline of `maploc bench landmarks`.
   kGreedy,
 };
+
+inline params::Choices<Association> AssociationChoices() {
+  return {{"hungarian", Association::kHungarian}, {"greedy", Association::kGreedy}};
+}
 
 struct TrackerParams {
   // --- Gating and association -------------------------------------------------------------
@@ -59,7 +67,48 @@ struct TrackerParams {
   int num_classes = 5;                // class ids accepted are 0 .. num_classes-1 (landmark_obs_t.CLASS_*) [-]
   double max_abs_coordinate_m = 1e4;  // detections or poses beyond this magnitude are garbage [m]
 
-  /// Checks ranges and consistency; on failure writes a one-line reason naming the field.
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    const double inf = std::numeric_limits<double>::infinity();
+    const Range open_unit{0.0, 1.0, true, true};
+    const Range finite_non_negative{0.0, inf, false, true};
+    a->Visit("gate_chi2", &gate_chi2, "-", "Mahalanobis gate d^2 (chi-square 2 dof, 0.99)", Positive());
+    a->VisitEnum("association", &association, AssociationChoices(), "assignment of gated detections to tracks");
+    a->Visit("detection_prob", &detection_prob, "-", "P_D of a landmark inside the field of view", open_unit);
+    a->Visit("clutter_density", &clutter_density, "1/m^2", "false detections per m^2 per scan", finite_non_negative);
+    a->Visit("max_range_m", &max_range_m, "m", "tracks beyond this range are not expected to be seen", Positive());
+    a->Visit("min_range_m", &min_range_m, "m", "... nor closer than this (sensor blind zone)", NonNegative());
+    a->Visit("half_fov_rad", &half_fov_rad, "rad", "half field of view around the x axis (pi: all around)",
+             Range{0.0, M_PI + 1e-12, true, false});
+    a->Visit("default_meas_sigma_m", &default_meas_sigma_m, "m", "std of a detection whose covariance is not PD",
+             Positive());
+    a->Visit("min_meas_sigma_m", &min_meas_sigma_m, "m", "floor of a detection's std", Positive());
+    a->Visit("use_motion_noise", &use_motion_noise, "-", "propagate the relative-motion covariance into tracks");
+    a->Visit("extra_motion_sigma_rel", &extra_motion_sigma_rel, "m/m", "extra translation std per metre travelled",
+             Range{0.0, 10.0, false, true});
+    a->Visit("extra_motion_sigma_heading_per_m", &extra_motion_sigma_heading_per_m, "rad/m",
+             "extra heading std per metre travelled", Range{0.0, 10.0, false, true});
+    a->Visit("process_noise_m2_per_scan", &process_noise_m2_per_scan, "m^2", "isotropic random walk per scan",
+             NonNegative());
+    a->Visit("confirm_m", &confirm_m, "-", "confirm when M of the last N in-view scans were hits", AtLeast(1));
+    a->Visit("confirm_n", &confirm_n, "-", "N of the M-of-N rule", Between(1, 31));
+    a->Visit("max_consecutive_misses", &max_consecutive_misses, "-", "delete a confirmed track after this many misses",
+             AtLeast(1));
+    a->Visit("initial_existence", &initial_existence, "-", "existence probability of a newborn track", open_unit);
+    a->Visit("survival_prob", &survival_prob, "-", "per-scan probability that a landmark keeps existing",
+             Range{0.0, 1.0, true, false});
+    a->Visit("delete_existence", &delete_existence, "-", "delete a track whose existence falls below this",
+             NonNegative());
+    a->Visit("delete_range_m", &delete_range_m, "m", "delete tracks farther than this from the vehicle", Positive());
+    a->Visit("max_tracks", &max_tracks, "-", "track capacity (preallocated)", Between(1, 100000));
+    a->Visit("max_detections", &max_detections, "-", "detections used per scan", Between(1, 100000));
+    a->Visit("num_classes", &num_classes, "-", "class ids accepted are 0 .. num_classes-1", Between(1, 128));
+    a->Visit("max_abs_coordinate_m", &max_abs_coordinate_m, "m", "detections or poses beyond this are garbage",
+             Positive());
+  }
+
+  /// Ranges (Serialize) and the cross-field conditions; on failure a one-line reason naming the field.
   bool Validate(std::string* error) const;
 };
 
