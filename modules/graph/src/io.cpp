@@ -118,6 +118,107 @@ std::ifstream Open(const std::string& path) {
 
 }  // namespace
 
+namespace {
+
+bool IsEdgeTag(const std::string& tag) {
+  return tag == "EDGE_SE2" || tag == "EDGE2" || tag == "EDGE_SE2_XY" || tag == "EDGE_PRIOR_SE2" ||
+         tag == "EDGE_PRIOR_XY";
+}
+
+/// First pass: a vertex line is added; edge and FIX lines are kept for the later passes.
+void ReadVertexLine(const Line& l, const LineError& err, const G2oReadOptions& options, Graph* graph,
+                    std::vector<const Line*>* edges, std::vector<const Line*>* fixes) {
+  const std::string& tag = l.tokens[0];
+  if (tag == "VERTEX_SE2" || tag == "VERTEX2") {
+    ExpectCount(l, err, 4, "id x y theta");
+    const int64_t id = ParseId(l.tokens[1], err, 1);
+    const auto v = Numbers(l, err, 2);
+    graph->AddPose(id, SE2(v[0], v[1], v[2]));
+  } else if (tag == "VERTEX_XY") {
+    ExpectCount(l, err, 3, "id x y");
+    const int64_t id = ParseId(l.tokens[1], err, 1);
+    const auto v = Numbers(l, err, 2);
+    graph->AddPoint(id, Eigen::Vector2d(v[0], v[1]));
+  } else if (IsEdgeTag(tag)) {
+    edges->push_back(&l);
+  } else if (tag == "FIX") {
+    fixes->push_back(&l);
+  } else if (!options.skip_unknown_tags) {
+    err.Fail("unknown tag (expected VERTEX_SE2, VERTEX_XY, EDGE_SE2, EDGE_SE2_XY, EDGE_PRIOR_SE2, "
+             "EDGE_PRIOR_XY, FIX, VERTEX2 or EDGE2)");
+  }
+}
+
+void RequireVertex(const Graph& graph, const LineError& err, int64_t id, VariableType type) {
+  const int i = graph.VariableIndex(id);
+  if (i < 0) err.Fail("refers to undeclared vertex " + std::to_string(id));
+  if (graph.variables()[i].type != type) {
+    err.Fail("vertex " + std::to_string(id) + " must be a " + (type == VariableType::kPose ? "VERTEX_SE2" : "VERTEX_XY"));
+  }
+}
+
+/// A 2x2 information matrix from its upper triangle, checked.
+Eigen::Matrix2d CheckedInformation2(double i11, double i12, double i22, const LineError& err) {
+  const Eigen::Matrix2d info = Upper2(i11, i12, i22);
+  Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
+  m.topLeftCorner<2, 2>() = info;
+  CheckInformation(m, 2, err, "information");
+  return info;
+}
+
+/// Second pass: an edge line (all vertices are known by now).
+void ReadEdgeLine(const Line& l, const LineError& err, Graph* graph) {
+  const std::string& tag = l.tokens[0];
+  if (tag == "EDGE_SE2" || tag == "EDGE2") {
+    ExpectCount(l, err, 11, "i j dx dy dtheta and 6 information values");
+    const int64_t i = ParseId(l.tokens[1], err, 1), j = ParseId(l.tokens[2], err, 2);
+    const auto v = Numbers(l, err, 3);
+    // TORO's EDGE2 orders the information as I11 I12 I22 I33 I13 I23.
+    const Eigen::Matrix3d info = tag == "EDGE_SE2" ? Upper3(v[3], v[4], v[5], v[6], v[7], v[8])
+                                                   : Upper3(v[3], v[4], v[7], v[5], v[8], v[6]);
+    CheckInformation(info, 3, err, "information");
+    RequireVertex(*graph, err, i, VariableType::kPose);
+    RequireVertex(*graph, err, j, VariableType::kPose);
+    if (i == j) err.Fail("edge connects vertex " + std::to_string(i) + " to itself");
+    graph->AddOdometryEdge(i, j, SE2(v[0], v[1], v[2]), info);
+  } else if (tag == "EDGE_SE2_XY") {
+    ExpectCount(l, err, 7, "i j x y and 3 information values");
+    const int64_t i = ParseId(l.tokens[1], err, 1), j = ParseId(l.tokens[2], err, 2);
+    const auto v = Numbers(l, err, 3);
+    const Eigen::Matrix2d info = CheckedInformation2(v[2], v[3], v[4], err);
+    RequireVertex(*graph, err, i, VariableType::kPose);
+    RequireVertex(*graph, err, j, VariableType::kPoint);
+    graph->AddPoseLandmarkEdge(i, j, Eigen::Vector2d(v[0], v[1]), info);
+  } else if (tag == "EDGE_PRIOR_SE2") {
+    ExpectCount(l, err, 10, "i x y theta and 6 information values");
+    const int64_t i = ParseId(l.tokens[1], err, 1);
+    const auto v = Numbers(l, err, 2);
+    const Eigen::Matrix3d info = Upper3(v[3], v[4], v[5], v[6], v[7], v[8]);
+    CheckInformation(info, 3, err, "information");
+    RequireVertex(*graph, err, i, VariableType::kPose);
+    graph->AddPosePrior(i, SE2(v[0], v[1], v[2]), info);
+  } else {  // EDGE_PRIOR_XY
+    ExpectCount(l, err, 6, "i x y and 3 information values");
+    const int64_t i = ParseId(l.tokens[1], err, 1);
+    const auto v = Numbers(l, err, 2);
+    const Eigen::Matrix2d info = CheckedInformation2(v[2], v[3], v[4], err);
+    RequireVertex(*graph, err, i, VariableType::kPoint);
+    graph->AddPointPrior(i, Eigen::Vector2d(v[0], v[1]), info);
+  }
+}
+
+/// Third pass: FIX id [id ...].
+void ReadFixLine(const Line& l, const LineError& err, Graph* graph) {
+  if (l.tokens.size() < 2) err.Fail("expected at least one vertex id");
+  for (size_t k = 1; k < l.tokens.size(); ++k) {
+    const int64_t id = ParseId(l.tokens[k], err, static_cast<int>(k));
+    if (graph->VariableIndex(id) < 0) err.Fail("fixes undeclared vertex " + std::to_string(id));
+    graph->SetFixed(id, true);
+  }
+}
+
+}  // namespace
+
 Graph ParseG2o(std::istream& in, const std::string& name, const G2oReadOptions& options) {
   const std::vector<Line> lines = ReadLines(in);
   Graph graph;
@@ -125,96 +226,16 @@ Graph ParseG2o(std::istream& in, const std::string& name, const G2oReadOptions& 
   // Vertices first (files need not declare them before use), then edges, then FIX.
   for (const Line& l : lines) {
     const LineError err(name, l);
-    const std::string& tag = l.tokens[0];
     try {
-      if (tag == "VERTEX_SE2" || tag == "VERTEX2") {
-        ExpectCount(l, err, 4, "id x y theta");
-        const int64_t id = ParseId(l.tokens[1], err, 1);
-        const auto v = Numbers(l, err, 2);
-        graph.AddPose(id, SE2(v[0], v[1], v[2]));
-      } else if (tag == "VERTEX_XY") {
-        ExpectCount(l, err, 3, "id x y");
-        const int64_t id = ParseId(l.tokens[1], err, 1);
-        const auto v = Numbers(l, err, 2);
-        graph.AddPoint(id, Eigen::Vector2d(v[0], v[1]));
-      } else if (tag == "EDGE_SE2" || tag == "EDGE2" || tag == "EDGE_SE2_XY" || tag == "EDGE_PRIOR_SE2" ||
-                 tag == "EDGE_PRIOR_XY") {
-        edges.push_back(&l);
-      } else if (tag == "FIX") {
-        fixes.push_back(&l);
-      } else if (!options.skip_unknown_tags) {
-        err.Fail("unknown tag (expected VERTEX_SE2, VERTEX_XY, EDGE_SE2, EDGE_SE2_XY, EDGE_PRIOR_SE2, "
-                 "EDGE_PRIOR_XY, FIX, VERTEX2 or EDGE2)");
-      }
+      ReadVertexLine(l, err, options, &graph, &edges, &fixes);
     } catch (const Error& e) {
       const std::string what = e.what();
       if (what.rfind(name + ":", 0) == 0) throw;
       err.Fail(what.substr(what.find(": ") + 2));  // "graph: duplicate variable id 3" -> with the line
     }
   }
-  for (const Line* lp : edges) {
-    const Line& l = *lp;
-    const LineError err(name, l);
-    const std::string& tag = l.tokens[0];
-    auto require = [&](int64_t id, VariableType type) {
-      const int i = graph.VariableIndex(id);
-      if (i < 0) err.Fail("refers to undeclared vertex " + std::to_string(id));
-      if (graph.variables()[i].type != type) {
-        err.Fail("vertex " + std::to_string(id) + " must be a " + (type == VariableType::kPose ? "VERTEX_SE2" : "VERTEX_XY"));
-      }
-    };
-    if (tag == "EDGE_SE2" || tag == "EDGE2") {
-      ExpectCount(l, err, 11, "i j dx dy dtheta and 6 information values");
-      const int64_t i = ParseId(l.tokens[1], err, 1), j = ParseId(l.tokens[2], err, 2);
-      const auto v = Numbers(l, err, 3);
-      // TORO's EDGE2 orders the information as I11 I12 I22 I33 I13 I23.
-      const Eigen::Matrix3d info = tag == "EDGE_SE2" ? Upper3(v[3], v[4], v[5], v[6], v[7], v[8])
-                                                     : Upper3(v[3], v[4], v[7], v[5], v[8], v[6]);
-      CheckInformation(info, 3, err, "information");
-      require(i, VariableType::kPose);
-      require(j, VariableType::kPose);
-      if (i == j) err.Fail("edge connects vertex " + std::to_string(i) + " to itself");
-      graph.AddOdometryEdge(i, j, SE2(v[0], v[1], v[2]), info);
-    } else if (tag == "EDGE_SE2_XY") {
-      ExpectCount(l, err, 7, "i j x y and 3 information values");
-      const int64_t i = ParseId(l.tokens[1], err, 1), j = ParseId(l.tokens[2], err, 2);
-      const auto v = Numbers(l, err, 3);
-      const Eigen::Matrix2d info = Upper2(v[2], v[3], v[4]);
-      Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
-      m.topLeftCorner<2, 2>() = info;
-      CheckInformation(m, 2, err, "information");
-      require(i, VariableType::kPose);
-      require(j, VariableType::kPoint);
-      graph.AddPoseLandmarkEdge(i, j, Eigen::Vector2d(v[0], v[1]), info);
-    } else if (tag == "EDGE_PRIOR_SE2") {
-      ExpectCount(l, err, 10, "i x y theta and 6 information values");
-      const int64_t i = ParseId(l.tokens[1], err, 1);
-      const auto v = Numbers(l, err, 2);
-      const Eigen::Matrix3d info = Upper3(v[3], v[4], v[5], v[6], v[7], v[8]);
-      CheckInformation(info, 3, err, "information");
-      require(i, VariableType::kPose);
-      graph.AddPosePrior(i, SE2(v[0], v[1], v[2]), info);
-    } else {  // EDGE_PRIOR_XY
-      ExpectCount(l, err, 6, "i x y and 3 information values");
-      const int64_t i = ParseId(l.tokens[1], err, 1);
-      const auto v = Numbers(l, err, 2);
-      const Eigen::Matrix2d info = Upper2(v[2], v[3], v[4]);
-      Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
-      m.topLeftCorner<2, 2>() = info;
-      CheckInformation(m, 2, err, "information");
-      require(i, VariableType::kPoint);
-      graph.AddPointPrior(i, Eigen::Vector2d(v[0], v[1]), info);
-    }
-  }
-  for (const Line* lp : fixes) {
-    const LineError err(name, *lp);
-    if (lp->tokens.size() < 2) err.Fail("expected at least one vertex id");
-    for (size_t k = 1; k < lp->tokens.size(); ++k) {
-      const int64_t id = ParseId(lp->tokens[k], err, static_cast<int>(k));
-      if (graph.VariableIndex(id) < 0) err.Fail("fixes undeclared vertex " + std::to_string(id));
-      graph.SetFixed(id, true);
-    }
-  }
+  for (const Line* lp : edges) ReadEdgeLine(*lp, LineError(name, *lp), &graph);
+  for (const Line* lp : fixes) ReadFixLine(*lp, LineError(name, *lp), &graph);
   return graph;
 }
 

@@ -47,18 +47,15 @@ const char* TerminationName(Termination t) {
 }
 
 bool SolverOptions::Validate(std::string* why) const {
-  auto fail = [&](const std::string& m) {
-    if (why) *why = m;
+  const std::string range = params::Check(*this);
+  if (!range.empty()) {
+    if (why) *why = range;
     return false;
-  };
-  if (max_iterations < 1) return fail("max_iterations must be >= 1");
-  if (!(step_tolerance >= 0.0)) return fail("step_tolerance must be >= 0");
-  if (!(cost_tolerance >= 0.0)) return fail("cost_tolerance must be >= 0");
-  if (!(gradient_tolerance >= 0.0)) return fail("gradient_tolerance must be >= 0");
-  if (!(initial_lambda_tau > 0.0)) return fail("initial_lambda_tau must be > 0");
-  if (!(min_diagonal > 0.0)) return fail("min_diagonal must be > 0");
-  if (max_consecutive_rejections < 1) return fail("max_consecutive_rejections must be >= 1");
-  if (!std::isfinite(max_solve_ms)) return fail("max_solve_ms must be finite");
+  }
+  if (!std::isfinite(max_solve_ms)) {
+    if (why) *why = "max_solve_ms must be finite (<= 0: unlimited) [ms]";
+    return false;
+  }
   return true;
 }
 
@@ -98,245 +95,284 @@ void Solver::set_options(const SolverOptions& options) {
   impl_->c.quick_return_if_not_posdef = 1;
 }
 
-Summary Solver::Solve(Graph& graph) {
-  Stopwatch total;
-  const double cpu_start_ms = ThreadCpuMs();
-  Impl& m = *impl_;
-  const SolverOptions& opt = options_;
-  Summary s;
-  s.method_requested = s.method_used = opt.method;
-  s.factorization_requested = opt.factorization;
-  s.num_poses = graph.num_poses();
-  s.num_points = graph.num_points();
-  s.num_edges = static_cast<int>(graph.edges().size());
-  for (const auto& v : graph.variables()) s.num_fixed += v.fixed ? 1 : 0;
+/// One Solve(): the start (pattern, linear initialisation, first linearisation), the
+/// iterations (Step: one damped Gauss-Newton step, accepted or rejected) and the convergence
+/// tests after an accepted step (Converged), and the summary (Finish).
+class Solver::SolveRun {
+ public:
+  SolveRun(Impl& m, const SolverOptions& opt, Graph& graph)
+      : m_(m), opt_(opt), graph_(graph), lm_(opt.method == Method::kLevenbergMarquardt) {}
 
-  m.EnsurePattern(graph, opt, &s);
-  s.gauge_fixed_id = m.gauge_var >= 0 ? graph.variables()[m.gauge_var].id : -1;
-  s.num_unknowns = m.n;
-  s.nnz_h = m.n > 0 ? static_cast<int*>(m.H->p)[m.n] : 0;
-  s.nnz_l = static_cast<int64_t>(m.c.lnz);
-  s.factor_flops = m.c.fl;
-  if (m.L != nullptr) {
-    s.ordering_used = m.block_amd ? std::string("block AMD (CHOLMOD ") + OrderingName(m.L->ordering) + ")"
-                                  : OrderingName(m.L->ordering);
-  }
-  bool costs_known = false;
-  if (opt.linear_init && m.n > 0 && m.CanInitializeLinearly(graph)) {
-    Stopwatch isw;
-    graph.Costs(&s.chi2_initial, &s.cost_initial);  // of the given values
-    costs_known = true;
-    m.Save(graph, &m.backup);
-    double chi2_lin = 0.0, cost_lin = 0.0;
-    if (m.InitializeLinearly(graph)) graph.Costs(&chi2_lin, &cost_lin);
-    s.linear_init = std::isfinite(cost_lin) && cost_lin > 0.0 && cost_lin < s.cost_initial;
-    if (!s.linear_init) m.Restore(graph, m.backup);
-    s.init_ms = isw.ElapsedMs();
-  }
-  Stopwatch sw;
-  double cost = m.n > 0 ? m.Linearize(graph) : graph.RobustCost();
-  s.linearize_ms += sw.ElapsedMs();
-  if (!costs_known) graph.Costs(&s.chi2_initial, &s.cost_initial);
-  // Tolerances stay relative to the whole cost, of which the skipped edges are a constant part
-  // (none after a linear initialisation: every edge is active then).
-  const double constant_cost = s.linear_init ? 0.0 : std::max(0.0, s.cost_initial - cost);
-  double lambda = 0.0;
-  auto finish = [&](Termination t, const std::string& msg) {
-    s.termination = t;
-    s.message = msg;
-    if (opt.method == Method::kGaussNewton && s.factorization_failures > 0) {
-      s.message += "; H was singular, GN ran with damping " + std::to_string(lambda);
-    }
-    graph.Costs(&s.chi2_final, &s.cost_final);
-    if (m.L != nullptr) {
-      s.factorization_used = m.L->is_super ? "supernodal LL'" : (m.L->is_ll ? "simplicial LL'" : "simplicial LDL'");
-    }
-    s.peak_memory_bytes = static_cast<double>(m.c.memory_usage);
-    s.total_ms = total.ElapsedMs();
-    s.total_cpu_ms = ThreadCpuMs() - cpu_start_ms;
-    return s;
-  };
-  if (m.n == 0) return finish(Termination::kNoVariables, "no free variables");
-
-  const bool lm = opt.method == Method::kLevenbergMarquardt;
-  double max_diag = 0.0;
-  for (double d : m.hdiag) max_diag = std::max(max_diag, d);
-  lambda = lm ? (opt.damping == Damping::kIdentity ? opt.initial_lambda_tau * std::max(max_diag, 1e-12)
-                                                          : opt.initial_lambda_tau)
-                     : 0.0;
-  double nu = 2.0;
-  int rejections = 0;
-  double best_cost = cost;
-  if (!lm) m.Save(graph, &m.best);
-  std::vector<double> dx;
-  double last_iteration_ms = 0.0;
-  Termination term = Termination::kMaxIterations;
-  std::string msg = "max_iterations reached";
-
-  auto grad_max = [&]() {
-    double gm = 0.0;
-    for (double v : m.g) gm = std::max(gm, std::abs(v));
-    return gm;
-  };
-  if (grad_max() <= opt.gradient_tolerance) return finish(Termination::kConverged, "gradient tolerance at the start");
-
-  while (s.iterations < opt.max_iterations) {
-    if (opt.max_solve_ms > 0.0 && total.ElapsedMs() + last_iteration_ms > opt.max_solve_ms) {
-      term = Termination::kTimeBudget;
-      msg = "time budget reached before iteration " + std::to_string(s.iterations + 1);
-      break;
-    }
-    Stopwatch it_sw;
-    ++s.iterations;
-    IterationInfo info;
-    info.iteration = s.iterations;
-    info.lambda = lambda;
-
-    sw.Restart();
-    m.SetDamping(lambda, opt.damping, opt.min_diagonal);
-    bool ok = m.Factorize();
-    ++s.factorizations;
-    s.factorize_ms += sw.ElapsedMs();
-    if (!ok) {
-      ++s.factorization_failures;
-      // Not positive definite (gauge freedom, unobservable landmark): raise the damping.
-      if (lambda == 0.0) {
-        lambda = 1e-9 * std::max(max_diag, 1e-12);
-      } else {
-        lambda *= nu;
-        nu *= 2.0;
-      }
-      info.accepted = false;
-      info.cost = cost;
-      info.iteration_ms = it_sw.ElapsedMs();
-      s.trace.push_back(info);
-      if (++rejections > opt.max_consecutive_rejections) {
-        term = Termination::kFailed;
-        msg = "H not positive definite even with damping " + std::to_string(lambda);
+  Summary Run() {
+    Start();
+    if (m_.n == 0) return Finish(Termination::kNoVariables, "no free variables");
+    InitDamping();
+    if (GradMax() <= opt_.gradient_tolerance) return Finish(Termination::kConverged, "gradient tolerance at the start");
+    Termination term = Termination::kMaxIterations;
+    std::string msg = "max_iterations reached";
+    while (s_.iterations < opt_.max_iterations) {
+      if (opt_.max_solve_ms > 0.0 && total_.ElapsedMs() + last_iteration_ms_ > opt_.max_solve_ms) {
+        term = Termination::kTimeBudget;
+        msg = "time budget reached before iteration " + std::to_string(s_.iterations + 1);
         break;
       }
-      continue;
+      if (Step(&term, &msg)) break;
+    }
+    if (!lm_ && m_.ActiveCost(graph_) > best_cost_) {
+      m_.Restore(graph_, m_.best);  // GN is not monotone: hand back the best iterate
+      msg += " (best iterate restored)";
+    }
+    return Finish(term, msg);
+  }
+
+ private:
+  /// The summary's problem description, the pattern, the linear initialisation and the first
+  /// linearisation.
+  void Start() {
+    s_.method_requested = s_.method_used = opt_.method;
+    s_.factorization_requested = opt_.factorization;
+    s_.num_poses = graph_.num_poses();
+    s_.num_points = graph_.num_points();
+    s_.num_edges = static_cast<int>(graph_.edges().size());
+    for (const auto& v : graph_.variables()) s_.num_fixed += v.fixed ? 1 : 0;
+
+    m_.EnsurePattern(graph_, opt_, &s_);
+    s_.gauge_fixed_id = m_.gauge_var >= 0 ? graph_.variables()[m_.gauge_var].id : -1;
+    s_.num_unknowns = m_.n;
+    s_.nnz_h = m_.n > 0 ? static_cast<int*>(m_.H->p)[m_.n] : 0;
+    s_.nnz_l = static_cast<int64_t>(m_.c.lnz);
+    s_.factor_flops = m_.c.fl;
+    if (m_.L != nullptr) {
+      s_.ordering_used = m_.block_amd ? std::string("block AMD (CHOLMOD ") + OrderingName(m_.L->ordering) + ")"
+                                      : OrderingName(m_.L->ordering);
+    }
+    bool costs_known = false;
+    if (opt_.linear_init && m_.n > 0 && m_.CanInitializeLinearly(graph_)) {
+      Stopwatch isw;
+      graph_.Costs(&s_.chi2_initial, &s_.cost_initial);  // of the given values
+      costs_known = true;
+      m_.Save(graph_, &m_.backup);
+      double chi2_lin = 0.0, cost_lin = 0.0;
+      if (m_.InitializeLinearly(graph_)) graph_.Costs(&chi2_lin, &cost_lin);
+      s_.linear_init = std::isfinite(cost_lin) && cost_lin > 0.0 && cost_lin < s_.cost_initial;
+      if (!s_.linear_init) m_.Restore(graph_, m_.backup);
+      s_.init_ms = isw.ElapsedMs();
+    }
+    Stopwatch sw;
+    cost_ = m_.n > 0 ? m_.Linearize(graph_) : graph_.RobustCost();
+    s_.linearize_ms += sw.ElapsedMs();
+    if (!costs_known) graph_.Costs(&s_.chi2_initial, &s_.cost_initial);
+    // Tolerances stay relative to the whole cost, of which the skipped edges are a constant part
+    // (none after a linear initialisation: every edge is active then).
+    constant_cost_ = s_.linear_init ? 0.0 : std::max(0.0, s_.cost_initial - cost_);
+  }
+
+  void InitDamping() {
+    for (double d : m_.hdiag) max_diag_ = std::max(max_diag_, d);
+    lambda_ = lm_ ? (opt_.damping == Damping::kIdentity ? opt_.initial_lambda_tau * std::max(max_diag_, 1e-12)
+                                                        : opt_.initial_lambda_tau)
+                  : 0.0;
+    best_cost_ = cost_;
+    if (!lm_) m_.Save(graph_, &m_.best);
+  }
+
+  double GradMax() const {
+    double gm = 0.0;
+    for (double v : m_.g) gm = std::max(gm, std::abs(v));
+    return gm;
+  }
+
+  /// Records a rejected iteration and raises the damping; true when it was one rejection too many.
+  bool Reject(IterationInfo* info, const Stopwatch& it_sw) {
+    info->accepted = false;
+    info->cost = cost_;
+    info->iteration_ms = it_sw.ElapsedMs();
+    s_.trace.push_back(*info);
+    return ++rejections_ > opt_.max_consecutive_rejections;
+  }
+
+  /// One outer iteration; true when the solve stops (*term, *msg say why).
+  bool Step(Termination* term, std::string* msg) {
+    Stopwatch it_sw;
+    ++s_.iterations;
+    IterationInfo info;
+    info.iteration = s_.iterations;
+    info.lambda = lambda_;
+
+    Stopwatch sw;
+    m_.SetDamping(lambda_, opt_.damping, opt_.min_diagonal);
+    bool ok = m_.Factorize();
+    ++s_.factorizations;
+    s_.factorize_ms += sw.ElapsedMs();
+    if (!ok) {
+      ++s_.factorization_failures;
+      // Not positive definite (gauge freedom, unobservable landmark): raise the damping.
+      if (lambda_ == 0.0) {
+        lambda_ = 1e-9 * std::max(max_diag_, 1e-12);
+      } else {
+        lambda_ *= nu_;
+        nu_ *= 2.0;
+      }
+      if (!Reject(&info, it_sw)) return false;
+      *term = Termination::kFailed;
+      *msg = "H not positive definite even with damping " + std::to_string(lambda_);
+      return true;
     }
     sw.Restart();
-    ok = m.SolveStep(&dx);
-    s.solve_ms += sw.ElapsedMs();
+    ok = m_.SolveStep(&dx_);
+    s_.solve_ms += sw.ElapsedMs();
     if (!ok) {
-      term = Termination::kFailed;
-      msg = "cholmod_solve failed or produced a non-finite step";
-      break;
+      *term = Termination::kFailed;
+      *msg = "cholmod_solve failed or produced a non-finite step";
+      return true;
     }
     double dx_norm = 0.0, pred = 0.0;
-    for (int cc = 0; cc < m.n; ++cc) {
-      dx_norm += dx[cc] * dx[cc];
-      const double d = opt.damping == Damping::kIdentity ? 1.0 : std::max(m.hdiag[cc], opt.min_diagonal);
-      pred += dx[cc] * (lambda * d * dx[cc] - m.g[cc]);
+    for (int cc = 0; cc < m_.n; ++cc) {
+      dx_norm += dx_[cc] * dx_[cc];
+      const double d = opt_.damping == Damping::kIdentity ? 1.0 : std::max(m_.hdiag[cc], opt_.min_diagonal);
+      pred += dx_[cc] * (lambda_ * d * dx_[cc] - m_.g[cc]);
     }
     dx_norm = std::sqrt(dx_norm);
     info.step_norm = dx_norm;
-    const double x_norm = m.StateNorm(graph);
-    const bool small_step = dx_norm <= opt.step_tolerance * (x_norm + opt.step_tolerance);
-    m.Save(graph, &m.backup);
-    m.Apply(graph, dx);
+    const double x_norm = m_.StateNorm(graph_);
+    const bool small_step = dx_norm <= opt_.step_tolerance * (x_norm + opt_.step_tolerance);
+    m_.Save(graph_, &m_.backup);
+    m_.Apply(graph_, dx_);
     sw.Restart();
-    const double new_cost = m.ActiveCost(graph);
-    s.evaluate_ms += sw.ElapsedMs();
+    const double new_cost = m_.ActiveCost(graph_);
+    s_.evaluate_ms += sw.ElapsedMs();
     if (small_step) {
       // Converged: keep the last (tiny) step only if it did not raise the cost.
-      if (!(new_cost <= cost)) m.Restore(graph, m.backup);
-      info.cost = std::min(cost, new_cost);
+      if (!(new_cost <= cost_)) m_.Restore(graph_, m_.backup);
+      info.cost = std::min(cost_, new_cost);
       info.iteration_ms = it_sw.ElapsedMs();
-      s.trace.push_back(info);
-      ++s.successful_iterations;
-      term = Termination::kConverged;
-      msg = "step tolerance";
-      break;
+      s_.trace.push_back(info);
+      ++s_.successful_iterations;
+      *term = Termination::kConverged;
+      *msg = "step tolerance";
+      return true;
     }
-    const double rho = pred > 0.0 ? (cost - new_cost) / pred : -1.0;
+    const double rho = pred > 0.0 ? (cost_ - new_cost) / pred : -1.0;
     info.gain_ratio = rho;
-    const bool accept = lm ? (rho > 0.0 && std::isfinite(new_cost)) : std::isfinite(new_cost);
+    const bool accept = lm_ ? (rho > 0.0 && std::isfinite(new_cost)) : std::isfinite(new_cost);
     if (!accept) {
-      m.Restore(graph, m.backup);
-      lambda *= nu;
-      nu *= 2.0;
-      info.accepted = false;
-      info.cost = cost;
-      info.iteration_ms = it_sw.ElapsedMs();
-      s.trace.push_back(info);
-      last_iteration_ms = info.iteration_ms;
-      if (++rejections > opt.max_consecutive_rejections) {
-        // The cost cannot be decreased along any damped GN direction: a (numerical) minimum.
-        term = s.successful_iterations > 0 ? Termination::kConverged : Termination::kFailed;
-        msg = "cost cannot be decreased further";
-        break;
-      }
-      continue;
+      m_.Restore(graph_, m_.backup);
+      lambda_ *= nu_;
+      nu_ *= 2.0;
+      const bool too_many = Reject(&info, it_sw);
+      last_iteration_ms_ = info.iteration_ms;
+      if (!too_many) return false;
+      // The cost cannot be decreased along any damped GN direction: a (numerical) minimum.
+      *term = s_.successful_iterations > 0 ? Termination::kConverged : Termination::kFailed;
+      *msg = "cost cannot be decreased further";
+      return true;
     }
-    rejections = 0;
-    ++s.successful_iterations;
-    if (lm) {
+    Accept(rho, new_cost);
+    info.cost = cost_;
+    return Converged(&info, it_sw, term, msg);
+  }
+
+  void Accept(double rho, double new_cost) {
+    rejections_ = 0;
+    ++s_.successful_iterations;
+    if (lm_) {
       const double t = 2.0 * rho - 1.0;
-      lambda *= std::max(1.0 / 3.0, 1.0 - t * t * t);
-      nu = 2.0;
+      lambda_ *= std::max(1.0 / 3.0, 1.0 - t * t * t);
+      nu_ = 2.0;
     }
-    const double old_cost = cost;
-    cost = new_cost;
-    if (!lm && cost < best_cost) {
-      best_cost = cost;
-      m.Save(graph, &m.best);
+    old_cost_ = cost_;
+    cost_ = new_cost;
+    KeepBest();
+  }
+
+  void KeepBest() {
+    if (!lm_ && cost_ < best_cost_) {
+      best_cost_ = cost_;
+      m_.Save(graph_, &m_.best);
     }
-    info.cost = cost;
-    const bool small_change = std::abs(old_cost - cost) <= opt.cost_tolerance * (old_cost + constant_cost);
+  }
+
+  /// The convergence tests after an accepted step: cost change, then (after relinearising)
+  /// gradient, then the chord test. True when converged (*term, *msg say which).
+  bool Converged(IterationInfo* info, const Stopwatch& it_sw, Termination* term, std::string* msg) {
+    const bool small_change = std::abs(old_cost_ - cost_) <= opt_.cost_tolerance * (old_cost_ + constant_cost_);
     if (small_change) {
-      info.iteration_ms = it_sw.ElapsedMs();
-      s.trace.push_back(info);
-      term = Termination::kConverged;
-      msg = "cost tolerance";
-      break;
+      info->iteration_ms = it_sw.ElapsedMs();
+      s_.trace.push_back(*info);
+      *term = Termination::kConverged;
+      *msg = "cost tolerance";
+      return true;
     }
+    Stopwatch sw;
+    m_.Linearize(graph_);
+    s_.linearize_ms += sw.ElapsedMs();
+    info->iteration_ms = it_sw.ElapsedMs();
+    s_.trace.push_back(*info);
+    last_iteration_ms_ = info->iteration_ms;
+    if (GradMax() <= opt_.gradient_tolerance) {
+      *term = Termination::kConverged;
+      *msg = "gradient tolerance";
+      return true;
+    }
+    if (opt_.use_chord_test && ChordConverged()) {
+      *term = Termination::kConverged;
+      *msg = "predicted decrease below the cost tolerance (chord test)";
+      return true;
+    }
+    return false;
+  }
+
+  /// Convergence test with the factor of the previous iteration (a chord step): near the
+  /// optimum H changes little, so -g^T H_old^-1 g predicts the decrease the next Gauss-Newton
+  /// step can bring (model F + 2 g^T dx + dx^T H dx, no 1/2). Below the cost tolerance there
+  /// is no point in another factorisation; the chord step is kept if it lowers the cost.
+  bool ChordConverged() {
+    Stopwatch sw;
+    const bool solved = m_.SolveStep(&dx_);
+    s_.solve_ms += sw.ElapsedMs();
+    double predicted = 0.0;
+    for (int cc = 0; solved && cc < m_.n; ++cc) predicted -= m_.g[cc] * dx_[cc];
+    if (!(solved && predicted >= 0.0 && predicted < opt_.cost_tolerance * (cost_ + constant_cost_))) return false;
+    m_.Save(graph_, &m_.backup);
+    m_.Apply(graph_, dx_);
     sw.Restart();
-    m.Linearize(graph);
-    s.linearize_ms += sw.ElapsedMs();
-    info.iteration_ms = it_sw.ElapsedMs();
-    s.trace.push_back(info);
-    last_iteration_ms = info.iteration_ms;
-    if (grad_max() <= opt.gradient_tolerance) {
-      term = Termination::kConverged;
-      msg = "gradient tolerance";
-      break;
-    }
-    // Convergence test with the factor of the previous iteration (a chord step): near the
-    // optimum H changes little, so -g^T H_old^-1 g predicts the decrease the next Gauss-Newton
-    // step can bring (model F + 2 g^T dx + dx^T H dx, no 1/2). Below the cost tolerance there
-    // is no point in another factorisation; the chord step is kept if it lowers the cost.
-    if (opt.use_chord_test) {
-      sw.Restart();
-      const bool solved = m.SolveStep(&dx);
-      s.solve_ms += sw.ElapsedMs();
-      double predicted = 0.0;
-      for (int cc = 0; solved && cc < m.n; ++cc) predicted -= m.g[cc] * dx[cc];
-      if (solved && predicted >= 0.0 && predicted < opt.cost_tolerance * (cost + constant_cost)) {
-        m.Save(graph, &m.backup);
-        m.Apply(graph, dx);
-        sw.Restart();
-        const double chord_cost = m.ActiveCost(graph);
-        s.evaluate_ms += sw.ElapsedMs();
-        if (!(chord_cost <= cost)) m.Restore(graph, m.backup);
-        else cost = chord_cost;
-        if (!lm && cost < best_cost) {
-          best_cost = cost;
-          m.Save(graph, &m.best);
-        }
-        term = Termination::kConverged;
-        msg = "predicted decrease below the cost tolerance (chord test)";
-        break;
-      }
-    }
+    const double chord_cost = m_.ActiveCost(graph_);
+    s_.evaluate_ms += sw.ElapsedMs();
+    if (!(chord_cost <= cost_)) m_.Restore(graph_, m_.backup);
+    else cost_ = chord_cost;
+    KeepBest();
+    return true;
   }
-  if (!lm && m.ActiveCost(graph) > best_cost) {
-    m.Restore(graph, m.best);  // GN is not monotone: hand back the best iterate
-    msg += " (best iterate restored)";
+
+  Summary Finish(Termination t, const std::string& msg) {
+    s_.termination = t;
+    s_.message = msg;
+    if (opt_.method == Method::kGaussNewton && s_.factorization_failures > 0) {
+      s_.message += "; H was singular, GN ran with damping " + std::to_string(lambda_);
+    }
+    graph_.Costs(&s_.chi2_final, &s_.cost_final);
+    if (m_.L != nullptr) {
+      s_.factorization_used = m_.L->is_super ? "supernodal LL'" : (m_.L->is_ll ? "simplicial LL'" : "simplicial LDL'");
+    }
+    s_.peak_memory_bytes = static_cast<double>(m_.c.memory_usage);
+    s_.total_ms = total_.ElapsedMs();
+    s_.total_cpu_ms = ThreadCpuMs() - cpu_start_ms_;
+    return s_;
   }
-  return finish(term, msg);
-}
+
+  Stopwatch total_;
+  const double cpu_start_ms_ = ThreadCpuMs();
+  Impl& m_;
+  const SolverOptions& opt_;
+  Graph& graph_;
+  const bool lm_;
+  Summary s_;
+  double cost_ = 0.0, old_cost_ = 0.0, best_cost_ = 0.0, constant_cost_ = 0.0;
+  double lambda_ = 0.0, nu_ = 2.0, max_diag_ = 0.0, last_iteration_ms_ = 0.0;
+  int rejections_ = 0;
+  std::vector<double> dx_;
+};
+
+Summary Solver::Solve(Graph& graph) { return SolveRun(*impl_, options_, graph).Run(); }
 
 }  // namespace maploc::graph

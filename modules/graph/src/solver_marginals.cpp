@@ -1,6 +1,9 @@
 // Marginal covariances from the CHOLMOD factor and the human-readable solver reports.
+#include <algorithm>
+#include <cmath>
 #include <sstream>
 
+#include "maploc/graph/edges.hpp"
 #include "solver_impl.hpp"
 
 namespace maploc::graph {

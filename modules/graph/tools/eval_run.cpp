@@ -1,4 +1,4 @@
-// `maploc eval-run --log RUN.lcm`: the online acceptance of issue 7 on a recorded run.
+// `maploc eval-run --log RUN.lcm`: filter vs smoothed position error of a recorded online run.
 //
 // Reads a run log recorded by `maploc run ... --record` (GROUND_TRUTH from the scenario,
 // POSE_MCL from the filter, POSE_SMOOTHED from the graph, STATS_GRAPH when the run was not in
@@ -55,7 +55,8 @@ Stats Summarise(const std::vector<double>& e) {
   return s;
 }
 
-/// `max_solve_ms: X` of the graph section in the effective config YAML (CONFIG message), or NAN.
+/// `max_solve_ms: X` of the graph section (builder.solver) in the effective config YAML (CONFIG
+/// message), or NAN.
 double BudgetFromConfig(const std::string& yaml) {
   const size_t g = yaml.find("\n  graph:");
   if (g == std::string::npos) return NAN;
@@ -90,66 +91,88 @@ double ErrorCorrelationTime(const std::vector<std::array<double, 2>>& errors, do
   return NAN;
 }
 
-int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
-  if (!std::filesystem::exists(a.log)) throw Error(a.log + ": run log not found");
+namespace {
+
+/// What a run log holds for the evaluation.
+struct RunLog {
   std::map<int64_t, ground_truth_t> gt;
   std::vector<pose_mcl_t> mcl;
   std::vector<pose_smoothed_t> sm;
   std::vector<double> stats_p99;
-  long long stats_budget_hits = -1, stats_misses = 0, keyframes = -1, landmarks = -1, resets = -1;
-  double budget_ms = a.budget_ms;
+  long long stats_budget_hits = -1, stats_misses = 0, resets = -1;
+  double budget_ms = 0;
   std::string counters;  // of the last STATS_GRAPH report
+  size_t bad = 0;        // undecodable messages
+};
+
+RunLog ReadRunLog(const EvalRunArgs& a) {
+  if (!std::filesystem::exists(a.log)) throw Error(a.log + ": run log not found");
+  RunLog r;
+  r.budget_ms = a.budget_ms;
   runtime::LogDispatch log;
   log.On<ground_truth_t>("GROUND_TRUTH", [&](const ground_truth_t& m) {
-    if (m.has_map_pose) gt[m.utime] = m;
+    if (m.has_map_pose) r.gt[m.utime] = m;
   });
-  log.On<pose_mcl_t>(a.mcl_channel, [&](const pose_mcl_t& m) { mcl.push_back(m); });
-  log.On<pose_smoothed_t>(a.smoothed_channel, [&](const pose_smoothed_t& m) { sm.push_back(m); });
+  log.On<pose_mcl_t>(a.mcl_channel, [&](const pose_mcl_t& m) { r.mcl.push_back(m); });
+  log.On<pose_smoothed_t>(a.smoothed_channel, [&](const pose_smoothed_t& m) { r.sm.push_back(m); });
   log.On<module_stats_t>("STATS_GRAPH", [&](const module_stats_t& m) {
-    if (m.steps > 0) stats_p99.push_back(m.step_p99_ms);
-    stats_misses = m.deadline_misses;
-    counters.clear();
+    if (m.steps > 0) r.stats_p99.push_back(m.step_p99_ms);
+    r.stats_misses = m.deadline_misses;
+    r.counters.clear();
     for (int i = 0; i < m.num_counters; ++i) {
-      counters += " " + m.counter_names[i] + "=" + std::to_string(m.counter_values[i]);
-      if (m.counter_names[i] == "time_budget_hits") stats_budget_hits = m.counter_values[i];
-      if (m.counter_names[i] == "keyframes") keyframes = m.counter_values[i];
-      if (m.counter_names[i] == "landmarks") landmarks = m.counter_values[i];
-      if (m.counter_names[i] == "resets") resets = m.counter_values[i];
+      r.counters += " " + m.counter_names[i] + "=" + std::to_string(m.counter_values[i]);
+      if (m.counter_names[i] == "time_budget_hits") r.stats_budget_hits = m.counter_values[i];
+      if (m.counter_names[i] == "resets") r.resets = m.counter_values[i];
     }
   });
   log.On<config_t>("CONFIG", [&](const config_t& m) {
-    if (budget_ms > 0) return;  // --budget-ms, or the first CONFIG that names one, decides
+    if (r.budget_ms > 0) return;  // --budget-ms, or the first CONFIG that names one, decides
     const double b = BudgetFromConfig(m.yaml);
-    if (b > 0) budget_ms = b;
+    if (b > 0) r.budget_ms = b;
   });
   const runtime::LogDispatchStats read = log.Run(a.log);  // throws naming the log: not an LCM log
-  const size_t bad = static_cast<size_t>(read.total_decode_errors());
+  r.bad = static_cast<size_t>(read.total_decode_errors());
   // A damaged run log is still evaluated on what it holds; say what was lost first.
   if (!read.clean()) std::fprintf(stderr, "warning: %s\n", read.Summary().c_str());
-  if (gt.empty()) throw Error(a.log + ": no GROUND_TRUTH with a map pose (record a scenario replay)");
-  if (mcl.empty()) throw Error(a.log + ": no " + a.mcl_channel + " messages (was the mcl module running?)");
-  if (sm.empty()) throw Error(a.log + ": no " + a.smoothed_channel + " messages (was the graph module running?)");
-  if (!(budget_ms > 0)) budget_ms = 60.0;  // BuilderParams::max_solve_ms default
+  if (r.gt.empty()) throw Error(a.log + ": no GROUND_TRUTH with a map pose (record a scenario replay)");
+  if (r.mcl.empty()) throw Error(a.log + ": no " + a.mcl_channel + " messages (was the mcl module running?)");
+  if (r.sm.empty()) throw Error(a.log + ": no " + a.smoothed_channel + " messages (was the graph module running?)");
+  if (!(r.budget_ms > 0)) r.budget_ms = 60.0;  // OnlineSolverOptions().max_solve_ms
+  return r;
+}
 
-  auto err_of = [&](int64_t utime, double x, double y, double* e) {
-    const auto it = gt.find(utime);
-    if (it == gt.end()) return false;
-    *e = std::hypot(x - it->second.x, y - it->second.y);
-    return true;
-  };
-  std::vector<double> e_filter_all, e_filter_paired, e_smoothed, solve_ms;
+/// Planar position error of an estimate at utime against the ground truth of that frame.
+bool ErrorAt(const RunLog& r, int64_t utime, double x, double y, double* e) {
+  const auto it = r.gt.find(utime);
+  if (it == r.gt.end()) return false;
+  *e = std::hypot(x - it->second.x, y - it->second.y);
+  return true;
+}
+
+/// The errors of both estimators: the filter's on all its outputs after its first STATE_OK,
+/// and both on the utimes the graph published (paired).
+struct Errors {
+  std::vector<double> filter_all, filter_paired, smoothed, solve_ms;
   std::map<int64_t, double> filter_by_utime;
+  size_t unmatched = 0;
+  double corr_s = NAN;
+  long long budget_hits_msg = 0, restarts = 0;
+};
+
+void ScoreFilter(const RunLog& r, Errors* out) {
   std::map<int64_t, std::array<double, 2>> filter_vec_by_utime;
   bool ok_seen = false;
-  size_t unmatched = 0;
-  for (const auto& m : mcl) {
+  for (const auto& m : r.mcl) {
     ok_seen = ok_seen || m.state == pose_mcl_t::STATE_OK;
     if (!ok_seen) continue;
     double e;
-    if (!err_of(m.utime, m.x, m.y, &e)) { ++unmatched; continue; }
-    e_filter_all.push_back(e);
-    filter_by_utime[m.utime] = e;
-    const ground_truth_t& g = gt.at(m.utime);
+    if (!ErrorAt(r, m.utime, m.x, m.y, &e)) {
+      ++out->unmatched;
+      continue;
+    }
+    out->filter_all.push_back(e);
+    out->filter_by_utime[m.utime] = e;
+    const ground_truth_t& g = r.gt.at(m.utime);
     filter_vec_by_utime[m.utime] = {m.x - g.x, m.y - g.y};
   }
   std::vector<std::array<double, 2>> filter_vec;
@@ -158,33 +181,50 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
     filter_vec.push_back(it->second);
     if (it != filter_vec_by_utime.begin()) intervals_s.push_back((it->first - std::prev(it)->first) * 1e-6);
   }
-  const double corr_s = intervals_s.empty() ? NAN : ErrorCorrelationTime(filter_vec, Percentile(intervals_s, 50.0));
-  std::FILE* series = a.series_csv.empty() ? nullptr : std::fopen(a.series_csv.c_str(), "w");
-  if (!a.series_csv.empty() && series == nullptr) throw Error(a.series_csv + ": cannot open for writing");
+  out->corr_s = intervals_s.empty() ? NAN : ErrorCorrelationTime(filter_vec, Percentile(intervals_s, 50.0));
+}
+
+void ScoreSmoothed(const RunLog& r, const std::string& series_csv, Errors* out) {
+  std::FILE* series = series_csv.empty() ? nullptr : std::fopen(series_csv.c_str(), "w");
+  if (!series_csv.empty() && series == nullptr) throw Error(series_csv + ": cannot open for writing");
   if (series) std::fprintf(series, "t_s,filter_m,smoothed_m,poses\n");
-  long long budget_hits_msg = 0, restarts = 0;
-  for (size_t i = 1; i < sm.size(); ++i) restarts += sm[i].num_poses < sm[i - 1].num_poses;
+  const auto& sm = r.sm;
+  for (size_t i = 1; i < sm.size(); ++i) out->restarts += sm[i].num_poses < sm[i - 1].num_poses;
   for (const auto& m : sm) {
-    solve_ms.push_back(m.solve_ms);
-    budget_hits_msg += m.termination == pose_smoothed_t::TERMINATION_TIME_BUDGET;
-    const auto f = filter_by_utime.find(m.utime);
+    out->solve_ms.push_back(m.solve_ms);
+    out->budget_hits_msg += m.termination == pose_smoothed_t::TERMINATION_TIME_BUDGET;
+    const auto f = out->filter_by_utime.find(m.utime);
     double e;
-    if (f == filter_by_utime.end() || !err_of(m.utime, m.x, m.y, &e)) { ++unmatched; continue; }
-    e_smoothed.push_back(e);
-    e_filter_paired.push_back(f->second);
+    if (f == out->filter_by_utime.end() || !ErrorAt(r, m.utime, m.x, m.y, &e)) {
+      ++out->unmatched;
+      continue;
+    }
+    out->smoothed.push_back(e);
+    out->filter_paired.push_back(f->second);
     if (series) std::fprintf(series, "%.2f,%.3f,%.3f,%d\n", (m.utime - sm.front().utime) * 1e-6, f->second, e, m.num_poses);
   }
   if (series) std::fclose(series);
-  const Stats fa = Summarise(e_filter_all), fp = Summarise(e_filter_paired), ss = Summarise(e_smoothed);
-  const bool from_stats = !stats_p99.empty();
-  const double p99 = from_stats ? *std::max_element(stats_p99.begin(), stats_p99.end()) : Percentile(solve_ms, 99.0);
-  const double max_ms = *std::max_element(solve_ms.begin(), solve_ms.end());
-  const long long hits = stats_budget_hits >= 0 ? stats_budget_hits : budget_hits_msg;
-  const pose_smoothed_t& last = sm.back();
+}
+
+}  // namespace
+
+int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
+  const RunLog log = ReadRunLog(a);
+  Errors err;
+  ScoreFilter(log, &err);
+  ScoreSmoothed(log, a.series_csv, &err);
+  const Stats fa = Summarise(err.filter_all), fp = Summarise(err.filter_paired), ss = Summarise(err.smoothed);
+  const bool from_stats = !log.stats_p99.empty();
+  const double p99 = from_stats ? *std::max_element(log.stats_p99.begin(), log.stats_p99.end())
+                                : Percentile(err.solve_ms, 99.0);
+  const double max_ms = *std::max_element(err.solve_ms.begin(), err.solve_ms.end());
+  const long long hits = log.stats_budget_hits >= 0 ? log.stats_budget_hits : err.budget_hits_msg;
+  const pose_smoothed_t& last = log.sm.back();
+  const double budget_ms = log.budget_ms;
 
   std::printf("run log %s: %zu ground-truth frames, %zu %s, %zu %s (%zu unmatched, %zu undecodable)\n",
-              a.log.c_str(), gt.size(), mcl.size(), a.mcl_channel.c_str(), sm.size(), a.smoothed_channel.c_str(),
-              unmatched, bad);
+              a.log.c_str(), log.gt.size(), log.mcl.size(), a.mcl_channel.c_str(), log.sm.size(),
+              a.smoothed_channel.c_str(), err.unmatched, log.bad);
   std::printf("%-28s %7s %9s %9s %9s %9s\n", "position error [m]", "n", "mean", "median", "max", "rmse");
   auto row = [](const char* name, const Stats& s) {
     std::printf("%-28s %7zu %9.3f %9.3f %9.3f %9.3f\n", name, s.n, s.mean, s.median, s.max, s.rmse);
@@ -194,14 +234,12 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
   row("smoothed", ss);
   std::printf("graph step: p99 %.2f ms (%s), max solve %.2f ms, budget %.1f ms, budget hits %lld%s\n", p99,
               from_stats ? "max over STATS_GRAPH reports" : "POSE_SMOOTHED.solve_ms, no STATS_GRAPH in the log",
-              max_ms, budget_ms, hits, from_stats ? (", deadline misses " + std::to_string(stats_misses)).c_str() : "");
+              max_ms, budget_ms, hits, from_stats ? (", deadline misses " + std::to_string(log.stats_misses)).c_str() : "");
   std::printf("graph at the end: %d poses, %d landmarks, chi2 %.3f%s; restarts seen (pose count drops) %lld\n",
               last.num_poses, last.num_landmarks, last.chi2,
-              resets >= 0 ? (", resets " + std::to_string(resets)).c_str() : "", restarts);
-  if (!counters.empty()) std::printf("graph counters:%s\n", counters.c_str());
-  std::printf("filter error correlation time (autocorrelation < 1/e): %.1f s\n", corr_s);
-  (void)keyframes;
-  (void)landmarks;
+              log.resets >= 0 ? (", resets " + std::to_string(log.resets)).c_str() : "", err.restarts);
+  if (!log.counters.empty()) std::printf("graph counters:%s\n", log.counters.c_str());
+  std::printf("filter error correlation time (autocorrelation < 1/e): %.1f s\n", err.corr_s);
   JsonObject r;
   r.Add("log", a.log)
       .Add("filter_mean_m", fp.mean)
@@ -216,8 +254,8 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
       .Add("graph_budget_hits", hits)
       .Add("poses", last.num_poses)
       .Add("landmarks", last.num_landmarks)
-      .Add("filter_error_corr_s", corr_s)
-      .Add("graph_restarts", restarts)
+      .Add("filter_error_corr_s", err.corr_s)
+      .Add("graph_restarts", err.restarts)
       .AddBool("smoothed_better", ss.mean < fp.mean);
   PrintResult(r);
   if (summary) {
@@ -230,7 +268,7 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
     summary->graph_budget_hits = hits;
     summary->poses = last.num_poses;
     summary->landmarks = last.num_landmarks;
-    summary->filter_error_corr_s = corr_s;
+    summary->filter_error_corr_s = err.corr_s;
   }
   return 0;
 }

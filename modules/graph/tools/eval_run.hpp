@@ -1,5 +1,5 @@
 #pragma once
-// `maploc eval-run`: filter vs smoothed error against GROUND_TRUTH on a recorded run (issue 7).
+// `maploc eval-run`: filter vs smoothed error against GROUND_TRUTH on a recorded run.
 #include <array>
 #include <string>
 #include <vector>

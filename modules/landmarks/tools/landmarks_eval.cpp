@@ -63,32 +63,86 @@ std::vector<TruthFeature> ReadTruthFeatures(const std::string& path) {
   return out;
 }
 
-EvalResult EvaluateLog(const EvalOptions& opt, const NodeParams& params, const std::vector<TruthFeature>& features) {
-  Tracker tracker(params.tracker);
-  OdometryBuffer odometry(params.odometry);
-  std::map<int64_t, SE2> truth;
-  std::deque<ObservationSet> pending;
-  EvalResult res;
-  std::vector<double> step_us;
-  int64_t n_vo = 0, n_gt = 0, n_obs = 0;
-  double sum_confirmed = 0, se = 0, nees_sum = 0;
-  int64_t n_matched = 0, n_conf_samples = 0, n_nees99 = 0, recall_hits = 0, recall_samples = 0;
-  std::set<int32_t> true_ids, all_ids;
-  std::vector<int64_t> in_range_since(features.size(), -1);
-  std::vector<int> near;  // features near the vehicle this scan
-  double detection_range = opt.detection_range_m > 0.0 ? opt.detection_range_m : params.tracker.max_range_m;
+namespace {
 
-  auto process = [&](const ObservationSet& obs) {
-    ++res.scans;
-    res.detections += static_cast<int64_t>(obs.detections.size());
+/// The tracker run over a log as the node runs it, and its score against the truth.
+class LogScorer {
+ public:
+  LogScorer(const EvalOptions& opt, const NodeParams& params, const std::vector<TruthFeature>& features)
+      : opt_(opt), params_(params), features_(features), tracker_(params.tracker), odometry_(params.odometry),
+        in_range_since_(features.size(), -1),
+        detection_range_(opt.detection_range_m > 0.0 ? opt.detection_range_m : params.tracker.max_range_m) {}
+
+  void SetDetectionRange(double r) { detection_range_ = r; }
+  void AddVo(const vo_delta_t& m) {
+    ++n_vo_;
+    odometry_.Add(VoSampleFromMsg(m));
+    Release();
+  }
+  void AddTruth(const ground_truth_t& m) {
+    if (!m.has_map_pose) return;
+    ++n_gt_;
+    truth_[m.utime] = SE2(m.x, m.y, m.heading_rad);
+  }
+  void AddObs(const landmark_obs_t& m) {
+    ++n_obs_;
+    ObservationSet o;
+    o.utime = m.utime;
+    for (int i = 0; i < m.num; ++i) o.detections.push_back(DetectionFromObs(m, i));
+    pending_.push_back(std::move(o));
+    Release();
+  }
+  /// The observations still waiting, then the result.
+  EvalResult Finish() {
+    while (!pending_.empty()) {
+      Process(pending_.front());
+      pending_.pop_front();
+    }
+    if (n_obs_ == 0 || n_vo_ == 0 || n_gt_ == 0)
+      throw Error(opt_.log_path + ": need " + params_.obs_channel + ", " + params_.vo_channel +
+                  " and GROUND_TRUTH (with map poses); found " + std::to_string(n_obs_) + ", " +
+                  std::to_string(n_vo_) + " and " + std::to_string(n_gt_) + " messages");
+    EvalResult& res = res_;
+    const double scans_eval = static_cast<double>(std::max<int64_t>(1, res.scans - res.scans_no_truth));
+    res.mean_confirmed = sum_confirmed_ / scans_eval;
+    res.precision = n_conf_samples_ > 0 ? static_cast<double>(n_matched_) / n_conf_samples_ : NAN;
+    res.detection_range_m = std::min(params_.tracker.max_range_m, detection_range_);
+    res.recall = recall_samples_ > 0 ? static_cast<double>(recall_hits_) / recall_samples_ : NAN;
+    res.rmse_m = n_matched_ > 0 ? std::sqrt(se_ / n_matched_) : NAN;
+    res.mean_nees = n_matched_ > 0 ? nees_sum_ / n_matched_ : NAN;
+    res.frac_nees_99 = n_matched_ > 0 ? static_cast<double>(n_nees99_) / n_matched_ : NAN;
+    res.distinct_true = static_cast<int>(true_ids_.size());
+    res.distinct_false = static_cast<int>(all_ids_.size() - true_ids_.size());
+    res.step_p50_us = Percentile(step_us_, 50);
+    res.step_p99_us = Percentile(step_us_, 99);
+    res.step_max_us = Percentile(step_us_, 100);
+    res.counters = tracker_.counters();
+    res.odometry = odometry_.counters();
+    return res;
+  }
+
+ private:
+  // As the node: an observation waits for the VO covering its time (or for a newer one). Only a
+  // VO or an observation can release one, so this runs after those two.
+  void Release() {
+    while (!pending_.empty() && ((!odometry_.empty() && odometry_.newest_utime() >= pending_.front().utime) ||
+                                 pending_.size() > static_cast<size_t>(params_.obs_queue))) {
+      Process(pending_.front());
+      pending_.pop_front();
+    }
+  }
+
+  void Process(const ObservationSet& obs) {
+    ++res_.scans;
+    res_.detections += static_cast<int64_t>(obs.detections.size());
     MotionInput motion;
-    if (!odometry.MotionAt(obs.utime, &motion)) return;
+    if (!odometry_.MotionAt(obs.utime, &motion)) return;
     Stopwatch sw;
-    tracker.Step(obs, motion);
-    step_us.push_back(sw.ElapsedUs());
-    const auto it = truth.find(obs.utime);
-    if (it == truth.end()) {
-      ++res.scans_no_truth;
+    tracker_.Step(obs, motion);
+    step_us_.push_back(sw.ElapsedUs());
+    const auto it = truth_.find(obs.utime);
+    if (it == truth_.end()) {
+      ++res_.scans_no_truth;
       return;
     }
     const SE2& T_true = it->second;
@@ -96,117 +150,102 @@ EvalResult EvaluateLog(const EvalOptions& opt, const NodeParams& params, const s
     // The odometry frame seen from the truth: where feature f would be in the odometry frame if
     // the current odometry pose were exact (errors relative to the vehicle, as the tracker sees).
     const SE2 T_odom_map = T_odom * T_true.Inverse();
-    near.clear();
-    const double reach = params.tracker.delete_range_m + opt.match_radius_m;  // tracks live this far
-    for (size_t k = 0; k < features.size(); ++k) {
-      if ((features[k].p_map - T_true.translation()).norm() <= reach) near.push_back(static_cast<int>(k));
+    near_.clear();
+    const double reach = params_.tracker.delete_range_m + opt_.match_radius_m;  // tracks live this far
+    for (size_t k = 0; k < features_.size(); ++k) {
+      if ((features_[k].p_map - T_true.translation()).norm() <= reach) near_.push_back(static_cast<int>(k));
     }
-    std::vector<char> covered(near.size(), 0);
+    std::vector<char> covered(near_.size(), 0);
+    ScoreTracks(T_odom_map, &covered);
+    ScoreRecall(obs.utime, T_true, covered);
+  }
+
+  /// Each confirmed track against the nearest true feature; marks the features it covers.
+  void ScoreTracks(const SE2& T_odom_map, std::vector<char>* covered) {
     int confirmed = 0;
-    for (const Track& t : tracker.tracks()) {
+    for (const Track& t : tracker_.tracks()) {
       if (!t.confirmed) continue;
       ++confirmed;
-      ++n_conf_samples;
-      all_ids.insert(t.id);
+      ++n_conf_samples_;
+      all_ids_.insert(t.id);
       int best = -1;
-      double best_d = opt.match_radius_m;
-      for (size_t j = 0; j < near.size(); ++j) {
-        const Eigen::Vector2d f_odom = T_odom_map * features[near[j]].p_map;
+      double best_d = opt_.match_radius_m;
+      for (size_t j = 0; j < near_.size(); ++j) {
+        const Eigen::Vector2d f_odom = T_odom_map * features_[near_[j]].p_map;
         const double d = (f_odom - t.p_odom).norm();
-        if (d < opt.match_radius_m) covered[j] = 1;
+        if (d < opt_.match_radius_m) (*covered)[j] = 1;
         if (d < best_d) best_d = d, best = static_cast<int>(j);
       }
       if (best < 0) continue;
-      const Eigen::Vector2d e = t.p_odom - T_odom_map * features[near[best]].p_map;
+      const Eigen::Vector2d e = t.p_odom - T_odom_map * features_[near_[best]].p_map;
       const double nees = e.dot(t.cov_odom.inverse() * e);
-      ++n_matched;
-      se += e.squaredNorm();
-      nees_sum += nees;
-      n_nees99 += nees < 9.21 ? 1 : 0;
-      true_ids.insert(t.id);
+      ++n_matched_;
+      se_ += e.squaredNorm();
+      nees_sum_ += nees;
+      n_nees99_ += nees < 9.21 ? 1 : 0;
+      true_ids_.insert(t.id);
     }
-    sum_confirmed += confirmed;
-    for (size_t j = 0; j < near.size(); ++j) {
-      const int k = near[j];
-      const double r = (features[k].p_map - T_true.translation()).norm();
+    sum_confirmed_ += confirmed;
+  }
+
+  /// Features the detector can see, in range for recall_after_s: covered by a track or missed.
+  void ScoreRecall(int64_t utime, const SE2& T_true, const std::vector<char>& covered) {
+    for (size_t j = 0; j < near_.size(); ++j) {
+      const int k = near_[j];
+      const double r = (features_[k].p_map - T_true.translation()).norm();
       // Recall counts what the DETECTOR can see: the tracker's max_range_m (40 m default) is
       // wider than `maploc scenario`'s 30 m, and features 30-40 m away, never detected, were
       // counted as tracker misses (recall 0.80 instead of 1.00 on the seq 07 sim features).
-      if (r > std::min(params.tracker.max_range_m, detection_range) || r < params.tracker.min_range_m) {
-        in_range_since[k] = -1;
+      if (r > std::min(params_.tracker.max_range_m, detection_range_) || r < params_.tracker.min_range_m) {
+        in_range_since_[k] = -1;
         continue;
       }
-      if (in_range_since[k] < 0) in_range_since[k] = obs.utime;
-      if (obs.utime - in_range_since[k] < static_cast<int64_t>(opt.recall_after_s * 1e6)) continue;
-      ++recall_samples;
-      recall_hits += covered[j];
+      if (in_range_since_[k] < 0) in_range_since_[k] = utime;
+      if (utime - in_range_since_[k] < static_cast<int64_t>(opt_.recall_after_s * 1e6)) continue;
+      ++recall_samples_;
+      recall_hits_ += covered[j];
     }
-  };
+  }
 
-  // As the node: an observation waits for the VO covering its time (or for a newer one). Only a
-  // VO or an observation can release one, so this runs after those two.
-  auto release = [&] {
-    while (!pending.empty() && ((!odometry.empty() && odometry.newest_utime() >= pending.front().utime) ||
-                                pending.size() > static_cast<size_t>(params.obs_queue))) {
-      process(pending.front());
-      pending.pop_front();
-    }
-  };
+  const EvalOptions& opt_;
+  const NodeParams& params_;
+  const std::vector<TruthFeature>& features_;
+  Tracker tracker_;
+  OdometryBuffer odometry_;
+  std::map<int64_t, SE2> truth_;
+  std::deque<ObservationSet> pending_;
+  EvalResult res_;
+  std::vector<double> step_us_;
+  int64_t n_vo_ = 0, n_gt_ = 0, n_obs_ = 0;
+  double sum_confirmed_ = 0, se_ = 0, nees_sum_ = 0;
+  int64_t n_matched_ = 0, n_conf_samples_ = 0, n_nees99_ = 0, recall_hits_ = 0, recall_samples_ = 0;
+  std::set<int32_t> true_ids_, all_ids_;
+  std::vector<int64_t> in_range_since_;
+  std::vector<int> near_;  // features near the vehicle this scan
+  double detection_range_;
+};
+
+}  // namespace
+
+EvalResult EvaluateLog(const EvalOptions& opt, const NodeParams& params, const std::vector<TruthFeature>& features) {
+  LogScorer scorer(opt, params, features);
   runtime::LogDispatch log;
   if (opt.detection_range_m <= 0.0) {
     log.On<config_t>("CONFIG", [&](const config_t& c) {
       const auto at = c.yaml.find("lm_range_m:");
       if (at != std::string::npos) {
         const double v = std::strtod(c.yaml.c_str() + at + 11, nullptr);
-        if (v > 0.0 && std::isfinite(v)) detection_range = v;
+        if (v > 0.0 && std::isfinite(v)) scorer.SetDetectionRange(v);
       }
     });
   }
-  log.On<vo_delta_t>(params.vo_channel, [&](const vo_delta_t& m) {
-    ++n_vo;
-    odometry.Add(VoSampleFromMsg(m));
-    release();
-  });
-  log.On<ground_truth_t>("GROUND_TRUTH", [&](const ground_truth_t& m) {
-    if (!m.has_map_pose) return;
-    ++n_gt;
-    truth[m.utime] = SE2(m.x, m.y, m.heading_rad);
-  });
-  log.On<landmark_obs_t>(params.obs_channel, [&](const landmark_obs_t& m) {
-    ++n_obs;
-    ObservationSet o;
-    o.utime = m.utime;
-    for (int i = 0; i < m.num; ++i) o.detections.push_back(DetectionFromObs(m, i));
-    pending.push_back(std::move(o));
-    release();
-  });
+  log.On<vo_delta_t>(params.vo_channel, [&](const vo_delta_t& m) { scorer.AddVo(m); });
+  log.On<ground_truth_t>("GROUND_TRUTH", [&](const ground_truth_t& m) { scorer.AddTruth(m); });
+  log.On<landmark_obs_t>(params.obs_channel, [&](const landmark_obs_t& m) { scorer.AddObs(m); });
   const runtime::LogDispatchStats read = log.Run(opt.log_path);  // throws naming the log: not an LCM log
   // A damaged log is still scored on what it holds; say what was lost first.
   if (!read.clean()) std::fprintf(stderr, "warning: %s\n", read.Summary().c_str());
-  while (!pending.empty()) {
-    process(pending.front());
-    pending.pop_front();
-  }
-  if (n_obs == 0 || n_vo == 0 || n_gt == 0)
-    throw Error(opt.log_path + ": need " + params.obs_channel + ", " + params.vo_channel +
-                " and GROUND_TRUTH (with map poses); found " + std::to_string(n_obs) + ", " + std::to_string(n_vo) +
-                " and " + std::to_string(n_gt) + " messages");
-  const double scans_eval = static_cast<double>(std::max<int64_t>(1, res.scans - res.scans_no_truth));
-  res.mean_confirmed = sum_confirmed / scans_eval;
-  res.precision = n_conf_samples > 0 ? static_cast<double>(n_matched) / n_conf_samples : NAN;
-  res.detection_range_m = std::min(params.tracker.max_range_m, detection_range);
-  res.recall = recall_samples > 0 ? static_cast<double>(recall_hits) / recall_samples : NAN;
-  res.rmse_m = n_matched > 0 ? std::sqrt(se / n_matched) : NAN;
-  res.mean_nees = n_matched > 0 ? nees_sum / n_matched : NAN;
-  res.frac_nees_99 = n_matched > 0 ? static_cast<double>(n_nees99) / n_matched : NAN;
-  res.distinct_true = static_cast<int>(true_ids.size());
-  res.distinct_false = static_cast<int>(all_ids.size() - true_ids.size());
-  res.step_p50_us = Percentile(step_us, 50);
-  res.step_p99_us = Percentile(step_us, 99);
-  res.step_max_us = Percentile(step_us, 100);
-  res.counters = tracker.counters();
-  res.odometry = odometry.counters();
-  return res;
+  return scorer.Finish();
 }
 
 }  // namespace maploc::landmarks
