@@ -325,7 +325,8 @@ TEST_CASE("graph section reaches the builder and its solver, range errors name f
   graph::GraphNodeParams q;
   REQUIRE_THROWS_WITH(ReadParams(ConfigNode::FromString("builder:\n  solver: {max_iterations: 0}\n", "bad.yaml"), &q),
                       Catch::Contains("bad.yaml:2") && Catch::Contains("max_iterations"));
-  q.builder.solver.max_solve_ms = 0;  // unlimited is a valid SolverOptions, not a valid builder budget
-  REQUIRE_FALSE(q.builder.Validate(&why));
+  graph::BuilderParams unlimited;
+  unlimited.solver.max_solve_ms = 0;  // a valid SolverOptions (no budget), not a valid builder budget
+  REQUIRE_FALSE(unlimited.Validate(&why));
   CHECK(why.find("solver.max_solve_ms") != std::string::npos);
 }

@@ -161,7 +161,7 @@ TEST_CASE("Marginal covariances match the dense linear-Gaussian propagation", "[
 }
 
 TEST_CASE("Intel and M3500 converge to the established chi2", "[graph][solver][data]") {
-  // Targets from the issue (an established solver on the same files): 1e-3 relative.
+  // Targets: an established solver's results on the same files, 1e-3 relative.
   const std::vector<std::pair<std::string, double>> cases = {{"intel_g2o_edition.g2o", 546.46},
                                                              {"manhattan_olson_3500.g2o", 146.08}};
   for (const auto& [file, target] : cases) {
