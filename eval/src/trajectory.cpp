@@ -1,13 +1,11 @@
 #include "maploc/eval/trajectory.hpp"
 
+#include <algorithm>
 #include <cmath>
-#include <fstream>
-
-#include <fmt/format.h>
 
 #include "maploc/common/error.hpp"
 
-namespace maploc::vo {
+namespace maploc::eval {
 namespace {
 double AngleOf(const Eigen::Matrix3d& R) {
   const double c = std::clamp((R.trace() - 1.0) * 0.5, -1.0, 1.0);
@@ -19,6 +17,13 @@ Eigen::Isometry3d FromKittiPose(const kitti::Pose34& p) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = p.leftCols<3>();
   T.translation() = p.col(3);
+  return T;
+}
+
+Eigen::Isometry3d FromSE2(const SE2& p) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(p.theta, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(p.x, p.y, 0.0);
   return T;
 }
 
@@ -76,25 +81,11 @@ SegmentErrors KittiSegmentErrors(const Trajectory& est, const Trajectory& gt) {
   return s;
 }
 
-void WriteKittiTrajectory(const std::string& path, const Trajectory& t) {
-  std::ofstream out(path);
-  if (!out) throw Error(fmt::format("{}: cannot write the KITTI trajectory", path));
-  for (const auto& T : t) {
-    const auto& M = T.matrix();
-    out << fmt::format("{:.9e} {:.9e} {:.9e} {:.9e} {:.9e} {:.9e} {:.9e} {:.9e} {:.9e} {:.9e} {:.9e} {:.9e}\n", M(0, 0),
-                       M(0, 1), M(0, 2), M(0, 3), M(1, 0), M(1, 1), M(1, 2), M(1, 3), M(2, 0), M(2, 1), M(2, 2), M(2, 3));
-  }
+SegmentErrors KittiSegmentErrors(const std::vector<SE2>& est, const std::vector<SE2>& gt) {
+  Trajectory e, g;
+  for (const SE2& p : est) e.push_back(FromSE2(p));
+  for (const SE2& p : gt) g.push_back(FromSE2(p));
+  return KittiSegmentErrors(e, g);
 }
 
-void WriteTumTrajectory(const std::string& path, const std::vector<double>& times_s, const Trajectory& t) {
-  std::ofstream out(path);
-  if (!out) throw Error(fmt::format("{}: cannot write the TUM trajectory", path));
-  for (size_t i = 0; i < t.size(); ++i) {
-    const Eigen::Quaterniond q(t[i].linear());
-    const auto& p = t[i].translation();
-    out << fmt::format("{:.6f} {:.6f} {:.6f} {:.6f} {:.9f} {:.9f} {:.9f} {:.9f}\n", i < times_s.size() ? times_s[i] : 0.1 * i,
-                       p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w());
-  }
-}
-
-}  // namespace maploc::vo
+}  // namespace maploc::eval

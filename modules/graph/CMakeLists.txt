@@ -8,7 +8,7 @@ target_include_directories(maploc_graph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 maploc_add_adapter(maploc_graph_node node SOURCES graph_node.cpp
   DEPS maploc_runtime maploc_graph maploc_lcmtypes maploc_map)
 maploc_add_adapter(maploc_graph_tools tools SOURCES graph_cli.cpp bench_online.cpp eval_run.cpp
-  DEPS maploc_runtime maploc_graph maploc_graph_node maploc_lcmtypes maploc_map)
+  DEPS maploc_runtime maploc_graph maploc_graph_node maploc_lcmtypes maploc_map maploc_eval)
 
 maploc_add_test(graph_test
   SOURCES test/edges_test.cpp test/solver_test.cpp test/io_test.cpp test/builder_test.cpp test/odom_model_test.cpp

@@ -15,13 +15,10 @@ add_subdirectory(pathmap)
 maploc_add_adapter(maploc_mcl_node node SOURCES mcl_node.cpp
   DEPS maploc_runtime maploc_mcl maploc_mcl_pathmap maploc_map maploc_lcmtypes)
 target_compile_definitions(maploc_mcl_node PRIVATE MAPLOC_HAVE_PATHMAP=1)
-maploc_add_adapter(maploc_mcl_tools tools SOURCES mcl_cli.cpp replay.cpp eval.cpp bench.cpp plot.cpp
+maploc_add_adapter(maploc_mcl_tools tools SOURCES mcl_cli.cpp replay.cpp eval.cpp bench.cpp
   DEPS maploc_runtime maploc_mcl maploc_mcl_node maploc_mcl_pathmap maploc_mcl_pathmap_tools maploc_sim
-       maploc_map maploc_lcmtypes opencv_core opencv_imgproc opencv_imgcodecs)
+       maploc_map maploc_lcmtypes maploc_eval opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(maploc_mcl_tools PRIVATE MAPLOC_HAVE_PATHMAP=1)
-# The node finds the data folder and the map cache through the tools' helpers.
-target_include_directories(maploc_mcl_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tools)
-target_link_libraries(maploc_mcl_node PUBLIC maploc_mcl_tools)
 
 maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp test/road_mcl_extensions_test.cpp DEPS maploc_mcl)
 maploc_add_test(mcl_chamfer_simd_test SOURCES test/chamfer_simd_test.cpp DEPS maploc_mcl maploc_map)

@@ -13,6 +13,7 @@
 
 #include "maploc/common/error.hpp"
 #include "maploc/config_t.hpp"
+#include "maploc/eval/trajectory.hpp"
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/landmark_obs_t.hpp"
 #include "maploc/map/map.hpp"
@@ -119,30 +120,6 @@ std::string ScenarioParams::Describe() const {
     << "\n  error_model: 'OU scale error (std trans_pct/100*0.8, 150 m), OU heading-rate bias (std "
        "rot_deg_per_m*1.7, 100 m), white 0.01 m/sqrt(m), 0.02 deg/sqrt(m)'\n";
   return o.str();
-}
-
-void KittiSegmentError(const std::vector<SE2>& gt, const std::vector<SE2>& est, double* t_rel,
-                       double* r_rel) {
-  std::vector<double> dist(gt.size(), 0.0);
-  for (size_t i = 1; i < gt.size(); ++i)
-    dist[i] = dist[i - 1] + (gt[i].translation() - gt[i - 1].translation()).norm();
-  double st = 0, sr = 0;
-  int n = 0;
-  for (size_t first = 0; first < gt.size(); first += 10) {
-    for (double len = 100; len <= 800; len += 100) {
-      size_t last = first;
-      while (last < gt.size() && dist[last] < dist[first] + len) ++last;
-      if (last >= gt.size()) break;
-      const SE2 dg = Between(gt[first], gt[last]);
-      const SE2 de = Between(est[first], est[last]);
-      const SE2 err = Between(de, dg);
-      st += err.translation().norm() / len;
-      sr += std::abs(err.theta) / len;
-      ++n;
-    }
-  }
-  *t_rel = n ? 100.0 * st / n : 0.0;
-  *r_rel = n ? (sr / n) * 180.0 / M_PI : 0.0;
 }
 
 namespace {
@@ -469,7 +446,11 @@ ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
   for (size_t i = 1; i < gt_seq.size(); ++i)
     if (static_cast<int>(i) != sum.kidnap_frame)
       sum.length_m += (gt_seq[i].translation() - gt_seq[i - 1].translation()).norm();
-  if (sum.kidnap_frame < 0) KittiSegmentError(gt_seq, vo_seq, &sum.vo_t_rel_pct, &sum.vo_r_rel_deg_per_m);
+  if (sum.kidnap_frame < 0) {
+    const eval::SegmentErrors seg = eval::KittiSegmentErrors(vo_seq, gt_seq);
+    sum.vo_t_rel_pct = seg.t_rel_pct;
+    sum.vo_r_rel_deg_per_m = seg.r_rel_deg_per_m;
+  }
   return sum;
 }
 

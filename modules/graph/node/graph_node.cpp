@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "maploc/common/data_dir.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/time.hpp"
 #include "maploc/landmark_tracks_t.hpp"
@@ -58,17 +59,6 @@ std::vector<MapFeature> ReadFeatureCsv(const std::string& path) {
   return out;
 }
 
-namespace {
-/// "../shared/..." as the mcl node resolves it: relative to the start directory, else from a
-/// worktree (<root>/wt/<name>) one level higher.
-std::string ResolveShared(const std::string& path) {
-  const std::string kShared = "../shared/";
-  if (path.rfind(kShared, 0) != 0 || std::filesystem::exists(path)) return path;
-  const std::filesystem::path up = std::filesystem::path(MAPLOC_SOURCE_DIR) / ".." / path;
-  return std::filesystem::exists(up) ? up.lexically_normal().string() : path;
-}
-}  // namespace
-
 std::vector<MapFeature> LoadFeatures(const std::string& path, const std::string& osm_path, bool cov_known) {
   std::ifstream f(path);
   if (!f) throw Error(path + ": cannot open map feature file");
@@ -79,7 +69,7 @@ std::vector<MapFeature> LoadFeatures(const std::string& path, const std::string&
     throw Error(path + ": a map-module feature CSV (header '" + header.substr(0, 40) +
                 "') needs the graph's osm key for its projection");
   }
-  const map::Map m = map::Map::Compile(ResolveShared(osm_path), map::MapParams{});
+  const map::Map m = map::Map::Compile(ResolveSharedDataPath(MAPLOC_SOURCE_DIR, osm_path), map::MapParams{});
   std::vector<MapFeature> out;
   for (const map::MapFeature& mf : map::ReadFeatureCsv(path, m.projection(), 0.3)) {
     MapFeature g;

@@ -18,6 +18,7 @@
 #include <cholmod.h>
 
 #include "maploc/common/error.hpp"
+#include "maploc/common/stopwatch.hpp"
 #include "maploc/common/time.hpp"
 #include "maploc/graph/edges.hpp"
 #include "solver_impl.hpp"
@@ -77,12 +78,6 @@ const char* OrderingName(int ordering) {
   return "?";
 }
 
-double ThreadCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
 }  // namespace
 
 
@@ -100,7 +95,7 @@ void Solver::set_options(const SolverOptions& options) {
 
 Summary Solver::Solve(Graph& graph) {
   Stopwatch total;
-  const double cpu_start_ms = ThreadCpuMs();
+  const ThreadCpuStopwatch cpu;
   Impl& m = *impl_;
   const SolverOptions& opt = options_;
   Summary s;
@@ -153,7 +148,7 @@ Summary Solver::Solve(Graph& graph) {
     }
     s.peak_memory_bytes = static_cast<double>(m.c.memory_usage);
     s.total_ms = total.ElapsedMs();
-    s.total_cpu_ms = ThreadCpuMs() - cpu_start_ms;
+    s.total_cpu_ms = cpu.ElapsedMs();
     return s;
   };
   if (m.n == 0) return finish(Termination::kNoVariables, "no free variables");

@@ -23,6 +23,7 @@
 
 #include "maploc/common/error.hpp"
 #include "maploc/common/result.hpp"
+#include "maploc/eval/error_stats.hpp"
 #include "maploc/config_t.hpp"
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/module_stats_t.hpp"
@@ -33,27 +34,8 @@
 namespace maploc::graph {
 namespace {
 
-struct Stats {
-  size_t n = 0;
-  double mean = NAN, median = NAN, max = NAN, rmse = NAN;
-};
-
-Stats Summarise(const std::vector<double>& e) {
-  Stats s;
-  s.n = e.size();
-  if (e.empty()) return s;
-  double sum = 0, sq = 0, mx = 0;
-  for (double v : e) {
-    sum += v;
-    sq += v * v;
-    mx = std::max(mx, v);
-  }
-  s.mean = sum / e.size();
-  s.rmse = std::sqrt(sq / e.size());
-  s.max = mx;
-  s.median = Percentile(e, 50.0);
-  return s;
-}
+using eval::ErrorStats;
+using eval::SummarizeErrors;
 
 /// `max_solve_ms: X` of the graph section in the effective config YAML (CONFIG message), or NAN.
 double BudgetFromConfig(const std::string& yaml) {
@@ -175,7 +157,7 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
     if (series) std::fprintf(series, "%.2f,%.3f,%.3f,%d\n", (m.utime - sm.front().utime) * 1e-6, f->second, e, m.num_poses);
   }
   if (series) std::fclose(series);
-  const Stats fa = Summarise(e_filter_all), fp = Summarise(e_filter_paired), ss = Summarise(e_smoothed);
+  const ErrorStats fa = SummarizeErrors(e_filter_all), fp = SummarizeErrors(e_filter_paired), ss = SummarizeErrors(e_smoothed);
   const bool from_stats = !stats_p99.empty();
   const double p99 = from_stats ? *std::max_element(stats_p99.begin(), stats_p99.end()) : Percentile(solve_ms, 99.0);
   const double max_ms = *std::max_element(solve_ms.begin(), solve_ms.end());
@@ -186,8 +168,8 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
               a.log.c_str(), gt.size(), mcl.size(), a.mcl_channel.c_str(), sm.size(), a.smoothed_channel.c_str(),
               unmatched, bad);
   std::printf("%-28s %7s %9s %9s %9s %9s\n", "position error [m]", "n", "mean", "median", "max", "rmse");
-  auto row = [](const char* name, const Stats& s) {
-    std::printf("%-28s %7zu %9.3f %9.3f %9.3f %9.3f\n", name, s.n, s.mean, s.median, s.max, s.rmse);
+  auto row = [](const char* name, const ErrorStats& s) {
+    std::printf("%-28s %7d %9.3f %9.3f %9.3f %9.3f\n", name, s.n, s.mean, s.median, s.max, s.rmse);
   };
   row("filter (all, after OK)", fa);
   row("filter (at graph outputs)", fp);

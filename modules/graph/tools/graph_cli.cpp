@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "maploc/common/data_dir.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/result.hpp"
 #include "maploc/graph/io.hpp"
@@ -24,15 +25,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-/// <project>/../shared/data/posegraph_2d; a worktree (<root>/wt/<name>) looks one level higher too.
-std::string DefaultGraphDir() {
-  const fs::path src(MAPLOC_SOURCE_DIR);
-  for (const fs::path& p : {src / ".." / "shared" / "data" / "posegraph_2d",
-                            src / ".." / ".." / "shared" / "data" / "posegraph_2d"}) {
-    if (fs::is_directory(p)) return fs::weakly_canonical(p).string();
-  }
-  return (src / ".." / "shared" / "data" / "posegraph_2d").lexically_normal().string();
-}
+std::string DefaultGraphDir() { return DefaultDataDir(MAPLOC_SOURCE_DIR, "posegraph_2d"); }
 
 std::vector<std::string> DefaultFiles(const std::string& dir) {
   if (!fs::is_directory(dir)) {
@@ -225,7 +218,7 @@ void RegisterGraphCli(cli::Cli& cli) {
   bench->callback([&cli, args]() { cli.exit_code = RunBenchGraph(*args); });
 
   auto on = std::make_shared<graph::OnlineBenchArgs>();
-  on->data_dir = fs::path(DefaultGraphDir()).parent_path().string();
+  on->data_dir = DefaultDataDir(MAPLOC_SOURCE_DIR);
   CLI::App* online = cli.bench->add_subcommand(
       "graph-online",
       "The online graph builder over a whole KITTI drive at a fixed rate: step time p50/p99/max against the budget, "

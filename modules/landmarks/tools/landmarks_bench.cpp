@@ -16,20 +16,13 @@
 
 #include "maploc/common/error.hpp"
 #include "maploc/common/result.hpp"
+#include "maploc/common/stopwatch.hpp"
 #include "maploc/common/time.hpp"
 #include "maploc/sim/landmark_simulator.hpp"
 #include "maploc/landmarks/tracker.hpp"
 
 namespace maploc::landmarks {
 namespace {
-
-/// CPU time of this thread [us]: unlike wall time it excludes preemption by the other
-/// processes sharing the core, which dominates the wall-time tail on a loaded machine.
-double ThreadCpuUs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
-}
 
 struct RunStats {
   std::vector<double> step_us;  // all steps of all repeats (wall)
@@ -61,11 +54,11 @@ RunStats RunTracker(const BenchOptions& opt, const SimParams& sp, const std::vec
     std::set<int32_t> false_ids;
     std::set<int> confirmed_landmarks, seen_landmarks;
     for (size_t s = 0; s < scans.size(); ++s) {
-      const double cpu0 = ThreadCpuUs();
+      const ThreadCpuStopwatch cpu_sw;  // excludes preemption by other processes
       Stopwatch sw;
       const StepReport& r = tracker.Step(scans[s].obs, scans[s].motion);
       const double us = sw.ElapsedUs();
-      const double cpu = ThreadCpuUs() - cpu0;
+      const double cpu = cpu_sw.ElapsedUs();
       if (s < warmup) continue;  // the view fills up first
       st.cpu_us.push_back(cpu);
       rep_us.push_back(us);

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "cli_common.hpp"
+#include "maploc/common/data_dir.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/result.hpp"
 #include "maploc/common/time.hpp"
@@ -37,12 +38,7 @@ MapParams ParamsFrom(const MapOptions& o) {
   return p;
 }
 
-std::string DefaultDataPath(const std::string& rel) {
-  const std::string main_checkout = std::string(MAPLOC_SOURCE_DIR) + "/../shared/data/" + rel;
-  // a git worktree one level deeper (wt/<name>) shares the same data folder
-  const std::string worktree = std::string(MAPLOC_SOURCE_DIR) + "/../../shared/data/" + rel;
-  return std::filesystem::exists(main_checkout) || !std::filesystem::exists(worktree) ? main_checkout : worktree;
-}
+std::string DefaultDataPath(const std::string& rel) { return DefaultDataDir(MAPLOC_SOURCE_DIR, rel); }
 
 namespace {
 

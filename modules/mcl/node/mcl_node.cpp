@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <memory>
 
+#include "maploc/common/build_paths.hpp"
+#include "maploc/common/data_dir.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/time.hpp"
 #include "maploc/landmark_tracks_t.hpp"
@@ -18,7 +20,7 @@
 #include "maploc/pose_mcl_t.hpp"
 #include "maploc/runtime/registry.hpp"
 #include "maploc/vo_delta_t.hpp"
-#include "mcl_tools.hpp"
+#include "mcl_node.hpp"
 #include "msg_convert.hpp"
 
 namespace maploc::mcl {
@@ -44,9 +46,7 @@ class MclNode : public Module {
     features_csv_ = cfg.Get("features_csv", features_csv_);
     if (osm_.empty()) throw Error(cfg.Where("osm") + ": the OSM extract of the map is required");
     // "../shared/data/..." means the project's data folder wherever the checkout is.
-    const std::string kShared = "../shared/data/";
-    if (osm_.rfind(kShared, 0) == 0 && !std::filesystem::exists(osm_))
-      osm_ = DefaultDataDir() + "/" + osm_.substr(kShared.size());
+    osm_ = ResolveSharedDataPath(MAPLOC_SOURCE_DIR, osm_);
     if (!std::filesystem::exists(osm_)) throw Error(cfg.Where("osm") + ": " + osm_ + ": file not found");
     if (filter_ != "road" && filter_ != "pathmap")
       throw Error(cfg.Where("filter") + ": expected road or pathmap, got '" + filter_ + "'");
@@ -185,6 +185,13 @@ class MclNode : public Module {
 };
 
 }  // namespace
+
+std::shared_ptr<const map::Map> LoadMapCached(const std::string& osm) {
+  if (!std::filesystem::exists(osm)) throw Error(osm + ": OSM extract not found");
+  map::MapParams mp;
+  return std::make_shared<const map::Map>(
+      map::Map::LoadOrCompile(osm, mp, std::string(MAPLOC_BINARY_DIR) + "/map-cache"));
+}
 
 void RegisterMclModule() {
   RegisterModule("mcl", "road-constrained (paper A) or Path-Map (paper B) localisation filter",

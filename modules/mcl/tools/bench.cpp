@@ -302,7 +302,7 @@ void RegisterBenchCli(cli::Cli& cli) {
         "trajectory points on a real KITTI map, and a naive implementation in the same run.\n"
         "Example: taskset -c 1 maploc bench mcl --seq 00");
     auto o = std::make_shared<BenchOptions>();
-    o->data = DefaultDataDir();
+    o->data = DefaultDataDir(MAPLOC_SOURCE_DIR);
     cmd->add_option("--data", o->data, "Data folder with the layout of ../shared/data");
     cmd->add_option("--seq", o->seq, "KITTI sequence whose map and drive are used");
     cmd->add_option("--particles", o->particles, "Particles");
@@ -316,7 +316,7 @@ void RegisterBenchCli(cli::Cli& cli) {
         "Paper A Fig. 4: initialisation time against map size, PR-aided vs exhaustive, on square\n"
         "crops of a real OSM extract.\nExample: taskset -c 1 maploc bench mcl-init --seq 00 --out /tmp/fig4.png");
     auto o = std::make_shared<InitOptions>();
-    o->data = DefaultDataDir();
+    o->data = DefaultDataDir(MAPLOC_SOURCE_DIR);
     cmd->add_option("--data", o->data, "Data folder with the layout of ../shared/data");
     cmd->add_option("--seq", o->seq, "KITTI sequence whose map and drive are used");
     cmd->add_option("--out", o->out, "PNG of Fig. 4");

@@ -300,8 +300,8 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
   std::vector<double> t;
   std::vector<SE2> gt, vop;
   for (const auto& s : r.steps) { t.push_back(s.t_s); gt.push_back(s.gt); vop.push_back(s.vo); }
-  WriteTum(out_dir + "/gt.tum", t, gt);
-  WriteTum(out_dir + "/vo.tum", t, vop);
+  WriteTumTrajectory(out_dir + "/gt.tum", t, gt);
+  WriteTumTrajectory(out_dir + "/vo.tum", t, vop);
   std::vector<Series> traj, errs;
   double bx0, by0, bres;
   cv::Mat bg = RoadRaster(*m, &bx0, &by0, &bres);
@@ -334,7 +334,7 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
     }
     std::string file = names[i];
     for (char& c : file) if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
-    WriteTum(out_dir + "/" + file + ".tum", t, est, &valid);
+    WriteTumTrajectory(out_dir + "/" + file + ".tum", t, est, &valid);
     traj.push_back(st);
     errs.push_back(se);
   }
@@ -422,7 +422,7 @@ void RegisterEvalCli(cli::Cli& cli) {
       "Example: maploc eval --seq 07 --vo mono --out /tmp/eval07m   (adds the UGD baseline and Fig. 2)\n"
       "Example: maploc eval --seq 07 --mode both --features data/sim_features/07.csv --param pathmap.lane_offset_m=1.75");
   auto o = std::make_shared<EvalOptions>();
-  o->data = DefaultDataDir();
+  o->data = DefaultDataDir(MAPLOC_SOURCE_DIR);
   cmd->add_option("--data", o->data, "Data folder with the layout of ../shared/data");
   cmd->add_option("--seq", o->seq, "KITTI odometry sequence (00, 05, 07, 09, ...)");
   cmd->add_option("--mode", o->mode, "road | pathmap | both");

@@ -20,21 +20,6 @@
 namespace maploc {
 namespace mcl {
 
-std::string DefaultDataDir() {
-  namespace fs = std::filesystem;
-  for (const std::string& c : {std::string(MAPLOC_SOURCE_DIR) + "/../shared/data",
-                               std::string(MAPLOC_SOURCE_DIR) + "/../../shared/data"})
-    if (fs::exists(c)) return fs::weakly_canonical(c).string();
-  return std::string(MAPLOC_SOURCE_DIR) + "/../shared/data";
-}
-
-std::shared_ptr<const map::Map> LoadMapCached(const std::string& osm) {
-  if (!std::filesystem::exists(osm)) throw Error(osm + ": OSM extract not found");
-  map::MapParams mp;
-  return std::make_shared<const map::Map>(
-      map::Map::LoadOrCompile(osm, mp, std::string(MAPLOC_BINARY_DIR) + "/map-cache"));
-}
-
 void AddScenarioOptions(CLI::App* cmd, ScenarioParams* p, std::string* vo) {
   cmd->add_option("--vo", *vo, "stereo | mono (mono: unknown global scale)")->check(CLI::IsMember({"stereo", "mono"}));
   cmd->add_option("--odometry", p->odometry_path, "Real odometry (KITTI pose file, one pose per frame) instead of the error model");
@@ -67,7 +52,7 @@ void RegisterScenario(cli::Cli& cli) {
       "Example: maploc scenario --seq 00 --odometry ../shared/data/kitti_odometry_ground_truth/"
       "reference_results/KITTI_00_SPTAM.txt --out /tmp/s00_sptam.lcmlog");
   auto p = std::make_shared<ScenarioParams>();
-  auto data = std::make_shared<std::string>(DefaultDataDir());
+  auto data = std::make_shared<std::string>(DefaultDataDir(MAPLOC_SOURCE_DIR));
   auto seq = std::make_shared<std::string>("00");
   auto out = std::make_shared<std::string>();
   auto vo = std::make_shared<std::string>("stereo");
@@ -123,7 +108,7 @@ void RegisterScenarioFeatures(cli::Cli& cli) {
       "The CSV is flagged simulated (comment line with the parameters and seed); it is not real data.\n"
       "Example: maploc scenario-features --seq 07 --out data/sim_features/07.csv --seed 1");
   auto p = std::make_shared<SimFeatureParams>();
-  auto data = std::make_shared<std::string>(DefaultDataDir());
+  auto data = std::make_shared<std::string>(DefaultDataDir(MAPLOC_SOURCE_DIR));
   auto seq = std::make_shared<std::string>("00");
   auto out = std::make_shared<std::string>();
   auto offset = std::make_shared<std::string>("1..4");

@@ -5,9 +5,11 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/core.hpp>
-
+#include "maploc/common/build_paths.hpp"
+#include "maploc/common/data_dir.hpp"
+#include "maploc/eval/plot.hpp"
 #include "maploc/runtime/cli.hpp"
+#include "mcl_node.hpp"
 
 namespace maploc {
 namespace map { class Map; }
@@ -15,10 +17,6 @@ namespace mcl {
 
 struct ScenarioParams;
 
-/// <project>/../shared/data (or the worktree variant), canonical when it exists.
-std::string DefaultDataDir();
-/// Map::LoadOrCompile with default MapParams and the cache in <build>/map-cache.
-std::shared_ptr<const map::Map> LoadMapCached(const std::string& osm);
 void AddScenarioOptions(CLI::App* cmd, ScenarioParams* p, std::string* vo);
 void RegisterEvalCli(cli::Cli& cli);
 /// `maploc eval --param` routing (eval.cpp): "road.K=V" -> the road filter(s) only, "pathmap.K=V"
@@ -27,22 +25,9 @@ void RegisterEvalCli(cli::Cli& cli);
 std::map<std::string, std::string> RouteFilterParams(const std::map<std::string, std::string>& all,
                                                      const std::string& filter);
 void RegisterBenchCli(cli::Cli& cli);
-/// Registers the `mcl` runtime module (mcl_node.cpp).
-void RegisterMclModule();
-
-// ---- minimal OpenCV line plots ----
-struct Series {
-  std::string label;
-  std::vector<double> x, y;
-  cv::Scalar color;
-  bool points = false;  // dots instead of a polyline
-  int thickness = 2;
-};
-/// An x/y plot with axes, ticks, title and legend, written as PNG. Throws maploc::Error.
-void PlotSeries(const std::string& png, const std::string& title, const std::string& xlabel,
-                const std::string& ylabel, const std::vector<Series>& series, bool equal_axes = false,
-                const cv::Mat* background = nullptr, double bg_x0 = 0, double bg_y0 = 0,
-                double bg_res = 1);
+// Plots: the evaluator library's plotter.
+using eval::PlotSeries;
+using eval::Series;
 
 }  // namespace mcl
 }  // namespace maploc

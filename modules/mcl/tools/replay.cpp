@@ -147,52 +147,19 @@ ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilt
 }
 
 ErrorStats ComputeStats(const std::vector<double>& pos, const std::vector<double>& head) {
+  const eval::ErrorStats p = eval::SummarizeErrors(pos);
   ErrorStats s;
-  std::vector<double> p, h;
-  for (double v : pos) if (std::isfinite(v)) p.push_back(v);
-  for (double v : head) if (std::isfinite(v)) h.push_back(v);
-  s.n = static_cast<int>(p.size());
-  if (p.empty()) return s;
-  double sum = 0, sum2 = 0;
-  for (double v : p) { sum += v; sum2 += v * v; }
-  s.mean_m = sum / p.size();
-  s.rmse_m = std::sqrt(sum2 / p.size());
-  s.median_m = Percentile(p, 50);
-  s.max_m = *std::max_element(p.begin(), p.end());
-  if (!h.empty()) {
-    double hs = 0;
-    for (double v : h) hs += v;
-    s.heading_mean_deg = hs / h.size();
-    s.heading_median_deg = Percentile(h, 50);
-    s.heading_max_deg = *std::max_element(h.begin(), h.end());
-  }
+  s.n = p.n;
+  if (p.n == 0) return s;
+  s.mean_m = p.mean;
+  s.rmse_m = p.rmse;
+  s.median_m = p.median;
+  s.max_m = p.max;
+  const eval::ErrorStats h = eval::SummarizeErrors(head);
+  s.heading_mean_deg = h.mean;
+  s.heading_median_deg = h.median;
+  s.heading_max_deg = h.max;
   return s;
-}
-
-double TimeToLocalize(const std::vector<double>& t, const std::vector<double>& err, double thr,
-                      double hold_s) {
-  // Scan backwards: the latest start of a good run that lasts hold_s or reaches the end.
-  const size_t n = t.size();
-  double run_start = NAN;
-  for (size_t i = 0; i < n; ++i) {
-    const bool good = std::isfinite(err[i]) && err[i] < thr;
-    if (!good) { run_start = NAN; continue; }
-    if (std::isnan(run_start)) run_start = t[i];
-    if (t[i] - run_start >= hold_s || i + 1 == n) return run_start;
-  }
-  return NAN;
-}
-
-void WriteTum(const std::string& path, const std::vector<double>& t, const std::vector<SE2>& poses,
-              const std::vector<bool>* valid) {
-  std::ofstream o(path);
-  if (!o) throw Error(path + ": cannot write the TUM trajectory");
-  for (size_t i = 0; i < poses.size(); ++i) {
-    if (valid && !(*valid)[i]) continue;
-    const double h = poses[i].theta;
-    o << fmt::format("{:.6f} {:.4f} {:.4f} 0 0 0 {:.8f} {:.8f}\n", t[i], poses[i].x, poses[i].y,
-                     std::sin(h / 2), std::cos(h / 2));
-  }
 }
 
 }  // namespace maploc::mcl

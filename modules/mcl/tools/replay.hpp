@@ -8,6 +8,8 @@
 #include <vector>
 
 #include "maploc/common/se2.hpp"
+#include "maploc/eval/error_stats.hpp"
+#include "maploc/eval/trajectory_io.hpp"
 #include "maploc/mcl/filter.hpp"
 #include "maploc/runtime/log_dispatch.hpp"
 
@@ -58,13 +60,8 @@ struct ErrorStats {
 };
 ErrorStats ComputeStats(const std::vector<double>& pos_err, const std::vector<double>& head_err_deg);
 
-/// First time from which the error stays < threshold_m for at least hold_s (algorithms.md §8);
-/// NaN when never. `err` may hold NaN for steps without an estimate.
-double TimeToLocalize(const std::vector<double>& t_s, const std::vector<double>& err,
-                      double threshold_m = 10.0, double hold_s = 30.0);
-
-/// Writes a TUM trajectory file (t x y z qx qy qz qw, yaw-only quaternion).
-void WriteTum(const std::string& path, const std::vector<double>& t_s, const std::vector<SE2>& poses,
-              const std::vector<bool>* valid = nullptr);
+// Time to localize and TUM files: the evaluator library's.
+using eval::TimeToLocalize;
+using eval::WriteTumTrajectory;
 
 }  // namespace maploc::mcl

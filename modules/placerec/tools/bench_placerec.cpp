@@ -15,6 +15,7 @@
 #include "bench_util.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/result.hpp"
+#include "maploc/common/stopwatch.hpp"
 #include "maploc/common/time.hpp"
 #include "maploc/placerec/dird.hpp"
 #include "maploc/placerec/l1.hpp"
@@ -83,14 +84,6 @@ PlaceDatabase RandomDatabase(size_t nodes, int cameras) {
   return db;
 }
 
-// CPU time of the calling thread [ms]: on a machine shared by many busy processes the wall
-// clock mostly measures the time we were not scheduled, the thread clock what the work costs.
-double ThreadCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
 double g_last_wall_ms = 0;  // wall-clock median of the last MedianMs (includes preemption)
 
 // Median thread-CPU time of fn() over `repeats` calls [ms]; the wall median goes to g_last_wall_ms.
@@ -98,11 +91,11 @@ template <typename F>
 double MedianMs(int repeats, F&& fn, std::vector<double>* all = nullptr) {
   std::vector<double> t, w;
   for (int i = 0; i < repeats; ++i) {
-    const double c0 = ThreadCpuMs();
+    const double c0 = ThreadCpuNowMs();
     Stopwatch sw;
     fn(i);
     w.push_back(sw.ElapsedMs());
-    t.push_back(ThreadCpuMs() - c0);
+    t.push_back(ThreadCpuNowMs() - c0);
   }
   if (all) *all = t;
   g_last_wall_ms = Percentile(w, 50);
@@ -273,9 +266,9 @@ int RunBench(const BenchOptions& o) {
   double extract_small_ms = 0;
   for (size_t v = 0; v < variants.size(); ++v) {
     DirdExtractor vex(variants[v]);
-    const double c0 = ThreadCpuMs();
+    const double c0 = ThreadCpuNowMs();
     const auto qd = DescribeAll(&vex, qimg), rd = DescribeAll(&vex, rimg);
-    if (v == 0) extract_small_ms = (ThreadCpuMs() - c0) / (nq + nr);
+    if (v == 0) extract_small_ms = (ThreadCpuNowMs() - c0) / (nq + nr);
     const std::string tag = tag_of(variants[v]);
     const auto s = NegL1Matrix(qd, rd, static_cast<size_t>(vex.descriptor_bytes()));
     const VprMetrics raw = EvaluateScoreMatrix(s, nq, nr, gt), ratio = RatioScore(s, nq, nr, exclusion, gt);
@@ -389,9 +382,9 @@ int RunBench(const BenchOptions& o) {
     PlaceMatcher tm(big, tp);
     std::vector<double> track_us;
     for (size_t t = 1000; t < 1400; ++t) {
-      const double c0 = ThreadCpuMs();
+      const double c0 = ThreadCpuNowMs();
       const MatchResult r = tm.Match(big.NodeDescriptors(t));
-      if (!r.global) track_us.push_back(1e3 * (ThreadCpuMs() - c0));
+      if (!r.global) track_us.push_back(1e3 * (ThreadCpuNowMs() - c0));
       sink += r.node;
     }
     const double track_seq_us = Percentile(track_us, 50), track_seq_p90 = Percentile(track_us, 90);

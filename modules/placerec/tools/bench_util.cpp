@@ -5,6 +5,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "maploc/common/data_dir.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/build_paths.hpp"
 
@@ -13,16 +14,7 @@ namespace fs = std::filesystem;
 namespace maploc::placerec {
 
 std::string ResolveDataDir(const std::string& explicit_dir, const std::string& name) {
-  if (!explicit_dir.empty()) {
-    if (!fs::is_directory(explicit_dir)) throw Error("data folder " + explicit_dir + " does not exist");
-    return explicit_dir;
-  }
-  const std::string root = MAPLOC_SOURCE_DIR;
-  const std::vector<std::string> tried = {root + "/../shared/data/" + name, root + "/../../shared/data/" + name};
-  for (const auto& t : tried)
-    if (fs::is_directory(t)) return fs::weakly_canonical(t).string();
-  throw Error("data set '" + name + "' not found (tried " + tried[0] + " and " + tried[1] +
-              "); pass the paths on the command line");
+  return FindDataDir(MAPLOC_SOURCE_DIR, name, explicit_dir);
 }
 
 std::vector<std::string> ListImages(const std::string& dir) {

@@ -9,27 +9,9 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "maploc/common/error.hpp"
+#include "maploc/common/stopwatch.hpp"
 
 namespace maploc::vo {
-namespace {
-// Profiling only (never used by the algorithm): CPU time of this thread, so the phase figures
-// stay meaningful on a shared, loaded core.
-class CpuStopwatch {
- public:
-  CpuStopwatch() { Restart(); }
-  void Restart() { start_ = Now(); }
-  double ElapsedMs() const { return Now() - start_; }
-
- private:
-  static double Now() {
-    timespec ts{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-  }
-  double start_ = 0;
-};
-}  // namespace
-
 const char* StatusName(Status s) {
   switch (s) {
     case Status::kOk: return "ok";
@@ -244,7 +226,8 @@ bool EstimateMotionRansac(const CameraModel& camera_, const std::vector<StereoOb
 }
 
 Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_t utime) {
-  CpuStopwatch total, phase;
+  // Profiling only (never used by the algorithm): thread CPU time, meaningful on a loaded core.
+  ThreadCpuStopwatch total, phase;
   profile_ = StereoProfile{};
   Motion m;
   m.utime = utime;

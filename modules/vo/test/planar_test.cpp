@@ -12,6 +12,7 @@
 
 using namespace maploc;
 using namespace maploc::vo;
+using namespace maploc::eval;
 using maploc::vo::test::NumericJacobian;
 using maploc::vo::test::RandomPose;
 

@@ -13,6 +13,7 @@
 
 using namespace maploc;
 using namespace maploc::vo;
+using namespace maploc::eval;
 
 using namespace maploc::vo::test;
 

@@ -77,7 +77,7 @@ TEST_CASE("vo node turns a replayed KITTI log into VO_DELTA and survives a broke
   // Integrated planar odometry vs ground truth over the 7 steps (about 8 m forward): the planar
   // x is the camera z; 2 % is the VISO2-S error class (algorithms.md 2.5) plus the 0.1 m of one
   // frame's noise.
-  const auto g = vo::FromKittiPose(seq.poses[0]).inverse() * vo::FromKittiPose(seq.poses[frames - 1]);
+  const auto g = eval::FromKittiPose(seq.poses[0]).inverse() * eval::FromKittiPose(seq.poses[frames - 1]);
   REQUIRE(out.back().odom_x == Approx(g.translation().z()).margin(0.02 * g.translation().z() + 0.1));
   REQUIRE(out.back().odom_distance > 0.9 * g.translation().norm());
   REQUIRE(out[broken].odom_x == Approx(out[broken - 1].odom_x));  // lost: odometry unchanged

@@ -7,10 +7,21 @@
 
 #include "maploc/common/kitti.hpp"
 #include "maploc/vo/camera_model.hpp"
+#include "maploc/eval/plot.hpp"
 #include "maploc/eval/trajectory.hpp"
+#include "maploc/eval/trajectory_io.hpp"
 #include "vo_bench.hpp"
 
 namespace maploc::vo {
+
+using eval::EvaluateDrift;
+using eval::FromKittiPose;
+using eval::KittiSegmentErrors;
+using eval::PathLength;
+using eval::PlotTrajectories;
+using eval::Trajectory;
+using eval::WriteKittiTrajectory;
+using eval::WriteTumTrajectory;
 
 struct BenchInput {
   kitti::Sequence seq;
@@ -23,8 +34,6 @@ struct BenchInput {
 
 BenchInput LoadBenchInput(const BenchOptions& o, bool need_right);
 void PrintTiming(const char* what, std::vector<double> v);
-/// CPU time of the calling thread [ms]: unaffected by other processes on a shared core.
-double ThreadCpuMs();
 std::string TumPathFor(const std::string& kitti_path);
 
 }  // namespace maploc::vo

@@ -14,18 +14,14 @@
 #include "bench_common.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/result.hpp"
+#include "maploc/common/stopwatch.hpp"
 #include "maploc/common/time.hpp"
 #include "maploc/vo/planar.hpp"
-#include "maploc/eval/trajectory_plot.hpp"
+#include "maploc/eval/plot.hpp"
+#include "maploc/eval/trajectory_io.hpp"
 #include "maploc/vo/stereo_odometry.hpp"
 
 namespace maploc::vo {
-
-double ThreadCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 BenchInput LoadBenchInput(const BenchOptions& o, bool need_right) {
   namespace fs = std::filesystem;
@@ -96,10 +92,10 @@ int RunVoBench(const BenchOptions& o) {
     StereoOdometry vo(in.camera, params);
     for (size_t i = 0; i < n; ++i) {
       Stopwatch sw;
-      const double cpu0 = ThreadCpuMs();
+      const double cpu0 = ThreadCpuNowMs();
       Motion m = vo.Process(in.left[i], in.right[i], in.utime[i]);
       const double ms = sw.ElapsedMs();
-      const double cpu = ThreadCpuMs() - cpu0;
+      const double cpu = ThreadCpuNowMs() - cpu0;
       if (i == 0) continue;  // the first frame only initialises
       times_ms.push_back(ms);
       cpu_ms.push_back(cpu);

@@ -11,9 +11,11 @@
 #include "bench_common.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/result.hpp"
+#include "maploc/common/stopwatch.hpp"
 #include "maploc/common/time.hpp"
 #include "maploc/vo/mono_odometry.hpp"
-#include "maploc/eval/trajectory_plot.hpp"
+#include "maploc/eval/plot.hpp"
+#include "maploc/eval/trajectory_io.hpp"
 
 namespace maploc::vo {
 
@@ -35,9 +37,9 @@ int RunMonoBench(const BenchOptions& o) {
     MonoOdometry vo(in.camera, params);
     for (size_t i = 0; i < n; ++i) {
       Stopwatch sw;
-      const double c0 = ThreadCpuMs();
+      const double c0 = ThreadCpuNowMs();
       Motion m = vo.Process(in.left[i], in.utime[i]);
-      const double ms = sw.ElapsedMs(), cpu = ThreadCpuMs() - c0;
+      const double ms = sw.ElapsedMs(), cpu = ThreadCpuNowMs() - c0;
       if (i == 0) continue;
       times_ms.push_back(ms);
       cpu_ms.push_back(cpu);

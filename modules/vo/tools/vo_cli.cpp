@@ -4,13 +4,14 @@
 #include "vo_bench.hpp"
 #include "vo_node.hpp"
 #include "maploc/common/build_paths.hpp"
+#include "maploc/common/data_dir.hpp"
 
 namespace maploc {
 
 void RegisterVoCli(cli::Cli& cli) {
   vo::RegisterVoNode();
   auto o = std::make_shared<vo::BenchOptions>();
-  o->kitti_dir = std::string(MAPLOC_SOURCE_DIR) + "/../shared/data/kitti_odometry_seq06_stereo_000000-000050";
+  o->kitti_dir = DefaultDataDir(MAPLOC_SOURCE_DIR, "kitti_odometry_seq06_stereo_000000-000050");
   CLI::App* b = cli.bench->add_subcommand(
       "vo",
       "Stereo (or --mono) visual odometry on a KITTI odometry folder: per-frame time, drift, KITTI metrics.\n"

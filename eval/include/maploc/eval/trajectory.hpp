@@ -1,19 +1,22 @@
 #pragma once
-// Trajectory evaluation and files: end-point drift, KITTI devkit-style segment errors (Geiger et
-// al., CVPR 2012: translation % and rotation deg/m over sub-sequences of 100..800 m), and the
-// KITTI (3x4 row-major per line) and TUM (t x y z qx qy qz qw) formats.
-#include <string>
+// Trajectories and their metrics: end-point drift and the KITTI odometry segment metric (Geiger
+// et al., CVPR 2012, devkit `evaluate_odometry`: translation % and rotation deg/m over every
+// sub-sequence of 100, 200, ..., 800 m that starts at every 10th frame).
+#include <utility>
 #include <vector>
 
 #include <Eigen/Geometry>
 
 #include "maploc/common/kitti.hpp"
+#include "maploc/common/se2.hpp"
 
-namespace maploc::vo {
+namespace maploc::eval {
 
 using Trajectory = std::vector<Eigen::Isometry3d>;  // T_world_cam per frame
 
 Eigen::Isometry3d FromKittiPose(const kitti::Pose34& p);
+/// A planar pose as a 3D one: (x, y) in the plane z = 0, theta about z.
+Eigen::Isometry3d FromSE2(const SE2& p);
 /// Cumulative path length along the positions [m].
 std::vector<double> PathLength(const Trajectory& t);
 
@@ -33,11 +36,11 @@ struct SegmentErrors {
   double t_rel_pct = 0.0;    // mean translational error [%]
   double r_rel_deg_per_m = 0.0;
 };
-/// KITTI odometry metric: every 10th frame as start, lengths 100, 200, ..., 800 m.
+/// KITTI odometry metric: every 10th frame as start, lengths 100, 200, ..., 800 m of ground-truth
+/// path; a segment ends at the first frame more than its length past its start (the devkit's
+/// rule). est and gt have the same length.
 SegmentErrors KittiSegmentErrors(const Trajectory& est, const Trajectory& gt);
+/// The same metric on planar trajectories (the rotation error is then the heading error).
+SegmentErrors KittiSegmentErrors(const std::vector<SE2>& est, const std::vector<SE2>& gt);
 
-/// Throws maploc::Error when the file cannot be written.
-void WriteKittiTrajectory(const std::string& path, const Trajectory& t);
-void WriteTumTrajectory(const std::string& path, const std::vector<double>& times_s, const Trajectory& t);
-
-}  // namespace maploc::vo
+}  // namespace maploc::eval

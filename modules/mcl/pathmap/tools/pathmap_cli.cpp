@@ -13,7 +13,9 @@
 
 #include "maploc/common/error.hpp"
 #include "maploc/common/kitti.hpp"
+#include "maploc/common/data_dir.hpp"
 #include "maploc/common/result.hpp"
+#include "maploc/common/stopwatch.hpp"
 #include "maploc/common/time.hpp"
 #include "maploc/map/map.hpp"
 #include "maploc/mcl/pathmap/path_map_adapter.hpp"
@@ -25,19 +27,11 @@
 namespace maploc::pathmap {
 namespace {
 
-// Thread CPU time: with ~6 agents compiling on 2 cores, wall time mostly measures the
-// scheduler; CPU time of this thread is the work done (both are reported).
-double ThreadCpuMs() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
 struct BenchOptions {
   std::string particles = "1000,2000";
   int repeats = 3;
   double length_m = 1000.0;
-  std::string data_dir = std::string(MAPLOC_SOURCE_DIR) + "/../shared/data";
+  std::string data_dir = DefaultDataDir(MAPLOC_SOURCE_DIR);
   std::string seq;  // empty: synthetic
   int max_frames = 0;
   double lm_range_m = 30.0, lm_sigma_m = 0.3, lm_miss = 0.2;
@@ -138,10 +132,10 @@ RunResult RunOnce(const SyntheticWorld& w, std::shared_ptr<const PathMapIndex> i
   const double r2 = lm_range_m * lm_range_m;
   for (size_t k = 0; k < w.odometry.size(); ++k) {
     const int64_t before = f.counters().updates;
-    const double cpu0 = ThreadCpuMs();
+    const ThreadCpuStopwatch cpu_sw;  // the work done, not the scheduler (both are reported)
     Stopwatch sw;
     const PathMapEstimate& e = f.Step(w.odometry[k], w.landmarks[k].data(), w.landmarks[k].size());
-    const double ms = sw.ElapsedMs(), cpu = ThreadCpuMs() - cpu0;
+    const double ms = sw.ElapsedMs(), cpu = cpu_sw.ElapsedMs();
     if (f.counters().updates > before) {
       r.update_ms.push_back(ms);
       r.update_cpu_ms.push_back(cpu);

@@ -104,10 +104,5 @@ struct ScenarioSummary {
 ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
                                  const ScenarioParams& params, const std::string& log_path);
 
-/// KITTI odometry metric (segments of 100..800 m every 10 frames) of a planar trajectory
-/// against the ground truth: mean translation error [%] and rotation error [deg/m].
-void KittiSegmentError(const std::vector<SE2>& gt, const std::vector<SE2>& est,
-                       double* t_rel_pct, double* r_rel_deg_per_m);
-
 }  // namespace mcl
 }  // namespace maploc
