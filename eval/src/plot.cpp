@@ -77,12 +77,15 @@ void DrawBackground(cv::Mat& img, const View& v, const PlotBackground& bg) {
 void DrawFrameAndTicks(cv::Mat& img, const View& v) {
   cv::rectangle(img, v.box.tl(), v.box.br(), kBlack, 1);
   const double stx = NiceStep(v.x1 - v.x0), sty = NiceStep(v.y1 - v.y0);
-  for (double t = std::ceil(v.x0 / stx) * stx; t <= v.x1; t += stx) {
+  // Ticks at integer multiples of the step: no accumulated rounding (-5.55e-17) or "-0" labels.
+  for (long k = static_cast<long>(std::ceil(v.x0 / stx)); k * stx <= v.x1; ++k) {
+    const double t = k * stx;
     const cv::Point p = v.ToPixel(t, v.y0);
     cv::line(img, p, cv::Point(p.x, p.y + 6), kBlack);
     cv::putText(img, fmt::format("{:g}", t), cv::Point(p.x - 20, p.y + 26), cv::FONT_HERSHEY_SIMPLEX, 0.5, kBlack);
   }
-  for (double t = std::ceil(v.y0 / sty) * sty; t <= v.y1; t += sty) {
+  for (long k = static_cast<long>(std::ceil(v.y0 / sty)); k * sty <= v.y1; ++k) {
+    const double t = k * sty;
     const cv::Point p = v.ToPixel(v.x0, t);
     cv::line(img, p, cv::Point(p.x - 6, p.y), kBlack);
     cv::putText(img, fmt::format("{:g}", t), cv::Point(p.x - 90, p.y + 5), cv::FONT_HERSHEY_SIMPLEX, 0.5, kBlack);
