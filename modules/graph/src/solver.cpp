@@ -18,6 +18,7 @@
 #include <cholmod.h>
 
 #include "maploc/common/error.hpp"
+#include "maploc/common/stopwatch.hpp"
 #include "maploc/common/time.hpp"
 #include "maploc/graph/edges.hpp"
 #include "solver_impl.hpp"
@@ -72,12 +73,6 @@ const char* OrderingName(int ordering) {
     case CHOLMOD_POSTORDERED: return "postordered";
   }
   return "?";
-}
-
-double ThreadCpuMs() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
 }  // namespace
@@ -356,12 +351,12 @@ class Solver::SolveRun {
     }
     s_.peak_memory_bytes = static_cast<double>(m_.c.memory_usage);
     s_.total_ms = total_.ElapsedMs();
-    s_.total_cpu_ms = ThreadCpuMs() - cpu_start_ms_;
+    s_.total_cpu_ms = cpu_.ElapsedMs();
     return s_;
   }
 
   Stopwatch total_;
-  const double cpu_start_ms_ = ThreadCpuMs();
+  const ThreadCpuStopwatch cpu_;
   Impl& m_;
   const SolverOptions& opt_;
   Graph& graph_;

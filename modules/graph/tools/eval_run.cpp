@@ -23,6 +23,7 @@
 
 #include "maploc/common/error.hpp"
 #include "maploc/common/result.hpp"
+#include "maploc/eval/error_stats.hpp"
 #include "maploc/config_t.hpp"
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/module_stats_t.hpp"
@@ -33,27 +34,8 @@
 namespace maploc::graph {
 namespace {
 
-struct Stats {
-  size_t n = 0;
-  double mean = NAN, median = NAN, max = NAN, rmse = NAN;
-};
-
-Stats Summarise(const std::vector<double>& e) {
-  Stats s;
-  s.n = e.size();
-  if (e.empty()) return s;
-  double sum = 0, sq = 0, mx = 0;
-  for (double v : e) {
-    sum += v;
-    sq += v * v;
-    mx = std::max(mx, v);
-  }
-  s.mean = sum / e.size();
-  s.rmse = std::sqrt(sq / e.size());
-  s.max = mx;
-  s.median = Percentile(e, 50.0);
-  return s;
-}
+using eval::ErrorStats;
+using eval::SummarizeErrors;
 
 /// `max_solve_ms: X` of the graph section (builder.solver) in the effective config YAML (CONFIG
 /// message), or NAN.
@@ -213,7 +195,7 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
   Errors err;
   ScoreFilter(log, &err);
   ScoreSmoothed(log, a.series_csv, &err);
-  const Stats fa = Summarise(err.filter_all), fp = Summarise(err.filter_paired), ss = Summarise(err.smoothed);
+  const ErrorStats fa = SummarizeErrors(err.filter_all), fp = SummarizeErrors(err.filter_paired), ss = SummarizeErrors(err.smoothed);
   const bool from_stats = !log.stats_p99.empty();
   const double p99 = from_stats ? *std::max_element(log.stats_p99.begin(), log.stats_p99.end())
                                 : Percentile(err.solve_ms, 99.0);
@@ -226,8 +208,8 @@ int RunEvalRun(const EvalRunArgs& a, EvalRunSummary* summary) {
               a.log.c_str(), log.gt.size(), log.mcl.size(), a.mcl_channel.c_str(), log.sm.size(),
               a.smoothed_channel.c_str(), err.unmatched, log.bad);
   std::printf("%-28s %7s %9s %9s %9s %9s\n", "position error [m]", "n", "mean", "median", "max", "rmse");
-  auto row = [](const char* name, const Stats& s) {
-    std::printf("%-28s %7zu %9.3f %9.3f %9.3f %9.3f\n", name, s.n, s.mean, s.median, s.max, s.rmse);
+  auto row = [](const char* name, const ErrorStats& s) {
+    std::printf("%-28s %7d %9.3f %9.3f %9.3f %9.3f\n", name, s.n, s.mean, s.median, s.max, s.rmse);
   };
   row("filter (all, after OK)", fa);
   row("filter (at graph outputs)", fp);

@@ -13,6 +13,7 @@
 
 using namespace maploc;
 using namespace maploc::vo;
+using namespace maploc::eval;
 using maploc::NumericJacobian;
 using maploc::vo::test::RandomPose;
 
