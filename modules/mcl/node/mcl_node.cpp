@@ -3,6 +3,7 @@
 // the filter (a FIFO, so no increment is lost), the newest place match and landmark tracks with
 // the first of them. The filter core is a LocalizationFilter from the factory ("road" or
 // "pathmap"); the map is loaded once in Configure.
+#include <any>
 #include <cmath>
 #include <filesystem>
 #include <memory>
@@ -12,10 +13,12 @@
 #include "maploc/landmark_tracks_t.hpp"
 #include "maploc/map/map.hpp"
 #include "maploc/mcl/filter.hpp"
+#include "maploc/mcl/pathmap/pathmap_config.hpp"
 #include "maploc/mcl/road_mcl.hpp"
 #include "maploc/particles_t.hpp"
 #include "maploc/place_match_t.hpp"
 #include "maploc/pose_mcl_t.hpp"
+#include "maploc/runtime/params.hpp"
 #include "maploc/runtime/registry.hpp"
 #include "maploc/vo_delta_t.hpp"
 #include "mcl_tools.hpp"
@@ -26,50 +29,61 @@ namespace {
 
 using namespace maploc::runtime;
 
+enum class FilterKind { kRoad, kPathMap };
+
+const params::Choices<FilterKind>& FilterKindChoices() {
+  static const params::Choices<FilterKind> c = {{"road", FilterKind::kRoad}, {"pathmap", FilterKind::kPathMap}};
+  return c;
+}
+
+// The node's own settings; the filter's parameters are the sections `road:` (RoadMclParams) and
+// `pathmap:` (pathmap::PathMapConfig), read by the same archive.
+struct MclNodeParams {
+  std::string osm;                  // OSM extract of the map (required)
+  FilterKind filter = FilterKind::kRoad;
+  double rate_hz_nominal = 10.0;    // step rate [Hz]
+  int particles_out = 200;          // particles published on PARTICLES per step (0 = none) [-]
+  // Std of a track's latest measurement (x_body, y_body) in the vehicle frame [m]: the detector's
+  // noise (maploc scenario: lm_noise_m 0.3). The track's own covariance is the estimate's, in the
+  // odometry frame, and shrinks with every hit: not the measurement's.
+  double landmark_sigma_m = 0.3;
+
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->Visit("osm", &osm, "", "OSM extract of the map (../shared/data/... is the project's data folder)");
+    a->VisitEnum("filter", &filter, FilterKindChoices(), "road (paper A) or pathmap (paper B)");
+    a->Visit("rate_hz_nominal", &rate_hz_nominal, "Hz", "step rate", Positive());
+    a->Visit("particles_out", &particles_out, "-", "particles published on PARTICLES per step (0 = none)", NonNegative());
+    a->Visit("landmark_sigma_m", &landmark_sigma_m, "m", "std of a track's latest body-frame measurement", Positive());
+  }
+};
+
+// The node runs 1000 particles unless its section says otherwise (the 20 ms step budget of
+// DESIGN.md at 10 Hz); the evaluator keeps the filters' own defaults.
+constexpr int kNodeParticles = 1000;
+
 class MclNode : public Module {
  public:
   void Configure(const ConfigNode& cfg) override {
-    osm_ = cfg.Get("osm", osm_);
-    filter_ = cfg.Get("filter", filter_);
-    rate_hz_ = cfg.Get("rate_hz_nominal", rate_hz_);
-    particles_out_ = cfg.Get("particles_out", particles_out_);
-    num_particles_ = cfg.Get("num_particles", num_particles_);
-    seed_ = cfg.Get("seed", seed_);
-    // Std of a track's latest measurement (x_body, y_body) in the vehicle frame [m]: the
-    // detector's noise (maploc scenario: lm_noise_m 0.3). The track's own covariance is the
-    // estimate's, in the odometry frame, and shrinks with every hit: not the measurement's.
-    landmark_sigma_m_ = cfg.Get("landmark_sigma_m", landmark_sigma_m_);
-    // pathmap only: a feature CSV (simulated or surveyed) as the Path-Map's features, the same
-    // file `maploc scenario --features` observed.
-    features_csv_ = cfg.Get("features_csv", features_csv_);
-    if (osm_.empty()) throw Error(cfg.Where("osm") + ": the OSM extract of the map is required");
+    ReadParams(cfg, &p_);
+    if (p_.osm.empty()) throw Error(cfg.Where("osm") + ": the OSM extract of the map is required");
     // "../shared/data/..." means the project's data folder wherever the checkout is.
     const std::string kShared = "../shared/data/";
-    if (osm_.rfind(kShared, 0) == 0 && !std::filesystem::exists(osm_))
-      osm_ = DefaultDataDir() + "/" + osm_.substr(kShared.size());
-    if (!std::filesystem::exists(osm_)) throw Error(cfg.Where("osm") + ": " + osm_ + ": file not found");
-    if (filter_ != "road" && filter_ != "pathmap")
-      throw Error(cfg.Where("filter") + ": expected road or pathmap, got '" + filter_ + "'");
-    if (!(rate_hz_ > 0)) throw Error(cfg.Where("rate_hz_nominal") + ": must be > 0 [Hz]");
-    if (particles_out_ < 0) throw Error(cfg.Where("particles_out") + ": must be >= 0");
-    if (!(landmark_sigma_m_ > 0)) throw Error(cfg.Where("landmark_sigma_m") + ": must be > 0 [m]");
+    if (p_.osm.rfind(kShared, 0) == 0 && !std::filesystem::exists(p_.osm))
+      p_.osm = DefaultDataDir() + "/" + p_.osm.substr(kShared.size());
+    if (!std::filesystem::exists(p_.osm)) throw Error(cfg.Where("osm") + ": " + p_.osm + ": file not found");
     RegisterRoadMclFactory();
 #ifdef MAPLOC_HAVE_PATHMAP
     RegisterPathMapFilterFactory();
 #endif
     FilterContext ctx;
-    ctx.osm_path = osm_;
-    ctx.seed = static_cast<uint64_t>(seed_);
-    ctx.shared_map = LoadMapCached(osm_);
-    ctx.params["num_particles"] = std::to_string(num_particles_);
-    if (!features_csv_.empty()) {
-      if (filter_ != "pathmap") throw Error(cfg.Where("features_csv") + ": only the pathmap filter uses map features");
-      if (!std::filesystem::exists(features_csv_)) throw Error(cfg.Where("features_csv") + ": " + features_csv_ + ": file not found");
-      ctx.params["features_csv"] = features_csv_;
-    }
-    filter_impl_ = MakeFilter(filter_, ctx);
+    ctx.osm_path = p_.osm;
+    ctx.shared_map = LoadMapCached(p_.osm);
+    ctx.params = ReadFilterSection(cfg);
+    filter_impl_ = MakeFilter(p_.filter == FilterKind::kRoad ? "road" : "pathmap", ctx);
     in_.landmarks.reserve(256);
-    particles_.reserve(particles_out_);
+    particles_.reserve(p_.particles_out);
   }
 
   void Connect(Ports& ports) override {
@@ -83,7 +97,7 @@ class MclNode : public Module {
     c_out_of_map_ = ports.AddCounter("out_of_map");
     c_reinits_ = ports.AddCounter("reinits");
     c_updates_ = ports.AddCounter("measurement_updates");
-    ports.SetPeriodic(rate_hz_);
+    ports.SetPeriodic(p_.rate_hz_nominal);
   }
 
   StepStatus Step(const StepContext&) noexcept override {
@@ -114,7 +128,7 @@ class MclNode : public Module {
           o.track_id = t.track_id[i];
           o.x_body = t.x_body[i];
           o.y_body = t.y_body[i];
-          o.cov = Eigen::Matrix2d::Identity() * (landmark_sigma_m_ * landmark_sigma_m_);
+          o.cov = Eigen::Matrix2d::Identity() * (p_.landmark_sigma_m * p_.landmark_sigma_m);
           o.class_id = t.class_id[i];
           o.width_m = t.width[i];
           o.existence = t.existence[i];
@@ -134,7 +148,7 @@ class MclNode : public Module {
     pose_mcl_t& m = pose_->msg();
     m.utime = out.utime;
     m.state = static_cast<int8_t>(out.state);
-    m.mode = filter_ == "road" ? pose_mcl_t::MODE_ROAD : pose_mcl_t::MODE_PATHMAP;
+    m.mode = p_.filter == FilterKind::kRoad ? pose_mcl_t::MODE_ROAD : pose_mcl_t::MODE_PATHMAP;
     m.x = out.x;
     m.y = out.y;
     m.heading_rad = out.heading_rad;
@@ -149,8 +163,8 @@ class MclNode : public Module {
     m.reinit_count = out.reinit_count;
     m.step_ms = static_cast<float>(sw.ElapsedMs());
     pose_->Publish();
-    if (particles_out_ > 0) {
-      filter_impl_->GetParticles(static_cast<size_t>(particles_out_), &particles_);
+    if (p_.particles_out > 0) {
+      filter_impl_->GetParticles(static_cast<size_t>(p_.particles_out), &particles_);
       particles_t& p = parts_->msg();
       p.utime = out.utime;
       p.total = out.num_particles;
@@ -169,9 +183,30 @@ class MclNode : public Module {
   }
 
  private:
-  std::string osm_, filter_ = "road", features_csv_;
-  double rate_hz_ = 10.0, landmark_sigma_m_ = 0.3;
-  int particles_out_ = 200, num_particles_ = 1000, seed_ = 1;
+  // The selected filter's section as its factory's parameter struct; the other filter's section
+  // is an error (it would be silently unused).
+  std::any ReadFilterSection(const ConfigNode& cfg) const {
+    const bool road = p_.filter == FilterKind::kRoad;
+    const char* other = road ? "pathmap" : "road";
+    if (cfg.Has(other))
+      throw Error(cfg.Where(other) + ": read only with filter: " + other + " (filter is " +
+                  (road ? "road" : "pathmap") + ")");
+    if (road) {
+      RoadMclParams rp;
+      rp.num_particles = kNodeParticles;
+      ReadParams(cfg.Child("road"), &rp);
+      return rp;
+    }
+    pathmap::PathMapConfig pm;
+    pm.window.road.num_particles = kNodeParticles;
+    pm.pose.mcl.num_particles = kNodeParticles;
+    ReadParams(cfg.Child("pathmap"), &pm);
+    if (!pm.features_csv.empty() && !std::filesystem::exists(pm.features_csv))
+      throw Error(cfg.Child("pathmap").Where("features_csv") + ": " + pm.features_csv + ": file not found");
+    return pm;
+  }
+
+  MclNodeParams p_;
   std::unique_ptr<LocalizationFilter> filter_impl_;
   FilterInput in_;
   std::vector<ParticlePose> particles_;

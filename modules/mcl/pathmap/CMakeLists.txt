@@ -8,7 +8,7 @@ maploc_add_library(maploc_mcl_pathmap
 maploc_add_test(mcl_pathmap_test
   SOURCES test/path_map_test.cpp test/measurement_test.cpp test/pathmap_mcl_test.cpp
           test/pathmap_filter_test.cpp test/adapter_test.cpp
-  DEPS maploc_mcl_pathmap)
+  DEPS maploc_mcl_pathmap maploc_runtime)
 
 # `maploc bench pathmap` (linked into maploc through maploc_mcl_tools).
 maploc_add_adapter(maploc_mcl_pathmap_tools tools SOURCES pathmap_cli.cpp DEPS maploc_runtime maploc_mcl_pathmap)

@@ -11,40 +11,23 @@
 #include "chamfer_kernels.hpp"
 
 namespace maploc::mcl {
+namespace {
 
-bool RoadMclParams::Validate(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (num_particles < 10 || num_particles > 1000000) return fail("num_particles must be in [10, 1e6]");
-  if (!(window_length_m > 0) || !(window_spacing_m > 0)) return fail("window_length_m and window_spacing_m must be > 0");
-  if (max_window_points < 2) return fail("max_window_points must be >= 2");
-  if (!(update_spacing_m > 0)) return fail("update_spacing_m must be > 0");
-  if (!(chamfer_tau_m > 0) || !(chamfer_sigma_m > 0)) return fail("chamfer_tau_m and chamfer_sigma_m must be > 0");
-  if (!(resample_ess_fraction > 0 && resample_ess_fraction <= 1)) return fail("resample_ess_fraction must be in (0, 1]");
-  if (trans_noise_frac < 0 || lateral_noise_m_per_sqrt_m < 0 || heading_noise_rad_per_sqrt_m < 0 ||
-      log_scale_noise_per_sqrt_m < 0 || stereo_scale_std < 0)
-    return fail("noise parameters must be >= 0");
-  if (!(mono_scale_prior > 0) || !(ugd_low > 0) || !(ugd_high > ugd_low)) return fail("scale priors must be > 0 with ugd_high > ugd_low");
-  if (!(init_sigma_m > 0)) return fail("init_sigma_m must be > 0");
-  if (!(mode_bin_m > 0) || !(mode_radius_m > 0)) return fail("mode_bin_m and mode_radius_m must be > 0");
-  if (!(mutual_check_eps_m > 0) || mutual_check_count < 1) return fail("mutual_check_eps_m must be > 0 and mutual_check_count >= 1");
-  if (!(exhaustive_spacing_m > 0) || exhaustive_headings < 1) return fail("exhaustive_spacing_m > 0 and exhaustive_headings >= 1 required");
-  if (scale_redraw_fraction < 0 || scale_redraw_fraction > 1) return fail("scale_redraw_fraction must be in [0, 1]");
-  if (!(heading_bias_std_rad_per_m >= 0) || !(heading_bias_corr_m > 0))
-    return fail("heading_bias_std_rad_per_m must be >= 0 and heading_bias_corr_m > 0");
-  if (!(place_sigma_m >= 0) || !(place_outlier_floor > 0) || max_place_anchors < 1 || place_anchor_spacing_m < 0)
-    return fail("place_sigma_m must be >= 0 (0 = off), place_outlier_floor > 0, max_place_anchors >= 1, "
-                "place_anchor_spacing_m >= 0");
-  if (!(place_inject_fraction >= 0 && place_inject_fraction <= 0.5) || !(place_inject_sigma_m > 0) ||
-      !(place_inject_min_m >= 0))
-    return fail("place_inject_fraction must be in [0, 0.5] (0 = off), place_inject_sigma_m > 0, place_inject_min_m >= 0");
-  return true;
+TrajectoryWindowSettings WindowSettings(const RoadMclParams& p) {
+  TrajectoryWindowSettings w;
+  w.length_m = p.window_length_m;
+  w.spacing_m = p.window_spacing_m;
+  w.max_points = static_cast<size_t>(std::max(p.max_window_points, 0));
+  w.lane_offset_m = p.lane_offset_m;
+  w.max_anchors = static_cast<size_t>(std::max(p.max_place_anchors, 0));
+  w.anchor_spacing_m = p.place_anchor_spacing_m;
+  return w;
 }
 
+}  // namespace
+
 RoadMcl::RoadMcl(const RoadMclParams& params, const RoadField& field)
-    : params_(params), field_(field), rng_(params.seed) {
+    : params_(params), field_(field), rng_(params.seed), window_(WindowSettings(params)) {
   std::string err;
   if (!params_.Validate(&err)) throw Error("RoadMclParams: " + err);
   if (!field_.valid()) throw Error("RoadMcl: the road distance map is empty");
@@ -61,13 +44,7 @@ void RoadMcl::Reset() {
   mutual_disagree_ = 0;
 }
 
-void RoadMcl::ClearWindow() {
-  window_odo_.clear();
-  anchors_.clear();
-  window_odo_.push_back({odo_x_, odo_y_, odo_h_, travel_m_});
-  since_point_m_ = since_update_m_ = window_m_ = 0.0;
-  window_dirty_ = true;
-}
+void RoadMcl::ClearWindow() { window_.Clear(); }
 
 // ---------------------------------------------------------------------------------------------
 // Scale (GGD / UGD)
@@ -220,53 +197,15 @@ void RoadMcl::SetParticles(const std::vector<ParticlePose>& p) {
   if (state_ == FilterState::kNotInitialized) state_ = FilterState::kInitializing;
 }
 
-void RoadMcl::SetWindow(const std::vector<Eigen::Vector2f>& q) {
-  qx_.resize(q.size());
-  qy_.resize(q.size());
-  for (size_t k = 0; k < q.size(); ++k) { qx_[k] = q[k].x(); qy_[k] = q[k].y(); }
-  jx_.assign(q.size(), 0.0f);  // a given window is rigid
-  jy_.assign(q.size(), 0.0f);
-  window_dirty_ = false;
-}
+void RoadMcl::SetWindow(const std::vector<Eigen::Vector2f>& q) { window_.SetBody(q); }
 
 // ---------------------------------------------------------------------------------------------
 // Prediction and trajectory window
 // ---------------------------------------------------------------------------------------------
 
-void RoadMcl::AppendOdometry(double dx, double dy, double dheading) {
-  const double c = std::cos(odo_h_), s = std::sin(odo_h_);
-  odo_x_ += c * dx - s * dy;
-  odo_y_ += s * dx + c * dy;
-  odo_h_ = WrapAngle(odo_h_ + dheading);
-  const double step_m = std::hypot(dx, dy) * scale_mean_;
-  travel_m_ += step_m;
-  since_point_m_ += step_m;
-  since_update_m_ += step_m;
-  if (since_point_m_ >= params_.window_spacing_m) {
-    window_odo_.push_back({odo_x_, odo_y_, odo_h_, travel_m_});
-    since_point_m_ = 0;
-    // Drop the oldest points beyond the point cap and the window length (measured on the
-    // points' own travel stamps, so the window keeps its length whatever the point spacing).
-    const size_t cap = static_cast<size_t>(params_.max_window_points);
-    size_t drop = window_odo_.size() > cap ? window_odo_.size() - cap : 0;
-    while (drop + 1 < window_odo_.size() && travel_m_ - window_odo_[drop].travel_m > params_.window_length_m) ++drop;
-    if (drop > 0) window_odo_.erase(window_odo_.begin(), window_odo_.begin() + drop);
-    window_m_ = travel_m_ - window_odo_.front().travel_m;
-  }
-  // Anchors older than the window leave it with their trajectory points.
-  size_t old = 0;
-  const double oldest_m = window_odo_.empty() ? travel_m_ : window_odo_.front().travel_m;
-  while (old < anchors_.size() && anchors_[old].travel_m < oldest_m) ++old;
-  if (old > 0) anchors_.erase(anchors_.begin(), anchors_.begin() + old);
-  window_dirty_ = true;
-}
-
 void RoadMcl::AddPlaceAnchor(double x_m, double y_m) {
   if (params_.place_sigma_m <= 0) return;
-  if (!anchors_.empty() && travel_m_ - anchors_.back().travel_m < params_.place_anchor_spacing_m) return;
-  if (anchors_.size() >= static_cast<size_t>(params_.max_place_anchors)) anchors_.erase(anchors_.begin());
-  anchors_.push_back({odo_x_, odo_y_, x_m, y_m, travel_m_});
-  window_dirty_ = true;
+  window_.AddAnchor(x_m, y_m);
 }
 
 void RoadMcl::InjectNearPlace(double px, double py) {
@@ -295,7 +234,12 @@ void RoadMcl::InjectNearPlace(double px, double py) {
 void RoadMcl::AddPlaceCosts(std::vector<double>* log_w) const {
   // log(exp(-d^2 / (2 sp^2)) + f) per anchor: the particle's transformed past pose m = t + s R q
   // against the matched place.
-  const size_t na = ax_.size();
+  const std::vector<float>& ax = window_.ax();
+  const std::vector<float>& ay = window_.ay();
+  const std::vector<float>& ajx = window_.ajx();
+  const std::vector<float>& ajy = window_.ajy();
+  const std::vector<TrajectoryWindow::PlaceAnchor>& anchors = window_.anchors();
+  const size_t na = ax.size();
   if (na == 0) return;
   const double inv = 1.0 / (2.0 * params_.place_sigma_m * params_.place_sigma_m);
   const double f = params_.place_outlier_floor;
@@ -304,69 +248,13 @@ void RoadMcl::AddPlaceCosts(std::vector<double>* log_w) const {
     const double bi = b_[i];
     double acc = 0;
     for (size_t m = 0; m < na; ++m) {
-      const double px = ax_[m] + bi * ajx_[m], py = ay_[m] + bi * ajy_[m];
-      const double ex = x_[i] + c * px - sn * py - anchors_[m].x_m;
-      const double ey = y_[i] + sn * px + c * py - anchors_[m].y_m;
+      const double px = ax[m] + bi * ajx[m], py = ay[m] + bi * ajy[m];
+      const double ex = x_[i] + c * px - sn * py - anchors[m].x_m;
+      const double ey = y_[i] + sn * px + c * py - anchors[m].y_m;
       acc += std::log(std::exp(-(ex * ex + ey * ey) * inv) + f);
     }
     (*log_w)[i] += acc;
   }
-}
-
-void RoadMcl::RebuildWindowBody() {
-  // q_k = R(-h) (p_k - p_cur): the window in the current body frame, plus the current pose.
-  const double c = std::cos(odo_h_), s = std::sin(odo_h_);
-  qx_.resize(window_odo_.size() + 1);
-  qy_.resize(window_odo_.size() + 1);
-  // Lane offset in VO units (the window is scaled by the particle's scale later).
-  const double off = params_.lane_offset_m / std::max(scale_mean_, 1e-6);
-  for (size_t k = 0; k < window_odo_.size(); ++k) {
-    const double hk = window_odo_[k].h;
-    const double ex = window_odo_[k].x - off * std::sin(hk) - odo_x_;
-    const double ey = window_odo_[k].y + off * std::cos(hk) - odo_y_;
-    qx_[k] = static_cast<float>(c * ex + s * ey);
-    qy_[k] = static_cast<float>(-s * ex + c * ey);
-  }
-  qx_.back() = 0.0f;
-  qy_.back() = static_cast<float>(off);
-  // J_k = d q_k / d beta: walk back from the vehicle; segment v_j (towards the older point) at
-  // distance l_j (its midpoint, metres) turns by beta l_j, so q_k moves by sum l_j perp(v_j).
-  const size_t K = window_odo_.size();
-  jx_.assign(K + 1, 0.0f);
-  jy_.assign(K + 1, 0.0f);
-  {
-    double prev_x = 0, prev_y = 0, l = 0, jx = 0, jy = 0;
-    for (size_t kk = K; kk-- > 0;) {
-      const double ex = window_odo_[kk].x - odo_x_, ey = window_odo_[kk].y - odo_y_;
-      const double rx = c * ex + s * ey, ry = -s * ex + c * ey;
-      const double vx = rx - prev_x, vy = ry - prev_y;
-      const double seg = std::hypot(vx, vy) * scale_mean_;
-      const double lm = l + 0.5 * seg;
-      jx += lm * -vy;
-      jy += lm * vx;
-      l += seg;
-      jx_[kk] = static_cast<float>(jx);
-      jy_[kk] = static_cast<float>(jy);
-      prev_x = rx;
-      prev_y = ry;
-    }
-  }
-  ax_.resize(anchors_.size());
-  ay_.resize(anchors_.size());
-  ajx_.resize(anchors_.size());
-  ajy_.resize(anchors_.size());
-  for (size_t m = 0; m < anchors_.size(); ++m) {
-    const double ex = anchors_[m].odo_x - odo_x_, ey = anchors_[m].odo_y - odo_y_;
-    ax_[m] = static_cast<float>(c * ex + s * ey);
-    ay_[m] = static_cast<float>(-s * ex + c * ey);
-    // J of the window point recorded closest after the anchor (points are ~1 m apart).
-    const auto it = std::lower_bound(window_odo_.begin(), window_odo_.end(), anchors_[m].travel_m,
-                                     [](const OdoPoint& p, double t) { return p.travel_m < t; });
-    const size_t k = static_cast<size_t>(it - window_odo_.begin());
-    ajx_[m] = jx_[std::min(k, K)];
-    ajy_[m] = jy_[std::min(k, K)];
-  }
-  window_dirty_ = false;
 }
 
 void RoadMcl::PredictParticles(double dx, double dy, double dheading, const Eigen::Matrix3d& cov,
@@ -415,18 +303,20 @@ void RoadMcl::PredictParticles(double dx, double dy, double dheading, const Eige
 // ---------------------------------------------------------------------------------------------
 
 void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
-  const size_t n = x_.size(), k = qx_.size();
+  const std::vector<float>& jx = window_.jx();
+  const std::vector<float>& jy = window_.jy();
+  const size_t n = x_.size(), k = window_.qx().size();
   costs->resize(n);
   if (k == 0) {
     std::fill(costs->begin(), costs->end(), 0.0f);
     return;
   }
   const float inv_res = static_cast<float>(1.0 / field_.resolution_m);
-  const float* qx = qx_.data();
-  const float* qy = qy_.data();
+  const float* qx = window_.qx().data();
+  const float* qy = window_.qy().data();
   // Beta bins: window k of the table is q + beta_k J (J = 0 for a window given by SetWindow).
   // With the bias off the loop reads q itself.
-  const bool bent = jx_.size() == k && jy_.size() == k && params_.heading_bias_std_rad_per_m > 0;
+  const bool bent = jx.size() == k && jy.size() == k && params_.heading_bias_std_rad_per_m > 0;
   const int nb = bent ? kBiasBins : 1;
   const double b_lo = -4.0 * params_.heading_bias_std_rad_per_m;
   const double b_step = bent ? -2.0 * b_lo / (kBiasBins - 1) : 1.0;
@@ -438,8 +328,8 @@ void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
       float* ox = qxb_.data() + static_cast<size_t>(bi) * k;
       float* oy = qyb_.data() + static_cast<size_t>(bi) * k;
       for (size_t j = 0; j < k; ++j) {
-        ox[j] = qx[j] + beta * jx_[j];
-        oy[j] = qy[j] + beta * jy_[j];
+        ox[j] = qx[j] + beta * jx[j];
+        oy[j] = qy[j] + beta * jy[j];
       }
     }
   }
@@ -482,7 +372,7 @@ void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
 
 bool RoadMcl::MeasurementUpdate() {
   if (x_.empty()) return false;
-  if (window_dirty_) RebuildWindowBody();
+  if (window_.dirty()) window_.Rebuild(scale_mean_);
   ComputeChamferCosts(&costs_);
   // log w = -C^2 / (2 sigma_c^2): the window likelihood replaces the previous weight (the
   // trajectory window already carries the history; multiplying overlapping windows would count
@@ -621,67 +511,104 @@ void RoadMcl::GetParticles(size_t max_count, std::vector<ParticlePose>* out) con
 }
 
 // ---------------------------------------------------------------------------------------------
-// The per-step loop (algorithms.md §3.5b, paper A Fig. 1)
+// The per-step loop: input checks, initialisation, state, mutual check
 // ---------------------------------------------------------------------------------------------
 
+bool RoadMcl::AcceptVo(const FilterInput& in) {
+  if (!in.has_vo) return false;
+  const VoDelta& vo = in.vo;
+  if (vo.status == VoStatus::kLost) {
+    ++counters_.vo_lost;
+    return false;
+  }
+  const double step = std::hypot(vo.dx, vo.dy) * (vo.kind == VoKind::kMono ? scale_mean_ : 1.0);
+  if (!std::isfinite(vo.dx) || !std::isfinite(vo.dy) || !std::isfinite(vo.dheading) || step > params_.max_vo_step_m ||
+      std::abs(vo.dheading) > M_PI / 2) {
+    ++counters_.vo_rejected;
+    return false;
+  }
+  ++counters_.vo_used;
+  if (state_ == FilterState::kNotInitialized) mono_ = vo.kind == VoKind::kMono;
+  return true;
+}
+
+bool RoadMcl::AcceptPlace(const FilterInput& in) {
+  if (!in.has_place) return false;
+  const PlaceMatch& p = in.place;
+  if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.heading_rad) || !std::isfinite(p.probability) ||
+      !p.confident || p.node_id < 0 || p.probability < params_.min_place_probability) {
+    ++counters_.place_rejected;
+    return false;
+  }
+  ++counters_.place_used;
+  return true;
+}
+
+bool RoadMcl::TryInitialise(const FilterInput& in, bool place_ok, double scale_prior) {
+  if (params_.exhaustive_init) {
+    if (!mono_) scale_mean_ = 1.0;
+    return InitExhaustive(scale_prior) > 0;
+  }
+  if (!place_ok || !in.place.on_road) return false;
+  if (!mono_) scale_mean_ = 1.0;
+  if (!field_.Inside(in.place.x, in.place.y)) {
+    ++counters_.out_of_map;
+    return false;
+  }
+  return InitFromPlace(in.place.x, in.place.y, in.place.heading_rad, in.place.heading_known, scale_prior);
+}
+
+void RoadMcl::UpdateState(const FilterOutput& out) {
+  const double pos_std = std::sqrt(std::max(0.0, out.cov(0, 0) + out.cov(1, 1)));
+  if (!on_road_) {
+    state_ = FilterState::kOffRoad;
+  } else if (out.mode_weight >= params_.ok_mode_weight && pos_std <= params_.ok_mode_std_m &&
+             counters_.measurement_updates > 0) {
+    state_ = FilterState::kOk;
+  } else if (state_ != FilterState::kOk) {
+    state_ = FilterState::kInitializing;
+  }
+}
+
+void RoadMcl::MutualCheck(const PlaceMatch& place, FilterOutput* out) {
+  const double e = std::hypot(place.x - out->x, place.y - out->y);
+  if (e <= params_.mutual_check_eps_m) {
+    mutual_disagree_ = 0;
+  } else {
+    const double jump = std::hypot(place.x - disagree_x_, place.y - disagree_y_);
+    const bool consistent = mutual_disagree_ > 0 &&
+        jump <= (window_.travel_m() - disagree_travel_m_) + params_.mutual_check_consistency_m;
+    mutual_disagree_ = consistent ? mutual_disagree_ + 1 : 1;
+    disagree_x_ = place.x;
+    disagree_y_ = place.y;
+    disagree_travel_m_ = window_.travel_m();
+  }
+  if (mutual_disagree_ < params_.mutual_check_count || !place.on_road || !field_.Inside(place.x, place.y)) return;
+  if (!InitFromPlace(place.x, place.y, place.heading_rad, place.heading_known, mono_ ? scale_mean_ : 1.0)) return;
+  mutual_disagree_ = 0;
+  ++reinit_count_;
+  ++counters_.reinits;
+  ComputeEstimate(out);
+  out->state = FilterState::kReinit;
+  state_ = FilterState::kInitializing;
+}
+
+// The per-step loop (algorithms.md §3.5b, paper A Fig. 1).
 FilterOutput RoadMcl::Update(const FilterInput& in) {
   FilterOutput out = last_;
   out.utime = in.utime;
   out.measurement_applied = false;
   ++counters_.steps;
-
-  // ---- VO increment (bad input is counted and skipped, never thrown) ----
-  bool vo_ok = false;
-  double dx = 0, dy = 0, dh = 0;
-  if (in.has_vo) {
-    const VoDelta& vo = in.vo;
-    if (vo.status == VoStatus::kLost) {
-      ++counters_.vo_lost;
-    } else if (!std::isfinite(vo.dx) || !std::isfinite(vo.dy) || !std::isfinite(vo.dheading) ||
-               std::hypot(vo.dx, vo.dy) * (vo.kind == VoKind::kMono ? scale_mean_ : 1.0) >
-                   params_.max_vo_step_m ||
-               std::abs(vo.dheading) > M_PI / 2) {
-      ++counters_.vo_rejected;
-    } else {
-      vo_ok = true;
-      dx = vo.dx; dy = vo.dy; dh = vo.dheading;
-      ++counters_.vo_used;
-      if (state_ == FilterState::kNotInitialized) mono_ = vo.kind == VoKind::kMono;
-    }
-  }
-  // ---- place match ----
-  bool place_ok = false;
-  if (in.has_place) {
-    const PlaceMatch& p = in.place;
-    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.heading_rad) ||
-        !std::isfinite(p.probability) || !p.confident || p.node_id < 0 ||
-        p.probability < params_.min_place_probability) {
-      ++counters_.place_rejected;
-    } else {
-      place_ok = true;
-      ++counters_.place_used;
-    }
-  }
+  const bool vo_ok = AcceptVo(in);
+  const double dx = vo_ok ? in.vo.dx : 0.0, dy = vo_ok ? in.vo.dy : 0.0, dh = vo_ok ? in.vo.dheading : 0.0;
+  const bool place_ok = AcceptPlace(in);
   const double scale_prior = in.has_vo ? ScalePrior(in.vo) : params_.mono_scale_prior;
 
   // ---- NOT_INITIALIZED: wait for a confident on-road place (or initialise exhaustively) ----
   const bool initialised_now = state_ == FilterState::kNotInitialized;
   if (state_ == FilterState::kNotInitialized) {
-    if (vo_ok) AppendOdometry(dx, dy, dh);
-    bool inited = false;
-    if (params_.exhaustive_init) {
-      if (!mono_) scale_mean_ = 1.0;
-      inited = InitExhaustive(scale_prior) > 0;
-    } else if (place_ok && in.place.on_road) {
-      if (!mono_) scale_mean_ = 1.0;
-      if (!field_.Inside(in.place.x, in.place.y)) {
-        ++counters_.out_of_map;
-      } else {
-        inited = InitFromPlace(in.place.x, in.place.y, in.place.heading_rad,
-                               in.place.heading_known, scale_prior);
-      }
-    }
-    if (!inited) {
+    if (vo_ok) window_.Append(dx, dy, dh, scale_mean_);
+    if (!TryInitialise(in, place_ok, scale_prior)) {
       out.state = FilterState::kNotInitialized;
       out.counters = counters_;
       last_ = out;
@@ -691,7 +618,7 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
     // ---- prediction ----
     const double nf = on_road_ ? 1.0 : params_.off_road_noise_factor;
     PredictParticles(dx, dy, dh, in.vo.cov, nf);
-    AppendOdometry(dx, dy, dh);
+    window_.Append(dx, dy, dh, scale_mean_);
   }
 
   // ---- on/off-road from the place label (paper A §2.3) ----
@@ -706,9 +633,9 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
     term_->AddLogLikelihood(in, x_.data(), y_.data(), h_.data(), x_.size(), pending_log_w_.data());
   }
   // ---- measurement (on road only, every update_spacing_m) ----
-  if (on_road_ && since_update_m_ >= params_.update_spacing_m && window_m_ >= params_.min_window_m) {
+  if (on_road_ && window_.since_update_m() >= params_.update_spacing_m && window_.window_m() >= params_.min_window_m) {
     MeasurementUpdate();
-    since_update_m_ = 0;
+    window_.MarkUpdated();
     out.measurement_applied = true;
   }
   if (!on_road_) ClearWindow();
@@ -724,45 +651,10 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
       std::hypot(in.place.x - out.x, in.place.y - out.y) > params_.place_inject_min_m)
     InjectNearPlace(in.place.x, in.place.y);
 
-  // ---- state ----
-  const double pos_std = std::sqrt(std::max(0.0, out.cov(0, 0) + out.cov(1, 1)));
-  if (!on_road_) {
-    state_ = FilterState::kOffRoad;
-  } else if (out.mode_weight >= params_.ok_mode_weight && pos_std <= params_.ok_mode_std_m &&
-             counters_.measurement_updates > 0) {
-    state_ = FilterState::kOk;
-  } else if (state_ != FilterState::kOk) {
-    state_ = FilterState::kInitializing;
-  }
+  UpdateState(out);
   out.state = state_;
-
   // ---- mutual check: place vs metric estimate (paper A §2.3) ----
-  if (place_ok && !params_.exhaustive_init) {
-    const double e = std::hypot(in.place.x - out.x, in.place.y - out.y);
-    if (e <= params_.mutual_check_eps_m) {
-      mutual_disagree_ = 0;
-    } else {
-      const double jump = std::hypot(in.place.x - disagree_x_, in.place.y - disagree_y_);
-      const bool consistent = mutual_disagree_ > 0 &&
-          jump <= (travel_m_ - disagree_travel_m_) + params_.mutual_check_consistency_m;
-      mutual_disagree_ = consistent ? mutual_disagree_ + 1 : 1;
-      disagree_x_ = in.place.x;
-      disagree_y_ = in.place.y;
-      disagree_travel_m_ = travel_m_;
-    }
-    if (mutual_disagree_ >= params_.mutual_check_count && in.place.on_road &&
-        field_.Inside(in.place.x, in.place.y)) {
-      if (InitFromPlace(in.place.x, in.place.y, in.place.heading_rad, in.place.heading_known,
-                        mono_ ? scale_mean_ : 1.0)) {
-        mutual_disagree_ = 0;
-        ++reinit_count_;
-        ++counters_.reinits;
-        ComputeEstimate(&out);
-        out.state = FilterState::kReinit;
-        state_ = FilterState::kInitializing;
-      }
-    }
-  }
+  if (place_ok && !params_.exhaustive_init) MutualCheck(in.place, &out);
 
   out.scale_mean = mono_ ? scale_mean_ : 1.0;
   out.scale_std = scale_std_;

@@ -53,7 +53,11 @@ void RegisterRoadMclFactory() {
   RegisterFilterFactory("road", [](const FilterContext& ctx) -> std::unique_ptr<LocalizationFilter> {
     RoadMclParams params;
     params.seed = ctx.seed;
-    ApplyOverrides(ctx.params, &params);
+    if (ctx.params.has_value()) {
+      const RoadMclParams* given = std::any_cast<RoadMclParams>(&ctx.params);
+      if (!given) throw Error("road filter: FilterContext::params must hold mcl::RoadMclParams");
+      params = *given;
+    }
     std::shared_ptr<const map::Map> m = MapFromContext(ctx);
     return std::make_unique<MapRoadMcl>(params, FieldFromMap(*m), m);
   });

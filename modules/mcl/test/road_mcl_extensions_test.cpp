@@ -8,6 +8,7 @@
 
 #include "maploc/common/se2.hpp"
 #include "maploc/mcl/road_mcl.hpp"
+#include "maploc/runtime/params.hpp"
 
 using namespace maploc;
 using namespace maploc::mcl;
@@ -122,10 +123,11 @@ TEST_CASE("place anchor parameters are validated", "[mcl]") {
   p.heading_bias_std_rad_per_m = -1e-4;
   REQUIRE_THROWS_WITH(RoadMcl(p, road.field), Catch::Contains("heading_bias"));
   RoadMclParams q;
-  ApplyOverrides({{"place_sigma_m", "0"}, {"heading_bias_std_rad_per_m", "0"}, {"seed", "4"}}, &q);
+  runtime::ReadParams(runtime::ConfigNode::FromString("place_sigma_m: 0\nheading_bias_std_rad_per_m: 0\nseed: 4\n", "test"), &q);
   REQUIRE(q.place_sigma_m == 0.0);
   REQUIRE(q.seed == 4u);
-  REQUIRE_THROWS_WITH(ApplyOverrides({{"seed", "-3"}}, &q), Catch::Contains("non-negative integer"));
+  REQUIRE_THROWS_WITH(runtime::ReadParams(runtime::ConfigNode::FromString("seed: -3\n", "test"), &q),
+                      Catch::Contains("expected a value >= 0"));
 }
 
 namespace {

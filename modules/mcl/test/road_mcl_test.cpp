@@ -8,6 +8,7 @@
 
 #include "maploc/common/se2.hpp"
 #include "maploc/mcl/road_mcl.hpp"
+#include "maploc/runtime/params.hpp"
 #include "maploc/mcl/sampling.hpp"
 
 using namespace maploc;
@@ -330,13 +331,44 @@ TEST_CASE("NaN and out-of-map inputs are counted and never crash", "[mcl]") {
   REQUIRE(out.counters.vo_lost == 1);
 }
 
-TEST_CASE("parameter overrides are strict", "[mcl]") {
+namespace {
+// Reads `yaml` into *p through the config archive, strictly (unknown keys throw).
+void ReadYaml(const std::string& yaml, RoadMclParams* p) {
+  const runtime::ConfigNode node = runtime::ConfigNode::FromString(yaml, "test");
+  runtime::ReadParams(node, p);
+  node.CheckAllUsed();
+}
+}  // namespace
+
+TEST_CASE("parameters are read strictly", "[mcl]") {
   RoadMclParams p;
-  ApplyOverrides({{"num_particles", "300"}, {"scale_model", "ugd"}}, &p);
+  ReadYaml("num_particles: 300\nscale_model: ugd\n", &p);
   REQUIRE(p.num_particles == 300);
   REQUIRE(p.scale_model == ScaleModel::kUgd);
-  REQUIRE_THROWS_WITH(ApplyOverrides({{"num_particle", "3"}}, &p),
-                      Catch::Contains("closest valid name: 'num_particles'"));
-  REQUIRE_THROWS_WITH(ApplyOverrides({{"chamfer_tau_m", "abc"}}, &p), Catch::Contains("expected a number"));
-  REQUIRE_THROWS(ApplyOverrides({{"num_particles", "-5"}}, &p));
+  REQUIRE_THROWS_WITH(ReadYaml("num_particle: 3\n", &p), Catch::Contains("did you mean 'num_particles'"));
+  REQUIRE_THROWS_WITH(ReadYaml("chamfer_tau_m: abc\n", &p), Catch::Contains("chamfer_tau_m"));
+  REQUIRE_THROWS(ReadYaml("num_particles: -5\n", &p));
+  REQUIRE_THROWS_WITH(ReadYaml("scale_model: gdd\n", &p), Catch::Contains("did you mean 'ggd'"));
+}
+
+TEST_CASE("chamfer_sigma_m and every other field is reachable from the config", "[mcl]") {
+  RoadMclParams p;
+  ReadYaml("chamfer_sigma_m: 2.5\ninit_on_road_cell_factor: 0.5\nseed: 9\n", &p);
+  REQUIRE(p.chamfer_sigma_m == 2.5);
+  REQUIRE(p.init_on_road_cell_factor == 0.5);
+  REQUIRE(p.seed == 9u);
+  std::string err;
+  p.ugd_low = 3.0;  // above ugd_high: a cross-field condition
+  REQUIRE_FALSE(p.Validate(&err));
+  REQUIRE_THAT(err, Catch::Contains("ugd_high"));
+}
+
+TEST_CASE("preset paper_a turns the extensions off; keys next to it override it", "[mcl]") {
+  RoadMclParams p;
+  ReadYaml("preset: paper_a\nplace_inject_fraction: 0.1\n", &p);
+  REQUIRE(p.place_sigma_m == 0.0);
+  REQUIRE(p.heading_bias_std_rad_per_m == 0.0);
+  REQUIRE(p.place_inject_fraction == 0.1);
+  REQUIRE(p.window_length_m == RoadMclParams{}.window_length_m);
+  REQUIRE_THROWS_WITH(ReadYaml("preset: paper_b\n", &p), Catch::Contains("paper_a"));
 }

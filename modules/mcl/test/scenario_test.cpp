@@ -21,6 +21,7 @@
 #include "maploc/vo_delta_t.hpp"
 #include "mcl_tools.hpp"
 #include "maploc/runtime/config.hpp"
+#include "maploc/runtime/params.hpp"
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/registry.hpp"
 #include "replay.hpp"
@@ -283,15 +284,23 @@ TEST_CASE("eval param routing gives each filter its own keys", "[mcl][eval]") {
   REQUIRE(pm == std::map<std::string, std::string>{{"num_particles", "500"}, {"lane_offset_m", "1.75"}, {"x.y", "1"}});
   // End to end: a pathmap-only key given to the road factory throws (what --mode both did before
   // the routing); routed, the road filter never sees it, while an unknown road key still throws.
+  // The pairs go through the config archive (ParamNode + ReadParams, strict).
   RegisterRoadMclFactory();
   FilterContext ctx;
   ctx.shared_map = std::make_shared<const map::Map>(BundledMap());
-  ctx.params = {{"path_sigma_m", "1.5"}};  // a pathmap-only key
-  REQUIRE_THROWS(MakeFilter("road", ctx));
-  ctx.params = RouteFilterParams({{"pathmap.path_sigma_m", "1.5"}, {"num_particles", "300"}}, "road");
+  auto road_params = [](const std::map<std::string, std::string>& kv) {
+    const runtime::ConfigNode node = ParamNode(kv, "--param road");
+    RoadMclParams p;
+    runtime::ReadParams(node, &p);
+    node.CheckAllUsed();
+    return p;
+  };
+  REQUIRE_THROWS(road_params({{"path_sigma_m", "1.5"}}));  // a pathmap-only key
+  ctx.params = road_params(RouteFilterParams({{"pathmap.path_sigma_m", "1.5"}, {"num_particles", "300"}}, "road"));
+  REQUIRE(std::any_cast<RoadMclParams>(ctx.params).num_particles == 300);
   REQUIRE_NOTHROW(MakeFilter("road", ctx));
-  ctx.params = RouteFilterParams({{"road.no_such_key", "1"}}, "road");
-  REQUIRE_THROWS_WITH(MakeFilter("road", ctx), Catch::Contains("no_such_key"));
+  REQUIRE_THROWS_WITH(road_params(RouteFilterParams({{"road.no_such_key", "1"}}, "road")), Catch::Contains("no_such_key"));
+  REQUIRE_THROWS_WITH(road_params({{"num_particle", "1"}}), Catch::Contains("did you mean 'num_particles'"));
 }
 
 TEST_CASE("mcl node passes features_csv to the pathmap filter only", "[mcl][node][features]") {
@@ -304,7 +313,8 @@ TEST_CASE("mcl node passes features_csv to the pathmap filter only", "[mcl][node
   }
   RegisterMclModule();
   auto cfg = [&](const std::string& filter, const std::string& f) {
-    return runtime::ConfigNode::FromString("osm: " + osm + "\nfilter: " + filter + "\nfeatures_csv: " + f + "\n", "test");
+    return runtime::ConfigNode::FromString("osm: " + osm + "\nfilter: " + filter + "\npathmap:\n  features_csv: " + f + "\n",
+                                           "test");
   };
   REQUIRE_THROWS_WITH(runtime::CreateModule("mcl")->Configure(cfg("road", csv)), Catch::Contains("pathmap"));
   REQUIRE_THROWS_WITH(runtime::CreateModule("mcl")->Configure(cfg("pathmap", "/nonexistent/f.csv")),

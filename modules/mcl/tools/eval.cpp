@@ -13,7 +13,9 @@
 #include "maploc/common/result.hpp"
 #include "maploc/map/map.hpp"
 #include "maploc/mcl/filter.hpp"
+#include "maploc/mcl/pathmap/pathmap_config.hpp"
 #include "maploc/mcl/road_mcl.hpp"
+#include "maploc/runtime/params.hpp"
 #include "mcl_tools.hpp"
 #include "replay.hpp"
 #include "maploc/sim/scenario.hpp"
@@ -41,6 +43,61 @@ std::map<std::string, std::string> RouteFilterParams(const std::map<std::string,
 
 namespace {
 
+struct KeyTree {
+  std::string value;
+  bool leaf = false;
+  std::map<std::string, KeyTree> children;
+};
+
+void EmitYaml(const KeyTree& t, int indent, std::string* out) {
+  for (const auto& [key, child] : t.children) {
+    *out += std::string(indent, ' ') + key + ":";
+    if (child.leaf) {
+      // Plain scalars keep their YAML type (300, 1.5, true, ugd); anything YAML would read
+      // otherwise is quoted.
+      const bool plain = !child.value.empty() && child.value.find_first_of(":#{}[],&*!|>'\"%@`") == std::string::npos &&
+                         child.value.front() != ' ' && child.value.front() != '-' && child.value.back() != ' ';
+      if (plain) {
+        *out += " " + child.value + "\n";
+      } else {
+        std::string q;
+        for (char c : child.value) q += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+        *out += " \"" + q + "\"\n";
+      }
+    } else {
+      *out += "\n";
+      EmitYaml(child, indent + 2, out);
+    }
+  }
+}
+
+}  // namespace
+
+runtime::ConfigNode ParamNode(const std::map<std::string, std::string>& kv, const std::string& source) {
+  KeyTree root;
+  for (const auto& [path, value] : kv) {
+    KeyTree* t = &root;
+    size_t start = 0;
+    while (true) {
+      const size_t dot = path.find('.', start);
+      const std::string key = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+      if (key.empty()) throw Error(source + ": '" + path + "': empty key in the path");
+      t = &t->children[key];
+      if (dot == std::string::npos) break;
+      if (t->leaf) throw Error(source + ": '" + path + "': '" + key + "' is a value, not a section");
+      start = dot + 1;
+    }
+    if (!t->children.empty()) throw Error(source + ": '" + path + "' is a section, not a value");
+    t->leaf = true;
+    t->value = value;
+  }
+  std::string yaml;
+  EmitYaml(root, 0, &yaml);
+  return runtime::ConfigNode::FromString(yaml, source);
+}
+
+namespace {
+
 struct EvalOptions {
   std::string data, seq = "00", vo = "stereo", mode = "road", out, log;
   std::vector<std::string> params;  // k=v for every filter
@@ -59,16 +116,84 @@ std::map<std::string, std::string> ParseParams(const std::vector<std::string>& k
   return m;
 }
 
-std::unique_ptr<LocalizationFilter> MakeRoutedFilter(const std::string& name, const FilterContext& ctx,
-                                                     const std::string& mode) {
-  try {
-    return MakeFilter(name, ctx);
-  } catch (const Error& e) {
-    // The hint only helps for a key the other filter does not know.
-    if (mode != "both" || std::string(e.what()).find("unknown") == std::string::npos) throw;
-    throw Error(std::string(e.what()) + " (--mode both: an unprefixed --param goes to both filters; give a "
-                "filter-specific key its filter's prefix, e.g. --param pathmap.lane_offset_m=1.75 or road.KEY=V)");
+// Reads `kv` (key paths of one filter's section) into *p through the config archive; an unknown
+// key fails with the closest valid one, a bad value with the expected type or range.
+template <typename S>
+void ReadFilterParams(const std::map<std::string, std::string>& kv, const std::string& filter, S* p) {
+  const runtime::ConfigNode node = ParamNode(kv, "--param " + filter);
+  runtime::ReadParams(node, p);
+  node.CheckAllUsed();
+}
+
+struct EvalFilters {
+  std::vector<std::unique_ptr<LocalizationFilter>> filters;
+  std::vector<std::string> names;
+  int ugd_index = -1;
+  std::string pathmap_engine = "window";
+  double scale_window_m = 0.0;  // the road filter's window_length_m (mono scale reference)
+};
+
+EvalFilters MakeEvalFilters(const EvalOptions& opt, const std::string& osm, std::shared_ptr<const map::Map> m,
+                            bool mono) {
+  RegisterRoadMclFactory();
+#ifdef MAPLOC_HAVE_PATHMAP
+  RegisterPathMapFilterFactory();
+#endif
+  FilterContext ctx;
+  ctx.osm_path = osm;
+  ctx.seed = opt.scenario.seed;
+  ctx.mono = mono;
+  ctx.shared_map = m;
+  const std::map<std::string, std::string> all_params = ParseParams(opt.params);
+  RoadMclParams road;
+  road.seed = ctx.seed;
+  pathmap::PathMapConfig pm = pathmap::PathMapConfig::Seeded(ctx.seed);
+  const bool run_road = opt.mode == "road" || opt.mode == "both";
+  const bool run_pathmap = opt.mode == "pathmap" || opt.mode == "both";
+  const bool run_ugd = mono && opt.ugd && opt.mode != "pathmap";
+  const std::string both_hint =
+      " (--mode both: an unprefixed --param goes to both filters; give a filter-specific key its filter's prefix, "
+      "e.g. --param pathmap.route.lane_offset_m=1.75 or road.KEY=V)";
+  auto read = [&](const std::string& filter, auto* p) {
+    try {
+      ReadFilterParams(RouteFilterParams(all_params, filter), filter, p);
+    } catch (const Error& e) {
+      // The hint only helps for a key the other filter does not know.
+      if (opt.mode != "both" || std::string(e.what()).find("unknown") == std::string::npos) throw;
+      throw Error(std::string(e.what()) + both_hint);
+    }
+  };
+  if (run_road || run_ugd) read("road", &road);
+  if (run_pathmap) read("pathmap", &pm);
+  // The scenario's features are paper B's map unless the pathmap section names its own.
+  if (!opt.scenario.features_csv.empty() && pm.features_csv.empty()) pm.features_csv = opt.scenario.features_csv;
+  EvalFilters f;
+  f.scale_window_m = road.window_length_m;
+  f.pathmap_engine = params::ChoiceName(pathmap::PathMapEngineChoices(), pm.engine);
+  if (run_road) {
+    FilterContext c = ctx;
+    c.params = road;
+    f.filters.push_back(MakeFilter("road", c));
+    f.names.push_back(mono ? "road (GGD)" : "road");
   }
+  // Paper B's engine: "window" (its landmark likelihood on paper A's particles, the default) or
+  // "pose" (the pose-particle Path-Map MCL); see modules/mcl/pathmap/pathmap_window_filter.hpp.
+  if (run_pathmap) {
+    FilterContext c = ctx;
+    c.params = pm;
+    f.filters.push_back(MakeFilter("pathmap", c));
+    f.names.push_back(f.pathmap_engine == "window" ? "pathmap" : "pathmap (" + f.pathmap_engine + " engine)");
+  }
+  if (run_ugd) {
+    FilterContext c = ctx;
+    RoadMclParams ugd = road;
+    ugd.scale_model = ScaleModel::kUgd;
+    c.params = ugd;
+    f.filters.push_back(MakeFilter("road", c));
+    f.names.push_back("road (UGD baseline)");
+    f.ugd_index = static_cast<int>(f.filters.size()) - 1;
+  }
+  return f;
 }
 
 cv::Mat RoadRaster(const map::Map& m, double* x0, double* y0, double* res) {
@@ -184,53 +309,16 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
   }
 
   // ---- filters ----
-  RegisterRoadMclFactory();
-#ifdef MAPLOC_HAVE_PATHMAP
-  RegisterPathMapFilterFactory();
-#endif
-  FilterContext ctx;
-  ctx.osm_path = paths.osm;
-  ctx.seed = opt.scenario.seed;
-  ctx.mono = mono;
-  ctx.shared_map = m;
-  const std::map<std::string, std::string> all_params = ParseParams(opt.params);
-  FilterContext road_ctx = ctx, pathmap_ctx = ctx;
-  road_ctx.params = RouteFilterParams(all_params, "road");
-  pathmap_ctx.params = RouteFilterParams(all_params, "pathmap");
-  if (!opt.scenario.features_csv.empty() && !pathmap_ctx.params.count("features_csv"))
-    pathmap_ctx.params["features_csv"] = opt.scenario.features_csv;  // the scenario's features = paper B's map
-  std::vector<std::unique_ptr<LocalizationFilter>> filters;
-  std::vector<std::string> names;
-  if (opt.mode == "road" || opt.mode == "both") {
-    filters.push_back(MakeRoutedFilter("road", road_ctx, opt.mode));
-    names.push_back(mono ? "road (GGD)" : "road");
-  }
-  // Paper B's engine: "window" (its landmark likelihood on paper A's particles, the default) or
-  // "pose" (the pose-particle Path-Map MCL); see modules/mcl/pathmap/pathmap_window_filter.hpp.
-  const std::string pathmap_engine = pathmap_ctx.params.count("engine") ? pathmap_ctx.params.at("engine") : "window";
-  if (opt.mode == "pathmap" || opt.mode == "both") {
-    filters.push_back(MakeRoutedFilter("pathmap", pathmap_ctx, opt.mode));
-    names.push_back(pathmap_engine == "window" ? "pathmap" : "pathmap (" + pathmap_engine + " engine)");
-  }
-  int ugd_index = -1;
-  if (mono && opt.ugd && opt.mode != "pathmap") {
-    FilterContext c2 = road_ctx;
-    c2.params["scale_model"] = "ugd";
-    filters.push_back(MakeFilter("road", c2));
-    names.push_back("road (UGD baseline)");
-    ugd_index = static_cast<int>(filters.size()) - 1;
-  }
+  EvalFilters ef = MakeEvalFilters(opt, paths.osm, m, mono);
   std::vector<LocalizationFilter*> raw;
-  for (auto& f : filters) raw.push_back(f.get());
+  for (auto& f : ef.filters) raw.push_back(f.get());
+  const std::vector<std::string>& names = ef.names;
+  const int ugd_index = ef.ugd_index;
+  const std::string& pathmap_engine = ef.pathmap_engine;
+  const double scale_window_m = ef.scale_window_m;
+  std::vector<std::unique_ptr<LocalizationFilter>>& filters = ef.filters;
 
   // ---- replay in log order ----
-  // The mono scale reference over the road filter's window (its window_length_m).
-  double scale_window_m = RoadMclParams{}.window_length_m;
-  if (road_ctx.params.count("window_length_m")) {
-    RoadMclParams rp;
-    ApplyOverrides({{"window_length_m", road_ctx.params.at("window_length_m")}}, &rp);
-    scale_window_m = rp.window_length_m;
-  }
   const ReplayResult r = ReplayLog(log_path, raw, names, scale_window_m);
   if (r.steps.empty()) throw Error(log_path + ": no VO_DELTA messages in the log");
 

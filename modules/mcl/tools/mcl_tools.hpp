@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include "maploc/runtime/cli.hpp"
+#include "maploc/runtime/config.hpp"
 
 namespace maploc {
 namespace map { class Map; }
@@ -26,6 +27,10 @@ void RegisterEvalCli(cli::Cli& cli);
 /// ("road" or "pathmap") with the prefix removed.
 std::map<std::string, std::string> RouteFilterParams(const std::map<std::string, std::string>& all,
                                                      const std::string& filter);
+/// The K=V pairs of `--param` (key paths: "num_particles", "window.measurement.gate_chi2") as a
+/// config section, so they go through the same archive as a YAML file (runtime::ReadParams);
+/// `source` names it in messages. Throws maploc::Error on a malformed path.
+runtime::ConfigNode ParamNode(const std::map<std::string, std::string>& kv, const std::string& source);
 void RegisterBenchCli(cli::Cli& cli);
 /// Registers the `mcl` runtime module (mcl_node.cpp).
 void RegisterMclModule();

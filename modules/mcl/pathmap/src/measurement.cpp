@@ -15,20 +15,8 @@ bool Fail(std::string* error, const std::string& msg) {
 }  // namespace
 
 bool MeasurementParams::Validate(std::string* error) const {
-  if (!(node_sigma_xy_m > 0.0)) return Fail(error, "measurement node_sigma_xy_m must be > 0 [m]");
-  if (!(node_sigma_heading_deg > 0.0)) return Fail(error, "measurement node_sigma_heading_deg must be > 0 [deg]");
-  if (!(heading_truncation_deg > 0.0 && heading_truncation_deg <= 180.0))
-    return Fail(error, "measurement heading_truncation_deg must be in (0, 180] [deg]");
-  if (!(path_sigma_m > 0.0)) return Fail(error, "measurement path_sigma_m must be > 0 [m]");
-  if (!(distance_truncation_m > 0.0)) return Fail(error, "measurement distance_truncation_m must be > 0 [m]");
-  if (!(decay_length_m > 0.0)) return Fail(error, "measurement decay_length_m must be > 0 [m]");
-  if (!(gate_chi2 > 0.0)) return Fail(error, "measurement gate_chi2 must be > 0 [-]");
-  if (knn < 1 || knn > 16) return Fail(error, "measurement knn must be in [1, 16]");
-  if (!(dimension_mismatch_weight > 0.0 && dimension_mismatch_weight <= 1.0))
-    return Fail(error, "measurement dimension_mismatch_weight must be in (0, 1]");
-  if (!(width_tolerance_m >= 0.0) || !(width_tolerance_rel >= 0.0))
-    return Fail(error, "measurement width_tolerance_m and width_tolerance_rel must be >= 0");
-  return true;
+  const std::string e = params::Check(*this);
+  return e.empty() || Fail(error, "measurement " + e);
 }
 
 NodePoseModel MakeNodePoseModel(const Eigen::Matrix3d& cloud_cov_rad, const MeasurementParams& p) {

@@ -92,13 +92,8 @@ bool PathMapData::Validate(std::string* error) const {
 }
 
 bool PathIndexParams::Validate(std::string* error) const {
-  if (!(cell_m > 0.0)) return Fail(error, "path index cell_m must be > 0 [m]");
-  if (!(search_radius_m > 0.0)) return Fail(error, "path index search_radius_m must be > 0 [m]");
-  if (!(heading_weight_m_per_deg >= 0.0))
-    return Fail(error, "path index heading_weight_m_per_deg must be >= 0 [m/deg]");
-  if (!(node_feature_radius_m >= 0.0)) return Fail(error, "path index node_feature_radius_m must be >= 0 [m]");
-  if (!(simplify_tolerance_m >= 0.0)) return Fail(error, "path index simplify_tolerance_m must be >= 0 [m]");
-  return true;
+  const std::string e = params::Check(*this);
+  return e.empty() || Fail(error, "path index " + e);
 }
 
 // nanoflann dataset adaptor over the feature vector.

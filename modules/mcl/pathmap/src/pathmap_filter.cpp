@@ -2,11 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <sstream>
 
 #include "maploc/common/error.hpp"
-#include "maploc/common/strings.hpp"
 
 namespace maploc::pathmap {
 namespace {
@@ -16,100 +14,15 @@ bool Fail(std::string* error, const std::string& msg) {
   return false;
 }
 
-// Name -> setter table of the tunable parameters (one table: Set() and Names() agree).
-using Setter = std::function<void(PathMapFilterParams&, const std::string&)>;
-double ParseDouble(const std::string& name, const std::string& v) {
-  double d = 0.0;
-  if (!ParseWholeDouble(v, &d)) throw Error("pathmap parameter " + name + ": '" + v + "' is not a number");
-  return d;
-}
-bool ParseBool(const std::string& name, const std::string& v) {
-  if (v == "1" || v == "true" || v == "on" || v == "yes") return true;
-  if (v == "0" || v == "false" || v == "off" || v == "no") return false;
-  throw Error("pathmap parameter " + name + ": '" + v + "' is not a boolean (true/false)");
-}
-const std::map<std::string, Setter>& Setters() {
-  static const std::map<std::string, Setter> table = [] {
-    std::map<std::string, Setter> t;
-#define MAPLOC_D(key, field) t[key] = [](PathMapFilterParams& p, const std::string& v) { p.field = ParseDouble(key, v); }
-#define MAPLOC_I(key, field) \
-  t[key] = [](PathMapFilterParams& p, const std::string& v) { p.field = static_cast<int>(ParseDouble(key, v)); }
-#define MAPLOC_B(key, field) t[key] = [](PathMapFilterParams& p, const std::string& v) { p.field = ParseBool(key, v); }
-    MAPLOC_I("num_particles", mcl.num_particles);
-    MAPLOC_D("trans_noise_per_m", mcl.trans_noise_per_m);
-    MAPLOC_D("heading_noise_deg_per_m", mcl.heading_noise_deg_per_m);
-    MAPLOC_B("use_input_covariance", mcl.use_input_covariance);
-    MAPLOC_D("update_distance_m", mcl.update_distance_m);
-    MAPLOC_D("trajectory_length_m", mcl.trajectory_length_m);
-    MAPLOC_D("trajectory_spacing_m", mcl.trajectory_spacing_m);
-    MAPLOC_D("trajectory_evidence_gain", mcl.trajectory_evidence_gain);
-    MAPLOC_B("use_node_pose", mcl.use_node_pose);
-    MAPLOC_B("use_trajectory", mcl.use_trajectory);
-    MAPLOC_B("use_landmarks", mcl.use_landmarks);
-    MAPLOC_D("resample_ess_fraction", mcl.resample_ess_fraction);
-    MAPLOC_D("init_lateral_std_m", mcl.init_lateral_std_m);
-    MAPLOC_D("init_heading_std_deg", mcl.init_heading_std_deg);
-    MAPLOC_D("node_sigma_xy_m", mcl.measurement.node_sigma_xy_m);
-    MAPLOC_D("node_sigma_heading_deg", mcl.measurement.node_sigma_heading_deg);
-    MAPLOC_D("path_sigma_m", mcl.measurement.path_sigma_m);
-    MAPLOC_D("distance_truncation_m", mcl.measurement.distance_truncation_m);
-    MAPLOC_D("decay_length_m", mcl.measurement.decay_length_m);
-    MAPLOC_D("gate_chi2", mcl.measurement.gate_chi2);
-    MAPLOC_I("knn", mcl.measurement.knn);
-    MAPLOC_D("dimension_mismatch_weight", mcl.measurement.dimension_mismatch_weight);
-    MAPLOC_D("search_radius_m", index.search_radius_m);
-    MAPLOC_D("heading_weight_m_per_deg", index.heading_weight_m_per_deg);
-    MAPLOC_B("init_from_fix", init_from_fix);
-    MAPLOC_B("init_from_place", init_from_place);
-    MAPLOC_D("place_init_sigma_m", place_init_sigma_m);
-    MAPLOC_B("init_uniform", init_uniform);
-    MAPLOC_B("mutual_check", mutual_check);
-    MAPLOC_D("mutual_check_eps_m", mutual_check_eps_m);
-    MAPLOC_I("mutual_check_count", mutual_check_count);
-    MAPLOC_D("min_landmark_existence", min_landmark_existence);
-    MAPLOC_B("place_updates", place_updates);
-    MAPLOC_D("place_sigma_m", place_sigma_m);
-    MAPLOC_D("max_vo_step_m", max_vo_step_m);
-    MAPLOC_D("mono_default_scale", mono_default_scale);
-#undef MAPLOC_D
-#undef MAPLOC_I
-#undef MAPLOC_B
-    return t;
-  }();
-  return table;
-}
-
 }  // namespace
 
 bool PathMapFilterParams::Validate(std::string* error) const {
   if (!mcl.Validate(error) || !index.Validate(error)) return false;
-  if (!(place_init_sigma_m > 0.0)) return Fail(error, "pathmap place_init_sigma_m must be > 0 [m]");
-  if (!(place_sigma_m > 0.0)) return Fail(error, "pathmap place_sigma_m must be > 0 [m]");
-  if (!(mutual_check_eps_m > 0.0) || mutual_check_count < 1)
-    return Fail(error, "pathmap mutual_check_eps_m must be > 0 [m] and mutual_check_count >= 1");
-  if (!(ok_mode_weight >= 0.0 && ok_mode_weight <= 1.0)) return Fail(error, "pathmap ok_mode_weight must be in [0, 1]");
-  if (!(max_vo_step_m > 0.0)) return Fail(error, "pathmap max_vo_step_m must be > 0 [m]");
-  if (!(mono_default_scale > 0.0)) return Fail(error, "pathmap mono_default_scale must be > 0");
+  const std::string e = params::Check(*this);
+  if (!e.empty()) return Fail(error, "pathmap " + e);
   if (index.search_radius_m < mcl.measurement.distance_truncation_m)
     return Fail(error, "pathmap search_radius_m must be >= distance_truncation_m (else distances in between jump to the truncation)");
   return true;
-}
-
-void PathMapFilterParams::Set(const std::string& name, const std::string& value) {
-  const auto& t = Setters();
-  const auto it = t.find(name);
-  if (it == t.end()) {
-    std::string known;
-    for (const auto& kv : t) known += (known.empty() ? "" : ", ") + kv.first;
-    throw Error("pathmap: unknown parameter '" + name + "' (known: " + known + ")");
-  }
-  it->second(*this, value);
-}
-
-std::vector<std::string> PathMapFilterParams::Names() {
-  std::vector<std::string> n;
-  for (const auto& kv : Setters()) n.push_back(kv.first);
-  return n;
 }
 
 PathMapFilter::PathMapFilter(const PathMapFilterParams& params, std::shared_ptr<const PathMapIndex> map)

@@ -19,26 +19,13 @@ bool Fail(std::string* error, const std::string& msg) {
 }  // namespace
 
 bool PathMapMclParams::Validate(std::string* error) const {
-  if (num_particles < 1 || num_particles > 1000000) return Fail(error, "pathmap num_particles must be in [1, 1e6]");
-  if (!(trans_noise_per_m >= 0.0) || !(heading_noise_deg_per_m >= 0.0) || !(trans_noise_floor_m >= 0.0) ||
-      !(heading_noise_floor_deg >= 0.0))
-    return Fail(error, "pathmap motion noise parameters must be >= 0");
-  if (!(keyframe_distance_m > 0.0)) return Fail(error, "pathmap keyframe_distance_m must be > 0 [m]");
-  if (!(keyframe_angle_deg > 0.0)) return Fail(error, "pathmap keyframe_angle_deg must be > 0 [deg]");
+  const std::string e = params::Check(*this);
+  if (!e.empty()) return Fail(error, "pathmap " + e);
   if (!(update_distance_m >= keyframe_distance_m))
     return Fail(error, "pathmap update_distance_m must be >= keyframe_distance_m [m]");
-  if (!(trajectory_length_m >= 0.0) || !(trajectory_length_m <= 1000.0))
-    return Fail(error, "pathmap trajectory_length_m must be in [0, 1000] [m]");
   if (!(trajectory_spacing_m >= keyframe_distance_m))
     return Fail(error, "pathmap trajectory_spacing_m must be >= keyframe_distance_m [m]");
-  if (!(trajectory_evidence_gain >= 0.0)) return Fail(error, "pathmap trajectory_evidence_gain must be >= 0");
-  if (!(resample_ess_fraction >= 0.0 && resample_ess_fraction <= 1.0))
-    return Fail(error, "pathmap resample_ess_fraction must be in [0, 1]");
-  if (!(mode_cell_m > 0.0) || !(mode_radius_m > 0.0) || !(mode_heading_deg > 0.0))
-    return Fail(error, "pathmap mode_cell_m, mode_radius_m and mode_heading_deg must be > 0");
-  if (!(init_lateral_std_m >= 0.0) || !(init_heading_std_deg >= 0.0))
-    return Fail(error, "pathmap init_lateral_std_m and init_heading_std_deg must be >= 0");
-  return measurement.Validate(error);
+  return true;
 }
 
 PathMapMcl::PathMapMcl(const PathMapMclParams& params, std::shared_ptr<const PathMapIndex> map)

@@ -4,6 +4,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "maploc/runtime/params.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/mcl/pathmap/pathmap_filter.hpp"
 #include "maploc/mcl/pathmap/pathmap_window_filter.hpp"
@@ -49,21 +50,30 @@ mcl::PlaceMatch PlaceAt(const SE2& t) {
 
 }  // namespace
 
-TEST_CASE("Filter parameters are set by name and unknown names are an error", "[pathmap][filter]") {
+namespace {
+// Reads `yaml` into *p through the config archive, strictly (unknown keys throw).
+template <typename S>
+void ReadYaml(const std::string& yaml, S* p) {
+  const maploc::runtime::ConfigNode node = maploc::runtime::ConfigNode::FromString(yaml, "test");
+  maploc::runtime::ReadParams(node, p);
+  node.CheckAllUsed();
+}
+}  // namespace
+
+TEST_CASE("Filter parameters are read by name and unknown names are an error", "[pathmap][filter]") {
   PathMapFilterParams p;
-  p.Set("num_particles", "500");
-  p.Set("use_landmarks", "false");
-  p.Set("path_sigma_m", "2.5");
+  ReadYaml("mcl:\n  num_particles: 500\n  use_landmarks: false\n  measurement:\n    path_sigma_m: 2.5\n", &p);
   REQUIRE(p.mcl.num_particles == 500);
   REQUIRE_FALSE(p.mcl.use_landmarks);
   REQUIRE(p.mcl.measurement.path_sigma_m == 2.5);
-  REQUIRE_THROWS_AS(p.Set("num_particle", "5"), maploc::Error);
-  REQUIRE_THROWS_AS(p.Set("path_sigma_m", "abc"), maploc::Error);
-  REQUIRE_THROWS_AS(p.Set("use_landmarks", "maybe"), maploc::Error);
+  REQUIRE_THROWS_AS(ReadYaml("mcl: {num_particle: 5}\n", &p), maploc::Error);
+  REQUIRE_THROWS_AS(ReadYaml("mcl: {measurement: {path_sigma_m: abc}}\n", &p), maploc::Error);
+  REQUIRE_THROWS_AS(ReadYaml("mcl: {use_landmarks: maybe}\n", &p), maploc::Error);
   try {
-    p.Set("nope", "1");
+    ReadYaml("mcl: {num_particle: 5}\n", &p);
+    FAIL("an unknown name must throw");
   } catch (const maploc::Error& e) {
-    REQUIRE(std::string(e.what()).find("num_particles") != std::string::npos);  // lists the names
+    REQUIRE(std::string(e.what()).find("num_particles") != std::string::npos);  // the closest name
   }
 }
 
@@ -262,23 +272,24 @@ TEST_CASE("Window engine: map features remove the along-track drift a straight r
 
 TEST_CASE("Window engine parameters route to paper A or to the landmark model", "[pathmap][filter][window]") {
   PathMapWindowParams p;
-  p.Set("num_particles", "700");
-  p.Set("chamfer_sigma_m", "2.5");
-  p.Set("gate_chi2", "13.8");
-  p.Set("node_feature_limit", "false");
+  ReadYaml("road: {num_particles: 700, chamfer_sigma_m: 2.5}\nmeasurement: {gate_chi2: 13.8}\nnode_feature_limit: false\n", &p);
   REQUIRE(p.road.num_particles == 700);
   REQUIRE(p.road.chamfer_sigma_m == 2.5);
   REQUIRE(p.measurement.gate_chi2 == 13.8);
   REQUIRE_FALSE(p.node_feature_limit);
-  REQUIRE_THROWS_AS(p.Set("gate_chi2", "x"), maploc::Error);
+  REQUIRE_THROWS_AS(ReadYaml("measurement: {gate_chi2: x}\n", &p), maploc::Error);
   // Paper A's keys are validated together: ugd_low 3 alone is above the default ugd_high 2.
-  REQUIRE_THROWS_AS(p.Set("ugd_low", "3"), maploc::Error);
-  p.Apply({{"ugd_low", "3"}, {"ugd_high", "4"}, {"knn", "3"}});
+  std::string err;
+  PathMapWindowParams q = p;
+  ReadYaml("road: {ugd_low: 3}\n", &q);
+  REQUIRE_FALSE(q.Validate(&err));
+  ReadYaml("road: {ugd_low: 3, ugd_high: 4}\nmeasurement: {knn: 3}\n", &p);
+  REQUIRE(p.Validate(&err));
   REQUIRE(p.road.ugd_low == 3.0);
   REQUIRE(p.road.ugd_high == 4.0);
   REQUIRE(p.measurement.knn == 3);
   try {
-    p.Set("gate_chi", "1");
+    ReadYaml("measurement: {gate_chi: 1}\n", &p);
     FAIL("an unknown name must throw");
   } catch (const maploc::Error& e) {
     REQUIRE(std::string(e.what()).find("gate_chi2") != std::string::npos);  // the closest name

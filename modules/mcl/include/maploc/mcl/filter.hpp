@@ -9,6 +9,7 @@
 // name says otherwise. The field meanings mirror lcmtypes/vo_delta_t, place_match_t,
 // landmark_tracks_t and pose_mcl_t so the node adapter is a field-by-field copy.
 #include <cstdint>
+#include <any>
 #include <functional>
 #include <map>
 #include <memory>
@@ -180,9 +181,10 @@ struct FilterContext {
   double origin_lon_deg = 0.0;
   uint64_t seed = 1;              // RNG seed (lockstep replays are bit-identical)
   bool mono = false;              // the VO is monocular (unknown scale)
-  /// Parameter overrides "name" -> "value" (e.g. "num_particles" -> "2000"); a factory throws
-  /// maploc::Error on a name it does not know.
-  std::map<std::string, std::string> params;
+  /// The filter's parameter struct, read by the caller from its config through the one archive
+  /// (runtime::ReadParams): mcl::RoadMclParams for "road", pathmap::PathMapConfig for "pathmap".
+  /// Empty: the struct's defaults with `seed`. A factory throws maploc::Error on another type.
+  std::any params;
   /// Optional: an already-loaded map shared between filters, by convention a
   /// std::shared_ptr<const maploc::map::Map> (modules/map) stored type-erased so this header does
   /// not depend on the map module. Keeps the evaluator from compiling the extract twice; a

@@ -41,12 +41,19 @@
 #include <string>
 #include <vector>
 
+#include "maploc/common/params.hpp"
 #include "maploc/mcl/filter.hpp"
 #include "maploc/mcl/road_field.hpp"
+#include "maploc/mcl/trajectory_window.hpp"
 
 namespace maploc::mcl {
 
 enum class ScaleModel { kGgd, kUgd };
+
+inline const params::Choices<ScaleModel>& ScaleModelChoices() {
+  static const params::Choices<ScaleModel> c = {{"ggd", ScaleModel::kGgd}, {"ugd", ScaleModel::kUgd}};
+  return c;
+}
 
 struct RoadMclParams {
   int num_particles = 2000;            // particles while tracking and at PR-aided init [-]
@@ -138,8 +145,72 @@ struct RoadMclParams {
   double place_inject_min_m = 0.0;
   uint64_t seed = 1;
 
+  template <typename A>
+  void Serialize(A* a);
+  /// paper_a: paper A's filter with this project's extensions off (place anchors, heading-rate
+  /// bias, place injection); the window and noise settings stay (modules/mcl/README.md).
+  static std::vector<params::Preset<RoadMclParams>> Presets();
+  /// Ranges (Serialize, params::Check) and the cross-field conditions; false with the first
+  /// violation in *error.
   bool Validate(std::string* error) const;
 };
+
+template <typename A>
+void RoadMclParams::Serialize(A* a) {
+  using namespace params;
+  a->Visit("num_particles", &num_particles, "-", "particles while tracking and at PR-aided init", Between(10, 1e6));
+  a->VisitEnum("scale_model", &scale_model, ScaleModelChoices(), "mono scale model (paper A: ggd; baseline ugd)");
+  a->Visit("window_length_m", &window_length_m, "m", "matched trajectory length", Positive());
+  a->Visit("window_spacing_m", &window_spacing_m, "m", "spacing of matched trajectory points", Positive());
+  a->Visit("max_window_points", &max_window_points, "-", "cap on the window's points K", AtLeast(2));
+  a->Visit("update_spacing_m", &update_spacing_m, "m", "travel between chamfer updates", Positive());
+  a->Visit("min_window_m", &min_window_m, "m", "no chamfer update on a shorter window", NonNegative());
+  a->Visit("chamfer_tau_m", &chamfer_tau_m, "m", "truncation of the distance look-up", Positive());
+  a->Visit("chamfer_sigma_m", &chamfer_sigma_m, "m", "sigma_c of the window likelihood exp(-C^2 / 2 sigma_c^2)", Positive());
+  a->Visit("lane_offset_m", &lane_offset_m, "m", "window points shifted this far left of each past pose (0 = off)");
+  a->Visit("resample_ess_fraction", &resample_ess_fraction, "-", "resample when ESS < this * N", Range{0.0, 1.0, true, false});
+  a->Visit("trans_noise_frac", &trans_noise_frac, "-", "std of the increment per unit length if VO gives none", NonNegative());
+  a->Visit("lateral_noise_m_per_sqrt_m", &lateral_noise_m_per_sqrt_m, "m/sqrt(m)", "extra lateral diffusion", NonNegative());
+  a->Visit("heading_noise_rad_per_sqrt_m", &heading_noise_rad_per_sqrt_m, "rad/sqrt(m)", "heading diffusion", NonNegative());
+  a->Visit("log_scale_noise_per_sqrt_m", &log_scale_noise_per_sqrt_m, "1/sqrt(m)", "mono log-scale random walk", NonNegative());
+  a->Visit("stereo_log_scale_noise_per_sqrt_m", &stereo_log_scale_noise_per_sqrt_m, "1/sqrt(m)",
+           "stereo log-scale random walk (VO scale drift)", NonNegative());
+  a->Visit("off_road_noise_factor", &off_road_noise_factor, "-", "diffusion multiplier while off road", NonNegative());
+  a->Visit("stereo_scale_std", &stereo_scale_std, "-", "stereo: s ~ N(1, this^2)", NonNegative());
+  a->Visit("mono_scale_prior", &mono_scale_prior, "m/unit", "mono prior mean when VO has no ground_scale", Positive());
+  a->Visit("mono_scale_prior_rel_std", &mono_scale_prior_rel_std, "-", "GGD prior sigma_s / mu_s", NonNegative());
+  a->Visit("ugd_low", &ugd_low, "-", "UGD prior interval low end, times the prior mean", Positive());
+  a->Visit("ugd_high", &ugd_high, "-", "UGD prior interval high end, times the prior mean (> ugd_low)", Positive());
+  a->Visit("scale_redraw_fraction", &scale_redraw_fraction, "-", "share of particles drawing a fresh scale per resample", Fraction());
+  a->Visit("min_scale_rel_std", &min_scale_rel_std, "-", "floor of the re-estimated sigma_s / mu_s", NonNegative());
+  a->Visit("init_sigma_m", &init_sigma_m, "m", "place position uncertainty at initialisation", Positive());
+  a->Visit("init_heading_sigma_rad", &init_heading_sigma_rad, "rad", "heading spread about the road tangent", NonNegative());
+  a->Visit("init_on_road_cell_factor", &init_on_road_cell_factor, "-", "a cell is on the road if DT <= this * resolution", NonNegative());
+  a->Visit("min_place_probability", &min_place_probability, "-", "a confident place match must also reach this", Fraction());
+  a->Visit("exhaustive_init", &exhaustive_init, "-", "baseline: all road positions x headings over the map");
+  a->Visit("exhaustive_spacing_m", &exhaustive_spacing_m, "m", "position spacing of the exhaustive baseline", Positive());
+  a->Visit("exhaustive_headings", &exhaustive_headings, "-", "headings per position of the baseline", AtLeast(1));
+  a->Visit("mode_bin_m", &mode_bin_m, "m", "spatial bin of the mode search", Positive());
+  a->Visit("mode_radius_m", &mode_radius_m, "m", "particles within this of the heaviest bin form the mode", Positive());
+  a->Visit("ok_mode_weight", &ok_mode_weight, "-", "OK when the mode holds this much weight ...", Fraction());
+  a->Visit("ok_mode_std_m", &ok_mode_std_m, "m", "... and its position std is below this", Positive());
+  a->Visit("mutual_check_eps_m", &mutual_check_eps_m, "m", "epsilon of the mutual check", Positive());
+  a->Visit("mutual_check_count", &mutual_check_count, "-", "consecutive disagreeing confident matches", AtLeast(1));
+  a->Visit("mutual_check_consistency_m", &mutual_check_consistency_m, "m",
+           "disagreeing matches may be apart by the distance driven plus this", NonNegative());
+  a->Visit("max_vo_step_m", &max_vo_step_m, "m", "|increment| above this is rejected", Positive());
+  a->Visit("heading_bias_std_rad_per_m", &heading_bias_std_rad_per_m, "rad/m",
+           "stationary std of the per-particle heading-rate bias (0 = off)", NonNegative());
+  a->Visit("heading_bias_corr_m", &heading_bias_corr_m, "m", "correlation length of the heading-rate bias", Positive());
+  a->Visit("place_sigma_m", &place_sigma_m, "m", "place anchors in the window likelihood: std of a match (0 = off)", NonNegative());
+  a->Visit("place_outlier_floor", &place_outlier_floor, "-", "f in log(exp(-d^2/2s^2) + f): aliased-match floor", Positive());
+  a->Visit("max_place_anchors", &max_place_anchors, "-", "cap of anchors kept in the window", AtLeast(1));
+  a->Visit("place_anchor_spacing_m", &place_anchor_spacing_m, "m", "travel between kept anchors", NonNegative());
+  a->Visit("place_inject_fraction", &place_inject_fraction, "-", "share of particles moved to a place match (0 = off)", Between(0.0, 0.5));
+  a->Visit("place_inject_sigma_m", &place_inject_sigma_m, "m", "spread of the injected particles about the match", Positive());
+  a->Visit("place_inject_min_m", &place_inject_min_m, "m", "only matches farther than this from the estimate inject", NonNegative());
+  a->Visit("seed", &seed, "-", "random generator seed (lockstep replays are bit-identical)");
+}
 
 /// An extra measurement on the particles' current poses, evaluated by the owner of the filter on
 /// every step whose input carries it (paper B's landmark likelihood on paper A's particles,
@@ -156,13 +227,6 @@ class ParticleLikelihood {
   virtual bool AddLogLikelihood(const FilterInput& in, const float* x, const float* y, const float* heading,
                                 size_t n, double* log_w) = 0;
 };
-
-/// Names of the parameters ApplyOverrides knows.
-std::vector<std::string> RoadMclParamNames();
-
-/// Applies "name" -> "value" overrides (FilterContext::params); throws maploc::Error naming an
-/// unknown key (with the closest valid one) or a bad value.
-void ApplyOverrides(const std::map<std::string, std::string>& overrides, RoadMclParams* params);
 
 class RoadMcl : public LocalizationFilter {
  public:
@@ -194,7 +258,7 @@ class RoadMcl : public LocalizationFilter {
   bool MeasurementUpdate();
   const std::vector<float>& weights() const { return w_; }
   /// Points of the matched window (K of the chamfer cost), the vehicle's own included.
-  size_t window_points() const { return qx_.size(); }
+  size_t window_points() const { return window_.qx().size(); }
   size_t size() const { return x_.size(); }
   double scale_mean() const { return scale_mean_; }
   double scale_std() const { return scale_std_; }
@@ -204,10 +268,15 @@ class RoadMcl : public LocalizationFilter {
   const RoadMclParams& params() const { return params_; }
 
  private:
+  // Pieces of Update: the input checks (bad input is counted and skipped, never thrown), the
+  // initialisation while NOT_INITIALIZED, the state from the estimate, the mutual check.
+  bool AcceptVo(const FilterInput& in);
+  bool AcceptPlace(const FilterInput& in);
+  bool TryInitialise(const FilterInput& in, bool place_ok, double scale_prior);
+  void UpdateState(const FilterOutput& out);
+  void MutualCheck(const PlaceMatch& place, FilterOutput* out);
   void PredictParticles(double dx, double dy, double dheading, const Eigen::Matrix3d& cov,
                         double noise_factor);
-  void AppendOdometry(double dx, double dy, double dheading);
-  void RebuildWindowBody();
   void ClearWindow();
   void AddPlaceAnchor(double x_m, double y_m);
   void AddPlaceCosts(std::vector<double>* log_w) const;
@@ -233,28 +302,15 @@ class RoadMcl : public LocalizationFilter {
   std::vector<int> gather_idx_;
   std::vector<std::pair<int64_t, float>> bins_;
 
-  // VO trajectory in the odometry frame [VO units], points every window_spacing_m (in metres,
-  // using the current scale estimate), and the same in the current body frame.
-  struct OdoPoint { double x, y, h, travel_m; };  // travel_m: travel_m_ when recorded
-  std::vector<OdoPoint> window_odo_;  // oldest first
-  std::vector<float> qx_, qy_;       // body frame, for the chamfer loop
-  std::vector<float> jx_, jy_;       // d q / d beta of each window point [VO units * m]
+  TrajectoryWindow window_;  // the VO trajectory window and the place anchors
   // The window un-bent for kBiasBins values of beta over +-4 std (the chamfer loop reads the
   // bin of each particle's beta: the loop stays the rigid one; <= 0.2 m from the exact bend).
   static constexpr int kBiasBins = 33;
   mutable std::vector<float> qxb_, qyb_;
-  std::vector<float> ajx_, ajy_;     // the same at the place anchors
-  bool window_dirty_ = true;
-  // Place anchors: VO pose when the match came [VO units], matched place [m, map], travel then.
-  struct PlaceAnchor { double odo_x, odo_y, x_m, y_m, travel_m; };
-  std::vector<PlaceAnchor> anchors_;       // oldest first
-  std::vector<float> ax_, ay_;            // anchors' VO positions in the current body frame
   std::vector<double> log_w_;
   ParticleLikelihood* term_ = nullptr;
   std::vector<double> pending_log_w_;  // term_'s evidence not yet drawn from by a resample
   int64_t term_steps_ = 0;             // steps on which term_ weighed the particles
-  double odo_x_ = 0, odo_y_ = 0, odo_h_ = 0;  // integrated VO pose [VO units, rad]
-  double since_point_m_ = 0, since_update_m_ = 0, window_m_ = 0;
 
   FilterState state_ = FilterState::kNotInitialized;
   bool mono_ = false;
@@ -262,7 +318,6 @@ class RoadMcl : public LocalizationFilter {
   double scale_mean_ = 1.0, scale_std_ = 0.0, ugd_a_ = 1.0, ugd_b_ = 1.0;
   int mutual_disagree_ = 0;
   double disagree_x_ = 0, disagree_y_ = 0, disagree_travel_m_ = 0;
-  double travel_m_ = 0;  // distance driven since construction [m]
   int reinit_count_ = 0;
   double ess_ = 0.0;
   FilterCounters counters_;

@@ -41,6 +41,23 @@ struct MeasurementParams {
   double width_tolerance_m = 0.3;         // |width_obs - width_map| accepted below max(this, rel * width_map) [m]
   double width_tolerance_rel = 0.5;       // [-]
 
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->Visit("node_sigma_xy_m", &node_sigma_xy_m, "m", "eq. 7: Path-Map position std", Positive());
+    a->Visit("node_sigma_heading_deg", &node_sigma_heading_deg, "deg", "eq. 7: Path-Map heading std", Positive());
+    a->Visit("heading_truncation_deg", &heading_truncation_deg, "deg", "eq. 7: heading error clamp",
+             Range{0.0, 180.0, true, false});
+    a->Visit("path_sigma_m", &path_sigma_m, "m", "eq. 8: sigma_pm of the perpendicular distance", Positive());
+    a->Visit("distance_truncation_m", &distance_truncation_m, "m", "eq. 8: distances clamped here", Positive());
+    a->Visit("decay_length_m", &decay_length_m, "m", "eq. 8: L in alpha_k = exp(-delta_k / L)", Positive());
+    a->Visit("gate_chi2", &gate_chi2, "-", "landmark association gate on D^2", Positive());
+    a->Visit("knn", &knn, "-", "map features considered per landmark", Between(1, 16));
+    a->Visit("dimension_mismatch_weight", &dimension_mismatch_weight, "-", "omega when class or size disagree",
+             Range{0.0, 1.0, true, false});
+    a->Visit("width_tolerance_m", &width_tolerance_m, "m", "width accepted below max(this, rel * width_map)", NonNegative());
+    a->Visit("width_tolerance_rel", &width_tolerance_rel, "-", "relative width tolerance", NonNegative());
+  }
   bool Validate(std::string* error) const;
   /// Log-likelihood of an unassociated landmark: the likelihood at the gate, so that an
   /// association is taken only when it explains the landmark better than "no feature" and the

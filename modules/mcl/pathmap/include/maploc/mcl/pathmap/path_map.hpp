@@ -21,6 +21,7 @@
 
 #include <Eigen/Core>
 
+#include "maploc/common/params.hpp"
 #include "maploc/common/se2.hpp"
 
 namespace maploc::pathmap {
@@ -64,6 +65,17 @@ struct PathIndexParams {
   /// of the chord [m]; 0 keeps one segment per node pair.
   double simplify_tolerance_m = 0.05;
 
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->Visit("cell_m", &cell_m, "m", "grid cell of the segment index", Positive());
+    a->Visit("search_radius_m", &search_radius_m, "m", "segments farther than this are not found", Positive());
+    a->Visit("heading_weight_m_per_deg", &heading_weight_m_per_deg, "m/deg", "heading term of the nearest-segment metric",
+             NonNegative());
+    a->Visit("node_feature_radius_m", &node_feature_radius_m, "m", "node-feature ownership radius", NonNegative());
+    a->Visit("simplify_tolerance_m", &simplify_tolerance_m, "m", "collinear nodes merged within this of the chord",
+             NonNegative());
+  }
   bool Validate(std::string* error) const;
 };
 

@@ -3,7 +3,7 @@
 // maploc::map::PathMap (nodes + attached OSM point features) into PathMapData, and the
 // construction of a Path-Map from the OSM road route of a drive.
 //
-// Road route (issue 6: "Path-Map from the OSM road route, not from the RTK track"): each fix of a
+// Road route (the Path-Map comes from the OSM road route, not from the RTK track): each fix of a
 // drive's GNSS track is replaced by its heading-aware nearest point on the OSM centre-lines
 // (map::RoadNetwork::NearestSegment, paper B metric), so the Path-Map geometry is OSM's; the
 // track only says which roads the route takes and in which direction.
@@ -32,6 +32,17 @@ struct RouteParams {
   /// Two-way roads: the route is shifted this far right of the centre-line (right-hand traffic,
   /// centre of the right lane); 0 keeps the centre-line [m].
   double lane_offset_m = 0.0;
+
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->Visit("max_snap_m", &max_snap_m, "m", "fixes farther than this from any centre-line are dropped", Positive());
+    a->Visit("heading_baseline_m", &heading_baseline_m, "m", "track heading from fixes this far apart", Positive());
+    a->Visit("node_spacing_m", &node_spacing_m, "m", "Path-Map node spacing", Positive());
+    a->Visit("feature_attach_radius_m", &feature_attach_radius_m, "m", "map features attached within this of the route",
+             NonNegative());
+    a->Visit("lane_offset_m", &lane_offset_m, "m", "route shifted this far right of two-way centre-lines (0 = off)");
+  }
 };
 
 /// Track fixes (map frame) snapped onto the road network's centre-lines.

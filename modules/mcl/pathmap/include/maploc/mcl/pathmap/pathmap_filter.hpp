@@ -38,11 +38,27 @@ struct PathMapFilterParams {
   double max_vo_step_m = 10.0;     // larger single-frame increments are rejected [m]
   double mono_default_scale = 1.0;  // mono without ground-plane scale [m per VO unit]
 
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->VisitStruct("mcl", &mcl, "the pose-particle Path-Map MCL (paper B)");
+    a->VisitStruct("index", &index, "Path-Map look-ups");
+    a->Visit("init_from_fix", &init_from_fix, "-", "Gaussian init from a position fix (paper B)");
+    a->Visit("init_from_place", &init_from_place, "-", "... or from a confident place match");
+    a->Visit("place_init_sigma_m", &place_init_sigma_m, "m", "std of the place-match position at init", Positive());
+    a->Visit("init_uniform", &init_uniform, "-", "uniform along the Path-Map at the first step (paper B)");
+    a->Visit("mutual_check", &mutual_check, "-", "paper A's re-initialization from disagreeing place matches");
+    a->Visit("mutual_check_eps_m", &mutual_check_eps_m, "m", "epsilon of the mutual check", Positive());
+    a->Visit("place_updates", &place_updates, "-", "confident place matches also weigh the particles (off = paper B)");
+    a->Visit("place_sigma_m", &place_sigma_m, "m", "std of a place match's position", Positive());
+    a->Visit("mutual_check_count", &mutual_check_count, "-", "consecutive disagreeing confident matches", AtLeast(1));
+    a->Visit("ok_mode_weight", &ok_mode_weight, "-", "INITIALIZING -> OK once the dominant mode holds this", Fraction());
+    a->Visit("min_landmark_existence", &min_landmark_existence, "-", "tracks below are ignored", Fraction());
+    a->Visit("max_vo_step_m", &max_vo_step_m, "m", "larger single-frame increments are rejected", Positive());
+    a->Visit("mono_default_scale", &mono_default_scale, "m/unit", "mono without ground-plane scale", Positive());
+  }
+  /// Ranges (Serialize) and search_radius_m >= distance_truncation_m.
   bool Validate(std::string* error) const;
-  /// Sets one field by name ("num_particles", "path_sigma_m", ...); throws maploc::Error naming
-  /// the known names for an unknown one and the expected type for a bad value.
-  void Set(const std::string& name, const std::string& value);
-  static std::vector<std::string> Names();
 };
 
 class PathMapFilter : public mcl::LocalizationFilter {
@@ -75,13 +91,9 @@ class PathMapFilter : public mcl::LocalizationFilter {
 void SelectLandmarks(const std::vector<mcl::LandmarkObservation>& in, double min_existence,
                      std::vector<LandmarkObs>* out, int64_t* used, int64_t* rejected);
 
-/// Registers the "pathmap" factory with maploc::mcl::RegisterFilterFactory. The factory reads
-/// FilterContext: osm_path (map module Map::LoadOrCompile), params["path_track"] (lat/lon CSV
-/// or KML of the drive whose OSM road route becomes the Path-Map; required), optional
-/// params["map_cache_dir"], params["path_source"] = "route" (default, OSM centre-lines) or
-/// "track" (the raw track, for comparison only), params["engine"] = "window" (default: paper B's
-/// landmark likelihood on paper A's particles, PathMapWindowFilter, which takes the RoadMcl and
-/// PathMapWindowParams names) or "pose" (this PathMapFilter, which takes PathMapFilterParams names).
+/// Registers the "pathmap" factory with maploc::mcl::RegisterFilterFactory. The factory takes a
+/// PathMapConfig in FilterContext::params (pathmap_config.hpp; empty: its defaults seeded with
+/// FilterContext::seed) and the map from FilterContext (shared_map, else osm_path).
 void RegisterPathMapFilter();
 
 }  // namespace maploc::pathmap

@@ -62,6 +62,33 @@ struct PathMapMclParams {
 
   MeasurementParams measurement;
 
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->Visit("num_particles", &num_particles, "-", "particles", Between(1, 1e6));
+    a->Visit("seed", &seed, "-", "random generator seed");
+    a->Visit("use_input_covariance", &use_input_covariance, "-", "add the odometry's own planar covariance");
+    a->Visit("trans_noise_per_m", &trans_noise_per_m, "m/m", "translation noise per metre travelled", NonNegative());
+    a->Visit("heading_noise_deg_per_m", &heading_noise_deg_per_m, "deg/m", "heading noise per metre travelled", NonNegative());
+    a->Visit("trans_noise_floor_m", &trans_noise_floor_m, "m", "translation noise per step", NonNegative());
+    a->Visit("heading_noise_floor_deg", &heading_noise_floor_deg, "deg", "heading noise per step", NonNegative());
+    a->Visit("keyframe_distance_m", &keyframe_distance_m, "m", "keyframe spacing of the odometry trajectory", Positive());
+    a->Visit("keyframe_angle_deg", &keyframe_angle_deg, "deg", "keyframe on this much turn", Positive());
+    a->Visit("update_distance_m", &update_distance_m, "m", "path terms applied after this much travel (>= keyframe_distance_m)");
+    a->Visit("trajectory_length_m", &trajectory_length_m, "m", "past trajectory used by eq. 8", Between(0, 1000));
+    a->Visit("trajectory_spacing_m", &trajectory_spacing_m, "m", "spacing of the matched poses (>= keyframe_distance_m)");
+    a->Visit("trajectory_evidence_gain", &trajectory_evidence_gain, "-", "times a stretch of road counts in total", NonNegative());
+    a->Visit("use_node_pose", &use_node_pose, "-", "eq. 7 term");
+    a->Visit("use_trajectory", &use_trajectory, "-", "eq. 8 product");
+    a->Visit("use_landmarks", &use_landmarks, "-", "landmark likelihood");
+    a->Visit("resample_ess_fraction", &resample_ess_fraction, "-", "resample when ESS < fraction * N", Fraction());
+    a->Visit("mode_cell_m", &mode_cell_m, "m", "cell of the mode histogram", Positive());
+    a->Visit("mode_radius_m", &mode_radius_m, "m", "mode: particles within this of the best bin", Positive());
+    a->Visit("mode_heading_deg", &mode_heading_deg, "deg", "mode: ... and within this heading", Positive());
+    a->Visit("init_lateral_std_m", &init_lateral_std_m, "m", "uniform init: lateral spread about the path", NonNegative());
+    a->Visit("init_heading_std_deg", &init_heading_std_deg, "deg", "heading spread about the path direction", NonNegative());
+    a->VisitStruct("measurement", &measurement, "eqs. 7, 8 and the landmark likelihood");
+  }
   bool Validate(std::string* error) const;
 };
 

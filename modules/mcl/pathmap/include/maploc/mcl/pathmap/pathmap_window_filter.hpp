@@ -37,15 +37,17 @@ struct PathMapWindowParams {
   /// false: every landmark may associate.
   bool node_feature_limit = true;
 
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->VisitStruct("road", &road, "paper A's filter (RoadMclParams; preset: paper_a)");
+    a->VisitStruct("measurement", &measurement, "landmark likelihood: gate_chi2, knn, dimension check");
+    a->VisitStruct("index", &index, "Path-Map look-ups (node of each particle)");
+    a->Visit("min_landmark_existence", &min_landmark_existence, "-", "tracks below are ignored", Fraction());
+    a->Visit("node_feature_limit", &node_feature_limit, "-",
+             "limit a particle's associations to its Path-Map node's feature count (paper B)");
+  }
   bool Validate(std::string* error) const;
-  /// Routes "name" -> "value" overrides: RoadMcl names to `road` (applied and validated together),
-  /// the others to the landmark model / index (gate_chi2, knn, dimension_mismatch_weight,
-  /// width_tolerance_m, width_tolerance_rel, min_landmark_existence, node_feature_limit,
-  /// search_radius_m, heading_weight_m_per_deg). Throws maploc::Error naming the closest known
-  /// name for an unknown one, or the bad value.
-  void Apply(const std::map<std::string, std::string>& overrides);
-  /// One override (Apply of one pair).
-  void Set(const std::string& name, const std::string& value);
 };
 
 class PathMapWindowFilter : public mcl::LocalizationFilter, private mcl::ParticleLikelihood {
