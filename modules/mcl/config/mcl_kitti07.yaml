@@ -6,7 +6,14 @@ modules:
   mcl:
     osm: ../shared/data/kitti_gps_osm_karlsruhe/osm/kitti_07.osm
     filter: road               # or pathmap: paper B's landmark likelihood on paper A's particles
-    # pathmap only: features_csv: data/sim_features/07.csv (else the OSM point features), and the
-    # std of a track's latest body-frame measurement, landmark_sigma_m: 0.3 [m]
-    num_particles: 1000
     particles_out: 200
+    # landmark_sigma_m: 0.3    # pathmap: std of a track's latest body-frame measurement [m]
+    # The filter's parameters (every field: `maploc run --config ... --print-config`):
+    road:                      # filter: road (mcl::RoadMclParams)
+      num_particles: 1000      # the node's default (20 ms budget at 10 Hz)
+      # preset: paper_a        # paper A's filter with the extensions off
+      # chamfer_sigma_m: 2.0
+    # pathmap:                 # filter: pathmap (pathmap::PathMapConfig), instead of road:
+    #   features_csv: data/sim_features/07.csv   # else the OSM point features
+    #   engine: window         # or pose
+    #   window: {road: {num_particles: 1000}, measurement: {gate_chi2: 9.21}}

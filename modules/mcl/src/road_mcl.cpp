@@ -593,6 +593,30 @@ void RoadMcl::MutualCheck(const PlaceMatch& place, FilterOutput* out) {
   state_ = FilterState::kInitializing;
 }
 
+// On/off-road from the place label (paper A §2.3), the extra measurement on the current poses
+// (paper B's landmarks: pathmap window engine) and the chamfer update (on road only, every
+// update_spacing_m).
+void RoadMcl::ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* out) {
+  // ---- on/off-road from the place label (paper A §2.3) ----
+  if (place_ok) {
+    if (on_road_ && !in.place.on_road) ClearWindow();  // the off-road part is not matched
+    on_road_ = in.place.on_road;
+    if (on_road_) AddPlaceAnchor(in.place.x, in.place.y);
+  }
+  // ---- extra measurement on the current poses (paper B's landmarks: pathmap window engine) ----
+  if (term_ && !x_.empty()) {
+    if (pending_log_w_.size() != x_.size()) pending_log_w_.assign(x_.size(), 0.0);
+    term_->AddLogLikelihood(in, x_.data(), y_.data(), h_.data(), x_.size(), pending_log_w_.data());
+  }
+  // ---- measurement (on road only, every update_spacing_m) ----
+  if (on_road_ && window_.since_update_m() >= params_.update_spacing_m && window_.window_m() >= params_.min_window_m) {
+    MeasurementUpdate();
+    window_.MarkUpdated();
+    out->measurement_applied = true;
+  }
+  if (!on_road_) ClearWindow();
+}
+
 // The per-step loop (algorithms.md §3.5b, paper A Fig. 1).
 FilterOutput RoadMcl::Update(const FilterInput& in) {
   FilterOutput out = last_;
@@ -621,24 +645,7 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
     window_.Append(dx, dy, dh, scale_mean_);
   }
 
-  // ---- on/off-road from the place label (paper A §2.3) ----
-  if (place_ok) {
-    if (on_road_ && !in.place.on_road) ClearWindow();  // the off-road part is not matched
-    on_road_ = in.place.on_road;
-    if (on_road_) AddPlaceAnchor(in.place.x, in.place.y);
-  }
-  // ---- extra measurement on the current poses (paper B's landmarks: pathmap window engine) ----
-  if (term_ && !x_.empty()) {
-    if (pending_log_w_.size() != x_.size()) pending_log_w_.assign(x_.size(), 0.0);
-    term_->AddLogLikelihood(in, x_.data(), y_.data(), h_.data(), x_.size(), pending_log_w_.data());
-  }
-  // ---- measurement (on road only, every update_spacing_m) ----
-  if (on_road_ && window_.since_update_m() >= params_.update_spacing_m && window_.window_m() >= params_.min_window_m) {
-    MeasurementUpdate();
-    window_.MarkUpdated();
-    out.measurement_applied = true;
-  }
-  if (!on_road_) ClearWindow();
+  ObserveRoad(in, place_ok, &out);
   // Particles off the grid (counted, they keep the truncated cost).
   if (!x_.empty() && !field_.Inside(x_[0], y_[0])) ++counters_.out_of_map;
 

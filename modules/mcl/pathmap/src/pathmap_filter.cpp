@@ -50,100 +50,91 @@ void PathMapFilter::InitFromPlace(const mcl::PlaceMatch& place) {
   if (mcl_.InitFromGnss(g)) ++counters_.inits;
 }
 
-mcl::FilterOutput PathMapFilter::Update(const mcl::FilterInput& in) {
-  ++counters_.steps;
-  reinit_this_step_ = false;
-  const int64_t updates_before = mcl_.counters().updates;
-
-  // Initialization (paper B, III-C.3): a position fix, else a confident place match, else
-  // (when configured) uniform along the Path-Map.
-  if (in.has_fix) {
-    const bool ok = std::isfinite(in.fix.x) && std::isfinite(in.fix.y) && in.fix.cov.allFinite();
-    if (!ok) {
-      ++counters_.out_of_map;
-    } else if (mcl_.state() == FilterState::kNotInitialized && params_.init_from_fix) {
-      GnssPrior g;
-      g.x = in.fix.x;
-      g.y = in.fix.y;
-      g.cov = in.fix.cov;
-      if (mcl_.InitFromGnss(g)) {
-        ++counters_.inits;
-        ++counters_.fix_used;
-      }
-    }
+void PathMapFilter::UseFix(const mcl::PositionFix& fix) {
+  const bool ok = std::isfinite(fix.x) && std::isfinite(fix.y) && fix.cov.allFinite();
+  if (!ok) {
+    ++counters_.out_of_map;
+    return;
   }
-  bool place_ok = false;
-  if (in.has_place) {
-    place_ok = in.place.confident && in.place.node_id >= 0 && std::isfinite(in.place.x) && std::isfinite(in.place.y);
-    if (!place_ok) {
-      ++counters_.place_rejected;
-    } else {
-      ++counters_.place_used;
-      on_road_ = in.place.on_road;
-      const bool init_now = mcl_.state() == FilterState::kNotInitialized && params_.init_from_place;
-      if (init_now) {
-        InitFromPlace(in.place);
-      } else if (params_.mutual_check && mcl_.estimate().valid) {
-        // Paper A's mutual check (not in paper B), so both modes use the place matches alike.
-        const SE2& e = mcl_.estimate().T_map_body;
-        if (std::hypot(e.x - in.place.x, e.y - in.place.y) > params_.mutual_check_eps_m) {
-          // The disagreeing matches must also agree with each other (an aliased match lands at
-          // a random wrong place; n_c of them in a row would otherwise re-initialize wrongly).
-          const bool consistent = disagree_count_ > 0 &&
-                                  std::hypot(in.place.x - disagree_x_, in.place.y - disagree_y_) <= params_.mutual_check_eps_m;
-          disagree_count_ = consistent ? disagree_count_ + 1 : 1;
-          disagree_x_ = in.place.x;
-          disagree_y_ = in.place.y;
-          if (disagree_count_ >= params_.mutual_check_count) {
-            InitFromPlace(in.place);
-            ++counters_.reinits;
-            reinit_this_step_ = true;
-            disagree_count_ = 0;
-          }
-        } else {
-          disagree_count_ = 0;
-        }
-      }
-      if (params_.place_updates && !init_now && !reinit_this_step_ && mcl_.state() == FilterState::kOk && mcl_.estimate().valid)
-        mcl_.ApplyPositionLikelihood(in.place.x, in.place.y, params_.place_sigma_m);
-    }
-  }
-  if (mcl_.state() == FilterState::kNotInitialized && params_.init_uniform) {
-    mcl_.InitUniform();
+  if (mcl_.state() != FilterState::kNotInitialized || !params_.init_from_fix) return;
+  GnssPrior g;
+  g.x = fix.x;
+  g.y = fix.y;
+  g.cov = fix.cov;
+  if (mcl_.InitFromGnss(g)) {
     ++counters_.inits;
+    ++counters_.fix_used;
   }
+}
 
-  // Landmarks in the vehicle frame.
-  landmarks_.clear();
-  if (in.has_landmarks)
-    SelectLandmarks(in.landmarks, params_.min_landmark_existence, &landmarks_, &counters_.landmarks_used,
-                    &counters_.landmarks_rejected);
+// Paper A's mutual check (not in paper B), so both modes use the place matches alike.
+void PathMapFilter::MutualCheck(const mcl::PlaceMatch& place) {
+  const SE2& e = mcl_.estimate().T_map_body;
+  if (std::hypot(e.x - place.x, e.y - place.y) <= params_.mutual_check_eps_m) {
+    disagree_count_ = 0;
+    return;
+  }
+  // The disagreeing matches must also agree with each other (an aliased match lands at a random
+  // wrong place; n_c of them in a row would otherwise re-initialize wrongly).
+  const bool consistent =
+      disagree_count_ > 0 && std::hypot(place.x - disagree_x_, place.y - disagree_y_) <= params_.mutual_check_eps_m;
+  disagree_count_ = consistent ? disagree_count_ + 1 : 1;
+  disagree_x_ = place.x;
+  disagree_y_ = place.y;
+  if (disagree_count_ >= params_.mutual_check_count) {
+    InitFromPlace(place);
+    ++counters_.reinits;
+    reinit_this_step_ = true;
+    disagree_count_ = 0;
+  }
+}
 
-  // Odometry.
+void PathMapFilter::UsePlace(const mcl::PlaceMatch& place) {
+  const bool place_ok = place.confident && place.node_id >= 0 && std::isfinite(place.x) && std::isfinite(place.y);
+  if (!place_ok) {
+    ++counters_.place_rejected;
+    return;
+  }
+  ++counters_.place_used;
+  on_road_ = place.on_road;
+  const bool init_now = mcl_.state() == FilterState::kNotInitialized && params_.init_from_place;
+  if (init_now) {
+    InitFromPlace(place);
+  } else if (params_.mutual_check && mcl_.estimate().valid) {
+    MutualCheck(place);
+  }
+  if (params_.place_updates && !init_now && !reinit_this_step_ && mcl_.state() == FilterState::kOk && mcl_.estimate().valid)
+    mcl_.ApplyPositionLikelihood(place.x, place.y, params_.place_sigma_m);
+}
+
+// The odometry step of a VO increment: mono increments scaled by the VO's ground-plane scale
+// (paper B has no scale estimation). A frame without usable VO is a zero step, so that its
+// landmarks are still weighed.
+OdometryStep PathMapFilter::StepFromVo(const mcl::FilterInput& in) {
   OdometryStep u;
-  bool have_u = false;
-  if (in.has_vo) {
-    const mcl::VoDelta& v = in.vo;
-    const double scale = v.kind == mcl::VoKind::kMono
-                             ? (v.ground_scale > 0.0 ? v.ground_scale : params_.mono_default_scale) : 1.0;
-    if (v.status == mcl::VoStatus::kLost) {
-      ++counters_.vo_lost;
-    } else if (!std::isfinite(v.dx) || !std::isfinite(v.dy) || !std::isfinite(v.dheading) ||
-               std::hypot(v.dx, v.dy) * scale > params_.max_vo_step_m || std::abs(v.dheading) > M_PI) {
-      ++counters_.vo_rejected;
-    } else {
-      u.delta = SE2(v.dx * scale, v.dy * scale, v.dheading);
-      u.cov = v.cov;
-      u.cov.topLeftCorner<2, 2>() *= scale * scale;
-      u.cov.block<2, 1>(0, 2) *= scale;
-      u.cov.block<1, 2>(2, 0) *= scale;
-      have_u = true;
-      ++counters_.vo_used;
-    }
+  u.delta = SE2(0.0, 0.0, 0.0);
+  if (!in.has_vo) return u;
+  const mcl::VoDelta& v = in.vo;
+  const double scale = v.kind == mcl::VoKind::kMono ? (v.ground_scale > 0.0 ? v.ground_scale : params_.mono_default_scale) : 1.0;
+  if (v.status == mcl::VoStatus::kLost) {
+    ++counters_.vo_lost;
+    return u;
   }
-  if (!have_u) u.delta = SE2(0.0, 0.0, 0.0);  // still weigh the landmarks of a frame without VO
-  const PathMapEstimate& est = mcl_.Step(u, landmarks_.data(), landmarks_.size());
+  if (!std::isfinite(v.dx) || !std::isfinite(v.dy) || !std::isfinite(v.dheading) ||
+      std::hypot(v.dx, v.dy) * scale > params_.max_vo_step_m || std::abs(v.dheading) > M_PI) {
+    ++counters_.vo_rejected;
+    return u;
+  }
+  u.delta = SE2(v.dx * scale, v.dy * scale, v.dheading);
+  u.cov = v.cov;
+  u.cov.topLeftCorner<2, 2>() *= scale * scale;
+  u.cov.block<2, 1>(0, 2) *= scale;
+  u.cov.block<1, 2>(2, 0) *= scale;
+  ++counters_.vo_used;
+  return u;
+}
 
+mcl::FilterOutput PathMapFilter::Output(const mcl::FilterInput& in, const PathMapEstimate& est, int64_t updates_before) {
   mcl::FilterOutput out;
   out.utime = in.utime;
   const PathMapCounters& c = mcl_.counters();
@@ -176,6 +167,28 @@ mcl::FilterOutput PathMapFilter::Update(const mcl::FilterInput& in) {
                      {"bad_gnss", c.bad_gnss},            {"landmarks_associated", est.num_associated}};
   out.counters = counters_;
   return out;
+}
+
+mcl::FilterOutput PathMapFilter::Update(const mcl::FilterInput& in) {
+  ++counters_.steps;
+  reinit_this_step_ = false;
+  const int64_t updates_before = mcl_.counters().updates;
+  // Initialization (paper B, III-C.3): a position fix, else a confident place match, else
+  // (when configured) uniform along the Path-Map.
+  if (in.has_fix) UseFix(in.fix);
+  if (in.has_place) UsePlace(in.place);
+  if (mcl_.state() == FilterState::kNotInitialized && params_.init_uniform) {
+    mcl_.InitUniform();
+    ++counters_.inits;
+  }
+  // Landmarks in the vehicle frame.
+  landmarks_.clear();
+  if (in.has_landmarks)
+    SelectLandmarks(in.landmarks, params_.min_landmark_existence, &landmarks_, &counters_.landmarks_used,
+                    &counters_.landmarks_rejected);
+  const OdometryStep u = StepFromVo(in);
+  const PathMapEstimate& est = mcl_.Step(u, landmarks_.data(), landmarks_.size());
+  return Output(in, est, updates_before);
 }
 
 void SelectLandmarks(const std::vector<mcl::LandmarkObservation>& in, double min_existence,

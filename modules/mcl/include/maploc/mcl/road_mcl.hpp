@@ -273,6 +273,7 @@ class RoadMcl : public LocalizationFilter {
   bool AcceptVo(const FilterInput& in);
   bool AcceptPlace(const FilterInput& in);
   bool TryInitialise(const FilterInput& in, bool place_ok, double scale_prior);
+  void ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* out);
   void UpdateState(const FilterOutput& out);
   void MutualCheck(const PlaceMatch& place, FilterOutput* out);
   void PredictParticles(double dx, double dy, double dheading, const Eigen::Matrix3d& cov,

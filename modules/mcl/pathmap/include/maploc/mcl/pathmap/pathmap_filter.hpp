@@ -73,6 +73,12 @@ class PathMapFilter : public mcl::LocalizationFilter {
 
  private:
   void InitFromPlace(const mcl::PlaceMatch& place);
+  // Pieces of Update: inputs (bad ones counted, never thrown), then the output.
+  void UseFix(const mcl::PositionFix& fix);
+  void UsePlace(const mcl::PlaceMatch& place);
+  void MutualCheck(const mcl::PlaceMatch& place);
+  OdometryStep StepFromVo(const mcl::FilterInput& in);
+  mcl::FilterOutput Output(const mcl::FilterInput& in, const PathMapEstimate& est, int64_t updates_before);
 
   PathMapFilterParams params_;
   std::shared_ptr<const PathMapIndex> map_;
