@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <memory>
 #include <random>
 #include <sstream>
 
@@ -192,41 +193,31 @@ struct DbNode {
   bool on_road;
 };
 
-}  // namespace
-
-ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
-                                 const ScenarioParams& prm_in, const std::string& log_path) {
-  ScenarioParams prm = prm_in;
-  const map::FeatureIndex features = LoadScenarioFeatures(map, &prm);
-  // Where the simulated world's landmarks really are: the CSV's positions plus a map error drawn
-  // from each feature's declared covariance (own generator: the other streams stay unchanged).
+// Where the simulated world's landmarks really are: the CSV's positions plus a map error drawn
+// from each feature's declared covariance (own generator: the other streams stay unchanged).
+std::vector<Eigen::Vector2d> FeatureTruth(const map::FeatureIndex& features, const ScenarioParams& prm) {
   std::vector<Eigen::Vector2d> feature_truth;
-  {
-    std::mt19937_64 frng(prm.seed ^ 0x9e3779b97f4a7c15ull);
-    std::normal_distribution<double> fn(0.0, 1.0);
-    const double k = prm.features_csv.empty() ? 0.0 : prm.feature_map_error_scale;
-    for (const auto& ft : features.features()) {
-      Eigen::Vector2d e = Eigen::Vector2d::Zero();
-      if (k > 0.0) {
-        const Eigen::Matrix2d L = ft.cov_m2.llt().matrixL();
-        const double a = fn(frng), b = fn(frng);
-        e = k * (L * Eigen::Vector2d(a, b));
-      }
-      feature_truth.push_back(ft.p_map + e);
+  std::mt19937_64 frng(prm.seed ^ 0x9e3779b97f4a7c15ull);
+  std::normal_distribution<double> fn(0.0, 1.0);
+  const double k = prm.features_csv.empty() ? 0.0 : prm.feature_map_error_scale;
+  for (const auto& ft : features.features()) {
+    Eigen::Vector2d e = Eigen::Vector2d::Zero();
+    if (k > 0.0) {
+      const Eigen::Matrix2d L = ft.cov_m2.llt().matrixL();
+      const double a = fn(frng), b = fn(frng);
+      e = k * (L * Eigen::Vector2d(a, b));
     }
+    feature_truth.push_back(ft.p_map + e);
   }
-  std::mt19937_64 rng(prm.seed);
-  std::normal_distribution<double> n01(0.0, 1.0);
-  std::uniform_real_distribution<double> u01(0.0, 1.0);
-  ScenarioSummary sum;
+  return feature_truth;
+}
 
-  // ---- frame order (with an optional kidnapping: jump to the frame ~kidnap_m away) ----
+// The frame order, with an optional kidnapping: jump to the frame ~kidnap_m away.
+std::vector<int> FrameOrder(const Drive& drive, const ScenarioParams& prm, ScenarioSummary* sum) {
   std::vector<int> frames;
   const int n_all = static_cast<int>(drive.T_map_body.size());
-  int kidnap_src = -1;
   for (int i = 0; i < n_all; ++i) {
-    if (prm.kidnap_at_s >= 0 && kidnap_src < 0 && drive.times_s[i] >= prm.kidnap_at_s) {
-      kidnap_src = i;
+    if (prm.kidnap_at_s >= 0 && drive.times_s[i] >= prm.kidnap_at_s) {
       int best = -1;
       double best_e = 1e18;
       for (int j = 0; j + 300 < n_all; ++j) {  // leave >= 30 s of driving after the jump
@@ -234,243 +225,313 @@ ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
         if (e < best_e) { best_e = e; best = j; }
       }
       if (best < 0) throw Error("kidnapping: the drive has no frame about " + std::to_string(prm.kidnap_m) + " m away");
-      sum.kidnap_frame = static_cast<int>(frames.size());
-      sum.kidnap_jump_m = (drive.T_map_body[best].translation() - drive.T_map_body[i].translation()).norm();
+      sum->kidnap_frame = static_cast<int>(frames.size());
+      sum->kidnap_jump_m = (drive.T_map_body[best].translation() - drive.T_map_body[i].translation()).norm();
       for (int j = best; j < n_all; ++j) frames.push_back(j);
       break;
     }
     frames.push_back(i);
   }
   if (prm.max_frames > 0 && static_cast<int>(frames.size()) > prm.max_frames) frames.resize(prm.max_frames);
+  return frames;
+}
 
-  // ---- real odometry trajectory (instead of the error model) ----
+// The real odometry trajectory (instead of the error model), empty when none is given.
+std::vector<SE2> RealOdometry(const Drive& drive, const ScenarioParams& prm) {
   std::vector<SE2> real_odo;
-  if (!prm.odometry_path.empty()) {
-    const auto poses = kitti::ReadPoses(prm.odometry_path);
-    if (poses.size() != drive.poses.size())
-      throw Error(fmt::format("{}: {} poses, expected {} (one per frame of sequence {})", prm.odometry_path,
-                              poses.size(), drive.poses.size(), drive.seq));
-    for (const auto& p : poses) real_odo.push_back(PlanarFromKitti(p));
-  }
+  if (prm.odometry_path.empty()) return real_odo;
+  const auto poses = kitti::ReadPoses(prm.odometry_path);
+  if (poses.size() != drive.poses.size())
+    throw Error(fmt::format("{}: {} poses, expected {} (one per frame of sequence {})", prm.odometry_path,
+                            poses.size(), drive.poses.size(), drive.seq));
+  for (const auto& p : poses) real_odo.push_back(PlanarFromKitti(p));
+  return real_odo;
+}
 
-  // ---- place database along the drive ----
-  std::vector<DbNode> db;
+// One pass over the frames, writing the messages of each; the random streams are drawn in the
+// order of the frames and, within a frame, place match, landmarks, VO.
+class ScenarioWriter {
+ public:
+  ScenarioWriter(const Drive& drive, const map::Map& map, const ScenarioParams& prm, const std::string& log_path)
+      : drive_(drive), map_(map), prm_(prm), features_(LoadScenarioFeatures(map, &prm_)),
+        feature_truth_(FeatureTruth(features_, prm_)), rng_(prm_.seed), log_path_(log_path) {}
+
+  ScenarioSummary Run();
+
+ private:
+  void OpenLog() {
+    fs::path out(log_path_);
+    if (out.has_parent_path()) fs::create_directories(out.parent_path());
+    log_ = std::make_unique<lcm::LogFile>(log_path_, "w");
+    if (!log_->good()) throw Error(log_path_ + ": cannot open the log for writing");
+  }
+  void BuildDatabase();
+  void WriteConfig();
+  void WriteGroundTruth(int f, const SE2& T, int64_t utime);
+  void WritePlaceMatch(const SE2& T, int64_t utime);
+  void WriteLandmarks(const SE2& T, int64_t utime);
+  void WriteVo(size_t k, int64_t utime);
+
+  const Drive& drive_;
+  const map::Map& map_;
+  ScenarioParams prm_;
+  const map::FeatureIndex features_;
+  const std::vector<Eigen::Vector2d> feature_truth_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> n01_{0.0, 1.0};
+  std::uniform_real_distribution<double> u01_{0.0, 1.0};
+  std::string log_path_;
+  std::unique_ptr<lcm::LogFile> log_;
+  ScenarioSummary sum_;
+  std::vector<int> frames_;
+  std::vector<SE2> real_odo_;
+  std::vector<DbNode> db_;
+  // Error-model state (see the header: ks, kr calibrated against the KITTI metric).
+  static constexpr double kS = 0.8, kR = 1.7;
+  double e_s_ = 0, w_bias_ = 0, log_s_ = 0;
+  SE2 odom_;         // integrated (noisy) VO in the odometry frame [m or units]
+  SE2 odom_metric_;  // the same in metres (for the segment metric)
+  double odom_dist_ = 0;
+  std::vector<SE2> gt_seq_, vo_seq_;
+  int seq_vo_ = 0, seq_pr_ = 0, seq_lm_ = 0, seq_gt_ = 0;
+  double next_pr_s_ = 0.5;
+  int64_t prev_vo_utime_ = -1;  // capture time of the previous VO_DELTA's frame
+};
+
+// The place database along the drive.
+void ScenarioWriter::BuildDatabase() {
   double last_d = -1e9;
+  const int n_all = static_cast<int>(drive_.T_map_body.size());
   for (int i = 0; i < n_all; ++i) {
-    if (drive.distance_m[i] - last_d < prm.pr_db_spacing_m) continue;
-    last_d = drive.distance_m[i];
+    if (drive_.distance_m[i] - last_d < prm_.pr_db_spacing_m) continue;
+    last_d = drive_.distance_m[i];
     DbNode nd;
-    nd.p = drive.T_map_body[i].translation() + prm.pr_db_noise_m * Eigen::Vector2d(n01(rng), n01(rng));
-    nd.heading = drive.T_map_body[i].theta;
-    nd.on_road = map.distance().Distance(nd.p.x(), nd.p.y()) <= prm.on_road_max_m;
-    db.push_back(nd);
+    nd.p = drive_.T_map_body[i].translation() + prm_.pr_db_noise_m * Eigen::Vector2d(n01_(rng_), n01_(rng_));
+    nd.heading = drive_.T_map_body[i].theta;
+    nd.on_road = map_.distance().Distance(nd.p.x(), nd.p.y()) <= prm_.on_road_max_m;
+    db_.push_back(nd);
   }
+}
 
-  fs::path out(log_path);
-  if (out.has_parent_path()) fs::create_directories(out.parent_path());
-  lcm::LogFile log(log_path, "w");
-  if (!log.good()) throw Error(log_path + ": cannot open the log for writing");
-
+void ScenarioWriter::WriteConfig() {
   config_t cfg;
   cfg.utime = kEpochUs;
   cfg.seq = 0;
-  cfg.source_file = drive.osm_path;
-  cfg.yaml = prm.Describe() + fmt::format("  drive: {}\n  align_rms_m: {:.3f}\n", drive.seq, drive.align_rms_m);
+  cfg.source_file = drive_.osm_path;
+  cfg.yaml = prm_.Describe() + fmt::format("  drive: {}\n  align_rms_m: {:.3f}\n", drive_.seq, drive_.align_rms_m);
   cfg.version = "maploc scenario 1";
-  Write(log, "CONFIG", cfg, cfg.utime);
+  Write(*log_, "CONFIG", cfg, cfg.utime);
+}
 
-  // ---- error-model state ----
-  const double ks = 0.8, kr = 1.7;  // see the header: calibrated against the KITTI metric
-  double e_s = prm.trans_pct / 100.0 * ks * n01(rng);
-  double w_bias = prm.rot_deg_per_m * kr * M_PI / 180.0 * n01(rng);
-  double log_s = std::log(prm.mono_scale);
-  SE2 odom;          // integrated (noisy) VO in the odometry frame [m or units]
-  SE2 odom_metric;   // the same in metres (for the segment metric)
-  double odom_dist = 0;
-  std::vector<SE2> gt_seq, vo_seq;
-  int seq_vo = 0, seq_pr = 0, seq_lm = 0, seq_gt = 0;
-  double next_pr_s = 0.5;
-  int64_t prev_vo_utime = -1;  // capture time of the previous VO_DELTA's frame
+void ScenarioWriter::WriteGroundTruth(int f, const SE2& T, int64_t utime) {
+  ground_truth_t gt;
+  gt.utime = utime;
+  gt.seq = seq_gt_++;
+  gt.simulated = true;
+  gt.frame_index = f;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) gt.t_world_cam[r * 4 + c] = drive_.poses[f](r, c);
+  gt.x = T.x;
+  gt.y = T.y;
+  gt.heading_rad = T.theta;
+  gt.has_map_pose = true;
+  Write(*log_, "GROUND_TRUTH", gt, utime);
+  ++sum_.gt_msgs;
+}
 
-  for (size_t k = 0; k < frames.size(); ++k) {
-    const int f = frames[k];
+// PLACE_MATCH: the database node nearest the truth, or an aliased one far from it.
+void ScenarioWriter::WritePlaceMatch(const SE2& T, int64_t utime) {
+  int best = 0;
+  double bd = 1e18;
+  for (size_t j = 0; j < db_.size(); ++j) {
+    const double d = (db_[j].p - T.translation()).squaredNorm();
+    if (d < bd) { bd = d; best = static_cast<int>(j); }
+  }
+  bool aliased = false;
+  if (u01_(rng_) < prm_.pr_alias) {
+    for (int tries = 0; tries < 100; ++tries) {
+      const int j = static_cast<int>(u01_(rng_) * db_.size()) % static_cast<int>(db_.size());
+      if ((db_[j].p - T.translation()).norm() >= prm_.pr_alias_min_m) { best = j; aliased = true; break; }
+    }
+  }
+  place_match_t pm;
+  pm.utime = utime;
+  pm.seq = seq_pr_++;
+  pm.simulated = true;
+  pm.node_id = best;
+  pm.x = db_[best].p.x();
+  pm.y = db_[best].p.y();
+  pm.heading_rad = db_[best].heading;
+  pm.probability = static_cast<float>(aliased ? 0.5 + 0.35 * u01_(rng_) : 0.55 + 0.4 * u01_(rng_));
+  pm.confidence = static_cast<float>(0.2 + 0.5 * u01_(rng_));
+  pm.confident = true;
+  pm.on_road = db_[best].on_road;
+  pm.search = place_match_t::SEARCH_GLOBAL;
+  pm.num_compared = static_cast<int32_t>(db_.size());
+  pm.num_top = 1;
+  pm.top_node_ids = {best};
+  pm.top_probabilities = {pm.probability};
+  Write(*log_, "PLACE_MATCH", pm, utime);
+  ++sum_.place_msgs;
+  sum_.place_aliased += aliased;
+}
+
+// LANDMARK_OBS: the map features in range (missed with lm_miss), plus Poisson clutter.
+void ScenarioWriter::WriteLandmarks(const SE2& T, int64_t utime) {
+  landmark_obs_t lo;
+  lo.utime = utime;
+  lo.seq = seq_lm_++;
+  lo.simulated = true;
+  auto add = [&](double xb, double yb, int8_t cls) {
+    lo.x.push_back(static_cast<float>(xb));
+    lo.y.push_back(static_cast<float>(yb));
+    const float v = static_cast<float>(prm_.lm_noise_m * prm_.lm_noise_m);
+    lo.cov.push_back({v, 0.0f, v});
+    lo.class_id.push_back(cls);
+    lo.width.push_back(-1.0f);
+    lo.height.push_back(-1.0f);
+  };
+  if (features_.size() > 0) {
+    for (const auto& nb : features_.WithinRadius(T.translation(), prm_.lm_range_m)) {
+      if (u01_(rng_) < prm_.lm_miss) continue;
+      const auto& ft = features_.features()[nb.index];
+      const Eigen::Vector2d pb = T.Inverse() * feature_truth_[nb.index];
+      add(pb.x() + prm_.lm_noise_m * n01_(rng_), pb.y() + prm_.lm_noise_m * n01_(rng_), ClassOfKind(ft.kind));
+    }
+  }
+  std::poisson_distribution<int> clutter(prm_.lm_clutter > 0 ? prm_.lm_clutter : 1e-9);
+  const int nc = prm_.lm_clutter > 0 ? clutter(rng_) : 0;
+  for (int c = 0; c < nc; ++c) {
+    const double r = prm_.lm_range_m * std::sqrt(u01_(rng_)), a = 2 * M_PI * u01_(rng_);
+    add(r * std::cos(a), r * std::sin(a), landmark_obs_t::CLASS_UNKNOWN);
+  }
+  lo.num = static_cast<int32_t>(lo.x.size());
+  sum_.landmark_dets += lo.num;
+  Write(*log_, "LANDMARK_OBS", lo, utime);
+  ++sum_.landmark_msgs;
+}
+
+// VO_DELTA of frame k (k >= 1): the true increment through the error model (or the real
+// odometry), in VO units for mono.
+void ScenarioWriter::WriteVo(size_t k, int64_t utime) {
+  const int f = frames_[k];
+  const int fp = frames_[k - 1];
+  // Across the kidnapping jump the vehicle keeps driving: the increment is that of the new
+  // stretch (f - 1 -> f), not the jump.
+  const int fa = (static_cast<int>(k) == sum_.kidnap_frame) ? std::max(f - 1, 0) : fp;
+  SE2 d_true = Between(drive_.T_map_body[fa], drive_.T_map_body[f]);
+  SE2 d_meas;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  const double len = d_true.translation().norm();
+  if (!real_odo_.empty()) {
+    d_meas = Between(real_odo_[fa], real_odo_[f]);
+  } else {
+    const double as = std::exp(-len / 150.0), ar = std::exp(-len / 100.0);
+    e_s_ = e_s_ * as + prm_.trans_pct / 100.0 * kS * std::sqrt(1 - as * as) * n01_(rng_);
+    w_bias_ = w_bias_ * ar + prm_.rot_deg_per_m * kR * M_PI / 180.0 * std::sqrt(1 - ar * ar) * n01_(rng_);
+    const double sw = 0.01 * std::sqrt(len), sh = 0.02 * M_PI / 180.0 * std::sqrt(len);
+    d_meas = SE2((1 + e_s_) * d_true.x + sw * n01_(rng_), (1 + e_s_) * d_true.y + sw * n01_(rng_),
+                 d_true.theta + w_bias_ * len + sh * n01_(rng_));
+    cov(0, 0) = cov(1, 1) = sw * sw + std::pow(0.01 * len, 2);
+    cov(2, 2) = sh * sh;
+  }
+  odom_metric_ = odom_metric_ * d_meas;
+  vo_seq_.push_back(odom_metric_);
+  double scale = 1.0;
+  if (prm_.mono) {
+    log_s_ += prm_.mono_scale_drift_per_sqrt_m * std::sqrt(len) * n01_(rng_);
+    scale = std::exp(log_s_);
+  }
+  const SE2 d_out(d_meas.x / scale, d_meas.y / scale, d_meas.theta);
+  if (prm_.mono) cov.topLeftCorner<2, 2>() /= scale * scale;
+  odom_ = odom_ * d_out;
+  odom_dist_ += d_out.translation().norm();
+
+  vo_delta_t vo{};
+  vo.utime = utime;
+  vo.seq = seq_vo_++;
+  vo.prev_utime = prev_vo_utime_ >= 0 ? prev_vo_utime_ : utime - 100000;  // first: one 10 Hz period
+  vo.status = vo_delta_t::STATUS_OK;
+  vo.kind = prm_.mono ? vo_delta_t::KIND_MONO : vo_delta_t::KIND_STEREO;
+  vo.simulated = true;
+  // Camera frame: x right = -left, y down, z forward; yaw left = rotation about -y.
+  double tn = 1.0;
+  if (prm_.mono) tn = std::max(1e-9, std::hypot(d_out.x, d_out.y));
+  vo.t_prev_cur[0] = -d_out.y / (prm_.mono ? tn : 1.0);
+  vo.t_prev_cur[1] = 0.0;
+  vo.t_prev_cur[2] = d_out.x / (prm_.mono ? tn : 1.0);
+  vo.q_prev_cur[0] = std::cos(d_out.theta / 2);
+  vo.q_prev_cur[1] = 0.0;
+  vo.q_prev_cur[2] = -std::sin(d_out.theta / 2);
+  vo.q_prev_cur[3] = 0.0;
+  for (double& c : vo.cov_6dof) c = 0.0;
+  vo.cov_6dof[0] = vo.cov_6dof[14] = cov(1, 1);
+  vo.cov_6dof[7] = 1e-4;
+  vo.cov_6dof[28] = cov(2, 2);
+  vo.dx = d_out.x;
+  vo.dy = d_out.y;
+  vo.dheading = d_out.theta;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) vo.cov_planar[r * 3 + c] = cov(r, c);
+  vo.odom_x = odom_.x;
+  vo.odom_y = odom_.y;
+  vo.odom_heading = odom_.theta;
+  vo.odom_distance = odom_dist_;
+  vo.inliers = 200;
+  vo.reproj_error_px = 0.5f;
+  vo.parallax_px = 5.0f;
+  vo.ground_scale = prm_.mono ? static_cast<float>(scale * (1.0 + prm_.ground_scale_rel_std * n01_(rng_))) : -1.0f;
+  Write(*log_, "VO_DELTA", vo, utime);
+  prev_vo_utime_ = utime;
+  ++sum_.vo_msgs;
+}
+
+ScenarioSummary ScenarioWriter::Run() {
+  frames_ = FrameOrder(drive_, prm_, &sum_);
+  real_odo_ = RealOdometry(drive_, prm_);
+  BuildDatabase();
+  OpenLog();
+  WriteConfig();
+  e_s_ = prm_.trans_pct / 100.0 * kS * n01_(rng_);
+  w_bias_ = prm_.rot_deg_per_m * kR * M_PI / 180.0 * n01_(rng_);
+  log_s_ = std::log(prm_.mono_scale);
+  for (size_t k = 0; k < frames_.size(); ++k) {
+    const int f = frames_[k];
     // Scenario time: the drive's own times, shifted after a kidnapping so they stay monotonic.
-    const double time_s = (sum.kidnap_frame >= 0 && static_cast<int>(k) >= sum.kidnap_frame)
-                              ? drive.times_s[frames[sum.kidnap_frame - 1]] + 0.1 * (k - sum.kidnap_frame + 1)
-                              : drive.times_s[f];
+    const double time_s = (sum_.kidnap_frame >= 0 && static_cast<int>(k) >= sum_.kidnap_frame)
+                              ? drive_.times_s[frames_[sum_.kidnap_frame - 1]] + 0.1 * (k - sum_.kidnap_frame + 1)
+                              : drive_.times_s[f];
     const int64_t utime = kEpochUs + static_cast<int64_t>(std::llround(time_s * 1e6));
-    const SE2& T = drive.T_map_body[f];
-
-    ground_truth_t gt;
-    gt.utime = utime;
-    gt.seq = seq_gt++;
-    gt.simulated = true;
-    gt.frame_index = f;
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 4; ++c) gt.t_world_cam[r * 4 + c] = drive.poses[f](r, c);
-    gt.x = T.x;
-    gt.y = T.y;
-    gt.heading_rad = T.theta;
-    gt.has_map_pose = true;
-    Write(log, "GROUND_TRUTH", gt, utime);
-    ++sum.gt_msgs;
-
-    // ---- PLACE_MATCH at pr_rate_hz ----
-    if (prm.pr_rate_hz > 0 && time_s - drive.times_s[0] >= next_pr_s && !db.empty()) {
-      next_pr_s += 1.0 / prm.pr_rate_hz;
-      int best = 0;
-      double bd = 1e18;
-      for (size_t j = 0; j < db.size(); ++j) {
-        const double d = (db[j].p - T.translation()).squaredNorm();
-        if (d < bd) { bd = d; best = static_cast<int>(j); }
-      }
-      bool aliased = false;
-      if (u01(rng) < prm.pr_alias) {
-        for (int tries = 0; tries < 100; ++tries) {
-          const int j = static_cast<int>(u01(rng) * db.size()) % static_cast<int>(db.size());
-          if ((db[j].p - T.translation()).norm() >= prm.pr_alias_min_m) { best = j; aliased = true; break; }
-        }
-      }
-      place_match_t pm;
-      pm.utime = utime;
-      pm.seq = seq_pr++;
-      pm.simulated = true;
-      pm.node_id = best;
-      pm.x = db[best].p.x();
-      pm.y = db[best].p.y();
-      pm.heading_rad = db[best].heading;
-      pm.probability = static_cast<float>(aliased ? 0.5 + 0.35 * u01(rng) : 0.55 + 0.4 * u01(rng));
-      pm.confidence = static_cast<float>(0.2 + 0.5 * u01(rng));
-      pm.confident = true;
-      pm.on_road = db[best].on_road;
-      pm.search = place_match_t::SEARCH_GLOBAL;
-      pm.num_compared = static_cast<int32_t>(db.size());
-      pm.num_top = 1;
-      pm.top_node_ids = {best};
-      pm.top_probabilities = {pm.probability};
-      Write(log, "PLACE_MATCH", pm, utime);
-      ++sum.place_msgs;
-      sum.place_aliased += aliased;
+    const SE2& T = drive_.T_map_body[f];
+    WriteGroundTruth(f, T, utime);
+    // PLACE_MATCH at pr_rate_hz.
+    if (prm_.pr_rate_hz > 0 && time_s - drive_.times_s[0] >= next_pr_s_ && !db_.empty()) {
+      next_pr_s_ += 1.0 / prm_.pr_rate_hz;
+      WritePlaceMatch(T, utime);
     }
-
-    // ---- LANDMARK_OBS: map features in range ----
-    {
-      landmark_obs_t lo;
-      lo.utime = utime;
-      lo.seq = seq_lm++;
-      lo.simulated = true;
-      auto add = [&](double xb, double yb, int8_t cls) {
-        lo.x.push_back(static_cast<float>(xb));
-        lo.y.push_back(static_cast<float>(yb));
-        const float v = static_cast<float>(prm.lm_noise_m * prm.lm_noise_m);
-        lo.cov.push_back({v, 0.0f, v});
-        lo.class_id.push_back(cls);
-        lo.width.push_back(-1.0f);
-        lo.height.push_back(-1.0f);
-      };
-      if (features.size() > 0) {
-        for (const auto& nb : features.WithinRadius(T.translation(), prm.lm_range_m)) {
-          if (u01(rng) < prm.lm_miss) continue;
-          const auto& ft = features.features()[nb.index];
-          const Eigen::Vector2d pb = T.Inverse() * feature_truth[nb.index];
-          add(pb.x() + prm.lm_noise_m * n01(rng), pb.y() + prm.lm_noise_m * n01(rng), ClassOfKind(ft.kind));
-        }
-      }
-      std::poisson_distribution<int> clutter(prm.lm_clutter > 0 ? prm.lm_clutter : 1e-9);
-      const int nc = prm.lm_clutter > 0 ? clutter(rng) : 0;
-      for (int c = 0; c < nc; ++c) {
-        const double r = prm.lm_range_m * std::sqrt(u01(rng)), a = 2 * M_PI * u01(rng);
-        add(r * std::cos(a), r * std::sin(a), landmark_obs_t::CLASS_UNKNOWN);
-      }
-      lo.num = static_cast<int32_t>(lo.x.size());
-      sum.landmark_dets += lo.num;
-      Write(log, "LANDMARK_OBS", lo, utime);
-      ++sum.landmark_msgs;
-    }
-
-    gt_seq.push_back(T);
+    WriteLandmarks(T, utime);
+    gt_seq_.push_back(T);
     if (k == 0) {
-      vo_seq.push_back(odom_metric);
+      vo_seq_.push_back(odom_metric_);
       continue;
     }
-    // ---- VO_DELTA ----
-    const int fp = frames[k - 1];
-    // Across the kidnapping jump the vehicle keeps driving: the increment is that of the new
-    // stretch (f - 1 -> f), not the jump.
-    const int fa = (static_cast<int>(k) == sum.kidnap_frame) ? std::max(f - 1, 0) : fp;
-    SE2 d_true = Between(drive.T_map_body[fa], drive.T_map_body[f]);
-    SE2 d_meas;
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    const double len = d_true.translation().norm();
-    if (!real_odo.empty()) {
-      d_meas = Between(real_odo[fa], real_odo[f]);
-    } else {
-      const double as = std::exp(-len / 150.0), ar = std::exp(-len / 100.0);
-      e_s = e_s * as + prm.trans_pct / 100.0 * ks * std::sqrt(1 - as * as) * n01(rng);
-      w_bias = w_bias * ar + prm.rot_deg_per_m * kr * M_PI / 180.0 * std::sqrt(1 - ar * ar) * n01(rng);
-      const double sw = 0.01 * std::sqrt(len), sh = 0.02 * M_PI / 180.0 * std::sqrt(len);
-      d_meas = SE2((1 + e_s) * d_true.x + sw * n01(rng), (1 + e_s) * d_true.y + sw * n01(rng),
-                   d_true.theta + w_bias * len + sh * n01(rng));
-      cov(0, 0) = cov(1, 1) = sw * sw + std::pow(0.01 * len, 2);
-      cov(2, 2) = sh * sh;
-    }
-    odom_metric = odom_metric * d_meas;
-    vo_seq.push_back(odom_metric);
-    double scale = 1.0;
-    if (prm.mono) {
-      log_s += prm.mono_scale_drift_per_sqrt_m * std::sqrt(len) * n01(rng);
-      scale = std::exp(log_s);
-    }
-    const SE2 d_out(d_meas.x / scale, d_meas.y / scale, d_meas.theta);
-    if (prm.mono) cov.topLeftCorner<2, 2>() /= scale * scale;
-    odom = odom * d_out;
-    odom_dist += d_out.translation().norm();
-
-    vo_delta_t vo{};
-    vo.utime = utime;
-    vo.seq = seq_vo++;
-    vo.prev_utime = prev_vo_utime >= 0 ? prev_vo_utime : utime - 100000;  // first: one 10 Hz period
-    vo.status = vo_delta_t::STATUS_OK;
-    vo.kind = prm.mono ? vo_delta_t::KIND_MONO : vo_delta_t::KIND_STEREO;
-    vo.simulated = true;
-    // Camera frame: x right = -left, y down, z forward; yaw left = rotation about -y.
-    double tn = 1.0;
-    if (prm.mono) tn = std::max(1e-9, std::hypot(d_out.x, d_out.y));
-    vo.t_prev_cur[0] = -d_out.y / (prm.mono ? tn : 1.0);
-    vo.t_prev_cur[1] = 0.0;
-    vo.t_prev_cur[2] = d_out.x / (prm.mono ? tn : 1.0);
-    vo.q_prev_cur[0] = std::cos(d_out.theta / 2);
-    vo.q_prev_cur[1] = 0.0;
-    vo.q_prev_cur[2] = -std::sin(d_out.theta / 2);
-    vo.q_prev_cur[3] = 0.0;
-    for (double& c : vo.cov_6dof) c = 0.0;
-    vo.cov_6dof[0] = vo.cov_6dof[14] = cov(1, 1);
-    vo.cov_6dof[7] = 1e-4;
-    vo.cov_6dof[28] = cov(2, 2);
-    vo.dx = d_out.x;
-    vo.dy = d_out.y;
-    vo.dheading = d_out.theta;
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) vo.cov_planar[r * 3 + c] = cov(r, c);
-    vo.odom_x = odom.x;
-    vo.odom_y = odom.y;
-    vo.odom_heading = odom.theta;
-    vo.odom_distance = odom_dist;
-    vo.inliers = 200;
-    vo.reproj_error_px = 0.5f;
-    vo.parallax_px = 5.0f;
-    vo.ground_scale = prm.mono ? static_cast<float>(scale * (1.0 + prm.ground_scale_rel_std * n01(rng))) : -1.0f;
-    Write(log, "VO_DELTA", vo, utime);
-    prev_vo_utime = utime;
-    ++sum.vo_msgs;
+    WriteVo(k, utime);
   }
-  sum.frames = static_cast<int>(frames.size());
-  sum.length_m = 0;
-  for (size_t i = 1; i < gt_seq.size(); ++i)
-    if (static_cast<int>(i) != sum.kidnap_frame)
-      sum.length_m += (gt_seq[i].translation() - gt_seq[i - 1].translation()).norm();
-  if (sum.kidnap_frame < 0) KittiSegmentError(gt_seq, vo_seq, &sum.vo_t_rel_pct, &sum.vo_r_rel_deg_per_m);
-  return sum;
+  sum_.frames = static_cast<int>(frames_.size());
+  sum_.length_m = 0;
+  for (size_t i = 1; i < gt_seq_.size(); ++i)
+    if (static_cast<int>(i) != sum_.kidnap_frame)
+      sum_.length_m += (gt_seq_[i].translation() - gt_seq_[i - 1].translation()).norm();
+  if (sum_.kidnap_frame < 0) KittiSegmentError(gt_seq_, vo_seq_, &sum_.vo_t_rel_pct, &sum_.vo_r_rel_deg_per_m);
+  return sum_;
+}
+
+}  // namespace
+
+ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
+                                 const ScenarioParams& params, const std::string& log_path) {
+  ScenarioWriter w(drive, map, params, log_path);
+  return w.Run();
 }
 
 }  // namespace maploc::mcl

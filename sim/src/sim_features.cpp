@@ -15,19 +15,12 @@
 namespace maploc::mcl {
 
 bool SimFeatureParams::Validate(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = "sim features: " + m;
-    return false;
-  };
-  if (!(spacing_m > 0.5)) return fail(fmt::format("spacing_m {} must be > 0.5 m", spacing_m));
-  if (!(spacing_jitter >= 0.0 && spacing_jitter < 1.0)) return fail(fmt::format("spacing_jitter {} must be in [0, 1)", spacing_jitter));
-  if (!(offset_min_m >= 0.0 && offset_max_m >= offset_min_m))
-    return fail(fmt::format("offset {}..{} m: expected 0 <= min <= max", offset_min_m, offset_max_m));
-  if (!(sigma_m > 0.0)) return fail(fmt::format("sigma_m {} must be > 0", sigma_m));
-  if (!(tree_fraction >= 0.0 && tree_fraction <= 1.0)) return fail(fmt::format("tree_fraction {} must be in [0, 1]", tree_fraction));
-  if (!(clear_of_drive_m >= 0.0)) return fail("clear_of_drive_m must be >= 0");
-  if (!(max_snap_m > 0.0)) return fail("max_snap_m must be > 0");
-  return true;
+  std::string e = params::Check(*this);
+  if (e.empty() && !(offset_max_m >= offset_min_m))
+    e = fmt::format("offset {}..{} m: expected 0 <= min <= max", offset_min_m, offset_max_m);
+  if (e.empty()) return true;
+  if (error) *error = "sim features: " + e;
+  return false;
 }
 
 std::string SimFeatureParams::Describe() const {
@@ -36,6 +29,92 @@ std::string SimFeatureParams::Describe() const {
                      spacing_m, spacing_jitter, offset_min_m, offset_max_m, sigma_m, tree_fraction, clear_of_drive_m,
                      max_snap_m, seed);
 }
+
+namespace {
+
+// The road segments the drive uses (heading-aware snap, one pose per metre is plenty).
+std::set<int> SegmentsOfDrive(const map::RoadNetwork& roads, const std::vector<Eigen::Vector3d>& drive, double max_snap_m) {
+  std::set<int> used;
+  map::HeadingMetric metric;
+  metric.respect_oneway = false;  // a car may drive a oneway against its tag in the GT
+  Eigen::Vector2d last(1e18, 1e18);
+  for (const auto& q : drive) {
+    const Eigen::Vector2d pq = q.head<2>();
+    if ((pq - last).norm() < 1.0) continue;
+    last = pq;
+    const map::SegmentHit hit = roads.NearestSegment(pq, q.z(), metric);
+    if (hit.valid() && hit.distance_m <= max_snap_m) used.insert(hit.segment);
+  }
+  return used;
+}
+
+// Brute-force distance to the drive, on the drive thinned to 1 m (features x poses is small).
+class DriveClearance {
+ public:
+  DriveClearance(const std::vector<Eigen::Vector3d>& drive, double clear_m) : clear_m_(clear_m) {
+    for (const auto& q : drive)
+      if (thin_.empty() || (q.head<2>() - thin_.back()).norm() >= 1.0) thin_.push_back(q.head<2>());
+  }
+  bool operator()(const Eigen::Vector2d& x) const {
+    if (clear_m_ <= 0.0) return false;
+    const double r2 = clear_m_ * clear_m_;
+    for (const auto& t : thin_)
+      if ((t - x).squaredNorm() < r2) return true;
+    return false;
+  }
+
+ private:
+  double clear_m_;
+  std::vector<Eigen::Vector2d> thin_;
+};
+
+// The features of one side (+1 left, -1 right) of segment s, minus those inside another road or
+// too close to the drive.
+void PlaceAlongSide(const map::RoadNetwork& roads, int s, int side, const SimFeatureParams& p,
+                    const DriveClearance& near_drive, std::mt19937_64* rng_ptr, SimFeatureStats* st_ptr,
+                    std::vector<SimFeature>* out_ptr) {
+  std::mt19937_64& rng = *rng_ptr;
+  SimFeatureStats& st = *st_ptr;
+  std::vector<SimFeature>& out = *out_ptr;
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  const auto& segs = roads.segments();
+  const auto& ways = roads.ways();
+  const map::RoadSegment& sg = segs[s];
+  const Eigen::Vector2d left(-sg.tangent.y(), sg.tangent.x());
+  const double kerb = ways[sg.way].half_width_m;
+  double along = u01(rng) * p.spacing_m;
+  while (along < sg.length_m) {
+    const double off = p.offset_min_m + (p.offset_max_m - p.offset_min_m) * u01(rng);
+    const bool tree = u01(rng) < p.tree_fraction;
+    const double w = tree ? 0.2 + 0.6 * u01(rng) : 0.1 + 0.2 * u01(rng);
+    const double h = tree ? 4.0 + 11.0 * u01(rng) : 3.0 + 6.0 * u01(rng);
+    const double gap = p.spacing_m * (1.0 - p.spacing_jitter + 2.0 * p.spacing_jitter * u01(rng));
+    SimFeature f;
+    f.p_map = sg.p_a + along * sg.tangent + side * (kerb + off) * left;
+    f.kind = tree ? "natural=tree" : "highway=street_lamp";
+    f.width_m = w;
+    f.height_m = h;
+    f.segment = s;
+    f.side = side;
+    f.offset_beyond_kerb_m = off;
+    along += gap;
+    ++st.candidates;
+    // Inside another road (or its kerb strip): e.g. across an intersection.
+    const map::SegmentHit hit = roads.NearestSegment(f.p_map);
+    if (hit.valid() && hit.segment != s &&
+        hit.distance_m < ways[segs[hit.segment].way].half_width_m + p.offset_min_m - 1e-9) {
+      ++st.dropped_other_road;
+      continue;
+    }
+    if (near_drive(f.p_map)) {
+      ++st.dropped_near_drive;
+      continue;
+    }
+    out.push_back(f);
+  }
+}
+
+}  // namespace
 
 std::vector<SimFeature> GenerateRoadsideFeatures(const map::RoadNetwork& roads,
                                                  const std::vector<Eigen::Vector3d>& drive,
@@ -48,73 +127,15 @@ std::vector<SimFeature> GenerateRoadsideFeatures(const map::RoadNetwork& roads,
     if (stats_out) *stats_out = st;
     return out;
   }
-  // ---- segments the drive uses (heading-aware snap, one pose per metre is plenty) ----
-  std::set<int> used;
-  map::HeadingMetric metric;
-  metric.respect_oneway = false;  // a car may drive a oneway against its tag in the GT
-  Eigen::Vector2d last(1e18, 1e18);
-  for (const auto& q : drive) {
-    const Eigen::Vector2d pq = q.head<2>();
-    if ((pq - last).norm() < 1.0) continue;
-    last = pq;
-    const map::SegmentHit hit = roads.NearestSegment(pq, q.z(), metric);
-    if (hit.valid() && hit.distance_m <= p.max_snap_m) used.insert(hit.segment);
-  }
+  const std::set<int> used = SegmentsOfDrive(roads, drive, p.max_snap_m);
   st.used_segments = static_cast<int>(used.size());
 
-  // Brute-force distance to the drive, on the drive thinned to 1 m (features x poses is small).
-  std::vector<Eigen::Vector2d> thin;
-  for (const auto& q : drive)
-    if (thin.empty() || (q.head<2>() - thin.back()).norm() >= 1.0) thin.push_back(q.head<2>());
-  auto near_drive = [&](const Eigen::Vector2d& x) {
-    if (p.clear_of_drive_m <= 0.0) return false;
-    const double r2 = p.clear_of_drive_m * p.clear_of_drive_m;
-    for (const auto& t : thin)
-      if ((t - x).squaredNorm() < r2) return true;
-    return false;
-  };
+  const DriveClearance near_drive(drive, p.clear_of_drive_m);
 
   std::mt19937_64 rng(p.seed);
-  std::uniform_real_distribution<double> u01(0.0, 1.0);
-  const auto& segs = roads.segments();
-  const auto& ways = roads.ways();
   for (int s : used) {  // std::set: deterministic order for a given seed
-    const map::RoadSegment& sg = segs[s];
-    st.used_length_m += sg.length_m;
-    const Eigen::Vector2d left(-sg.tangent.y(), sg.tangent.x());
-    const double kerb = ways[sg.way].half_width_m;
-    for (int side : {+1, -1}) {
-      double along = u01(rng) * p.spacing_m;
-      while (along < sg.length_m) {
-        const double off = p.offset_min_m + (p.offset_max_m - p.offset_min_m) * u01(rng);
-        const bool tree = u01(rng) < p.tree_fraction;
-        const double w = tree ? 0.2 + 0.6 * u01(rng) : 0.1 + 0.2 * u01(rng);
-        const double h = tree ? 4.0 + 11.0 * u01(rng) : 3.0 + 6.0 * u01(rng);
-        const double gap = p.spacing_m * (1.0 - p.spacing_jitter + 2.0 * p.spacing_jitter * u01(rng));
-        SimFeature f;
-        f.p_map = sg.p_a + along * sg.tangent + side * (kerb + off) * left;
-        f.kind = tree ? "natural=tree" : "highway=street_lamp";
-        f.width_m = w;
-        f.height_m = h;
-        f.segment = s;
-        f.side = side;
-        f.offset_beyond_kerb_m = off;
-        along += gap;
-        ++st.candidates;
-        // Inside another road (or its kerb strip): e.g. across an intersection.
-        const map::SegmentHit hit = roads.NearestSegment(f.p_map);
-        if (hit.valid() && hit.segment != s &&
-            hit.distance_m < ways[segs[hit.segment].way].half_width_m + p.offset_min_m - 1e-9) {
-          ++st.dropped_other_road;
-          continue;
-        }
-        if (near_drive(f.p_map)) {
-          ++st.dropped_near_drive;
-          continue;
-        }
-        out.push_back(f);
-      }
-    }
+    st.used_length_m += roads.segments()[s].length_m;
+    for (int side : {+1, -1}) PlaceAlongSide(roads, s, side, p, near_drive, &rng, &st, &out);
   }
   if (stats_out) *stats_out = st;
   return out;

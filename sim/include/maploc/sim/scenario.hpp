@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "maploc/common/kitti.hpp"
+#include "maploc/common/params.hpp"
 #include "maploc/common/se2.hpp"
 #include "maploc/map/features.hpp"
 
@@ -83,6 +84,35 @@ struct ScenarioParams {
   int max_frames = 0;              // 0 = whole drive
   uint64_t seed = 1;
   std::string Describe() const;    // YAML, for the CONFIG message
+
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->Visit("mono", &mono, "-", "monocular VO (unknown scale) instead of stereo");
+    a->Visit("trans_pct", &trans_pct, "%", "VO translation error target", NonNegative());
+    a->Visit("rot_deg_per_m", &rot_deg_per_m, "deg/m", "VO rotation error target", NonNegative());
+    a->Visit("mono_scale", &mono_scale, "m/unit", "true metres per mono VO unit at the start", Positive());
+    a->Visit("mono_scale_drift_per_sqrt_m", &mono_scale_drift_per_sqrt_m, "1/sqrt(m)", "mono scale random walk", NonNegative());
+    a->Visit("ground_scale_rel_std", &ground_scale_rel_std, "-", "noise of the ground-plane scale hint", NonNegative());
+    a->Visit("odometry_path", &odometry_path, "", "real trajectory (KITTI pose format) instead of the model");
+    a->Visit("pr_rate_hz", &pr_rate_hz, "Hz", "place matches per second", NonNegative());
+    a->Visit("pr_alias", &pr_alias, "-", "probability of an aliased (wrong) match", Fraction());
+    a->Visit("pr_db_spacing_m", &pr_db_spacing_m, "m", "database node spacing along the drive", Positive());
+    a->Visit("pr_db_noise_m", &pr_db_noise_m, "m", "DGPS error of the database nodes", NonNegative());
+    a->Visit("pr_alias_min_m", &pr_alias_min_m, "m", "an aliased node is at least this far from the truth", NonNegative());
+    a->Visit("on_road_max_m", &on_road_max_m, "m", "a node is on-road if its road distance <= this", NonNegative());
+    a->Visit("lm_range_m", &lm_range_m, "m", "landmark detection range", NonNegative());
+    a->Visit("lm_noise_m", &lm_noise_m, "m", "landmark position noise", NonNegative());
+    a->Visit("lm_miss", &lm_miss, "-", "landmark miss probability", Fraction());
+    a->Visit("lm_clutter", &lm_clutter, "-", "clutter detections per scan (Poisson mean)", NonNegative());
+    a->Visit("features_csv", &features_csv, "", "landmarks from this feature CSV instead of the OSM point features");
+    a->Visit("feature_map_error_scale", &feature_map_error_scale, "-", "world = CSV + one draw of k^2 C_i (0 = exact)",
+             NonNegative());
+    a->Visit("kidnap_at_s", &kidnap_at_s, "s", ">= 0: ground truth jumps kidnap_m at this time");
+    a->Visit("kidnap_m", &kidnap_m, "m", "length of the kidnapping jump", NonNegative());
+    a->Visit("max_frames", &max_frames, "-", "0 = whole drive", NonNegative());
+    a->Visit("seed", &seed, "-", "random generator seed");
+  }
 };
 
 /// The features LANDMARK_OBS are generated from: the CSV of params.features_csv when set (and

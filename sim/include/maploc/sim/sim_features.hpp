@@ -22,6 +22,8 @@
 
 #include <Eigen/Core>
 
+#include "maploc/common/params.hpp"
+
 namespace maploc {
 namespace map { class RoadNetwork; class Projection; }
 namespace mcl {
@@ -36,6 +38,21 @@ struct SimFeatureParams {
   double clear_of_drive_m = 2.0;  // minimum distance to the driven trajectory [m]
   double max_snap_m = 15.0;       // a drive pose uses a segment within this distance [m]
   uint64_t seed = 1;
+
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->Visit("spacing_m", &spacing_m, "m", "mean spacing along the road, per side", Above(0.5));
+    a->Visit("spacing_jitter", &spacing_jitter, "-", "gaps U(1 - j, 1 + j) * spacing", Range{0.0, 1.0, false, true});
+    a->Visit("offset_min_m", &offset_min_m, "m", "lateral offset beyond the kerb, minimum", NonNegative());
+    a->Visit("offset_max_m", &offset_max_m, "m", "... maximum (>= offset_min_m)", NonNegative());
+    a->Visit("sigma_m", &sigma_m, "m", "declared map position std", Positive());
+    a->Visit("tree_fraction", &tree_fraction, "-", "probability of a tree (else a pole)", Fraction());
+    a->Visit("clear_of_drive_m", &clear_of_drive_m, "m", "minimum distance to the driven trajectory", NonNegative());
+    a->Visit("max_snap_m", &max_snap_m, "m", "a drive pose uses a segment within this distance", Positive());
+    a->Visit("seed", &seed, "-", "random generator seed");
+  }
+  /// Ranges (Serialize) and offset_min_m <= offset_max_m.
   bool Validate(std::string* error) const;
   std::string Describe() const;   // one line "spacing_m=.. offset_m=a..b ... seed=.."
 };
