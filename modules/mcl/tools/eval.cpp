@@ -288,61 +288,58 @@ void PrintRow(const std::string& name, const ErrorStats& s) {
              s.heading_mean_deg, s.n);
 }
 
-void RunEval(const EvalOptions& opt, int* exit_code) {
-  if (opt.mode != "road" && opt.mode != "pathmap" && opt.mode != "both")
-    throw Error("--mode '" + opt.mode + "': expected road, pathmap or both");
-  const bool mono = opt.vo == "mono";
-  const std::string out_dir = opt.out.empty() ? fmt::format("eval_{}_{}", opt.seq, opt.vo) : opt.out;
-  fs::create_directories(out_dir);
-  const DrivePaths paths = DrivePathsFor(opt.data, opt.seq);
-  std::shared_ptr<const map::Map> m = LoadMapCached(paths.osm);
-  const Drive drive = LoadDrive(opt.data, opt.seq, *m);
-
-  // ---- generate ----
-  std::string log_path = opt.log;
+// What one run of `maploc eval` computed, for the table, the outputs and the RESULT line.
+struct EvalRun {
+  EvalOptions opt;
+  bool mono = false;
+  std::string out_dir, log_path;
+  std::shared_ptr<const map::Map> m;
   ScenarioSummary ss;
-  if (log_path.empty()) {
-    ScenarioParams sp = opt.scenario;
-    sp.mono = mono;
-    log_path = out_dir + fmt::format("/scenario_{}_{}.lcmlog", opt.seq, opt.vo);
-    ss = GenerateScenario(drive, *m, sp, log_path);
-  }
+  EvalFilters ef;
+  ReplayResult r;
+  ErrorStats vo, pr;
+  std::vector<double> vo_err;
+  ScenarioParams fsp;  // the scenario's features (CSV or OSM) as LoadScenarioFeatures resolved them
+  long long n_in_range = 0;
+  std::vector<FilterEval> evals;
+  double kidnap_recovery_s = NAN;
+};
 
-  // ---- filters ----
-  EvalFilters ef = MakeEvalFilters(opt, paths.osm, m, mono);
-  std::vector<LocalizationFilter*> raw;
-  for (auto& f : ef.filters) raw.push_back(f.get());
-  const std::vector<std::string>& names = ef.names;
-  const int ugd_index = ef.ugd_index;
-  const std::string& pathmap_engine = ef.pathmap_engine;
-  const double scale_window_m = ef.scale_window_m;
-  std::vector<std::unique_ptr<LocalizationFilter>>& filters = ef.filters;
-
-  // ---- replay in log order ----
-  const ReplayResult r = ReplayLog(log_path, raw, names, scale_window_m);
-  if (r.steps.empty()) throw Error(log_path + ": no VO_DELTA messages in the log");
-
-  // ---- evaluate ----
-  std::vector<double> vo_err, vo_herr, pr_err;
+// Errors of the VO and place matches, frames with features in range, and each filter's rows.
+void EvaluateRun(EvalRun* x) {
+  const ReplayResult& r = x->r;
+  std::vector<double> vo_herr, pr_err;
   for (const auto& s : r.steps) {
-    vo_err.push_back(std::hypot(s.vo.x - s.gt.x, s.vo.y - s.gt.y));
+    x->vo_err.push_back(std::hypot(s.vo.x - s.gt.x, s.vo.y - s.gt.y));
     vo_herr.push_back(std::abs(WrapAngle(s.vo.theta - s.gt.theta)) * 180.0 / M_PI);
   }
   for (const auto& p : r.places) pr_err.push_back(p.err_m);
-  const ErrorStats pr = ComputeStats(pr_err, {});
-  const ErrorStats vo = ComputeStats(vo_err, vo_herr);
+  x->pr = ComputeStats(pr_err, {});
+  x->vo = ComputeStats(x->vo_err, vo_herr);
   // Frames where paper B's landmark term can act: >= 1 map feature (the scenario's: CSV or OSM)
   // within the detection range of the true pose.
-  ScenarioParams fsp = opt.scenario;
-  const map::FeatureIndex features = LoadScenarioFeatures(*m, &fsp);
+  x->fsp = x->opt.scenario;
+  const map::FeatureIndex features = LoadScenarioFeatures(*x->m, &x->fsp);
   std::vector<bool> in_range;
   for (const auto& s : r.steps)
-    in_range.push_back(!features.WithinRadius(s.gt.translation(), opt.scenario.lm_range_m).empty());
-  const long long n_in_range = std::count(in_range.begin(), in_range.end(), true);
-  std::vector<FilterEval> evals;
-  for (size_t i = 0; i < filters.size(); ++i)
-    evals.push_back(Evaluate(r, i, mono, static_cast<int>(i) == ugd_index, in_range));
+    in_range.push_back(!features.WithinRadius(s.gt.translation(), x->opt.scenario.lm_range_m).empty());
+  x->n_in_range = std::count(in_range.begin(), in_range.end(), true);
+  for (size_t i = 0; i < x->ef.filters.size(); ++i)
+    x->evals.push_back(Evaluate(r, i, x->mono, static_cast<int>(i) == x->ef.ugd_index, in_range));
+}
 
+void PrintTable(const EvalRun& x) {
+  const EvalOptions& opt = x.opt;
+  const ReplayResult& r = x.r;
+  const ScenarioSummary& ss = x.ss;
+  const std::vector<FilterEval>& evals = x.evals;
+  const double scale_window_m = x.ef.scale_window_m;
+  const int ugd_index = x.ef.ugd_index;
+  const ScenarioParams& fsp = x.fsp;
+  const std::string& log_path = x.log_path;
+  const ErrorStats& pr = x.pr;
+  const ErrorStats& vo = x.vo;
+  const long long n_in_range = x.n_in_range;
   fmt::print("maploc eval: seq {} ({} VO{}), {} steps, {:.0f} m, log {}\n", opt.seq, opt.vo,
              opt.scenario.odometry_path.empty() ? "" : ", real odometry " + fs::path(opt.scenario.odometry_path).filename().string(),
              r.steps.size(), r.steps.back().distance_m, log_path);
@@ -372,7 +369,13 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
              opt.scenario.lm_range_m, n_in_range, r.steps.size(),
              fsp.features_csv.empty() ? std::string("OSM point features")
                                       : fsp.features_csv + (fsp.features_simulated ? " (SIMULATED)" : " (surveyed)"));
-  // Kidnapping: time from the jump until the error is < 5 m and stays so for 10 s.
+}
+
+// Kidnapping: time from the jump until the error is < 5 m and stays so for 10 s.
+double KidnapRecovery(const EvalRun& x) {
+  const ScenarioSummary& ss = x.ss;
+  const ReplayResult& r = x.r;
+  const std::vector<FilterEval>& evals = x.evals;
   double kidnap_recovery_s = NAN;
   if (ss.kidnap_frame > 0 && ss.kidnap_frame - 1 < static_cast<int>(r.steps.size())) {
     const double tk = r.steps[ss.kidnap_frame - 1].t_s;
@@ -383,8 +386,56 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
     fmt::print("  kidnapping: ground truth jumped {:.0f} m at t = {:.1f} s; error back under 5 m (held 10 s) after {:.1f} s\n",
                ss.kidnap_jump_m, tk, kidnap_recovery_s);
   }
+  return kidnap_recovery_s;
+}
 
-  // ---- outputs: TUM, PNGs ----
+// Fig. 2 (mono): the true scale against each filter's GGD mean +- 3 sd or UGD [a, b].
+void PlotFig2(const EvalRun& x, const cv::Scalar* colors) {
+  const EvalOptions& opt = x.opt;
+  const std::string& out_dir = x.out_dir;
+  const ReplayResult& r = x.r;
+  const std::vector<FilterEval>& evals = x.evals;
+  const std::vector<std::string>& names = x.ef.names;
+  const int ugd_index = x.ef.ugd_index;
+  const double scale_window_m = x.ef.scale_window_m;
+  std::vector<Series> fig2;
+  Series tr{"true scale (last 20 m)", {}, {}, cv::Scalar(0, 0, 0), true};
+  Series tw{fmt::format("true scale (last {:.0f} m)", scale_window_m), {}, {}, cv::Scalar(120, 120, 120), false, 2};
+  for (const auto& s : r.steps) {
+    tr.x.push_back(s.distance_m); tr.y.push_back(s.true_scale);
+    tw.x.push_back(s.distance_m); tw.y.push_back(s.true_scale_window);
+  }
+  fig2.push_back(tr);
+  fig2.push_back(tw);
+  for (size_t i = 0; i < evals.size(); ++i) {
+    const bool is_ugd = static_cast<int>(i) == ugd_index;
+    Series lo{names[i] + (is_ugd ? " a" : " mean-3sd"), {}, {}, colors[i % 3], false, 1};
+    Series hi{names[i] + (is_ugd ? " b" : " mean+3sd"), {}, {}, colors[i % 3], false, 1};
+    Series mu{names[i] + " mean", {}, {}, colors[i % 3], false, 2};
+    for (const auto& s : r.steps) {
+      const FilterOutput& o = s.out[i];
+      if (o.state == FilterState::kNotInitialized) continue;
+      const double k = is_ugd ? std::sqrt(3.0) : 3.0;
+      mu.x.push_back(s.distance_m); mu.y.push_back(o.scale_mean);
+      lo.x.push_back(s.distance_m); lo.y.push_back(o.scale_mean - k * o.scale_std);
+      hi.x.push_back(s.distance_m); hi.y.push_back(o.scale_mean + k * o.scale_std);
+    }
+    fig2.push_back(mu); fig2.push_back(lo); fig2.push_back(hi);
+  }
+  PlotSeries(out_dir + "/fig2_scale.png", fmt::format("Fig. 2: KITTI {} mono scale, GGD (mean +- 3 sd) vs UGD [a, b]", opt.seq),
+             "distance travelled [m]", "scale [m per VO unit]", fig2);
+}
+
+// TUM trajectories (ground truth, VO, every filter) and the PNGs.
+void WriteOutputs(const EvalRun& x) {
+  const EvalOptions& opt = x.opt;
+  const bool mono = x.mono;
+  const std::string& out_dir = x.out_dir;
+  const ReplayResult& r = x.r;
+  const std::vector<FilterEval>& evals = x.evals;
+  const std::vector<std::string>& names = x.ef.names;
+  const std::vector<double>& vo_err = x.vo_err;
+  const map::Map* m = x.m.get();
   std::vector<double> t;
   std::vector<SE2> gt, vop;
   for (const auto& s : r.steps) { t.push_back(s.t_s); gt.push_back(s.gt); vop.push_back(s.vo); }
@@ -432,38 +483,23 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
     for (auto& s : errs) for (double& v : s.y) v = std::min(v, 100.0);
     PlotSeries(out_dir + "/error_over_distance.png", fmt::format("KITTI {}: position error (clipped at 100 m)", opt.seq),
                "distance travelled [m]", "error [m]", errs);
-    if (mono) {
-      std::vector<Series> fig2;
-      Series tr{"true scale (last 20 m)", {}, {}, cv::Scalar(0, 0, 0), true};
-      Series tw{fmt::format("true scale (last {:.0f} m)", scale_window_m), {}, {}, cv::Scalar(120, 120, 120), false, 2};
-      for (const auto& s : r.steps) {
-        tr.x.push_back(s.distance_m); tr.y.push_back(s.true_scale);
-        tw.x.push_back(s.distance_m); tw.y.push_back(s.true_scale_window);
-      }
-      fig2.push_back(tr);
-      fig2.push_back(tw);
-      for (size_t i = 0; i < evals.size(); ++i) {
-        const bool is_ugd = static_cast<int>(i) == ugd_index;
-        Series lo{names[i] + (is_ugd ? " a" : " mean-3sd"), {}, {}, colors[i % 3], false, 1};
-        Series hi{names[i] + (is_ugd ? " b" : " mean+3sd"), {}, {}, colors[i % 3], false, 1};
-        Series mu{names[i] + " mean", {}, {}, colors[i % 3], false, 2};
-        for (const auto& s : r.steps) {
-          const FilterOutput& o = s.out[i];
-          if (o.state == FilterState::kNotInitialized) continue;
-          const double k = is_ugd ? std::sqrt(3.0) : 3.0;
-          mu.x.push_back(s.distance_m); mu.y.push_back(o.scale_mean);
-          lo.x.push_back(s.distance_m); lo.y.push_back(o.scale_mean - k * o.scale_std);
-          hi.x.push_back(s.distance_m); hi.y.push_back(o.scale_mean + k * o.scale_std);
-        }
-        fig2.push_back(mu); fig2.push_back(lo); fig2.push_back(hi);
-      }
-      PlotSeries(out_dir + "/fig2_scale.png", fmt::format("Fig. 2: KITTI {} mono scale, GGD (mean +- 3 sd) vs UGD [a, b]", opt.seq),
-                 "distance travelled [m]", "scale [m per VO unit]", fig2);
-    }
+    if (mono) PlotFig2(x, colors);
   }
   fmt::print("  outputs in {}: trajectories.png error_over_distance.png{} *.tum\n", out_dir, mono ? " fig2_scale.png" : "");
+}
 
-  // ---- RESULT ----
+void PrintResultLine(const EvalRun& x) {
+  const EvalOptions& opt = x.opt;
+  const ReplayResult& r = x.r;
+  const std::vector<FilterEval>& evals = x.evals;
+  const int ugd_index = x.ef.ugd_index;
+  const ScenarioSummary& ss = x.ss;
+  const ScenarioParams& fsp = x.fsp;
+  const ErrorStats& pr = x.pr;
+  const ErrorStats& vo = x.vo;
+  const long long n_in_range = x.n_in_range;
+  const std::string& pathmap_engine = x.ef.pathmap_engine;
+  const double kidnap_recovery_s = x.kidnap_recovery_s;
   const FilterEval& main = evals[0];
   JsonObject j;
   j.Add("seq", opt.seq).Add("vo", opt.vo).Add("mode", opt.mode).Add("filter", main.name);
@@ -496,6 +532,40 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
   }
   if (ss.kidnap_frame > 0) j.Add("kidnap_jump_m", ss.kidnap_jump_m).Add("kidnap_recovery_s", kidnap_recovery_s);
   PrintResult(j);
+}
+
+void RunEval(const EvalOptions& opt, int* exit_code) {
+  if (opt.mode != "road" && opt.mode != "pathmap" && opt.mode != "both")
+    throw Error("--mode '" + opt.mode + "': expected road, pathmap or both");
+  EvalRun x;
+  x.opt = opt;
+  x.mono = opt.vo == "mono";
+  x.out_dir = opt.out.empty() ? fmt::format("eval_{}_{}", opt.seq, opt.vo) : opt.out;
+  fs::create_directories(x.out_dir);
+  const DrivePaths paths = DrivePathsFor(opt.data, opt.seq);
+  x.m = LoadMapCached(paths.osm);
+  const Drive drive = LoadDrive(opt.data, opt.seq, *x.m);
+
+  // ---- generate ----
+  x.log_path = opt.log;
+  if (x.log_path.empty()) {
+    ScenarioParams sp = opt.scenario;
+    sp.mono = x.mono;
+    x.log_path = x.out_dir + fmt::format("/scenario_{}_{}.lcmlog", opt.seq, opt.vo);
+    x.ss = GenerateScenario(drive, *x.m, sp, x.log_path);
+  }
+  // ---- filters, replay in log order ----
+  x.ef = MakeEvalFilters(opt, paths.osm, x.m, x.mono);
+  std::vector<LocalizationFilter*> raw;
+  for (auto& f : x.ef.filters) raw.push_back(f.get());
+  x.r = ReplayLog(x.log_path, raw, x.ef.names, x.ef.scale_window_m);
+  if (x.r.steps.empty()) throw Error(x.log_path + ": no VO_DELTA messages in the log");
+  // ---- evaluate, outputs, RESULT ----
+  EvaluateRun(&x);
+  PrintTable(x);
+  x.kidnap_recovery_s = KidnapRecovery(x);
+  WriteOutputs(x);
+  PrintResultLine(x);
   *exit_code = 0;
 }
 
