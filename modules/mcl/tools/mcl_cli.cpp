@@ -1,4 +1,4 @@
-// `maploc scenario`, `maploc eval`, `maploc bench mcl`, `maploc bench mcl-init` (issue 6).
+// `maploc scenario`, `maploc eval`, `maploc bench mcl`, `maploc bench mcl-init`.
 #include <filesystem>
 #include <memory>
 #include <string>

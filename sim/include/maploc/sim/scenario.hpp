@@ -1,5 +1,5 @@
 #pragma once
-// Scenario generator (issue 6): a real KITTI drive (ground-truth poses, RTK GPS, OSM extract in
+// Scenario generator: a real KITTI drive (ground-truth poses, RTK GPS, OSM extract in
 // the layout of ../shared/data) -> an LCM log of simulated sensor messages (VO_DELTA, PLACE_MATCH,
 // LANDMARK_OBS, GROUND_TRUTH, CONFIG), every message flagged `simulated`.
 //
