@@ -348,7 +348,8 @@ TEST_CASE("parameters are read strictly", "[mcl]") {
   REQUIRE_THROWS_WITH(ReadYaml("num_particle: 3\n", &p), Catch::Contains("did you mean 'num_particles'"));
   REQUIRE_THROWS_WITH(ReadYaml("chamfer_tau_m: abc\n", &p), Catch::Contains("chamfer_tau_m"));
   REQUIRE_THROWS(ReadYaml("num_particles: -5\n", &p));
-  REQUIRE_THROWS_WITH(ReadYaml("scale_model: gdd\n", &p), Catch::Contains("did you mean 'ggd'"));
+  RoadMclParams q;  // p holds the rejected value: a failed read leaves the struct part-written
+  REQUIRE_THROWS_WITH(ReadYaml("scale_model: gdd\n", &q), Catch::Contains("did you mean 'ggd'"));
 }
 
 TEST_CASE("chamfer_sigma_m and every other field is reachable from the config", "[mcl]") {
