@@ -10,6 +10,7 @@
 #include "maploc/eval/plot.hpp"
 #include "maploc/runtime/cli.hpp"
 #include "mcl_node.hpp"
+#include "maploc/runtime/config.hpp"
 
 namespace maploc {
 namespace map { class Map; }
@@ -24,6 +25,10 @@ void RegisterEvalCli(cli::Cli& cli);
 /// ("road" or "pathmap") with the prefix removed.
 std::map<std::string, std::string> RouteFilterParams(const std::map<std::string, std::string>& all,
                                                      const std::string& filter);
+/// The K=V pairs of `--param` (key paths: "num_particles", "window.measurement.gate_chi2") as a
+/// config section, so they go through the same archive as a YAML file (runtime::ReadParams);
+/// `source` names it in messages. Throws maploc::Error on a malformed path.
+runtime::ConfigNode ParamNode(const std::map<std::string, std::string>& kv, const std::string& source);
 void RegisterBenchCli(cli::Cli& cli);
 // Plots: the evaluator library's plotter.
 using eval::PlotSeries;
