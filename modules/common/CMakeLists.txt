@@ -1,7 +1,7 @@
 # Shared math and small utilities (no LCM, no threads): SE(2) with Jacobians, the planar odometry
-# increment, numeric Jacobians for tests, time, percentiles, KITTI files.
+# increment, the map feature type with its kd-tree, numeric Jacobians for tests, time, percentiles, KITTI files.
 maploc_add_library(maploc_common
-  SOURCES src/kitti.cpp src/result.cpp src/strings.cpp
+  SOURCES src/kitti.cpp src/map_feature.cpp src/result.cpp src/strings.cpp
   DEPS Eigen3::Eigen fmt::fmt)
 maploc_add_test(common_test SOURCES test/se2_test.cpp test/kitti_test.cpp test/strings_test.cpp DEPS maploc_common)
 

@@ -45,9 +45,9 @@ std::vector<MapFeature> ReadFeatureCsv(const std::string& path) {
       throw Error(path + ":" + std::to_string(number) +
                   ": expected 7 columns id,x,y,cov_xx,cov_xy,cov_yy,cov_known");
     }
-    m.cov << sxx, sxy, sxy, syy;
+    m.cov_m2 << sxx, sxy, sxy, syy;
     Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
-    c.topLeftCorner<2, 2>() = m.cov;
+    c.topLeftCorner<2, 2>() = m.cov_m2;
     std::string why;
     if (!m.p_map.allFinite() || !ValidateInformation(c, 2, &why)) {
       throw Error(path + ":" + std::to_string(number) + ": feature covariance: " +
@@ -82,13 +82,10 @@ std::vector<MapFeature> LoadFeatures(const std::string& path, const std::string&
   }
   const map::Map m = map::Map::Compile(ResolveShared(osm_path), map::MapParams{});
   std::vector<MapFeature> out;
-  for (const map::MapFeature& mf : map::ReadFeatureCsv(path, m.projection(), 0.3)) {
-    MapFeature g;
-    g.id = static_cast<int32_t>(mf.id);
-    g.p_map = mf.p_map;
-    g.cov = mf.cov_m2;
-    g.cov_known = cov_known;
-    out.push_back(g);
+  for (MapFeature mf : map::ReadFeatureCsv(path, m.projection(), 0.3)) {
+    mf.id = static_cast<int32_t>(mf.id);  // the graph's feature ids are 32-bit (landmark estimates, MAP_UPDATE)
+    mf.cov_known = cov_known;
+    out.push_back(mf);
   }
   return out;
 }

@@ -94,14 +94,13 @@ bool BuilderParams::Validate(std::string* why) const {
 }
 
 std::vector<MapFeature> PointFeatureMap::Near(const Eigen::Vector2d& p, double radius) const {
-  std::vector<std::pair<double, const MapFeature*>> hits;
-  for (const MapFeature& f : features_) {
-    const double d2 = (f.p_map - p).squaredNorm();
-    if (d2 <= radius * radius) hits.emplace_back(d2, &f);
-  }
-  std::sort(hits.begin(), hits.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  // The gate includes its boundary (distance <= radius) and the kd-tree's radius search does
+  // not: search a hair wider, keep the squared distances within radius^2.
   std::vector<MapFeature> out;
-  for (const auto& h : hits) out.push_back(*h.second);
+  for (const FeatureNeighbour& n : index_.WithinRadius(p, radius * (1.0 + 1e-9) + 1e-12)) {
+    const MapFeature& f = index_.features()[n.index];
+    if ((f.p_map - p).squaredNorm() <= radius * radius) out.push_back(f);
+  }
   return out;
 }
 
@@ -417,7 +416,7 @@ void GraphBuilder::AssociateFeatures() {
       // A feature an earlier pass matched: the graph already holds where it is (the old node is
       // on it), so the revisiting landmark must agree with it without the Sigma_assoc allowance.
       const bool revisit = std::find(used_before.begin(), used_before.end(), f.id) != used_before.end();
-      const Eigen::Matrix2d S = f.cov + (revisit ? 0.0 : sa2) * Eigen::Matrix2d::Identity() + c->second;
+      const Eigen::Matrix2d S = f.cov_m2 + (revisit ? 0.0 : sa2) * Eigen::Matrix2d::Identity() + c->second;
       const Eigen::Vector2d r = l - f.p_map;
       const double d2 = r.dot(S.inverse() * r);
       if (!(d2 <= params_.feature_gate_chi2)) continue;
@@ -427,7 +426,7 @@ void GraphBuilder::AssociateFeatures() {
     if (in_gate != 1) continue;
     // Another landmark inside the same feature's gate: ambiguous the other way round (a
     // landmark missing from the map next to one that is in it).
-    const Eigen::Matrix2d S = best.feature.cov + sa2 * Eigen::Matrix2d::Identity() + c->second;
+    const Eigen::Matrix2d S = best.feature.cov_m2 + sa2 * Eigen::Matrix2d::Identity() + c->second;
     const Eigen::Matrix2d S_inv = S.inverse();
     bool crowded = false;
     for (const auto& [tid2, st2] : landmark_of_track_) {
@@ -446,13 +445,13 @@ void GraphBuilder::AssociateFeatures() {
     if (std::find(used.begin(), used.end(), cand.feature.id) != used.end()) continue;
     LandmarkState& st = landmark_of_track_[cand.track_id];
     const MapFeature& f = cand.feature;
-    st.feature_id = f.id;
-    used.push_back(f.id);
-    const Eigen::Matrix2d Sf = f.cov + sa2 * Eigen::Matrix2d::Identity();
+    st.feature_id = static_cast<int32_t>(f.id);
+    used.push_back(static_cast<int32_t>(f.id));
+    const Eigen::Matrix2d Sf = f.cov_m2 + sa2 * Eigen::Matrix2d::Identity();
     if (f.cov_known && params_.fix_landmarks_with_known_feature) {
       graph_.mutable_variables()[graph_.VariableIndex(st.var_id)].value.head<2>() = f.p_map;
       graph_.SetFixed(st.var_id, true);
-      st.cov = f.cov;  // the node is now the surveyed feature
+      st.cov = f.cov_m2;  // the node is now the surveyed feature
       ++counters_.landmarks_fixed;
     } else if (IsPd(Embed(Sf), 2)) {
       st.feature_edge = graph_.AddPointPrior(st.var_id, f.p_map, Sf.inverse(), RobustKernel::Dcs(params_.feature_dcs_phi));

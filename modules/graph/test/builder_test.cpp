@@ -52,7 +52,7 @@ TEST_CASE("The builder smooths noisy global poses below the filter's error", "[g
     MapFeature f;
     f.id = static_cast<int32_t>(100 + j);
     f.p_map = drive.landmarks[j];
-    f.cov = 0.01 * Eigen::Matrix2d::Identity();
+    f.cov_m2 = 0.01 * Eigen::Matrix2d::Identity();
     f.cov_known = true;
     features.push_back(f);
   }
@@ -267,7 +267,7 @@ std::map<int32_t, int32_t> RevisitMatches(int feature_reuse_keyframes) {
   MapFeature pole;
   pole.id = 42;
   pole.p_map = Eigen::Vector2d(10.0, 5.0);
-  pole.cov = 0.01 * Eigen::Matrix2d::Identity();
+  pole.cov_m2 = 0.01 * Eigen::Matrix2d::Identity();
   pole.cov_known = true;
   GraphBuilder b(p, std::make_shared<PointFeatureMap>(std::vector<MapFeature>{pole}));
   std::mt19937 rng(4);

@@ -78,7 +78,7 @@ int RunBenchGraphOnline(const OnlineBenchArgs& a) {
     MapFeature f;
     f.id = static_cast<int32_t>(j);
     f.p_map = lms[j].p;
-    f.cov = 0.01 * Eigen::Matrix2d::Identity();
+    f.cov_m2 = 0.01 * Eigen::Matrix2d::Identity();
     f.cov_known = true;
     features.push_back(f);
   }

@@ -123,10 +123,10 @@ double LandmarkLogLikelihood(const SE2& x, const LandmarkObs* lms, size_t n, int
     const size_t k = map.NearestFeatures(mx, my, static_cast<size_t>(p.knn), idx, d2e);
     for (size_t j = 0; j < k; ++j) {
       const MapFeature& f = features[idx[j]];
-      const double sxx = rxx + f.cov(0, 0), sxy = rxy + f.cov(0, 1), syy = ryy + f.cov(1, 1);
+      const double sxx = rxx + f.cov_m2(0, 0), sxy = rxy + f.cov_m2(0, 1), syy = ryy + f.cov_m2(1, 1);
       const double det = sxx * syy - sxy * sxy;
       if (!(det > 0.0)) continue;
-      const double ex = mx - f.x, ey = my - f.y;
+      const double ex = mx - f.p_map.x(), ey = my - f.p_map.y();
       const double d2 = (syy * ex * ex - 2.0 * sxy * ex * ey + sxx * ey * ey) / det;
       if (!(d2 < p.gate_chi2)) continue;
       const double lw = std::log(DimensionWeight(z, f, p)) - 0.5 * d2;

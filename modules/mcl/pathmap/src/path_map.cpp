@@ -5,7 +5,6 @@
 #include <limits>
 
 #include <Eigen/LU>
-#include <nanoflann.hpp>
 
 #include "maploc/common/error.hpp"
 
@@ -71,9 +70,9 @@ bool PathMapData::Validate(std::string* error) const {
   }
   for (size_t i = 0; i < features.size(); ++i) {
     const MapFeature& f = features[i];
-    if (!Finite(f.x) || !Finite(f.y))
+    if (!Finite(f.p_map.x()) || !Finite(f.p_map.y()))
       return Fail(error, "path map feature " + std::to_string(i) + ": non-finite x or y");
-    const Eigen::Matrix2d& c = f.cov;
+    const Eigen::Matrix2d& c = f.cov_m2;
     if (!c.allFinite() || c(0, 0) <= 0.0 || c.determinant() <= 0.0 || std::abs(c(0, 1) - c(1, 0)) > 1e-12)
       return Fail(error, "path map feature " + std::to_string(i) +
                              ": cov must be symmetric positive definite [m^2]");
@@ -100,25 +99,6 @@ bool PathIndexParams::Validate(std::string* error) const {
   if (!(simplify_tolerance_m >= 0.0)) return Fail(error, "path index simplify_tolerance_m must be >= 0 [m]");
   return true;
 }
-
-// nanoflann dataset adaptor over the feature vector.
-struct PathMapIndex::FeatureTree {
-  struct Cloud {
-    const std::vector<MapFeature>* f;
-    size_t kdtree_get_point_count() const { return f->size(); }
-    double kdtree_get_pt(size_t i, size_t d) const { return d == 0 ? (*f)[i].x : (*f)[i].y; }
-    template <class Bbox>
-    bool kdtree_get_bbox(Bbox&) const { return false; }
-  };
-  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud, double>,
-                                                   Cloud, 2, uint32_t>;
-  explicit FeatureTree(const std::vector<MapFeature>* f)
-      : cloud{f}, tree(2, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
-    tree.buildIndex();
-  }
-  Cloud cloud;
-  Tree tree;
-};
 
 PathMapIndex::~PathMapIndex() = default;
 
@@ -255,20 +235,15 @@ PathMapIndex::PathMapIndex(PathMapData data, const PathIndexParams& params)
     }
   }
 
-  if (!data_.features.empty()) feature_tree_ = std::make_unique<FeatureTree>(&data_.features);
+  feature_index_ = FeatureIndex(data_.features);
   node_feature_count_.assign(data_.nodes.size(), 0);
   if (!data_.node_features.empty()) {
     for (size_t i = 0; i < data_.nodes.size(); ++i)
       node_feature_count_[i] = static_cast<int32_t>(data_.node_features[i].size());
-  } else if (feature_tree_) {
-    const double r2 = params_.node_feature_radius_m * params_.node_feature_radius_m;
-    std::vector<std::pair<uint32_t, double>> found;
-    for (size_t i = 0; i < data_.nodes.size(); ++i) {
-      const double q[2] = {data_.nodes[i].x, data_.nodes[i].y};
-      found.clear();
-      node_feature_count_[i] = static_cast<int32_t>(
-          feature_tree_->tree.radiusSearch(q, r2, found, nanoflann::SearchParams(32, 0.0f, false)));
-    }
+  } else if (!feature_index_.empty()) {
+    for (size_t i = 0; i < data_.nodes.size(); ++i)
+      node_feature_count_[i] = static_cast<int32_t>(feature_index_.CountWithinRadius(
+          Eigen::Vector2d(data_.nodes[i].x, data_.nodes[i].y), params_.node_feature_radius_m));
   }
 }
 
@@ -335,13 +310,12 @@ PathMatch PathMapIndex::Nearest(double x, double y, double heading_rad) const {
 PathMatch PathMapIndex::NearestPosition(double x, double y) const { return NearestImpl<false>(x, y, 0.0); }
 
 size_t PathMapIndex::NearestFeatures(double x, double y, size_t k, int32_t* indices, double* dist2) const {
-  if (!feature_tree_ || k == 0 || !std::isfinite(x) || !std::isfinite(y)) return 0;
+  if (feature_index_.empty() || k == 0 || !std::isfinite(x) || !std::isfinite(y)) return 0;
   constexpr size_t kMaxK = 16;
   k = std::min(k, kMaxK);
   uint32_t idx[kMaxK];
   double d2[kMaxK];
-  const double q[2] = {x, y};
-  const size_t n = feature_tree_->tree.knnSearch(q, k, idx, d2);
+  const size_t n = feature_index_.KNearest(Eigen::Vector2d(x, y), k, idx, d2);
   for (size_t i = 0; i < n; ++i) {
     indices[i] = static_cast<int32_t>(idx[i]);
     dist2[i] = d2[i];

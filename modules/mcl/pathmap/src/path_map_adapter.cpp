@@ -28,10 +28,7 @@ PathMapData FromMapPathMap(const map::PathMap& path) {
   const auto& features = path.features().features();
   d.features.reserve(features.size());
   for (const auto& f : features) {
-    MapFeature m;
-    m.x = f.p_map.x();
-    m.y = f.p_map.y();
-    m.cov = f.cov_m2;
+    MapFeature m = f;
     m.class_id = ClassFromKind(f.kind);
     m.width_m = -1.0;  // OSM point features carry no dimension
     d.features.push_back(m);

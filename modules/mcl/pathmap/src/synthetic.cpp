@@ -37,10 +37,10 @@ SyntheticWorld MakeSyntheticWorld(const SyntheticParams& p) {
       const Eigen::Vector2d f = q * Eigen::Vector2d(0.0, side * p.feature_offset_m);
       true_features.push_back(f);
       MapFeature mf;
-      mf.x = f.x() + p.feature_map_sigma_m * n01(rng);
-      mf.y = f.y() + p.feature_map_sigma_m * n01(rng);
+      mf.p_map.x() = f.x() + p.feature_map_sigma_m * n01(rng);
+      mf.p_map.y() = f.y() + p.feature_map_sigma_m * n01(rng);
       const double v = std::max(p.feature_map_sigma_m * p.feature_map_sigma_m, 1e-6);
-      mf.cov = Eigen::Matrix2d::Identity() * v;
+      mf.cov_m2 = Eigen::Matrix2d::Identity() * v;
       mf.class_id = 2;
       mf.width_m = p.feature_width_m;
       w.map.features.push_back(mf);

@@ -8,8 +8,17 @@
 
 using namespace maploc::pathmap;
 using maploc::SE2;
+using maploc::MapFeature;
 
 namespace {
+MapFeature Feature(double x, double y, const Eigen::Matrix2d& cov_m2, int8_t class_id, double width_m) {
+  MapFeature f;
+  f.p_map = {x, y};
+  f.cov_m2 = cov_m2;
+  f.class_id = class_id;
+  f.width_m = width_m;
+  return f;
+}
 constexpr double kDeg = M_PI / 180.0;
 
 PathMapData StraightPath(double length) {
@@ -75,7 +84,7 @@ TEST_CASE("Eq 8 trajectory distance sum by hand", "[pathmap][measurement]") {
 namespace {
 PathMapData WithFeatures(const std::vector<Eigen::Vector2d>& f, double sigma) {
   PathMapData d = StraightPath(100);
-  for (const auto& v : f) d.features.push_back({v.x(), v.y(), Eigen::Matrix2d::Identity() * sigma * sigma, 2, 0.3});
+  for (const auto& v : f) d.features.push_back(Feature(v.x(), v.y(), Eigen::Matrix2d::Identity() * sigma * sigma, 2, 0.3));
   return d;
 }
 LandmarkObs Obs(double x, double y, double sigma) {
@@ -112,7 +121,7 @@ TEST_CASE("Landmark likelihood of one landmark by hand", "[pathmap][measurement]
 
 TEST_CASE("Dimension check weight is 1 or 0.5", "[pathmap][measurement]") {
   MeasurementParams p;
-  MapFeature f{0, 0, Eigen::Matrix2d::Identity(), 2, 0.3};
+  MapFeature f = Feature(0, 0, Eigen::Matrix2d::Identity(), 2, 0.3);
   LandmarkObs z = Obs(0, 0, 1);
   REQUIRE(DimensionWeight(z, f, p) == 1.0);
   z.class_id = 3;  // sign vs pole
@@ -188,7 +197,7 @@ TEST_CASE("Landmark Mahalanobis distance matches the explicit formula for random
     const Eigen::Matrix2d cz = A * A.transpose() + 0.05 * Eigen::Matrix2d::Identity();
     const Eigen::Matrix2d cf = 0.3 * (B * B.transpose()) + 0.05 * Eigen::Matrix2d::Identity();
     PathMapData d = StraightPath(100);
-    d.features.push_back({50, 5, cf, 0, -1});
+    d.features.push_back(Feature(50, 5, cf, 0, -1));
     const PathMapIndex map(d, PathIndexParams{});
     const SE2 x(40 + 3 * u(rng), 3 * u(rng), M_PI * u(rng));
     const Eigen::Vector2d fz = x.Inverse() * Eigen::Vector2d(50, 5) + 0.4 * Eigen::Vector2d(u(rng), u(rng));

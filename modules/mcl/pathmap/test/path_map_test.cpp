@@ -9,8 +9,17 @@
 
 using namespace maploc::pathmap;
 using maploc::WrapAngle;
+using maploc::MapFeature;
 
 namespace {
+MapFeature Feature(double x, double y, const Eigen::Matrix2d& cov_m2, int8_t class_id, double width_m) {
+  MapFeature f;
+  f.p_map = {x, y};
+  f.cov_m2 = cov_m2;
+  f.class_id = class_id;
+  f.width_m = width_m;
+  return f;
+}
 
 // L-shaped chain (0,0) -> (10,0) -> (10,10).
 PathMapData LPath() {
@@ -39,7 +48,7 @@ TEST_CASE("PathMapData validation names the broken element", "[pathmap][map]") {
   d.nodes[0].x = std::numeric_limits<double>::quiet_NaN();
   REQUIRE_FALSE(d.Validate(&err));
   d = LPath();
-  d.features.push_back({1, 1, Eigen::Matrix2d::Zero(), 0, -1});
+  d.features.push_back(Feature(1, 1, Eigen::Matrix2d::Zero(), 0, -1));
   REQUIRE_FALSE(d.Validate(&err));
   REQUIRE(err.find("feature 0") != std::string::npos);
   PathMapData empty;
@@ -150,7 +159,7 @@ TEST_CASE("Grid nearest segment equals brute force over random queries", "[pathm
 TEST_CASE("Feature kd-tree k nearest and node feature counts", "[pathmap][map]") {
   PathMapData d = LPath();
   const Eigen::Matrix2d c = Eigen::Matrix2d::Identity() * 0.1;
-  d.features = {{1, 1, c, 0, -1}, {9, -2, c, 0, -1}, {12, 9, c, 0, -1}, {30, 30, c, 0, -1}};
+  d.features = {Feature(1, 1, c, 0, -1), Feature(9, -2, c, 0, -1), Feature(12, 9, c, 0, -1), Feature(30, 30, c, 0, -1)};
   PathIndexParams p;
   p.node_feature_radius_m = 5.0;
   const PathMapIndex idx(d, p);

@@ -104,7 +104,7 @@ SyntheticWorld RealWorld(const BenchOptions& o, PathMapData* pm, double* route_k
     std::vector<LandmarkObs> obs;
     const SE2 inv = w.truth[k + 1].Inverse();
     for (const MapFeature& f : pm->features) {
-      const Eigen::Vector2d bpos = inv * Eigen::Vector2d(f.x, f.y);
+      const Eigen::Vector2d bpos = inv * f.p_map;
       if (bpos.norm() > o.lm_range_m || u01(rng) < o.lm_miss) continue;
       LandmarkObs z;
       z.x_body_m = bpos.x() + o.lm_sigma_m * n01(rng);
@@ -151,7 +151,7 @@ RunResult RunOnce(const SyntheticWorld& w, std::shared_ptr<const PathMapIndex> i
     r.err_m.push_back(err);
     bool in_range = false;
     for (const MapFeature& mf : w.map.features)
-      if ((mf.x - t.x) * (mf.x - t.x) + (mf.y - t.y) * (mf.y - t.y) < r2) {
+      if ((mf.p_map.x() - t.x) * (mf.p_map.x() - t.x) + (mf.p_map.y() - t.y) * (mf.p_map.y() - t.y) < r2) {
         in_range = true;
         break;
       }

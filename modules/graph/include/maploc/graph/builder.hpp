@@ -17,6 +17,7 @@
 
 #include <Eigen/Core>
 
+#include "maploc/common/map_feature.hpp"
 #include "maploc/common/odometry.hpp"
 #include "maploc/common/se2.hpp"
 #include "maploc/graph/graph.hpp"
@@ -123,14 +124,8 @@ struct TracksInput {
   std::vector<TrackObservation> tracks;
 };
 
-struct MapFeature {
-  int32_t id = -1;
-  Eigen::Vector2d p_map;
-  Eigen::Matrix2d cov = Eigen::Matrix2d::Identity();
-  bool cov_known = false;     // surveyed feature: the landmark node is fixed on it
-};
-
-/// Sparse map features the landmarks are matched against (the map module provides them).
+/// Sparse map features the landmarks are matched against (the map module provides them; the
+/// type is common's MapFeature: id, p_map, cov_m2, cov_known = surveyed, the node is fixed on it).
 class FeatureMap {
  public:
   virtual ~FeatureMap() = default;
@@ -138,14 +133,14 @@ class FeatureMap {
   virtual std::vector<MapFeature> Near(const Eigen::Vector2d& p_map, double radius_m) const = 0;
 };
 
-/// A small in-memory feature map (linear search; fine for hundreds of features).
+/// An in-memory feature map over common's kd-tree (FeatureIndex).
 class PointFeatureMap : public FeatureMap {
  public:
-  explicit PointFeatureMap(std::vector<MapFeature> features) : features_(std::move(features)) {}
+  explicit PointFeatureMap(std::vector<MapFeature> features) : index_(std::move(features)) {}
   std::vector<MapFeature> Near(const Eigen::Vector2d& p_map, double radius_m) const override;
 
  private:
-  std::vector<MapFeature> features_;
+  FeatureIndex index_;
 };
 
 struct SmoothedPose {

@@ -11,7 +11,8 @@
 //  - the heading-aware nearest path segment (paper B, text after eq. 8: argmin over Path-Map
 //    poses of sqrt(dx^2 + dy^2 + dpsi_deg^2), which avoids matching a closer pose of the opposite
 //    direction), through a uniform grid of candidate segments per cell;
-//  - k-nearest sparse map features through a nanoflann kd-tree (2-D Euclidean, as the paper);
+//  - k-nearest sparse map features through common's FeatureIndex (nanoflann kd-tree, 2-D
+//    Euclidean, as the paper);
 //  - the number of features owned by each node (limit of the greedy association);
 //  - arc-length sampling of the path (uniform initialization along the Path-Map).
 #include <cstdint>
@@ -21,6 +22,7 @@
 
 #include <Eigen/Core>
 
+#include "maploc/common/map_feature.hpp"
 #include "maploc/common/se2.hpp"
 
 namespace maploc::pathmap {
@@ -32,16 +34,9 @@ struct PathNode {
   int32_t next = -1;         // index of the following node on the same chain, -1 at a chain end
 };
 
-struct MapFeature {
-  double x = 0.0;  // map frame [m]
-  double y = 0.0;  // map frame [m]
-  Eigen::Matrix2d cov = Eigen::Matrix2d::Identity();  // position covariance [m^2]
-  int8_t class_id = 0;   // landmark_obs_t.CLASS_* (0 = unknown)
-  double width_m = -1.0;  // expected dimension (pole/trunk diameter, sign width) [m], <= 0 unknown
-};
-
 struct PathMapData {
   std::vector<PathNode> nodes;
+  /// Common's MapFeature; the filter reads p_map, cov_m2, class_id and width_m.
   std::vector<MapFeature> features;
   /// Features owned by each node (the Path-Map tuple m_j = (p_j, l_1..l_k) of paper B). Either
   /// empty (then computed as the features within PathIndexParams::node_feature_radius_m) or one
@@ -144,8 +139,7 @@ class PathMapIndex {
   std::vector<int32_t> cell_segments_;
   std::vector<float> cell_lower_bound2_;  // per entry: squared distance lower bound [m^2], ascending per cell
   std::vector<int32_t> node_feature_count_;
-  struct FeatureTree;  // nanoflann kd-tree, kept out of the header
-  std::unique_ptr<FeatureTree> feature_tree_;
+  FeatureIndex feature_index_;  // over data_.features, same indices
 };
 
 }  // namespace maploc::pathmap
