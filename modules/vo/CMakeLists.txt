@@ -3,11 +3,11 @@
 maploc_add_library(maploc_vo
   SOURCES src/camera_model.cpp src/stereo_pose.cpp src/stereo_odometry.cpp src/planar.cpp
           src/mono_odometry.cpp
-  DEPS maploc_common Eigen3::Eigen fmt::fmt yaml-cpp
+  DEPS maploc_common Eigen3::Eigen fmt::fmt
        opencv_core opencv_imgproc opencv_features2d opencv_video opencv_calib3d)
 target_include_directories(maploc_vo PUBLIC ${OpenCV_INCLUDE_DIRS})
 
-maploc_add_adapter(maploc_vo_node node SOURCES vo_node.cpp DEPS maploc_runtime maploc_vo maploc_lcmtypes)
+maploc_add_adapter(maploc_vo_node node SOURCES vo_node.cpp camera_file.cpp DEPS maploc_runtime maploc_vo maploc_lcmtypes)
 maploc_add_adapter(maploc_vo_tools tools SOURCES vo_cli.cpp vo_bench.cpp vo_bench_mono.cpp
   DEPS maploc_runtime maploc_vo maploc_vo_node maploc_eval opencv_imgcodecs)
 

@@ -143,17 +143,31 @@ std::string ConfigNode::Get(const std::string& key, const char* default_value) c
   return Get(key, std::string(default_value));
 }
 
-std::vector<int> ConfigNode::Get(const std::string& key, const std::vector<int>& default_value) const {
-  state_->known[JoinPath(path_)].insert(key);
+namespace {
+template <typename T>
+std::vector<T> GetList(const ConfigState& s, const std::vector<std::string>& path, const std::string& key,
+                       const std::vector<T>& def, const char* expected, const std::string& where, YAML::Node* list) {
   bool found = false;
-  std::vector<int> v =
-      GetAs<std::vector<int>>(*state_, path_, key, default_value, "a list of integers", &found, Where(key));
-  YAML::Node list(YAML::NodeType::Sequence);
-  for (int x : v) list.push_back(x);
-  list.SetStyle(YAML::EmitterStyle::Flow);
-  SetEffective(state_->effective, path_, key, list);
+  std::vector<T> v = GetAs<std::vector<T>>(s, path, key, def, expected, &found, where);
+  *list = YAML::Node(YAML::NodeType::Sequence);
+  for (const T& x : v) list->push_back(x);
+  list->SetStyle(YAML::EmitterStyle::Flow);
   return v;
 }
+}  // namespace
+
+#define MAPLOC_CONFIG_GET_LIST(TYPE, EXPECTED)                                                          \
+  std::vector<TYPE> ConfigNode::Get(const std::string& key, const std::vector<TYPE>& default_value) const { \
+    state_->known[JoinPath(path_)].insert(key);                                                          \
+    YAML::Node list;                                                                                     \
+    std::vector<TYPE> v = GetList<TYPE>(*state_, path_, key, default_value, EXPECTED, Where(key), &list); \
+    SetEffective(state_->effective, path_, key, list);                                                   \
+    return v;                                                                                            \
+  }
+MAPLOC_CONFIG_GET_LIST(int, "a list of integers")
+MAPLOC_CONFIG_GET_LIST(double, "a list of numbers")
+MAPLOC_CONFIG_GET_LIST(std::string, "a list of strings")
+#undef MAPLOC_CONFIG_GET_LIST
 
 std::string ConfigNode::RequireString(const std::string& key) const {
   if (!Has(key)) throw Error(state_->file + ": " + JoinPath(path_, key) + ": required key is missing");

@@ -12,6 +12,7 @@
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/message_header.hpp"
+#include "maploc/runtime/params.hpp"
 #include "maploc/runtime/registry.hpp"
 #include "maploc/runtime/types.hpp"
 #include "maploc/stereo_frame_t.hpp"
@@ -25,13 +26,7 @@ namespace {
 class CameraModule : public Module {
  public:
   void Configure(const ConfigNode& cfg) override {
-    p_.kitti_dir = cfg.Get("kitti", p_.kitti_dir);
-    p_.log = cfg.Get("log", p_.log);
-    p_.channel = cfg.Get("channel", p_.channel);
-    p_.ground_truth_channel = cfg.Get("ground_truth_channel", p_.ground_truth_channel);
-    p_.stamp = cfg.Get("stamp", p_.stamp);
-    p_.loop = cfg.Get("loop", p_.loop);
-    p_.max_frames = cfg.Get("max_frames", p_.max_frames);
+    ReadParams(cfg, &p_);
     std::string why;
     if (!p_.Validate(&why)) throw Error(cfg.Where(why.substr(0, why.find(':'))) + why.substr(why.find(':')));
     if (!p_.kitti_dir.empty()) {

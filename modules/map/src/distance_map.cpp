@@ -32,6 +32,49 @@ void DistanceMap::SetGeometry(double x0, double y0, double res, int width, int h
   gy_max_ = static_cast<float>(height - 1);
 }
 
+namespace {
+
+// Samples every centre-line at res/2 and marks the cell of each sample; the cell keeps the id of
+// the (last) segment through it for the tangent look-up (algorithms.md §3.1).
+void RasteriseSeeds(const std::vector<RoadSegment>& segments, double x0, double y0, double res, double inv_res,
+                    int w, int h, std::vector<uint8_t>* seeds, std::vector<int32_t>* seed_segment) {
+  for (size_t i = 0; i < segments.size(); ++i) {
+    const RoadSegment& s = segments[i];
+    const int steps = static_cast<int>(std::ceil(s.length_m / (0.5 * res))) + 1;
+    for (int k = 0; k <= steps; ++k) {
+      const Eigen::Vector2d p = s.p_a + (s.p_b - s.p_a) * (static_cast<double>(k) / steps);
+      const long ix = std::lround((p.x() - x0) * inv_res);
+      const long iy = std::lround((p.y() - y0) * inv_res);
+      if (ix < 0 || iy < 0 || ix >= w || iy >= h) continue;
+      const size_t c = static_cast<size_t>(iy) * w + ix;
+      (*seeds)[c] = 1;
+      (*seed_segment)[c] = static_cast<int32_t>(i);
+    }
+  }
+}
+
+// The segment nearest to the centre p of cell (ix, iy) among the cell's EDT segment and those of
+// its 4 neighbours (`nearest` holds a segment id per cell); its distance in *best [m].
+int32_t NearestOfNeighbours(const std::vector<RoadSegment>& segments, const std::vector<int32_t>& nearest,
+                            const Eigen::Vector2d& p, int ix, int iy, int w, int h, double* best) {
+  const size_t c = static_cast<size_t>(iy) * w + ix;
+  int32_t best_seg = nearest[c];
+  *best = PointSegmentDistance(p, segments[best_seg].p_a, segments[best_seg].p_b);
+  const int32_t cand[4] = {ix > 0 ? nearest[c - 1] : best_seg, ix + 1 < w ? nearest[c + 1] : best_seg,
+                           iy > 0 ? nearest[c - w] : best_seg, iy + 1 < h ? nearest[c + w] : best_seg};
+  for (int k = 0; k < 4; ++k) {
+    if (cand[k] == best_seg) continue;
+    const double d = PointSegmentDistance(p, segments[cand[k]].p_a, segments[cand[k]].p_b);
+    if (d < *best) {
+      *best = d;
+      best_seg = cand[k];
+    }
+  }
+  return best_seg;
+}
+
+}  // namespace
+
 DistanceMap DistanceMap::Build(const RoadNetwork& network, const RasterParams& params) {
   const Eigen::Vector2d m = Eigen::Vector2d::Constant(params.margin_m);
   return Build(network, params, network.min_map() - m, network.max_map() + m);
@@ -62,24 +105,11 @@ DistanceMap DistanceMap::Build(const RoadNetwork& network, const RasterParams& p
   dm.segment_tangent_.resize(segments.size());
   for (size_t i = 0; i < segments.size(); ++i) dm.segment_tangent_[i] = segments[i].tangent.cast<float>();
 
-  // 1. Seeds: sample every centre-line at res/2 and mark the cell of each sample; the cell keeps
-  //    the id of the (last) segment through it for the tangent look-up (algorithms.md §3.1).
+  // 1. Seeds: the cells of the centre-lines.
   Stopwatch sw;
   std::vector<uint8_t> seeds(n, 0);
   std::vector<int32_t> seed_segment(n, -1);
-  for (size_t i = 0; i < segments.size(); ++i) {
-    const RoadSegment& s = segments[i];
-    const int steps = static_cast<int>(std::ceil(s.length_m / (0.5 * res))) + 1;
-    for (int k = 0; k <= steps; ++k) {
-      const Eigen::Vector2d p = s.p_a + (s.p_b - s.p_a) * (static_cast<double>(k) / steps);
-      const long ix = std::lround((p.x() - dm.x0_) * dm.inv_res_);
-      const long iy = std::lround((p.y() - dm.y0_) * dm.inv_res_);
-      if (ix < 0 || iy < 0 || ix >= w || iy >= h) continue;
-      const size_t c = static_cast<size_t>(iy) * w + ix;
-      seeds[c] = 1;
-      seed_segment[c] = static_cast<int32_t>(i);
-    }
-  }
+  RasteriseSeeds(segments, dm.x0_, dm.y0_, res, dm.inv_res_, w, h, &seeds, &seed_segment);
   dm.stats_.rasterise_ms = sw.ElapsedMs();
   sw.Restart();
   if (std::find(seeds.begin(), seeds.end(), 1) == seeds.end())
@@ -111,17 +141,9 @@ DistanceMap DistanceMap::Build(const RoadNetwork& network, const RasterParams& p
         continue;
       }
       const Eigen::Vector2d p(row_start.x() + ix * res, row_start.y());
-      int32_t best_seg = nearest[c];
-      double best = PointSegmentDistance(p, segments[best_seg].p_a, segments[best_seg].p_b);
-      const int32_t cand[4] = {ix > 0 ? nearest[c - 1] : best_seg, ix + 1 < w ? nearest[c + 1] : best_seg,
-                               iy > 0 ? nearest[c - w] : best_seg, iy + 1 < h ? nearest[c + w] : best_seg};
-      for (int k = 0; k < 4; ++k) {
-        if (cand[k] == best_seg) continue;
-        const double d = PointSegmentDistance(p, segments[cand[k]].p_a, segments[cand[k]].p_b);
-        if (d < best) { best = d; best_seg = cand[k]; }
-      }
+      double best = 0.0;
+      dm.segment_id_[c] = NearestOfNeighbours(segments, nearest, p, ix, iy, w, h, &best);
       dm.dist_m_[c] = static_cast<float>(best);
-      dm.segment_id_[c] = best_seg;
     }
   }
   dm.stats_.correct_ms = sw.ElapsedMs();

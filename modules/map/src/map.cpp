@@ -1,7 +1,6 @@
 #include "maploc/map/map.hpp"
 
 #include <cstring>
-#include <sstream>
 
 #include "maploc/common/error.hpp"
 #include "maploc/common/time.hpp"
@@ -51,26 +50,6 @@ uint64_t MapParams::Hash() const {
   f.Pod(raster.max_cells);
   f.Pod(raster.subpixel_correction);
   return f.h;
-}
-
-std::string MapParams::ToYaml() const {
-  std::ostringstream s;
-  s.precision(12);
-  auto list = [](const std::vector<std::string>& v) {
-    std::string out = "[";
-    for (size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + v[i];
-    return out + "]";
-  };
-  s << "projection:\n  kind: " << ToString(projection.kind) << "\n  auto_origin: "
-    << (projection.auto_origin ? "true" : "false") << "\n  origin_lat_deg: " << projection.origin_lat_deg
-    << "\n  origin_lon_deg: " << projection.origin_lon_deg << "\n  utm_zone: " << projection.utm_zone
-    << "\nosm:\n  drivable_highways: " << list(osm.drivable_highways)
-    << "\n  feature_tags: " << list(osm.feature_tags) << "\n  lane_width_m: " << osm.lane_width_m
-    << "\n  default_half_width_m: " << osm.default_half_width_m << "\n  feature_sigma_m: " << osm.feature_sigma_m
-    << "\nraster:\n  resolution_m: " << raster.resolution_m << "\n  margin_m: " << raster.margin_m
-    << "\n  max_cells: " << raster.max_cells << "\n  subpixel_correction: "
-    << (raster.subpixel_correction ? "true" : "false") << "\n";
-  return s.str();
 }
 
 Map Map::Compile(const std::string& osm_path, const MapParams& params) {

@@ -103,7 +103,7 @@ TEST_CASE("malformed, empty and out-of-range OSM give clear errors", "[map][osm]
   REQUIRE_THROWS_AS(LoadOsm(garbage, OsmParams{}), maploc::Error);
 }
 
-TEST_CASE("config: unknown keys and tags are errors naming the closest valid one", "[map][osm][config]") {
+TEST_CASE("config: unknown highway values and malformed tags are errors", "[map][osm][config]") {
   OsmParams p;
   p.drivable_highways = {"residential", "residental"};
   std::string why;
@@ -114,19 +114,6 @@ TEST_CASE("config: unknown keys and tags are errors naming the closest valid one
   REQUIRE_FALSE(p.Validate(&why));
   CHECK_THAT(why, Catch::Contains("key=value"));
 
-  REQUIRE_THROWS_WITH(LoadMapParams(TempFile("c1.yaml", "raster:\n  resoluton_m: 0.5\n")),
-                      Catch::Contains("raster.resoluton_m") && Catch::Contains("resolution_m"));
-  REQUIRE_THROWS_WITH(LoadMapParams(TempFile("c2.yaml", "rastr: {}\n")), Catch::Contains("'raster'"));
-  REQUIRE_THROWS_WITH(LoadMapParams(TempFile("c3.yaml", "raster:\n  resolution_m: fine\n")),
-                      Catch::Contains("line 2") && Catch::Contains("a number"));
-  REQUIRE_THROWS_WITH(LoadMapParams(TempFile("c4.yaml", "osm:\n  drivable_highways: [primary, highway]\n")),
-                      Catch::Contains("'highway' is not an OSM highway"));
-  REQUIRE_THROWS_WITH(LoadMapParams(TempFile("c5.yaml", "projection: {kind: mercator}\n")), Catch::Contains("utm"));
-  const MapParams ok = LoadMapParams(TempFile("c6.yaml",
-      "projection: {kind: utm}\nosm: {drivable_highways: [primary, residential]}\nraster: {resolution_m: 0.25}\n"));
-  CHECK(ok.projection.kind == ProjectionKind::kUtm);
-  CHECK(ok.osm.drivable_highways.size() == 2);
-  CHECK(ok.raster.resolution_m == 0.25);
 }
 
 TEST_CASE("bundled KITTI 06 GPS fixes lie near the drivable roads and on their Path-Map", "[map][osm][real]") {

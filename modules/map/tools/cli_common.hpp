@@ -17,6 +17,9 @@ struct MapOptions {
 
 void AddMapOptions(CLI::App* app, MapOptions* o);
 MapParams ParamsFrom(const MapOptions& o);
+/// MapParams from a YAML file (sections projection, osm, raster) through the parameter archive:
+/// unknown keys (closest-key hint), wrong types and out-of-range values throw naming file:line.
+MapParams ReadMapParamsFile(const std::string& yaml_path);
 
 /// `<project>/../shared/data/<rel>`
 std::string DefaultDataPath(const std::string& rel);

@@ -10,6 +10,7 @@
 #include "maploc/common/time.hpp"
 #include "maploc/map/map.hpp"
 #include "maploc/runtime/cli.hpp"
+#include "maploc/runtime/params.hpp"
 #include "maploc/common/build_paths.hpp"
 
 namespace maploc::map::cli_detail {
@@ -21,8 +22,18 @@ void AddMapOptions(CLI::App* app, MapOptions* o) {
   app->add_option("--resolution", o->resolution_m, "Raster cell size [m] (overrides the config)");
 }
 
+MapParams ReadMapParamsFile(const std::string& yaml_path) {
+  const runtime::ConfigNode root = runtime::ConfigNode::LoadFile(yaml_path);
+  MapParams p;
+  runtime::ReadParams(root, &p);
+  root.CheckAllUsed();
+  std::string why;
+  if (!p.Validate(&why)) throw Error(yaml_path + ": " + why);
+  return p;
+}
+
 MapParams ParamsFrom(const MapOptions& o) {
-  MapParams p = o.config.empty() ? MapParams{} : LoadMapParams(o.config);
+  MapParams p = o.config.empty() ? MapParams{} : ReadMapParamsFile(o.config);
   if (!o.drivable.empty()) {
     p.osm.drivable_highways.clear();
     std::stringstream ss(o.drivable);

@@ -12,6 +12,7 @@
 #include "maploc/place_match_t.hpp"
 #include "maploc/placerec/dird.hpp"
 #include "maploc/placerec/matcher.hpp"
+#include "maploc/runtime/params.hpp"
 #include "maploc/runtime/registry.hpp"
 
 namespace maploc::placerec {
@@ -23,26 +24,23 @@ struct NodeParams {
   std::string database;               // place database file (maploc placedb build)
   std::string input = "CAMERA_PANO";  // pano_frame_t
   std::string output = "PLACE_MATCH"; // place_match_t
-  MatcherParams matcher;
+  MatcherParams matcher;              // its keys sit directly in the module's section
+
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit("database", &database, "-", "place database file (maploc placedb build)");
+    a->Visit("input", &input, "-", "pano_frame_t channel");
+    a->Visit("output", &output, "-", "place_match_t channel");
+    matcher.Serialize(a);
+  }
 };
 
 class PlacerecModule : public Module {
  public:
   void Configure(const ConfigNode& cfg) override {
-    p_.database = cfg.Get("database", p_.database);
-    p_.input = cfg.Get("input", p_.input);
-    p_.output = cfg.Get("output", p_.output);
-    MatcherParams& m = p_.matcher;
-    m.window_size = cfg.Get("window_size", m.window_size);
-    m.global_every = cfg.Get("global_every", m.global_every);
-    m.min_probability = cfg.Get("min_probability", m.min_probability);
-    m.min_margin = cfg.Get("min_margin", m.min_margin);
-    m.exclusion_radius = cfg.Get("exclusion_radius", m.exclusion_radius);
-    m.max_unconfident = cfg.Get("max_unconfident", m.max_unconfident);
-    m.num_top = cfg.Get("num_top", m.num_top);
-    m.sequence_length = cfg.Get("sequence_length", m.sequence_length);
+    ReadParams(cfg, &p_);
     std::string why;
-    if (!m.Validate(&why)) throw Error(cfg.Where(why.substr(8, why.find(' ') - 8)) + ": " + why);
+    if (!p_.matcher.Validate(&why)) throw Error(cfg.Where(why.substr(8, why.find(' ') - 8)) + ": " + why);
     if (p_.database.empty()) throw Error(cfg.Where("database") + ": a place database file is required");
     db_ = std::make_unique<PlaceDatabase>(PlaceDatabase::Load(p_.database));
     if (db_->size() == 0) throw Error(cfg.Where("database") + ": " + p_.database + " has no nodes");

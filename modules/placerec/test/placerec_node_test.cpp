@@ -10,7 +10,10 @@
 #include "maploc/place_match_t.hpp"
 #include "maploc/placerec/placedb.hpp"
 #include "placerec_node.hpp"
+#include "maploc/placerec/matcher.hpp"
+#include "maploc/placerec/sad_baseline.hpp"
 #include "maploc/runtime/lcm_log.hpp"
+#include "maploc/runtime/params.hpp"
 #include "maploc/runtime/runtime.hpp"
 #include "maploc/common/build_paths.hpp"
 
@@ -88,4 +91,38 @@ TEST_CASE("placerec node matches replayed KITTI frames and skips a malformed fra
   }
   CHECK(matches == written - 1);
   CHECK(near >= (matches * 8) / 10);
+}
+
+TEST_CASE("placerec parameters are read strictly through the parameter archive", "[placerec][config]") {
+  using runtime::ConfigNode;
+  using runtime::ReadParams;
+  const ConfigNode ok = ConfigNode::FromString(
+      "spacing_m: 3\nnum_cameras: 6\ndird: {mode: compat, work_height: 240}\n", "placedb.yaml");
+  PlaceDbBuildParams b;
+  ReadParams(ok, &b);
+  ok.CheckAllUsed();
+  CHECK(b.spacing_m == 3.0);
+  CHECK(b.num_cameras == 6);
+  CHECK(b.dird.mode == DirdMode::kCompat);
+  CHECK(b.dird.work_height == 240);
+  CHECK(b.dird.work_width == DirdParams{}.work_width);
+  std::string why;
+  CHECK(b.Validate(&why));
+  CHECK(params::Check(MatcherParams{}).empty());
+  CHECK(params::Check(PlaceDbFitParams{}).empty());
+  CHECK(params::Check(PatchSadParams{}).empty());
+
+  MatcherParams m;
+  ReadParams(ConfigNode::FromString("sequence_speeds: [1, 2]\nnum_top: 10\n", "m.yaml"), &m);
+  CHECK(m.sequence_speeds == std::vector<double>{1.0, 2.0});
+  CHECK(m.num_top == 10);
+  const ConfigNode typo = ConfigNode::FromString("window_sise: 4\n", "m.yaml");
+  ReadParams(typo, &m);
+  REQUIRE_THROWS_WITH(typo.CheckAllUsed(), Catch::Contains("m.yaml:1") && Catch::Contains("window_size"));
+  REQUIRE_THROWS_WITH(ReadParams(ConfigNode::FromString("num_top: 99\n", "m.yaml"), &m),
+                      Catch::Contains("m.yaml:1") && Catch::Contains("num_top") && Catch::Contains("[1, 32]"));
+  REQUIRE_THROWS_WITH(ReadParams(ConfigNode::FromString("min_margin: wide\n", "m.yaml"), &m),
+                      Catch::Contains("m.yaml:1") && Catch::Contains("expected a number"));
+  REQUIRE_THROWS_WITH(ReadParams(ConfigNode::FromString("dird: {pooling: dence}\n", "p.yaml"), &b),
+                      Catch::Contains("p.yaml:1") && Catch::Contains("dense"));
 }

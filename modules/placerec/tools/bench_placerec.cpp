@@ -213,13 +213,7 @@ std::vector<double> NegL1Matrix(const std::vector<uint8_t>& qd, const std::vecto
   return s;
 }
 
-int RunBench(const BenchOptions& o) {
-  cv::setNumThreads(1);  // one core: the issue's speed targets are single-threaded
-  const std::string data = ResolveDataDir(o.data_dir, "vpr_corridor_vprbench");
-  const std::string qdir = o.query_dir.empty() ? data + "/query" : o.query_dir;
-  const std::string rdir = o.ref_dir.empty() ? data + "/ref" : o.ref_dir;
-  const std::string gt_csv = o.gt_csv.empty() ? data + "/ground_truth.csv" : o.gt_csv;
-  const std::string scores_dir = o.scores_dir.empty() ? data + "/vprbench_precomputed_scores" : o.scores_dir;
+DirdParams DirdFromOptions(const BenchOptions& o) {
   DirdParams dp;
   if (o.mode == "compat") dp.mode = DirdMode::kCompat;
   else if (o.mode != "improved") throw Error("--mode must be improved or compat, got '" + o.mode + "'");
@@ -229,21 +223,224 @@ int RunBench(const BenchOptions& o) {
   dp.dense_stride_px = o.stride;
   std::string err;
   if (!dp.Validate(&err)) throw Error(err);
-  auto tag_of = [](const DirdParams& p) {
-    return std::string(p.mode == DirdMode::kCompat ? "DIRD compat" : p.pooling == DirdPooling::kDense ? "DIRD+ dense" : "DIRD+");
-  };
+  return dp;
+}
 
-  const auto qfiles = ListImages(qdir), rfiles = ListImages(rdir);
-  const VprGroundTruth gt = ReadVprGroundTruth(gt_csv);
-  if (gt.size() != qfiles.size())
-    throw Error(gt_csv + ": " + std::to_string(gt.size()) + " ground-truth rows but " +
-                std::to_string(qfiles.size()) + " query images in " + qdir);
+std::string TagOf(const DirdParams& p) {
+  return std::string(p.mode == DirdMode::kCompat ? "DIRD compat" : p.pooling == DirdPooling::kDense ? "DIRD+ dense" : "DIRD+");
+}
+
+// The query and reference traversals and their ground truth.
+struct VprData {
+  std::string qdir, rdir;
+  VprGroundTruth gt;
   std::vector<cv::Mat> qimg, rimg;
-  for (const auto& f : qfiles) qimg.push_back(ReadImage(f));
-  for (const auto& f : rfiles) rimg.push_back(ReadImage(f));
-  const int nq = static_cast<int>(qimg.size()), nr = static_cast<int>(rimg.size());
-  std::printf("placerec bench: %d queries (%s), %d references (%s), %dx%d px\n", nq, qdir.c_str(), nr, rdir.c_str(),
-              qimg[0].cols, qimg[0].rows);
+  int nq = 0, nr = 0;
+};
+
+VprData LoadVprData(const std::string& qdir, const std::string& rdir, const std::string& gt_csv) {
+  VprData d;
+  d.qdir = qdir;
+  d.rdir = rdir;
+  const auto qfiles = ListImages(qdir), rfiles = ListImages(rdir);
+  d.gt = ReadVprGroundTruth(gt_csv);
+  if (d.gt.size() != qfiles.size())
+    throw Error(gt_csv + ": " + std::to_string(d.gt.size()) + " ground-truth rows but " +
+                std::to_string(qfiles.size()) + " query images in " + qdir);
+  for (const auto& f : qfiles) d.qimg.push_back(ReadImage(f));
+  for (const auto& f : rfiles) d.rimg.push_back(ReadImage(f));
+  d.nq = static_cast<int>(d.qimg.size());
+  d.nr = static_cast<int>(d.rimg.size());
+  return d;
+}
+
+// The headline descriptor, then the other DIRD variants for comparison.
+std::vector<DirdParams> Variants(const DirdParams& dp, bool with_variants) {
+  std::vector<DirdParams> variants = {dp};
+  if (with_variants) {
+    DirdParams other = dp;
+    other.mode = DirdMode::kImproved;
+    other.pooling = dp.pooling == DirdPooling::kDense ? DirdPooling::kSparse : DirdPooling::kDense;
+    if (dp.mode == DirdMode::kImproved) variants.push_back(other);
+    DirdParams compat;
+    compat.mode = DirdMode::kCompat;
+    if (dp.mode != DirdMode::kCompat) variants.push_back(compat);
+  }
+  return variants;
+}
+
+// One DIRD variant: single-image and sequential rows; the headline (v == 0) also runs the
+// confidence-triggered matcher and reports its extraction time.
+void EvaluateVariant(size_t v, const DirdParams& variant, const VprData& d, const MatcherParams& mp,
+                     const std::string& seq_tag, std::vector<Row>* rows, JsonObject* res, double* extract_small_ms) {
+  DirdExtractor vex(variant);
+  const double c0 = ThreadCpuMs();
+  const auto qd = DescribeAll(&vex, d.qimg), rd = DescribeAll(&vex, d.rimg);
+  if (v == 0) *extract_small_ms = (ThreadCpuMs() - c0) / (d.nq + d.nr);
+  const std::string tag = TagOf(variant);
+  const auto s = NegL1Matrix(qd, rd, static_cast<size_t>(vex.descriptor_bytes()));
+  const VprMetrics raw = EvaluateScoreMatrix(s, d.nq, d.nr, d.gt);
+  const VprMetrics ratio = RatioScore(s, d.nq, d.nr, mp.exclusion_radius, d.gt);
+  const SeqOutcome seq = RunSequential(variant, qd, rd, mp, d.gt);
+  rows->push_back({tag + " single (ratio)", "this run", ratio});
+  rows->push_back({tag + " single (-L1)", "this run", raw});
+  rows->push_back({tag + seq_tag + " (ratio)", "this run", seq.ratio});
+  rows->push_back({tag + seq_tag + " (prob)", "this run", seq.prob});
+  std::printf("%s: logistic fitted on the reference traversal d0 = %.0f, alpha = %.3g (%zu same / %zu other pairs); "
+              "%d of %d queries ran a global search\n",
+              tag.c_str(), seq.fit.d0, seq.fit.alpha, seq.fit.positives, seq.fit.negatives, seq.globals, d.nq);
+  if (v == 0) {
+    res->Add("auc_pr_single", ratio.auc_pr).Add("auc_pr_seq", seq.ratio.auc_pr);
+    res->Add("recall1_single", ratio.recall1).Add("recall1_seq", seq.ratio.recall1);
+    res->Add("recall5_single", ratio.recall5).Add("recall10_single", ratio.recall10);
+    res->Add("recall5_seq", seq.ratio.recall5).Add("recall10_seq", seq.ratio.recall10);
+    res->Add("auc_pr_single_raw", raw.auc_pr).Add("auc_pr_seq_prob", seq.prob.auc_pr);
+    // The confidence-triggered global search, with the reference-fitted logistic.
+    MatcherParams trig = mp;
+    trig.min_margin = MatcherParams().min_margin;
+    const SeqOutcome t = RunSequential(variant, qd, rd, trig, d.gt);
+    rows->push_back({tag + seq_tag + " conf.-trig. (ratio)", "this run", t.ratio});
+    res->Add("auc_pr_seq_conftrigger", t.ratio.auc_pr).Add("recall1_seq_conftrigger", t.ratio.recall1);
+    std::printf("%s with the confidence trigger (margin >= %.2f): %d of %d queries ran a global search\n", tag.c_str(),
+                trig.min_margin, t.globals, d.nq);
+  } else {
+    const std::string key = variant.mode == DirdMode::kCompat ? "compat"
+                            : variant.pooling == DirdPooling::kDense ? "dense" : "sparse";
+    res->Add("auc_pr_single_" + key, ratio.auc_pr).Add("auc_pr_single_raw_" + key, raw.auc_pr);
+    res->Add("auc_pr_seq_" + key, seq.ratio.auc_pr).Add("recall1_single_" + key, ratio.recall1);
+    res->Add("recall1_seq_" + key, seq.ratio.recall1);
+  }
+}
+
+// Patch-normalised SAD baseline.
+void EvaluateSad(const VprData& d, int exclusion, std::vector<Row>* rows, JsonObject* res) {
+  std::vector<std::vector<float>> qs, rs;
+  for (const auto& im : d.qimg) qs.push_back(PatchSadDescriptor(im));
+  for (const auto& im : d.rimg) rs.push_back(PatchSadDescriptor(im));
+  std::vector<double> ssad(static_cast<size_t>(d.nq) * d.nr);
+  for (int q = 0; q < d.nq; ++q)
+    for (int r = 0; r < d.nr; ++r) ssad[size_t(q) * d.nr + r] = -PatchSadDistance(qs[q], rs[r]);
+  const VprMetrics sad = EvaluateScoreMatrix(ssad, d.nq, d.nr, d.gt);
+  const VprMetrics sad_ratio = RatioScore(ssad, d.nq, d.nr, exclusion, d.gt);
+  rows->push_back({"patch-norm. SAD 64x48 (-SAD)", "this run", sad});
+  rows->push_back({"patch-norm. SAD 64x48 (ratio)", "this run", sad_ratio});
+  res->Add("auc_pr_sad", sad.auc_pr).Add("auc_pr_sad_ratio", sad_ratio.auc_pr).Add("recall1_sad", sad.recall1);
+}
+
+// Published descriptors: VPR-Bench score matrices through the same evaluation.
+void AddPublishedRows(const std::string& scores_dir, const VprGroundTruth& gt, std::vector<Row>* rows) {
+  if (!fs::is_directory(scores_dir)) {
+    std::printf("(no published score matrices at %s: their rows are skipped)\n", scores_dir.c_str());
+    return;
+  }
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(scores_dir)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() > 11 && name.substr(name.size() - 11) == "_scores.csv") files.push_back(e.path().string());
+  }
+  std::sort(files.begin(), files.end());
+  for (const auto& f : files) {
+    int rr = 0, cc = 0;
+    const auto m = ReadMatrixCsv(f, &rr, &cc);
+    const std::string name = fs::path(f).filename().string();
+    rows->push_back({name.substr(0, name.size() - 11), "VPR-Bench matrix", EvaluateScoreMatrix(m, rr, cc, gt)});
+  }
+}
+
+struct ExtractTiming {
+  double ms = 0, bgr_ms = 0, wall_ms = 0;
+};
+
+// Extraction on a 1024 x 768 camera image (a reference image scaled up: real content).
+ExtractTiming TimeExtraction(const BenchOptions& o, DirdExtractor& ex, const cv::Mat& ref0, const cv::Size& small,
+                             double extract_small_ms) {
+  cv::Mat big_bgr, big_gray;
+  cv::resize(ref0, big_bgr, cv::Size(1024, 768), 0, 0, cv::INTER_LINEAR);
+  cv::cvtColor(big_bgr, big_gray, cv::COLOR_BGR2GRAY);
+  std::vector<uint8_t> out(static_cast<size_t>(ex.descriptor_bytes()));
+  std::vector<double> all;
+  const double extract_ms = MedianMs(o.timing_repeats, [&](int) { ex.Compute(big_gray, cv::Mat(), out.data()); }, &all);
+  const double extract_p90 = Percentile(all, 90), extract_wall = g_last_wall_ms;
+  const double extract_bgr_ms = MedianMs(o.timing_repeats, [&](int) { ex.Compute(big_bgr, cv::Mat(), out.data()); });
+  std::printf("\ntimings (one thread; medians of thread CPU time, wall-clock medians in brackets: the 2-core\n"
+              "machine is shared with many compiling processes, so wall time is dominated by preemption)\n");
+  std::printf("  DIRD extraction 1024x768 grey   %8.3f ms  (p90 %.3f, %d runs; wall %.3f)\n", extract_ms, extract_p90,
+              o.timing_repeats, extract_wall);
+  std::printf("  DIRD extraction 1024x768 BGR    %8.3f ms  (incl. grey conversion)\n", extract_bgr_ms);
+  std::printf("  DIRD extraction %dx%d           %8.3f ms\n", small.width, small.height, extract_small_ms);
+  return {extract_ms, extract_bgr_ms, extract_wall};
+}
+
+// Search: 10,000 nodes x 6 cameras of random descriptors (global, streaming floor, window,
+// tracking with the sequence score).
+void TimeSearch(const BenchOptions& o, int B, const ExtractTiming& ext, JsonObject* res) {
+  const size_t N = 10000;
+  const PlaceDatabase big = RandomDatabase(N, 6);
+  PlaceMatcher bm(big, MatcherParams());
+  std::vector<uint8_t> q(6 * static_cast<size_t>(B));
+  FillRandom(q.data(), q.size(), 777);
+  int sink = 0;
+  std::vector<double> all;
+  bm.SearchGlobal(q.data());  // warm-up
+  const double global_ms = MedianMs(15, [&](int) { sink += bm.SearchGlobal(q.data()).node; }, &all);
+  const double global_p90 = Percentile(all, 90), global_wall = g_last_wall_ms;
+  uint64_t sink2 = 0;
+  const double stream_ms = StreamMs(big, N, 15, &sink2), stream_wall = g_last_wall_ms;
+  MatcherParams wp;
+  wp.window_size = 20;
+  PlaceMatcher wm(big, wp);
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<size_t> pos(0, N - 30);
+  // Cold: a window at a random place (its descriptors not in cache); warm: the same window again,
+  // the steady state when the vehicle advances by a node or less per frame.
+  const double window_cold_us =
+      1e3 * MedianMs(500, [&](int) { const size_t b = pos(rng); sink += wm.SearchRange(q.data(), b, b + 21).node; });
+  const double window_cold_wall = 1e3 * g_last_wall_ms;
+  const double window_warm_us = 1e3 * MedianMs(500, [&](int) { sink += wm.SearchRange(q.data(), 5000, 5021).node; });
+  // Tracking along the database with the matcher (window of 20 + sequence score over L frames):
+  // per-frame Match() time of the windowed frames (the first frame is a global search).
+  MatcherParams tp = wp;
+  tp.sequence_length = o.seq_length;
+  tp.global_every = 0;
+  tp.min_probability = 0;
+  tp.min_margin = 0;
+  PlaceMatcher tm(big, tp);
+  std::vector<double> track_us;
+  for (size_t t = 1000; t < 1400; ++t) {
+    const double c0 = ThreadCpuMs();
+    const MatchResult r = tm.Match(big.NodeDescriptors(t));
+    if (!r.global) track_us.push_back(1e3 * (ThreadCpuMs() - c0));
+    sink += r.node;
+  }
+  const double track_seq_us = Percentile(track_us, 50), track_seq_p90 = Percentile(track_us, 90);
+  std::printf("  global search 10k x 6 cams      %8.3f ms  (p90 %.3f; %.0f MB; wall %.3f)\n", global_ms, global_p90,
+              N * 6.0 * B / 1e6, global_wall);
+  std::printf("  streaming read, same bytes      %8.3f ms  (bandwidth floor, %.1f GB/s; wall %.3f): search / floor = %.2f\n",
+              stream_ms, N * 6.0 * B / stream_ms / 1e6, stream_wall, global_ms / stream_ms);
+  std::printf("  window search 21 x 6 cams       %8.1f us cold (wall %.1f), %.1f us warm\n", window_cold_us,
+              window_cold_wall, window_warm_us);
+  res->Add("extract_ms", ext.ms).Add("extract_bgr_ms", ext.bgr_ms);
+  res->Add("global_search_10k_ms", global_ms).Add("stream_floor_10k_ms", stream_ms);
+  res->Add("extract_wall_ms", ext.wall_ms).Add("global_search_10k_wall_ms", global_wall);
+  res->Add("timing_clock", "thread_cpu");
+  std::printf("  tracking Match() w=20 L=%d       %8.1f us median, p90 %.1f (sequence score, 400 frames)\n",
+              o.seq_length, track_seq_us, track_seq_p90);
+  res->Add("track_match_us", track_seq_us);
+  res->Add("window_search_us", window_cold_us).Add("window_search_warm_us", window_warm_us);
+  if (sink == -12345 || sink2 == 1) std::printf(" ");
+}
+
+int RunBench(const BenchOptions& o) {
+  cv::setNumThreads(1);  // one core: the speed targets are single-threaded
+  const std::string data = ResolveDataDir(o.data_dir, "vpr_corridor_vprbench");
+  const std::string qdir = o.query_dir.empty() ? data + "/query" : o.query_dir;
+  const std::string rdir = o.ref_dir.empty() ? data + "/ref" : o.ref_dir;
+  const std::string gt_csv = o.gt_csv.empty() ? data + "/ground_truth.csv" : o.gt_csv;
+  const std::string scores_dir = o.scores_dir.empty() ? data + "/vprbench_precomputed_scores" : o.scores_dir;
+  const DirdParams dp = DirdFromOptions(o);
+  const VprData d = LoadVprData(qdir, rdir, gt_csv);
+  std::printf("placerec bench: %d queries (%s), %d references (%s), %dx%d px\n", d.nq, qdir.c_str(), d.nr, rdir.c_str(),
+              d.qimg[0].cols, d.qimg[0].rows);
 
   MatcherParams mp;  // paper A's policy: window around the last match, global search every k frames
   mp.window_size = o.window;
@@ -255,167 +452,22 @@ int RunBench(const BenchOptions& o) {
   const int exclusion = mp.exclusion_radius;
   const std::string seq_tag = " seq. w=" + std::to_string(o.window) + " L=" + std::to_string(o.seq_length);
 
-  // ---- the headline descriptor, then the other DIRD variants for comparison ----
-  std::vector<DirdParams> variants = {dp};
-  if (o.variants) {
-    DirdParams other = dp;
-    other.mode = DirdMode::kImproved;
-    other.pooling = dp.pooling == DirdPooling::kDense ? DirdPooling::kSparse : DirdPooling::kDense;
-    if (dp.mode == DirdMode::kImproved) variants.push_back(other);
-    DirdParams compat;
-    compat.mode = DirdMode::kCompat;
-    if (dp.mode != DirdMode::kCompat) variants.push_back(compat);
-  }
+  const std::vector<DirdParams> variants = Variants(dp, o.variants);
   std::vector<Row> rows;
   JsonObject res;
   DirdExtractor ex(dp);
-  const int B = ex.descriptor_bytes();
   double extract_small_ms = 0;
-  for (size_t v = 0; v < variants.size(); ++v) {
-    DirdExtractor vex(variants[v]);
-    const double c0 = ThreadCpuMs();
-    const auto qd = DescribeAll(&vex, qimg), rd = DescribeAll(&vex, rimg);
-    if (v == 0) extract_small_ms = (ThreadCpuMs() - c0) / (nq + nr);
-    const std::string tag = tag_of(variants[v]);
-    const auto s = NegL1Matrix(qd, rd, static_cast<size_t>(vex.descriptor_bytes()));
-    const VprMetrics raw = EvaluateScoreMatrix(s, nq, nr, gt), ratio = RatioScore(s, nq, nr, exclusion, gt);
-    const SeqOutcome seq = RunSequential(variants[v], qd, rd, mp, gt);
-    rows.push_back({tag + " single (ratio)", "this run", ratio});
-    rows.push_back({tag + " single (-L1)", "this run", raw});
-    rows.push_back({tag + seq_tag + " (ratio)", "this run", seq.ratio});
-    rows.push_back({tag + seq_tag + " (prob)", "this run", seq.prob});
-    std::printf("%s: logistic fitted on the reference traversal d0 = %.0f, alpha = %.3g (%zu same / %zu other pairs); "
-                "%d of %d queries ran a global search\n",
-                tag.c_str(), seq.fit.d0, seq.fit.alpha, seq.fit.positives, seq.fit.negatives, seq.globals, nq);
-    if (v == 0) {
-      res.Add("auc_pr_single", ratio.auc_pr).Add("auc_pr_seq", seq.ratio.auc_pr);
-      res.Add("recall1_single", ratio.recall1).Add("recall1_seq", seq.ratio.recall1);
-      res.Add("recall5_single", ratio.recall5).Add("recall10_single", ratio.recall10);
-      res.Add("recall5_seq", seq.ratio.recall5).Add("recall10_seq", seq.ratio.recall10);
-      res.Add("auc_pr_single_raw", raw.auc_pr).Add("auc_pr_seq_prob", seq.prob.auc_pr);
-      // The confidence-triggered global search of the issue, with the reference-fitted logistic.
-      MatcherParams trig = mp;
-      trig.min_margin = MatcherParams().min_margin;
-      const SeqOutcome t = RunSequential(variants[v], qd, rd, trig, gt);
-      rows.push_back({tag + seq_tag + " conf.-trig. (ratio)", "this run", t.ratio});
-      res.Add("auc_pr_seq_conftrigger", t.ratio.auc_pr).Add("recall1_seq_conftrigger", t.ratio.recall1);
-      std::printf("%s with the confidence trigger (margin >= %.2f): %d of %d queries ran a global search\n", tag.c_str(),
-                  trig.min_margin, t.globals, nq);
-    } else {
-      const std::string key = variants[v].mode == DirdMode::kCompat ? "compat"
-                              : variants[v].pooling == DirdPooling::kDense ? "dense" : "sparse";
-      res.Add("auc_pr_single_" + key, ratio.auc_pr).Add("auc_pr_single_raw_" + key, raw.auc_pr);
-      res.Add("auc_pr_seq_" + key, seq.ratio.auc_pr).Add("recall1_single_" + key, ratio.recall1);
-      res.Add("recall1_seq_" + key, seq.ratio.recall1);
-    }
-  }
-
-  // ---- patch-normalised SAD baseline ----
-  std::vector<std::vector<float>> qs, rs;
-  for (const auto& im : qimg) qs.push_back(PatchSadDescriptor(im));
-  for (const auto& im : rimg) rs.push_back(PatchSadDescriptor(im));
-  std::vector<double> ssad(static_cast<size_t>(nq) * nr);
-  for (int q = 0; q < nq; ++q)
-    for (int r = 0; r < nr; ++r) ssad[size_t(q) * nr + r] = -PatchSadDistance(qs[q], rs[r]);
-  const VprMetrics sad = EvaluateScoreMatrix(ssad, nq, nr, gt), sad_ratio = RatioScore(ssad, nq, nr, exclusion, gt);
-  rows.push_back({"patch-norm. SAD 64x48 (-SAD)", "this run", sad});
-  rows.push_back({"patch-norm. SAD 64x48 (ratio)", "this run", sad_ratio});
-  res.Add("auc_pr_sad", sad.auc_pr).Add("auc_pr_sad_ratio", sad_ratio.auc_pr).Add("recall1_sad", sad.recall1);
-
-  // ---- published descriptors: VPR-Bench score matrices through the same evaluation ----
-  if (fs::is_directory(scores_dir)) {
-    std::vector<std::string> files;
-    for (const auto& e : fs::directory_iterator(scores_dir)) {
-      const std::string name = e.path().filename().string();
-      if (name.size() > 11 && name.substr(name.size() - 11) == "_scores.csv") files.push_back(e.path().string());
-    }
-    std::sort(files.begin(), files.end());
-    for (const auto& f : files) {
-      int rr = 0, cc = 0;
-      const auto m = ReadMatrixCsv(f, &rr, &cc);
-      const std::string name = fs::path(f).filename().string();
-      rows.push_back({name.substr(0, name.size() - 11), "VPR-Bench matrix", EvaluateScoreMatrix(m, rr, cc, gt)});
-    }
-  } else {
-    std::printf("(no published score matrices at %s: their rows are skipped)\n", scores_dir.c_str());
-  }
+  for (size_t v = 0; v < variants.size(); ++v) EvaluateVariant(v, variants[v], d, mp, seq_tag, &rows, &res, &extract_small_ms);
+  EvaluateSad(d, exclusion, &rows, &res);
+  AddPublishedRows(scores_dir, d.gt, &rows);
   PrintTable(rows);
   std::printf("(ratio) = best-match score 1 - d_best / d_rival, rival outside +-%d refs; (-L1) = raw distance;\n"
               "(prob) = the matcher's eq. (4) probability. Same top-N, hence same Recall@N.\n", exclusion);
   res.Add("mode", o.mode).Add("pooling", o.pooling).Add("window", o.window).Add("seq_length", o.seq_length);
   res.Add("extract_small_ms", extract_small_ms);
-
   if (o.timing) {
-    // ---- extraction on a 1024 x 768 camera image (a reference image scaled up: real content) ----
-    cv::Mat big_bgr, big_gray;
-    cv::resize(rimg[0], big_bgr, cv::Size(1024, 768), 0, 0, cv::INTER_LINEAR);
-    cv::cvtColor(big_bgr, big_gray, cv::COLOR_BGR2GRAY);
-    std::vector<uint8_t> out(static_cast<size_t>(B));
-    std::vector<double> all;
-    const double extract_ms = MedianMs(o.timing_repeats, [&](int) { ex.Compute(big_gray, cv::Mat(), out.data()); }, &all);
-    const double extract_p90 = Percentile(all, 90), extract_wall = g_last_wall_ms;
-    const double extract_bgr_ms = MedianMs(o.timing_repeats, [&](int) { ex.Compute(big_bgr, cv::Mat(), out.data()); });
-
-    // ---- search: 10,000 nodes x 6 cameras of random descriptors ----
-    const size_t N = 10000;
-    const PlaceDatabase big = RandomDatabase(N, 6);
-    PlaceMatcher bm(big, MatcherParams());
-    std::vector<uint8_t> q(6 * static_cast<size_t>(B));
-    FillRandom(q.data(), q.size(), 777);
-    int sink = 0;
-    bm.SearchGlobal(q.data());  // warm-up
-    const double global_ms = MedianMs(15, [&](int) { sink += bm.SearchGlobal(q.data()).node; }, &all);
-    const double global_p90 = Percentile(all, 90), global_wall = g_last_wall_ms;
-    uint64_t sink2 = 0;
-    const double stream_ms = StreamMs(big, N, 15, &sink2), stream_wall = g_last_wall_ms;
-    MatcherParams wp;
-    wp.window_size = 20;
-    PlaceMatcher wm(big, wp);
-    std::mt19937 rng(3);
-    std::uniform_int_distribution<size_t> pos(0, N - 30);
-    // Cold: a window at a random place (its descriptors not in cache); warm: the same window again,
-    // the steady state when the vehicle advances by a node or less per frame.
-    const double window_cold_us =
-        1e3 * MedianMs(500, [&](int) { const size_t b = pos(rng); sink += wm.SearchRange(q.data(), b, b + 21).node; });
-    const double window_cold_wall = 1e3 * g_last_wall_ms;
-    const double window_warm_us = 1e3 * MedianMs(500, [&](int) { sink += wm.SearchRange(q.data(), 5000, 5021).node; });
-    // Tracking along the database with the matcher (window of 20 + sequence score over L frames):
-    // per-frame Match() time of the windowed frames (the first frame is a global search).
-    MatcherParams tp = wp;
-    tp.sequence_length = o.seq_length;
-    tp.global_every = 0;
-    tp.min_probability = 0;
-    tp.min_margin = 0;
-    PlaceMatcher tm(big, tp);
-    std::vector<double> track_us;
-    for (size_t t = 1000; t < 1400; ++t) {
-      const double c0 = ThreadCpuMs();
-      const MatchResult r = tm.Match(big.NodeDescriptors(t));
-      if (!r.global) track_us.push_back(1e3 * (ThreadCpuMs() - c0));
-      sink += r.node;
-    }
-    const double track_seq_us = Percentile(track_us, 50), track_seq_p90 = Percentile(track_us, 90);
-    std::printf("\ntimings (one thread; medians of thread CPU time, wall-clock medians in brackets: the 2-core\n"
-                "machine is shared with many compiling processes, so wall time is dominated by preemption)\n");
-    std::printf("  DIRD extraction 1024x768 grey   %8.3f ms  (p90 %.3f, %d runs; wall %.3f)\n", extract_ms, extract_p90,
-                o.timing_repeats, extract_wall);
-    std::printf("  DIRD extraction 1024x768 BGR    %8.3f ms  (incl. grey conversion)\n", extract_bgr_ms);
-    std::printf("  DIRD extraction %dx%d           %8.3f ms\n", qimg[0].cols, qimg[0].rows, extract_small_ms);
-    std::printf("  global search 10k x 6 cams      %8.3f ms  (p90 %.3f; %.0f MB; wall %.3f)\n", global_ms, global_p90,
-                N * 6.0 * B / 1e6, global_wall);
-    std::printf("  streaming read, same bytes      %8.3f ms  (bandwidth floor, %.1f GB/s; wall %.3f): search / floor = %.2f\n",
-                stream_ms, N * 6.0 * B / stream_ms / 1e6, stream_wall, global_ms / stream_ms);
-    std::printf("  window search 21 x 6 cams       %8.1f us cold (wall %.1f), %.1f us warm\n", window_cold_us,
-                window_cold_wall, window_warm_us);
-    res.Add("extract_ms", extract_ms).Add("extract_bgr_ms", extract_bgr_ms);
-    res.Add("global_search_10k_ms", global_ms).Add("stream_floor_10k_ms", stream_ms);
-    res.Add("extract_wall_ms", extract_wall).Add("global_search_10k_wall_ms", global_wall);
-    res.Add("timing_clock", "thread_cpu");
-    std::printf("  tracking Match() w=20 L=%d       %8.1f us median, p90 %.1f (sequence score, 400 frames)\n",
-                o.seq_length, track_seq_us, track_seq_p90);
-    res.Add("track_match_us", track_seq_us);
-    res.Add("window_search_us", window_cold_us).Add("window_search_warm_us", window_warm_us);
-    if (sink == -12345 || sink2 == 1) std::printf(" ");
+    const ExtractTiming ext = TimeExtraction(o, ex, d.rimg[0], d.qimg[0].size(), extract_small_ms);
+    TimeSearch(o, ex.descriptor_bytes(), ext, &res);
   }
   if (o.scaling) res.AddRaw("scaling", RunScaling(o.scaling_max));
   PrintResult(res);

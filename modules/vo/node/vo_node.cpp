@@ -2,21 +2,15 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "camera_file.hpp"
 #include "maploc/common/error.hpp"
+#include "maploc/runtime/params.hpp"
 #include "maploc/runtime/registry.hpp"
 
 namespace maploc::vo {
 
 void VoNode::Configure(const runtime::ConfigNode& cfg) {
-  p_.input = cfg.Get("input", p_.input);
-  p_.output = cfg.Get("output", p_.output);
-  p_.calib = cfg.Get("calib", p_.calib);
-  p_.camera_yaml = cfg.Get("camera_yaml", p_.camera_yaml);
-  const runtime::ConfigNode st = cfg.Child("stereo");
-  for (const auto& key : st.Keys()) {
-    std::string err;
-    if (!p_.stereo.Set(key, st.Get(key, std::string()), &err)) throw Error(st.Where(key) + ": " + err);
-  }
+  runtime::ReadParams(cfg, &p_);
   std::string err;
   if (!p_.stereo.Validate(&err)) throw Error(cfg.Where("stereo") + ": " + err);
   if (p_.calib.empty() == p_.camera_yaml.empty())

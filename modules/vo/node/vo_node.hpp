@@ -17,8 +17,17 @@ struct VoNodeParams {
   std::string input = "CAMERA_STEREO";  // stereo_frame_t channel
   std::string output = "VO_DELTA";      // vo_delta_t channel
   std::string calib;                    // KITTI calib.txt (P0/P1), or
-  std::string camera_yaml;              // YAML camera model (fx, fy, cx, cy, baseline_m)
-  StereoParams stereo;                  // `stereo:` sub-map, keys as StereoParams fields
+  std::string camera_yaml;              // YAML camera model (camera_file.hpp)
+  StereoParams stereo;                  // `stereo:` sub-map
+
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit("input", &input, "-", "stereo_frame_t channel");
+    a->Visit("output", &output, "-", "vo_delta_t channel");
+    a->Visit("calib", &calib, "-", "KITTI calib.txt (P0/P1); exactly one of calib and camera_yaml");
+    a->Visit("camera_yaml", &camera_yaml, "-", "YAML camera model (fx, fy, cx, cy, baseline_m[, width, height])");
+    a->VisitStruct("stereo", &stereo, "stereo odometry");
+  }
 };
 
 class VoNode : public runtime::Module {

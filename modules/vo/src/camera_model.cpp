@@ -1,10 +1,8 @@
 #include "maploc/vo/camera_model.hpp"
 
 #include <cmath>
-#include <set>
 
 #include <fmt/format.h>
-#include <yaml-cpp/yaml.h>
 
 #include "maploc/common/error.hpp"
 #include "maploc/common/kitti.hpp"
@@ -49,45 +47,6 @@ CameraModel CameraModelFromKitti(const std::string& calib_txt) {
   c.baseline_m = k.baseline_m;
   std::string err;
   if (!c.Validate(&err)) throw Error(fmt::format("{}: {}", calib_txt, err));
-  return c;
-}
-
-CameraModel CameraModelFromYaml(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const std::exception& e) {
-    throw Error(fmt::format("{}: cannot read the camera model YAML ({})", path, e.what()));
-  }
-  YAML::Node node = root["camera"] ? root["camera"] : root;
-  if (!node.IsMap()) throw Error(fmt::format("{}: expected a map of camera parameters", path));
-  static const std::set<std::string> kKeys = {"fx", "fy", "cx", "cy", "baseline_m", "width", "height"};
-  for (const auto& kv : node) {
-    const auto key = kv.first.as<std::string>();
-    if (!kKeys.count(key))
-      throw Error(fmt::format("{}: unknown key '{}' (expected fx, fy, cx, cy, baseline_m, width, height)", path, key));
-  }
-  auto get = [&](const char* key, bool required) -> double {
-    if (!node[key]) {
-      if (required) throw Error(fmt::format("{}: missing key '{}'", path, key));
-      return 0.0;
-    }
-    try {
-      return node[key].as<double>();
-    } catch (const std::exception&) {
-      throw Error(fmt::format("{}: key '{}' must be a number", path, key));
-    }
-  };
-  CameraModel c;
-  c.fx = get("fx", true);
-  c.fy = get("fy", true);
-  c.cx = get("cx", true);
-  c.cy = get("cy", true);
-  c.baseline_m = get("baseline_m", true);
-  c.width = static_cast<int>(get("width", false));
-  c.height = static_cast<int>(get("height", false));
-  std::string err;
-  if (!c.Validate(&err)) throw Error(fmt::format("{}: {}", path, err));
   return c;
 }
 

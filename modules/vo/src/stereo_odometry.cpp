@@ -4,7 +4,6 @@
 #include <cmath>
 #include <ctime>
 
-#include <fmt/format.h>
 #include <opencv2/features2d.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -57,55 +56,6 @@ bool StereoParams::Validate(std::string* error) const {
   if (!(min_disparity_px > 0) || !(max_disparity_px > min_disparity_px))
     return fail("need 0 < min_disparity_px < max_disparity_px");
   return true;
-}
-
-bool StereoParams::Set(const std::string& key, const std::string& value, std::string* error) {
-  int* ints[] = {&bucket_px, &max_per_bucket, &fast_threshold, &min_feature_distance_px, &border_px, &klt_window,
-                 &klt_levels, &stereo_levels, &tracked_stereo_levels, &klt_iterations, &ransac_iterations,
-                 &min_inliers, &degraded_inliers, &fusion_frames};
-  const char* int_names[] = {"bucket_px", "max_per_bucket", "fast_threshold", "min_feature_distance_px", "border_px",
-                             "klt_window", "klt_levels", "stereo_levels", "tracked_stereo_levels", "klt_iterations",
-                             "ransac_iterations", "min_inliers", "degraded_inliers", "fusion_frames"};
-  double* dbls[] = {&far_disparity_px, &klt_eps, &fb_threshold_px, &stereo_row_tolerance_px, &min_disparity_px, &max_disparity_px,
-                    &inlier_threshold_px, &degraded_rms_px, &pixel_sigma_floor_px};
-  const char* dbl_names[] = {"far_disparity_px", "klt_eps", "fb_threshold_px", "stereo_row_tolerance_px", "min_disparity_px",
-                             "max_disparity_px", "inlier_threshold_px", "degraded_rms_px", "pixel_sigma_floor_px"};
-  try {
-    size_t used = 0;
-    for (size_t i = 0; i < sizeof(ints) / sizeof(ints[0]); ++i)
-      if (key == int_names[i]) {
-        *ints[i] = std::stoi(value, &used);
-        if (used != value.size()) throw std::invalid_argument(value);
-        return true;
-      }
-    for (size_t i = 0; i < sizeof(dbls) / sizeof(dbls[0]); ++i)
-      if (key == dbl_names[i]) {
-        *dbls[i] = std::stod(value, &used);
-        if (used != value.size()) throw std::invalid_argument(value);
-        return true;
-      }
-  } catch (const std::exception&) {
-    if (error) *error = fmt::format("stereo parameter '{}': '{}' is not a number", key, value);
-    return false;
-  }
-  if (key == "detect_half_resolution") {
-    if (value != "true" && value != "false") {
-      if (error) *error = fmt::format("stereo parameter 'detect_half_resolution': expected true or false, got '{}'", value);
-      return false;
-    }
-    detect_half_resolution = value == "true";
-    return true;
-  }
-  if (key == "reweighting") {
-    if (value != "true" && value != "false") {
-      if (error) *error = fmt::format("stereo parameter 'reweighting': expected true or false, got '{}'", value);
-      return false;
-    }
-    reweighting = value == "true";
-    return true;
-  }
-  if (error) *error = fmt::format("unknown stereo parameter '{}'", key);
-  return false;
 }
 
 StereoOdometry::StereoOdometry(const CameraModel& camera, const StereoParams& params)
@@ -243,6 +193,181 @@ bool EstimateMotionRansac(const CameraModel& camera_, const std::vector<StereoOb
   return r.converged;
 }
 
+const char* StereoOdometry::CheckInput(const cv::Mat& left, const cv::Mat& right) {
+  if (left.empty() || right.empty()) return "empty image";
+  if (left.type() != CV_8UC1 || right.type() != CV_8UC1) return "images must be 8-bit single channel";
+  if (left.size() != right.size()) return "left and right image sizes differ";
+  if (camera_.width == 0) {
+    camera_.width = left.cols;
+    camera_.height = left.rows;
+  }
+  if (left.cols != camera_.width || left.rows != camera_.height) return "image size differs from the camera model";
+  const int min_side = 2 * params_.border_px + params_.klt_window;
+  if (left.cols < min_side || left.rows < min_side) return "image too small";
+  return nullptr;
+}
+
+void StereoOdometry::TrackPrevious(Candidates* c) const {
+  if (!have_prev_ || prev_left_.empty()) return;
+  const cv::Size win(params_.klt_window, params_.klt_window);
+  const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, params_.klt_iterations, params_.klt_eps);
+  // CheckInput made the camera's size that of the current images.
+  const float w = static_cast<float>(camera_.width), h = static_cast<float>(camera_.height);
+  auto inside = [&](const cv::Point2f& p) { return p.x >= 0 && p.y >= 0 && p.x < w && p.y < h; };
+  std::vector<cv::Point2f> pred(prev_left_.size());
+  std::vector<cv::Point2f> pred_right(prev_left_.size());
+  for (size_t i = 0; i < prev_left_.size(); ++i) {
+    const Eigen::Vector3d Xc = velocity_.linear().transpose() * (prev_X_[i] - velocity_.translation());
+    if (Xc.z() > 0.1) {
+      const Eigen::Vector4d z = ProjectStereo(camera_, Xc);
+      pred[i] = cv::Point2f(float(z[0]), float(z[1]));
+      pred_right[i] = cv::Point2f(float(z[2]), float(z[3]));
+    } else {
+      pred[i] = prev_left_[i];
+      pred_right[i] = prev_left_[i];
+    }
+  }
+  std::vector<uchar> st;
+  std::vector<float> err;
+  cv::calcOpticalFlowPyrLK(prev_pyr_, cur_pyr_, prev_left_, pred, st, err, win, params_.klt_levels, term,
+                           cv::OPTFLOW_USE_INITIAL_FLOW);
+  std::vector<uchar> ok(st.begin(), st.end());
+  if (params_.fb_threshold_px > 0) {
+    std::vector<cv::Point2f> back = prev_left_;
+    std::vector<uchar> st_back;
+    // The backward track starts at the exact answer, so it needs no coarse level.
+    cv::calcOpticalFlowPyrLK(cur_pyr_, prev_pyr_, pred, back, st_back, err, win, 1, term,
+                             cv::OPTFLOW_USE_INITIAL_FLOW);
+    const float thr2 = static_cast<float>(params_.fb_threshold_px * params_.fb_threshold_px);
+    for (size_t i = 0; i < ok.size(); ++i) {
+      const cv::Point2f dd = back[i] - prev_left_[i];
+      if (!st_back[i] || dd.dot(dd) > thr2) ok[i] = 0;
+    }
+  }
+  for (size_t i = 0; i < ok.size(); ++i) {
+    if (!ok[i] || !inside(pred[i])) continue;
+    // Shift the right-image prediction by the tracked left position (keeps the predicted disparity).
+    const float disp = pred[i].x - pred_right[i].x;
+    const cv::Point2f p = pred[i];
+    c->left.push_back(p);
+    c->guess_right.push_back(cv::Point2f(p.x - std::max(disp, 0.0f), p.y));
+    c->track_of.push_back(static_cast<int>(i));
+  }
+}
+
+StereoOdometry::StereoMatches StereoOdometry::MatchStereo(Candidates& c) const {
+  // Tracked features start at their predicted disparity and need no coarse levels; new ones
+  // start at zero disparity and need the pyramid.
+  const cv::Size win(params_.klt_window, params_.klt_window);
+  const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, params_.klt_iterations, params_.klt_eps);
+  std::vector<uchar> st_r(c.left.size(), 0);
+  std::vector<float> err_r;
+  auto stereo_lk = [&](size_t begin, size_t end, int max_level) {
+    if (begin >= end) return;
+    std::vector<cv::Point2f> src(c.left.begin() + begin, c.left.begin() + end);
+    std::vector<cv::Point2f> dst(c.guess_right.begin() + begin, c.guess_right.begin() + end);
+    std::vector<uchar> st;
+    cv::calcOpticalFlowPyrLK(cur_pyr_, right_pyr_, src, dst, st, err_r, win, max_level, term, cv::OPTFLOW_USE_INITIAL_FLOW);
+    std::copy(dst.begin(), dst.end(), c.guess_right.begin() + begin);
+    std::copy(st.begin(), st.end(), st_r.begin() + begin);
+  };
+  stereo_lk(0, c.tracked, params_.tracked_stereo_levels);
+  stereo_lk(c.tracked, c.left.size(), params_.stereo_levels);
+  StereoMatches s;
+  s.left.reserve(c.left.size());
+  for (size_t i = 0; i < c.left.size(); ++i) {
+    if (!st_r[i]) continue;
+    const cv::Point2f& l = c.left[i];
+    const cv::Point2f& r = c.guess_right[i];
+    const double disp = l.x - r.x;
+    if (std::abs(r.y - l.y) > params_.stereo_row_tolerance_px) continue;
+    if (disp > params_.max_disparity_px) continue;
+    Eigen::Vector3d X;
+    if (!Triangulate(camera_, l.x, 0.5 * (l.y + r.y), r.x, params_.min_disparity_px, &X)) continue;
+    const int k = c.track_of[i];
+    if (k >= 0) {
+      StereoObservation o;
+      o.X_prev = prev_X_[k];
+      o.z = {l.x, l.y, r.x, r.y};
+      o.weight = params_.reweighting ? 1.0 / (std::abs(l.x - camera_.cx) / std::abs(camera_.cx) + 0.05) : 1.0;
+      if (params_.far_disparity_px > 0 && disp < params_.far_disparity_px)
+        o.weight *= (disp * disp) / (params_.far_disparity_px * params_.far_disparity_px);
+      s.obs.push_back(o);
+      s.obs_next.push_back(static_cast<int>(s.left.size()));
+      const cv::Point2f dl = l - prev_left_[k];
+      s.flow.push_back(std::sqrt(dl.dot(dl)));
+    }
+    s.left.push_back(l);
+    s.right.push_back(r);
+    s.X.push_back(X);
+    s.track.push_back(k);
+  }
+  return s;
+}
+
+const char* StereoOdometry::EstimateMotion(const StereoMatches& s, Motion* m, std::vector<uint8_t>* drop) {
+  if (!have_prev_) return "first frame (no previous features)";
+  if (static_cast<int>(s.obs.size()) < params_.min_inliers) return "too few circular matches";
+  std::vector<int> inl;
+  PoseSolverResult fin;
+  if (!EstimateMotionRansac(camera_, s.obs, velocity_, params_, &rng_, &inl, &fin))
+    return "motion estimation failed (too few inliers or no convergence)";
+  m->T_prev_cur = fin.T_prev_cur;
+  m->inliers = static_cast<int>(inl.size());
+  m->reproj_rms_px = fin.rms_px;
+  // Residual variance per unit weight, floored: frame-to-frame reprojection alone is optimistic.
+  const int dof = std::max(1, 4 * fin.used - 6);
+  const double s2 = std::max(fin.chi2 / dof, params_.pixel_sigma_floor_px * params_.pixel_sigma_floor_px);
+  m->covariance = s2 * fin.information.inverse();
+  std::vector<uint8_t> is_inlier(s.obs.size(), 0);
+  for (int i : inl) is_inlier[i] = 1;
+  for (size_t i = 0; i < s.obs.size(); ++i)
+    if (!is_inlier[i]) (*drop)[s.obs_next[i]] = 1;  // a track inconsistent with the motion is not kept
+  velocity_ = fin.T_prev_cur;
+  const bool few = m->inliers < params_.degraded_inliers;
+  m->status = (few || m->reproj_rms_px > params_.degraded_rms_px) ? Status::kDegraded : Status::kOk;
+  if (m->status == Status::kDegraded) m->reason = few ? "few inliers" : "large reprojection error";
+  return nullptr;
+}
+
+void StereoOdometry::FuseDisparities(const Eigen::Isometry3d& T, const std::vector<uint8_t>& drop, StereoMatches* s,
+                                     std::vector<int>* count) const {
+  // The previous point seen through the motion is an independent measurement of the current
+  // disparity; averaging n frames divides its variance by n and removes most of the 1/d bias of
+  // far points' triangulated depth.
+  count->assign(s->left.size(), 1);
+  const Eigen::Matrix3d Rt = T.linear().transpose();
+  for (size_t j = 0; j < s->left.size(); ++j) {
+    const int k = s->track[j];
+    if (k < 0 || drop[j]) continue;
+    const Eigen::Vector3d Xp = Rt * (prev_X_[k] - T.translation());
+    if (Xp.z() < 0.1) continue;
+    const Eigen::Vector4d zp = ProjectStereo(camera_, Xp);
+    const int n = std::min(prev_count_[k], params_.fusion_frames - 1);
+    const cv::Point2f& l = s->left[j];
+    const cv::Point2f& r = s->right[j];
+    const double d_meas = l.x - r.x, d_pred = zp[0] - zp[2];
+    const double d = (n * d_pred + d_meas) / (n + 1);
+    Eigen::Vector3d X;
+    if (Triangulate(camera_, l.x, 0.5 * (l.y + r.y), l.x - d, params_.min_disparity_px, &X)) {
+      s->X[j] = X;
+      (*count)[j] = n + 1;
+    }
+  }
+}
+
+void StereoOdometry::KeepTracks(const StereoMatches& s, const std::vector<uint8_t>& drop, const std::vector<int>& count) {
+  prev_left_.clear();
+  prev_X_.clear();
+  prev_count_.clear();
+  for (size_t i = 0; i < s.left.size(); ++i) {
+    if (drop[i]) continue;
+    prev_left_.push_back(s.left[i]);
+    prev_X_.push_back(s.X[i]);
+    prev_count_.push_back(count[i]);
+  }
+}
+
 Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_t utime) {
   CpuStopwatch total, phase;
   profile_ = StereoProfile{};
@@ -257,223 +382,58 @@ Motion StereoOdometry::Process(const cv::Mat& left, const cv::Mat& right, int64_
     profile_.total_ms = total.ElapsedMs();
     return m;
   };
-  if (left.empty() || right.empty()) return lost("empty image");
-  if (left.type() != CV_8UC1 || right.type() != CV_8UC1) return lost("images must be 8-bit single channel");
-  if (left.size() != right.size()) return lost("left and right image sizes differ");
-  if (camera_.width == 0) {
-    camera_.width = left.cols;
-    camera_.height = left.rows;
-  }
-  if (left.cols != camera_.width || left.rows != camera_.height) return lost("image size differs from the camera model");
-  const int min_side = 2 * params_.border_px + params_.klt_window;
-  if (left.cols < min_side || left.rows < min_side) return lost("image too small");
+  if (const char* why = CheckInput(left, right)) return lost(why);
 
   // Pyramids: the left one keeps derivatives (it is the LK source now for stereo, next frame for
   // tracking); the right one is only a target.
   const cv::Size win(params_.klt_window, params_.klt_window);
   const int levels = std::max(params_.klt_levels, params_.stereo_levels);
-  std::vector<cv::Mat>& pyr_left = cur_pyr_;
-  std::vector<cv::Mat>& pyr_right = right_pyr_;
-  cv::buildOpticalFlowPyramid(left, pyr_left, win, levels, true);
-  cv::buildOpticalFlowPyramid(right, pyr_right, win, levels, false);
+  cv::buildOpticalFlowPyramid(left, cur_pyr_, win, levels, true);
+  cv::buildOpticalFlowPyramid(right, right_pyr_, win, levels, false);
   profile_.pyramid_ms = phase.ElapsedMs();
   phase.Restart();
 
-  const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, params_.klt_iterations, params_.klt_eps);
-  const float w = static_cast<float>(left.cols), h = static_cast<float>(left.rows);
-  auto inside = [&](const cv::Point2f& p) { return p.x >= 0 && p.y >= 0 && p.x < w && p.y < h; };
-
-  // 1. Temporal tracking prev-left -> cur-left, seeded by the constant-velocity prediction.
-  std::vector<cv::Point2f> cur_left, guess_right;
-  std::vector<int> track_of;  // index into prev_* for tracked features, -1 for new ones
-  if (have_prev_ && !prev_left_.empty()) {
-    std::vector<cv::Point2f> pred(prev_left_.size());
-    std::vector<cv::Point2f> pred_right(prev_left_.size());
-    for (size_t i = 0; i < prev_left_.size(); ++i) {
-      const Eigen::Vector3d Xc = velocity_.linear().transpose() * (prev_X_[i] - velocity_.translation());
-      if (Xc.z() > 0.1) {
-        const Eigen::Vector4d z = ProjectStereo(camera_, Xc);
-        pred[i] = cv::Point2f(float(z[0]), float(z[1]));
-        pred_right[i] = cv::Point2f(float(z[2]), float(z[3]));
-      } else {
-        pred[i] = prev_left_[i];
-        pred_right[i] = prev_left_[i];
-      }
-    }
-    std::vector<uchar> st;
-    std::vector<float> err;
-    cv::calcOpticalFlowPyrLK(prev_pyr_, pyr_left, prev_left_, pred, st, err, win, params_.klt_levels, term,
-                             cv::OPTFLOW_USE_INITIAL_FLOW);
-    std::vector<uchar> ok(st.begin(), st.end());
-    if (params_.fb_threshold_px > 0) {
-      std::vector<cv::Point2f> back = prev_left_;
-      std::vector<uchar> st_back;
-      // The backward track starts at the exact answer, so it needs no coarse level.
-      cv::calcOpticalFlowPyrLK(pyr_left, prev_pyr_, pred, back, st_back, err, win, 1, term,
-                               cv::OPTFLOW_USE_INITIAL_FLOW);
-      const float thr2 = static_cast<float>(params_.fb_threshold_px * params_.fb_threshold_px);
-      for (size_t i = 0; i < ok.size(); ++i) {
-        const cv::Point2f dd = back[i] - prev_left_[i];
-        if (!st_back[i] || dd.dot(dd) > thr2) ok[i] = 0;
-      }
-    }
-    for (size_t i = 0; i < ok.size(); ++i) {
-      if (!ok[i] || !inside(pred[i])) continue;
-      // Shift the right-image prediction by the tracked left position (keeps the predicted disparity).
-      const float disp = pred[i].x - pred_right[i].x;
-      const cv::Point2f p = pred[i];
-      cur_left.push_back(p);
-      guess_right.push_back(cv::Point2f(p.x - std::max(disp, 0.0f), p.y));
-      track_of.push_back(static_cast<int>(i));
-    }
-  }
+  Candidates c;
+  TrackPrevious(&c);
   profile_.track_ms = phase.ElapsedMs();
   phase.Restart();
 
   // 2. New features in empty buckets.
-  const size_t tracked = cur_left.size();
-  DetectBucketed(left, params_, &cur_left, params_.detect_half_resolution && pyr_left.size() > 2 ? pyr_left[2] : cv::Mat());
-  for (size_t i = tracked; i < cur_left.size(); ++i) {
-    guess_right.push_back(cur_left[i]);
-    track_of.push_back(-1);
+  c.tracked = c.left.size();
+  DetectBucketed(left, params_, &c.left, params_.detect_half_resolution && cur_pyr_.size() > 2 ? cur_pyr_[2] : cv::Mat());
+  for (size_t i = c.tracked; i < c.left.size(); ++i) {
+    c.guess_right.push_back(c.left[i]);
+    c.track_of.push_back(-1);
   }
   profile_.detect_ms = phase.ElapsedMs();
   phase.Restart();
-  if (cur_left.empty()) {
+  if (c.left.empty()) {
     Reset();
     return lost("no features (textureless or black image)");
   }
 
-  // 3. Left -> right along the rectified row. Tracked features start at their predicted
-  // disparity and need no coarse levels; new ones start at zero disparity and need the pyramid.
-  std::vector<uchar> st_r(cur_left.size(), 0);
-  std::vector<float> err_r;
-  auto stereo_lk = [&](size_t begin, size_t end, int max_level) {
-    if (begin >= end) return;
-    std::vector<cv::Point2f> src(cur_left.begin() + begin, cur_left.begin() + end);
-    std::vector<cv::Point2f> dst(guess_right.begin() + begin, guess_right.begin() + end);
-    std::vector<uchar> st;
-    cv::calcOpticalFlowPyrLK(pyr_left, pyr_right, src, dst, st, err_r, win, max_level, term, cv::OPTFLOW_USE_INITIAL_FLOW);
-    std::copy(dst.begin(), dst.end(), guess_right.begin() + begin);
-    std::copy(st.begin(), st.end(), st_r.begin() + begin);
-  };
-  stereo_lk(0, tracked, params_.tracked_stereo_levels);
-  stereo_lk(tracked, cur_left.size(), params_.stereo_levels);
-  std::vector<cv::Point2f> next_left, next_right;
-  std::vector<Eigen::Vector3d> next_X;
-  std::vector<int> next_track;
-  std::vector<StereoObservation> obs;
-  std::vector<int> obs_next;  // index into next_* of each observation
-  std::vector<double> flow;
-  next_left.reserve(cur_left.size());
-  for (size_t i = 0; i < cur_left.size(); ++i) {
-    if (!st_r[i]) continue;
-    const cv::Point2f& l = cur_left[i];
-    const cv::Point2f& r = guess_right[i];
-    const double disp = l.x - r.x;
-    if (std::abs(r.y - l.y) > params_.stereo_row_tolerance_px) continue;
-    if (disp > params_.max_disparity_px) continue;
-    Eigen::Vector3d X;
-    if (!Triangulate(camera_, l.x, 0.5 * (l.y + r.y), r.x, params_.min_disparity_px, &X)) continue;
-    const int k = track_of[i];
-    if (k >= 0) {
-      StereoObservation o;
-      o.X_prev = prev_X_[k];
-      o.z = {l.x, l.y, r.x, r.y};
-      o.weight = params_.reweighting ? 1.0 / (std::abs(l.x - camera_.cx) / std::abs(camera_.cx) + 0.05) : 1.0;
-      if (params_.far_disparity_px > 0 && disp < params_.far_disparity_px)
-        o.weight *= (disp * disp) / (params_.far_disparity_px * params_.far_disparity_px);
-      obs.push_back(o);
-      obs_next.push_back(static_cast<int>(next_left.size()));
-      const cv::Point2f dl = l - prev_left_[k];
-      flow.push_back(std::sqrt(dl.dot(dl)));
-    }
-    next_left.push_back(l);
-    next_right.push_back(r);
-    next_X.push_back(X);
-    next_track.push_back(k);
-  }
+  StereoMatches s = MatchStereo(c);
   profile_.stereo_ms = phase.ElapsedMs();
   phase.Restart();
 
-  // 4. Motion.
-  const bool had_prev = have_prev_;
-  std::vector<uint8_t> drop(next_left.size(), 0);
-  std::vector<int> next_count(next_left.size(), 1);
-  m.matches = static_cast<int>(obs.size());
-  if (!flow.empty()) {
+  m.matches = static_cast<int>(s.obs.size());
+  if (!s.flow.empty()) {
+    std::vector<double> flow = s.flow;
     std::nth_element(flow.begin(), flow.begin() + flow.size() / 2, flow.end());
     m.parallax_px = flow[flow.size() / 2];
   }
-  const char* why = nullptr;
-  if (!had_prev) {
-    why = "first frame (no previous features)";
-  } else if (static_cast<int>(obs.size()) < params_.min_inliers) {
-    why = "too few circular matches";
-  } else {
-    std::vector<int> inl;
-    PoseSolverResult fin;
-    if (!EstimateMotionRansac(camera_, obs, velocity_, params_, &rng_, &inl, &fin)) {
-      why = "motion estimation failed (too few inliers or no convergence)";
-    } else {
-      const Eigen::Isometry3d T = fin.T_prev_cur;
-      m.T_prev_cur = T;
-      m.inliers = static_cast<int>(inl.size());
-      m.reproj_rms_px = fin.rms_px;
-      // Residual variance per unit weight, floored: frame-to-frame reprojection alone is optimistic.
-      const int dof = std::max(1, 4 * fin.used - 6);
-      const double s2 = std::max(fin.chi2 / dof, params_.pixel_sigma_floor_px * params_.pixel_sigma_floor_px);
-      m.covariance = s2 * fin.information.inverse();
-      std::vector<uint8_t> is_inlier(obs.size(), 0);
-      for (int i : inl) is_inlier[i] = 1;
-      for (size_t i = 0; i < obs.size(); ++i)
-        if (!is_inlier[i]) drop[obs_next[i]] = 1;  // a track inconsistent with the motion is not kept
-      velocity_ = T;
-      // Disparity fusion: the previous point seen through the motion is an independent
-      // measurement of the current disparity; averaging n frames divides its variance by n and
-      // removes most of the 1/d bias of far points' triangulated depth.
-      if (params_.fusion_frames > 1) {
-        next_count.assign(next_left.size(), 1);
-        const Eigen::Matrix3d Rt = T.linear().transpose();
-        for (size_t j = 0; j < next_left.size(); ++j) {
-          const int k = next_track[j];
-          if (k < 0 || drop[j]) continue;
-          const Eigen::Vector3d Xp = Rt * (prev_X_[k] - T.translation());
-          if (Xp.z() < 0.1) continue;
-          const Eigen::Vector4d zp = ProjectStereo(camera_, Xp);
-          const int n = std::min(prev_count_[k], params_.fusion_frames - 1);
-          const double d_meas = next_left[j].x - next_right[j].x, d_pred = zp[0] - zp[2];
-          const double d = (n * d_pred + d_meas) / (n + 1);
-          Eigen::Vector3d X;
-          if (Triangulate(camera_, next_left[j].x, 0.5 * (next_left[j].y + next_right[j].y), next_left[j].x - d,
-                          params_.min_disparity_px, &X)) {
-            next_X[j] = X;
-            next_count[j] = n + 1;
-          }
-        }
-      }
-      m.status = (m.inliers < params_.degraded_inliers || m.reproj_rms_px > params_.degraded_rms_px) ? Status::kDegraded
-                                                                                                    : Status::kOk;
-      if (m.status == Status::kDegraded) m.reason = m.inliers < params_.degraded_inliers ? "few inliers" : "large reprojection error";
-    }
-  }
-  if (why) {
+  std::vector<uint8_t> drop(s.left.size(), 0);
+  std::vector<int> count(s.left.size(), 1);
+  if (const char* why = EstimateMotion(s, &m, &drop)) {
     m.status = Status::kLost;
     m.reason = why;
-    if (had_prev) velocity_ = Eigen::Isometry3d::Identity();  // a stale prediction would mislead the next match
+    if (have_prev_) velocity_ = Eigen::Isometry3d::Identity();  // a stale prediction would mislead the next match
+  } else if (params_.fusion_frames > 1) {
+    FuseDisparities(m.T_prev_cur, drop, &s, &count);
   }
-
-  prev_left_.clear();
-  prev_X_.clear();
-  prev_count_.clear();
-  for (size_t i = 0; i < next_left.size(); ++i) {
-    if (drop[i]) continue;
-    prev_left_.push_back(next_left[i]);
-    prev_X_.push_back(next_X[i]);
-    prev_count_.push_back(next_count[i]);
-  }
+  KeepTracks(s, drop, count);
   m.features = static_cast<int>(prev_left_.size());
-  prev_pyr_.swap(pyr_left);
+  prev_pyr_.swap(cur_pyr_);
   prev_utime_ = utime;
   have_prev_ = !prev_left_.empty();
   profile_.estimate_ms = phase.ElapsedMs();

@@ -97,22 +97,3 @@ TEST_CASE("drift and KITTI segment metrics of a 1 percent scaled trajectory", "[
   REQUIRE(s.t_rel_pct == Approx(expected / count).epsilon(1e-6));
   REQUIRE(s.r_rel_deg_per_m == Approx(0.0).margin(1e-9));
 }
-
-TEST_CASE("camera model from KITTI calib and YAML, with clear errors", "[vo][config]") {
-  const auto k = CameraModelFromKitti(std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_06/calib.txt");
-  REQUIRE(k.baseline_m == Approx(0.537).margin(0.01));
-  const std::string path = "/tmp/maploc_vo_test_camera.yaml";
-  std::ofstream(path) << "camera:\n  fx: 700\n  fy: 700\n  cx: 640\n  cy: 512\n  baseline_m: 0.3\n  width: 1280\n  height: 1024\n";
-  const auto c = CameraModelFromYaml(path);
-  REQUIRE(c.fx == 700);
-  REQUIRE(c.width == 1280);
-  const auto half = c.Resized(640, 512);
-  REQUIRE(half.fx == Approx(350));
-  REQUIRE(half.cx == Approx(319.75));
-  std::ofstream(path) << "fx: 700\nfy: 700\ncx: 640\ncy: 512\nbaseline: 0.3\n";
-  REQUIRE_THROWS_WITH(CameraModelFromYaml(path), Catch::Contains("unknown key 'baseline'"));
-  std::ofstream(path) << "fx: 700\nfy: 700\ncx: 640\ncy: 512\n";
-  REQUIRE_THROWS_WITH(CameraModelFromYaml(path), Catch::Contains("missing key 'baseline_m'"));
-  std::ofstream(path) << "fx: abc\nfy: 700\ncx: 640\ncy: 512\nbaseline_m: 0.3\n";
-  REQUIRE_THROWS_WITH(CameraModelFromYaml(path), Catch::Contains("'fx' must be a number"));
-}

@@ -1,4 +1,5 @@
 #include <atomic>
+#include <fstream>
 
 #include <catch2/catch.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -9,6 +10,8 @@
 #include "maploc/stereo_frame_t.hpp"
 #include "maploc/eval/trajectory.hpp"
 #include "maploc/vo_delta_t.hpp"
+#include "camera_file.hpp"
+#include "maploc/runtime/params.hpp"
 #include "vo_node.hpp"
 #include "maploc/common/build_paths.hpp"
 
@@ -81,4 +84,47 @@ TEST_CASE("vo node turns a replayed KITTI log into VO_DELTA and survives a broke
   REQUIRE(out.back().odom_x == Approx(g.translation().z()).margin(0.02 * g.translation().z() + 0.1));
   REQUIRE(out.back().odom_distance > 0.9 * g.translation().norm());
   REQUIRE(out[broken].odom_x == Approx(out[broken - 1].odom_x));  // lost: odometry unchanged
+}
+
+TEST_CASE("camera model from KITTI calib and YAML, with clear errors", "[vo][config]") {
+  using namespace maploc::vo;
+  const auto k = CameraModelFromKitti(std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_06/calib.txt");
+  REQUIRE(k.baseline_m == Approx(0.537).margin(0.01));
+  const std::string path = "/tmp/maploc_vo_test_camera.yaml";
+  std::ofstream(path) << "camera:\n  fx: 700\n  fy: 700\n  cx: 640\n  cy: 512\n  baseline_m: 0.3\n  width: 1280\n  height: 1024\n";
+  const auto c = CameraModelFromYaml(path);
+  REQUIRE(c.fx == 700);
+  REQUIRE(c.width == 1280);
+  const auto half = c.Resized(640, 512);
+  REQUIRE(half.fx == Approx(350));
+  REQUIRE(half.cx == Approx(319.75));
+  std::ofstream(path) << "fx: 700\nfy: 700\ncx: 640\ncy: 512\nbaseline: 0.3\n";
+  REQUIRE_THROWS_WITH(CameraModelFromYaml(path), Catch::Contains("unknown key 'baseline'"));
+  std::ofstream(path) << "fx: 700\nfy: 700\ncx: 640\ncy: 512\n";
+  REQUIRE_THROWS_WITH(CameraModelFromYaml(path), Catch::Contains("missing key 'baseline_m'"));
+  std::ofstream(path) << "fx: abc\nfy: 700\ncx: 640\ncy: 512\nbaseline_m: 0.3\n";
+  REQUIRE_THROWS_WITH(CameraModelFromYaml(path), Catch::Contains("fx: expected a number"));
+}
+
+TEST_CASE("vo parameters are read strictly from their config section", "[vo][config]") {
+  using namespace maploc::runtime;
+  const ConfigNode ok = ConfigNode::FromString(
+      "calib: c.txt\nstereo:\n  bucket_px: 32\n  reweighting: false\n  seed: 7\n", "vo.yaml");
+  vo::VoNodeParams p;
+  ReadParams(ok, &p);
+  ok.CheckAllUsed();
+  CHECK(p.calib == "c.txt");
+  CHECK(p.stereo.bucket_px == 32);
+  CHECK(!p.stereo.reweighting);
+  CHECK(p.stereo.seed == 7u);
+  CHECK(p.stereo.klt_window == vo::StereoParams{}.klt_window);
+  CHECK(maploc::params::Check(p).empty());
+  const ConfigNode typo = ConfigNode::FromString("stereo:\n  bucket_pix: 32\n", "vo.yaml");
+  ReadParams(typo, &p);
+  REQUIRE_THROWS_WITH(typo.CheckAllUsed(), Catch::Contains("vo.yaml:2") && Catch::Contains("stereo.bucket_px"));
+  vo::VoNodeParams q;
+  REQUIRE_THROWS_WITH(ReadParams(ConfigNode::FromString("stereo: {klt_levels: 9}\n", "vo.yaml"), &q),
+                      Catch::Contains("vo.yaml:1") && Catch::Contains("stereo.klt_levels") && Catch::Contains("[0, 6]"));
+  REQUIRE_THROWS_WITH(ReadParams(ConfigNode::FromString("stereo: {fast_threshold: high}\n", "vo.yaml"), &q),
+                      Catch::Contains("stereo.fast_threshold") && Catch::Contains("expected an integer"));
 }

@@ -5,9 +5,12 @@
 
 #include <opencv2/core.hpp>
 
+#include "maploc/common/error.hpp"
 #include "maploc/common/kitti.hpp"
+#include "maploc/runtime/params.hpp"
 #include "maploc/vo/camera_model.hpp"
 #include "maploc/eval/trajectory.hpp"
+#include "camera_file.hpp"
 #include "vo_bench.hpp"
 
 namespace maploc::vo {
@@ -26,5 +29,20 @@ void PrintTiming(const char* what, std::vector<double> v);
 /// CPU time of the calling thread [ms]: unaffected by other processes on a shared core.
 double ThreadCpuMs();
 std::string TumPathFor(const std::string& kitti_path);
+
+/// Applies `--set key=value` overrides to *p through the parameter archive (the same keys, types
+/// and ranges as the config section); throws maploc::Error on an unknown key or a bad value.
+template <typename S>
+void ApplySets(const std::vector<std::string>& sets, S* p) {
+  std::string yaml;
+  for (const auto& kv : sets) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos) throw Error("--set '" + kv + "': expected key=value");
+    yaml += kv.substr(0, eq) + ": " + kv.substr(eq + 1) + "\n";
+  }
+  const runtime::ConfigNode node = runtime::ConfigNode::FromString(yaml, "--set");
+  runtime::ReadParams(node, p);
+  node.CheckAllUsed();
+}
 
 }  // namespace maploc::vo

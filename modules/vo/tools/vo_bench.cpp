@@ -85,12 +85,7 @@ int RunVoBench(const BenchOptions& o) {
   std::vector<double> times_ms, cpu_ms, t_pyr, t_track, t_detect, t_stereo, t_est;
   std::vector<Motion> motions;
   StereoParams params;
-  for (const auto& kv : o.set) {
-    const auto eq = kv.find('=');
-    std::string err;
-    if (eq == std::string::npos) throw Error(fmt::format("--set '{}': expected key=value", kv));
-    if (!params.Set(kv.substr(0, eq), kv.substr(eq + 1), &err)) throw Error("--set: " + err);
-  }
+  ApplySets(o.set, &params);
   std::vector<double> n_features;
   for (int rep = 0; rep < o.repeats; ++rep) {
     StereoOdometry vo(in.camera, params);

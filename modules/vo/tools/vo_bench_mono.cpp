@@ -23,12 +23,7 @@ int RunMonoBench(const BenchOptions& o) {
   const size_t n = in.left.size();
   MonoParams params;
   params.camera_height_m = o.camera_height_m;
-  for (const auto& kv : o.set) {
-    const auto eq = kv.find('=');
-    std::string err;
-    if (eq == std::string::npos) throw Error(fmt::format("--set '{}': expected key=value", kv));
-    if (!params.tracking.Set(kv.substr(0, eq), kv.substr(eq + 1), &err)) throw Error("--set: " + err);
-  }
+  ApplySets(o.set, &params.tracking);
   std::vector<double> times_ms, cpu_ms;
   std::vector<Motion> motions;
   for (int rep = 0; rep < o.repeats; ++rep) {

@@ -32,6 +32,8 @@ class ConfigNode {
   std::string Get(const std::string& key, const std::string& default_value) const;
   std::string Get(const std::string& key, const char* default_value) const;
   std::vector<int> Get(const std::string& key, const std::vector<int>& default_value) const;
+  std::vector<double> Get(const std::string& key, const std::vector<double>& default_value) const;
+  std::vector<std::string> Get(const std::string& key, const std::vector<std::string>& default_value) const;
   /// A required string; throws naming the key when it is absent.
   std::string RequireString(const std::string& key) const;
 

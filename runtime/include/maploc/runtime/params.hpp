@@ -26,8 +26,18 @@ class YamlReadArchive {
   template <typename T>
   void Visit(const char* name, T* value, const char* unit, const char*, params::Range range = {}) {
     if constexpr (std::is_same_v<T, bool> || std::is_same_v<T, std::string> ||
-                  std::is_same_v<T, double> || std::is_same_v<T, int> || std::is_same_v<T, int64_t>) {
+                  std::is_same_v<T, double> || std::is_same_v<T, int> || std::is_same_v<T, int64_t> ||
+                  std::is_same_v<T, std::vector<int>> || std::is_same_v<T, std::vector<double>> ||
+                  std::is_same_v<T, std::vector<std::string>>) {
       *value = node_.Get(name, *value);
+      if constexpr (std::is_same_v<T, std::vector<int>> || std::is_same_v<T, std::vector<double>>) {
+        for (const auto& x : *value)
+          if (!range.Contains(static_cast<double>(x))) {
+            std::string msg = node_.Where(name) + ": expected every element " + range.Str();
+            if (unit && *unit && std::string(unit) != "-") msg += " [" + std::string(unit) + "]";
+            throw Error(msg + ", got " + FormatValue(x));
+          }
+      }
     } else if constexpr (std::is_floating_point_v<T>) {
       *value = static_cast<T>(node_.Get(name, static_cast<double>(*value)));
     } else if constexpr (std::is_integral_v<T>) {

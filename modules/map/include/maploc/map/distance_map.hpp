@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include "maploc/common/params.hpp"
 #include "maploc/map/road_network.hpp"
 
 namespace maploc::map {
@@ -21,6 +22,16 @@ struct RasterParams {
   double max_cells = 80e6;        // refuse larger grids (memory: 8 bytes per cell) [-]
   bool subpixel_correction = true;  // distance to the seed's segment instead of its pixel centre
   bool Validate(std::string* error) const;
+
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit("resolution_m", &resolution_m, "m", "cell size", params::Between(0.01, 100.0));
+    a->Visit("margin_m", &margin_m, "m", "grid extends this far beyond the road bounding box",
+             params::Between(0.0, 10000.0));
+    a->Visit("max_cells", &max_cells, "-", "refuse larger grids (8 bytes per cell)", params::AtLeast(4.0));
+    a->Visit("subpixel_correction", &subpixel_correction, "-",
+             "distance to the seed's segment instead of its pixel centre");
+  }
 };
 
 class DistanceMap {

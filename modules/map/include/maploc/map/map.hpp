@@ -1,5 +1,5 @@
 #pragma once
-// maploc digital map (issue 5, DESIGN §6): OpenStreetMap roads, road distance map, Path-Map with
+// maploc digital map (DESIGN §6): OpenStreetMap roads, road distance map, Path-Map with
 // sparse features. Library only (no LCM, no threads); the mcl and graph nodes load it.
 //
 // FRAMES AND UNITS. Everything is in the map frame: planar, x east, y north [m], origin at the
@@ -7,7 +7,7 @@
 // easting/northing). Headings are CCW from east (+x) [rad]. Covariances [m^2].
 //
 // API IN ONE SCREEN
-//   MapParams params;                                   // or LoadMapParams("map.yaml") (strict)
+//   MapParams params;                                   // or runtime::ReadParams(section, &params)
 //   Map map = Map::Compile("kitti_00.osm", params);     // OSM -> roads -> raster (+ features)
 //   Map map = Map::LoadOrCompile(osm, params, cache);   // binary cache keyed by hash(file, params)
 //   const Projection& proj = map.projection();          // proj.Forward({lat, lon}) -> p_map
@@ -29,7 +29,7 @@
 // several threads at once. Copying a Map copies its raster (8 bytes per cell): hold it by const
 // reference or std::shared_ptr<const Map>; kd-trees are shared between copies.
 //
-// ERRORS. Compile/Load/LoadMapParams throw maploc::Error with the file, the field and what was
+// ERRORS. Compile/Load throw maploc::Error with the file, the field and what was
 // expected. Look-ups never throw (out-of-grid distances are extrapolated, see DistanceMap).
 #include <cstdint>
 #include <string>
@@ -50,14 +50,15 @@ struct MapParams {
   bool Validate(std::string* error) const;
   /// Stable 64-bit hash of every field (part of the cache key).
   uint64_t Hash() const;
-  /// Human-readable effective configuration (YAML), printed at start.
-  std::string ToYaml() const;
-};
 
-/// Strict YAML loading: top-level keys `projection`, `osm`, `raster` with the fields of the
-/// structs above (e.g. `raster: {resolution_m: 0.5}`). Unknown keys stop with the file, the key
-/// and the closest valid name; bad values with the expected type.
-MapParams LoadMapParams(const std::string& yaml_path);
+  /// Read from YAML (sections `projection`, `osm`, `raster`) by runtime::ReadParams.
+  template <typename A>
+  void Serialize(A* a) {
+    a->VisitStruct("projection", &projection, "WGS84 -> map frame");
+    a->VisitStruct("osm", &osm, "what the OSM extract contributes");
+    a->VisitStruct("raster", &raster, "the road distance map");
+  }
+};
 
 struct CompileStats {
   double load_ms = 0, network_ms = 0, raster_ms = 0, total_ms = 0;

@@ -32,7 +32,20 @@ struct OsmParams {
   double lane_width_m = 3.0;           // half-width = lanes * lane_width / 2 without width=* [m]
   double default_half_width_m = 3.0;   // half-width without lanes=* and width=* [m]
   double feature_sigma_m = 2.0;        // std dev of OSM feature positions (isotropic) [m]
+  /// The highway values and tag patterns (beyond the ranges of Serialize).
   bool Validate(std::string* error) const;
+
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit("drivable_highways", &drivable_highways, "-", "highway=* values kept as roads (known OSM values)");
+    a->Visit("feature_tags", &feature_tags, "-", "point features from tagged nodes: 'key=value' or 'key=*'");
+    a->Visit("lane_width_m", &lane_width_m, "m", "half-width = lanes * lane_width / 2 without width=*",
+             params::Range{0.0, 10.0, true, true});
+    a->Visit("default_half_width_m", &default_half_width_m, "m", "half-width without lanes=* and width=*",
+             params::Range{0.0, 50.0, true, true});
+    a->Visit("feature_sigma_m", &feature_sigma_m, "m", "std dev of OSM feature positions (isotropic)",
+             params::Positive());
+  }
 };
 
 struct OsmWay {

@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 
+#include "maploc/common/params.hpp"
 #include "maploc/common/se2.hpp"
 #include "maploc/map/features.hpp"
 #include "maploc/map/road_network.hpp"
@@ -32,6 +33,18 @@ struct PathMapParams {
   double feature_attach_radius_m = 30.0;  // a feature belongs to the nearest node within this [m]
   double heading_weight_m_per_deg = 1.0;  // paper B's metric: 1 deg of heading costs this [m/deg]
   bool Validate(std::string* error) const;
+
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit("node_spacing_m", &node_spacing_m, "m", "arc-length spacing of the nodes",
+             params::Range{0.01, 1000.0, true, false});
+    a->Visit("min_fix_spacing_m", &min_fix_spacing_m, "m", "track fixes closer than this to the last are dropped",
+             params::NonNegative());
+    a->Visit("feature_attach_radius_m", &feature_attach_radius_m, "m",
+             "a feature belongs to the nearest node within this", params::NonNegative());
+    a->Visit("heading_weight_m_per_deg", &heading_weight_m_per_deg, "m/deg",
+             "paper B's metric: 1 deg of heading costs this", params::NonNegative());
+  }
 };
 
 struct PathSegmentHit {

@@ -12,6 +12,8 @@
 
 #include <Eigen/Core>
 
+#include "maploc/common/params.hpp"
+
 namespace maploc::map {
 
 struct LatLon {
@@ -26,6 +28,9 @@ enum class ProjectionKind { kLocalCartesian, kUtm };
 std::string ToString(ProjectionKind kind);
 /// "local_cartesian" | "utm"; throws maploc::Error naming the accepted values.
 ProjectionKind ParseProjectionKind(const std::string& name);
+inline params::Choices<ProjectionKind> ProjectionKindChoices() {
+  return {{"local_cartesian", ProjectionKind::kLocalCartesian}, {"utm", ProjectionKind::kUtm}};
+}
 
 struct ProjectionParams {
   ProjectionKind kind = ProjectionKind::kLocalCartesian;
@@ -34,6 +39,17 @@ struct ProjectionParams {
   double origin_lon_deg = 0.0;  // used when auto_origin == false [deg]
   int utm_zone = 0;             // kUtm: 0 = zone of the origin, 1..60 forces a zone [-]
   bool Validate(std::string* error) const;
+
+  template <typename A>
+  void Serialize(A* a) {
+    a->VisitEnum("kind", &kind, ProjectionKindChoices(), "map frame: ENU tangent plane or UTM minus the origin");
+    a->Visit("auto_origin", &auto_origin, "-", "origin = centre of the OSM extract's node bounding box");
+    a->Visit("origin_lat_deg", &origin_lat_deg, "deg", "origin latitude when auto_origin is false",
+             params::Between(-90, 90));
+    a->Visit("origin_lon_deg", &origin_lon_deg, "deg", "origin longitude when auto_origin is false",
+             params::Between(-180, 180));
+    a->Visit("utm_zone", &utm_zone, "-", "UTM zone; 0 = the zone of the origin", params::Between(0, 60));
+  }
 };
 
 class Projection {

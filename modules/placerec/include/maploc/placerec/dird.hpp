@@ -15,6 +15,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "maploc/common/params.hpp"
+
 namespace maploc::placerec {
 
 enum class DirdMode : uint8_t {
@@ -44,6 +46,19 @@ struct DirdParams {
   int dense_stride_px = 2;  // dense pooling sample step [px]; divides 16
   /// Valid when the working size is a positive multiple of 48 px in both directions.
   bool Validate(std::string* error) const;
+
+  template <typename A>
+  void Serialize(A* a) {
+    a->VisitEnum("mode", &mode, params::Choices<DirdMode>{{"improved", DirdMode::kImproved}, {"compat", DirdMode::kCompat}},
+                 "improved (DIRD+) or compat (bit-compatible with libDird)");
+    a->Visit("work_width", &work_width, "px", "working image width, a multiple of the 48 px tile", params::AtLeast(48));
+    a->Visit("work_height", &work_height, "px", "working image height, a multiple of the 48 px tile", params::AtLeast(48));
+    a->Visit("norm_eps", &norm_eps, "grey levels", "improved mode: r / max(||r||, eps)", params::Positive());
+    a->VisitEnum("pooling", &pooling,
+                 params::Choices<DirdPooling>{{"sparse", DirdPooling::kSparse}, {"dense", DirdPooling::kDense}},
+                 "sparse (reference pattern) or dense (improved mode only)");
+    a->Visit("dense_stride_px", &dense_stride_px, "px", "dense pooling sample step; divides 16", params::AtLeast(1));
+  }
 };
 
 constexpr int kDirdTilePx = 48;           // tile (key point cell) size [px]

@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include "maploc/common/params.hpp"
+
 namespace maploc::placerec {
 
 struct LogisticFitParams {
@@ -11,6 +13,14 @@ struct LogisticFitParams {
   double l2 = 1e-6;             // ridge on the standardised slope and intercept, keeps separable data finite [-]
   int max_iterations = 50;
   double tolerance = 1e-10;     // on the Newton step [-]
+
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit("balance_classes", &balance_classes, "-", "weight the classes equally (same-place pairs are rare)");
+    a->Visit("l2", &l2, "-", "ridge on the standardised slope and intercept", params::NonNegative());
+    a->Visit("max_iterations", &max_iterations, "-", "Newton iterations", params::AtLeast(1));
+    a->Visit("tolerance", &tolerance, "-", "convergence on the Newton step", params::Positive());
+  }
 };
 
 struct LogisticFit {

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "maploc/common/params.hpp"
 #include "maploc/placerec/database.hpp"
 
 namespace maploc::placerec {
@@ -46,6 +47,28 @@ struct MatcherParams {
   std::vector<double> sequence_speeds = {0.5, 0.75, 1.0, 1.25, 1.5};  // database nodes per frame [-]
   int global_candidates = 50;    // with sequences: single-frame best nodes rescored globally [-]
   bool Validate(std::string* error) const;
+
+  template <typename A>
+  void Serialize(A* a) {
+    using params::AtLeast;
+    using params::Fraction;
+    a->Visit("window_size", &window_size, "nodes", "w of eq. (2): nodes k0 - w/2 .. k0 + w/2 are searched", AtLeast(1));
+    a->Visit("global_every", &global_every, "frames", "a global search at least every k frames; 0 = never forced",
+             AtLeast(0));
+    a->Visit("min_probability", &min_probability, "-", "confidence test: eq. (4) probability of the best node",
+             Fraction());
+    a->Visit("min_margin", &min_margin, "-", "confidence test: best minus the best outside the exclusion", Fraction());
+    a->Visit("exclusion_radius", &exclusion_radius, "nodes", "nodes this close to the best are not rivals", AtLeast(0));
+    a->Visit("max_unconfident", &max_unconfident, "frames", "consecutive unconfident frames before tracking is lost",
+             AtLeast(1));
+    a->Visit("num_top", &num_top, "-", "best nodes reported", params::Between(1, kMaxTop));
+    a->Visit("sequence_length", &sequence_length, "frames", "sequence score length; 1 = single-frame eq. (4)",
+             AtLeast(1));
+    a->Visit("sequence_speeds", &sequence_speeds, "nodes/frame", "speeds tried by the sequence score",
+             params::Between(0, 100));
+    a->Visit("global_candidates", &global_candidates, "-", "with sequences: single-frame best nodes rescored globally",
+             AtLeast(1));
+  }
 };
 
 struct MatchCandidate {

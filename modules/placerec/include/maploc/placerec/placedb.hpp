@@ -31,6 +31,13 @@ struct PlaceDbBuildParams {
   int num_cameras = 1;     // images per frame [-]
   DirdParams dird;
   bool Validate(std::string* error) const;
+
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit("spacing_m", &spacing_m, "m", "distance between consecutive nodes", params::NonNegative());
+    a->Visit("num_cameras", &num_cameras, "-", "images per frame", params::Between(1, 64));
+    a->VisitStruct("dird", &dird, "the descriptor");
+  }
 };
 
 /// Indices into frames: the first frame, then each frame at least spacing_m from the last pick.
@@ -48,6 +55,16 @@ struct PlaceDbFitParams {
   int frame_stride = 1;              // use every n-th traversal frame [-]
   LogisticFitParams fit;
   bool Validate(std::string* error) const;
+
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit("same_radius_m", &same_radius_m, "m", "same place: node within this distance of the frame",
+             params::Positive());
+    a->Visit("different_radius_m", &different_radius_m, "m", "different place: farther than this",
+             params::Positive());
+    a->Visit("frame_stride", &frame_stride, "-", "use every n-th traversal frame", params::AtLeast(1));
+    a->VisitStruct("fit", &fit, "the logistic fit of eq. (3)");
+  }
 };
 
 /// Fits (d0, alpha) per camera on a labelled traversal and stores them in db. Returns the fits.

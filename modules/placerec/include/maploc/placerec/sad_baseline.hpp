@@ -7,6 +7,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "maploc/common/params.hpp"
+
 namespace maploc::placerec {
 
 struct PatchSadParams {
@@ -14,6 +16,13 @@ struct PatchSadParams {
   int height = 48;  // [px]
   int patch = 8;    // patch side of the normalisation [px]
   bool Validate(std::string* error) const;
+
+  template <typename A>
+  void Serialize(A* a) {
+    a->Visit("width", &width, "px", "downsampled image width", params::AtLeast(1));
+    a->Visit("height", &height, "px", "downsampled image height", params::AtLeast(1));
+    a->Visit("patch", &patch, "px", "patch side of the normalisation", params::AtLeast(1));
+  }
 };
 
 /// Throws maploc::Error on an empty or non-8-bit image.

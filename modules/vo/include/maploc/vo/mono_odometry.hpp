@@ -31,6 +31,26 @@ struct MonoParams {
                                     // fixed-pitch height vote; the vote is the fallback
 
   bool Validate(std::string* error) const;
+
+  template <typename A>
+  void Serialize(A* a) {
+    using params::AtLeast;
+    using params::NonNegative;
+    using params::Positive;
+    a->VisitStruct("tracking", &tracking, "bucketing, FAST and Lucas-Kanade settings (the stereo ones are unused)");
+    a->Visit("ransac_threshold_px", &ransac_threshold_px, "px", "epipolar (Sampson) distance of an inlier", Positive());
+    a->Visit("ransac_confidence", &ransac_confidence, "-", "RANSAC confidence of the essential matrix",
+             params::Range{0.0, 1.0, true, true});
+    a->Visit("min_parallax_px", &min_parallax_px, "px", "median image motion below which the direction is unreliable",
+             NonNegative());
+    a->Visit("min_inliers", &min_inliers, "-", "fewer inliers: lost", AtLeast(8));
+    a->Visit("degraded_inliers", &degraded_inliers, "-", "fewer inliers: degraded", NonNegative());
+    a->Visit("camera_height_m", &camera_height_m, "m", "camera above the road; <= 0 disables the ground scale");
+    a->Visit("camera_pitch_rad", &camera_pitch_rad, "rad", "camera pitch, negative = looking down");
+    a->Visit("min_ground_points", &min_ground_points, "-", "ground points needed for a scale estimate", AtLeast(1));
+    a->Visit("fit_ground_plane", &fit_ground_plane, "-",
+             "RANSAC plane fit (pitch and roll) instead of the fixed-pitch height vote");
+  }
 };
 
 /// The ground-plane height vote (VISO2-M): given 3-D points (camera frame, y down) returns d* >

@@ -17,6 +17,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "maploc/common/params.hpp"
 #include "maploc/vo/camera_model.hpp"
 #include "maploc/vo/motion.hpp"
 #include "maploc/vo/stereo_pose.hpp"
@@ -58,10 +59,50 @@ struct StereoParams {
   double pixel_sigma_floor_px = 0.3;  // lower bound of the residual sigma used in the covariance [px]
   unsigned seed = 42;             // RANSAC sampling (deterministic runs)
 
+  /// Cross-field conditions (odd LK window, disparity interval) beyond the ranges of Serialize.
   bool Validate(std::string* error) const;
-  /// Sets one field by name from text (for --set key=value and YAML); false with a message for
-  /// an unknown key or a value that does not parse.
-  bool Set(const std::string& key, const std::string& value, std::string* error);
+
+  template <typename A>
+  void Serialize(A* a) {
+    using params::AtLeast;
+    using params::Between;
+    using params::NonNegative;
+    using params::Positive;
+    a->Visit("bucket_px", &bucket_px, "px", "side of a feature bucket", AtLeast(8));
+    a->Visit("max_per_bucket", &max_per_bucket, "-", "features kept per bucket", AtLeast(1));
+    a->Visit("fast_threshold", &fast_threshold, "grey levels", "FAST intensity threshold", NonNegative());
+    a->Visit("detect_half_resolution", &detect_half_resolution, "-",
+             "FAST on the half-resolution pyramid level (4x fewer pixels)");
+    a->Visit("min_feature_distance_px", &min_feature_distance_px, "px", "minimum distance between features",
+             NonNegative());
+    a->Visit("border_px", &border_px, "px", "no features this close to the image border", NonNegative());
+    a->Visit("klt_window", &klt_window, "px", "Lucas-Kanade window side (odd)", AtLeast(5));
+    a->Visit("klt_levels", &klt_levels, "-", "pyramid levels above the base for temporal tracking", Between(0, 6));
+    a->Visit("stereo_levels", &stereo_levels, "-", "pyramid levels for the left-right match of new features",
+             Between(0, 6));
+    a->Visit("tracked_stereo_levels", &tracked_stereo_levels, "-",
+             "pyramid levels for the left-right match of tracked features", Between(0, 6));
+    a->Visit("klt_iterations", &klt_iterations, "-", "Lucas-Kanade iterations per level", AtLeast(1));
+    a->Visit("klt_eps", &klt_eps, "px", "Lucas-Kanade convergence", NonNegative());
+    a->Visit("fb_threshold_px", &fb_threshold_px, "px", "forward-backward check on temporal tracks; <= 0 disables");
+    a->Visit("stereo_row_tolerance_px", &stereo_row_tolerance_px, "px", "|v_right - v_left| allowed", NonNegative());
+    a->Visit("min_disparity_px", &min_disparity_px, "px", "points farther than fx b / this are dropped", Positive());
+    a->Visit("max_disparity_px", &max_disparity_px, "px", "larger disparities are rejected", Positive());
+    a->Visit("fusion_frames", &fusion_frames, "-", "frames a tracked feature's disparity is averaged over; 1 = off",
+             AtLeast(1));
+    a->Visit("ransac_iterations", &ransac_iterations, "-", "RANSAC upper bound (the adaptive bound stops earlier)",
+             AtLeast(1));
+    a->Visit("inlier_threshold_px", &inlier_threshold_px, "px", "4-D residual norm of an inlier", Positive());
+    a->Visit("far_disparity_px", &far_disparity_px, "px", "weight (d / this)^2 below this disparity; 0 = off",
+             NonNegative());
+    a->Visit("reweighting", &reweighting, "-", "LIBVISO2 weight 1/(|u - cx|/cx + 0.05)");
+    a->Visit("min_inliers", &min_inliers, "-", "fewer inliers: lost", AtLeast(3));
+    a->Visit("degraded_inliers", &degraded_inliers, "-", "fewer inliers: degraded", NonNegative());
+    a->Visit("degraded_rms_px", &degraded_rms_px, "px", "larger inlier RMS: degraded", NonNegative());
+    a->Visit("pixel_sigma_floor_px", &pixel_sigma_floor_px, "px", "floor of the residual sigma of the covariance",
+             NonNegative());
+    a->Visit("seed", &seed, "-", "RANSAC sampling seed (deterministic runs)");
+  }
 };
 
 /// CPU time of the calling thread spent in each phase of the last Process() call [ms].
@@ -101,6 +142,35 @@ class StereoOdometry {
   const std::vector<cv::Point2f>& features() const { return prev_left_; }
 
  private:
+  // The features of the current frame on their way through one Process() call.
+  struct Candidates {  // after tracking and detection
+    std::vector<cv::Point2f> left, guess_right;
+    std::vector<int> track_of;  // index into prev_* for tracked features, -1 for new ones
+    size_t tracked = 0;         // the first `tracked` entries are tracked, the rest new
+  };
+  struct StereoMatches {  // after the left-right match: features with a 3-D point
+    std::vector<cv::Point2f> left, right;
+    std::vector<Eigen::Vector3d> X;
+    std::vector<int> track;              // index into prev_*, -1 for a new feature
+    std::vector<StereoObservation> obs;  // circular matches of tracked features
+    std::vector<int> obs_next;           // index into left/right/X of each observation
+    std::vector<double> flow;            // image motion of each observation [px]
+  };
+
+  /// Empty when the pair can be processed, else why not (also sets the size of a 0x0 camera).
+  const char* CheckInput(const cv::Mat& left, const cv::Mat& right);
+  /// 1. prev-left -> cur-left, seeded by the constant-velocity prediction, forward-backward checked.
+  void TrackPrevious(Candidates* c) const;
+  /// 3. left -> right along the rectified row, triangulation and the circular observations.
+  StereoMatches MatchStereo(Candidates& c) const;
+  /// 4. RANSAC motion, covariance and status into *m; marks the outlier tracks in *drop. Returns
+  /// why the motion is lost, or nullptr.
+  const char* EstimateMotion(const StereoMatches& s, Motion* m, std::vector<uint8_t>* drop);
+  /// Disparity fusion of the surviving tracks through the motion T (fusion_frames > 1).
+  void FuseDisparities(const Eigen::Isometry3d& T, const std::vector<uint8_t>& drop, StereoMatches* s,
+                       std::vector<int>* count) const;
+  /// The matched features, minus the dropped ones, become the previous frame of the next call.
+  void KeepTracks(const StereoMatches& s, const std::vector<uint8_t>& drop, const std::vector<int>& count);
 
   CameraModel camera_;
   StereoParams params_;
