@@ -28,10 +28,11 @@ endif()
 
 if(MAPLOC_BUILD_TESTS)
   # The parameter mechanism: every parameter struct round-trips through YAML; strict rejection.
-  # The cores are linked so a core's struct joins the round trip with one line (AllParams).
+  # The cores and nodes are linked so a struct joins the round trip with one line (AllParams).
   maploc_add_test(params_test SOURCES params_test.cpp
     DEPS maploc_runtime maploc_common maploc_camera maploc_vo maploc_placerec maploc_map maploc_mcl
-         maploc_mcl_pathmap maploc_landmarks maploc_graph)
+         maploc_mcl_pathmap maploc_landmarks maploc_graph maploc_sim
+         maploc_camera_node maploc_vo_node maploc_landmarks_node maploc_graph_node)
 
   # The cores' transitive link closure, written at configure time (this directory is added last,
   # so every target exists) and checked with a scan of the cores' sources by core_boundary.cmake.

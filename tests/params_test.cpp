@@ -26,6 +26,27 @@
 #include "maploc/runtime/params.hpp"
 #include "maploc/runtime/registry.hpp"
 #include "maploc/runtime/runtime.hpp"
+#include "camera_node.hpp"
+#include "graph_node.hpp"
+#include "landmarks_node.hpp"
+#include "maploc/graph/builder.hpp"
+#include "maploc/graph/solver.hpp"
+#include "maploc/landmarks/odometry_buffer.hpp"
+#include "maploc/landmarks/params.hpp"
+#include "maploc/map/map.hpp"
+#include "maploc/mcl/pathmap/pathmap_config.hpp"
+#include "maploc/mcl/road_mcl.hpp"
+#include "maploc/placerec/dird.hpp"
+#include "maploc/placerec/logistic_fit.hpp"
+#include "maploc/placerec/matcher.hpp"
+#include "maploc/placerec/placedb.hpp"
+#include "maploc/placerec/sad_baseline.hpp"
+#include "maploc/sim/scenario.hpp"
+#include "maploc/sim/sim_features.hpp"
+#include "maploc/vo/camera_model.hpp"
+#include "maploc/vo/mono_odometry.hpp"
+#include "maploc/vo/stereo_odometry.hpp"
+#include "vo_node.hpp"
 
 namespace maploc {
 namespace {
@@ -86,7 +107,18 @@ struct ExampleParams {
 };
 
 // Every parameter struct of the project: add a core's struct here (and its header above).
-using AllParams = std::tuple<ExampleParams, ExampleWindowParams>;
+using AllParams = std::tuple<
+    ExampleParams, ExampleWindowParams,
+    camera::CameraParams,
+    vo::StereoParams, vo::MonoParams, vo::CameraModel, vo::VoNodeParams,
+    placerec::DirdParams, placerec::MatcherParams, placerec::LogisticFitParams, placerec::PlaceDbBuildParams,
+    placerec::PlaceDbFitParams, placerec::PatchSadParams,
+    map::MapParams, map::OsmParams, map::ProjectionParams, map::RasterParams, map::PathMapParams,
+    mcl::RoadMclParams, pathmap::PathMapConfig, pathmap::PathMapFilterParams, pathmap::PathMapWindowParams,
+    pathmap::PathMapMclParams, pathmap::MeasurementParams, pathmap::PathIndexParams, pathmap::RouteParams,
+    mcl::ScenarioParams, mcl::SimFeatureParams,
+    landmarks::TrackerParams, landmarks::OdometryParams, landmarks::NodeParams,
+    graph::BuilderParams, graph::SolverOptions, graph::GraphNodeParams>;
 
 // ---- archives of the test ---------------------------------------------------------------------
 template <typename T>
