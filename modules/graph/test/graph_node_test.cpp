@@ -145,7 +145,7 @@ TEST_CASE("map feature CSV errors name file and line", "[graph][node]") {
   REQUIRE(features.size() == 2);
   REQUIRE(features[0].cov_known);
   REQUIRE_FALSE(features[1].cov_known);
-  REQUIRE(features[1].cov(0, 1) == 0.01);
+  REQUIRE(features[1].cov_m2(0, 1) == 0.01);
 }
 
 namespace {
@@ -299,8 +299,8 @@ TEST_CASE("features_csv in the map module's format is projected with the osm key
   CHECK(features[0].id == 7);
   CHECK(features[0].p_map.x() == 12.5);   // x_m,y_m are already map coordinates
   CHECK(features[0].p_map.y() == -3.25);
-  CHECK(features[0].cov(0, 0) == Approx(0.09));
-  CHECK(features[0].cov(1, 1) == Approx(0.04));
+  CHECK(features[0].cov_m2(0, 0) == Approx(0.09));
+  CHECK(features[0].cov_m2(1, 1) == Approx(0.04));
   CHECK(features[0].cov_known);
   CHECK_FALSE(graph::LoadFeatures(path, osm, false)[0].cov_known);
   REQUIRE_THROWS_WITH(graph::LoadFeatures(path, "", true), Catch::Contains("osm key"));
