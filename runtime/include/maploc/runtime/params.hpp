@@ -29,35 +29,15 @@ class YamlReadArchive {
 
   template <typename T>
   void Visit(const char* name, T* value, const char* unit, const char* doc, params::Range range = {}) {
-    static_assert(std::is_arithmetic_v<T> || std::is_same_v<T, std::string>,
-                  "YamlReadArchive: a field is arithmetic, bool or std::string (enums: VisitEnum)");
+    static_assert(std::is_arithmetic_v<T> || std::is_same_v<T, std::string> || IsList<T>::value,
+                  "YamlReadArchive: a field is arithmetic, bool, std::string or a std::vector of "
+                  "int, double or std::string (enums: VisitEnum)");
     node_.Describe(name, ParamDoc{FormatDefault(*value), unit ? unit : "", doc ? doc : ""});
-    if constexpr (std::is_same_v<T, bool> || std::is_same_v<T, std::string> ||
-                  std::is_same_v<T, double> || std::is_same_v<T, int> || std::is_same_v<T, int64_t> ||
-                  std::is_same_v<T, std::vector<int>> || std::is_same_v<T, std::vector<double>> ||
-                  std::is_same_v<T, std::vector<std::string>>) {
-      *value = node_.Get(name, *value);
-      if constexpr (std::is_same_v<T, std::vector<int>> || std::is_same_v<T, std::vector<double>>) {
-        for (const auto& x : *value)
-          if (!range.Contains(static_cast<double>(x))) {
-            std::string msg = node_.Where(name) + ": expected every element " + range.Str();
-            if (unit && *unit && std::string(unit) != "-") msg += " [" + std::string(unit) + "]";
-            throw Error(msg + ", got " + FormatValue(x));
-          }
-      }
-    } else if constexpr (std::is_floating_point_v<T>) {
-      *value = static_cast<T>(node_.Get(name, static_cast<double>(*value)));
-    } else if constexpr (std::is_integral_v<T>) {
-      const int64_t v = node_.Get(name, static_cast<int64_t>(*value));
-      if (std::is_unsigned_v<T> && v < 0) throw Error(node_.Where(name) + ": expected a value >= 0, got " + std::to_string(v));
-      *value = static_cast<T>(v);
-    }
-    if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
-      if (!range.Contains(static_cast<double>(*value))) {
-        std::string msg = node_.Where(name) + ": expected " + range.Str();
-        if (unit && *unit && std::string(unit) != "-") msg += " [" + std::string(unit) + "]";
-        throw Error(msg + ", got " + FormatValue(*value));
-      }
+    ReadValue(name, value);
+    if constexpr (std::is_same_v<T, std::vector<int>> || std::is_same_v<T, std::vector<double>>) {
+      for (const auto& x : *value) CheckRange(name, x, unit, range, "every element ");
+    } else if constexpr (std::is_arithmetic_v<T> && !std::is_same_v<T, bool>) {
+      CheckRange(name, *value, unit, range, "");
     }
   }
 
@@ -103,6 +83,35 @@ class YamlReadArchive {
   }
 
  private:
+  template <typename T>
+  struct IsList : std::false_type {};
+  template <typename T>
+  struct IsList<std::vector<T>>
+      : std::bool_constant<std::is_same_v<T, int> || std::is_same_v<T, double> || std::is_same_v<T, std::string>> {};
+
+  // The types ConfigNode reads as they are; other arithmetic types go through double or int64.
+  template <typename T>
+  void ReadValue(const char* name, T* value) {
+    if constexpr (std::is_same_v<T, bool> || std::is_same_v<T, std::string> || std::is_same_v<T, double> ||
+                  std::is_same_v<T, int> || std::is_same_v<T, int64_t> || IsList<T>::value) {
+      *value = node_.Get(name, *value);
+    } else if constexpr (std::is_floating_point_v<T>) {
+      *value = static_cast<T>(node_.Get(name, static_cast<double>(*value)));
+    } else {
+      const int64_t v = node_.Get(name, static_cast<int64_t>(*value));
+      if (std::is_unsigned_v<T> && v < 0) throw Error(node_.Where(name) + ": expected a value >= 0, got " + std::to_string(v));
+      *value = static_cast<T>(v);
+    }
+  }
+
+  template <typename T>
+  void CheckRange(const char* name, T v, const char* unit, const params::Range& range, const char* what) const {
+    if (range.Contains(static_cast<double>(v))) return;
+    std::string msg = node_.Where(name) + ": expected " + what + range.Str();
+    if (unit && *unit && std::string(unit) != "-") msg += " [" + std::string(unit) + "]";
+    throw Error(msg + ", got " + FormatValue(v));
+  }
+
   template <typename T>
   static std::string FormatValue(T v) {
     std::ostringstream s;
