@@ -77,6 +77,10 @@ class YamlReadArchive {
       char buf[64];
       const auto r = std::to_chars(buf, buf + sizeof(buf), static_cast<double>(v));
       return std::string(buf, r.ptr);
+    } else if constexpr (IsList<T>::value) {
+      std::string out = "[";
+      for (size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + FormatDefault(v[i]);
+      return out + "]";
     } else {
       return FormatValue(v);
     }
