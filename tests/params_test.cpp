@@ -122,8 +122,17 @@ using AllParams = std::tuple<
 
 // ---- archives of the test ---------------------------------------------------------------------
 template <typename T>
+struct IsVector : std::false_type {};
+template <typename T>
+struct IsVector<std::vector<T>> : std::true_type {};
+
+template <typename T>
 std::string ExactText(T v) {
-  if constexpr (std::is_same_v<T, bool>) {
+  if constexpr (IsVector<T>::value) {
+    std::string out = "[";
+    for (size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + ExactText(v[i]);
+    return out + "]";
+  } else if constexpr (std::is_same_v<T, bool>) {
     return v ? "true" : "false";
   } else if constexpr (std::is_same_v<T, std::string>) {
     return "'" + v + "'";
@@ -171,6 +180,18 @@ class PerturbArchive {
  public:
   template <typename T>
   void Visit(const char*, T* value, const char*, const char*, params::Range range = {}) {
+    if constexpr (IsVector<T>::value) {
+      // A list gets one more element (an admissible one), so a lost or truncated list shows.
+      typename T::value_type extra = value->empty() ? typename T::value_type{} : value->back();
+      Perturb(&extra, range);
+      value->push_back(extra);
+    } else {
+      Perturb(value, range);
+    }
+  }
+
+  template <typename T>
+  static void Perturb(T* value, const params::Range& range) {
     if constexpr (std::is_same_v<T, bool>) {
       *value = !*value;
     } else if constexpr (std::is_same_v<T, std::string>) {

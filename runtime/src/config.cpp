@@ -1,6 +1,8 @@
 #include "maploc/runtime/config.hpp"
 
 #include <algorithm>
+#include <charconv>
+#include <cmath>
 #include <fstream>
 #include <map>
 #include <set>
@@ -176,12 +178,28 @@ T GetAs(const ConfigState& s, const std::vector<std::string>& path, const std::s
 }
 }  // namespace
 
+namespace {
+// The effective value as YAML: a finite double as its shortest text that reads back to the same
+// double (0.3, not yaml-cpp's 0.29999999999999999); everything else as yaml-cpp writes it.
+template <typename T>
+YAML::Node EffectiveScalar(T v) {
+  if constexpr (std::is_same_v<T, double>) {
+    if (std::isfinite(v)) {
+      char buf[64];
+      const auto r = std::to_chars(buf, buf + sizeof(buf), v);
+      return YAML::Node(std::string(buf, r.ptr));
+    }
+  }
+  return YAML::Node(v);
+}
+}  // namespace
+
 #define MAPLOC_CONFIG_GET(TYPE, EXPECTED)                                                       \
   TYPE ConfigNode::Get(const std::string& key, TYPE default_value) const {                      \
     state_->known[JoinPath(path_)].insert(key);                                                  \
     bool found = false;                                                                          \
     TYPE v = GetAs<TYPE>(*state_, path_, key, default_value, EXPECTED, &found, Where(key));      \
-    SetEffective(state_->effective, path_, key, YAML::Node(v));                                  \
+    SetEffective(state_->effective, path_, key, EffectiveScalar(v));                             \
     return v;                                                                                    \
   }
 MAPLOC_CONFIG_GET(double, "a number")
@@ -208,7 +226,7 @@ std::vector<T> GetList(const ConfigState& s, const std::vector<std::string>& pat
   bool found = false;
   std::vector<T> v = GetAs<std::vector<T>>(s, path, key, def, expected, &found, where);
   *list = YAML::Node(YAML::NodeType::Sequence);
-  for (const T& x : v) list->push_back(x);
+  for (const T& x : v) list->push_back(EffectiveScalar(x));
   list->SetStyle(YAML::EmitterStyle::Flow);
   return v;
 }
