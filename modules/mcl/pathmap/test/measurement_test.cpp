@@ -5,20 +5,14 @@
 #include <catch2/catch.hpp>
 
 #include "maploc/mcl/pathmap/measurement.hpp"
+#include "test_features.hpp"
 
 using namespace maploc::pathmap;
 using maploc::SE2;
 using maploc::MapFeature;
+using maploc::pathmap::test::Feature;
 
 namespace {
-MapFeature Feature(double x, double y, const Eigen::Matrix2d& cov_m2, int8_t class_id, double width_m) {
-  MapFeature f;
-  f.p_map = {x, y};
-  f.cov_m2 = cov_m2;
-  f.class_id = class_id;
-  f.width_m = width_m;
-  return f;
-}
 constexpr double kDeg = M_PI / 180.0;
 
 PathMapData StraightPath(double length) {

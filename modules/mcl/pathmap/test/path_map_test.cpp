@@ -6,20 +6,14 @@
 
 #include "maploc/common/error.hpp"
 #include "maploc/mcl/pathmap/path_map.hpp"
+#include "test_features.hpp"
 
 using namespace maploc::pathmap;
 using maploc::WrapAngle;
 using maploc::MapFeature;
+using maploc::pathmap::test::Feature;
 
 namespace {
-MapFeature Feature(double x, double y, const Eigen::Matrix2d& cov_m2, int8_t class_id, double width_m) {
-  MapFeature f;
-  f.p_map = {x, y};
-  f.cov_m2 = cov_m2;
-  f.class_id = class_id;
-  f.width_m = width_m;
-  return f;
-}
 
 // L-shaped chain (0,0) -> (10,0) -> (10,10).
 PathMapData LPath() {
