@@ -61,7 +61,8 @@ std::vector<MapFeature> ReadFeatureCsv(const std::string& path) {
   return out;
 }
 
-std::vector<MapFeature> LoadFeatures(const std::string& path, const std::string& osm_path, bool cov_known) {
+std::vector<MapFeature> LoadFeatures(const std::string& path, const std::string& osm_path, bool cov_known,
+                                     const map::MapParams& map_params) {
   std::ifstream f(path);
   if (!f) throw Error(path + ": cannot open map feature file");
   std::string header;
@@ -71,7 +72,7 @@ std::vector<MapFeature> LoadFeatures(const std::string& path, const std::string&
     throw Error(path + ": a map-module feature CSV (header '" + header.substr(0, 40) +
                 "') needs the graph's osm key for its projection");
   }
-  const map::Map m = map::Map::Compile(ResolveSharedDataPath(MAPLOC_SOURCE_DIR, osm_path), map::MapParams{});
+  const map::Map m = map::Map::Compile(ResolveSharedDataPath(MAPLOC_SOURCE_DIR, osm_path), map_params);
   std::vector<MapFeature> out;
   for (MapFeature mf : map::ReadFeatureCsv(path, m.projection(), 0.3)) {
     mf.id = static_cast<int32_t>(mf.id);  // the graph's feature ids are 32-bit (landmark estimates, MAP_UPDATE)
@@ -97,7 +98,7 @@ class GraphNode : public Module {
     if (!p_.builder.Validate(&why)) throw Error(cfg.Where("builder") + ": " + why);
     std::shared_ptr<const FeatureMap> features;
     if (!p_.features_csv.empty()) {
-      features = std::make_shared<PointFeatureMap>(LoadFeatures(p_.features_csv, p_.osm, p_.features_cov_known));
+      features = std::make_shared<PointFeatureMap>(LoadFeatures(p_.features_csv, p_.osm, p_.features_cov_known, p_.map));
     }
     builder_ = std::make_unique<GraphBuilder>(p_.builder, features);
     odo_.reserve(256);

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "maploc/graph/builder.hpp"
+#include "maploc/map/map.hpp"
 
 namespace maploc::graph {
 
@@ -20,6 +21,7 @@ struct GraphNodeParams {
   std::string features_csv;        // map features (ReadFeatureCsv / LoadFeatures); empty: none
   std::string osm;                 // the map whose projection a map-module feature CSV needs
   bool features_cov_known = true;  // map-module features: surveyed (matched landmarks are fixed)
+  map::MapParams map;              // how that OSM extract is compiled (its projection)
   BuilderParams builder;
 
   template <typename A>
@@ -36,6 +38,7 @@ struct GraphNodeParams {
     a->Visit("osm", &osm, "-", "OSM extract whose projection a map-module feature CSV needs");
     a->Visit("features_cov_known", &features_cov_known, "-",
              "map-module features are surveyed: matched landmarks become fixed nodes");
+    a->VisitStruct("map", &map, "how the osm extract is compiled (the projection of its features)");
     a->VisitStruct("builder", &builder, "graph construction and solver (GraphBuilder)");
   }
 };
@@ -50,9 +53,10 @@ std::vector<MapFeature> ReadFeatureCsv(const std::string& path);
 
 /// The node's `features_csv`: the format above when the header starts with "id,x,y,", else the
 /// map module's feature CSV (map::ReadFeatureCsv: id,kind,lat_deg,lon_deg|x_m,y_m[,sxx_m2,..]),
-/// projected with the map compiled from osm_path (default MapParams, the projection the mcl
-/// node uses; osm_path is then required). cov_known applies to the map-module format. Throws
+/// projected with the map compiled from osm_path with map_params (the node's `map:` section,
+/// which must match the mcl node's for the same projection; osm_path is then required). cov_known applies to the map-module format. Throws
 /// maploc::Error naming the file.
-std::vector<MapFeature> LoadFeatures(const std::string& path, const std::string& osm_path, bool cov_known);
+std::vector<MapFeature> LoadFeatures(const std::string& path, const std::string& osm_path, bool cov_known,
+                                     const map::MapParams& map_params = map::MapParams());
 
 }  // namespace maploc::graph

@@ -39,8 +39,9 @@ const params::Choices<FilterKind>& FilterKindChoices() {
   return c;
 }
 
-// The node's own settings; the filter's parameters are the sections `road:` (RoadMclParams) and
-// `pathmap:` (pathmap::PathMapConfig), read by the same archive.
+// The node's own settings; the map's are the section `map:` (map::MapParams: projection, OSM
+// tags, raster), the filter's the sections `road:` (RoadMclParams) and `pathmap:`
+// (pathmap::PathMapConfig), read by the same archive.
 struct MclNodeParams {
   std::string osm;                  // OSM extract of the map (required)
   FilterKind filter = FilterKind::kRoad;
@@ -50,6 +51,7 @@ struct MclNodeParams {
   // noise (maploc scenario: lm_noise_m 0.3). The track's own covariance is the estimate's, in the
   // odometry frame, and shrinks with every hit: not the measurement's.
   double landmark_sigma_m = 0.3;
+  map::MapParams map;               // how the OSM extract is compiled
 
   template <typename A>
   void Serialize(A* a) {
@@ -59,6 +61,7 @@ struct MclNodeParams {
     a->Visit("rate_hz_nominal", &rate_hz_nominal, "Hz", "step rate", Positive());
     a->Visit("particles_out", &particles_out, "-", "particles published on PARTICLES per step (0 = none)", NonNegative());
     a->Visit("landmark_sigma_m", &landmark_sigma_m, "m", "std of a track's latest body-frame measurement", Positive());
+    a->VisitStruct("map", &map, "how the OSM extract is compiled (projection, tags, raster)");
   }
 };
 
@@ -80,7 +83,7 @@ class MclNode : public Module {
 #endif
     FilterContext ctx;
     ctx.osm_path = p_.osm;
-    ctx.shared_map = LoadMapCached(p_.osm);
+    ctx.shared_map = LoadMapCached(p_.osm, p_.map);
     ctx.params = ReadFilterSection(cfg);
     filter_impl_ = MakeFilter(p_.filter == FilterKind::kRoad ? "road" : "pathmap", ctx);
     in_.landmarks.reserve(256);
@@ -222,9 +225,10 @@ class MclNode : public Module {
 
 }  // namespace
 
-std::shared_ptr<const map::Map> LoadMapCached(const std::string& osm) {
+std::shared_ptr<const map::Map> LoadMapCached(const std::string& osm) { return LoadMapCached(osm, map::MapParams()); }
+
+std::shared_ptr<const map::Map> LoadMapCached(const std::string& osm, const map::MapParams& mp) {
   if (!std::filesystem::exists(osm)) throw Error(osm + ": OSM extract not found");
-  map::MapParams mp;
   return std::make_shared<const map::Map>(
       map::Map::LoadOrCompile(osm, mp, std::string(MAPLOC_BINARY_DIR) + "/map-cache"));
 }

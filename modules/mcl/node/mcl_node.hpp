@@ -4,14 +4,15 @@
 #include <string>
 
 namespace maploc {
-namespace map { class Map; }
+namespace map { class Map; struct MapParams; }
 namespace mcl {
 
 /// Registers the `mcl` runtime module.
 void RegisterMclModule();
-/// Map::LoadOrCompile with default MapParams and the cache in <build>/map-cache. Throws
-/// maploc::Error when the OSM extract does not exist.
+/// Map::LoadOrCompile with the cache in <build>/map-cache (default MapParams: the commands';
+/// the node passes its `map:` section). Throws maploc::Error when the OSM extract does not exist.
 std::shared_ptr<const map::Map> LoadMapCached(const std::string& osm);
+std::shared_ptr<const map::Map> LoadMapCached(const std::string& osm, const map::MapParams& mp);
 
 }  // namespace mcl
 }  // namespace maploc
