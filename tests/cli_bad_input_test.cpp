@@ -319,3 +319,32 @@ TEST_CASE("cli placedb build labels nodes on-road from the OSM map", "[cli][plac
   REQUIRE(no_gps.code == 1);
   REQUIRE_THAT(no_gps.err, Catch::Contains("--osm needs --gps"));
 }
+
+TEST_CASE("cli bench placerec on other data skips the published matrices that do not fit it", "[cli][placerec]") {
+  // A 6 x 6 data set of real frames (KITTI 06, left camera): query i is frame 2i, reference j frame
+  // 2j + 1, so query i matches reference i. The bundled published matrix is VPR-Bench Corridor's,
+  // 111 x 111: it belongs to other data and must be skipped, not applied.
+  const fs::path q = kTmp / "vpr_other" / "query", r = kTmp / "vpr_other" / "ref";
+  fs::remove_all(kTmp / "vpr_other");
+  fs::create_directories(q);
+  fs::create_directories(r);
+  std::ofstream gt(kTmp / "vpr_other" / "gt.csv");
+  gt << "query_index,matching_ref_indices\n";
+  for (int i = 0; i < 6; ++i) {
+    char src_q[32], src_r[32];
+    std::snprintf(src_q, sizeof(src_q), "/image_0/%06d.png", 2 * i);
+    std::snprintf(src_r, sizeof(src_r), "/image_0/%06d.png", 2 * i + 1);
+    fs::copy_file(kData + src_q, q / (std::to_string(i) + ".png"));
+    fs::copy_file(kData + src_r, r / (std::to_string(i) + ".png"));
+    gt << i << "," << i << "\n";
+  }
+  gt.close();
+  const std::string scores = std::string(MAPLOC_SOURCE_DIR) + "/tests/data/placerec";
+  const Result res = Run("bench placerec --query " + q.string() + " --ref " + r.string() + " --gt " +
+                         (kTmp / "vpr_other" / "gt.csv").string() + " --scores " + scores + " --no-timing");
+  INFO(res.out << res.err);
+  REQUIRE(res.code == 0);
+  REQUIRE_THAT(res.out, Catch::Contains("do not fit these 6 queries x 6 references") && Catch::Contains("HOG 111x111"));
+  REQUIRE_THAT(res.out, !Catch::Contains("VPR-Bench matrix"));
+  REQUIRE_THAT(res.out, Catch::Contains("RESULT {"));
+}

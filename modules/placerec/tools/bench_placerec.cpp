@@ -321,7 +321,9 @@ void EvaluateSad(const VprData& d, int exclusion, std::vector<Row>* rows, JsonOb
 }
 
 // Published descriptors: VPR-Bench score matrices through the same evaluation.
-void AddPublishedRows(const std::string& scores_dir, const VprGroundTruth& gt, std::vector<Row>* rows) {
+// The published matrices are scores of one data set's queries x references: a matrix of another
+// shape belongs to other data and is skipped (one line names them), never applied.
+void AddPublishedRows(const std::string& scores_dir, const VprData& d, std::vector<Row>* rows) {
   if (!fs::is_directory(scores_dir)) {
     std::printf("(no published score matrices at %s: their rows are skipped)\n", scores_dir.c_str());
     return;
@@ -332,12 +334,21 @@ void AddPublishedRows(const std::string& scores_dir, const VprGroundTruth& gt, s
     if (name.size() > 11 && name.substr(name.size() - 11) == "_scores.csv") files.push_back(e.path().string());
   }
   std::sort(files.begin(), files.end());
+  std::string skipped;
   for (const auto& f : files) {
     int rr = 0, cc = 0;
     const auto m = ReadMatrixCsv(f, &rr, &cc);
     const std::string name = fs::path(f).filename().string();
-    rows->push_back({name.substr(0, name.size() - 11), "VPR-Bench matrix", EvaluateScoreMatrix(m, rr, cc, gt)});
+    const std::string technique = name.substr(0, name.size() - 11);
+    if (rr != d.nq || cc != d.nr) {
+      skipped += (skipped.empty() ? "" : ", ") + technique + " " + std::to_string(rr) + "x" + std::to_string(cc);
+      continue;
+    }
+    rows->push_back({technique, "VPR-Bench matrix", EvaluateScoreMatrix(m, rr, cc, d.gt)});
   }
+  if (!skipped.empty())
+    std::printf("(published score matrices in %s that do not fit these %d queries x %d references are skipped: %s)\n",
+                scores_dir.c_str(), d.nq, d.nr, skipped.c_str());
 }
 
 struct ExtractTiming {
@@ -452,7 +463,7 @@ int RunBench(const BenchOptions& o) {
   double extract_small_ms = 0;
   for (size_t v = 0; v < variants.size(); ++v) EvaluateVariant(v, variants[v], d, mp, seq_tag, &rows, &res, &extract_small_ms);
   EvaluateSad(d, exclusion, &rows, &res);
-  AddPublishedRows(scores_dir, d.gt, &rows);
+  AddPublishedRows(scores_dir, d, &rows);
   PrintTable(rows);
   std::printf("(ratio) = best-match score 1 - d_best / d_rival, rival outside +-%d refs; (-L1) = raw distance;\n"
               "(prob) = the matcher's eq. (4) probability. Same top-N, hence same Recall@N.\n", exclusion);
