@@ -348,3 +348,27 @@ TEST_CASE("cli bench placerec on other data skips the published matrices that do
   REQUIRE_THAT(res.out, !Catch::Contains("VPR-Bench matrix"));
   REQUIRE_THAT(res.out, Catch::Contains("RESULT {"));
 }
+
+TEST_CASE("cli bench graph --anchor-gtsam without a usable Python is one error line naming the pip install",
+          "[cli][graph]") {
+  const std::string g2o = WriteFile("anchor.g2o",
+                                    "VERTEX_SE2 0 0 0 0\nVERTEX_SE2 1 1 0 0\nVERTEX_SE2 2 2 0 0\n"
+                                    "EDGE_SE2 0 1 1 0 0 1 0 0 1 0 1\nEDGE_SE2 1 2 1 0 0 1 0 0 1 0 1\n"
+                                    "EDGE_SE2 0 2 2.1 0 0 1 0 0 1 0 1\n");
+  // Without the flag the benchmark needs no Python at all.
+  const Result plain = Run("bench graph " + g2o + " --repeats 1");
+  INFO(plain.out << plain.err);
+  CHECK(plain.code == 0);
+  CHECK_THAT(plain.out, !Catch::Contains("gtsam"));
+
+  const Result missing = Run("bench graph " + g2o + " --anchor-gtsam " + (kTmp / "no_such_python").string());
+  CheckOneLineError(missing, "no_such_python' not found");
+  CHECK(missing.out.empty());  // checked before the table: nothing else is printed
+
+  // A Python that cannot see any site-packages, so `import gtsam` fails wherever it is installed.
+  const std::string python = WriteFile("python_no_site", "#!/bin/sh\nexec python3 -I -S \"$@\"\n");
+  fs::permissions(python, fs::perms::owner_all);
+  const Result no_module = Run("bench graph " + g2o + " --anchor-gtsam " + python);
+  CheckOneLineError(no_module, "pip install gtsam==4.3.0");
+  CHECK(no_module.out.empty());
+}

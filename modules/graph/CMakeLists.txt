@@ -7,7 +7,7 @@ target_include_directories(maploc_graph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 
 maploc_add_adapter(maploc_graph_node node SOURCES graph_node.cpp
   DEPS maploc_runtime maploc_graph maploc_common_node maploc_lcmtypes maploc_map)
-maploc_add_adapter(maploc_graph_tools tools SOURCES graph_cli.cpp bench_online.cpp eval_run.cpp
+maploc_add_adapter(maploc_graph_tools tools SOURCES graph_cli.cpp gtsam_anchor.cpp bench_online.cpp eval_run.cpp
   DEPS maploc_runtime maploc_graph maploc_graph_node maploc_lcmtypes maploc_map maploc_eval)
 
 maploc_add_test(graph_test

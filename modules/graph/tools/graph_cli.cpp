@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,7 @@
 #include "bench_online.hpp"
 #include "eval_run.hpp"
 #include "graph_node.hpp"
+#include "gtsam_anchor.hpp"
 #include "maploc/common/build_paths.hpp"
 
 namespace maploc {
@@ -65,6 +67,8 @@ struct BenchArgs {
   int max_iterations = 100;  // Victoria Park (chained-odometry start) needs ~90
   bool verbose = false;
   bool no_linear_init = false;
+  bool anchor_gtsam = false;
+  std::string anchor_python;  // empty: DefaultAnchorPython()
 };
 
 graph::SolverOptions MakeOptions(const BenchArgs& a) {
@@ -114,8 +118,46 @@ graph::SolverOptions MakeOptions(const BenchArgs& a) {
   return o;
 }
 
+/// GTSAM's LM on the same file: one row of the anchor table and its keys in the file's RESULT entry.
+void AddAnchor(const graph::GtsamAnchor& anchor, const std::string& path, int repeats, double ours_ms,
+               double ours_chi2, JsonObject* o, std::vector<std::string>* rows) {
+  const std::string name = fs::path(path).filename().string();
+  const graph::GtsamRun g = anchor.Run(path, repeats);
+  char row[256];
+  if (!g.skipped.empty()) {
+    std::snprintf(row, sizeof(row), "%-30s skipped: %s", name.c_str(), g.skipped.c_str());
+    o->Add("gtsam_skipped", g.skipped);
+  } else {
+    const double ratio = ours_ms / g.time_ms;
+    const double rel = std::abs(ours_chi2 - g.chi2) / std::max(std::abs(g.chi2), 1e-300);
+    std::snprintf(row, sizeof(row), "%-30s %9.3f %9.3f %7.3f %5d %14.6f %14.6f %9.2e", name.c_str(), ours_ms,
+                  g.time_ms, ratio, g.iterations, ours_chi2, g.chi2, rel);
+    o->Add("gtsam_ms", g.time_ms)
+        .Add("gtsam_iterations", g.iterations)
+        .AddRaw("gtsam_chi2", Num10(g.chi2))
+        .Add("time_ratio_vs_gtsam", ratio);
+  }
+  rows->push_back(row);
+}
+
+void PrintAnchorTable(const graph::GtsamAnchor& anchor, int repeats, const std::vector<std::string>& rows) {
+  std::printf("anchor: GTSAM %s Levenberg-Marquardt (default parameters, from the file's values, prior on the first "
+              "pose), median of %d, in %s\n",
+              anchor.version().c_str(), repeats, anchor.python().c_str());
+  std::printf("%-30s %9s %9s %7s %5s %14s %14s %9s\n", "file", "ours_ms", "gtsam_ms", "ratio", "iter", "chi2_ours",
+              "chi2_gtsam", "chi2_rel");
+  for (const std::string& r : rows) std::printf("%s\n", r.c_str());
+}
+
 int RunBenchGraph(const BenchArgs& args) {
   const graph::SolverOptions options = MakeOptions(args);
+  // Checked before any output, so a missing Python or module is the command's only line.
+  std::unique_ptr<graph::GtsamAnchor> anchor;
+  if (args.anchor_gtsam) {
+    anchor = std::make_unique<graph::GtsamAnchor>(args.anchor_python.empty() ? graph::DefaultAnchorPython()
+                                                                             : args.anchor_python);
+  }
+  std::vector<std::string> anchor_rows;
   const std::vector<std::string> files = args.files.empty() ? DefaultFiles(DefaultGraphDir()) : args.files;
   std::printf("bench graph: %s, CHOLMOD %s, damping %s, %d repeat(s) per file (median total; a fresh solver "
               "each time, so analysis is included)\n",
@@ -183,13 +225,16 @@ int RunBenchGraph(const BenchArgs& args) {
         .Add("rss_peak_mb", PeakRssMb())
         .Add("factorization_used", s.factorization_used)
         .Add("termination", graph::TerminationName(s.termination));
+    if (anchor) AddAnchor(*anchor, path, args.repeats, total_ms, s.chi2_final, &o, &anchor_rows);
     items.push_back(o.Str());
   }
+  if (anchor) PrintAnchorTable(*anchor, args.repeats, anchor_rows);
   JsonObject result;
   result.Add("method", graph::MethodName(options.method))
       .Add("factorization", graph::FactorizationName(options.factorization))
       .Add("repeats", args.repeats)
       .AddRaw("files", JsonList(items));
+  if (anchor) result.Add("gtsam_version", anchor->version());
   PrintResult(result);
   return 0;
 }
@@ -215,7 +260,17 @@ void RegisterGraphCli(cli::Cli& cli) {
   bench->add_option("--tau", args->tau, "LM initial damping factor tau (default: the solver's)");
   bench->add_flag("--verbose", args->verbose, "print the full solver summary per file");
   bench->add_flag("--no-linear-init", args->no_linear_init, "start pose graphs from the file's values, not the linear (LAGO) estimate");
-  bench->callback([&cli, args]() { cli.exit_code = RunBenchGraph(*args); });
+  bench
+      ->add_option("--anchor-gtsam", args->anchor_python,
+                   "also run GTSAM's Levenberg-Marquardt on each g2o pose graph (tools/gtsam_anchor.py) in PYTHON "
+                   "(default ${MAPLOC_VENV:-<project>/.venv}/bin/python, which needs `pip install gtsam==4.3.0`); "
+                   "adds gtsam_ms, gtsam_chi2, gtsam_iterations, time_ratio_vs_gtsam per file. Put it after the "
+                   "files, or write --anchor-gtsam=PYTHON")
+      ->expected(0, 1);
+  bench->callback([&cli, args, bench]() {
+    args->anchor_gtsam = bench->count("--anchor-gtsam") > 0;
+    cli.exit_code = RunBenchGraph(*args);
+  });
 
   auto on = std::make_shared<graph::OnlineBenchArgs>();
   on->data_dir = DefaultDataDir(MAPLOC_SOURCE_DIR);
