@@ -348,3 +348,40 @@ TEST_CASE("cli bench placerec on other data skips the published matrices that do
   REQUIRE_THAT(res.out, !Catch::Contains("VPR-Bench matrix"));
   REQUIRE_THAT(res.out, Catch::Contains("RESULT {"));
 }
+
+namespace {
+/// A stand-in for the LIBVISO2 runner (same command line: DIR f cu cv base N OUT): a shell script.
+std::string FakeRunner(const std::string& name, const std::string& body) {
+  const std::string p = WriteFile(name, "#!/bin/sh\n" + body + "\n");
+  fs::permissions(p, fs::perms::owner_all);
+  return p;
+}
+}  // namespace
+
+TEST_CASE("cli bench vo --anchor-viso2 names a missing or failing runner in one error line", "[cli][vo]") {
+  const std::string bench = "bench vo --kitti " + kData + " --frames 3 --repeat 1 --anchor-viso2 ";
+  CheckOneLineError(Run(bench + "/nonexistent/viso2_runner"), "--anchor-viso2 /nonexistent/viso2_runner: no such file");
+  const std::string failing = FakeRunner("viso2_fail.sh", "echo \"cannot read $1\" >&2; exit 3");
+  CheckOneLineError(Run(bench + failing), failing + ": exited with status 3 (stderr: cannot read " + kData + ")");
+  const std::string silent = FakeRunner("viso2_silent.sh", "exit 0");
+  CheckOneLineError(Run(bench + silent), "no 'median_ms X drift_pct Y' line");
+  const std::string short_out = FakeRunner("viso2_short.sh", "head -n 2 \"$1/poses.txt\" > \"$7\"; echo median_ms 1 drift_pct 0");
+  CheckOneLineError(Run(bench + short_out), "wrote 2 poses for 3 frames");
+  CheckOneLineError(Run(bench + silent + " --upscale 640x480"), "drop --upscale");
+  CheckOneLineError(Run(bench + silent + " --mono"), "drop --mono");
+}
+
+TEST_CASE("cli bench vo --anchor-viso2 adds the runner's time, drift and the ratios to RESULT", "[cli][vo]") {
+  // The stand-in writes the ground truth with translations 1 % too long: a non-zero drift that the
+  // bench must compute from the poses (the stand-in prints a drift of 99 % that must not be used).
+  const std::string runner = FakeRunner(
+      "viso2_ok.sh", "head -n \"$6\" \"$1/poses.txt\" | awk '{$4*=1.01; $8*=1.01; $12*=1.01; print}' > \"$7\"\n"
+                     "echo median_ms 20.000 drift_pct 99.000 end_error_m 0 path_m 0");
+  const Result r = Run("bench vo --kitti " + kData + " --frames 20 --repeat 1 --anchor-viso2 " + runner);
+  INFO(r.out << r.err);
+  REQUIRE(r.code == 0);
+  CHECK_THAT(r.out, Catch::Contains("LIBVISO2 anchor: " + runner + " on the same 20 frames"));
+  CHECK_THAT(r.out, Catch::Contains("\"viso2_median_ms\": 20,") && Catch::Contains("\"time_ratio_vs_viso2\": "));
+  CHECK_THAT(r.out, Catch::Matches("[\\s\\S]*\"viso2_drift_pct\": 0\\.[0-9]+,[\\s\\S]*"));
+  CHECK_THAT(r.out, Catch::Matches("[\\s\\S]*\"drift_ratio_vs_viso2\": [0-9][0-9.e+-]*\\}\\s*"));
+}

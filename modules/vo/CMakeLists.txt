@@ -8,7 +8,7 @@ maploc_add_library(maploc_vo
 target_include_directories(maploc_vo PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 maploc_add_adapter(maploc_vo_node node SOURCES vo_node.cpp camera_file.cpp DEPS maploc_runtime maploc_vo maploc_lcmtypes)
-maploc_add_adapter(maploc_vo_tools tools SOURCES vo_cli.cpp vo_bench.cpp vo_bench_mono.cpp
+maploc_add_adapter(maploc_vo_tools tools SOURCES vo_cli.cpp vo_bench.cpp vo_bench_mono.cpp viso2_anchor.cpp
   DEPS maploc_runtime maploc_vo maploc_vo_node maploc_eval opencv_imgcodecs)
 
 maploc_add_test(vo_test

@@ -20,6 +20,7 @@
 #include "maploc/eval/plot.hpp"
 #include "maploc/eval/trajectory_io.hpp"
 #include "maploc/vo/stereo_odometry.hpp"
+#include "viso2_anchor.hpp"
 
 namespace maploc::vo {
 
@@ -76,6 +77,7 @@ void PrintTiming(const char* what, std::vector<double> v) {
 
 int RunVoBench(const BenchOptions& o) {
   const BenchInput in = LoadBenchInput(o, true);
+  if (!o.anchor_viso2.empty()) CheckViso2Anchor(o, in);
   cv::setNumThreads(1);  // one core, as the acceptance asks (pin with taskset -c 1 as well)
   const size_t n = in.left.size();
   std::vector<double> times_ms, cpu_ms, t_pyr, t_track, t_detect, t_stereo, t_est;
@@ -185,6 +187,7 @@ int RunVoBench(const BenchOptions& o) {
     PlotTrajectories(o.plot, est, in.gt, caption);
     std::printf("  plot: %s\n", o.plot.c_str());
   }
+  if (!o.anchor_viso2.empty()) CompareWithViso2(o.anchor_viso2, in, est, Percentile(times_ms, 50), &r);
   PrintResult(r);
   return 0;
 }

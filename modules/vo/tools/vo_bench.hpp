@@ -16,6 +16,7 @@ struct BenchOptions {
   std::string plot;           // PNG
   std::vector<std::string> set;  // key=value overrides of StereoParams
   double camera_height_m = 1.65;  // mono ground-plane scale (KITTI cam0 height [R])
+  std::string anchor_viso2;       // LIBVISO2 runner (built out of tree) to run on the same frames
 };
 
 int RunVoBench(const BenchOptions& o);

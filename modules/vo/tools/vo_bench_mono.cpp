@@ -20,6 +20,7 @@
 namespace maploc::vo {
 
 int RunMonoBench(const BenchOptions& o) {
+  if (!o.anchor_viso2.empty()) throw Error("--anchor-viso2 runs stereo LIBVISO2: drop --mono");
   const BenchInput in = LoadBenchInput(o, false);
   cv::setNumThreads(1);
   const size_t n = in.left.size();

@@ -29,6 +29,9 @@ void RegisterVoCli(cli::Cli& cli) {
   b->add_option("--set", o->set, "override a VO parameter, e.g. --set klt_window=11 (repeatable)");
   b->add_option("--camera-height", o->camera_height_m, "mono: camera height above the road for the ground-plane scale [m]")
       ->capture_default_str();
+  b->add_option("--anchor-viso2", o->anchor_viso2,
+                 "run this LIBVISO2 runner (bash ../shared/anchors/libviso2/build.sh OUT; OUT/viso2_runner) on the "
+                 "same frames after ours and add its median time, drift and the ratios to RESULT");
   b->callback([o, &cli] { cli.exit_code = o->mono ? vo::RunMonoBench(*o) : vo::RunVoBench(*o); });
 }
 
