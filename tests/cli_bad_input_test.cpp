@@ -371,6 +371,7 @@ TEST_CASE("cli bench graph --anchor-gtsam without a usable Python is one error l
   const Result no_module = Run("bench graph " + g2o + " --anchor-gtsam " + python);
   CheckOneLineError(no_module, "pip install gtsam==4.3.0");
   CHECK(no_module.out.empty());
+}
 
 namespace {
 /// A stand-in for the LIBVISO2 runner (same command line: DIR f cu cv base N OUT): a shell script.
