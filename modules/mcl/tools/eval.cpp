@@ -578,7 +578,7 @@ void RegisterEvalCli(cli::Cli& cli) {
       "evaluate: paper A Table 1, heading error, time to localize, re-inits, PNGs, TUM trajectories.\n"
       "Example: maploc eval --seq 00 --out /tmp/eval00\n"
       "Example: maploc eval --seq 07 --vo mono --out /tmp/eval07m   (adds the UGD baseline and Fig. 2)\n"
-      "Example: maploc eval --seq 07 --mode both --features data/sim_features/07.csv --param pathmap.lane_offset_m=1.75");
+      "Example: maploc eval --seq 07 --mode both --features data/sim_features/07.csv --param pathmap.route.lane_offset_m=1.75");
   auto o = std::make_shared<EvalOptions>();
   o->data = DefaultDataDir(MAPLOC_SOURCE_DIR);
   cmd->add_option("--data", o->data, "Data folder with the layout of ../shared/data");
