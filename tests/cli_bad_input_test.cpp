@@ -409,3 +409,11 @@ TEST_CASE("cli bench vo --anchor-viso2 adds the runner's time, drift and the rat
   CHECK_THAT(r.out, Catch::Matches("[\\s\\S]*\"viso2_drift_pct\": 0\\.[0-9]+,[\\s\\S]*"));
   CHECK_THAT(r.out, Catch::Matches("[\\s\\S]*\"drift_ratio_vs_viso2\": [0-9][0-9.e+-]*\\}\\s*"));
 }
+
+TEST_CASE("cli a binary g2o file is named in one error line of printable text", "[cli][graph]") {
+  // Terminal control codes (ESC [2J clears the screen) and high bytes where a tag should stand.
+  const std::string bin = WriteFile("binary.g2o", "\x1b[2J\x9b\xff\x01VERTEX\x07 1 2 3\n");
+  const Result r = Run("bench graph " + bin + " --repeats 1");
+  CheckOneLineError(r, "binary.g2o:1: \\x1b[2J\\x9b\\xff\\x01VERTEX\\x07: unknown tag");
+  for (char c : r.err) CHECK(((c >= 0x20 && c < 0x7f) || c == '\n'));
+}

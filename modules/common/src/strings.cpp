@@ -46,4 +46,21 @@ bool ParseWholeDouble(const std::string& text, double* value) {
   }
 }
 
+std::string PrintableExcerpt(const std::string& text, size_t max_chars) {
+  static const char kHex[] = "0123456789abcdef";
+  std::string out;
+  for (size_t i = 0; i < text.size() && i < max_chars; ++i) {
+    const unsigned char c = static_cast<unsigned char>(text[i]);
+    if (c >= 0x20 && c < 0x7f) {
+      out += static_cast<char>(c);
+    } else {
+      out += "\\x";
+      out += kHex[c >> 4];
+      out += kHex[c & 0xf];
+    }
+  }
+  if (text.size() > max_chars) out += "...";
+  return out;
+}
+
 }  // namespace maploc

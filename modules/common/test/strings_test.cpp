@@ -24,3 +24,13 @@ TEST_CASE("whole-string number parsing rejects trailing text", "[common]") {
   REQUIRE_FALSE(ParseWholeDouble("1e999", &v));  // out of range
   REQUIRE(v == 7.0);                             // untouched on failure
 }
+
+TEST_CASE("printable excerpts of file content keep ASCII and escape every other byte", "[common]") {
+  CHECK(maploc::PrintableExcerpt("VERTEX_SE2") == "VERTEX_SE2");
+  CHECK(maploc::PrintableExcerpt(std::string("a\x1b[2Jb\n\xff", 8)) == "a\\x1b[2Jb\\x0a\\xff");
+  CHECK(maploc::PrintableExcerpt(std::string(40, 'x'), 32) == std::string(32, 'x') + "...");
+  const std::string garbage = {'\0', '\x07', '\x9b', 'z'};
+  const std::string e = maploc::PrintableExcerpt(garbage);
+  CHECK(e == "\\x00\\x07\\x9bz");
+  for (char c : e) CHECK((c >= 0x20 && c < 0x7f));
+}

@@ -12,6 +12,7 @@
 #include <Eigen/LU>
 
 #include "maploc/common/error.hpp"
+#include "maploc/common/strings.hpp"
 
 namespace maploc::graph {
 namespace {
@@ -27,7 +28,7 @@ class LineError {
   LineError(const std::string& name, const Line& l) : name_(name), line_(l) {}
   [[noreturn]] void Fail(const std::string& what) const {
     throw Error(name_ + ":" + std::to_string(line_.number) + ": " +
-                (line_.tokens.empty() ? std::string() : line_.tokens[0] + ": ") + what);
+                (line_.tokens.empty() ? std::string() : PrintableExcerpt(line_.tokens[0]) + ": ") + what);
   }
 
  private:
@@ -40,7 +41,7 @@ double ParseDouble(const std::string& tok, const LineError& err, int field) {
   char* end = nullptr;
   const double v = std::strtod(tok.c_str(), &end);
   if (end == tok.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(v)) {
-    err.Fail("field " + std::to_string(field) + " '" + tok + "' is not a finite number");
+    err.Fail("field " + std::to_string(field) + " '" + PrintableExcerpt(tok) + "' is not a finite number");
   }
   return v;
 }
@@ -50,7 +51,7 @@ int64_t ParseId(const std::string& tok, const LineError& err, int field) {
   char* end = nullptr;
   const long long v = std::strtoll(tok.c_str(), &end, 10);
   if (end == tok.c_str() || *end != '\0' || errno == ERANGE || v < 0) {
-    err.Fail("field " + std::to_string(field) + " '" + tok + "' is not a non-negative integer id");
+    err.Fail("field " + std::to_string(field) + " '" + PrintableExcerpt(tok) + "' is not a non-negative integer id");
   }
   return v;
 }

@@ -16,4 +16,9 @@ std::string ClosestName(const std::string& key, const std::vector<std::string>& 
 /// (std::stod syntax, no trailing characters), stored in *value.
 bool ParseWholeDouble(const std::string& text, double* value);
 
+/// `text` as it may be quoted in an error message about a file's content: printable ASCII kept,
+/// every other byte written \xNN, cut to `max_chars` characters of the original with "..." after,
+/// so a binary or garbage file never sends raw bytes (terminal control codes) to the terminal.
+std::string PrintableExcerpt(const std::string& text, size_t max_chars = 32);
+
 }  // namespace maploc
