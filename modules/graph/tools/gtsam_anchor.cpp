@@ -1,11 +1,9 @@
 #include "gtsam_anchor.hpp"
 
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <cstdlib>
+#include <vector>
 #include <filesystem>
-#include <fstream>
 #include <string>
 #include <utility>
 
@@ -13,6 +11,7 @@
 
 #include "maploc/common/build_paths.hpp"
 #include "maploc/common/error.hpp"
+#include "maploc/runtime/subprocess.hpp"
 
 namespace maploc::graph {
 namespace {
@@ -20,47 +19,20 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr int kExitNoGtsam = 3;  // gtsam_anchor.py: the module does not import
-constexpr int kExitNotFound = 127;  // the shell: no such command
+constexpr int kExitNotFound = 127;  // RunCaptured: no such program
 constexpr int kExitNotExecutable = 126;
 
-std::string Quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-std::string LastLine(const fs::path& p) {
-  std::ifstream in(p);
-  std::string line, last;
-  while (std::getline(in, line)) {
-    if (!line.empty()) last = line;
-  }
-  return last;
-}
-
 struct Output {
-  int code = -1;
+  int code = -1;         // exit status; -1 when signalled
   std::string out, err;  // last non-empty line of each
 };
 
-/// Runs `python script args` with stdout and stderr to temporary files (the script's messages
-/// become the one error line of the command, never extra output).
-Output RunScript(const std::string& python, const std::string& script, const std::string& args) {
-  static int calls = 0;
-  const fs::path tmp = fs::temp_directory_path();
-  const std::string tag = "maploc_gtsam_" + std::to_string(::getpid()) + "_" + std::to_string(calls++);
-  const fs::path out = tmp / (tag + ".out"), err = tmp / (tag + ".err");
-  const std::string cmd = Quote(python) + " " + Quote(script) + " " + args + " >" + Quote(out.string()) + " 2>" +
-                          Quote(err.string());
-  const int status = std::system(cmd.c_str());
-  Output o;
-  o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  o.out = LastLine(out);
-  o.err = LastLine(err);
-  std::error_code ec;
-  fs::remove(out, ec);
-  fs::remove(err, ec);
-  return o;
+/// Runs `python script args...` with its stdout and stderr captured (the script's messages become
+/// the one error line of the command, never extra output).
+Output RunScript(const std::string& python, const std::string& script, std::vector<std::string> args) {
+  args.insert(args.begin(), {python, script});
+  const runtime::ProcessResult r = runtime::RunCaptured(args, 0.0);
+  return Output{r.exit_code, runtime::LastLine(r.out), runtime::LastLine(r.err)};
 }
 
 YAML::Node ParseJsonLine(const std::string& line, const std::string& what) {
@@ -88,7 +60,7 @@ GtsamAnchor::GtsamAnchor(std::string python)
                 "`pip install gtsam==4.3.0` was run)");
   }
   if (!fs::exists(script_)) throw Error("--anchor-gtsam: " + script_ + " not found");
-  const Output o = RunScript(python_, script_, "--check");
+  const Output o = RunScript(python_, script_, {"--check"});
   if (o.code == kExitNotFound || o.code == kExitNotExecutable) {
     throw Error("--anchor-gtsam: python '" + python_ + "' does not run (pass --anchor-gtsam PYTHON)");
   }
@@ -99,7 +71,7 @@ GtsamAnchor::GtsamAnchor(std::string python)
 }
 
 GtsamRun GtsamAnchor::Run(const std::string& file, int repeats) const {
-  const Output o = RunScript(python_, script_, "--repeats " + std::to_string(repeats) + " " + Quote(file));
+  const Output o = RunScript(python_, script_, {"--repeats", std::to_string(repeats), file});
   if (o.code != 0) {
     throw Error("GTSAM anchor on " + file + " failed (exit " + std::to_string(o.code) + "): " + o.err);
   }

@@ -1,18 +1,12 @@
 #include "viso2_anchor.hpp"
 
-#include <fcntl.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
-#include <chrono>
-#include <csignal>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-#include <thread>
 #include <vector>
 
 #include <fmt/format.h>
@@ -21,6 +15,7 @@
 #include "maploc/common/error.hpp"
 #include "maploc/common/kitti.hpp"
 #include "maploc/common/result.hpp"
+#include "maploc/runtime/subprocess.hpp"
 
 namespace maploc::vo {
 namespace {
@@ -30,19 +25,6 @@ namespace fs = std::filesystem;
 // LIBVISO2 takes ~25 ms per KITTI frame plus the PNG reads: a minute plus a second per frame only
 // stops a runner that hangs.
 double TimeLimitS(size_t frames) { return 60.0 + static_cast<double>(frames); }
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
-std::string LastLine(const std::string& text) {
-  std::string line, last;
-  std::istringstream in(text);
-  while (std::getline(in, line))
-    if (!line.empty()) last = line;
-  return last;
-}
 
 /// A temporary folder removed on every exit path.
 struct TempDir {
@@ -59,36 +41,6 @@ struct TempDir {
   TempDir& operator=(const TempDir&) = delete;
 };
 
-/// fork + execv with stdout/stderr redirected to files; returns the wait status, or throws when the
-/// process cannot start or outlives `limit_s` (it is killed then).
-int RunWithLimit(const std::vector<std::string>& args, const fs::path& out, const fs::path& err, double limit_s) {
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid < 0) throw Error(fmt::format("{}: cannot start it: fork failed: {}", args[0], std::strerror(errno)));
-  if (pid == 0) {
-    const int fo = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int fe = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (fo < 0 || fe < 0 || ::dup2(fo, STDOUT_FILENO) < 0 || ::dup2(fe, STDERR_FILENO) < 0) ::_exit(126);
-    ::execv(argv[0], argv.data());
-    const std::string msg = fmt::format("exec failed: {}\n", std::strerror(errno));
-    [[maybe_unused]] const ssize_t w = ::write(STDERR_FILENO, msg.data(), msg.size());
-    ::_exit(127);
-  }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(limit_s);
-  int status = 0;
-  while (::waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > deadline) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &status, 0);
-      throw Error(fmt::format("{}: no result after {:.0f} s, killed", args[0], limit_s));
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return status;
-}
-
 }  // namespace
 
 void CheckViso2Binary(const std::string& bin) {
@@ -103,25 +55,25 @@ void CheckViso2Binary(const std::string& bin) {
 Viso2Result RunViso2(const std::string& bin, const std::string& kitti_dir, const CameraModel& camera, size_t frames) {
   CheckViso2Binary(bin);
   const TempDir tmp;
-  const fs::path poses = tmp.path / "poses.txt", out = tmp.path / "stdout.txt", err = tmp.path / "stderr.txt";
-  const std::vector<std::string> args = {bin, kitti_dir, fmt::format("{:.17g}", camera.fx),
+  const fs::path poses = tmp.path / "poses.txt";
+  // A bare file name is the file in the current folder (as CheckViso2Binary found it), not a PATH look-up.
+  const std::vector<std::string> args = {bin.find('/') == std::string::npos ? "./" + bin : bin, kitti_dir, fmt::format("{:.17g}", camera.fx),
                                          fmt::format("{:.17g}", camera.cx), fmt::format("{:.17g}", camera.cy),
                                          fmt::format("{:.17g}", camera.baseline_m), std::to_string(frames),
                                          poses.string()};
-  const int status = RunWithLimit(args, out, err, TimeLimitS(frames));
-  const std::string err_line = LastLine(Slurp(err));
+  const runtime::ProcessResult run = runtime::RunCaptured(args, TimeLimitS(frames));
+  const std::string err_line = runtime::LastLine(run.err);
   const std::string said = err_line.empty() ? "" : fmt::format(" (stderr: {})", err_line);
-  if (WIFSIGNALED(status))
-    throw Error(fmt::format("--anchor-viso2 {}: killed by signal {}{}", bin, WTERMSIG(status), said));
-  if (WEXITSTATUS(status) != 0)
-    throw Error(fmt::format("--anchor-viso2 {}: exited with status {}{}", bin, WEXITSTATUS(status), said));
+  if (run.signal != 0) throw Error(fmt::format("--anchor-viso2 {}: killed by signal {}{}", bin, run.signal, said));
+  if (run.exit_code != 0)
+    throw Error(fmt::format("--anchor-viso2 {}: exited with status {}{}", bin, run.exit_code, said));
   Viso2Result r;
-  const std::string text = Slurp(out);
+  const std::string& text = run.out;
   const auto at = text.find("median_ms ");
   if (at == std::string::npos ||
       std::sscanf(text.c_str() + at, "median_ms %lf drift_pct %lf", &r.median_ms, &r.printed_drift_pct) != 2)
     throw Error(fmt::format("--anchor-viso2 {}: no 'median_ms X drift_pct Y' line in its output (got '{}')", bin,
-                            LastLine(text)));
+                            runtime::LastLine(text)));
   try {
     for (const auto& p : kitti::ReadPoses(poses.string())) r.poses.push_back(eval::FromKittiPose(p));
   } catch (const Error& e) {
