@@ -1,7 +1,6 @@
 #include "maploc/runtime/config.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -184,11 +183,7 @@ namespace {
 template <typename T>
 YAML::Node EffectiveScalar(T v) {
   if constexpr (std::is_same_v<T, double>) {
-    if (std::isfinite(v)) {
-      char buf[64];
-      const auto r = std::to_chars(buf, buf + sizeof(buf), v);
-      return YAML::Node(std::string(buf, r.ptr));
-    }
+    if (std::isfinite(v)) return YAML::Node(ShortestText(v));
   }
   return YAML::Node(v);
 }

@@ -1,6 +1,7 @@
 #include "maploc/common/strings.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <stdexcept>
 #include <string>
 
@@ -44,6 +45,12 @@ bool ParseWholeDouble(const std::string& text, double* value) {
   } catch (const std::exception&) {
     return false;
   }
+}
+
+std::string ShortestText(double v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof(buf), v);
+  return std::string(buf, r.ptr);
 }
 
 std::string PrintableExcerpt(const std::string& text, size_t max_chars) {

@@ -34,3 +34,9 @@ TEST_CASE("printable excerpts of file content keep ASCII and escape every other 
   CHECK(e == "\\x00\\x07\\x9bz");
   for (char c : e) CHECK((c >= 0x20 && c < 0x7f));
 }
+
+TEST_CASE("shortest text of a double reads back to the same double", "[common]") {
+  CHECK(maploc::ShortestText(0.3) == "0.3");
+  CHECK(maploc::ShortestText(1e-06) == "1e-06");
+  for (double v : {0.1 + 0.2, 1.0 / 3.0, 3.141592653589793, -2.5e300}) CHECK(std::stod(maploc::ShortestText(v)) == v);
+}

@@ -6,7 +6,6 @@
 // with the struct's default, unit and doc as a comment: `num_particles: 500  # default 1000 [-] ...`.
 // The default printed is the value the struct held before the key was read: its member
 // initializer, or the preset's value when the section selects one.
-#include <charconv>
 #include <cstdint>
 #include <sstream>
 #include <string>
@@ -74,9 +73,7 @@ class YamlReadArchive {
     } else if constexpr (std::is_same_v<T, std::string>) {
       return v;
     } else if constexpr (std::is_floating_point_v<T>) {
-      char buf[64];
-      const auto r = std::to_chars(buf, buf + sizeof(buf), static_cast<double>(v));
-      return std::string(buf, r.ptr);
+      return ShortestText(static_cast<double>(v));
     } else if constexpr (IsList<T>::value) {
       std::string out = "[";
       for (size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + FormatDefault(v[i]);

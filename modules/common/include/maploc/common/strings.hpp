@@ -16,6 +16,9 @@ std::string ClosestName(const std::string& key, const std::vector<std::string>& 
 /// (std::stod syntax, no trailing characters), stored in *value.
 bool ParseWholeDouble(const std::string& text, double* value);
 
+/// The shortest decimal text that reads back to exactly `v` (0.3, not 0.29999999999999999).
+std::string ShortestText(double v);
+
 /// `text` as it may be quoted in an error message about a file's content: printable ASCII kept,
 /// every other byte written \xNN, cut to `max_chars` characters of the original with "..." after,
 /// so a binary or garbage file never sends raw bytes (terminal control codes) to the terminal.
