@@ -92,3 +92,11 @@ if(MAPLOC_BUILD_TESTS)
     COMMAND ${CMAKE_COMMAND} -DCLOSURE=${CMAKE_BINARY_DIR}/tests/core_link_closure.txt -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
             -P ${CMAKE_CURRENT_SOURCE_DIR}/core_boundary.cmake)
 endif()
+
+if(MAPLOC_BUILD_TESTS)
+  # The six-camera stand-in through the documented mapping-drive -> database -> localization
+  # sequence, with the real executable (pano_camera, rig2lcm, placedb build --log, placerec).
+  maploc_add_test(rig_placedb_test SOURCES rig_placedb_test.cpp
+    DEPS maploc_runtime maploc_camera maploc_placerec maploc_lcmtypes opencv_imgcodecs)
+  add_dependencies(rig_placedb_test maploc)
+endif()

@@ -109,7 +109,7 @@ struct ExampleParams {
 // Every parameter struct of the project: add a core's struct here (and its header above).
 using AllParams = std::tuple<
     ExampleParams, ExampleWindowParams,
-    camera::CameraParams,
+    camera::CameraParams, camera::PanoCameraParams,
     vo::StereoParams, vo::MonoParams, vo::CameraModel, vo::VoNodeParams,
     placerec::DirdParams, placerec::MatcherParams, placerec::LogisticFitParams, placerec::PlaceDbBuildParams,
     placerec::PlaceDbFitParams, placerec::PatchSadParams,

@@ -8,7 +8,6 @@
 #include "maploc/camera/stereo_source.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/kitti.hpp"
-#include "maploc/gnss_fix_t.hpp"
 #include "maploc/runtime/cli.hpp"
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/progress.hpp"
@@ -64,17 +63,8 @@ void Convert(const Args& a) {
     }
     auto it = gps.find(static_cast<int>(i));
     if (it != gps.end()) {
-      fix.utime = utime;
+      camera::FillGnssFix(utime, it->second, &fix);
       fix.seq = gps_written++;
-      fix.simulated = false;
-      fix.latitude_deg = it->second.lat_deg;
-      fix.longitude_deg = it->second.lon_deg;
-      fix.altitude_m = it->second.alt_m;
-      // KITTI's OXTS RTK/INS: nominal 0.1 m horizontal, 0.2 m vertical 1-sigma (Geiger 2013 §II).
-      for (double& c : fix.cov_enu) c = 0;
-      fix.cov_enu[0] = fix.cov_enu[4] = 0.01;
-      fix.cov_enu[8] = 0.04;
-      fix.fix_type = gnss_fix_t::FIX_RTK;
       WriteMsg(w, "GNSS", fix, &buf);
     }
     WriteMsg(w, "CAMERA_STEREO", frame, &buf);

@@ -4,6 +4,7 @@
 
 namespace maploc::tools {
 void RegisterKitti2Lcm(cli::Cli& cli);
+void RegisterRig2Lcm(cli::Cli& cli);
 void RegisterTop(cli::Cli& cli);
 void RegisterSpy(cli::Cli& cli);
 void RegisterBenchRuntime(cli::Cli& cli);

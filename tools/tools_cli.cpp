@@ -4,6 +4,7 @@
 namespace maploc {
 void RegisterToolsCli(cli::Cli& cli) {
   tools::RegisterKitti2Lcm(cli);
+  tools::RegisterRig2Lcm(cli);
   tools::RegisterTop(cli);
   tools::RegisterSpy(cli);
   tools::RegisterBenchRuntime(cli);

@@ -6,6 +6,7 @@
 
 #include "maploc/camera/stereo_source.hpp"
 #include "maploc/common/kitti.hpp"
+#include "maploc/gnss_fix_t.hpp"
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/image_t.hpp"
 
@@ -30,6 +31,20 @@ inline void FillGroundTruth(int64_t utime, int frame_index, const kitti::Pose34&
     for (int c = 0; c < 4; ++c) gt->t_world_cam[r * 4 + c] = T_world_cam(r, c);
   gt->x = gt->y = gt->heading_rad = 0;
   gt->has_map_pose = false;  // the map frame is the map module's business
+}
+
+/// A per-frame GNSS row of KITTI's OXTS RTK/INS: nominal 0.1 m horizontal, 0.2 m vertical
+/// 1-sigma (Geiger 2013 §II).
+inline void FillGnssFix(int64_t utime, const kitti::GpsRow& row, gnss_fix_t* fix) {
+  fix->utime = utime;
+  fix->simulated = false;
+  fix->latitude_deg = row.lat_deg;
+  fix->longitude_deg = row.lon_deg;
+  fix->altitude_m = row.alt_m;
+  for (double& c : fix->cov_enu) c = 0;
+  fix->cov_enu[0] = fix->cov_enu[4] = 0.01;
+  fix->cov_enu[8] = 0.04;
+  fix->fix_type = gnss_fix_t::FIX_RTK;
 }
 
 }  // namespace maploc::camera

@@ -2,5 +2,12 @@
 #include "maploc/runtime/cli.hpp"
 
 namespace maploc {
-void RegisterCameraCli(cli::Cli& /*cli*/) { camera::RegisterCameraModule(); }
+namespace camera {
+void RegisterRigCli(cli::Cli& cli);  // rig_cli.cpp
+}
+void RegisterCameraCli(cli::Cli& cli) {
+  camera::RegisterCameraModule();
+  camera::RegisterPanoCameraModule();
+  camera::RegisterRigCli(cli);
+}
 }  // namespace maploc
