@@ -5,6 +5,7 @@
 #include <memory>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -14,6 +15,7 @@
 #include "bench_util.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/kitti.hpp"
+#include "maploc/gnss_fix_t.hpp"
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/map/map.hpp"
 #include "maploc/pano_frame_t.hpp"
@@ -29,6 +31,8 @@ namespace {
 struct SourceOptions {
   std::string images_dir, poses_csv, kitti_dir, log;
   std::string image_channel = "CAMERA_PANO", gt_channel = "GROUND_TRUTH";
+  std::string positions = "gt", gnss_channel = "GNSS";  // --log: node positions from GROUND_TRUTH or GNSS
+  std::function<Eigen::Vector2d(double lat_deg, double lon_deg)> project;  // GNSS -> map frame (the --osm map's)
   int cameras = 1;
   std::vector<std::string> masks;
 };
@@ -158,8 +162,18 @@ void OpenLog(const SourceOptions& o, Source* s) {
   runtime::LogEvent ev;
   std::map<int64_t, TraversalFrame> gt;
   std::vector<int64_t> image_utimes;
+  const bool from_gnss = o.positions == "gnss";
+  if (from_gnss && !o.project) throw Error("--positions gnss needs --osm (the map whose projection places the fixes)");
   while (r.Next(&ev)) {
-    if (ev.channel == o.gt_channel) {
+    if (from_gnss && ev.channel == o.gnss_channel) {
+      gnss_fix_t g{};
+      if (g.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) < 0) continue;
+      if (g.fix_type == gnss_fix_t::FIX_NONE || !std::isfinite(g.latitude_deg) || !std::isfinite(g.longitude_deg)) continue;
+      const Eigen::Vector2d p = o.project(g.latitude_deg, g.longitude_deg);
+      TraversalFrame t;
+      t.x = p.x(), t.y = p.y();
+      gt[g.utime] = t;
+    } else if (!from_gnss && ev.channel == o.gt_channel) {
       ground_truth_t g{};
       if (g.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) < 0) continue;
       TraversalFrame t;
@@ -177,7 +191,10 @@ void OpenLog(const SourceOptions& o, Source* s) {
   }
   if (image_utimes.empty())
     throw Error("log " + o.log + ": no pano_frame_t / stereo_frame_t on channel " + o.image_channel);
-  if (gt.empty()) throw Error("log " + o.log + ": no ground_truth_t on channel " + o.gt_channel + " for the positions");
+  if (gt.empty())
+    throw Error("log " + o.log + ": no " + (from_gnss ? "gnss_fix_t on channel " + o.gnss_channel
+                                                      : "ground_truth_t on channel " + o.gt_channel) +
+                " for the positions");
   for (size_t k = 0; k < image_utimes.size(); ++k) {
     auto it = gt.lower_bound(image_utimes[k] - 50000);  // same capture, within 50 ms
     if (it == gt.end() || std::llabs(it->first - image_utimes[k]) > 50000) continue;
@@ -185,7 +202,9 @@ void OpenLog(const SourceOptions& o, Source* s) {
     t.frame = static_cast<int>(k);
     s->frames.push_back(t);
   }
-  if (s->frames.empty()) throw Error("log " + o.log + ": no image frame has a ground-truth pose within 50 ms");
+  if (s->frames.empty())
+    throw Error("log " + o.log + ": no image frame has a " + (from_gnss ? "GNSS fix" : "ground-truth pose") +
+                " within 50 ms");
   // Forward-only loader: frames are requested in increasing order.
   auto reader = std::make_shared<runtime::LogReader>(o.log);
   auto next = std::make_shared<int>(0);
@@ -265,6 +284,11 @@ void AddSourceOptions(CLI::App* app, SourceOptions* o) {
   app->add_option("--log", o->log, "an LCM log instead: images (pano_frame_t or stereo_frame_t) + ground_truth_t");
   app->add_option("--image-channel", o->image_channel, "log channel of the images")->capture_default_str();
   app->add_option("--gt-channel", o->gt_channel, "log channel of the ground_truth_t positions")->capture_default_str();
+  app->add_option("--positions", o->positions,
+                  "--log: node positions from gt (ground_truth_t: its map pose, else the KITTI pose as in --kitti) or "
+                  "gnss (gnss_fix_t projected into the --osm map's frame: the frame mcl works in)")
+      ->capture_default_str();
+  app->add_option("--gnss-channel", o->gnss_channel, "log channel of the gnss_fix_t positions")->capture_default_str();
   app->add_option("--cameras", o->cameras, "images per frame")->capture_default_str();
   app->add_option("--mask", o->masks, "per-camera mask image (non-zero = usable), once per camera");
 }
@@ -318,7 +342,7 @@ void RegisterPlacedbCli(cli::Cli& cli) {
   build->add_option("--spacing", b->spacing_m, "node spacing [m]")->capture_default_str();
   build->add_option("--labels", b->labels_csv, "on-road labels CSV `frame,on_road` (0/1)");
   build->add_option("--on-road", b->on_road, "constant on-road label when no --labels (0/1)")->capture_default_str();
-  build->add_option("--osm", b->osm, "label from the map: on-road when the frame's GNSS fix (--gps) is within --road-distance of a drivable road");
+  build->add_option("--osm", b->osm, "the map: on-road label (a node within --road-distance of a drivable road; with --gps for frames given in another frame) and the projection of --positions gnss");
   build->add_option("--gps", b->gps_csv, "GNSS CSV `frame,raw_frame,lat_deg,lon_deg,alt_m` for --osm labels");
   build->add_option("--road-distance", b->road_distance_m, "on-road threshold to the nearest drivable centre-line [m]")->capture_default_str();
   build->add_option("--mode", b->mode, "DIRD mode: improved | compat")->capture_default_str();
@@ -328,15 +352,30 @@ void RegisterPlacedbCli(cli::Cli& cli) {
     p.num_cameras = b->src.cameras;
     if (b->mode == "compat") p.dird.mode = DirdMode::kCompat;
     else if (b->mode != "improved") throw Error("--mode must be improved or compat, got '" + b->mode + "'");
+    if (b->src.positions != "gt" && b->src.positions != "gnss")
+      throw Error("--positions must be gt or gnss, got '" + b->src.positions + "'");
+    std::shared_ptr<const map::Map> map;
+    if (!b->osm.empty()) map = std::make_shared<const map::Map>(map::Map::Compile(b->osm, map::MapParams{}));
+    if (b->src.positions == "gnss") {
+      if (b->src.log.empty()) throw Error("--positions gnss reads the GNSS fixes of a --log");
+      if (!map) throw Error("--positions gnss needs --osm (the map whose projection places the fixes)");
+      b->src.project = [map](double lat, double lon) { return map->projection().Forward({lat, lon}); };
+    }
     const Source s = OpenSource(b->src);
     OnRoadLabel label;
-    if (!b->osm.empty()) {
+    if (map && b->src.positions == "gnss" && b->gps_csv.empty() && b->labels_csv.empty()) {
+      // Positions are already in the map frame: the label is the node's distance to a road.
+      if (!(b->road_distance_m > 0)) throw Error("--road-distance must be positive, got " + std::to_string(b->road_distance_m));
+      const double d_max = b->road_distance_m;
+      label = [map, d_max](const TraversalFrame& f) {
+        return map->roads().NearestSegment(Eigen::Vector2d(f.x, f.y)).distance_m <= d_max;
+      };
+    } else if (!b->osm.empty()) {
       if (!b->labels_csv.empty()) throw Error("--osm and --labels are alternatives: give one");
       if (b->gps_csv.empty()) throw Error("--osm needs --gps (the traversal's GNSS fixes, to place frames on the map)");
       if (!(b->road_distance_m > 0)) throw Error("--road-distance must be positive, got " + std::to_string(b->road_distance_m));
       // The map is projected around its own origin; GNSS fixes go through the same projection, so
       // the label does not depend on the frame the traversal's positions are given in.
-      auto map = std::make_shared<const map::Map>(map::Map::Compile(b->osm, map::MapParams{}));
       std::map<int, Eigen::Vector2d> fixes;
       for (const auto& r : kitti::ReadGpsCsv(b->gps_csv)) fixes[r.frame] = map->projection().Forward({r.lat_deg, r.lon_deg});
       const std::string file = b->gps_csv;
@@ -376,7 +415,7 @@ void RegisterPlacedbCli(cli::Cli& cli) {
 
   struct FitOpts {
     SourceOptions src;
-    std::string db, out;
+    std::string db, out, osm;
     PlaceDbFitParams p;
   };
   auto f = std::make_shared<FitOpts>();
@@ -390,10 +429,15 @@ void RegisterPlacedbCli(cli::Cli& cli) {
   fit->add_option("--same-radius", f->p.same_radius_m, "same place within [m]")->capture_default_str();
   fit->add_option("--different-radius", f->p.different_radius_m, "different place beyond [m]")->capture_default_str();
   fit->add_option("--stride", f->p.frame_stride, "use every n-th frame")->capture_default_str();
+  fit->add_option("--osm", f->osm, "the map whose projection places the fixes of --positions gnss");
   fit->callback([f, &cli] {
     PlaceDatabase db = PlaceDatabase::Load(f->db);
     SourceOptions src = f->src;
     src.cameras = db.num_cameras();
+    if (!f->osm.empty()) {
+      auto map = std::make_shared<const map::Map>(map::Map::Compile(f->osm, map::MapParams{}));
+      src.project = [map](double lat, double lon) { return map->projection().Forward({lat, lon}); };
+    }
     const Source s = OpenSource(src);
     const auto fits = FitPlaceDatabase(&db, s.frames, s.load, f->p, s.masks);
     for (size_t c = 0; c < fits.size(); ++c)
