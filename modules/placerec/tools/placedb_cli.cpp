@@ -157,6 +157,30 @@ bool DecodeImages(const runtime::LogEvent& ev, std::vector<cv::Mat>* images, int
 
 // An LCM log: image frames on image_channel, positions from ground_truth_t on gt_channel (the
 // map pose when has_map_pose, else the KITTI pose projected as in --kitti), paired by utime.
+// A usable GNSS fix of the log, projected into the map frame.
+bool GnssPosition(const runtime::LogEvent& ev, const SourceOptions& o, TraversalFrame* t, int64_t* utime) {
+  gnss_fix_t g{};
+  if (g.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) < 0) return false;
+  if (g.fix_type == gnss_fix_t::FIX_NONE || !std::isfinite(g.latitude_deg) || !std::isfinite(g.longitude_deg)) return false;
+  const Eigen::Vector2d p = o.project(g.latitude_deg, g.longitude_deg);
+  t->x = p.x(), t->y = p.y();
+  *utime = g.utime;
+  return true;
+}
+
+// A ground_truth_t of the log: its map pose when it has one, else the KITTI pose projected as in --kitti.
+bool GtPosition(const runtime::LogEvent& ev, TraversalFrame* t, int64_t* utime) {
+  ground_truth_t g{};
+  if (g.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) < 0) return false;
+  if (g.has_map_pose) {
+    t->x = g.x, t->y = g.y, t->heading_rad = g.heading_rad, t->has_heading = true;
+  } else {
+    t->x = g.t_world_cam[11], t->y = -g.t_world_cam[3];
+  }
+  *utime = g.utime;
+  return true;
+}
+
 void OpenLog(const SourceOptions& o, Source* s) {
   runtime::LogReader r(o.log);
   runtime::LogEvent ev;
@@ -166,23 +190,13 @@ void OpenLog(const SourceOptions& o, Source* s) {
   if (from_gnss && !o.project) throw Error("--positions gnss needs --osm (the map whose projection places the fixes)");
   while (r.Next(&ev)) {
     if (from_gnss && ev.channel == o.gnss_channel) {
-      gnss_fix_t g{};
-      if (g.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) < 0) continue;
-      if (g.fix_type == gnss_fix_t::FIX_NONE || !std::isfinite(g.latitude_deg) || !std::isfinite(g.longitude_deg)) continue;
-      const Eigen::Vector2d p = o.project(g.latitude_deg, g.longitude_deg);
       TraversalFrame t;
-      t.x = p.x(), t.y = p.y();
-      gt[g.utime] = t;
+      int64_t utime = 0;
+      if (GnssPosition(ev, o, &t, &utime)) gt[utime] = t;
     } else if (!from_gnss && ev.channel == o.gt_channel) {
-      ground_truth_t g{};
-      if (g.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) < 0) continue;
       TraversalFrame t;
-      if (g.has_map_pose) {
-        t.x = g.x, t.y = g.y, t.heading_rad = g.heading_rad, t.has_heading = true;
-      } else {
-        t.x = g.t_world_cam[11], t.y = -g.t_world_cam[3];
-      }
-      gt[g.utime] = t;
+      int64_t utime = 0;
+      if (GtPosition(ev, &t, &utime)) gt[utime] = t;
     } else if (ev.channel == o.image_channel) {
       int64_t utime = 0;
       if (!DecodeImages(ev, nullptr, &utime, o.log)) continue;
@@ -317,6 +331,57 @@ void PrintInfo(const PlaceDatabase& db, const std::string& path) {
   }
 }
 
+struct BuildOpts {
+  SourceOptions src;
+  std::string out, labels_csv, mode = "improved";
+  std::string osm, gps_csv;     // on-road label from the map: GNSS fix within road_distance_m
+  double road_distance_m = 5.0;  // of a drivable centre-line [m]
+  double spacing_m = 2.0;
+  int on_road = 1;
+};
+
+// The on-road label of the nodes: from the map (positions in its frame, or GNSS rows), a labels
+// CSV, or a constant.
+OnRoadLabel MakeLabel(const BuildOpts& b, const std::shared_ptr<const map::Map>& map) {
+  OnRoadLabel label;
+  if (map && b.src.positions == "gnss" && b.gps_csv.empty() && b.labels_csv.empty()) {
+    // Positions are already in the map frame: the label is the node's distance to a road.
+    if (!(b.road_distance_m > 0)) throw Error("--road-distance must be positive, got " + std::to_string(b.road_distance_m));
+    const double d_max = b.road_distance_m;
+    label = [map, d_max](const TraversalFrame& f) {
+      return map->roads().NearestSegment(Eigen::Vector2d(f.x, f.y)).distance_m <= d_max;
+    };
+  } else if (!b.osm.empty()) {
+    if (!b.labels_csv.empty()) throw Error("--osm and --labels are alternatives: give one");
+    if (b.gps_csv.empty()) throw Error("--osm needs --gps (the traversal's GNSS fixes, to place frames on the map)");
+    if (!(b.road_distance_m > 0)) throw Error("--road-distance must be positive, got " + std::to_string(b.road_distance_m));
+    // The map is projected around its own origin; GNSS fixes go through the same projection, so
+    // the label does not depend on the frame the traversal's positions are given in.
+    std::map<int, Eigen::Vector2d> fixes;
+    for (const auto& r : kitti::ReadGpsCsv(b.gps_csv)) fixes[r.frame] = map->projection().Forward({r.lat_deg, r.lon_deg});
+    const std::string file = b.gps_csv;
+    const double d_max = b.road_distance_m;
+    label = [map, fixes, file, d_max](const TraversalFrame& f) {
+      const auto it = fixes.find(f.frame);
+      if (it == fixes.end()) throw Error("gps " + file + ": no fix for frame " + std::to_string(f.frame));
+      return map->roads().NearestSegment(it->second).distance_m <= d_max;
+    };
+  } else if (!b.labels_csv.empty()) {
+    const auto labels = ReadLabelsCsv(b.labels_csv);
+    const std::string file = b.labels_csv;
+    label = [labels, file](const TraversalFrame& f) {
+      const auto it = labels.find(f.frame);
+      if (it == labels.end()) throw Error("labels " + file + ": no row for frame " + std::to_string(f.frame));
+      return it->second;
+    };
+  } else {
+    if (b.on_road != 0 && b.on_road != 1) throw Error("--on-road must be 0 or 1");
+    const bool on = b.on_road == 1;
+    label = [on](const TraversalFrame&) { return on; };
+  }
+  return label;
+}
+
 }  // namespace
 
 void RegisterPlacedbCli(cli::Cli& cli) {
@@ -324,14 +389,6 @@ void RegisterPlacedbCli(cli::Cli& cli) {
       "placedb", "Place-recognition database: build, info, fit.\nExample: maploc placedb info /tmp/kitti06.pdb");
   top->require_subcommand(1);
 
-  struct BuildOpts {
-    SourceOptions src;
-    std::string out, labels_csv, mode = "improved";
-    std::string osm, gps_csv;     // on-road label from the map: GNSS fix within road_distance_m
-    double road_distance_m = 5.0;  // of a drivable centre-line [m]
-    double spacing_m = 2.0;
-    int on_road = 1;
-  };
   auto b = std::make_shared<BuildOpts>();
   CLI::App* build = top->add_subcommand(
       "build",
@@ -362,42 +419,7 @@ void RegisterPlacedbCli(cli::Cli& cli) {
       b->src.project = [map](double lat, double lon) { return map->projection().Forward({lat, lon}); };
     }
     const Source s = OpenSource(b->src);
-    OnRoadLabel label;
-    if (map && b->src.positions == "gnss" && b->gps_csv.empty() && b->labels_csv.empty()) {
-      // Positions are already in the map frame: the label is the node's distance to a road.
-      if (!(b->road_distance_m > 0)) throw Error("--road-distance must be positive, got " + std::to_string(b->road_distance_m));
-      const double d_max = b->road_distance_m;
-      label = [map, d_max](const TraversalFrame& f) {
-        return map->roads().NearestSegment(Eigen::Vector2d(f.x, f.y)).distance_m <= d_max;
-      };
-    } else if (!b->osm.empty()) {
-      if (!b->labels_csv.empty()) throw Error("--osm and --labels are alternatives: give one");
-      if (b->gps_csv.empty()) throw Error("--osm needs --gps (the traversal's GNSS fixes, to place frames on the map)");
-      if (!(b->road_distance_m > 0)) throw Error("--road-distance must be positive, got " + std::to_string(b->road_distance_m));
-      // The map is projected around its own origin; GNSS fixes go through the same projection, so
-      // the label does not depend on the frame the traversal's positions are given in.
-      std::map<int, Eigen::Vector2d> fixes;
-      for (const auto& r : kitti::ReadGpsCsv(b->gps_csv)) fixes[r.frame] = map->projection().Forward({r.lat_deg, r.lon_deg});
-      const std::string file = b->gps_csv;
-      const double d_max = b->road_distance_m;
-      label = [map, fixes, file, d_max](const TraversalFrame& f) {
-        const auto it = fixes.find(f.frame);
-        if (it == fixes.end()) throw Error("gps " + file + ": no fix for frame " + std::to_string(f.frame));
-        return map->roads().NearestSegment(it->second).distance_m <= d_max;
-      };
-    } else if (!b->labels_csv.empty()) {
-      const auto labels = ReadLabelsCsv(b->labels_csv);
-      const std::string file = b->labels_csv;
-      label = [labels, file](const TraversalFrame& f) {
-        const auto it = labels.find(f.frame);
-        if (it == labels.end()) throw Error("labels " + file + ": no row for frame " + std::to_string(f.frame));
-        return it->second;
-      };
-    } else {
-      if (b->on_road != 0 && b->on_road != 1) throw Error("--on-road must be 0 or 1");
-      const bool on = b->on_road == 1;
-      label = [on](const TraversalFrame&) { return on; };
-    }
+    const OnRoadLabel label = MakeLabel(*b, map);
     const PlaceDatabase db = BuildPlaceDatabase(s.frames, p, s.load, label, s.masks);
     db.Save(b->out);
     PrintInfo(db, b->out);
