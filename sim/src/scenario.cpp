@@ -109,7 +109,9 @@ std::string ScenarioParams::Describe() const {
     << "\n  ground_scale_rel_std: " << ground_scale_rel_std << "\n  odometry: '" << odometry_path
     << "'\n  pr_rate_hz: " << pr_rate_hz << "\n  pr_alias: " << pr_alias
     << "\n  pr_db_spacing_m: " << pr_db_spacing_m << "\n  pr_db_noise_m: " << pr_db_noise_m
-    << "\n  pr_alias_min_m: " << pr_alias_min_m << "\n  on_road_max_m: " << on_road_max_m
+    << "\n  pr_alias_min_m: " << pr_alias_min_m;
+  if (pr_alias_burst_s > 0) o << "\n  pr_alias_burst_s: " << pr_alias_burst_s;
+  o << "\n  on_road_max_m: " << on_road_max_m
     << "\n  lm_range_m: " << lm_range_m << "\n  lm_noise_m: " << lm_noise_m
     << "\n  lm_miss: " << lm_miss << "\n  lm_clutter: " << lm_clutter
     << "\n  features_csv: '" << features_csv << "'\n  features_source: "
@@ -246,6 +248,8 @@ class ScenarioWriter {
   void WriteConfig();
   void WriteGroundTruth(int f, const SE2& T, int64_t utime);
   void WritePlaceMatch(const SE2& T, int64_t utime);
+  int AliasedNode(const SE2& T);
+  int BurstNode(const SE2& T, int64_t utime);
   void WriteLandmarks(const SE2& T, int64_t utime);
   void WriteVo(size_t k, int64_t utime);
 
@@ -272,6 +276,8 @@ class ScenarioWriter {
   std::vector<SE2> gt_seq_, vo_seq_;
   int seq_vo_ = 0, seq_pr_ = 0, seq_lm_ = 0, seq_gt_ = 0;
   double next_pr_s_ = 0.5;
+  int burst_node_ = -1;          // the look-alike node of the current aliasing burst (-1: none)
+  int64_t burst_end_utime_ = 0;  // the burst lasts until this capture time
   int64_t prev_vo_utime_ = -1;  // capture time of the previous VO_DELTA's frame
 };
 
@@ -316,6 +322,41 @@ void ScenarioWriter::WriteGroundTruth(int f, const SE2& T, int64_t utime) {
   ++sum_.gt_msgs;
 }
 
+// A random database node at least pr_alias_min_m from the truth; -1 when 100 draws found none.
+int ScenarioWriter::AliasedNode(const SE2& T) {
+  for (int tries = 0; tries < 100; ++tries) {
+    const int j = static_cast<int>(u01_(rng_) * db_.size()) % static_cast<int>(db_.size());
+    if ((db_[j].p - T.translation()).norm() >= prm_.pr_alias_min_m) return j;
+  }
+  return -1;
+}
+
+// Aliasing in bursts: inside a burst the same look-alike node; outside, a burst starts with the
+// probability q that makes the aliased fraction pr_alias: with n matches per burst and bursts
+// starting on a non-burst match with probability q, the fraction is q n / (q n + 1 - q) = a for
+// q = a / (n (1 - a) + a).
+int ScenarioWriter::BurstNode(const SE2& T, int64_t utime) {
+  if (burst_node_ >= 0 && utime < burst_end_utime_) return burst_node_;
+  burst_node_ = -1;
+  const double a = prm_.pr_alias;
+  const double n = std::max(1.0, prm_.pr_alias_burst_s * prm_.pr_rate_hz);
+  const double q = a >= 1.0 ? 1.0 : a / (n * (1.0 - a) + a);
+  if (u01_(rng_) >= q) return -1;
+  // A look-alike place: far from the truth, on a road running the same way (within 30 deg),
+  // when the database has one; else any far node.
+  int far = -1;
+  for (int tries = 0; tries < 200; ++tries) {
+    const int j = static_cast<int>(u01_(rng_) * db_.size()) % static_cast<int>(db_.size());
+    if ((db_[j].p - T.translation()).norm() < prm_.pr_alias_min_m) continue;
+    if (far < 0) far = j;
+    if (std::abs(WrapAngle(db_[j].heading - T.theta)) <= 30.0 * M_PI / 180.0) { far = j; break; }
+  }
+  if (far < 0) return -1;
+  burst_node_ = far;
+  burst_end_utime_ = utime + static_cast<int64_t>(std::llround(prm_.pr_alias_burst_s * 1e6));
+  return burst_node_;
+}
+
 // PLACE_MATCH: the database node nearest the truth, or an aliased one far from it.
 void ScenarioWriter::WritePlaceMatch(const SE2& T, int64_t utime) {
   int best = 0;
@@ -325,11 +366,12 @@ void ScenarioWriter::WritePlaceMatch(const SE2& T, int64_t utime) {
     if (d < bd) { bd = d; best = static_cast<int>(j); }
   }
   bool aliased = false;
-  if (u01_(rng_) < prm_.pr_alias) {
-    for (int tries = 0; tries < 100; ++tries) {
-      const int j = static_cast<int>(u01_(rng_) * db_.size()) % static_cast<int>(db_.size());
-      if ((db_[j].p - T.translation()).norm() >= prm_.pr_alias_min_m) { best = j; aliased = true; break; }
-    }
+  if (prm_.pr_alias_burst_s > 0) {
+    const int j = BurstNode(T, utime);
+    if (j >= 0) { best = j; aliased = true; }
+  } else if (u01_(rng_) < prm_.pr_alias) {
+    const int j = AliasedNode(T);
+    if (j >= 0) { best = j; aliased = true; }
   }
   place_match_t pm;
   pm.utime = utime;

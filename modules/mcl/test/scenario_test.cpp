@@ -350,3 +350,76 @@ TEST_CASE("replaying a damaged scenario log goes on past the damage and reports 
   CHECK(r.decode_errors == 0);
   CHECK_THAT(r.log.first_problem, Catch::Contains(log_path) && Catch::Contains("byte " + std::to_string(vo20)));
 }
+
+namespace {
+
+struct PlaceRun {
+  int node = -1;
+  int64_t first_utime = 0, last_utime = 0;
+  bool aliased = false;
+};
+
+// The PLACE_MATCH messages of a scenario log as runs of consecutive matches to the same node,
+// each flagged aliased when its node is at least `far_m` from the ground truth of the frame.
+std::vector<PlaceRun> PlaceRuns(const std::string& log_path, double far_m, int* matches, int* aliased) {
+  lcm::LogFile log(log_path, "r");
+  REQUIRE(log.good());
+  std::vector<PlaceRun> runs;
+  ground_truth_t gt{};
+  while (const lcm::LogEvent* ev = log.readNextEvent()) {
+    if (ev->channel == "GROUND_TRUTH") {
+      REQUIRE(gt.decode(ev->data, 0, ev->datalen) == ev->datalen);
+    } else if (ev->channel == "PLACE_MATCH") {
+      place_match_t m;
+      REQUIRE(m.decode(ev->data, 0, ev->datalen) == ev->datalen);
+      const bool wrong = std::hypot(m.x - gt.x, m.y - gt.y) >= far_m;
+      ++*matches;
+      *aliased += wrong;
+      if (runs.empty() || runs.back().node != m.node_id || runs.back().aliased != wrong)
+        runs.push_back({m.node_id, m.utime, m.utime, wrong});
+      runs.back().last_utime = m.utime;
+    }
+  }
+  return runs;
+}
+
+}  // namespace
+
+TEST_CASE("aliasing bursts repeat one wrong place for the burst length at the aliased fraction", "[mcl][scenario]") {
+  const Drive drive = LoadDrive(BundledDataDir(), "06", BundledMap());
+  const std::string log_path = std::string(MAPLOC_BINARY_DIR) + "/mcl_test_data/s06_burst.lcmlog";
+  // The bundled drive is ~40 m long: database nodes every metre, aliased ones >= 15 m off, 10
+  // matches per second, bursts of 1 s (10 matches each), 30 % of the matches aliased.
+  ScenarioParams p;
+  p.pr_rate_hz = 10;
+  p.pr_db_spacing_m = 1.0;
+  p.pr_db_noise_m = 0.0;
+  p.pr_alias_min_m = 15.0;
+  p.pr_alias = 0.3;
+  p.pr_alias_burst_s = 1.0;
+  int matches = 0, aliased = 0, bursts = 0;
+  for (uint64_t seed = 1; seed <= 40; ++seed) {
+    p.seed = seed;
+    GenerateScenario(drive, BundledMap(), p, log_path);
+    // A correct match is the node nearest the truth (<= 0.5 m spacing error + the truth's 0.1 s
+    // of motion); anything >= 15 m away is an alias.
+    for (const PlaceRun& r : PlaceRuns(log_path, p.pr_alias_min_m, &matches, &aliased)) {
+      if (!r.aliased) continue;
+      ++bursts;
+      // One node for the whole burst, never longer than the burst (the last match of a burst
+      // is < 1 s after its first; a run cut by the end of the drive is shorter).
+      CHECK(r.last_utime - r.first_utime < 1000000);
+    }
+  }
+  REQUIRE(matches > 1000);
+  REQUIRE(bursts > 0);
+  // Runs are whole bursts: on average close to 10 matches (fewer only when the drive ends or a
+  // burst abuts the next; a run of one match per burst would mean independent aliasing).
+  CHECK(static_cast<double>(aliased) / bursts > 5.0);
+  // Bursts start so that the aliased fraction is pr_alias. With ~10-match bursts the ~1400
+  // matches hold ~40 independent bursts: the binomial sd of the fraction is about
+  // sqrt(0.3 * 0.7 / 40) = 0.072 on the burst count; 2 sd = 0.15 (the end-of-drive cut lowers it).
+  const double fraction = static_cast<double>(aliased) / matches;
+  CHECK(fraction > 0.3 - 0.15);
+  CHECK(fraction < 0.3 + 0.15);
+}

@@ -27,6 +27,9 @@ void AddScenarioOptions(CLI::App* cmd, ScenarioParams* p, std::string* vo) {
   cmd->add_option("--rot-deg-per-m", p->rot_deg_per_m, "VO rotation error target [deg/m]");
   cmd->add_option("--pr-rate", p->pr_rate_hz, "Place matches per second [Hz]");
   cmd->add_option("--pr-alias", p->pr_alias, "Probability of an aliased place match [0, 1]");
+  cmd->add_option("--pr-alias-burst-s", p->pr_alias_burst_s,
+                  "Aliasing in bursts of this length [s]: the same wrong look-alike place (heading within 30 deg)\n"
+                  "for the whole burst, bursts started so that --pr-alias stays the aliased fraction (0 = independent)");
   cmd->add_option("--lm-range", p->lm_range_m, "Landmark detection range [m]");
   cmd->add_option("--lm-miss", p->lm_miss, "Landmark miss probability [0, 1]");
   cmd->add_option("--lm-clutter", p->lm_clutter, "Clutter detections per scan (Poisson mean)");

@@ -65,6 +65,11 @@ struct ScenarioParams {
   double pr_db_spacing_m = 5.0;    // database node spacing along the drive [m]
   double pr_db_noise_m = 1.0;      // DGPS error of the database nodes [m]
   double pr_alias_min_m = 50.0;    // an aliased node is at least this far from the truth [m]
+  /// > 0: aliasing comes in bursts: an aliased match starts a burst during which every match is
+  /// the same wrong node, a look-alike place (heading within 30 deg of the vehicle's when the
+  /// database has one), for this long; bursts start so that pr_alias stays the aliased fraction.
+  /// 0: each match is aliased independently [s].
+  double pr_alias_burst_s = 0.0;
   double on_road_max_m = 8.0;      // node is on-road if its road distance <= this [m]
   double lm_range_m = 30.0;        // landmark detection range [m]
   double lm_noise_m = 0.3;         // landmark position noise [m]
@@ -100,6 +105,9 @@ struct ScenarioParams {
     a->Visit("pr_db_spacing_m", &pr_db_spacing_m, "m", "database node spacing along the drive", Positive());
     a->Visit("pr_db_noise_m", &pr_db_noise_m, "m", "DGPS error of the database nodes", NonNegative());
     a->Visit("pr_alias_min_m", &pr_alias_min_m, "m", "an aliased node is at least this far from the truth", NonNegative());
+    a->Visit("pr_alias_burst_s", &pr_alias_burst_s, "s",
+             "> 0: aliased matches come in bursts of this length, the same look-alike place; 0 = independent",
+             NonNegative());
     a->Visit("on_road_max_m", &on_road_max_m, "m", "a node is on-road if its road distance <= this", NonNegative());
     a->Visit("lm_range_m", &lm_range_m, "m", "landmark detection range", NonNegative());
     a->Visit("lm_noise_m", &lm_noise_m, "m", "landmark position noise", NonNegative());
