@@ -15,6 +15,7 @@
 #include "maploc/common/error.hpp"
 #include "maploc/config_t.hpp"
 #include "maploc/eval/trajectory.hpp"
+#include "maploc/gnss_fix_t.hpp"
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/landmark_obs_t.hpp"
 #include "maploc/map/map.hpp"
@@ -118,7 +119,14 @@ std::string ScenarioParams::Describe() const {
     << (features_csv.empty() ? "osm" : (features_simulated ? "csv_simulated" : "csv_surveyed"))
     << "\n  features_simulated: " << (features_simulated ? "true" : "false")
     << "\n  feature_map_error_scale: " << (features_csv.empty() ? 0.0 : feature_map_error_scale)
-    << "\n  kidnap_at_s: " << kidnap_at_s << "\n  kidnap_m: " << kidnap_m
+    ;
+  if (gnss_rate_hz > 0) {
+    o << "\n  gnss_rate_hz: " << gnss_rate_hz << "\n  gnss_sigma_m: " << gnss_sigma_m << "\n  gnss_bias_m: " << gnss_bias_m
+      << "\n  gnss_outages: [";
+    for (size_t i = 0; i < gnss_outages.size(); ++i) o << (i ? ", " : "") << gnss_outages[i];
+    o << "]";
+  }
+  o << "\n  kidnap_at_s: " << kidnap_at_s << "\n  kidnap_m: " << kidnap_m
     << "\n  max_frames: " << max_frames << "\n  seed: " << seed
     << "\n  error_model: 'OU scale error (std trans_pct/100*0.8, 150 m), OU heading-rate bias (std "
        "rot_deg_per_m*1.7, 100 m), white 0.01 m/sqrt(m), 0.02 deg/sqrt(m)'\n";
@@ -233,7 +241,14 @@ class ScenarioWriter {
  public:
   ScenarioWriter(const Drive& drive, const map::Map& map, const ScenarioParams& prm, const std::string& log_path)
       : drive_(drive), map_(map), prm_(prm), features_(LoadScenarioFeatures(map, &prm_)),
-        feature_truth_(FeatureTruth(features_, prm_)), rng_(prm_.seed), log_path_(log_path) {}
+        feature_truth_(FeatureTruth(features_, prm_)), rng_(prm_.seed), log_path_(log_path),
+        gnss_rng_(prm_.seed ^ 0x9e3779b97f4a7c15ULL) {
+    if (prm_.gnss_outages.size() % 2 != 0)
+      throw Error("scenario: gnss_outages: expected start,length pairs, got an odd count (" +
+                  std::to_string(prm_.gnss_outages.size()) + ")");
+    const double a = 2.0 * M_PI * gnss_u01_(gnss_rng_);
+    gnss_bias_ = prm_.gnss_bias_m * Eigen::Vector2d(std::cos(a), std::sin(a));
+  }
 
   ScenarioSummary Run();
 
@@ -251,6 +266,7 @@ class ScenarioWriter {
   int AliasedNode(const SE2& T);
   int BurstNode(const SE2& T, int64_t utime);
   void WriteLandmarks(const SE2& T, int64_t utime);
+  void WriteGnss(const SE2& T, double t_s, int64_t utime);
   void WriteVo(size_t k, int64_t utime);
 
   const Drive& drive_;
@@ -276,6 +292,12 @@ class ScenarioWriter {
   std::vector<SE2> gt_seq_, vo_seq_;
   int seq_vo_ = 0, seq_pr_ = 0, seq_lm_ = 0, seq_gt_ = 0;
   double next_pr_s_ = 0.5;
+  std::mt19937_64 gnss_rng_;      // GNSS noise: a stream of its own (the others do not move)
+  std::normal_distribution<double> gnss_n01_{0.0, 1.0};  // own objects: a normal caches draws
+  std::uniform_real_distribution<double> gnss_u01_{0.0, 1.0};
+  Eigen::Vector2d gnss_bias_ = Eigen::Vector2d::Zero();
+  double next_gnss_s_ = 0.0;
+  int seq_gnss_ = 0;
   int burst_node_ = -1;          // the look-alike node of the current aliasing burst (-1: none)
   int64_t burst_end_utime_ = 0;  // the burst lasts until this capture time
   int64_t prev_vo_utime_ = -1;  // capture time of the previous VO_DELTA's frame
@@ -393,6 +415,28 @@ void ScenarioWriter::WritePlaceMatch(const SE2& T, int64_t utime) {
   Write(*log_, "PLACE_MATCH", pm, utime);
   ++sum_.place_msgs;
   sum_.place_aliased += aliased;
+}
+
+// GNSS: a fix around the truth (+ the drive's bias) at gnss_rate_hz, none inside an outage.
+void ScenarioWriter::WriteGnss(const SE2& T, double t_s, int64_t utime) {
+  if (prm_.gnss_rate_hz <= 0 || t_s < next_gnss_s_) return;
+  next_gnss_s_ += 1.0 / prm_.gnss_rate_hz;
+  for (size_t i = 0; i + 1 < prm_.gnss_outages.size(); i += 2)
+    if (t_s >= prm_.gnss_outages[i] && t_s < prm_.gnss_outages[i] + prm_.gnss_outages[i + 1]) return;
+  const Eigen::Vector2d e(gnss_n01_(gnss_rng_), gnss_n01_(gnss_rng_));
+  const map::LatLon ll = map_.projection().Reverse(T.translation() + gnss_bias_ + prm_.gnss_sigma_m * e);
+  gnss_fix_t fix{};
+  fix.utime = utime;
+  fix.seq = seq_gnss_++;
+  fix.simulated = true;
+  fix.latitude_deg = ll.lat_deg;
+  fix.longitude_deg = ll.lon_deg;
+  const double v = prm_.gnss_sigma_m * prm_.gnss_sigma_m;
+  fix.cov_enu[0] = fix.cov_enu[4] = v;
+  fix.cov_enu[8] = 4.0 * v;  // vertical: twice the horizontal sigma, as receivers report
+  fix.fix_type = gnss_fix_t::FIX_SINGLE;
+  Write(*log_, "GNSS", fix, utime);
+  ++sum_.gnss_msgs;
 }
 
 // LANDMARK_OBS: the map features in range (missed with lm_miss), plus Poisson clutter.
@@ -529,6 +573,7 @@ ScenarioSummary ScenarioWriter::Run() {
       WritePlaceMatch(T, utime);
     }
     WriteLandmarks(T, utime);
+    WriteGnss(T, time_s - drive_.times_s[0], utime);
     gt_seq_.push_back(T);
     if (k == 0) {
       vo_seq_.push_back(odom_metric_);

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include <Eigen/Eigenvalues>
+
 #include "maploc/common/error.hpp"
 #include "maploc/common/se2.hpp"
 #include "maploc/mcl/sampling.hpp"
@@ -103,10 +105,11 @@ void RoadMcl::RedrawScales() {
 // ---------------------------------------------------------------------------------------------
 
 bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool heading_known,
-                            double scale_prior) {
+                            double scale_prior, double sigma_m) {
   // Candidate road cells within 3 sigma of the place, weighted by the Gaussian of the place
   // uncertainty (paper A: "only the nearby on-road area will be considered").
-  const double r = 3.0 * params_.init_sigma_m;
+  const double sigma = sigma_m > 0.0 ? sigma_m : params_.init_sigma_m;
+  const double r = 3.0 * sigma;
   const double res = field_.resolution_m;
   const int ix0 = static_cast<int>(std::floor((px - r - field_.x0_m) / res));
   const int iy0 = static_cast<int>(std::floor((py - r - field_.y0_m) / res));
@@ -116,7 +119,7 @@ bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool hea
   std::vector<Eigen::Vector2d> cells;
   std::vector<double> cum;
   double total = 0;
-  const double inv2s2 = 1.0 / (2.0 * params_.init_sigma_m * params_.init_sigma_m);
+  const double inv2s2 = 1.0 / (2.0 * sigma * sigma);
   for (int iy = std::max(iy0, 0); iy <= std::min(iy1, field_.height - 1); ++iy)
     for (int ix = std::max(ix0, 0); ix <= std::min(ix1, field_.width - 1); ++ix) {
       if (field_.Cell(ix, iy) > on_road) continue;
@@ -157,6 +160,32 @@ bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool hea
   ClearWindow();
   pending_log_w_.clear();
   ++counters_.inits;
+  state_ = FilterState::kInitializing;
+  return true;
+}
+
+bool RoadMcl::InitFromPose(const PosePrior& pose, double scale_prior) {
+  const bool finite = std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.heading_rad) &&
+                      std::isfinite(pose.sigma_m) && std::isfinite(pose.heading_sigma_rad) && pose.sigma_m >= 0 &&
+                      pose.heading_sigma_rad >= 0;
+  if (!finite || !field_.Inside(pose.x, pose.y)) {
+    ++counters_.out_of_map;
+    return false;
+  }
+  InitScale(scale_prior);
+  const size_t n = params_.num_particles;
+  x_.resize(n); y_.resize(n); h_.resize(n); s_.resize(n); b_.resize(n); w_.assign(n, 1.0f / n);
+  for (size_t i = 0; i < n; ++i) {
+    b_[i] = static_cast<float>(params_.heading_bias_std_rad_per_m * n01_(rng_));
+    x_[i] = static_cast<float>(pose.x + pose.sigma_m * n01_(rng_));
+    y_[i] = static_cast<float>(pose.y + pose.sigma_m * n01_(rng_));
+    h_[i] = static_cast<float>(WrapAngle(pose.heading_rad + pose.heading_sigma_rad * n01_(rng_)));
+    s_[i] = static_cast<float>(SampleScale());
+  }
+  ClearWindow();
+  pending_log_w_.clear();
+  ++counters_.inits;
+  ++counters_.fix_used;
   state_ = FilterState::kInitializing;
   return true;
 }
@@ -549,13 +578,30 @@ bool RoadMcl::TryInitialise(const FilterInput& in, bool place_ok, double scale_p
     if (!mono_) scale_mean_ = 1.0;
     return InitExhaustive(scale_prior) > 0;
   }
-  if (!place_ok || !in.place.on_road) return false;
   if (!mono_) scale_mean_ = 1.0;
-  if (!field_.Inside(in.place.x, in.place.y)) {
+  // A known start pose first, then a confident on-road place match, then a position fix.
+  if (in.has_pose_prior && InitFromPose(in.pose_prior, scale_prior)) return true;
+  if (place_ok && in.place.on_road) {
+    if (field_.Inside(in.place.x, in.place.y))
+      return InitFromPlace(in.place.x, in.place.y, in.place.heading_rad, in.place.heading_known, scale_prior);
+    ++counters_.out_of_map;
+  }
+  return in.has_fix && InitFromFix(in.fix, scale_prior);
+}
+
+// A GNSS fix: like a place match without a heading, spread by the fix's own uncertainty (its
+// larger axis) but never narrower than init_sigma_m, so a fix whose bias exceeds its reported
+// sigma still has the truth inside the 3 sigma disc in most cases.
+bool RoadMcl::InitFromFix(const PositionFix& fix, double scale_prior) {
+  if (!std::isfinite(fix.x) || !std::isfinite(fix.y) || !fix.cov.allFinite() || !field_.Inside(fix.x, fix.y)) {
     ++counters_.out_of_map;
     return false;
   }
-  return InitFromPlace(in.place.x, in.place.y, in.place.heading_rad, in.place.heading_known, scale_prior);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(0.5 * (fix.cov + fix.cov.transpose()));
+  const double sigma = std::max(params_.init_sigma_m, std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff())));
+  if (!InitFromPlace(fix.x, fix.y, 0.0, false, scale_prior, sigma)) return false;
+  ++counters_.fix_used;
+  return true;
 }
 
 void RoadMcl::UpdateState(const FilterOutput& out) {

@@ -13,6 +13,7 @@
 
 #include "maploc/common/error.hpp"
 #include "maploc/config_t.hpp"
+#include "maploc/gnss_fix_t.hpp"
 #include "maploc/ground_truth_t.hpp"
 #include "maploc/landmark_obs_t.hpp"
 #include "maploc/map/map.hpp"
@@ -422,4 +423,117 @@ TEST_CASE("aliasing bursts repeat one wrong place for the burst length at the al
   const double fraction = static_cast<double>(aliased) / matches;
   CHECK(fraction > 0.3 - 0.15);
   CHECK(fraction < 0.3 + 0.15);
+}
+
+namespace {
+
+// The raw events of one channel of a log, in order.
+std::vector<std::string> ChannelEvents(const std::string& log_path, const std::string& channel) {
+  lcm::LogFile log(log_path, "r");
+  REQUIRE(log.good());
+  std::vector<std::string> out;
+  while (const lcm::LogEvent* ev = log.readNextEvent())
+    if (ev->channel == channel) out.emplace_back(static_cast<const char*>(ev->data), ev->datalen);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("scenario GNSS: fixes at the rate, biased by the drawn offset, outages, other messages unchanged",
+          "[mcl][scenario][gnss]") {
+  const Drive drive = LoadDrive(BundledDataDir(), "06", BundledMap());
+  const std::string off = std::string(MAPLOC_BINARY_DIR) + "/mcl_test_data/s06_nognss.lcmlog";
+  const std::string on = std::string(MAPLOC_BINARY_DIR) + "/mcl_test_data/s06_gnss.lcmlog";
+  ScenarioParams p;
+  GenerateScenario(drive, BundledMap(), p, off);
+  p.gnss_rate_hz = 5;
+  p.gnss_sigma_m = 0;  // noise-free: every fix is the truth plus the bias
+  p.gnss_bias_m = 4;
+  p.gnss_outages = {1.0, 1.0};  // none in [1 s, 2 s)
+  const ScenarioSummary s = GenerateScenario(drive, BundledMap(), p, on);
+  // Its own random stream: VO, place matches and landmarks are the same bytes with GNSS on.
+  for (const char* ch : {"VO_DELTA", "PLACE_MATCH", "LANDMARK_OBS", "GROUND_TRUTH"})
+    CHECK(ChannelEvents(off, ch) == ChannelEvents(on, ch));
+  lcm::LogFile log(on, "r");
+  ground_truth_t gt{};
+  int fixes = 0;
+  int64_t t0 = -1;
+  Eigen::Vector2d bias0(NAN, NAN);
+  while (const lcm::LogEvent* ev = log.readNextEvent()) {
+    if (t0 < 0 && ev->channel == "GROUND_TRUTH") t0 = ev->timestamp;
+    if (ev->channel == "GROUND_TRUTH") REQUIRE(gt.decode(ev->data, 0, ev->datalen) == ev->datalen);
+    if (ev->channel != "GNSS") continue;
+    gnss_fix_t f;
+    REQUIRE(f.decode(ev->data, 0, ev->datalen) == ev->datalen);
+    ++fixes;
+    CHECK(f.simulated);
+    const double t = (f.utime - t0) * 1e-6;
+    CHECK(!(t >= 1.0 && t < 2.0));
+    const Eigen::Vector2d d = BundledMap().projection().Forward({f.latitude_deg, f.longitude_deg}) - Eigen::Vector2d(gt.x, gt.y);
+    // The projection round trip is exact to < 1e-6 m; the bias is one vector for the drive.
+    CHECK(std::abs(d.norm() - 4.0) < 1e-4);
+    if (std::isnan(bias0.x())) bias0 = d;
+    CHECK((d - bias0).norm() < 1e-4);
+  }
+  // ~3.9 s of driving at 5 Hz minus the 1 s outage: 15 +- 2 fixes.
+  CHECK(fixes == s.gnss_msgs);
+  CHECK(fixes >= 13);
+  CHECK(fixes <= 17);
+}
+
+TEST_CASE("road filter initialises from a GNSS fix or a start pose without a place match", "[mcl][gnss]") {
+  const Drive drive = LoadDrive(BundledDataDir(), "06", BundledMap());
+  const SE2& T = drive.T_map_body[0];
+  RoadMclParams rp;
+  rp.num_particles = 500;
+  OdometryIncrement still;
+  still.utime = 1;
+  SECTION("fix") {
+    RoadMcl f(rp, FieldFromMap(BundledMap()));
+    FilterInput in;
+    in.utime = 1;
+    in.has_vo = true;
+    in.vo = still;
+    in.has_fix = true;
+    in.fix.x = T.x + 3.0;  // 3 m off, sigma 3 m: the truth is inside the init disc
+    in.fix.y = T.y;
+    in.fix.cov = Eigen::Matrix2d::Identity() * 9.0;
+    const FilterOutput o = f.Update(in);
+    REQUIRE(o.state != FilterState::kNotInitialized);
+    CHECK(o.counters.fix_used == 1);
+    // Particles on the roads within 3 sigma (init_sigma_m = 7 m > 3 m) of the fix: the mean is
+    // within that disc.
+    CHECK(std::hypot(o.x - in.fix.x, o.y - in.fix.y) < 3.0 * rp.init_sigma_m);
+  }
+  SECTION("start pose") {
+    RoadMcl f(rp, FieldFromMap(BundledMap()));
+    FilterInput in;
+    in.utime = 1;
+    in.has_vo = true;
+    in.vo = still;
+    in.has_pose_prior = true;
+    in.pose_prior.x = T.x;
+    in.pose_prior.y = T.y;
+    in.pose_prior.heading_rad = T.theta;
+    in.pose_prior.sigma_m = 0.5;
+    in.pose_prior.heading_sigma_rad = 0.02;
+    const FilterOutput o = f.Update(in);
+    REQUIRE(o.state != FilterState::kNotInitialized);
+    // 500 draws of N(0, 0.5^2): the mean is within 5 standard errors (5 * 0.5 / sqrt(500) =
+    // 0.11 m) of the pose, the heading likewise (5 * 0.02 / sqrt(500)); the road measurement has
+    // not run yet (no window).
+    CHECK(std::hypot(o.x - T.x, o.y - T.y) < 0.12);
+    CHECK(std::abs(WrapAngle(o.heading_rad - T.theta)) < 0.005);
+    CHECK(o.counters.fix_used == 1);
+  }
+  SECTION("a non-finite fix is counted, not used") {
+    RoadMcl f(rp, FieldFromMap(BundledMap()));
+    FilterInput in;
+    in.utime = 1;
+    in.has_fix = true;
+    in.fix.x = NAN;
+    const FilterOutput o = f.Update(in);
+    CHECK(o.state == FilterState::kNotInitialized);
+    CHECK(o.counters.out_of_map == 1);
+  }
 }

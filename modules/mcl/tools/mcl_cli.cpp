@@ -40,6 +40,13 @@ void AddScenarioOptions(CLI::App* cmd, ScenarioParams* p, std::string* vo) {
   cmd->add_option("--feature-map-error", p->feature_map_error_scale,
                   "--features: the world's landmarks deviate from the CSV by N(0, (k sigma)^2) of each feature's\n"
                   "declared covariance, drawn once per feature (0 = the CSV is exact)");
+  cmd->add_option("--gnss-rate", p->gnss_rate_hz, "GNSS fixes per second on channel GNSS (0 = none)");
+  cmd->add_option("--gnss-sigma", p->gnss_sigma_m, "GNSS noise per axis, also the sigma the fix reports [m]");
+  cmd->add_option("--gnss-bias", p->gnss_bias_m, "Constant GNSS bias [m], direction drawn once per drive, not reported");
+  cmd->add_option("--gnss-outage", p->gnss_outages,
+                  "No GNSS from START for LEN seconds (START,LEN; repeatable), times from the drive's start")
+      ->delimiter(',')
+      ->allow_extra_args(false);
   cmd->add_option("--kidnap-at", p->kidnap_at_s, "Ground truth jumps --kidnap-m at this time [s] (< 0: off)");
   cmd->add_option("--kidnap-m", p->kidnap_m, "Kidnapping distance [m]");
   cmd->add_option("--max-frames", p->max_frames, "Use only the first N frames (0 = all)");
@@ -77,6 +84,8 @@ void RegisterScenario(cli::Cli& cli) {
     if (!p->features_csv.empty())
       fmt::print("  LANDMARK_OBS from {} ({}), not from the OSM point features\n", p->features_csv,
                  FeatureCsvIsSimulated(p->features_csv) ? "SIMULATED features" : "surveyed features");
+    if (s.gnss_msgs > 0)
+      fmt::print("  GNSS {:6d} fixes (sigma {:.1f} m, bias {:.1f} m)\n", s.gnss_msgs, p->gnss_sigma_m, p->gnss_bias_m);
     if (s.kidnap_frame >= 0) fmt::print("  kidnapping at step {} (jump {:.1f} m)\n", s.kidnap_frame, s.kidnap_jump_m);
     else fmt::print("  VO KITTI metric: t_rel {:.2f} %   r_rel {:.4f} deg/m\n", s.vo_t_rel_pct, s.vo_r_rel_deg_per_m);
     cli.exit_code = 0;

@@ -67,6 +67,23 @@ void PathMapFilter::UseFix(const mcl::PositionFix& fix) {
   }
 }
 
+// A known start pose: paper B's Gaussian initialisation with the pose's heading.
+void PathMapFilter::UsePosePrior(const mcl::PosePrior& pose) {
+  if (mcl_.state() != FilterState::kNotInitialized) return;
+  GnssPrior g;
+  g.x = pose.x;
+  g.y = pose.y;
+  const double s = std::max(pose.sigma_m, 1e-3);  // a positive-definite covariance for the exact pose
+  g.cov = Eigen::Matrix2d::Identity() * s * s;
+  g.has_heading = true;
+  g.heading_rad = pose.heading_rad;
+  g.heading_std_rad = pose.heading_sigma_rad;
+  if (mcl_.InitFromGnss(g)) {
+    ++counters_.inits;
+    ++counters_.fix_used;
+  }
+}
+
 // Paper A's mutual check (not in paper B), so both modes use the place matches alike.
 void PathMapFilter::MutualCheck(const mcl::PlaceMatch& place) {
   const SE2& e = mcl_.estimate().T_map_body;
@@ -176,6 +193,7 @@ mcl::FilterOutput PathMapFilter::Update(const mcl::FilterInput& in) {
   // Initialization (paper B, III-C.3): a position fix, else a confident place match, else
   // (when configured) uniform along the Path-Map.
   if (in.has_fix) UseFix(in.fix);
+  if (in.has_pose_prior) UsePosePrior(in.pose_prior);
   if (in.has_place) UsePlace(in.place);
   if (mcl_.state() == FilterState::kNotInitialized && params_.init_uniform) {
     mcl_.InitUniform();

@@ -84,6 +84,15 @@ struct ScenarioParams {
   /// drawn once per feature (C_i the CSV's declared covariance), so the map is as accurate as it
   /// claims, not exact. 0 = the CSV positions are the truth [-].
   double feature_map_error_scale = 1.0;
+  /// GNSS (channel GNSS, gnss_fix_t): fixes at gnss_rate_hz (0: none) drawn around the truth
+  /// with gnss_sigma_m per axis plus a constant bias of gnss_bias_m in a direction drawn once per
+  /// drive (the reported covariance says sigma only, as a receiver would), none inside the
+  /// outages: pairs start,length [s from the drive's start]. Its own random stream: switching
+  /// GNSS on leaves every other message of the scenario unchanged.
+  double gnss_rate_hz = 0.0;
+  double gnss_sigma_m = 3.0;
+  double gnss_bias_m = 0.0;
+  std::vector<double> gnss_outages;
   double kidnap_at_s = -1.0;       // >= 0: ground truth jumps kidnap_m at this time [s]
   double kidnap_m = 500.0;         // [m]
   int max_frames = 0;              // 0 = whole drive
@@ -116,6 +125,10 @@ struct ScenarioParams {
     a->Visit("features_csv", &features_csv, "", "landmarks from this feature CSV instead of the OSM point features");
     a->Visit("feature_map_error_scale", &feature_map_error_scale, "-", "world = CSV + one draw of k^2 C_i (0 = exact)",
              NonNegative());
+    a->Visit("gnss_rate_hz", &gnss_rate_hz, "Hz", "GNSS fixes per second (0 = none)", NonNegative());
+    a->Visit("gnss_sigma_m", &gnss_sigma_m, "m", "GNSS noise per axis (also the reported sigma)", NonNegative());
+    a->Visit("gnss_bias_m", &gnss_bias_m, "m", "constant GNSS bias, direction drawn once (not reported)", NonNegative());
+    a->Visit("gnss_outages", &gnss_outages, "s", "no GNSS in these stretches: start,length pairs from the drive's start");
     a->Visit("kidnap_at_s", &kidnap_at_s, "s", ">= 0: ground truth jumps kidnap_m at this time");
     a->Visit("kidnap_m", &kidnap_m, "m", "length of the kidnapping jump", NonNegative());
     a->Visit("max_frames", &max_frames, "-", "0 = whole drive", NonNegative());
@@ -131,7 +144,7 @@ map::FeatureIndex LoadScenarioFeatures(const map::Map& map, ScenarioParams* para
 /// What the generator did (for the table it prints).
 struct ScenarioSummary {
   int frames = 0, vo_msgs = 0, place_msgs = 0, place_aliased = 0, landmark_msgs = 0,
-      landmark_dets = 0, gt_msgs = 0;
+      landmark_dets = 0, gt_msgs = 0, gnss_msgs = 0;
   int kidnap_frame = -1;           // scenario step at which the jump happened
   double kidnap_jump_m = 0;
   double vo_t_rel_pct = 0, vo_r_rel_deg_per_m = 0;  // KITTI segment metric of the VO

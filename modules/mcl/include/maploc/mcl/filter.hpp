@@ -51,6 +51,17 @@ struct PositionFix {
   Eigen::Matrix2d cov = Eigen::Matrix2d::Identity();  // [m^2]
 };
 
+/// A known start pose in the map frame (a surveyed start, the last pose of a previous run, a
+/// GNSS+heading fix), with its uncertainty: the filters initialise around it while not initialised.
+struct PosePrior {
+  int64_t utime = 0;
+  double x = 0.0;                   // [m]
+  double y = 0.0;                   // [m]
+  double heading_rad = 0.0;         // [rad]
+  double sigma_m = 1.0;             // position standard deviation per axis [m]
+  double heading_sigma_rad = 0.05;  // [rad]
+};
+
 /// One landmark in the vehicle frame: a raw detection (LANDMARK_OBS, track_id = -1) or the
 /// latest measurement of a confirmed track (LANDMARK_TRACKS x_body/y_body).
 struct LandmarkObservation {
@@ -74,6 +85,8 @@ struct FilterInput {
   PlaceMatch place;
   bool has_fix = false;
   PositionFix fix;
+  bool has_pose_prior = false;
+  PosePrior pose_prior;
   bool has_landmarks = false;
   std::vector<LandmarkObservation> landmarks;
 };
@@ -103,7 +116,7 @@ struct FilterCounters {
   int64_t vo_lost = 0;            // VO reported LOST (increment not used)
   int64_t place_used = 0;
   int64_t place_rejected = 0;     // NaN or non-confident
-  int64_t fix_used = 0;
+  int64_t fix_used = 0;           // position fixes (GNSS) or start poses that initialised the filter
   int64_t landmarks_used = 0;
   int64_t landmarks_rejected = 0; // NaN / non-positive covariance
   int64_t out_of_map = 0;         // inputs or particles outside the map (clamped / dropped)

@@ -242,9 +242,13 @@ class RoadMcl : public LocalizationFilter {
 
   // ---- pieces, public for tests and benchmarks ----
   /// PR-aided initialisation (paper A §2.2) around a map position; returns false when no road
-  /// cell lies within 3 init_sigma_m of it.
+  /// cell lies within 3 sigma of it (sigma_m <= 0: init_sigma_m).
   bool InitFromPlace(double x_m, double y_m, double heading_rad, bool heading_known,
-                     double scale_prior);
+                     double scale_prior, double sigma_m = 0.0);
+  /// Initialisation around a known pose: particles drawn from its Gaussian, on the road or not
+  /// (a vehicle drives in a lane, metres off the OSM centre-line). False for a non-finite pose
+  /// or one outside the map.
+  bool InitFromPose(const PosePrior& pose, double scale_prior);
   /// Exhaustive baseline: every road cell at exhaustive_spacing_m x exhaustive_headings.
   /// Returns the number of hypotheses.
   size_t InitExhaustive(double scale_prior);
@@ -273,6 +277,7 @@ class RoadMcl : public LocalizationFilter {
   bool AcceptVo(const FilterInput& in);
   bool AcceptPlace(const FilterInput& in);
   bool TryInitialise(const FilterInput& in, bool place_ok, double scale_prior);
+  bool InitFromFix(const PositionFix& fix, double scale_prior);
   void ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* out);
   void UpdateState(const FilterOutput& out);
   void MutualCheck(const PlaceMatch& place, FilterOutput* out);

@@ -75,6 +75,7 @@ class PathMapFilter : public mcl::LocalizationFilter {
   void InitFromPlace(const mcl::PlaceMatch& place);
   // Pieces of Update: inputs (bad ones counted, never thrown), then the output.
   void UseFix(const mcl::PositionFix& fix);
+  void UsePosePrior(const mcl::PosePrior& pose);
   void UsePlace(const mcl::PlaceMatch& place);
   void MutualCheck(const mcl::PlaceMatch& place);
   OdometryStep StepFromVo(const mcl::FilterInput& in);
