@@ -65,6 +65,11 @@ struct ScenarioParams {
   double pr_db_spacing_m = 5.0;    // database node spacing along the drive [m]
   double pr_db_noise_m = 1.0;      // DGPS error of the database nodes [m]
   double pr_alias_min_m = 50.0;    // an aliased node is at least this far from the truth [m]
+  /// > 0: aliasing comes in bursts: an aliased match starts a burst during which every match is
+  /// the same wrong node, a look-alike place (heading within 30 deg of the vehicle's when the
+  /// database has one), for this long; bursts start so that pr_alias stays the aliased fraction.
+  /// 0: each match is aliased independently [s].
+  double pr_alias_burst_s = 0.0;
   double on_road_max_m = 8.0;      // node is on-road if its road distance <= this [m]
   double lm_range_m = 30.0;        // landmark detection range [m]
   double lm_noise_m = 0.3;         // landmark position noise [m]
@@ -79,6 +84,15 @@ struct ScenarioParams {
   /// drawn once per feature (C_i the CSV's declared covariance), so the map is as accurate as it
   /// claims, not exact. 0 = the CSV positions are the truth [-].
   double feature_map_error_scale = 1.0;
+  /// GNSS (channel GNSS, gnss_fix_t): fixes at gnss_rate_hz (0: none) drawn around the truth
+  /// with gnss_sigma_m per axis plus a constant bias of gnss_bias_m in a direction drawn once per
+  /// drive (the reported covariance says sigma only, as a receiver would), none inside the
+  /// outages: pairs start,length [s from the drive's start]. Its own random stream: switching
+  /// GNSS on leaves every other message of the scenario unchanged.
+  double gnss_rate_hz = 0.0;
+  double gnss_sigma_m = 3.0;
+  double gnss_bias_m = 0.0;
+  std::vector<double> gnss_outages;
   double kidnap_at_s = -1.0;       // >= 0: ground truth jumps kidnap_m at this time [s]
   double kidnap_m = 500.0;         // [m]
   int max_frames = 0;              // 0 = whole drive
@@ -100,6 +114,9 @@ struct ScenarioParams {
     a->Visit("pr_db_spacing_m", &pr_db_spacing_m, "m", "database node spacing along the drive", Positive());
     a->Visit("pr_db_noise_m", &pr_db_noise_m, "m", "DGPS error of the database nodes", NonNegative());
     a->Visit("pr_alias_min_m", &pr_alias_min_m, "m", "an aliased node is at least this far from the truth", NonNegative());
+    a->Visit("pr_alias_burst_s", &pr_alias_burst_s, "s",
+             "> 0: aliased matches come in bursts of this length, the same look-alike place; 0 = independent",
+             NonNegative());
     a->Visit("on_road_max_m", &on_road_max_m, "m", "a node is on-road if its road distance <= this", NonNegative());
     a->Visit("lm_range_m", &lm_range_m, "m", "landmark detection range", NonNegative());
     a->Visit("lm_noise_m", &lm_noise_m, "m", "landmark position noise", NonNegative());
@@ -108,6 +125,10 @@ struct ScenarioParams {
     a->Visit("features_csv", &features_csv, "", "landmarks from this feature CSV instead of the OSM point features");
     a->Visit("feature_map_error_scale", &feature_map_error_scale, "-", "world = CSV + one draw of k^2 C_i (0 = exact)",
              NonNegative());
+    a->Visit("gnss_rate_hz", &gnss_rate_hz, "Hz", "GNSS fixes per second (0 = none)", NonNegative());
+    a->Visit("gnss_sigma_m", &gnss_sigma_m, "m", "GNSS noise per axis (also the reported sigma)", NonNegative());
+    a->Visit("gnss_bias_m", &gnss_bias_m, "m", "constant GNSS bias, direction drawn once (not reported)", NonNegative());
+    a->Visit("gnss_outages", &gnss_outages, "s", "no GNSS in these stretches: start,length pairs from the drive's start");
     a->Visit("kidnap_at_s", &kidnap_at_s, "s", ">= 0: ground truth jumps kidnap_m at this time");
     a->Visit("kidnap_m", &kidnap_m, "m", "length of the kidnapping jump", NonNegative());
     a->Visit("max_frames", &max_frames, "-", "0 = whole drive", NonNegative());
@@ -123,7 +144,7 @@ map::FeatureIndex LoadScenarioFeatures(const map::Map& map, ScenarioParams* para
 /// What the generator did (for the table it prints).
 struct ScenarioSummary {
   int frames = 0, vo_msgs = 0, place_msgs = 0, place_aliased = 0, landmark_msgs = 0,
-      landmark_dets = 0, gt_msgs = 0;
+      landmark_dets = 0, gt_msgs = 0, gnss_msgs = 0;
   int kidnap_frame = -1;           // scenario step at which the jump happened
   double kidnap_jump_m = 0;
   double vo_t_rel_pct = 0, vo_r_rel_deg_per_m = 0;  // KITTI segment metric of the VO
