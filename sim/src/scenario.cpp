@@ -116,6 +116,7 @@ std::string ScenarioParams::Describe() const {
     << (features_csv.empty() ? "osm" : (features_simulated ? "csv_simulated" : "csv_surveyed"))
     << "\n  features_simulated: " << (features_simulated ? "true" : "false")
     << "\n  feature_map_error_scale: " << (features_csv.empty() ? 0.0 : feature_map_error_scale)
+    << "\n  map_error_seed: " << (map_error_seed != 0 ? map_error_seed : seed)
     << "\n  kidnap_at_s: " << kidnap_at_s << "\n  kidnap_m: " << kidnap_m
     << "\n  max_frames: " << max_frames << "\n  seed: " << seed
     << "\n  error_model: 'OU scale error (std trans_pct/100*0.8, 150 m), OU heading-rate bias (std "
@@ -174,7 +175,7 @@ struct DbNode {
 // from each feature's declared covariance (own generator: the other streams stay unchanged).
 std::vector<Eigen::Vector2d> FeatureTruth(const map::FeatureIndex& features, const ScenarioParams& prm) {
   std::vector<Eigen::Vector2d> feature_truth;
-  std::mt19937_64 frng(prm.seed ^ 0x9e3779b97f4a7c15ull);
+  std::mt19937_64 frng((prm.map_error_seed != 0 ? prm.map_error_seed : prm.seed) ^ 0x9e3779b97f4a7c15ull);
   std::normal_distribution<double> fn(0.0, 1.0);
   const double k = prm.features_csv.empty() ? 0.0 : prm.feature_map_error_scale;
   for (const auto& ft : features.features()) {

@@ -3,6 +3,8 @@
 // happens here; the algorithm is maploc::graph::GraphBuilder.
 #include "graph_node.hpp"
 
+#include <cstdio>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -22,6 +24,7 @@
 #include "maploc/runtime/registry.hpp"
 #include "maploc/common/odometry_msg.hpp"
 #include "maploc/vo_delta_t.hpp"
+#include "map_out.hpp"
 #include "maploc/common/build_paths.hpp"
 
 namespace maploc::graph {
@@ -98,7 +101,15 @@ class GraphNode : public Module {
     if (!p_.builder.Validate(&why)) throw Error(cfg.Where("builder") + ": " + why);
     std::shared_ptr<const FeatureMap> features;
     if (!p_.features_csv.empty()) {
-      features = std::make_shared<PointFeatureMap>(LoadFeatures(p_.features_csv, p_.osm, p_.features_cov_known, p_.map));
+      given_ = LoadFeatures(p_.features_csv, p_.osm, p_.features_cov_known, p_.map);
+      features = std::make_shared<PointFeatureMap>(given_);
+    }
+    if (!p_.map_out.empty()) {
+      if (p_.osm.empty()) throw Error(cfg.Where("map_out") + ": needs the graph's osm key (the map's projection to WGS84)");
+      const std::filesystem::path dir = std::filesystem::path(p_.map_out).parent_path();
+      if (!dir.empty() && !std::filesystem::is_directory(dir))
+        throw Error(cfg.Where("map_out") + ": " + dir.string() + ": no such directory");
+      projection_ = ProjectionOfOsm(p_.osm, p_.map);
     }
     builder_ = std::make_unique<GraphBuilder>(p_.builder, features);
     odo_.reserve(256);
@@ -128,6 +139,14 @@ class GraphNode : public Module {
     c_resets_ = ports.AddCounter("resets");
     log_ = &ports.log();
     ports.SetPeriodic(p_.optimize_hz);
+  }
+
+  void Finish() override {
+    if (p_.map_out.empty()) return;
+    const EnrichSummary s = WriteEnrichedMap(p_.map_out, given_, p_.features_csv, kept_.Landmarks(), p_.enrich,
+                                             projection_, p_.map_out_note);
+    std::fprintf(stderr, "graph: map_out %s: %d given, %d matched, %d new (dropped %d wide, %d duplicate)\n",
+                 p_.map_out.c_str(), s.given, s.matched, s.added, s.dropped_wide, s.dropped_duplicate);
   }
 
   StepStatus Step(const StepContext& ctx) noexcept override {
@@ -238,6 +257,7 @@ class GraphNode : public Module {
     pose_out_->Publish();
 
     const auto& lms = builder_->Landmarks();
+    if (!p_.map_out.empty()) kept_.Update(lms);  // grows with new landmarks only, as the graph does
     map_update_t& u = map_out_->msg();
     u.utime = sp.utime;
     u.num = static_cast<int32_t>(lms.size());
@@ -261,6 +281,9 @@ class GraphNode : public Module {
 
   GraphNodeParams p_;
   std::unique_ptr<GraphBuilder> builder_;
+  std::vector<MapFeature> given_;  // features_csv as loaded (map_out merges into it)
+  map::Projection projection_;     // of osm, for map_out
+  LandmarkAccumulator kept_;       // every landmark of the drive, across restarts (map_out)
   Input<vo_delta_t>* vo_in_ = nullptr;
   Input<pose_mcl_t>* mcl_in_ = nullptr;
   Input<landmark_tracks_t>* tracks_in_ = nullptr;

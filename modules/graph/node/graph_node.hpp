@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "maploc/graph/builder.hpp"
+#include "maploc/graph/enrich.hpp"
 #include "maploc/map/map.hpp"
 
 namespace maploc::graph {
@@ -22,6 +23,9 @@ struct GraphNodeParams {
   std::string osm;                 // the map whose projection a map-module feature CSV needs
   bool features_cov_known = true;  // map-module features: surveyed (matched landmarks are fixed)
   map::MapParams map;              // how that OSM extract is compiled (its projection)
+  std::string map_out;             // the enriched map written here at Finish (empty: none)
+  std::string map_out_note;        // an extra comment line of map_out (e.g. where the drive came from)
+  EnrichParams enrich;             // what map_out keeps
   BuilderParams builder;
 
   template <typename A>
@@ -39,6 +43,10 @@ struct GraphNodeParams {
     a->Visit("features_cov_known", &features_cov_known, "-",
              "map-module features are surveyed: matched landmarks become fixed nodes");
     a->VisitStruct("map", &map, "how the osm extract is compiled (the projection of its features)");
+    a->Visit("map_out", &map_out, "-",
+             "feature CSV written at the end: features_csv enriched with this drive's landmarks (empty: none)");
+    a->Visit("map_out_note", &map_out_note, "-", "an extra comment line of map_out");
+    a->VisitStruct("enrich", &enrich, "which landmarks map_out keeps, and their covariance floor");
     a->VisitStruct("builder", &builder, "graph construction and solver (GraphBuilder)");
   }
 };

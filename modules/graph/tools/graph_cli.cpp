@@ -18,6 +18,7 @@
 #include "maploc/runtime/cli.hpp"
 #include "bench_online.hpp"
 #include "eval_run.hpp"
+#include "graph_map.hpp"
 #include "graph_node.hpp"
 #include "gtsam_anchor.hpp"
 #include "maploc/common/build_paths.hpp"
@@ -306,6 +307,26 @@ void RegisterGraphCli(cli::Cli& cli) {
   eval_run->add_option("--series", ev->series_csv, "also write utime_s,filter_m,smoothed_m,poses per graph output (CSV)");
   eval_run->add_option("--budget-ms", ev->budget_ms, "graph solve budget [ms] (default: max_solve_ms of the recorded CONFIG, else 60)");
   eval_run->callback([&cli, ev]() { cli.exit_code = graph::RunEvalRun(*ev); });
+
+  auto gm = std::make_shared<graph::GraphMapArgs>();
+  CLI::App* gmap = cli.root->add_subcommand(
+      "graph-map",
+      "The map a recorded drive leaves behind: its MAP_UPDATE landmarks (the newest estimate per track) merged with "
+      "the features the graph was given, written as a feature CSV (the graph node's map_out; source column map / "
+      "map+graph / graph); last line RESULT {json}.\n"
+      "Example: maploc graph-map --log /tmp/run07.lcm --osm ../shared/data/kitti_gps_osm_karlsruhe/osm/kitti_07.osm "
+      "--out /tmp/map07.csv");
+  gmap->add_option("--log", gm->log, "run log written by maploc run --record")->required();
+  gmap->add_option("--out", gm->out, "feature CSV to write (map::ReadFeatureCsv format)")->required();
+  gmap->add_option("--osm", gm->osm, "OSM extract of the run (its projection is the MAP_UPDATE frame)")->required();
+  gmap->add_option("--features", gm->features, "feature CSV the graph was given (merged: matched updated, others kept)");
+  gmap->add_option("--compare", gm->compare, "reference feature CSV: print the saved landmarks' error against it");
+  gmap->add_option("--channel", gm->channel, "map update channel")->capture_default_str();
+  gmap->add_option("--note", gm->note, "an extra comment line for the file");
+  gmap->add_option("--min-sigma", gm->enrich.min_sigma_m, "floor added to each saved covariance [m]")->capture_default_str();
+  gmap->add_option("--max-new-sigma", gm->enrich.max_new_sigma_m, "new landmarks with a wider marginal are not saved [m]")
+      ->capture_default_str();
+  gmap->callback([&cli, gm]() { cli.exit_code = graph::RunGraphMap(*gm); });
 }
 
 }  // namespace maploc

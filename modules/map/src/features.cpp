@@ -1,5 +1,6 @@
 #include "maploc/map/features.hpp"
 
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -7,6 +8,7 @@
 #include <Eigen/LU>
 
 #include "maploc/common/error.hpp"
+#include "maploc/common/strings.hpp"
 
 namespace maploc::map {
 
@@ -51,7 +53,7 @@ std::vector<MapFeature> ReadFeatureCsv(const std::string& path, const Projection
   const bool geo = has("lat_deg") && has("lon_deg");
   const bool metric = has("x_m") && has("y_m");
   if (!geo && !metric)
-    throw Error(path + ": line 1: header needs lat_deg,lon_deg or x_m,y_m columns (got '" + line + "')");
+    throw Error(path + ":1: header needs lat_deg,lon_deg or x_m,y_m columns (got '" + line + "')");
   const bool cov = has("sxx_m2") && has("sxy_m2") && has("syy_m2");
   std::vector<MapFeature> out;
   int line_no = 1;
@@ -62,11 +64,11 @@ std::vector<MapFeature> ReadFeatureCsv(const std::string& path, const Projection
     auto num = [&](const char* c) {
       const int i = col.at(c);
       if (i >= static_cast<int>(f.size()))
-        throw Error(path + ": line " + std::to_string(line_no) + ": missing column '" + c + "'");
+        throw Error(path + ":" + std::to_string(line_no) + ": missing column '" + c + "'");
       char* end = nullptr;
       const double v = std::strtod(f[i].c_str(), &end);
       if (f[i].empty() || *end != '\0' || !std::isfinite(v))
-        throw Error(path + ": line " + std::to_string(line_no) + ": column '" + c + "' = '" + f[i] +
+        throw Error(path + ":" + std::to_string(line_no) + ": column '" + c + "' = '" + f[i] +
                     "' is not a number");
       return v;
     };
@@ -76,7 +78,7 @@ std::vector<MapFeature> ReadFeatureCsv(const std::string& path, const Projection
     if (geo) {
       const LatLon ll{num("lat_deg"), num("lon_deg")};
       if (!IsValidLatLon(ll))
-        throw Error(path + ": line " + std::to_string(line_no) + ": lat/lon out of range");
+        throw Error(path + ":" + std::to_string(line_no) + ": lat/lon out of range");
       m.p_map = projection.Forward(ll);
     } else {
       m.p_map = {num("x_m"), num("y_m")};
@@ -84,14 +86,48 @@ std::vector<MapFeature> ReadFeatureCsv(const std::string& path, const Projection
     if (cov) {
       m.cov_m2 << num("sxx_m2"), num("sxy_m2"), num("sxy_m2"), num("syy_m2");
       if (!(m.cov_m2(0, 0) > 0.0 && m.cov_m2.determinant() > 0.0))
-        throw Error(path + ": line " + std::to_string(line_no) +
+        throw Error(path + ":" + std::to_string(line_no) +
                     ": covariance sxx_m2, sxy_m2, syy_m2 is not positive definite");
     } else {
       m.cov_m2 = Eigen::Matrix2d::Identity() * default_sigma_m * default_sigma_m;
     }
+    // Optional dimension; empty = unknown (the writer leaves it empty).
+    if (has("width_m") && col["width_m"] < static_cast<int>(f.size()) && !f[col["width_m"]].empty()) {
+      const double w = num("width_m");
+      if (w > 0) m.width_m = w;
+    }
     out.push_back(m);
   }
   return out;
+}
+
+void WriteFeatureCsv(const std::string& path, const std::vector<MapFeature>& features, const Projection& projection,
+                     const std::vector<std::string>& comment_lines, const std::vector<std::string>& source) {
+  auto plain = [&](const std::string& field, const char* what, size_t row) {
+    if (field.find_first_of(",\r\n") != std::string::npos)
+      throw Error(path + ": feature " + std::to_string(row + 1) + ": " + what + " '" + field +
+                  "' holds a comma or a line break (the CSV has no quoting)");
+    return field;
+  };
+  std::ofstream o(path);
+  if (!o) throw Error(path + ": cannot write the feature CSV");
+  o << "id,kind,lat_deg,lon_deg,sxx_m2,sxy_m2,syy_m2,width_m,source\n";
+  for (const std::string& c : comment_lines) {
+    if (c.find_first_of("\r\n") != std::string::npos) throw Error(path + ": a comment line holds a line break");
+    o << "# " << c << "\n";
+  }
+  char ll_text[64];
+  for (size_t i = 0; i < features.size(); ++i) {
+    const MapFeature& f = features[i];
+    const LatLon ll = projection.Reverse(f.p_map);
+    std::snprintf(ll_text, sizeof(ll_text), "%.9f,%.9f", ll.lat_deg, ll.lon_deg);
+    o << f.id << ',' << plain(f.kind, "kind", i) << ',' << ll_text << ',' << ShortestText(f.cov_m2(0, 0)) << ','
+      << ShortestText(0.5 * (f.cov_m2(0, 1) + f.cov_m2(1, 0))) << ',' << ShortestText(f.cov_m2(1, 1)) << ','
+      << (f.width_m > 0 ? ShortestText(f.width_m) : std::string()) << ','
+      << (i < source.size() ? plain(source[i], "source", i) : std::string()) << '\n';
+  }
+  o.flush();
+  if (!o) throw Error(path + ": write failed");
 }
 
 }  // namespace maploc::map

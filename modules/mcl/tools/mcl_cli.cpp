@@ -37,6 +37,8 @@ void AddScenarioOptions(CLI::App* cmd, ScenarioParams* p, std::string* vo) {
   cmd->add_option("--feature-map-error", p->feature_map_error_scale,
                   "--features: the world's landmarks deviate from the CSV by N(0, (k sigma)^2) of each feature's\n"
                   "declared covariance, drawn once per feature (0 = the CSV is exact)");
+  cmd->add_option("--map-error-seed", p->map_error_seed,
+                  "--features: seed of the world's map-error draw (0 = from --seed); drives through one world share it");
   cmd->add_option("--kidnap-at", p->kidnap_at_s, "Ground truth jumps --kidnap-m at this time [s] (< 0: off)");
   cmd->add_option("--kidnap-m", p->kidnap_m, "Kidnapping distance [m]");
   cmd->add_option("--max-frames", p->max_frames, "Use only the first N frames (0 = all)");

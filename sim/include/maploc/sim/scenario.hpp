@@ -79,6 +79,10 @@ struct ScenarioParams {
   /// drawn once per feature (C_i the CSV's declared covariance), so the map is as accurate as it
   /// claims, not exact. 0 = the CSV positions are the truth [-].
   double feature_map_error_scale = 1.0;
+  /// Seed of that map-error draw, i.e. of the simulated world; 0 = derived from `seed`. Two
+  /// drives through one world (map enrichment: the second drive sees the landmarks the first
+  /// one mapped) share it and differ in `seed` [-].
+  uint64_t map_error_seed = 0;
   double kidnap_at_s = -1.0;       // >= 0: ground truth jumps kidnap_m at this time [s]
   double kidnap_m = 500.0;         // [m]
   int max_frames = 0;              // 0 = whole drive
@@ -108,6 +112,7 @@ struct ScenarioParams {
     a->Visit("features_csv", &features_csv, "", "landmarks from this feature CSV instead of the OSM point features");
     a->Visit("feature_map_error_scale", &feature_map_error_scale, "-", "world = CSV + one draw of k^2 C_i (0 = exact)",
              NonNegative());
+    a->Visit("map_error_seed", &map_error_seed, "-", "seed of the world's map-error draw (0 = from seed)");
     a->Visit("kidnap_at_s", &kidnap_at_s, "s", ">= 0: ground truth jumps kidnap_m at this time");
     a->Visit("kidnap_m", &kidnap_m, "m", "length of the kidnapping jump", NonNegative());
     a->Visit("max_frames", &max_frames, "-", "0 = whole drive", NonNegative());
