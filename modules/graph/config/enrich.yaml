@@ -35,6 +35,11 @@ modules:
     features_csv: ""
     features_cov_known: false
     map_out: ""               # the enriched map, written at the end of the run
+    enrich:
+      # The marginals of a drive without map features miss the frame error the filter's
+      # correlated priors leave: on 07 the saved landmarks' NEES against the simulated map was
+      # 5.4 with a 0.2 m floor, 2.1 (consistent: 2) with 0.5 m.
+      min_sigma_m: 0.5
     builder:
       # The scenario's VO error (sim/include/maploc/sim/scenario.hpp, trans_pct 2.5, rot 0.01
       # deg/m): OU scale error std 2.5 % x 0.8 = 2 %, correlation 150 m; OU heading-rate bias
