@@ -6,6 +6,7 @@
 #include <catch2/catch.hpp>
 
 #include "graph_node.hpp"
+#include "maploc/map/features.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/landmark_tracks_t.hpp"
 #include "maploc/map_update_t.hpp"
@@ -156,12 +157,13 @@ struct FeatureRun {
   int outputs = 0;
   int fixed_on_features = 0; // MAP_UPDATE landmarks with a feature id, at the feature position
   int landmarks = 0;
+  map_update_t last_update;
 };
 
 // 60 s at 10 Hz and 1 m/s on a straight road with surveyed poles every 10 m, 5 m left and right;
 // the filter is off by a constant (0.6, -0.5) m (a correlated error the priors cannot average
 // away); the tracker reports every pole within 15 m at 0.1 m noise in the odometry frame.
-FeatureRun RunWithFeatures(bool with_features) {
+FeatureRun RunWithFeatures(bool with_features, const std::string& extra_keys = "") {
   const std::string dir = std::string(MAPLOC_BINARY_DIR) + "/tests/";
   const std::string log = dir + "graph_node_features_in.lcm";
   const std::string csv = dir + "graph_node_features.csv";
@@ -226,7 +228,7 @@ FeatureRun RunWithFeatures(bool with_features) {
     }
   }
   const std::string cfg = std::string("modules:\n  graph: {type: graph, optimize_hz: 2") +
-                          (with_features ? ", features_csv: " + csv : std::string()) + "}\n";
+                          (with_features ? ", features_csv: " + csv : std::string()) + extra_keys + "}\n";
   Runtime rt(ConfigNode::FromString(cfg, "graph.yaml"), true);
   RunOptions opt;
   opt.mode = RunOptions::Mode::kLockstep;
@@ -255,6 +257,7 @@ FeatureRun RunWithFeatures(bool with_features) {
   }
   out.mean_error_m = n_eval > 0 ? sum / n_eval : NAN;
   out.landmarks = last_update.num;
+  out.last_update = last_update;
   for (int k = 0; k < last_update.num; ++k) {
     const int fid = last_update.feature_id[k];
     if (fid < 0) continue;
@@ -286,6 +289,53 @@ TEST_CASE("graph node removes a filter bias with landmarks fixed on surveyed map
   REQUIRE(with.fixed_on_features >= 10);
   REQUIRE(with.mean_error_m < 0.25 * bias_m);
   REQUIRE(with.outputs == without.outputs);
+}
+
+TEST_CASE("graph node map_out saves the drive's landmarks as a feature CSV that reads back", "[graph][node][enrich]") {
+  graph::RegisterGraphNode();
+  const std::string osm = std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_06/kitti_06.osm";
+  const std::string out = std::string(MAPLOC_BINARY_DIR) + "/tests/graph_node_map_out.csv";
+  const map::Projection proj = map::Map::Compile(osm, map::MapParams()).projection();
+  // 9 decimals of a degree: <= 0.5e-9 deg * pi / 180 * 6399594 m per axis (map_out_test.cpp).
+  const double printed_m = 2 * 0.5e-9 * M_PI / 180.0 * 6399594.0 + 2e-6;
+  std::remove(out.c_str());
+  SECTION("without map features every landmark is new, at its last MAP_UPDATE estimate") {
+    const FeatureRun run = RunWithFeatures(false, ", osm: " + osm + ", map_out: " + out);
+    const std::vector<MapFeature> saved = map::ReadFeatureCsv(out, proj, 9.0);
+    // 14 poles 10 m apart, each known to centimetres: none is wide, none a duplicate.
+    REQUIRE(run.landmarks == 14);
+    REQUIRE(saved.size() == 14);
+    const map_update_t& u = run.last_update;
+    const double floor2 = graph::EnrichParams().min_sigma_m * graph::EnrichParams().min_sigma_m;
+    for (int k = 0; k < u.num; ++k) {
+      double best = 1e9;
+      const MapFeature* f = nullptr;
+      for (const MapFeature& s : saved) {
+        const double d = std::abs(s.p_map.x() - u.x[k]) + std::abs(s.p_map.y() - u.y[k]);
+        if (d < best) best = d, f = &s;
+      }
+      CHECK(best <= printed_m);
+      // The marginal (float on the wire, double in the node) plus the floor.
+      CHECK(f->cov_m2(0, 0) == Approx(u.cov[k][0] + floor2).epsilon(1e-5));
+    }
+  }
+  SECTION("with surveyed features the matched ones stay on the survey, marked map+graph") {
+    const FeatureRun run = RunWithFeatures(true, ", osm: " + osm + ", map_out: " + out);
+    std::ifstream f(out);
+    std::string line;
+    int rows = 0, matched = 0;
+    while (std::getline(f, line)) {
+      if (line.empty() || line[0] == '#' || line.rfind("id,", 0) == 0) continue;
+      ++rows;
+      matched += line.find(",map+graph") != std::string::npos;
+    }
+    CHECK(rows == 14);  // the given features; the landmarks all matched one of them
+    CHECK(matched == run.fixed_on_features);
+  }
+  SECTION("map_out needs the osm key") {
+    REQUIRE_THROWS_WITH(Runtime(ConfigNode::FromString("modules:\n  graph: {type: graph, map_out: " + out + "}\n", "g.yaml"), true),
+                        Catch::Contains("g.yaml:2") && Catch::Contains("map_out") && Catch::Contains("osm"));
+  }
 }
 
 TEST_CASE("features_csv in the map module's format is projected with the osm key's map", "[graph][node][features]") {
