@@ -41,6 +41,61 @@ std::vector<std::string> SplitCsv(const std::string& line) {
 }
 }  // namespace
 
+namespace {
+
+/// One data row of a feature CSV, its fields addressed by the header's column names.
+struct CsvRow {
+  const std::string& path;
+  int line_no;
+  const std::map<std::string, int>& col;
+  std::vector<std::string> f;
+
+  bool Has(const char* c) const { return col.count(c) > 0; }
+  /// The field, "" when the column is absent or the row is short.
+  std::string Text(const char* c) const {
+    const auto it = col.find(c);
+    return it != col.end() && it->second < static_cast<int>(f.size()) ? f[it->second] : std::string();
+  }
+  std::string Where() const { return path + ":" + std::to_string(line_no) + ": "; }
+  double Num(const char* c) const {
+    const int i = col.at(c);
+    if (i >= static_cast<int>(f.size())) throw Error(Where() + "missing column '" + c + "'");
+    char* end = nullptr;
+    const double v = std::strtod(f[i].c_str(), &end);
+    if (f[i].empty() || *end != '\0' || !std::isfinite(v))
+      throw Error(Where() + "column '" + c + "' = '" + f[i] + "' is not a number");
+    return v;
+  }
+};
+
+MapFeature ParseFeatureRow(const CsvRow& r, const Projection& projection, double default_sigma_m, size_t row_index) {
+  MapFeature m;
+  m.id = r.Has("id") ? static_cast<int64_t>(r.Num("id")) : static_cast<int64_t>(row_index);
+  m.kind = r.Text("kind");
+  if (r.Has("lat_deg") && r.Has("lon_deg")) {
+    const LatLon ll{r.Num("lat_deg"), r.Num("lon_deg")};
+    if (!IsValidLatLon(ll)) throw Error(r.Where() + "lat/lon out of range");
+    m.p_map = projection.Forward(ll);
+  } else {
+    m.p_map = {r.Num("x_m"), r.Num("y_m")};
+  }
+  if (r.Has("sxx_m2") && r.Has("sxy_m2") && r.Has("syy_m2")) {
+    m.cov_m2 << r.Num("sxx_m2"), r.Num("sxy_m2"), r.Num("sxy_m2"), r.Num("syy_m2");
+    if (!(m.cov_m2(0, 0) > 0.0 && m.cov_m2.determinant() > 0.0))
+      throw Error(r.Where() + "covariance sxx_m2, sxy_m2, syy_m2 is not positive definite");
+  } else {
+    m.cov_m2 = Eigen::Matrix2d::Identity() * default_sigma_m * default_sigma_m;
+  }
+  // Optional dimension; empty = unknown (the writer leaves it empty).
+  if (!r.Text("width_m").empty()) {
+    const double w = r.Num("width_m");
+    if (w > 0) m.width_m = w;
+  }
+  return m;
+}
+
+}  // namespace
+
 std::vector<MapFeature> ReadFeatureCsv(const std::string& path, const Projection& projection, double default_sigma_m) {
   std::ifstream in(path);
   if (!in) throw Error(path + ": cannot open the feature CSV");
@@ -50,53 +105,14 @@ std::vector<MapFeature> ReadFeatureCsv(const std::string& path, const Projection
   std::map<std::string, int> col;
   for (size_t i = 0; i < header.size(); ++i) col[header[i]] = static_cast<int>(i);
   auto has = [&](const char* c) { return col.count(c) > 0; };
-  const bool geo = has("lat_deg") && has("lon_deg");
-  const bool metric = has("x_m") && has("y_m");
-  if (!geo && !metric)
+  if (!(has("lat_deg") && has("lon_deg")) && !(has("x_m") && has("y_m")))
     throw Error(path + ":1: header needs lat_deg,lon_deg or x_m,y_m columns (got '" + line + "')");
-  const bool cov = has("sxx_m2") && has("sxy_m2") && has("syy_m2");
   std::vector<MapFeature> out;
   int line_no = 1;
   while (std::getline(in, line)) {
     ++line_no;
     if (line.empty() || line[0] == '#') continue;
-    const std::vector<std::string> f = SplitCsv(line);
-    auto num = [&](const char* c) {
-      const int i = col.at(c);
-      if (i >= static_cast<int>(f.size()))
-        throw Error(path + ":" + std::to_string(line_no) + ": missing column '" + c + "'");
-      char* end = nullptr;
-      const double v = std::strtod(f[i].c_str(), &end);
-      if (f[i].empty() || *end != '\0' || !std::isfinite(v))
-        throw Error(path + ":" + std::to_string(line_no) + ": column '" + c + "' = '" + f[i] +
-                    "' is not a number");
-      return v;
-    };
-    MapFeature m;
-    m.id = has("id") ? static_cast<int64_t>(num("id")) : static_cast<int64_t>(out.size());
-    if (has("kind") && col["kind"] < static_cast<int>(f.size())) m.kind = f[col["kind"]];
-    if (geo) {
-      const LatLon ll{num("lat_deg"), num("lon_deg")};
-      if (!IsValidLatLon(ll))
-        throw Error(path + ":" + std::to_string(line_no) + ": lat/lon out of range");
-      m.p_map = projection.Forward(ll);
-    } else {
-      m.p_map = {num("x_m"), num("y_m")};
-    }
-    if (cov) {
-      m.cov_m2 << num("sxx_m2"), num("sxy_m2"), num("sxy_m2"), num("syy_m2");
-      if (!(m.cov_m2(0, 0) > 0.0 && m.cov_m2.determinant() > 0.0))
-        throw Error(path + ":" + std::to_string(line_no) +
-                    ": covariance sxx_m2, sxy_m2, syy_m2 is not positive definite");
-    } else {
-      m.cov_m2 = Eigen::Matrix2d::Identity() * default_sigma_m * default_sigma_m;
-    }
-    // Optional dimension; empty = unknown (the writer leaves it empty).
-    if (has("width_m") && col["width_m"] < static_cast<int>(f.size()) && !f[col["width_m"]].empty()) {
-      const double w = num("width_m");
-      if (w > 0) m.width_m = w;
-    }
-    out.push_back(m);
+    out.push_back(ParseFeatureRow(CsvRow{path, line_no, col, SplitCsv(line)}, projection, default_sigma_m, out.size()));
   }
   return out;
 }
