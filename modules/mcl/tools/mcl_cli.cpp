@@ -47,6 +47,8 @@ void AddScenarioOptions(CLI::App* cmd, ScenarioParams* p, std::string* vo) {
                   "No GNSS from START for LEN seconds (START,LEN; repeatable), times from the drive's start")
       ->delimiter(',')
       ->allow_extra_args(false);
+  cmd->add_option("--map-error-seed", p->map_error_seed,
+                  "--features: seed of the world's map-error draw (0 = from --seed); drives through one world share it");
   cmd->add_option("--kidnap-at", p->kidnap_at_s, "Ground truth jumps --kidnap-m at this time [s] (< 0: off)");
   cmd->add_option("--kidnap-m", p->kidnap_m, "Kidnapping distance [m]");
   cmd->add_option("--max-frames", p->max_frames, "Use only the first N frames (0 = all)");

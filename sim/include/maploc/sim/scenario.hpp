@@ -93,6 +93,10 @@ struct ScenarioParams {
   double gnss_sigma_m = 3.0;
   double gnss_bias_m = 0.0;
   std::vector<double> gnss_outages;
+  /// Seed of that map-error draw, i.e. of the simulated world; 0 = derived from `seed`. Two
+  /// drives through one world (map enrichment: the second drive sees the landmarks the first
+  /// one mapped) share it and differ in `seed` [-].
+  uint64_t map_error_seed = 0;
   double kidnap_at_s = -1.0;       // >= 0: ground truth jumps kidnap_m at this time [s]
   double kidnap_m = 500.0;         // [m]
   int max_frames = 0;              // 0 = whole drive
@@ -129,6 +133,7 @@ struct ScenarioParams {
     a->Visit("gnss_sigma_m", &gnss_sigma_m, "m", "GNSS noise per axis (also the reported sigma)", NonNegative());
     a->Visit("gnss_bias_m", &gnss_bias_m, "m", "constant GNSS bias, direction drawn once (not reported)", NonNegative());
     a->Visit("gnss_outages", &gnss_outages, "s", "no GNSS in these stretches: start,length pairs from the drive's start");
+    a->Visit("map_error_seed", &map_error_seed, "-", "seed of the world's map-error draw (0 = from seed)");
     a->Visit("kidnap_at_s", &kidnap_at_s, "s", ">= 0: ground truth jumps kidnap_m at this time");
     a->Visit("kidnap_m", &kidnap_m, "m", "length of the kidnapping jump", NonNegative());
     a->Visit("max_frames", &max_frames, "-", "0 = whole drive", NonNegative());
