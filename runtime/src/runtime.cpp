@@ -3,6 +3,7 @@
 #include <pthread.h>
 #include <sched.h>
 
+#include <algorithm>
 #include <csignal>
 #include <cstring>
 #include <sstream>
@@ -31,6 +32,13 @@ std::string EscapeRegex(const std::string& s) {
     out += c;
   }
   return out;
+}
+// Every output channel of the module is one the log already holds (and it has at least one).
+bool ProvidedByLog(Ports& ports, const std::vector<std::string>& log_channels) {
+  if (log_channels.empty() || ports.outputs().empty()) return false;
+  for (const auto& out : ports.outputs())
+    if (std::find(log_channels.begin(), log_channels.end(), out->channel()) == log_channels.end()) return false;
+  return true;
 }
 }  // namespace
 
@@ -97,7 +105,8 @@ void ModuleSlot::PublishStats(int64_t now_us) {
 
 // ---- construction ----------------------------------------------------------------------------
 
-Runtime::Runtime(const ConfigNode& cfg, bool replay) : impl_(std::make_unique<Impl>()) {
+Runtime::Runtime(const ConfigNode& cfg, bool replay, const std::vector<std::string>& log_channels)
+    : impl_(std::make_unique<Impl>()) {
   Impl& I = *impl_;
   I.cfg = cfg;
   I.replay = replay;
@@ -117,8 +126,8 @@ Runtime::Runtime(const ConfigNode& cfg, bool replay) : impl_(std::make_unique<Im
     } catch (const Error& e) {
       throw Error(mc.Where("type") + ": " + e.what());
     }
-    if (replay && slot->module->IsSource()) {
-      mc.MarkAllKnown();  // the log replaces this driver: its files need not exist
+    if ((replay && slot->module->IsSource()) || !enabled) {
+      mc.MarkAllKnown();  // the log replaces this driver, or it is off: its files need not exist
       continue;
     }
     slot->module->Configure(mc);
@@ -135,7 +144,10 @@ Runtime::Runtime(const ConfigNode& cfg, bool replay) : impl_(std::make_unique<Im
     if (!slot->periodic() && slot->ports->inputs().empty())
       throw Error(mc.Where("rate_hz") + ": module '" + name + "' has no inputs, so it needs rate_hz > 0");
     slot->stats_channel = "STATS_" + Upper(name);
-    if (!enabled) continue;
+    if (ProvidedByLog(*slot->ports, log_channels)) {
+      I.skipped_by_log.push_back(name);
+      continue;
+    }
     I.slots.push_back(std::move(slot));
   }
   cfg.CheckAllUsed();
@@ -144,6 +156,8 @@ Runtime::Runtime(const ConfigNode& cfg, bool replay) : impl_(std::make_unique<Im
 Runtime::~Runtime() = default;
 
 std::string Runtime::EffectiveYaml() const { return impl_->cfg.EffectiveYaml(); }
+
+const std::vector<std::string>& Runtime::SkippedByLog() const { return impl_->skipped_by_log; }
 
 std::vector<std::string> Runtime::ModuleNames() const {
   std::vector<std::string> names;

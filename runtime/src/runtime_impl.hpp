@@ -56,6 +56,7 @@ struct Runtime::Impl {
   std::string bus_url;
   double stats_period_s = 1.0;
   std::vector<std::unique_ptr<ModuleSlot>> slots;
+  std::vector<std::string> skipped_by_log;  // configured, not run: the replayed log holds their outputs
 
   std::unique_ptr<Bus> bus;
   std::unique_ptr<Clock> clock;

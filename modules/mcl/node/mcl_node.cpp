@@ -1,8 +1,10 @@
 // The `mcl` module (node adapter): VO_DELTA, PLACE_MATCH, LANDMARK_TRACKS -> POSE_MCL, PARTICLES.
 // Periodic (10 Hz default); each step feeds every VO increment received since the last step to
-// the filter (a FIFO, so no increment is lost), the newest place match and landmark tracks with
-// the first of them. The filter core is a LocalizationFilter from the factory ("road" or
-// "pathmap"); the map is loaded once in Configure.
+// the filter (a FIFO, so no increment is lost) and publishes one POSE_MCL per increment (its
+// utime is that frame's, so every frame has its estimate). A place match or a landmark-track set
+// goes with the first VO increment whose utime is at or after its own, the frame it was measured
+// on; one newer than every queued increment waits for the next step. The filter core is a
+// LocalizationFilter from the factory ("road" or "pathmap"); the map is loaded once in Configure.
 #include <any>
 #include <cmath>
 #include <filesystem>
@@ -51,6 +53,8 @@ struct MclNodeParams {
   // noise (maploc scenario: lm_noise_m 0.3). The track's own covariance is the estimate's, in the
   // odometry frame, and shrinks with every hit: not the measurement's.
   double landmark_sigma_m = 0.3;
+  std::string pose_channel = "POSE_MCL";        // estimate output
+  std::string particles_channel = "PARTICLES";  // decimated particle output
   map::MapParams map;               // how the OSM extract is compiled
 
   template <typename A>
@@ -61,13 +65,11 @@ struct MclNodeParams {
     a->Visit("rate_hz_nominal", &rate_hz_nominal, "Hz", "step rate", Positive());
     a->Visit("particles_out", &particles_out, "-", "particles published on PARTICLES per step (0 = none)", NonNegative());
     a->Visit("landmark_sigma_m", &landmark_sigma_m, "m", "std of a track's latest body-frame measurement", Positive());
+    a->Visit("pose_channel", &pose_channel, "", "output channel of the estimate (a second instance needs its own)");
+    a->Visit("particles_channel", &particles_channel, "", "output channel of the decimated particles");
     a->VisitStruct("map", &map, "how the OSM extract is compiled (projection, tags, raster)");
   }
 };
-
-// The node runs 1000 particles unless its section says otherwise (the 20 ms step budget of
-// DESIGN.md at 10 Hz); the evaluator keeps the filters' own defaults.
-constexpr int kNodeParticles = 1000;
 
 class MclNode : public Module {
  public:
@@ -93,9 +95,10 @@ class MclNode : public Module {
   void Connect(Ports& ports) override {
     vo_ = ports.AddInput<vo_delta_t>("VO_DELTA", InputPolicy::Fifo(64));
     place_ = ports.AddInput<place_match_t>("PLACE_MATCH", InputPolicy::Latest());
-    tracks_ = ports.AddInput<landmark_tracks_t>("LANDMARK_TRACKS", InputPolicy::Latest());
-    pose_ = ports.AddOutput<pose_mcl_t>("POSE_MCL");
-    parts_ = ports.AddOutput<particles_t>("PARTICLES");
+    // One track set per observed frame: a fifo, so two frames in one period both reach the filter.
+    tracks_ = ports.AddInput<landmark_tracks_t>("LANDMARK_TRACKS", InputPolicy::Fifo(16));
+    pose_ = ports.AddOutput<pose_mcl_t>(p_.pose_channel);
+    parts_ = ports.AddOutput<particles_t>(p_.particles_channel);
     c_vo_rejected_ = ports.AddCounter("vo_rejected");
     c_place_rejected_ = ports.AddCounter("place_rejected");
     c_out_of_map_ = ports.AddCounter("out_of_map");
@@ -105,42 +108,20 @@ class MclNode : public Module {
   }
 
   StepStatus Step(const StepContext&) noexcept override {
-    bool have_place = false, have_tracks = false;
-    if (place_->Take()) have_place = true;
-    if (tracks_->Take()) have_tracks = true;
     bool stepped = false;
     FilterOutput out;
-    Stopwatch sw;
     while (vo_->Take()) {
+      Stopwatch sw;
       const vo_delta_t& v = vo_->msg();
       in_.utime = v.utime;
       in_.has_vo = true;
       in_.vo = OdometryFromMsg(v);
-      in_.has_place = have_place;
-      if (have_place) {
-        const place_match_t& p = place_->msg();
-        in_.place = ToPlaceMatch(p);
-        have_place = false;
-      }
-      in_.has_landmarks = have_tracks;
+      in_.has_place = TakePlaceFor(v.utime);
+      if (in_.has_place) in_.place = ToPlaceMatch(place_->msg());
       in_.landmarks.clear();
-      if (have_tracks) {
-        const landmark_tracks_t& t = tracks_->msg();
-        for (int i = 0; i < t.num && in_.landmarks.size() < in_.landmarks.capacity(); ++i) {
-          if (!std::isfinite(t.x_body[i]) || !std::isfinite(t.y_body[i])) continue;
-          LandmarkObservation o;
-          o.track_id = t.track_id[i];
-          o.x_body = t.x_body[i];
-          o.y_body = t.y_body[i];
-          o.cov = Eigen::Matrix2d::Identity() * (p_.landmark_sigma_m * p_.landmark_sigma_m);
-          o.class_id = t.class_id[i];
-          o.width_m = t.width[i];
-          o.existence = t.existence[i];
-          in_.landmarks.push_back(o);
-        }
-        have_tracks = false;
-      }
+      in_.has_landmarks = TakeTracksFor(v.utime);
       out = filter_impl_->Update(in_);
+      PublishPose(out, sw.ElapsedMs());
       stepped = true;
     }
     if (!stepped) return StepStatus::kIdle;
@@ -149,6 +130,53 @@ class MclNode : public Module {
     *c_out_of_map_ = out.counters.out_of_map;
     *c_reinits_ = out.counters.reinits;
     *c_updates_ = out.counters.measurement_updates;
+    if (p_.particles_out > 0) PublishParticles(out);
+    return StepStatus::kOk;
+  }
+
+ private:
+  // True when a place match measured at or before frame `utime` is due (the newest of them; an
+  // older one the mailbox overwrote is counted there). A newer one is held for a later frame.
+  bool TakePlaceFor(int64_t utime) {
+    if (!place_held_ && place_->Take()) place_held_ = true;
+    if (!place_held_ || place_->msg().utime > utime) return false;
+    place_held_ = false;
+    return true;
+  }
+
+  // The same for landmark tracks (a fifo): every set due at `utime` is converted in order, so
+  // in_.landmarks holds the newest of them. A set newer than the frame is held.
+  bool TakeTracksFor(int64_t utime) {
+    bool due = false;
+    while (true) {
+      if (!tracks_held_) {
+        if (!tracks_->Take()) return due;
+        tracks_held_ = true;
+      }
+      if (tracks_->msg().utime > utime) return due;
+      tracks_held_ = false;
+      FillLandmarks(tracks_->msg());
+      due = true;
+    }
+  }
+
+  void FillLandmarks(const landmark_tracks_t& t) {
+    in_.landmarks.clear();
+    for (int i = 0; i < t.num && in_.landmarks.size() < in_.landmarks.capacity(); ++i) {
+      if (!std::isfinite(t.x_body[i]) || !std::isfinite(t.y_body[i])) continue;
+      LandmarkObservation o;
+      o.track_id = t.track_id[i];
+      o.x_body = t.x_body[i];
+      o.y_body = t.y_body[i];
+      o.cov = Eigen::Matrix2d::Identity() * (p_.landmark_sigma_m * p_.landmark_sigma_m);
+      o.class_id = t.class_id[i];
+      o.width_m = t.width[i];
+      o.existence = t.existence[i];
+      in_.landmarks.push_back(o);
+    }
+  }
+
+  void PublishPose(const FilterOutput& out, double step_ms) {
     pose_mcl_t& m = pose_->msg();
     m.utime = out.utime;
     m.state = static_cast<int8_t>(out.state);
@@ -165,28 +193,28 @@ class MclNode : public Module {
     m.ess = static_cast<float>(out.ess);
     m.mode_weight = static_cast<float>(out.mode_weight);
     m.reinit_count = out.reinit_count;
-    m.step_ms = static_cast<float>(sw.ElapsedMs());
+    m.step_ms = static_cast<float>(step_ms);
+    m.measurement_applied = out.measurement_applied;
     pose_->Publish();
-    if (p_.particles_out > 0) {
-      filter_impl_->GetParticles(static_cast<size_t>(p_.particles_out), &particles_);
-      particles_t& p = parts_->msg();
-      p.utime = out.utime;
-      p.total = out.num_particles;
-      p.num = static_cast<int32_t>(particles_.size());
-      p.x.resize(p.num); p.y.resize(p.num); p.heading.resize(p.num); p.scale.resize(p.num); p.weight.resize(p.num);
-      for (int i = 0; i < p.num; ++i) {
-        p.x[i] = particles_[i].x;
-        p.y[i] = particles_[i].y;
-        p.heading[i] = particles_[i].heading_rad;
-        p.scale[i] = particles_[i].scale;
-        p.weight[i] = particles_[i].weight;
-      }
-      parts_->Publish();
-    }
-    return StepStatus::kOk;
   }
 
- private:
+  void PublishParticles(const FilterOutput& out) {
+    filter_impl_->GetParticles(static_cast<size_t>(p_.particles_out), &particles_);
+    particles_t& p = parts_->msg();
+    p.utime = out.utime;
+    p.total = out.num_particles;
+    p.num = static_cast<int32_t>(particles_.size());
+    p.x.resize(p.num); p.y.resize(p.num); p.heading.resize(p.num); p.scale.resize(p.num); p.weight.resize(p.num);
+    for (int i = 0; i < p.num; ++i) {
+      p.x[i] = particles_[i].x;
+      p.y[i] = particles_[i].y;
+      p.heading[i] = particles_[i].heading_rad;
+      p.scale[i] = particles_[i].scale;
+      p.weight[i] = particles_[i].weight;
+    }
+    parts_->Publish();
+  }
+
   // The selected filter's section as its factory's parameter struct; the other filter's section
   // is an error (it would be silently unused).
   std::any ReadFilterSection(const ConfigNode& cfg) const {
@@ -196,14 +224,11 @@ class MclNode : public Module {
       throw Error(cfg.Where(other) + ": read only with filter: " + other + " (filter is " +
                   (road ? "road" : "pathmap") + ")");
     if (road) {
-      RoadMclParams rp;
-      rp.num_particles = kNodeParticles;
+      RoadMclParams rp;  // the filter's defaults: the same as every command's
       ReadParams(cfg.Child("road"), &rp);
       return rp;
     }
     pathmap::PathMapConfig pm;
-    pm.window.road.num_particles = kNodeParticles;
-    pm.pose.mcl.num_particles = kNodeParticles;
     ReadParams(cfg.Child("pathmap"), &pm);
     if (!pm.features_csv.empty() && !std::filesystem::exists(pm.features_csv))
       throw Error(cfg.Child("pathmap").Where("features_csv") + ": " + pm.features_csv + ": file not found");
@@ -214,6 +239,7 @@ class MclNode : public Module {
   std::unique_ptr<LocalizationFilter> filter_impl_;
   FilterInput in_;
   std::vector<ParticlePose> particles_;
+  bool place_held_ = false, tracks_held_ = false;  // taken, not yet due (newer than the frame)
   Input<vo_delta_t>* vo_ = nullptr;
   Input<place_match_t>* place_ = nullptr;
   Input<landmark_tracks_t>* tracks_ = nullptr;

@@ -1,6 +1,7 @@
 // `maploc eval`: generate -> replay in lockstep -> evaluate (paper A Table 1, heading error, time
 // to localize, re-initialisations, PNGs, Fig. 2 for mono, TUM trajectories, RESULT line).
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -15,7 +16,10 @@
 #include "maploc/mcl/filter.hpp"
 #include "maploc/mcl/pathmap/pathmap_config.hpp"
 #include "maploc/mcl/road_mcl.hpp"
+#include "maploc/common/time.hpp"
+#include "maploc/runtime/log_dispatch.hpp"
 #include "maploc/runtime/params.hpp"
+#include "maploc/runtime/runtime.hpp"
 #include "mcl_tools.hpp"
 #include "replay.hpp"
 #include "maploc/sim/scenario.hpp"
@@ -24,177 +28,78 @@ namespace maploc::mcl {
 
 namespace fs = std::filesystem;
 
-// --param routing: "road.K=V" goes to the road filter only, "pathmap.K=V" to the pathmap filter
-// only, an unprefixed "K=V" to every filter of the run (so in --mode both it must be a key both
-// know; a factory still rejects unknown keys).
-std::map<std::string, std::string> RouteFilterParams(const std::map<std::string, std::string>& all, const std::string& filter) {
-  std::map<std::string, std::string> out;
-  for (const auto& kv : all) {
-    const auto dot = kv.first.find('.');
-    const std::string prefix = dot == std::string::npos ? "" : kv.first.substr(0, dot);
-    if (prefix == "road" || prefix == "pathmap") {
-      if (prefix == filter) out[kv.first.substr(dot + 1)] = kv.second;
-    } else {
-      out[kv.first] = kv.second;
-    }
-  }
-  return out;
-}
-
-namespace {
-
-struct KeyTree {
-  std::string value;
-  bool leaf = false;
-  std::map<std::string, KeyTree> children;
-};
-
-void EmitYaml(const KeyTree& t, int indent, std::string* out) {
-  for (const auto& [key, child] : t.children) {
-    *out += std::string(indent, ' ') + key + ":";
-    if (child.leaf) {
-      // Plain scalars keep their YAML type (300, 1.5, true, ugd); anything YAML would read
-      // otherwise is quoted.
-      const bool plain = !child.value.empty() && child.value.find_first_of(":#{}[],&*!|>'\"%@`") == std::string::npos &&
-                         child.value.front() != ' ' && child.value.front() != '-' && child.value.back() != ' ';
-      if (plain) {
-        *out += " " + child.value + "\n";
-      } else {
-        std::string q;
-        for (char c : child.value) q += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
-        *out += " \"" + q + "\"\n";
-      }
-    } else {
-      *out += "\n";
-      EmitYaml(child, indent + 2, out);
-    }
-  }
-}
-
-}  // namespace
-
-runtime::ConfigNode ParamNode(const std::map<std::string, std::string>& kv, const std::string& source) {
-  KeyTree root;
-  for (const auto& [path, value] : kv) {
-    KeyTree* t = &root;
-    size_t start = 0;
-    while (true) {
-      const size_t dot = path.find('.', start);
-      const std::string key = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-      if (key.empty()) throw Error(source + ": '" + path + "': empty key in the path");
-      t = &t->children[key];
-      if (dot == std::string::npos) break;
-      if (t->leaf) throw Error(source + ": '" + path + "': '" + key + "' is a value, not a section");
-      start = dot + 1;
-    }
-    if (!t->children.empty()) throw Error(source + ": '" + path + "' is a section, not a value");
-    t->leaf = true;
-    t->value = value;
-  }
-  std::string yaml;
-  EmitYaml(root, 0, &yaml);
-  return runtime::ConfigNode::FromString(yaml, source);
-}
-
 namespace {
 
 struct EvalOptions {
-  std::string data, seq = "00", vo = "stereo", mode = "road", out, log;
-  std::vector<std::string> params;  // k=v for every filter
+  std::string data, seq = "00", vo = "stereo", mode, out, log, config;
+  std::vector<std::string> params;  // --param
   bool ugd = true;                  // mono: also run the UGD baseline (Fig. 2)
   bool png = true;
   ScenarioParams scenario;
 };
 
-std::map<std::string, std::string> ParseParams(const std::vector<std::string>& kv) {
-  std::map<std::string, std::string> m;
-  for (const auto& s : kv) {
-    const auto eq = s.find('=');
-    if (eq == std::string::npos || eq == 0) throw Error("--param '" + s + "': expected name=value");
-    m[s.substr(0, eq)] = s.substr(eq + 1);
-  }
+// What the lockstep run of the modules did.
+struct ModulesRun {
+  std::string record_path;
+  std::vector<std::string> ran, skipped;
+  double wall_s = 0;
+  std::string problem;
+};
+
+// The channels a log holds (the modules that publish only these give way to the log).
+std::vector<std::string> LogChannels(const std::string& path) {
+  std::vector<std::string> channels;
+  runtime::LogDispatch log;
+  log.OnAny([&](const runtime::LogEvent& ev) {
+    if (std::find(channels.begin(), channels.end(), ev.channel) == channels.end()) channels.push_back(ev.channel);
+  });
+  log.Run(path);
+  return channels;
+}
+
+// The setup's modules in lockstep on the scenario log, in-process (runtime::Runtime, as
+// `maploc run --replay LOG --lockstep --record OUT`), recorded for scoring.
+ModulesRun RunModules(const EvalConfig& ec, const std::string& log_path, const std::string& record_path) {
+  ModulesRun m;
+  m.record_path = record_path;
+  runtime::Runtime rt(ec.cfg, true, LogChannels(log_path));
+  m.ran = rt.ModuleNames();
+  m.skipped = rt.SkippedByLog();
+  runtime::RunOptions ro;
+  ro.mode = runtime::RunOptions::Mode::kLockstep;
+  ro.replay_log = log_path;
+  ro.record_path = record_path;
+  ro.progress = false;
+  ro.quiet = true;
+  std::atomic<bool> stop{false};
+  Stopwatch sw;
+  const int rc = rt.Run(ro, stop);
+  m.wall_s = sw.ElapsedMs() * 1e-3;
+  if (rc != 0) m.problem = rt.summary().problem;
   return m;
 }
 
-// Reads `kv` (key paths of one filter's section) into *p through the config archive; an unknown
-// key fails with the closest valid one, a bad value with the expected type or range.
-template <typename S>
-void ReadFilterParams(const std::map<std::string, std::string>& kv, const std::string& filter, S* p) {
-  const runtime::ConfigNode node = ParamNode(kv, "--param " + filter);
-  runtime::ReadParams(node, p);
-  node.CheckAllUsed();
+// The setup of --mode: config/pathmap.yaml for pathmap, config/kitti_stereo.yaml otherwise; from
+// the directory maploc is started in (the configs' paths are relative to it), else the checkout's.
+std::string DefaultEvalConfig(const std::string& mode) {
+  const std::string rel = mode == "pathmap" ? "config/pathmap.yaml" : "config/kitti_stereo.yaml";
+  if (fs::exists(rel)) return rel;
+  return (fs::path(MAPLOC_SOURCE_DIR) / rel).string();
 }
 
+std::string Join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+
+// The scored estimates: one per mcl instance (EvalInstances order), as the tables name them.
 struct EvalFilters {
-  std::vector<std::unique_ptr<LocalizationFilter>> filters;
   std::vector<std::string> names;
   int ugd_index = -1;
   std::string pathmap_engine = "window";
-  double scale_window_m = 0.0;  // the road filter's window_length_m (mono scale reference)
+  double scale_window_m = 0.0;  // the main filter's window_length_m (mono scale reference)
 };
-
-EvalFilters MakeEvalFilters(const EvalOptions& opt, const std::string& osm, std::shared_ptr<const map::Map> m,
-                            bool mono) {
-  RegisterRoadMclFactory();
-#ifdef MAPLOC_HAVE_PATHMAP
-  RegisterPathMapFilterFactory();
-#endif
-  FilterContext ctx;
-  ctx.osm_path = osm;
-  ctx.seed = opt.scenario.seed;
-  ctx.mono = mono;
-  ctx.shared_map = m;
-  const std::map<std::string, std::string> all_params = ParseParams(opt.params);
-  RoadMclParams road;
-  road.seed = ctx.seed;
-  pathmap::PathMapConfig pm = pathmap::PathMapConfig::Seeded(ctx.seed);
-  const bool run_road = opt.mode == "road" || opt.mode == "both";
-  const bool run_pathmap = opt.mode == "pathmap" || opt.mode == "both";
-  const bool run_ugd = mono && opt.ugd && opt.mode != "pathmap";
-  const std::string both_hint =
-      " (--mode both: an unprefixed --param goes to both filters; give a filter-specific key its filter's prefix, "
-      "e.g. --param pathmap.route.lane_offset_m=1.75 or road.KEY=V)";
-  auto read = [&](const std::string& filter, auto* p) {
-    try {
-      ReadFilterParams(RouteFilterParams(all_params, filter), filter, p);
-    } catch (const Error& e) {
-      // The hint only helps for a key the other filter does not know.
-      if (opt.mode != "both" || std::string(e.what()).find("unknown") == std::string::npos) throw;
-      throw Error(std::string(e.what()) + both_hint);
-    }
-  };
-  if (run_road || run_ugd) read("road", &road);
-  if (run_pathmap) read("pathmap", &pm);
-  // The scenario's features are paper B's map unless the pathmap section names its own.
-  if (!opt.scenario.features_csv.empty() && pm.features_csv.empty()) pm.features_csv = opt.scenario.features_csv;
-  EvalFilters f;
-  f.scale_window_m = road.window_length_m;
-  f.pathmap_engine = params::ChoiceName(pathmap::PathMapEngineChoices(), pm.engine);
-  if (run_road) {
-    FilterContext c = ctx;
-    c.params = road;
-    f.filters.push_back(MakeFilter("road", c));
-    f.names.push_back(mono ? "road (GGD)" : "road");
-  }
-  // Paper B's engine: "window" (its landmark likelihood on paper A's particles, the default) or
-  // "pose" (the pose-particle Path-Map MCL); see modules/mcl/pathmap/pathmap_window_filter.hpp.
-  if (run_pathmap) {
-    FilterContext c = ctx;
-    c.params = pm;
-    f.filters.push_back(MakeFilter("pathmap", c));
-    f.names.push_back(f.pathmap_engine == "window" ? "pathmap" : "pathmap (" + f.pathmap_engine + " engine)");
-  }
-  if (run_ugd) {
-    FilterContext c = ctx;
-    RoadMclParams ugd = road;
-    ugd.scale_model = ScaleModel::kUgd;
-    c.params = ugd;
-    f.filters.push_back(MakeFilter("road", c));
-    f.names.push_back("road (UGD baseline)");
-    f.ugd_index = static_cast<int>(f.filters.size()) - 1;
-  }
-  return f;
-}
 
 cv::Mat RoadRaster(const map::Map& m, double* x0, double* y0, double* res) {
   const auto& dt = m.distance();
@@ -303,6 +208,10 @@ struct EvalRun {
   long long n_in_range = 0;
   std::vector<FilterEval> evals;
   double kidnap_recovery_s = NAN;
+  ModulesRun run;
+  std::string config_file, mode;
+  ErrorStats smoothed;  // the graph's POSE_SMOOTHED from the main filter's time to localize on
+  double drive_s = 0;
 };
 
 // Errors of the VO and place matches, frames with features in range, and each filter's rows.
@@ -324,8 +233,21 @@ void EvaluateRun(EvalRun* x) {
   for (const auto& s : r.steps)
     in_range.push_back(!features.WithinRadius(s.gt.translation(), x->opt.scenario.lm_range_m).empty());
   x->n_in_range = std::count(in_range.begin(), in_range.end(), true);
-  for (size_t i = 0; i < x->ef.filters.size(); ++i)
+  for (size_t i = 0; i < x->ef.names.size(); ++i)
     x->evals.push_back(Evaluate(r, i, x->mono, static_cast<int>(i) == x->ef.ugd_index, in_range));
+  // The graph's smoothed pose at its outputs (each stamped with a VO frame's utime), from the main
+  // filter's time to localize on: the graph follows that filter.
+  std::map<int64_t, size_t> frame;
+  for (size_t i = 0; i < r.steps.size(); ++i) frame[r.steps[i].utime] = i;
+  std::vector<double> se, sh;
+  for (const auto& m : r.smoothed) {
+    const auto it = frame.find(m.utime);
+    if (it == frame.end() || x->evals.empty() || !(r.steps[it->second].t_s >= x->evals[0].ttl_s)) continue;
+    const SE2& g = r.steps[it->second].gt;
+    se.push_back(std::hypot(m.pose.x - g.x, m.pose.y - g.y));
+    sh.push_back(std::abs(WrapAngle(m.pose.theta - g.theta)) * 180.0 / M_PI);
+  }
+  x->smoothed = ComputeStats(se, sh);
 }
 
 void PrintTable(const EvalRun& x) {
@@ -346,6 +268,10 @@ void PrintTable(const EvalRun& x) {
   if (ss.frames > 0 && ss.kidnap_frame < 0)
     fmt::print("  generated VO: KITTI metric t_rel {:.2f} %  r_rel {:.4f} deg/m; {} place matches ({} aliased)\n",
                ss.vo_t_rel_pct, ss.vo_r_rel_deg_per_m, ss.place_msgs, ss.place_aliased);
+  fmt::print("  modules ({}): {} in lockstep{}; {:.1f} s of drive in {:.1f} s = {:.1f}x real time; recorded {}\n",
+             x.config_file, Join(x.run.ran),
+             x.run.skipped.empty() ? "" : " (not run, the log holds their outputs: " + Join(x.run.skipped) + ")",
+             x.drive_s, x.run.wall_s, x.drive_s / x.run.wall_s, x.run.record_path);
   fmt::print("\n  Table 1 (paper A)                    mean   median      max  head[deg]  frames\n");
   PrintRow("place recognition (all matches)", pr);
   PrintRow("visual odometry (true start pose)", vo);
@@ -363,6 +289,7 @@ void PrintTable(const EvalRun& x) {
                  static_cast<int>(&e - &evals[0]) == ugd_index ? "UGD interval [a, b]" : "GGD 3-sigma interval",
                  100.0 * e.scale_cover_window, static_cast<int>(e.scale_n), "", 100.0 * e.scale_cover);
   }
+  if (x.smoothed.n > 0) PrintRow("graph: smoothed (its outputs)", x.smoothed);
   fmt::print("  (integrated / on-road rows: frames from the time to localize on, error < 10 m held 30 s)\n");
   fmt::print("  (features in range: integrated frames with >= 1 map feature within {:.0f} m of the truth; {} of {} "
              "frames; features: {})\n",
@@ -502,7 +429,10 @@ void PrintResultLine(const EvalRun& x) {
   const double kidnap_recovery_s = x.kidnap_recovery_s;
   const FilterEval& main = evals[0];
   JsonObject j;
-  j.Add("seq", opt.seq).Add("vo", opt.vo).Add("mode", opt.mode).Add("filter", main.name);
+  j.Add("seq", opt.seq).Add("vo", opt.vo).Add("mode", x.mode).Add("filter", main.name);
+  j.Add("config", x.config_file).Add("realtime_factor", x.drive_s / x.run.wall_s).Add("lockstep_wall_s", x.run.wall_s);
+  j.Add("drive_s", x.drive_s).Add("record", x.run.record_path);
+  j.Add("smoothed_mean_m", x.smoothed.mean_m).Add("smoothed_max_m", x.smoothed.max_m);
   j.Add("mean_m", main.integrated.mean_m).Add("median_m", main.integrated.median_m).Add("max_m", main.integrated.max_m);
   j.Add("rmse_m", main.integrated.rmse_m);
   j.Add("heading_mean_deg", main.integrated.heading_mean_deg);
@@ -515,7 +445,7 @@ void PrintResultLine(const EvalRun& x) {
   j.Add("in_range_mean_m", main.in_range.mean_m).Add("in_range_frames", n_in_range);
   j.Add("features", fsp.features_csv.empty() ? std::string("osm") : fsp.features_csv);
   j.AddBool("features_simulated", fsp.features_simulated);
-  if (opt.mode != "road") j.Add("pathmap_engine", pathmap_engine);
+  if (x.mode != "road") j.Add("pathmap_engine", pathmap_engine);
   for (size_t i = 1; i < evals.size(); ++i) {
     const std::string k = static_cast<int>(i) == ugd_index ? "ugd" : "pathmap";
     j.Add(k + "_in_range_mean_m", evals[i].in_range.mean_m);
@@ -535,13 +465,13 @@ void PrintResultLine(const EvalRun& x) {
 }
 
 void RunEval(const EvalOptions& opt, int* exit_code) {
-  if (opt.mode != "road" && opt.mode != "pathmap" && opt.mode != "both")
-    throw Error("--mode '" + opt.mode + "': expected road, pathmap or both");
   EvalRun x;
   x.opt = opt;
   x.mono = opt.vo == "mono";
   x.out_dir = opt.out.empty() ? fmt::format("eval_{}_{}", opt.seq, opt.vo) : opt.out;
   fs::create_directories(x.out_dir);
+  if (!opt.mode.empty() && opt.mode != "road" && opt.mode != "pathmap" && opt.mode != "both")
+    throw Error("--mode '" + opt.mode + "': expected road, pathmap or both");
   const DrivePaths paths = DrivePathsFor(opt.data, opt.seq);
   x.m = LoadMapCached(paths.osm);
   const Drive drive = LoadDrive(opt.data, opt.seq, *x.m);
@@ -554,12 +484,29 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
     x.log_path = x.out_dir + fmt::format("/scenario_{}_{}.lcmlog", opt.seq, opt.vo);
     x.ss = GenerateScenario(drive, *x.m, sp, x.log_path);
   }
-  // ---- filters, replay in log order ----
-  x.ef = MakeEvalFilters(opt, paths.osm, x.m, x.mono);
-  std::vector<LocalizationFilter*> raw;
-  for (auto& f : x.ef.filters) raw.push_back(f.get());
-  x.r = ReplayLog(x.log_path, raw, x.ef.names, x.ef.scale_window_m);
+  // ---- the setup's modules in lockstep, recorded ----
+  EvalConfigRequest q;
+  q.config_path = opt.config.empty() ? DefaultEvalConfig(opt.mode) : opt.config;
+  q.mode = opt.mode;
+  q.osm = paths.osm;
+  q.features_csv = opt.scenario.features_csv;
+  q.seed = opt.scenario.seed;
+  q.mono = x.mono;
+  q.ugd = opt.ugd;
+  q.params = opt.params;
+  const EvalConfig ec = BuildEvalConfig(q);
+  x.config_file = q.config_path;
+  x.ef.names = ec.instances.labels;
+  x.ef.ugd_index = ec.instances.ugd_index;
+  x.ef.pathmap_engine = ec.pathmap_engine;
+  x.ef.scale_window_m = ec.scale_window_m;
+  x.run = RunModules(ec, x.log_path, x.out_dir + fmt::format("/run_{}_{}.lcm", opt.seq, opt.vo));
+  if (!x.run.problem.empty()) fmt::print(stderr, "warning: {}: {}\n", x.log_path, x.run.problem);
+  // ---- score the recording ----
+  x.r = ReadRecording(x.run.record_path, ec.instances.channels, x.ef.names, x.ef.scale_window_m);
   if (x.r.steps.empty()) throw Error(x.log_path + ": no VO_DELTA messages in the log");
+  x.drive_s = x.r.steps.back().t_s;
+  x.mode = opt.mode.empty() ? ec.instances.filters[0] : opt.mode;
   // ---- evaluate, outputs, RESULT ----
   EvaluateRun(&x);
   PrintTable(x);
@@ -574,21 +521,32 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
 void RegisterEvalCli(cli::Cli& cli) {
   auto* cmd = cli.root->add_subcommand(
       "eval",
-      "Generate a scenario from a real KITTI drive, replay it through the filter(s) in log order and\n"
-      "evaluate: paper A Table 1, heading error, time to localize, re-inits, PNGs, TUM trajectories.\n"
+      "Generate a scenario from a real KITTI drive, run the setup's modules on it in lockstep through the\n"
+      "runtime (as `maploc run --config F --replay LOG --lockstep --record OUT`, in-process), record the run and\n"
+      "score the recording: paper A Table 1, heading error, time to localize, re-inits, PNGs, TUM trajectories.\n"
+      "Modules whose every output channel is in the scenario log (vo: VO_DELTA, placerec: PLACE_MATCH) do not\n"
+      "run: the log plays their part. eval sets each mcl instance's osm and seed (and paper B's features_csv,\n"
+      "the graph's osm and features_csv) to the drive's; mono adds the UGD baseline as a second mcl instance\n"
+      "(mcl_ugd, POSE_MCL_UGD), --mode both the other filter (mcl_pathmap / mcl_road, POSE_MCL_PATHMAP / _ROAD).\n"
+      "Run it from the project root (the configs' paths are relative to it).\n"
       "Example: maploc eval --seq 00 --out /tmp/eval00\n"
       "Example: maploc eval --seq 07 --vo mono --out /tmp/eval07m   (adds the UGD baseline and Fig. 2)\n"
-      "Example: maploc eval --seq 07 --mode both --features data/sim_features/07.csv --param pathmap.route.lane_offset_m=1.75");
+      "Example: maploc eval --seq 07 --config config/pathmap.yaml --features data/sim_features/07.csv\n"
+      "Example: maploc eval --seq 07 --mode both --param modules.mcl_pathmap.pathmap.route.lane_offset_m=1.75");
   auto o = std::make_shared<EvalOptions>();
   o->data = DefaultDataDir(MAPLOC_SOURCE_DIR);
   cmd->add_option("--data", o->data, "Data folder with the layout of ../shared/data");
   cmd->add_option("--seq", o->seq, "KITTI odometry sequence (00, 05, 07, 09, ...)");
-  cmd->add_option("--mode", o->mode, "road | pathmap | both");
+  cmd->add_option("--config", o->config,
+                  "Setup config (default: config/kitti_stereo.yaml; config/pathmap.yaml with --mode pathmap)");
+  cmd->add_option("--mode", o->mode,
+                  "road | pathmap | both (default: the config's mcl filter; both adds the other filter)");
   cmd->add_option("--out", o->out, "Output folder (default eval_<seq>_<vo>)");
   cmd->add_option("--log", o->log, "Replay this scenario log instead of generating one");
   cmd->add_option("--param", o->params,
-                  "Filter parameter override name=value (repeatable); road.name=value / pathmap.name=value go to\n"
-                  "that filter only, an unprefixed name to every filter of the run");
+                  "Config override PATH=VALUE with the config's dotted path, as `maploc run --param`\n"
+                  "(modules.mcl.road.num_particles=500; a key of the main mcl also goes to the UGD baseline);\n"
+                  "short form road.KEY=V / pathmap.KEY=V: every mcl instance running that filter (repeatable)");
   cmd->add_flag("!--no-ugd", o->ugd, "Mono: do not run the UGD baseline");
   cmd->add_flag("!--no-png", o->png, "Skip the PNGs");
   AddScenarioOptions(cmd, &o->scenario, &o->vo);

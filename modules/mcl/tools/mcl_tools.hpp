@@ -1,5 +1,6 @@
 #pragma once
 // Internal declarations shared by the mcl CLI sources (scenario, eval, benchmarks, plots).
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
@@ -20,15 +21,36 @@ struct ScenarioParams;
 
 void AddScenarioOptions(CLI::App* cmd, ScenarioParams* p, std::string* vo);
 void RegisterEvalCli(cli::Cli& cli);
-/// `maploc eval --param` routing (eval.cpp): "road.K=V" -> the road filter(s) only, "pathmap.K=V"
-/// -> the pathmap filter only, "K=V" -> every filter of the run. Returns the keys for `filter`
-/// ("road" or "pathmap") with the prefix removed.
-std::map<std::string, std::string> RouteFilterParams(const std::map<std::string, std::string>& all,
-                                                     const std::string& filter);
-/// The K=V pairs of `--param` (key paths: "num_particles", "window.measurement.gate_chi2") as a
-/// config section, so they go through the same archive as a YAML file (runtime::ReadParams);
-/// `source` names it in messages. Throws maploc::Error on a malformed path.
-runtime::ConfigNode ParamNode(const std::map<std::string, std::string>& kv, const std::string& source);
+/// The mcl instances `maploc eval` scores, in order: the config's filter, the other filter
+/// (--mode both), the UGD baseline (mono).
+struct EvalInstances {
+  std::string main;                    // the config's (first) mcl instance
+  std::string ugd;                     // the UGD baseline's instance ("" = none)
+  std::vector<std::string> names, filters, channels, labels;  // instance, road|pathmap, pose channel, table name
+  int ugd_index = -1;
+};
+struct EvalConfigRequest {
+  std::string config_path, mode;  // mode: "" (the config's filter), road, pathmap or both
+  std::string osm, features_csv;  // the drive's map and the scenario's features ("" = the OSM's)
+  uint64_t seed = 1;
+  bool mono = false, ugd = true;
+  std::vector<std::string> params;  // --param
+};
+struct EvalConfig {
+  std::string file;
+  runtime::ConfigNode cfg;             // overrides applied, nothing read yet
+  std::vector<std::string> overrides;  // what eval set, then --param
+  EvalInstances instances;
+  double scale_window_m = 100.0;       // the main filter's window_length_m (mono scale reference)
+  std::string pathmap_engine = "window";
+};
+/// The setup's config set to the drive (osm, seed and features of every mcl instance, the graph's
+/// osm / features), the instances compared (eval_config.cpp), then --param. Throws maploc::Error.
+EvalConfig BuildEvalConfig(const EvalConfigRequest& request);
+/// `--param` of eval as config overrides: a config path (modules..., bus...) as is, and a key of
+/// the main mcl instance also for the UGD baseline; the short form road.KEY=V / pathmap.KEY=V for
+/// every instance running that filter. Throws maploc::Error for anything else.
+std::vector<std::string> RouteEvalParams(const std::vector<std::string>& params, const EvalInstances& instances);
 void RegisterBenchCli(cli::Cli& cli);
 // Plots: the evaluator library's plotter.
 using eval::PlotSeries;

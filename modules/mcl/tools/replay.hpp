@@ -42,6 +42,13 @@ struct ReplayResult {
   int64_t decode_errors = 0;      // events that did not decode, all channels (log.decode_errors)
   runtime::LogDispatchStats log;  // what was read: events, damaged stretches, truncation, first problem
   std::string config_yaml;
+  // Recordings (ReadRecording): the graph's POSE_SMOOTHED and how many frames had their POSE_MCL.
+  struct Smoothed {
+    int64_t utime = 0;
+    SE2 pose;
+  };
+  std::vector<Smoothed> smoothed;
+  int64_t poses_matched = 0;
 };
 
 /// Replays the log through the filters (each gets identical inputs). Throws maploc::Error when
@@ -51,6 +58,13 @@ struct ReplayResult {
 /// window_length_m).
 ReplayResult ReplayLog(const std::string& log_path, std::vector<LocalizationFilter*> filters,
                        const std::vector<std::string>& names, double scale_window_m = 100.0);
+
+/// Reads a recording of the modules (`maploc run --record`, `maploc eval`): the scenario's
+/// channels as ReplayLog, each filter's estimate per VO frame from its pose channel (POSE_MCL,
+/// matched by utime) and the graph's POSE_SMOOTHED. Throws maploc::Error when the log cannot be
+/// read; a damaged one is read as far as it goes, with a warning.
+ReplayResult ReadRecording(const std::string& log_path, const std::vector<std::string>& pose_channels,
+                           const std::vector<std::string>& names, double scale_window_m = 100.0);
 
 /// Errors of one estimate over a run (paper A Table 1 columns + heading + time to localize).
 struct ErrorStats {

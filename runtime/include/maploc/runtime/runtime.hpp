@@ -46,9 +46,13 @@ struct RunSummary {
 
 class Runtime {
  public:
-  /// Creates and configures every enabled module (source modules are skipped when `replay`),
-  /// then checks that no config key is unknown. Throws maploc::Error.
-  Runtime(const ConfigNode& cfg, bool replay);
+  /// Creates and configures every enabled module (source modules are skipped when `replay`;
+  /// a disabled module is not configured), then checks that no config key is unknown. A module
+  /// whose every output channel is in `log_channels` (the channels of the replayed log) is
+  /// configured but not run: the log plays its part, as for a source (`maploc eval` passes the
+  /// scenario log's channels, so vo and placerec give way to its VO_DELTA and PLACE_MATCH).
+  /// Throws maploc::Error.
+  Runtime(const ConfigNode& cfg, bool replay, const std::vector<std::string>& log_channels = {});
   ~Runtime();
   /// Runs until the data ends, the duration elapses or `stop` is set. Returns the exit code:
   /// 0 clean, 1 when the input had problems (corrupted/truncated log, undecodable messages).
@@ -56,6 +60,8 @@ class Runtime {
   const RunSummary& summary() const { return summary_; }
   std::string EffectiveYaml() const;
   std::vector<std::string> ModuleNames() const;
+  /// The modules not run because the log holds their outputs (see the constructor).
+  const std::vector<std::string>& SkippedByLog() const;
 
  private:
   struct Impl;

@@ -1,22 +1,36 @@
-# The whole localisation chain on a generated KITTI scenario, scored online (maploc eval-run):
-#   VO_DELTA, PLACE_MATCH --mcl--> POSE_MCL
+# Paper B: the stereo car of config/kitti_stereo.yaml plus roadside landmarks, the Path-Map
+# filter with the landmark likelihood and the graph with map-feature edges:
+#   VO_DELTA, PLACE_MATCH, LANDMARK_TRACKS --mcl (pathmap)--> POSE_MCL
 #   LANDMARK_OBS, VO_DELTA --landmarks--> LANDMARK_TRACKS
 #   VO_DELTA, POSE_MCL, LANDMARK_TRACKS --graph--> POSE_SMOOTHED, MAP_UPDATE (2 Hz)
 # The landmarks are SIMULATED roadside features (data/sim_features/README.md): the OSM extracts
 # have almost none near the drives. Results with them are results on simulated landmarks.
 # Run from the project root (data in ../shared; from a worktree the ../shared paths resolve too):
 #   maploc scenario --seq 07 --features data/sim_features/07.csv --out out/s07.lcm
-#   maploc run --config config/kitti_scenario_chain.yaml --replay out/s07.lcm --lockstep --record out/run07.lcm
+#   maploc run --config config/pathmap.yaml --replay out/s07.lcm --lockstep --record out/run07.lcm
 #   maploc eval-run --log out/run07.lcm
-# Another sequence (00, 05, 09): the map and the features must be the scenario's, e.g.
-#   sed 's/07/00/g' config/kitti_scenario_chain.yaml > out/chain00.yaml   (then --config out/chain00.yaml)
+#   maploc eval --seq 07 --config config/pathmap.yaml --features data/sim_features/07.csv   # scored
+# Another drive (00, 05, 09): the map and the features must be the scenario's (`maploc eval --seq S`
+# sets the osm and features keys), e.g. for `run`: sed 's/07/00/g' config/pathmap.yaml > out/pm00.yaml
 bus:
   url: "memq://"
   stats_period_s: 1.0
 modules:
+  camera:
+    log: out/kitti_06.lcm # written by: maploc kitti2lcm --kitti data/kitti_06 --out out/kitti_06.lcm
+    rate_hz: 10
+    stamp: clock
+  vo:
+    calib: data/kitti_06/calib.txt
+  placerec:
+    # Place recognition on the left camera, as in config/kitti_stereo.yaml: off until its
+    # left-camera input and a database of the drive are configured here.
+    enabled: false
   mcl:
     osm: ../shared/data/kitti_gps_osm_karlsruhe/osm/kitti_07.osm
-    filter: road
+    filter: pathmap
+    pathmap:
+      features_csv: data/sim_features/07.csv   # paper B's map features (the landmark likelihood)
   landmarks:
     tracker:
       # The tracker's motion model knows only the VO's white noise; the scenario's VO has a 2 %
