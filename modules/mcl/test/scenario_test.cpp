@@ -275,32 +275,27 @@ TEST_CASE("scenario LANDMARK_OBS come from a feature CSV instead of the OSM feat
   REQUIRE_THROWS_WITH(GenerateScenario(drive, BundledMap(), p, log_path), Catch::Contains("/nonexistent/f.csv"));
 }
 
-TEST_CASE("eval param routing gives each filter its own keys", "[mcl][eval]") {
-  const std::map<std::string, std::string> all = {
-      {"num_particles", "500"}, {"road.chamfer_sigma_m", "2"}, {"pathmap.lane_offset_m", "1.75"}, {"pathmap.x.y", "1"}};
-  const auto road = RouteFilterParams(all, "road");
-  const auto pm = RouteFilterParams(all, "pathmap");
-  REQUIRE(road == std::map<std::string, std::string>{{"num_particles", "500"}, {"chamfer_sigma_m", "2"}});
-  REQUIRE(pm == std::map<std::string, std::string>{{"num_particles", "500"}, {"lane_offset_m", "1.75"}, {"x.y", "1"}});
-  // End to end: a pathmap-only key given to the road factory throws (what --mode both did before
-  // the routing); routed, the road filter never sees it, while an unknown road key still throws.
-  // The pairs go through the config archive (ParamNode + ReadParams, strict).
-  RegisterRoadMclFactory();
-  FilterContext ctx;
-  ctx.shared_map = std::make_shared<const map::Map>(BundledMap());
-  auto road_params = [](const std::map<std::string, std::string>& kv) {
-    const runtime::ConfigNode node = ParamNode(kv, "--param road");
-    RoadMclParams p;
-    runtime::ReadParams(node, &p);
-    node.CheckAllUsed();
-    return p;
-  };
-  REQUIRE_THROWS(road_params({{"path_sigma_m", "1.5"}}));  // a pathmap-only key
-  ctx.params = road_params(RouteFilterParams({{"pathmap.path_sigma_m", "1.5"}, {"num_particles", "300"}}, "road"));
-  REQUIRE(std::any_cast<RoadMclParams>(ctx.params).num_particles == 300);
-  REQUIRE_NOTHROW(MakeFilter("road", ctx));
-  REQUIRE_THROWS_WITH(road_params(RouteFilterParams({{"road.no_such_key", "1"}}, "road")), Catch::Contains("no_such_key"));
-  REQUIRE_THROWS_WITH(road_params({{"num_particle", "1"}}), Catch::Contains("did you mean 'num_particles'"));
+TEST_CASE("eval param routing: config paths as given, road./pathmap. to the instances of that filter", "[mcl][eval]") {
+  EvalInstances in;
+  in.main = "mcl";
+  in.ugd = "mcl_ugd";
+  in.names = {"mcl", "mcl_pathmap", "mcl_ugd"};
+  in.filters = {"road", "pathmap", "road"};
+  const auto out = RouteEvalParams({"modules.mcl.road.num_particles=500", "pathmap.route.lane_offset_m=1.75",
+                                    "road.chamfer_sigma_m=2", "modules.mcl.pose_channel=X", "bus.stats_period_s=2"},
+                                   in);
+  REQUIRE(out == std::vector<std::string>{"modules.mcl.road.num_particles=500",
+                                          "modules.mcl_ugd.road.num_particles=500",  // the baseline follows the main
+                                          "modules.mcl_pathmap.pathmap.route.lane_offset_m=1.75",
+                                          "modules.mcl.road.chamfer_sigma_m=2", "modules.mcl_ugd.road.chamfer_sigma_m=2",
+                                          "modules.mcl.pose_channel=X",  // its own channels stay its own
+                                          "bus.stats_period_s=2"});
+  REQUIRE_THROWS_WITH(RouteEvalParams({"num_particles=5"}, in), Catch::Contains("expected a config path"));
+  REQUIRE_THROWS_WITH(RouteEvalParams({"modules.mcl.road.seed"}, in), Catch::Contains("expected PATH=VALUE"));
+  in.names = {"mcl"};
+  in.filters = {"road"};
+  in.ugd.clear();
+  REQUIRE_THROWS_WITH(RouteEvalParams({"pathmap.engine=pose"}, in), Catch::Contains("no mcl instance"));
 }
 
 TEST_CASE("mcl node passes features_csv to the pathmap filter only", "[mcl][node][features]") {
