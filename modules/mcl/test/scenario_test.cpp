@@ -279,6 +279,7 @@ TEST_CASE("eval param routing: config paths as given, road./pathmap. to the inst
   EvalInstances in;
   in.main = "mcl";
   in.ugd = "mcl_ugd";
+  in.ugd_of = "mcl";
   in.names = {"mcl", "mcl_pathmap", "mcl_ugd"};
   in.filters = {"road", "pathmap", "road"};
   const auto out = RouteEvalParams({"modules.mcl.road.num_particles=500", "pathmap.route.lane_offset_m=1.75",

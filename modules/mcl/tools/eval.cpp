@@ -79,10 +79,11 @@ ModulesRun RunModules(const EvalConfig& ec, const std::string& log_path, const s
   return m;
 }
 
-// The setup of --mode: config/pathmap.yaml for pathmap, config/kitti_stereo.yaml otherwise; from
+// The setup of --mode: config/pathmap.yaml for pathmap and both (paper B needs the landmarks
+// module), config/kitti_stereo.yaml otherwise; from
 // the directory maploc is started in (the configs' paths are relative to it), else the checkout's.
 std::string DefaultEvalConfig(const std::string& mode) {
-  const std::string rel = mode == "pathmap" ? "config/pathmap.yaml" : "config/kitti_stereo.yaml";
+  const std::string rel = mode == "pathmap" || mode == "both" ? "config/pathmap.yaml" : "config/kitti_stereo.yaml";
   if (fs::exists(rel)) return rel;
   return (fs::path(MAPLOC_SOURCE_DIR) / rel).string();
 }
@@ -538,7 +539,7 @@ void RegisterEvalCli(cli::Cli& cli) {
   cmd->add_option("--data", o->data, "Data folder with the layout of ../shared/data");
   cmd->add_option("--seq", o->seq, "KITTI odometry sequence (00, 05, 07, 09, ...)");
   cmd->add_option("--config", o->config,
-                  "Setup config (default: config/kitti_stereo.yaml; config/pathmap.yaml with --mode pathmap)");
+                  "Setup config (default: config/kitti_stereo.yaml; config/pathmap.yaml with --mode pathmap or both)");
   cmd->add_option("--mode", o->mode,
                   "road | pathmap | both (default: the config's mcl filter; both adds the other filter)");
   cmd->add_option("--out", o->out, "Output folder (default eval_<seq>_<vo>)");

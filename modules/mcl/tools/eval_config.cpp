@@ -50,7 +50,7 @@ std::vector<std::string> RouteEvalParams(const std::vector<std::string>& params,
     if (head == "modules" || head == "bus") {
       out.push_back(kv);
       // The UGD baseline is the main filter with another scale model: it follows its keys.
-      const std::string main_prefix = "modules." + inst.main + ".";
+      const std::string main_prefix = "modules." + inst.ugd_of + ".";
       if (!inst.ugd.empty() && path.rfind(main_prefix, 0) == 0) {
         const std::string rest = path.substr(main_prefix.size());
         if (rest != "pose_channel" && rest != "particles_channel" && rest != "particles_out")
@@ -100,23 +100,34 @@ EvalConfig BuildEvalConfig(const EvalConfigRequest& q) {
       ov.push_back("modules." + name + ".pathmap.features_csv=\"" + q.features_csv + "\"");
     }
   };
-  add_instance(in.main, main_filter, modules.Child(in.main).Get("pose_channel", std::string("POSE_MCL")));
+  // --mode both: the other filter as a second instance. The road filter is listed first either
+  // way (the tables and RESULT: paper A's filter, then paper B's).
+  const std::string main_channel = modules.Child(in.main).Get("pose_channel", std::string("POSE_MCL"));
+  std::string other_name;
   if (q.mode == "both") {
     const std::string other = main_filter == "road" ? "pathmap" : "road";
-    const std::string name = in.main + "_" + other;
-    ov.push_back("modules." + name + ".type=mcl");
-    ov.push_back("modules." + name + ".filter=" + other);
-    ov.push_back("modules." + name + ".pose_channel=POSE_MCL_" + Upper(other));
-    ov.push_back("modules." + name + ".particles_out=0");
-    add_instance(name, other, "POSE_MCL_" + Upper(other));
+    other_name = in.main + "_" + other;
+    ov.push_back("modules." + other_name + ".type=mcl");
+    ov.push_back("modules." + other_name + ".filter=" + other);
+    ov.push_back("modules." + other_name + ".pose_channel=POSE_MCL_" + Upper(other));
+    ov.push_back("modules." + other_name + ".particles_channel=PARTICLES_" + Upper(other));
+    ov.push_back("modules." + other_name + ".particles_out=0");
+    if (other == "road") add_instance(other_name, other, "POSE_MCL_" + Upper(other));
+    add_instance(in.main, main_filter, main_channel);
+    if (other == "pathmap") add_instance(other_name, other, "POSE_MCL_" + Upper(other));
+  } else {
+    add_instance(in.main, main_filter, main_channel);
   }
-  if (q.mono && q.ugd && main_filter == "road") {
-    // The UGD baseline (Fig. 2): the main filter's section with the uniform scale prior.
-    in.ugd = in.main + "_ugd";
+  const std::string road_instance = main_filter == "road" ? in.main : other_name;
+  if (q.mono && q.ugd && (main_filter == "road" || q.mode == "both")) {
+    // The UGD baseline (Fig. 2): the road filter's section with the uniform scale prior.
+    in.ugd = road_instance + "_ugd";
+    in.ugd_of = road_instance;
     const YAML::Node doc = YAML::LoadFile(q.config_path);
-    if (doc["modules"] && doc["modules"][in.main])
+    if (road_instance == in.main && doc["modules"] && doc["modules"][in.main])
       Flatten(doc["modules"][in.main], "modules." + in.ugd, &ov);
     ov.push_back("modules." + in.ugd + ".type=mcl");
+    ov.push_back("modules." + in.ugd + ".filter=road");
     ov.push_back("modules." + in.ugd + ".pose_channel=POSE_MCL_UGD");
     ov.push_back("modules." + in.ugd + ".particles_channel=PARTICLES_UGD");
     ov.push_back("modules." + in.ugd + ".particles_out=0");
@@ -139,8 +150,8 @@ EvalConfig BuildEvalConfig(const EvalConfigRequest& q) {
   // The main filter's effective parameters, for the evaluator's references (read on a copy).
   runtime::ConfigNode probe = runtime::ConfigNode::LoadFile(q.config_path);
   probe.ApplyOverrides(ov);
-  const runtime::ConfigNode mc = probe.Child("modules").Child(in.main);
-  if (main_filter == "road") {
+  const runtime::ConfigNode mc = probe.Child("modules").Child(in.names[0]);
+  if (in.filters[0] == "road") {
     RoadMclParams rp;
     runtime::ReadParams(mc.Child("road"), &rp);
     ec.scale_window_m = rp.window_length_m;

@@ -26,6 +26,7 @@ void RegisterEvalCli(cli::Cli& cli);
 struct EvalInstances {
   std::string main;                    // the config's (first) mcl instance
   std::string ugd;                     // the UGD baseline's instance ("" = none)
+  std::string ugd_of;                  // the road instance it copies
   std::vector<std::string> names, filters, channels, labels;  // instance, road|pathmap, pose channel, table name
   int ugd_index = -1;
 };
@@ -48,7 +49,7 @@ struct EvalConfig {
 /// osm / features), the instances compared (eval_config.cpp), then --param. Throws maploc::Error.
 EvalConfig BuildEvalConfig(const EvalConfigRequest& request);
 /// `--param` of eval as config overrides: a config path (modules..., bus...) as is, and a key of
-/// the main mcl instance also for the UGD baseline; the short form road.KEY=V / pathmap.KEY=V for
+/// the road instance the UGD baseline copies (ugd_of) also for the baseline; the short form road.KEY=V / pathmap.KEY=V for
 /// every instance running that filter. Throws maploc::Error for anything else.
 std::vector<std::string> RouteEvalParams(const std::vector<std::string>& params, const EvalInstances& instances);
 void RegisterBenchCli(cli::Cli& cli);
