@@ -298,7 +298,7 @@ void RegisterGraphCli(cli::Cli& cli) {
       "eval-run",
       "Filter (POSE_MCL) vs smoothed (POSE_SMOOTHED) position error against GROUND_TRUTH on a recorded run, "
       "graph step p99 against its budget and the graph size at the end; last line RESULT {json}.\n"
-      "Example: maploc scenario --seq 07 --out /tmp/s07.lcm && maploc run --config config/kitti_scenario_chain.yaml "
+      "Example: maploc scenario --seq 07 --out /tmp/s07.lcm && maploc run --config config/pathmap.yaml "
       "--replay /tmp/s07.lcm --lockstep --record /tmp/run07.lcm && maploc eval-run --log /tmp/run07.lcm");
   eval_run->add_option("--log", ev->log, "run log written by maploc run --record")->required();
   eval_run->add_option("--mcl-channel", ev->mcl_channel, "filter pose channel")->capture_default_str();

@@ -72,6 +72,100 @@ std::vector<std::string> RouteEvalParams(const std::vector<std::string>& params,
   return out;
 }
 
+namespace {
+
+// Collects the instances and the overrides of one evaluation run.
+class EvalConfigBuilder {
+ public:
+  EvalConfigBuilder(const EvalConfigRequest& q, EvalInstances* in) : q_(q), in_(*in) {}
+
+  std::vector<std::string>& overrides() { return ov_; }
+
+  // An mcl instance on the drive: its map, the run's seed and (paper B) the scenario's features.
+  void AddInstance(const std::string& name, const std::string& filter, const std::string& channel) {
+    in_.names.push_back(name);
+    in_.filters.push_back(filter);
+    in_.channels.push_back(channel);
+    ov_.push_back("modules." + name + ".osm=" + q_.osm);
+    const std::string s = std::to_string(q_.seed);
+    if (filter == "road") {
+      ov_.push_back("modules." + name + ".road.seed=" + s);
+    } else {
+      ov_.push_back("modules." + name + ".pathmap.window.road.seed=" + s);
+      ov_.push_back("modules." + name + ".pathmap.pose.mcl.seed=" + s);
+      // Paper B's map = the features the scenario's landmarks come from ("" = the OSM's).
+      ov_.push_back("modules." + name + ".pathmap.features_csv=\"" + q_.features_csv + "\"");
+    }
+  }
+
+  // A second mcl instance with its own output channels (nothing of it is in the file).
+  void DeclareInstance(const std::string& name, const std::string& filter, const std::string& suffix) {
+    ov_.push_back("modules." + name + ".type=mcl");
+    ov_.push_back("modules." + name + ".filter=" + filter);
+    ov_.push_back("modules." + name + ".pose_channel=POSE_MCL_" + suffix);
+    ov_.push_back("modules." + name + ".particles_channel=PARTICLES_" + suffix);
+    ov_.push_back("modules." + name + ".particles_out=0");
+  }
+
+  // The UGD baseline (Fig. 2): the road instance's section (from the file when it has one) with
+  // the uniform scale prior.
+  void AddUgd(const std::string& road_instance) {
+    in_.ugd = road_instance + "_ugd";
+    in_.ugd_of = road_instance;
+    const YAML::Node doc = YAML::LoadFile(q_.config_path);
+    if (doc["modules"] && doc["modules"][road_instance]) Flatten(doc["modules"][road_instance], "modules." + in_.ugd, &ov_);
+    DeclareInstance(in_.ugd, "road", "UGD");
+    AddInstance(in_.ugd, "road", "POSE_MCL_UGD");
+    ov_.push_back("modules." + in_.ugd + ".road.scale_model=ugd");
+    in_.ugd_index = static_cast<int>(in_.names.size()) - 1;
+  }
+
+  // The graph's map features follow the scenario's too (its osm key gives their projection).
+  void GraphOverrides(const runtime::ConfigNode& modules) {
+    for (const std::string& name : modules.Keys()) {
+      const runtime::ConfigNode m = modules.Child(name);
+      if (m.Get("type", name) != "graph") continue;
+      if (m.Has("osm")) ov_.push_back("modules." + name + ".osm=" + q_.osm);
+      if (m.Has("features_csv")) ov_.push_back("modules." + name + ".features_csv=\"" + q_.features_csv + "\"");
+    }
+  }
+
+ private:
+  const EvalConfigRequest& q_;
+  EvalInstances& in_;
+  std::vector<std::string> ov_;
+};
+
+// The evaluator's references from the effective parameters (read on a copy of the document):
+// the first filter's window length (mono scale), paper B's engine, the table names.
+void ReadReferences(const EvalConfigRequest& q, EvalConfig* ec) {
+  EvalInstances& in = ec->instances;
+  runtime::ConfigNode probe = runtime::ConfigNode::LoadFile(q.config_path);
+  probe.ApplyOverrides(ec->overrides);
+  const runtime::ConfigNode modules = probe.Child("modules");
+  if (in.filters[0] == "road") {
+    RoadMclParams rp;
+    runtime::ReadParams(modules.Child(in.names[0]).Child("road"), &rp);
+    ec->scale_window_m = rp.window_length_m;
+  }
+  for (size_t i = 0; i < in.names.size(); ++i) {
+    if (in.filters[i] != "pathmap") continue;
+    pathmap::PathMapConfig pm;
+    runtime::ReadParams(modules.Child(in.names[i]).Child("pathmap"), &pm);
+    if (i == 0) ec->scale_window_m = pm.window.road.window_length_m;
+    ec->pathmap_engine = params::ChoiceName(pathmap::PathMapEngineChoices(), pm.engine);
+  }
+  for (size_t i = 0; i < in.names.size(); ++i) {
+    std::string n = in.filters[i];
+    if (n == "road" && q.mono) n = static_cast<int>(i) == in.ugd_index ? "road (UGD baseline)" : "road (GGD)";
+    if (n == "pathmap" && ec->pathmap_engine != "window") n = "pathmap (" + ec->pathmap_engine + " engine)";
+    in.labels.push_back(n);
+  }
+  probe.MarkAllKnown();
+}
+
+}  // namespace
+
 EvalConfig BuildEvalConfig(const EvalConfigRequest& q) {
   EvalConfig ec;
   ec.file = q.config_path;
@@ -84,92 +178,30 @@ EvalConfig BuildEvalConfig(const EvalConfigRequest& q) {
   if (!q.mode.empty() && q.mode != "both" && q.mode != main_filter)
     throw Error("--mode " + q.mode + ": " + q.config_path + " runs modules." + in.main + ".filter: " + main_filter +
                 " (give --mode " + main_filter + ", both, or the setup's config)");
-  std::vector<std::string> ov;
-  auto add_instance = [&](const std::string& name, const std::string& filter, const std::string& channel) {
-    in.names.push_back(name);
-    in.filters.push_back(filter);
-    in.channels.push_back(channel);
-    ov.push_back("modules." + name + ".osm=" + q.osm);
-    const std::string s = std::to_string(q.seed);
-    if (filter == "road") {
-      ov.push_back("modules." + name + ".road.seed=" + s);
-    } else {
-      ov.push_back("modules." + name + ".pathmap.window.road.seed=" + s);
-      ov.push_back("modules." + name + ".pathmap.pose.mcl.seed=" + s);
-      // Paper B's map = the features the scenario's landmarks come from ("" = the OSM's).
-      ov.push_back("modules." + name + ".pathmap.features_csv=\"" + q.features_csv + "\"");
-    }
-  };
+  const std::string main_channel = modules.Child(in.main).Get("pose_channel", std::string("POSE_MCL"));
+  EvalConfigBuilder b(q, &in);
   // --mode both: the other filter as a second instance. The road filter is listed first either
   // way (the tables and RESULT: paper A's filter, then paper B's).
-  const std::string main_channel = modules.Child(in.main).Get("pose_channel", std::string("POSE_MCL"));
-  std::string other_name;
+  std::string road_instance = main_filter == "road" ? in.main : "";
   if (q.mode == "both") {
     const std::string other = main_filter == "road" ? "pathmap" : "road";
-    other_name = in.main + "_" + other;
-    ov.push_back("modules." + other_name + ".type=mcl");
-    ov.push_back("modules." + other_name + ".filter=" + other);
-    ov.push_back("modules." + other_name + ".pose_channel=POSE_MCL_" + Upper(other));
-    ov.push_back("modules." + other_name + ".particles_channel=PARTICLES_" + Upper(other));
-    ov.push_back("modules." + other_name + ".particles_out=0");
-    if (other == "road") add_instance(other_name, other, "POSE_MCL_" + Upper(other));
-    add_instance(in.main, main_filter, main_channel);
-    if (other == "pathmap") add_instance(other_name, other, "POSE_MCL_" + Upper(other));
+    const std::string other_name = in.main + "_" + other;
+    b.DeclareInstance(other_name, other, Upper(other));
+    if (other == "road") b.AddInstance(other_name, other, "POSE_MCL_ROAD");
+    b.AddInstance(in.main, main_filter, main_channel);
+    if (other == "pathmap") b.AddInstance(other_name, other, "POSE_MCL_PATHMAP");
+    if (other == "road") road_instance = other_name;
   } else {
-    add_instance(in.main, main_filter, main_channel);
+    b.AddInstance(in.main, main_filter, main_channel);
   }
-  const std::string road_instance = main_filter == "road" ? in.main : other_name;
-  if (q.mono && q.ugd && (main_filter == "road" || q.mode == "both")) {
-    // The UGD baseline (Fig. 2): the road filter's section with the uniform scale prior.
-    in.ugd = road_instance + "_ugd";
-    in.ugd_of = road_instance;
-    const YAML::Node doc = YAML::LoadFile(q.config_path);
-    if (road_instance == in.main && doc["modules"] && doc["modules"][in.main])
-      Flatten(doc["modules"][in.main], "modules." + in.ugd, &ov);
-    ov.push_back("modules." + in.ugd + ".type=mcl");
-    ov.push_back("modules." + in.ugd + ".filter=road");
-    ov.push_back("modules." + in.ugd + ".pose_channel=POSE_MCL_UGD");
-    ov.push_back("modules." + in.ugd + ".particles_channel=PARTICLES_UGD");
-    ov.push_back("modules." + in.ugd + ".particles_out=0");
-    add_instance(in.ugd, "road", "POSE_MCL_UGD");
-    ov.push_back("modules." + in.ugd + ".road.scale_model=ugd");
-    in.ugd_index = static_cast<int>(in.names.size()) - 1;
-  }
-  // The graph's map features follow the scenario's too (its osm key gives their projection).
-  for (const std::string& name : modules.Keys()) {
-    const runtime::ConfigNode m = modules.Child(name);
-    if (m.Get("type", name) != "graph") continue;
-    if (m.Has("osm")) ov.push_back("modules." + name + ".osm=" + q.osm);
-    if (m.Has("features_csv")) ov.push_back("modules." + name + ".features_csv=\"" + q.features_csv + "\"");
-  }
+  if (q.mono && q.ugd && !road_instance.empty()) b.AddUgd(road_instance);
+  b.GraphOverrides(modules);
   file.MarkAllKnown();
-  for (const std::string& kv : RouteEvalParams(q.params, in)) ov.push_back(kv);
-  ec.overrides = ov;
+  for (const std::string& kv : RouteEvalParams(q.params, in)) b.overrides().push_back(kv);
+  ec.overrides = b.overrides();
   ec.cfg = runtime::ConfigNode::LoadFile(q.config_path);
-  ec.cfg.ApplyOverrides(ov);
-  // The main filter's effective parameters, for the evaluator's references (read on a copy).
-  runtime::ConfigNode probe = runtime::ConfigNode::LoadFile(q.config_path);
-  probe.ApplyOverrides(ov);
-  const runtime::ConfigNode mc = probe.Child("modules").Child(in.names[0]);
-  if (in.filters[0] == "road") {
-    RoadMclParams rp;
-    runtime::ReadParams(mc.Child("road"), &rp);
-    ec.scale_window_m = rp.window_length_m;
-  }
-  for (size_t i = 0; i < in.names.size(); ++i) {
-    if (in.filters[i] != "pathmap") continue;
-    pathmap::PathMapConfig pm;
-    runtime::ReadParams(probe.Child("modules").Child(in.names[i]).Child("pathmap"), &pm);
-    if (i == 0) ec.scale_window_m = pm.window.road.window_length_m;
-    ec.pathmap_engine = params::ChoiceName(pathmap::PathMapEngineChoices(), pm.engine);
-  }
-  for (size_t i = 0; i < in.names.size(); ++i) {
-    std::string n = in.filters[i];
-    if (n == "road" && q.mono) n = static_cast<int>(i) == in.ugd_index ? "road (UGD baseline)" : "road (GGD)";
-    if (n == "pathmap" && ec.pathmap_engine != "window") n = "pathmap (" + ec.pathmap_engine + " engine)";
-    in.labels.push_back(n);
-  }
-  probe.MarkAllKnown();
+  ec.cfg.ApplyOverrides(ec.overrides);
+  ReadReferences(q, &ec);
   return ec;
 }
 
