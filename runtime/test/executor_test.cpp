@@ -108,6 +108,38 @@ TEST_CASE("lockstep replay of a recorded log reproduces the downstream messages"
   CHECK(orig == again);  // lockstep hop stamps use log time, so the bytes match
 }
 
+TEST_CASE("a module whose outputs the replayed log holds gives way to the log", "[executor]") {
+  RegisterBuiltinModules();
+  std::atomic<bool> stop{false};
+  {
+    Runtime rt(ConfigNode::FromString(kChain, "chain.yaml"), false);
+    RunOptions opt;
+    opt.mode = RunOptions::Mode::kLockstep;
+    opt.record_path = TmpPath("provided_src.lcm");
+    opt.progress = false;
+    REQUIRE(rt.Run(opt, stop) == 0);
+  }
+  // hop1 publishes only HOP1, which the log holds: it is configured, not run; hop2 takes the
+  // log's HOP1. A disabled module is not even configured (its bad key would otherwise stop it).
+  const std::string cfg =
+      "bus: {url: 'memq://'}\nmodules:\n  ping: {count: 30}\n"
+      "  hop1: {type: relay, input: PING, output: HOP1, fifo: 4}\n"
+      "  hop2: {type: relay, input: HOP1, output: HOP2_R, fifo: 4}\n"
+      "  off: {type: relay, enabled: false, fifo: -3}\n";
+  Runtime rt(ConfigNode::FromString(cfg, "provided.yaml"), true, {"CONFIG", "PING", "HOP1", "HOP2"});
+  CHECK(rt.ModuleNames() == std::vector<std::string>{"hop2"});
+  CHECK(rt.SkippedByLog() == std::vector<std::string>{"hop1"});
+  RunOptions opt;
+  opt.mode = RunOptions::Mode::kLockstep;
+  opt.replay_log = TmpPath("provided_src.lcm");
+  opt.record_path = TmpPath("provided_out.lcm");
+  opt.progress = false;
+  REQUIRE(rt.Run(opt, stop) == 0);
+  const Counts c = CountLog(TmpPath("provided_out.lcm"));
+  CHECK(c.per_channel.at("HOP1") == 30);  // the log's, once: hop1 did not republish
+  CHECK(c.per_channel.at("HOP2_R") == 30);
+}
+
 TEST_CASE("threaded run on memq delivers every message with zero gaps", "[executor]") {
   RegisterBuiltinModules();
   std::atomic<bool> stop{false};

@@ -10,7 +10,7 @@ modules:
     # landmark_sigma_m: 0.3    # pathmap: std of a track's latest body-frame measurement [m]
     # The filter's parameters (every field: `maploc run --config ... --print-config`):
     road:                      # filter: road (mcl::RoadMclParams)
-      num_particles: 1000      # the node's default (20 ms budget at 10 Hz)
+      num_particles: 1000      # half the filter's default (2000, what eval and config/kitti_stereo.yaml run)
       # preset: paper_a        # paper A's filter with the extensions off
       # chamfer_sigma_m: 2.0
     # pathmap:                 # filter: pathmap (pathmap::PathMapConfig), instead of road:

@@ -477,15 +477,7 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
   x.m = LoadMapCached(paths.osm);
   const Drive drive = LoadDrive(opt.data, opt.seq, *x.m);
 
-  // ---- generate ----
-  x.log_path = opt.log;
-  if (x.log_path.empty()) {
-    ScenarioParams sp = opt.scenario;
-    sp.mono = x.mono;
-    x.log_path = x.out_dir + fmt::format("/scenario_{}_{}.lcmlog", opt.seq, opt.vo);
-    x.ss = GenerateScenario(drive, *x.m, sp, x.log_path);
-  }
-  // ---- the setup's modules in lockstep, recorded ----
+  // ---- the setup's config (checked before the scenario is generated) ----
   EvalConfigRequest q;
   q.config_path = opt.config.empty() ? DefaultEvalConfig(opt.mode) : opt.config;
   q.mode = opt.mode;
@@ -501,6 +493,15 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
   x.ef.ugd_index = ec.instances.ugd_index;
   x.ef.pathmap_engine = ec.pathmap_engine;
   x.ef.scale_window_m = ec.scale_window_m;
+  // ---- generate ----
+  x.log_path = opt.log;
+  if (x.log_path.empty()) {
+    ScenarioParams sp = opt.scenario;
+    sp.mono = x.mono;
+    x.log_path = x.out_dir + fmt::format("/scenario_{}_{}.lcmlog", opt.seq, opt.vo);
+    x.ss = GenerateScenario(drive, *x.m, sp, x.log_path);
+  }
+  // ---- the setup's modules in lockstep, recorded ----
   x.run = RunModules(ec, x.log_path, x.out_dir + fmt::format("/run_{}_{}.lcm", opt.seq, opt.vo));
   if (!x.run.problem.empty()) fmt::print(stderr, "warning: {}: {}\n", x.log_path, x.run.problem);
   // ---- score the recording ----
