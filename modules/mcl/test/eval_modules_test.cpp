@@ -84,39 +84,46 @@ TEST_CASE("the mcl module in lockstep gives the direct replay's estimate on ever
   ctx.shared_map = std::make_shared<const map::Map>(m);
   const std::unique_ptr<LocalizationFilter> direct = MakeFilter("road", ctx);
   const ReplayResult d = ReplayLog(log, {direct.get()}, {"road"});
-  // The module path: the same filter behind the runtime (10 Hz steps, VO fifo, place mailbox).
+  // The module path: the same filter behind the runtime (periodic steps, VO fifo, place mailbox),
+  // at its 10 Hz and at 4 Hz, where each step takes two or three VO frames and a place match
+  // arrives with frames before its own.
   RegisterMclModule();
-  const runtime::ConfigNode cfg = runtime::ConfigNode::FromString(
-      "bus: {url: 'memq://'}\nmodules:\n  mcl:\n    osm: " + osm + "\n    road: {seed: 7}\n", "oracle");
-  runtime::Runtime rt(cfg, true);
-  runtime::RunOptions ro;
-  ro.mode = runtime::RunOptions::Mode::kLockstep;
-  ro.replay_log = log;
-  ro.record_path = rec;
-  ro.progress = false;
-  std::atomic<bool> stop{false};
-  REQUIRE(rt.Run(ro, stop) == 0);
-  const ReplayResult n = ReadRecording(rec, {"POSE_MCL"}, {"road"});
-  REQUIRE(n.steps.size() == d.steps.size());
-  REQUIRE(n.steps.size() == 39);
-  REQUIRE(n.poses_matched == static_cast<int64_t>(n.steps.size()));  // one POSE_MCL per VO frame
-  // Both paths give the filter the same inputs in the same order with the same seed, and pose_mcl_t
-  // carries x, y, heading as doubles: the estimates agree exactly, the scale (a float in the
-  // message) to float rounding (2^-24 relative).
-  int initialised = 0;
-  for (size_t i = 0; i < d.steps.size(); ++i) {
-    const FilterOutput& a = d.steps[i].out[0];
-    const FilterOutput& b = n.steps[i].out[0];
-    INFO("frame " << i);
-    REQUIRE(a.state == b.state);
-    REQUIRE(a.x == b.x);
-    REQUIRE(a.y == b.y);
-    REQUIRE(a.heading_rad == b.heading_rad);
-    REQUIRE(std::abs(a.scale_mean - b.scale_mean) <= 1e-7 * std::abs(a.scale_mean));
-    REQUIRE(a.measurement_applied == b.measurement_applied);
-    initialised += a.state != FilterState::kNotInitialized;
+  for (const char* rate : {"10", "4"}) {
+    INFO("mcl rate_hz " << rate);
+    const runtime::ConfigNode cfg = runtime::ConfigNode::FromString(
+        "bus: {url: 'memq://'}\nmodules:\n  mcl:\n    osm: " + osm + "\n    rate_hz: " + rate +
+            "\n    road: {seed: 7}\n",
+        "oracle");
+    runtime::Runtime rt(cfg, true);
+    runtime::RunOptions ro;
+    ro.mode = runtime::RunOptions::Mode::kLockstep;
+    ro.replay_log = log;
+    ro.record_path = rec;
+    ro.progress = false;
+    std::atomic<bool> stop{false};
+    REQUIRE(rt.Run(ro, stop) == 0);
+    const ReplayResult n = ReadRecording(rec, {"POSE_MCL"}, {"road"});
+    REQUIRE(n.steps.size() == d.steps.size());
+    REQUIRE(n.steps.size() == 39);
+    REQUIRE(n.poses_matched == static_cast<int64_t>(n.steps.size()));  // one POSE_MCL per VO frame
+    // Both paths give the filter the same inputs in the same order with the same seed, and
+    // pose_mcl_t carries x, y, heading as doubles: the estimates agree exactly, the scale (a
+    // float in the message) to float rounding (2^-24 relative).
+    int initialised = 0;
+    for (size_t i = 0; i < d.steps.size(); ++i) {
+      const FilterOutput& a = d.steps[i].out[0];
+      const FilterOutput& b = n.steps[i].out[0];
+      INFO("frame " << i);
+      REQUIRE(a.state == b.state);
+      REQUIRE(a.x == b.x);
+      REQUIRE(a.y == b.y);
+      REQUIRE(a.heading_rad == b.heading_rad);
+      REQUIRE(std::abs(a.scale_mean - b.scale_mean) <= 1e-7 * std::abs(a.scale_mean));
+      REQUIRE(a.measurement_applied == b.measurement_applied);
+      initialised += a.state != FilterState::kNotInitialized;
+    }
+    REQUIRE(initialised > 0);
   }
-  REQUIRE(initialised > 0);
 }
 
 TEST_CASE("maploc eval runs the setup's modules on a scenario and scores the recording", "[mcl][eval][modules]") {
