@@ -20,9 +20,19 @@ modules:
   vo:
     calib: data/kitti_06/calib.txt   # KITTI calib.txt of the bundled frames (P0/P1, baseline 0.537 m)
   placerec:
-    # Place recognition on the left camera (DIRD against a place database of the route). Off
-    # until its left-camera input and a database of the drive are configured here.
+    # Place recognition on the left camera: DIRD against a 1-camera place database of the route,
+    # built from a mapping drive (modules/placerec/README.md); for the bundled frames:
+    #   maploc kitti2lcm --kitti data/kitti_06 --gps data/kitti_06/gps.csv --out out/kitti_06.lcm
+    #   maploc placedb build --log out/kitti_06.lcm --image-channel CAMERA_STEREO --positions gnss \
+    #     --osm data/kitti_06/kitti_06.osm --spacing 2 --out out/kitti_06_left.pdb
+    #   maploc placedb fit --db out/kitti_06_left.pdb --log out/kitti_06.lcm --image-channel CAMERA_STEREO --positions gnss \
+    #     --osm data/kitti_06/kitti_06.osm --same-radius 3 --different-radius 10
+    # then --param modules.placerec.enabled=true (scripts/demo does all of it). Off by default so
+    # the setup starts without a database (e.g. on generated drives, whose log has PLACE_MATCH).
     enabled: false
+    input_type: stereo_left   # the left image of CAMERA_STEREO against a 1-camera database
+    input: CAMERA_STEREO
+    database: out/kitti_06_left.pdb
   mcl:
     osm: ../shared/data/kitti_gps_osm_karlsruhe/osm/kitti_00.osm
     filter: road          # paper A; `maploc run --print-config` lists the road: keys and defaults

@@ -354,6 +354,27 @@ void PlotFig2(const EvalRun& x, const cv::Scalar* colors) {
              "distance travelled [m]", "scale [m per VO unit]", fig2);
 }
 
+// The latency the modules add by computing: each filter's step time per frame and each graph
+// solve, over the drive (measured in the lockstep run: compute only, no queueing or wake-up).
+void PlotComputeTimes(const EvalRun& x, const cv::Scalar* colors) {
+  const ReplayResult& r = x.r;
+  std::vector<Series> ser;
+  for (size_t i = 0; i < x.ef.names.size(); ++i) {
+    Series s{x.ef.names[i] + ": filter step", {}, {}, colors[i % 3], true};
+    for (const auto& st : r.steps) { s.x.push_back(st.t_s); s.y.push_back(st.step_ms[i]); }
+    ser.push_back(s);
+  }
+  if (!r.smoothed.empty() && !r.steps.empty()) {
+    const int64_t t0 = r.steps.front().utime - static_cast<int64_t>(std::llround(r.steps.front().t_s * 1e6));
+    Series g{"graph: solve", {}, {}, cv::Scalar(0, 0, 0), true};
+    for (const auto& m : r.smoothed) { g.x.push_back((m.utime - t0) * 1e-6); g.y.push_back(m.solve_ms); }
+    ser.push_back(g);
+  }
+  PlotSeries(x.out_dir + "/compute_time.png",
+             fmt::format("KITTI {}: compute time per filter step and graph solve (lockstep, 1 core)", x.opt.seq),
+             "drive time [s]", "time [ms]", ser);
+}
+
 // TUM trajectories (ground truth, VO, every filter) and the PNGs.
 void WriteOutputs(const EvalRun& x) {
   const EvalOptions& opt = x.opt;
@@ -412,8 +433,10 @@ void WriteOutputs(const EvalRun& x) {
     PlotSeries(out_dir + "/error_over_distance.png", fmt::format("KITTI {}: position error (clipped at 100 m)", opt.seq),
                "distance travelled [m]", "error [m]", errs);
     if (mono) PlotFig2(x, colors);
+    PlotComputeTimes(x, colors);
   }
-  fmt::print("  outputs in {}: trajectories.png error_over_distance.png{} *.tum\n", out_dir, mono ? " fig2_scale.png" : "");
+  fmt::print("  outputs in {}: trajectories.png error_over_distance.png compute_time.png{} *.tum\n", out_dir,
+             mono ? " fig2_scale.png" : "");
 }
 
 void PrintResultLine(const EvalRun& x) {

@@ -214,7 +214,7 @@ ReplayResult ReadRecording(const std::string& log_path, const std::vector<std::s
   for (size_t i = 0; i < pose_channels.size(); ++i)
     log.On<pose_mcl_t>(pose_channels[i], [&poses, i](const pose_mcl_t& m) { poses[i][m.utime] = m; });
   log.On<pose_smoothed_t>("POSE_SMOOTHED", [&](const pose_smoothed_t& m) {
-    res.smoothed.push_back({m.utime, SE2(m.x, m.y, m.heading_rad)});
+    res.smoothed.push_back({m.utime, SE2(m.x, m.y, m.heading_rad), m.solve_ms});
   });
   FinishRead(log.Run(log_path), &res);
   // Each frame's estimate is the POSE_MCL stamped with its utime; a frame without one (the

@@ -46,6 +46,7 @@ struct ReplayResult {
   struct Smoothed {
     int64_t utime = 0;
     SE2 pose;
+    double solve_ms = 0;  // the graph's solve time of this output (a measured time) [ms]
   };
   std::vector<Smoothed> smoothed;
   int64_t poses_matched = 0;
