@@ -2,7 +2,7 @@
 maploc_add_library(maploc_runtime
   SOURCES src/config.cpp src/histogram.cpp src/mailbox.cpp src/clock.cpp src/module.cpp src/bus.cpp
           src/lcm_log.cpp src/log_dispatch.cpp src/types.cpp src/runtime.cpp src/executors.cpp src/progress.cpp
-          src/builtin_modules.cpp src/subprocess.cpp
+          src/builtin_modules.cpp src/subprocess.cpp src/bus_export.cpp src/watchdog.cpp
   DEPS maploc_common maploc_lcmtypes CLI11::CLI11 spdlog::spdlog yaml-cpp Threads::Threads)
 
 # `maploc run` + the tools' commands; only the executable links it (modules link maploc_runtime).

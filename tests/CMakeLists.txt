@@ -18,6 +18,12 @@ if(MAPLOC_BUILD_TESTS)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/multiprocess_udpm.sh $<TARGET_FILE:maploc> ${CMAKE_SOURCE_DIR}
             ${CMAKE_BINARY_DIR}/tests/multiprocess ${_venv} ${CMAKE_BINARY_DIR}/lcmtypes)
   set_tests_properties(integration:multiprocess_udpm_netns PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
+
+  # A memq chain watched from other processes through the bus export (udpm in a private netns).
+  add_test(NAME integration:bus_export_netns
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bus_export_netns.sh $<TARGET_FILE:maploc> ${CMAKE_SOURCE_DIR}
+            ${CMAKE_BINARY_DIR}/tests/bus_export ${_venv})
+  set_tests_properties(integration:bus_export_netns PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 endif()
 
 if(MAPLOC_BUILD_TESTS)

@@ -40,6 +40,24 @@ struct ModuleStat {
   std::vector<float> step_p50, latency_p50;
   float step_p99_ms = 0, step_max_ms = 0, latency_p99_ms = 0, latency_max_ms = 0;
   int64_t reports = 0;
+  int64_t Counter(const std::string& name) const {
+    for (size_t i = 0; i < last.counter_names.size() && i < last.counter_values.size(); ++i)
+      if (last.counter_names[i] == name) return last.counter_values[i];
+    return 0;
+  }
+  /// The watchdog's verdict of the newest report (runtime/src/watchdog.cpp).
+  std::string State() const {
+    const int64_t state = Counter("watchdog_state");
+    if (state == 2) return fmt::format("STALLED {}ms", Counter("stalled_ms"));
+    if (state == 1) {
+      const int64_t mask = Counter("stale_inputs");
+      std::string names;
+      for (size_t i = 0; i < last.inputs.size() && i < 62; ++i)
+        if (mask & (int64_t{1} << i)) names += (names.empty() ? "" : ",") + last.inputs[i].channel;
+      return "STALE " + names;
+    }
+    return "ok";
+  }
   static float Median(std::vector<float> v) {
     if (v.empty()) return 0;
     std::sort(v.begin(), v.end());
@@ -119,18 +137,20 @@ class Monitor {
                        c.kbytes_s, c.seq.gaps, age_ms);
     }
     if (!modules_.empty()) {
-      t += fmt::format("\n{:<12} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>6} {:>6} {:>6}\n", "module",
+      t += fmt::format("\n{:<12} {:>7} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>6} {:>6} {:>6}  {}\n", "module",
                        "steps", "step p50", "step p99", "step max", "e2e p50", "e2e p99", "e2e max", "misses",
-                       "drops", "gaps", "undec");
+                       "drops", "gaps", "undec", "state");
       for (const auto& [name, s] : modules_) {
         int64_t drops = 0, gaps = 0, undec = 0;
         for (const auto& in : s.last.inputs) drops += in.dropped, gaps += in.seq_gaps, undec += in.decode_errors;
-        t += fmt::format("{:<12} {:>7} {:>8.3f} {:>8.3f} {:>8.3f} {:>8.3f} {:>8.3f} {:>8.3f} {:>7} {:>6} {:>6} {:>6}\n",
+        drops += s.Counter("dropped");  // the bus export's queue (STATS_BUS_EXPORT)
+        t += fmt::format("{:<12} {:>7} {:>8.3f} {:>8.3f} {:>8.3f} {:>8.3f} {:>8.3f} {:>8.3f} {:>7} {:>6} {:>6} {:>6}  {}\n",
                          name, s.last.steps, ModuleStat::Median(s.step_p50), s.step_p99_ms, s.step_max_ms,
                          ModuleStat::Median(s.latency_p50), s.latency_p99_ms, s.latency_max_ms, s.last.deadline_misses,
-                         drops, gaps, undec);
+                         drops, gaps, undec, s.State());
       }
-      t += "(ms over the 1 s STATS reports: p50 = median of the reports' p50, p99 and max = the worst report)\n";
+      t += "(ms over the 1 s STATS reports: p50 = median of the reports' p50, p99 and max = the worst report;\n"
+           " state = the watchdog's verdict in the newest report: ok, STALLED <ms in the stuck step>, STALE <inputs>)\n";
     }
     return t;
   }

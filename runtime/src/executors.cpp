@@ -51,6 +51,8 @@ void ModuleLoop(ModuleSlot& s, const Clock& clock, const std::atomic<bool>& stop
   const std::string warning = ApplyThreadPlacement(s.thread);
   if (!warning.empty()) spdlog::warn("module {}: {}", s.name, warning);  // before the real-time loop
   const int64_t stats_period_us = static_cast<int64_t>(stats_period_s * 1e6);
+  s.run_start_ns = SteadyNowNs();
+  s.heartbeat_ns.store(s.run_start_ns);
   s.next_stats_us = clock.NowUs() + stats_period_us;
   auto maybe_stats = [&](int64_t now) {
     if (now < s.next_stats_us) return;
@@ -63,21 +65,25 @@ void ModuleLoop(ModuleSlot& s, const Clock& clock, const std::atomic<bool>& stop
     while (!stop.load() && !s.ended.load()) {
       const int64_t deadline = s.timer.next_deadline_us();
       if (!clock.SleepUntilUs(deadline, stop)) break;
+      s.heartbeat_ns.store(SteadyNowNs());
       const int64_t now = clock.NowUs();
       s.lateness_period.Record((now - deadline) * 1000);
       s.lateness_total.Record((now - deadline) * 1000);
       s.RunStep(StepContext{now, deadline, missed, false});
       missed = s.timer.Advance(clock.NowUs());
       s.deadline_misses += missed;
+      s.heartbeat_ns.store(SteadyNowNs());
       maybe_stats(now);
     }
   } else {
     while (!stop.load() && !s.ended.load()) {
       s.wake.WaitUntil(std::chrono::steady_clock::now() + std::chrono::milliseconds(100));
+      s.heartbeat_ns.store(SteadyNowNs());
       // Bounded so a module that leaves an input unread cannot spin this thread.
       for (int round = 0; round < 64 && AnyPending(s) && !stop.load(); ++round) {
         const int64_t now = clock.NowUs();
         s.RunStep(StepContext{now, now, 0, false});
+        s.heartbeat_ns.store(SteadyNowNs());
       }
       maybe_stats(clock.NowUs());
     }
@@ -159,16 +165,19 @@ std::unique_ptr<LogReader> Runtime::Impl::StartThreadedClock(const RunOptions& o
   return log;
 }
 
-void Runtime::Impl::StopThreaded(std::thread* bus_thread, std::thread* log_thread, std::thread* replay_thread) {
+void Runtime::Impl::StopThreaded(std::thread* bus_thread, std::thread* log_thread, std::thread* replay_thread,
+                                 std::thread* watchdog_thread) {
   stop_modules = true;
   for (auto& s : slots) s->wake.Notify();
   for (auto& s : slots)
     if (s->worker.joinable()) s->worker.join();
+  if (watchdog_thread->joinable()) watchdog_thread->join();
   if (replay_thread->joinable()) replay_thread->join();
   for (auto& s : slots) s->module->Finish();
   std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the bus thread records the final STATS
   stop_bus = true;
   bus_thread->join();
+  if (bus_export) bus_export->Stop();  // publishes what the bus thread queued
   stop_logging = true;
   log_thread->join();
   if (recorder) recorder->Flush();
@@ -197,6 +206,7 @@ int Runtime::Impl::RunThreaded(const RunOptions& opt, std::atomic<bool>& stop, R
     ModuleSlot* s = sp.get();
     s->worker = std::thread([this, s] { ModuleLoop(*s, *clock, stop_modules, stats_period_s); });
   }
+  std::thread watchdog_thread([this] { WatchdogLoop(); });
   std::atomic<bool> replay_done{log == nullptr};
   std::thread replay_thread;
   if (log) {
@@ -210,7 +220,7 @@ int Runtime::Impl::RunThreaded(const RunOptions& opt, std::atomic<bool>& stop, R
     if (end.Reached(replay_done.load())) break;
   }
   if (stop.load()) spdlog::info("stop requested: shutting down");
-  StopThreaded(&bus_thread, &log_thread, &replay_thread);
+  StopThreaded(&bus_thread, &log_thread, &replay_thread, &watchdog_thread);
   Summarise(summary, log.get());
   return summary->problem.empty() ? 0 : 1;
 }

@@ -6,6 +6,7 @@
 #include <mutex>
 
 #include "maploc/common/error.hpp"
+#include "maploc/common/time.hpp"
 #include "maploc/runtime/config.hpp"
 #include "maploc/runtime/message_header.hpp"
 #include "maploc/runtime/registry.hpp"
@@ -44,7 +45,21 @@ void InputBase::OnRaw(const uint8_t* data, size_t size, int64_t recv_utime) {
   seq_.Observe(h.seq);
   if (seq_.gaps != gaps_before) seq_gaps_.fetch_add(seq_.gaps - gaps_before, std::memory_order_relaxed);
   last_utime_.store(h.utime, std::memory_order_relaxed);
+  TrackArrival();
   mailbox_.Push(data, size, recv_utime);
+}
+
+void InputBase::TrackArrival() {
+  // Exponential average of the inter-arrival time; one long gap (a stall being reported) counts
+  // as at most 4 intervals, so the expected period recovers quickly when the stream returns.
+  const int64_t now = SteadyNowNs();
+  const int64_t prev = last_arrival_ns_.load(std::memory_order_relaxed);
+  last_arrival_ns_.store(now, std::memory_order_relaxed);
+  if (prev == 0) return;
+  const int64_t dt = now - prev;
+  const int64_t interval = arrival_interval_ns_.load(std::memory_order_relaxed);
+  const int64_t next = interval == 0 ? dt : (9 * interval + std::min(dt, 4 * interval)) / 10;
+  arrival_interval_ns_.store(std::max<int64_t>(next, 1), std::memory_order_relaxed);
 }
 
 bool InputBase::PopRaw() { return mailbox_.Pop(&scratch_, &scratch_size_, &scratch_recv_utime_); }

@@ -6,6 +6,7 @@
 #include <csignal>
 #include <cstring>
 #include <sstream>
+#include <thread>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -32,14 +33,47 @@ std::string EscapeRegex(const std::string& s) {
   }
   return out;
 }
+
+double NonNegative(const ConfigNode& c, const std::string& key, double def, const char* unit) {
+  const double v = c.Get(key, def);
+  if (!(v >= 0)) throw Error(c.Where(key) + ": expected >= 0 [" + unit + "], got " + std::to_string(v));
+  return v;
+}
+
+/// `bus.watchdog` (global, with period_ms) or `modules.<m>.watchdog` (defaults: the global one).
+WatchdogParams ReadWatchdog(const ConfigNode& c, const WatchdogParams& def, bool global) {
+  WatchdogParams w = def;
+  if (global) {
+    w.period_ms = NonNegative(c, "period_ms", def.period_ms, "ms");
+    if (!(w.period_ms > 0)) throw Error(c.Where("period_ms") + ": expected > 0 [ms]");
+  }
+  w.stall_ms = NonNegative(c, "stall_ms", def.stall_ms, "ms");
+  w.stale_factor = c.Get("stale_factor", def.stale_factor);
+  if (!(w.stale_factor >= 1)) throw Error(c.Where("stale_factor") + ": expected >= 1 [-]");
+  w.stale_min_ms = NonNegative(c, "stale_min_ms", def.stale_min_ms, "ms");
+  return w;
+}
+
+FaultParams ReadFault(const ConfigNode& c) {
+  FaultParams f;
+  f.stall_after_s = NonNegative(c, "stall_after_s", f.stall_after_s, "s");
+  f.stall_for_s = NonNegative(c, "stall_for_s", f.stall_for_s, "s");
+  return f;
+}
 }  // namespace
 
 // ---- one module ----------------------------------------------------------------------------
 
 void ModuleSlot::RunStep(const StepContext& ctx) {
   const int64_t t0 = SteadyNowNs();
+  step_start_ns.store(t0);
   const StepStatus s = module->Step(ctx);
+  if (!ctx.lockstep && fault.stall_for_s > 0 && !fault_done && t0 - run_start_ns >= fault.stall_after_s * 1e9) {
+    fault_done = true;  // the injected stall: this step hangs, as a step stuck in a driver would
+    std::this_thread::sleep_for(std::chrono::nanoseconds(static_cast<int64_t>(fault.stall_for_s * 1e9)));
+  }
   const int64_t dt = SteadyNowNs() - t0;
+  step_start_ns.store(0);
   step_period.Record(dt);
   step_total.Record(dt);
   ++steps;
@@ -59,11 +93,16 @@ void ModuleSlot::PrepareStats() {
     m.counter_names.push_back(std::string("status_") + StepStatusName(static_cast<StepStatus>(i)));
   for (const auto& c : ports->counters()) m.counter_names.push_back(c.first);
   m.counter_names.push_back("log_records_dropped");
+  wd_counter_index = m.counter_names.size();
+  m.counter_names.push_back("watchdog_state");  // 0 ok, 1 stale input, 2 stalled (watchdog.cpp)
+  m.counter_names.push_back("stalled_ms");
+  m.counter_names.push_back("stale_inputs");    // bit i: input i is stale
   m.num_counters = static_cast<int32_t>(m.counter_names.size());
   m.counter_values.assign(m.counter_names.size(), 0);
 }
 
 void ModuleSlot::PublishStats(int64_t now_us) {
+  std::lock_guard<std::mutex> lock(stats_mu);  // the watchdog thread publishes it too
   auto& m = stats->msg();
   m.utime = now_us;
   m.steps = steps;
@@ -89,7 +128,11 @@ void ModuleSlot::PublishStats(int64_t now_us) {
   for (int i = 0; i < kNumStepStatus; ++i) m.counter_values[k++] = status_counts[static_cast<size_t>(i)];
   for (const auto& c : ports->counters()) m.counter_values[k++] = *c.second;
   m.counter_values[k++] = ports->log().dropped();
+  m.counter_values[k++] = wd_state.load();
+  m.counter_values[k++] = wd_stalled_ms.load();
+  m.counter_values[k++] = wd_stale_mask.load();
   stats->Publish();
+  last_stats_ns.store(SteadyNowNs());
   step_period.Reset();
   lateness_period.Reset();
   timing.latency_period.Reset();
@@ -105,6 +148,8 @@ Runtime::Runtime(const ConfigNode& cfg, bool replay) : impl_(std::make_unique<Im
   I.bus_url = bus.Get("url", std::string(kDefaultLiveUrl));
   I.stats_period_s = bus.Get("stats_period_s", 1.0);
   if (!(I.stats_period_s > 0)) throw Error(bus.Where("stats_period_s") + ": must be > 0 [s]");
+  I.export_params = BusExportParams::Read(bus.Child("export"), I.bus_url);
+  I.watchdog = ReadWatchdog(bus.Child("watchdog"), WatchdogParams(), true);
   const ConfigNode modules = cfg.Child("modules");
   for (const std::string& name : modules.Keys()) {
     const ConfigNode mc = modules.Child(name);
@@ -134,6 +179,8 @@ Runtime::Runtime(const ConfigNode& cfg, bool replay) : impl_(std::make_unique<Im
       throw Error(tc.Where("policy") + ": expected other, fifo or rr, got '" + slot->thread.policy + "'");
     if (!slot->periodic() && slot->ports->inputs().empty())
       throw Error(mc.Where("rate_hz") + ": module '" + name + "' has no inputs, so it needs rate_hz > 0");
+    slot->watchdog = ReadWatchdog(mc.Child("watchdog"), I.watchdog, false);
+    if (mc.Has("fault")) slot->fault = ReadFault(mc.Child("fault"));
     slot->stats_channel = "STATS_" + Upper(name);
     if (!enabled) continue;
     I.slots.push_back(std::move(slot));
@@ -168,6 +215,12 @@ void Runtime::Impl::Wire(const RunOptions& opt) {
     s.stats = std::make_unique<Output<maploc::module_stats_t>>(s.stats_channel);
     s.stats->Bind(bus.get(), nullptr);
     s.PrepareStats();
+  }
+  if (export_params.enabled() && opt.mode != RunOptions::Mode::kLockstep) {
+    bus_export = std::make_unique<BusExport>(export_params);
+    export_stats = std::make_unique<Output<maploc::module_stats_t>>("STATS_BUS_EXPORT");
+    export_stats->Bind(bus.get(), nullptr);
+    bus_export->Start(bus.get());
   }
   if (!opt.record_path.empty()) {
     recorder = std::make_unique<LogWriter>(opt.record_path);
@@ -235,6 +288,7 @@ void Runtime::Impl::Summarise(RunSummary* out, const LogReader* log) {
     for (auto& o : s.ports->outputs())
       t << fmt::format("  -> {:<20} published {}, errors {}\n", o->channel(), o->published(), o->publish_errors());
   }
+  if (bus_export) t << bus_export->Summary();
   if (log != nullptr) {
     out->log_events = log->events();
     out->log_corrupted = log->corrupted();

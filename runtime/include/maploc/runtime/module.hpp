@@ -79,11 +79,16 @@ class InputBase {
   /// Fingerprint of the first message of another type seen on this channel (0 if none).
   int64_t foreign_fingerprint() const { return foreign_fingerprint_.load(); }
   bool Pending() const { return mailbox_.Pending() > 0; }
+  /// Steady time of the newest valid message [ns since an arbitrary epoch] (0: none yet) and the
+  /// smoothed interval between messages [ns] (0: fewer than two): the watchdog's staleness test.
+  int64_t last_arrival_ns() const { return last_arrival_ns_.load(std::memory_order_relaxed); }
+  int64_t arrival_interval_ns() const { return arrival_interval_ns_.load(std::memory_order_relaxed); }
 
  protected:
   /// Module thread: pops the next raw message into scratch_; false if none.
   bool PopRaw();
   void CountDecodeError() { decode_errors_.fetch_add(1, std::memory_order_relaxed); }
+  void TrackArrival();  // bus thread
   std::vector<uint8_t> scratch_;
   size_t scratch_size_ = 0;
   int64_t scratch_recv_utime_ = 0;
@@ -96,6 +101,7 @@ class InputBase {
   SeqTracker seq_;  // bus thread only
   std::atomic<int64_t> received_{0}, seq_gaps_{0}, decode_errors_{0}, wrong_type_{0}, last_utime_{0};
   std::atomic<int64_t> foreign_fingerprint_{0};
+  std::atomic<int64_t> last_arrival_ns_{0}, arrival_interval_ns_{0};
 };
 
 /// A typed input: Take() decodes the next message (latest: the newest) into msg().
