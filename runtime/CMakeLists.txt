@@ -17,6 +17,7 @@ target_link_libraries(maploc PRIVATE maploc_runtime_cli
 maploc_add_test(runtime_test
   SOURCES test/config_test.cpp test/mailbox_test.cpp test/histogram_test.cpp test/clock_test.cpp
           test/lcm_log_test.cpp test/log_dispatch_test.cpp test/executor_test.cpp test/example_module_test.cpp
+          test/watchdog_test.cpp
   DEPS maploc_runtime)
 
 # Own executable: it replaces the global operator new to count allocations.
