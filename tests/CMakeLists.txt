@@ -24,6 +24,14 @@ if(MAPLOC_BUILD_TESTS)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bus_export_netns.sh $<TARGET_FILE:maploc> ${CMAKE_SOURCE_DIR}
             ${CMAKE_BINARY_DIR}/tests/bus_export ${_venv})
   set_tests_properties(integration:bus_export_netns PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+
+  # Degradation of the filter (place recognition stalled, camera dropout, VO frames LOST) on the
+  # bundled 60 s of KITTI 07: the fault table's rows, scored against ground truth.
+  add_test(NAME integration:degradation_kitti07
+    COMMAND ${_venv}/bin/python ${CMAKE_SOURCE_DIR}/tools/faults/fault_table.py --maploc $<TARGET_FILE:maploc>
+            --lcmtypes ${CMAKE_BINARY_DIR}/lcmtypes --data ${CMAKE_CURRENT_SOURCE_DIR}/data/kitti_07_600
+            --work ${CMAKE_BINARY_DIR}/tests/degradation --only "place recognition stalled|camera dropout|VO frames failed")
+  set_tests_properties(integration:degradation_kitti07 PROPERTIES TIMEOUT 300)
 endif()
 
 if(MAPLOC_BUILD_TESTS)

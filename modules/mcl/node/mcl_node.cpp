@@ -26,6 +26,7 @@
 #include "mcl_node.hpp"
 #include "maploc/common/odometry_msg.hpp"
 #include "msg_convert.hpp"
+#include "vo_bridge.hpp"
 
 namespace maploc::mcl {
 namespace {
@@ -52,6 +53,7 @@ struct MclNodeParams {
   // odometry frame, and shrinks with every hit: not the measurement's.
   double landmark_sigma_m = 0.3;
   map::MapParams map;               // how the OSM extract is compiled
+  VoBridgeParams vo_bridge;         // motion prior over LOST / missing / overdue VO
 
   template <typename A>
   void Serialize(A* a) {
@@ -62,6 +64,7 @@ struct MclNodeParams {
     a->Visit("particles_out", &particles_out, "-", "particles published on PARTICLES per step (0 = none)", NonNegative());
     a->Visit("landmark_sigma_m", &landmark_sigma_m, "m", "std of a track's latest body-frame measurement", Positive());
     a->VisitStruct("map", &map, "how the OSM extract is compiled (projection, tags, raster)");
+    a->VisitStruct("vo_bridge", &vo_bridge, "constant-velocity motion prior while VO is lost or silent");
   }
 };
 
@@ -88,6 +91,7 @@ class MclNode : public Module {
     filter_impl_ = MakeFilter(p_.filter == FilterKind::kRoad ? "road" : "pathmap", ctx);
     in_.landmarks.reserve(256);
     particles_.reserve(p_.particles_out);
+    bridge_ = VoBridge(p_.vo_bridge);
   }
 
   void Connect(Ports& ports) override {
@@ -101,21 +105,37 @@ class MclNode : public Module {
     c_out_of_map_ = ports.AddCounter("out_of_map");
     c_reinits_ = ports.AddCounter("reinits");
     c_updates_ = ports.AddCounter("measurement_updates");
+    c_bridges_ = ports.AddCounter("vo_bridged");       // increments predicted on the motion prior
+    c_bridged_ms_ = ports.AddCounter("vo_bridged_ms");  // time covered by them [ms]
     ports.SetPeriodic(p_.rate_hz_nominal);
   }
 
-  StepStatus Step(const StepContext&) noexcept override {
+  StepStatus Step(const StepContext& ctx) noexcept override {
     bool have_place = false, have_tracks = false;
     if (place_->Take()) have_place = true;
     if (tracks_->Take()) have_tracks = true;
     bool stepped = false;
     FilterOutput out;
     Stopwatch sw;
-    while (vo_->Take()) {
-      const vo_delta_t& v = vo_->msg();
-      in_.utime = v.utime;
+    OdometryIncrement feed[2];
+    int n_feed = 0, k_feed = 0;
+    // Each VO increment (and the bridge's fill-ins before or instead of it), then, when the VO
+    // is overdue, one bridged increment up to now (vo_bridge.hpp).
+    for (;;) {
+      if (k_feed == n_feed) {
+        k_feed = 0;
+        if (vo_->Take())
+          n_feed = bridge_.OnVo(OdometryFromMsg(vo_->msg()), feed);
+        else if (!stepped && bridge_.OnSilence(ctx.now_us, &feed[0]))
+          n_feed = 1;
+        else
+          break;
+        if (n_feed == 0) continue;
+      }
+      const OdometryIncrement& inc = feed[k_feed++];
+      in_.utime = inc.utime;
       in_.has_vo = true;
-      in_.vo = OdometryFromMsg(v);
+      in_.vo = inc;
       in_.has_place = have_place;
       if (have_place) {
         const place_match_t& p = place_->msg();
@@ -149,9 +169,13 @@ class MclNode : public Module {
     *c_out_of_map_ = out.counters.out_of_map;
     *c_reinits_ = out.counters.reinits;
     *c_updates_ = out.counters.measurement_updates;
+    *c_bridges_ = bridge_.bridges();
+    *c_bridged_ms_ = bridge_.bridged_us() / 1000;
+    const bool bridging = bridge_.bridging();
     pose_mcl_t& m = pose_->msg();
     m.utime = out.utime;
-    m.state = static_cast<int8_t>(out.state);
+    m.state = bridging && out.state != FilterState::kNotInitialized ? pose_mcl_t::STATE_DEAD_RECKONING
+                                                                    : static_cast<int8_t>(out.state);
     m.mode = p_.filter == FilterKind::kRoad ? pose_mcl_t::MODE_ROAD : pose_mcl_t::MODE_PATHMAP;
     m.x = out.x;
     m.y = out.y;
@@ -183,7 +207,7 @@ class MclNode : public Module {
       }
       parts_->Publish();
     }
-    return StepStatus::kOk;
+    return bridging ? StepStatus::kDegraded : StepStatus::kOk;
   }
 
  private:
@@ -221,6 +245,8 @@ class MclNode : public Module {
   Output<particles_t>* parts_ = nullptr;
   int64_t *c_vo_rejected_ = nullptr, *c_place_rejected_ = nullptr, *c_out_of_map_ = nullptr,
           *c_reinits_ = nullptr, *c_updates_ = nullptr;
+  VoBridge bridge_;
+  int64_t *c_bridges_ = nullptr, *c_bridged_ms_ = nullptr;
 };
 
 }  // namespace
