@@ -29,7 +29,6 @@ import math
 import os
 import random
 import re
-import shutil
 import subprocess
 import sys
 import time
@@ -243,7 +242,6 @@ class Ctx:
     mid = 0            # mid-run utime: where the windowed faults start
     clean_p95 = 0.0    # the clean run's p95 error [m]
     env = 0.0          # recovery envelope: 2 x clean_p95 [m]
-    counters = {}      # the clean threaded run's final STATS counters (for "counted")
     rnd = None
 
 
@@ -356,14 +354,12 @@ def row_stall():
 
 
 def row_burst():
-    """The log replayed in real time at twice its speed (also the baseline of the NaN rows' counters)."""
+    """The log replayed in real time at twice its speed."""
     rc, err, summ, rec, wall = run_chain("burst", C.base, lockstep=False, speed=2)
     vo_rx, vo_drop = received(summ, "VO_DELTA")
     pub = published(summ, "POSE_MCL")
     lost = pub - recorded(rec, "POSE_MCL")
-    poses, gt, stats = decode_run(rec)
-    C.counters = {**last_counters(stats, "STATS_MCL"),
-                  **{"landmarks." + k: v for k, v in last_counters(stats, "STATS_LANDMARKS").items()}}
+    poses, gt, _ = decode_run(rec)
     e = errors(poses, gt)
     bp95 = p95([x for _, x, _ in e])
     row("bursts at 2x rate (replay --speed 2)", f"rc {rc}; VO_DELTA received {vo_rx}, dropped {vo_drop}; "
@@ -449,7 +445,7 @@ modules:
     C.rnd = random.Random(A.seed)
     row_clean()
     for key, fn in ROW_FUNCS:
-        if wanted(key) or (key == "bursts" and wanted("NaN")):
+        if wanted(key):
             fn()
 
     n_ok = sum(r["ok"] for r in ROWS)
@@ -481,43 +477,112 @@ def poison(msg, field, value):
         setattr(msg, field, value)
 
 
+def write_cfg(name, modules_yaml):
+    path = os.path.join(A.work, name + ".yaml")
+    with open(path, "w") as f:
+        f.write('bus: {url: "memq://", stats_period_s: 1.0}\nmodules:\n' + modules_yaml)
+    return path
+
+
+def non_empty(m):
+    """True when every array field of the message holds at least one element."""
+    return all(len(getattr(m, f)) > 0 for f, d in zip(m.__slots__, m.__dimensions__) if d is not None)
+
+
+def poisoned_log(ch, T, events):
+    """Each float/double field of T (every element of an array) set to NaN, +Inf and -Inf in
+    turn: one poisoned copy per (field, value), each replacing a valid message of `ch` whose
+    arrays are not empty, spread over the middle half of the run. Returns (path, cases)."""
+    idx = [i for i, e in enumerate(events) if e[1] == ch and non_empty(T.decode(e[2]))]
+    cases = [(f, v) for f, _ in numeric_fields(T) for v in (float("nan"), float("inf"), float("-inf"))]
+    out = list(events)
+    stride = max(1, len(idx) // (2 * len(cases)))
+    for k, (f, v) in enumerate(cases):
+        i = idx[min(len(idx) - 1, len(idx) // 4 + k * stride)]
+        m = T.decode(events[i][2])
+        poison(m, f, v)
+        out[i] = (events[i][0], ch, m.encode())
+    path = os.path.join(A.work, f"nan_{ch.lower()}.lcm")
+    write_log(path, out)
+    return path, cases
+
+
+def outputs_finite(rec, channels):
+    from maploc import pose_smoothed_t
+    types = {"POSE_MCL": pose_mcl_t, "POSE_SMOOTHED": pose_smoothed_t}
+    for _, c, d in read_log(rec):
+        if c in channels and c in types:
+            m = types[c].decode(d)
+            if not all(math.isfinite(x) for x in (m.x, m.y, m.heading_rad, *m.cov)):
+                return False
+    return True
+
+
+def counted_problems(stats, base_stats, stats_channels):
+    """What the poisoned messages added to the problem counters, over the same run without them."""
+    counted = {}
+    for sc in stats_channels:
+        c, b = last_counters(stats, sc), last_counters(base_stats, sc)
+        for k, v in c.items():
+            if re.search(r"rejected|invalid|malformed|defaulted|bad|lost|nonfinite|skipped", k) and v - b.get(k, 0):
+                counted[sc[6:].lower() + "." + k] = v - b.get(k, 0)
+    return counted
+
+
+def sweep_one(ch, T, events, cfg, stats_channels):
+    """The poisoned log and the same log clean through the chain `cfg`, threaded at 4x (the
+    STATS counters are recorded): the chain's own outputs stay finite, none is lost, none stops."""
+    path, cases = poisoned_log(ch, T, events)
+    name = f"nan_{ch.lower()}"
+    clean = os.path.join(A.work, name + "_src.lcm")
+    write_log(clean, events)
+    global CFG
+    saved, CFG = CFG, cfg
+    try:
+        base_rc, _, base_summ, base_rec, _ = run_chain(name + "_clean", clean, lockstep=False, speed=4)
+        rc, err, summ, rec, _ = run_chain(name, path, lockstep=False, speed=4)
+    finally:
+        CFG = saved
+    mine = [c for c in ("POSE_MCL", "POSE_SMOOTHED", "LANDMARK_TRACKS") if published(base_summ, c) > 0]
+    outputs = {c: published(summ, c) for c in mine}
+    finite = outputs_finite(rec, mine)
+    counted = counted_problems(decode_run(rec)[2], decode_run(base_rec)[2], stats_channels)
+    lost = sum(published(summ, c) - recorded(rec, c) for c in mine)
+    ok = rc == 0 and base_rc == 0 and finite and lost == 0 and all(outputs[c] > 0 for c in mine)
+    row(f"NaN/Inf in each numeric field of {T.__name__} ({len(cases)} messages on {ch})",
+        f"rc {rc}; published {outputs}, all finite: {finite}; counted {counted or 'nothing'}; lost {lost}",
+        ok, bad_messages=len(cases), counted=counted, lost=lost)
+
+
 def nan_sweep():
-    """Every float/double field of every input type of the chain (VO_DELTA, PLACE_MATCH, LANDMARK_OBS),
-    set to NaN, +Inf and -Inf in turn, one poisoned copy per (field, value) replacing a valid message.
-    Run threaded (the modules' STATS counters are recorded) at 4x speed."""
-    ev, env = C.ev, C.env
-    types = {"VO_DELTA": vo_delta_t, "PLACE_MATCH": place_match_t, "LANDMARK_OBS": landmark_obs_t}
-    for ch, T in types.items():
-        idx = [i for i, e in enumerate(ev) if e[1] == ch]
-        cases = [(f, v) for f, _ in numeric_fields(T) for v in (float("nan"), float("inf"), float("-inf"))]
-        out = list(ev)
-        # Spread the poisoned messages over the middle of the run, one in every few of the channel's.
-        stride = max(1, len(idx) // (2 * len(cases)))
-        used = []
-        for k, (f, v) in enumerate(cases):
-            i = idx[len(idx) // 4 + k * stride] if len(idx) // 4 + k * stride < len(idx) else idx[-1 - k]
-            m = T.decode(ev[i][2])
-            poison(m, f, v)
-            out[i] = (ev[i][0], ch, m.encode())
-            used.append(i)
-        path = os.path.join(A.work, f"nan_{ch.lower()}.lcm")
-        write_log(path, out)
-        rc, err, summ, rec, _ = run_chain(f"nan_{ch.lower()}", path, lockstep=False, speed=4)
-        poses, gt, stats = decode_run(rec)
-        finite = all(all(math.isfinite(x) for x in (p.x, p.y, p.heading_rad, *p.cov)) for p in poses)
-        e = errors(poses, gt)
-        t_last = ev[max(used)][0]
-        rs = recovery_s(e, t_last, env)
-        lost = published(summ, "POSE_MCL") - recorded(rec, "POSE_MCL")
-        c = last_counters(stats, "STATS_MCL")
-        cl = last_counters(stats, "STATS_LANDMARKS")
-        # What these messages added to the problem counters, over the clean threaded run's.
-        counted = {k: v - C.counters.get(k, 0) for k, v in {**c, **{"landmarks." + k: v for k, v in cl.items()}}.items()
-                   if re.search(r"rejected|invalid|malformed|defaulted|bad|lost", k) and v - C.counters.get(k, 0)}
-        ok = rc == 0 and finite and lost == 0 and len(poses) > 0
-        row(f"NaN/Inf in each numeric field of {T.__name__} ({len(cases)} messages)",
-            f"rc {rc}; poses all finite: {finite}; counted {counted}; error back in envelope "
-            f"{rs:.1f} s after the last one; lost {lost}", ok, rs, bad_messages=len(cases), counted=counted, lost=lost)
+    """Every input type with float/double fields (stereo_frame_t and pano_frame_t have none):
+    vo_delta_t, place_match_t, landmark_obs_t into landmarks + mcl + graph from the scenario;
+    landmark_tracks_t into mcl + graph and pose_mcl_t into graph from a recording of that chain."""
+    from maploc import landmark_tracks_t
+    full = write_cfg("nan_full", f"""  landmarks: {{tracker: {{extra_motion_sigma_rel: 0.04}}}}
+  mcl: {{osm: "{OSM}", filter: road}}
+  graph: {{optimize_hz: 2, osm: "{OSM}"}}
+""")
+    mcl_graph = write_cfg("nan_mcl_graph", f"""  mcl: {{osm: "{OSM}", filter: road}}
+  graph: {{optimize_hz: 2, osm: "{OSM}"}}
+""")
+    graph = write_cfg("nan_graph", f"""  graph: {{optimize_hz: 2, osm: "{OSM}"}}
+""")
+    stats = ["STATS_MCL", "STATS_LANDMARKS", "STATS_GRAPH"]
+    # The scenario, and the full chain's recording of it (lockstep) as the source of the derived types.
+    for ch, T in (("VO_DELTA", vo_delta_t), ("PLACE_MATCH", place_match_t), ("LANDMARK_OBS", landmark_obs_t)):
+        sweep_one(ch, T, C.ev, full, stats)
+    global CFG
+    saved, CFG = CFG, full
+    try:
+        _, _, _, rec, _ = run_chain("nan_full_clean", C.base)
+    finally:
+        CFG = saved
+    chain_rec = [e for e in read_log(rec) if not e[1].startswith("STATS_") and e[1] != "CONFIG"]
+    tracks_src = [e for e in chain_rec if e[1] not in ("POSE_MCL", "PARTICLES", "POSE_SMOOTHED", "MAP_UPDATE")]
+    pose_src = [e for e in chain_rec if e[1] not in ("POSE_SMOOTHED", "MAP_UPDATE")]
+    sweep_one("LANDMARK_TRACKS", landmark_tracks_t, tracks_src, mcl_graph, stats)
+    sweep_one("POSE_MCL", pose_mcl_t, pose_src, graph, ["STATS_GRAPH"])
 
 
 if __name__ == "__main__":

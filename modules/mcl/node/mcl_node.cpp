@@ -107,6 +107,7 @@ class MclNode : public Module {
     c_updates_ = ports.AddCounter("measurement_updates");
     c_bridges_ = ports.AddCounter("vo_bridged");       // increments predicted on the motion prior
     c_bridged_ms_ = ports.AddCounter("vo_bridged_ms");  // time covered by them [ms]
+    c_tracks_nonfinite_ = ports.AddCounter("tracks_nonfinite");
     ports.SetPeriodic(p_.rate_hz_nominal);
   }
 
@@ -145,19 +146,7 @@ class MclNode : public Module {
       in_.has_landmarks = have_tracks;
       in_.landmarks.clear();
       if (have_tracks) {
-        const landmark_tracks_t& t = tracks_->msg();
-        for (int i = 0; i < t.num && in_.landmarks.size() < in_.landmarks.capacity(); ++i) {
-          if (!std::isfinite(t.x_body[i]) || !std::isfinite(t.y_body[i])) continue;
-          LandmarkObservation o;
-          o.track_id = t.track_id[i];
-          o.x_body = t.x_body[i];
-          o.y_body = t.y_body[i];
-          o.cov = Eigen::Matrix2d::Identity() * (p_.landmark_sigma_m * p_.landmark_sigma_m);
-          o.class_id = t.class_id[i];
-          o.width_m = t.width[i];
-          o.existence = t.existence[i];
-          in_.landmarks.push_back(o);
-        }
+        FillLandmarks(tracks_->msg());
         have_tracks = false;
       }
       out = filter_impl_->Update(in_);
@@ -211,6 +200,27 @@ class MclNode : public Module {
   }
 
  private:
+  /// The tracks' latest measurements as filter observations; tracks with a non-finite field the
+  /// filter reads are skipped and counted.
+  void FillLandmarks(const landmark_tracks_t& t) noexcept {
+    for (int i = 0; i < t.num && in_.landmarks.size() < in_.landmarks.capacity(); ++i) {
+      if (!std::isfinite(t.x_body[i]) || !std::isfinite(t.y_body[i]) || !std::isfinite(t.width[i]) ||
+          !std::isfinite(t.existence[i])) {
+        ++*c_tracks_nonfinite_;
+        continue;
+      }
+      LandmarkObservation o;
+      o.track_id = t.track_id[i];
+      o.x_body = t.x_body[i];
+      o.y_body = t.y_body[i];
+      o.cov = Eigen::Matrix2d::Identity() * (p_.landmark_sigma_m * p_.landmark_sigma_m);
+      o.class_id = t.class_id[i];
+      o.width_m = t.width[i];
+      o.existence = t.existence[i];
+      in_.landmarks.push_back(o);
+    }
+  }
+
   // The selected filter's section as its factory's parameter struct; the other filter's section
   // is an error (it would be silently unused).
   std::any ReadFilterSection(const ConfigNode& cfg) const {
@@ -246,7 +256,7 @@ class MclNode : public Module {
   int64_t *c_vo_rejected_ = nullptr, *c_place_rejected_ = nullptr, *c_out_of_map_ = nullptr,
           *c_reinits_ = nullptr, *c_updates_ = nullptr;
   VoBridge bridge_;
-  int64_t *c_bridges_ = nullptr, *c_bridged_ms_ = nullptr;
+  int64_t *c_bridges_ = nullptr, *c_bridged_ms_ = nullptr, *c_tracks_nonfinite_ = nullptr;
 };
 
 }  // namespace

@@ -60,14 +60,15 @@ class VoBridge {
     } else {
       OdometryIncrement v = vo;
       const double dt = (vo.utime - vo.prev_utime) * 1e-6;
-      if (!vo.lost() && dt > 0) {
+      const bool finite = std::isfinite(vo.dx) && std::isfinite(vo.dy) && std::isfinite(vo.dheading);
+      if (!vo.lost() && dt > 0 && finite) {  // a non-finite one goes on to the filter, which counts it
         const double a = have_vel_ ? kVelAlpha : 1.0;
         vx_ += a * (vo.dx / dt - vx_), vy_ += a * (vo.dy / dt - vy_), w_ += a * (vo.dheading / dt - w_);
         have_vel_ = true;
         last_good_utime_ = vo.utime;
         kind_ = vo.kind;
       }
-      if (have_last_ && vo.prev_utime < last_utime_ && dt > 0) {  // the bridge covered its start
+      if (have_last_ && vo.prev_utime < last_utime_ && dt > 0 && finite) {  // the bridge covered its start
         const double keep = (vo.utime - last_utime_) * 1e-6 / dt;
         v.dx *= keep, v.dy *= keep, v.dheading *= keep;
         v.cov *= keep * keep;

@@ -8,13 +8,17 @@
 //             the output (--record) is bit-identical on every run
 //
 // Config (strict; `maploc run --print-config` shows every key with its effective value):
-//   bus:     {url: "udpm://239.255.76.67:7667?ttl=0", stats_period_s: 1.0}
+//   bus:     {url: "udpm://239.255.76.67:7667?ttl=0", stats_period_s: 1.0,
+//             export: {url: "", channels: [STATS_.*, POSE_.*, PLACE_MATCH], decimate: {}, queue: 256},
+//             watchdog: {period_ms: 50, stall_ms: 300, stale_factor: 5, stale_min_ms: 200}}
 //   modules:
 //     <name>:                  # instance name; stats go to STATS_<NAME>
 //       type: <registered type>  (default: the instance name)
 //       enabled: true
 //       rate_hz: <Hz>          # overrides the module's schedule; 0 = event-driven
 //       thread: {cpus: [], policy: other|fifo|rr, priority: 0}
+//       watchdog: {stall_ms, stale_factor, stale_min_ms}   # defaults: bus.watchdog
+//       fault: {stall_after_s: 0, stall_for_s: 0}          # injected stall (threaded modes; tests)
 //       ...                    # the module's own keys
 #include <atomic>
 #include <memory>
