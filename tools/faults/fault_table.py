@@ -494,6 +494,8 @@ def poisoned_log(ch, T, events):
     turn: one poisoned copy per (field, value), each replacing a valid message of `ch` whose
     arrays are not empty, spread over the middle half of the run. Returns (path, cases)."""
     idx = [i for i, e in enumerate(events) if e[1] == ch and non_empty(T.decode(e[2]))]
+    if not idx:
+        die(f"no {ch} message with non-empty arrays to poison")
     cases = [(f, v) for f, _ in numeric_fields(T) for v in (float("nan"), float("inf"), float("-inf"))]
     out = list(events)
     stride = max(1, len(idx) // (2 * len(cases)))
@@ -569,13 +571,18 @@ def nan_sweep():
     graph = write_cfg("nan_graph", f"""  graph: {{optimize_hz: 2, osm: "{OSM}"}}
 """)
     stats = ["STATS_MCL", "STATS_LANDMARKS", "STATS_GRAPH"]
+    # With the simulated roadside features (data/sim_features), so that tracks are confirmed and
+    # LANDMARK_TRACKS carry landmarks (the OSM extract has almost no point features near the drive).
+    features = os.path.join(ROOT, "data", "sim_features", f"{A.seq}.csv")
+    src = scenario("nan_features", "--features", features) if os.path.exists(features) else C.base
+    ev = read_log(src)
     # The scenario, and the full chain's recording of it (lockstep) as the source of the derived types.
     for ch, T in (("VO_DELTA", vo_delta_t), ("PLACE_MATCH", place_match_t), ("LANDMARK_OBS", landmark_obs_t)):
-        sweep_one(ch, T, C.ev, full, stats)
+        sweep_one(ch, T, ev, full, stats)
     global CFG
     saved, CFG = CFG, full
     try:
-        _, _, _, rec, _ = run_chain("nan_full_clean", C.base)
+        _, _, _, rec, _ = run_chain("nan_full_clean", src)
     finally:
         CFG = saved
     chain_rec = [e for e in read_log(rec) if not e[1].startswith("STATS_") and e[1] != "CONFIG"]

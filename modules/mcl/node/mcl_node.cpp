@@ -200,10 +200,12 @@ class MclNode : public Module {
   }
 
  private:
-  /// The tracks' latest measurements as filter observations; tracks with a non-finite field the
-  /// filter reads are skipped and counted.
+  /// The tracks' latest measurements as filter observations. NaN x_body/y_body is the landmarks
+  /// module's "not observed in this scan" (skipped); any other non-finite field the filter reads
+  /// (an infinite position, a NaN width or existence) is skipped and counted.
   void FillLandmarks(const landmark_tracks_t& t) noexcept {
     for (int i = 0; i < t.num && in_.landmarks.size() < in_.landmarks.capacity(); ++i) {
+      if (std::isnan(t.x_body[i]) || std::isnan(t.y_body[i])) continue;  // not observed in this scan
       if (!std::isfinite(t.x_body[i]) || !std::isfinite(t.y_body[i]) || !std::isfinite(t.width[i]) ||
           !std::isfinite(t.existence[i])) {
         ++*c_tracks_nonfinite_;
