@@ -216,6 +216,8 @@ void Runtime::Impl::Wire(const RunOptions& opt) {
     s.stats->Bind(bus.get(), nullptr);
     s.PrepareStats();
   }
+  if (export_params.enabled() && opt.mode == RunOptions::Mode::kLockstep)
+    spdlog::info("bus.export: not used in lockstep (one thread, nothing runs beside it)");
   if (export_params.enabled() && opt.mode != RunOptions::Mode::kLockstep) {
     bus_export = std::make_unique<BusExport>(export_params);
     export_stats = std::make_unique<Output<maploc::module_stats_t>>("STATS_BUS_EXPORT");
