@@ -25,6 +25,7 @@ struct Args {
   double rate_hz = 100;
   std::string udpm_url = "udpm://239.255.76.67:7667?ttl=0";
   bool skip_udpm = false;
+  std::string export_url;  // also measure memq:// with every channel exported here (bus.export)
 };
 
 struct HopResult {
@@ -34,17 +35,17 @@ struct HopResult {
   int64_t sent = 0, received = 0;
 };
 
-HopResult Measure(const Args& a, const std::string& url) {
+HopResult Measure(const Args& a, const std::string& url, const std::string& export_url) {
   HopResult r;
   const std::string rec = (std::filesystem::temp_directory_path() /
                            fmt::format("maploc_bench_runtime_{}.lcm", ::getpid())).string();
   const std::string cfg = fmt::format(
-      "bus: {{url: '{}'}}\nmodules:\n"
+      "bus: {{url: '{}'{}}}\nmodules:\n"
       "  ping: {{count: {}, rate_hz: {}, channel: BENCH_PING}}\n"
       "  hop1: {{type: relay, input: BENCH_PING, output: BENCH_HOP1, fifo: 16}}\n"
       "  hop2: {{type: relay, input: BENCH_HOP1, output: BENCH_HOP2, fifo: 16}}\n"
       "  hop3: {{type: relay, input: BENCH_HOP2, output: BENCH_HOP3, fifo: 16}}\n",
-      url, a.count, a.rate_hz);
+      url, export_url.empty() ? "" : ", export: {url: '" + export_url + "', channels: ['.*']}", a.count, a.rate_hz);
   try {
     runtime::Runtime rt(runtime::ConfigNode::FromString(cfg, "bench runtime"), false);
     runtime::RunOptions opt;
@@ -82,8 +83,13 @@ int RunBench(const Args& a) {
   // shared host preempts single runs), max is the largest seen, and the spread of the p99s is
   // printed so the noise is visible.
   double memq_p99 = std::nan("");
-  for (const std::string& url : {std::string("memq://"), a.udpm_url}) {
-    const std::string key = url.rfind("memq", 0) == 0 ? "memq" : "udpm";
+  // memq://, then (--export) memq:// with every channel exported, then udpm://.
+  std::vector<std::pair<std::string, std::string>> runs = {{"memq", "memq://"}};
+  if (!a.export_url.empty()) runs.push_back({"memq_export", "memq://"});
+  runs.push_back({"udpm", a.udpm_url});
+  for (const auto& [key, url] : runs) {
+    const std::string exp = key == "memq_export" ? a.export_url : "";
+    const std::string label = exp.empty() ? url : url + " + export";
     if (key == "udpm" && a.skip_udpm) {
       res.Add("udpm_p99_ms", std::nan(""));
       continue;
@@ -92,7 +98,7 @@ int RunBench(const Args& a) {
     int64_t received = 0, sent = 0;
     std::string error;
     for (int rep = 0; rep < a.repeats; ++rep) {
-      const HopResult r = Measure(a, url);
+      const HopResult r = Measure(a, url, exp);
       if (!r.ok) {
         error = r.error;
         break;
@@ -102,19 +108,19 @@ int RunBench(const Args& a) {
       maxes.push_back(Percentile(r.hop_ms, 100));
       received += r.received;
       sent += r.sent;
-      std::printf("%-34s %8zu %8.3f %8.3f %8.3f %8.3f %5lld/%lld  (repeat %d)\n", url.c_str(), r.hop_ms.size(),
+      std::printf("%-34s %8zu %8.3f %8.3f %8.3f %8.3f %5lld/%lld  (repeat %d)\n", label.c_str(), r.hop_ms.size(),
                   p50s.back(), Percentile(r.hop_ms, 90), p99s.back(), maxes.back(),
                   static_cast<long long>(r.received), static_cast<long long>(r.sent), rep + 1);
     }
     if (!error.empty()) {
-      std::printf("%-34s unavailable: %s\n", url.c_str(), error.c_str());
+      std::printf("%-34s unavailable: %s\n", label.c_str(), error.c_str());
       res.Add(key + "_p50_ms", std::nan("")).Add(key + "_p99_ms", std::nan("")).Add(key + "_max_ms", std::nan(""));
       res.Add(key + "_error", error);
       continue;
     }
     const double p99 = Percentile(p99s, 50);
     if (key == "memq") memq_p99 = p99;
-    std::printf("%-34s median p50 %.3f, median p99 %.3f (p99 over repeats %.3f..%.3f), max %.3f\n", url.c_str(),
+    std::printf("%-34s median p50 %.3f, median p99 %.3f (p99 over repeats %.3f..%.3f), max %.3f\n", label.c_str(),
                 Percentile(p50s, 50), p99, Percentile(p99s, 0), Percentile(p99s, 100), Percentile(maxes, 100));
     res.Add(key + "_p50_ms", Percentile(p50s, 50)).Add(key + "_p99_ms", p99).Add(key + "_max_ms", Percentile(maxes, 100));
     res.Add(key + "_p99_min_ms", Percentile(p99s, 0)).Add(key + "_p99_max_ms", Percentile(p99s, 100));
@@ -139,6 +145,9 @@ void RegisterBenchRuntime(cli::Cli& cli) {
   c->add_option("--rate", a->rate_hz, "source rate [Hz]")->check(CLI::PositiveNumber);
   c->add_option("--udpm-url", a->udpm_url, "multicast URL for the udpm:// run");
   c->add_flag("--skip-udpm", a->skip_udpm, "only memq:// (no multicast route on this host)");
+  c->add_option("--export", a->export_url,
+                "also measure memq:// with every channel re-published on this URL by bus.export "
+                "(e.g. udpm://239.255.76.67:7667?ttl=0): what the export costs the modules");
   c->callback([a, &cli] { cli.exit_code = RunBench(*a); });
 }
 
