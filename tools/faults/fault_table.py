@@ -228,8 +228,13 @@ def lockstep_row(name, log, t0, t1, fault, clean_env, check_cov=False):
     ok = rc == 0 and lost == 0 and not math.isnan(rec_s) and n > 0
     if check_cov:
         ok = ok and cover >= 0.997
+    # From the end of the fault until the error is back in the envelope.
+    after = ""
+    if not math.isnan(rec_s) and rec_s > 0:
+        _, cover_after, n_after = window_stats(errs, t1, t1 + int(rec_s * 1e6))
+        after = f" ({cover_after:.3f} of the {n_after} poses until then)"
     row(fault, f"rc {rc}; max err in window {emax:.2f} m; within 3 sigma {cover:.3f} of {n} poses; "
-        f"recovered after {rec_s:.1f} s; lost {lost}", ok, rec_s, max_err_m=emax, within_3sigma=cover,
+        f"recovered after {rec_s:.1f} s{after}; lost {lost}", ok, rec_s, max_err_m=emax, within_3sigma=cover,
         poses_in_window=n, lost=lost)
     return errs
 
@@ -261,8 +266,8 @@ def row_clean():
 
 def row_camera_dropout(at_frac):
     """Everything derived from the cameras stops for 5 s; the VO has lost track when they return.
-    Passes when nothing is lost and the error returns to the envelope; the 3-sigma fraction is
-    reported (the dominant mode's covariance: at an intersection the cloud may pick a branch)."""
+    Passes when nothing is lost, the poses of the gap are within 3 sigma (the filter's covariance
+    plus the dead-reckoning prior's) and the error returns to the envelope."""
     w0 = C.vo_t[0] + int((C.vo_t[-1] - C.vo_t[0]) * at_frac)
     w1 = w0 + 5_000_000
     out, first = [], True
@@ -277,7 +282,7 @@ def row_camera_dropout(at_frac):
     name = f"dropout_{int(at_frac * 100)}"
     write_log(os.path.join(A.work, name + ".lcm"), out)
     lockstep_row(name, os.path.join(A.work, name + ".lcm"), w0, w1,
-                 f"camera dropout 5 s (at {int(at_frac * 100)} % of the run)", C.env)
+                 f"camera dropout 5 s (at {int(at_frac * 100)} % of the run)", C.env, check_cov=True)
 
 
 def row_pr_stall():

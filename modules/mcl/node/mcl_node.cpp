@@ -169,8 +169,12 @@ class MclNode : public Module {
     m.x = out.x;
     m.y = out.y;
     m.heading_rad = out.heading_rad;
+    if (out.counters.place_used > place_used_) bridge_.AbsoluteFix();
+    place_used_ = out.counters.place_used;
+    // After dead-reckoning, the filter's covariance plus the prior's own (vo_bridge.hpp).
+    const Eigen::Matrix3d cov = out.cov + bridge_.PriorCovariance(out.heading_rad);
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) m.cov[r * 3 + c] = out.cov(r, c);
+      for (int c = 0; c < 3; ++c) m.cov[r * 3 + c] = cov(r, c);
     m.scale_mean = static_cast<float>(out.scale_mean);
     m.scale_std = static_cast<float>(out.scale_std);
     m.on_road = out.on_road;
@@ -259,6 +263,7 @@ class MclNode : public Module {
           *c_reinits_ = nullptr, *c_updates_ = nullptr;
   VoBridge bridge_;
   int64_t *c_bridges_ = nullptr, *c_bridged_ms_ = nullptr, *c_tracks_nonfinite_ = nullptr;
+  int64_t place_used_ = 0;  // the filter's place_used counter at the previous step
 };
 
 }  // namespace

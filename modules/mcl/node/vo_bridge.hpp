@@ -20,6 +20,8 @@
 #include <cmath>
 #include <cstdint>
 
+#include <Eigen/Core>
+
 #include "maploc/common/odometry.hpp"
 #include "maploc/common/params.hpp"
 
@@ -62,6 +64,7 @@ class VoBridge {
       const double dt = (vo.utime - vo.prev_utime) * 1e-6;
       const bool finite = std::isfinite(vo.dx) && std::isfinite(vo.dy) && std::isfinite(vo.dheading);
       if (!vo.lost() && dt > 0 && finite) {  // a non-finite one goes on to the filter, which counts it
+        if (bridging()) held_tau_s_ = std::max(held_tau_s_, (last_utime_ - last_good_utime_) * 1e-6);
         const double a = have_vel_ ? kVelAlpha : 1.0;
         vx_ += a * (vo.dx / dt - vx_), vy_ += a * (vo.dy / dt - vy_), w_ += a * (vo.dheading / dt - w_);
         have_vel_ = true;
@@ -91,6 +94,30 @@ class VoBridge {
     last_utime_ = now_us;
     return true;
   }
+
+  /// The prior's own uncertainty of the pose, in the map frame at `heading_rad`: the (x, y,
+  /// heading) covariance of a dead-reckoning run of tau seconds (the closed form of Growth), tau =
+  /// the time without good VO while bridging, and afterwards the longest such run since the last
+  /// absolute fix (VO is relative: it cannot remove what was lost, only a place match can; the
+  /// node calls AbsoluteFix()). The node adds it to the filter's covariance, because the filter's
+  /// dominant mode is pulled tight again by resampling on the road likelihood, which cannot see
+  /// how far along the road the vehicle went.
+  Eigen::Matrix3d PriorCovariance(double heading_rad) const {
+    Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
+    const double tau = bridging() ? (last_utime_ - last_good_utime_) * 1e-6 : held_tau_s_;
+    if (tau <= 0) return c;
+    const double along = Growth(p_.rel_sigma * std::hypot(vx_, vy_), p_.accel_sigma, 0.0, tau);
+    const double ch = std::cos(heading_rad), sh = std::sin(heading_rad);
+    Eigen::Matrix2d R;
+    R << ch, -sh, sh, ch;
+    c.topLeftCorner<2, 2>() = R * Eigen::Vector2d(along, 0.25 * along).asDiagonal() * R.transpose();
+    c(2, 2) = Growth(p_.rel_sigma * std::abs(w_), p_.yaw_accel_sigma, 0.0, tau);
+    return c;
+  }
+
+  /// A place match (an absolute measurement) was applied: the dead-reckoning uncertainty held
+  /// since the last bridge is the filter's own again.
+  void AbsoluteFix() { held_tau_s_ = 0; }
 
   /// True while the newest motion fed to the filter is bridged (no good VO since).
   bool bridging() const { return have_last_ && last_utime_ > last_good_utime_; }
@@ -139,6 +166,7 @@ class VoBridge {
   bool have_last_ = false, have_vel_ = false;
   int64_t last_utime_ = 0, last_good_utime_ = 0;  // end of the motion fed; of the last good VO
   int64_t last_vo_utime_ = 0;                      // the newest VO message, any status
+  double held_tau_s_ = 0;  // longest bridged run since the last absolute fix [s]
   double vx_ = 0, vy_ = 0, w_ = 0;  // VO rates [m/s or unit/s, rad/s]
   OdometryKind kind_ = OdometryKind::kStereo;
   int64_t bridges_ = 0, bridged_us_ = 0;

@@ -141,3 +141,28 @@ TEST_CASE("past max_s the bridge holds and keeps widening", "[vo_bridge]") {
     prev_var = inc.cov(0, 0);
   }
 }
+
+TEST_CASE("the prior's covariance is reported while bridging and held until an absolute fix", "[vo_bridge]") {
+  VoBridgeParams p;
+  VoBridge b(p);
+  OdometryIncrement out[2];
+  for (int k = 1; k <= 10; ++k) b.OnVo(Vo(k), out);
+  CHECK(b.PriorCovariance(0.0).isZero());  // good VO: the filter's covariance alone
+  OdometryIncrement inc;
+  const int64_t now = Vo(10).utime + 2'000'000;  // 2 s without VO
+  REQUIRE(b.OnSilence(now, &inc));
+  const double tau = 2.0, v = 10.0;
+  const double along = std::pow(p.rel_sigma * v * tau, 2) + 0.25 * p.accel_sigma * p.accel_sigma * std::pow(tau, 4);
+  // Heading 90 deg: "along" is the map's y axis.
+  const Eigen::Matrix3d c = b.PriorCovariance(M_PI / 2);
+  CHECK(c(1, 1) == Approx(along));
+  CHECK(c(0, 0) == Approx(0.25 * along));
+  CHECK(std::abs(c(0, 1)) < 1e-9 * along);
+  // VO returns: relative motion cannot remove the uncertainty gained, so it is held ...
+  b.OnVo(Vo(31), out);
+  CHECK_FALSE(b.bridging());
+  CHECK(b.PriorCovariance(M_PI / 2)(1, 1) == Approx(along));
+  // ... until an absolute measurement is applied.
+  b.AbsoluteFix();
+  CHECK(b.PriorCovariance(M_PI / 2).isZero());
+}
