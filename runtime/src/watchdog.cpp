@@ -9,6 +9,8 @@
 #include <chrono>
 #include <thread>
 
+#include <spdlog/spdlog.h>
+
 #include "maploc/common/time.hpp"
 #include "runtime_impl.hpp"
 
@@ -93,7 +95,14 @@ void Runtime::Impl::WatchdogLoop() {
     for (auto& sp : slots) {
       ModuleSlot& s = *sp;
       if (s.ended.load()) continue;
+      const int before = s.wd_state.load();
       const bool changed = s.Watch(now);
+      // Stalls on the console too (this thread is not a real-time one); stale inputs only on
+      // STATS, since every input goes stale when a replayed log ends.
+      if (changed && s.wd_state.load() == static_cast<int>(WatchdogState::kStalled))
+        spdlog::warn("watchdog: module {} stalled ({} ms in its step or loop)", s.name, s.wd_stalled_ms.load());
+      else if (changed && before == static_cast<int>(WatchdogState::kStalled))
+        spdlog::warn("watchdog: module {} runs again", s.name);
       const bool overdue = s.wd_state.load() != 0 && now - s.last_stats_ns.load() >= stats_period_ns;
       if (changed || overdue) s.PublishWatchdogStats(clock->NowUs());
     }
