@@ -28,6 +28,7 @@
 #include "mcl_node.hpp"
 #include "maploc/common/odometry_msg.hpp"
 #include "msg_convert.hpp"
+#include "vo_bridge.hpp"
 
 namespace maploc::mcl {
 namespace {
@@ -56,6 +57,7 @@ struct MclNodeParams {
   std::string pose_channel = "POSE_MCL";        // estimate output
   std::string particles_channel = "PARTICLES";  // decimated particle output
   map::MapParams map;               // how the OSM extract is compiled
+  VoBridgeParams vo_bridge;         // motion prior over LOST / missing / overdue VO
 
   template <typename A>
   void Serialize(A* a) {
@@ -68,6 +70,7 @@ struct MclNodeParams {
     a->Visit("pose_channel", &pose_channel, "", "output channel of the estimate (a second instance needs its own)");
     a->Visit("particles_channel", &particles_channel, "", "output channel of the decimated particles");
     a->VisitStruct("map", &map, "how the OSM extract is compiled (projection, tags, raster)");
+    a->VisitStruct("vo_bridge", &vo_bridge, "constant-velocity motion prior while VO is lost or silent");
   }
 };
 
@@ -90,6 +93,7 @@ class MclNode : public Module {
     filter_impl_ = MakeFilter(p_.filter == FilterKind::kRoad ? "road" : "pathmap", ctx);
     in_.landmarks.reserve(256);
     particles_.reserve(p_.particles_out);
+    bridge_ = VoBridge(p_.vo_bridge);
   }
 
   void Connect(Ports& ports) override {
@@ -104,22 +108,40 @@ class MclNode : public Module {
     c_out_of_map_ = ports.AddCounter("out_of_map");
     c_reinits_ = ports.AddCounter("reinits");
     c_updates_ = ports.AddCounter("measurement_updates");
+    c_bridges_ = ports.AddCounter("vo_bridged");       // increments predicted on the motion prior
+    c_bridged_ms_ = ports.AddCounter("vo_bridged_ms");  // time covered by them [ms]
+    c_tracks_nonfinite_ = ports.AddCounter("tracks_nonfinite");
     ports.SetPeriodic(p_.rate_hz_nominal);
   }
 
-  StepStatus Step(const StepContext&) noexcept override {
+  StepStatus Step(const StepContext& ctx) noexcept override {
     bool stepped = false;
     FilterOutput out;
-    while (vo_->Take()) {
+    OdometryIncrement feed[2];
+    int n_feed = 0, k_feed = 0;
+    // Each VO increment (and the bridge's fill-ins before or instead of it), then, when the VO
+    // is overdue, one bridged increment up to now (vo_bridge.hpp). A place match or a track set
+    // goes with the first increment at or after its own capture time.
+    for (;;) {
+      if (k_feed == n_feed) {
+        k_feed = 0;
+        if (vo_->Take())
+          n_feed = bridge_.OnVo(OdometryFromMsg(vo_->msg()), feed);
+        else if (!stepped && bridge_.OnSilence(ctx.now_us, &feed[0]))
+          n_feed = 1;
+        else
+          break;
+        if (n_feed == 0) continue;
+      }
       Stopwatch sw;
-      const vo_delta_t& v = vo_->msg();
-      in_.utime = v.utime;
+      const OdometryIncrement& inc = feed[k_feed++];
+      in_.utime = inc.utime;
       in_.has_vo = true;
-      in_.vo = OdometryFromMsg(v);
-      in_.has_place = TakePlaceFor(v.utime);
+      in_.vo = inc;
+      in_.has_place = TakePlaceFor(inc.utime);
       if (in_.has_place) in_.place = ToPlaceMatch(place_->msg());
       in_.landmarks.clear();
-      in_.has_landmarks = TakeTracksFor(v.utime);
+      in_.has_landmarks = TakeTracksFor(inc.utime);
       out = filter_impl_->Update(in_);
       PublishPose(out, sw.ElapsedMs());
       stepped = true;
@@ -130,8 +152,10 @@ class MclNode : public Module {
     *c_out_of_map_ = out.counters.out_of_map;
     *c_reinits_ = out.counters.reinits;
     *c_updates_ = out.counters.measurement_updates;
+    *c_bridges_ = bridge_.bridges();
+    *c_bridged_ms_ = bridge_.bridged_us() / 1000;
     if (p_.particles_out > 0) PublishParticles(out);
-    return StepStatus::kOk;
+    return bridge_.bridging() ? StepStatus::kDegraded : StepStatus::kOk;
   }
 
  private:
@@ -160,10 +184,18 @@ class MclNode : public Module {
     }
   }
 
-  void FillLandmarks(const landmark_tracks_t& t) {
+  /// The tracks' latest measurements as filter observations. NaN x_body/y_body is the landmarks
+  /// module's "not observed in this scan" (skipped); any other non-finite field the filter reads
+  /// (an infinite position, a NaN width or existence) is skipped and counted.
+  void FillLandmarks(const landmark_tracks_t& t) noexcept {
     in_.landmarks.clear();
     for (int i = 0; i < t.num && in_.landmarks.size() < in_.landmarks.capacity(); ++i) {
-      if (!std::isfinite(t.x_body[i]) || !std::isfinite(t.y_body[i])) continue;
+      if (std::isnan(t.x_body[i]) || std::isnan(t.y_body[i])) continue;  // not observed in this scan
+      if (!std::isfinite(t.x_body[i]) || !std::isfinite(t.y_body[i]) || !std::isfinite(t.width[i]) ||
+          !std::isfinite(t.existence[i])) {
+        ++*c_tracks_nonfinite_;
+        continue;
+      }
       LandmarkObservation o;
       o.track_id = t.track_id[i];
       o.x_body = t.x_body[i];
@@ -177,15 +209,21 @@ class MclNode : public Module {
   }
 
   void PublishPose(const FilterOutput& out, double step_ms) {
+    const bool bridging = bridge_.bridging();
     pose_mcl_t& m = pose_->msg();
     m.utime = out.utime;
-    m.state = static_cast<int8_t>(out.state);
+    m.state = bridging && out.state != FilterState::kNotInitialized ? pose_mcl_t::STATE_DEAD_RECKONING
+                                                                    : static_cast<int8_t>(out.state);
     m.mode = p_.filter == FilterKind::kRoad ? pose_mcl_t::MODE_ROAD : pose_mcl_t::MODE_PATHMAP;
     m.x = out.x;
     m.y = out.y;
     m.heading_rad = out.heading_rad;
+    if (out.counters.place_used > place_used_) bridge_.AbsoluteFix();
+    place_used_ = out.counters.place_used;
+    // After dead-reckoning, the filter's covariance plus the prior's own (vo_bridge.hpp).
+    const Eigen::Matrix3d cov = out.cov + bridge_.PriorCovariance(out.heading_rad);
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) m.cov[r * 3 + c] = out.cov(r, c);
+      for (int c = 0; c < 3; ++c) m.cov[r * 3 + c] = cov(r, c);
     m.scale_mean = static_cast<float>(out.scale_mean);
     m.scale_std = static_cast<float>(out.scale_std);
     m.on_road = out.on_road;
@@ -247,6 +285,9 @@ class MclNode : public Module {
   Output<particles_t>* parts_ = nullptr;
   int64_t *c_vo_rejected_ = nullptr, *c_place_rejected_ = nullptr, *c_out_of_map_ = nullptr,
           *c_reinits_ = nullptr, *c_updates_ = nullptr;
+  VoBridge bridge_;
+  int64_t *c_bridges_ = nullptr, *c_bridged_ms_ = nullptr, *c_tracks_nonfinite_ = nullptr;
+  int64_t place_used_ = 0;  // the filter's place_used counter at the previous step
 };
 
 }  // namespace
