@@ -14,6 +14,7 @@
 #include "maploc/common/data_dir.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/time.hpp"
+#include "maploc/gnss_fix_t.hpp"
 #include "maploc/landmark_tracks_t.hpp"
 #include "maploc/map/map.hpp"
 #include "maploc/mcl/filter.hpp"
@@ -45,6 +46,26 @@ const params::Choices<FilterKind>& FilterKindChoices() {
 // The node's own settings; the map's are the section `map:` (map::MapParams: projection, OSM
 // tags, raster), the filter's the sections `road:` (RoadMclParams) and `pathmap:`
 // (pathmap::PathMapConfig), read by the same archive.
+/// A known start pose (`init_pose:`): the filter initialises around it while not initialised.
+struct InitPoseParams {
+  bool enabled = false;
+  double x = 0.0, y = 0.0;         // map frame [m]
+  double heading_deg = 0.0;        // CCW from the map's x axis (east) [deg]
+  double sigma_m = 1.0;            // position std per axis [m]
+  double heading_sigma_deg = 3.0;  // [deg]
+
+  template <typename A>
+  void Serialize(A* a) {
+    using namespace params;
+    a->Visit("enabled", &enabled, "-", "start from this pose instead of waiting for a place match or GNSS");
+    a->Visit("x", &x, "m", "map-frame east of the start");
+    a->Visit("y", &y, "m", "map-frame north of the start");
+    a->Visit("heading_deg", &heading_deg, "deg", "heading CCW from east");
+    a->Visit("sigma_m", &sigma_m, "m", "position std per axis (0 = exact)", NonNegative());
+    a->Visit("heading_sigma_deg", &heading_sigma_deg, "deg", "heading std (0 = exact)", NonNegative());
+  }
+};
+
 struct MclNodeParams {
   std::string osm;                  // OSM extract of the map (required)
   FilterKind filter = FilterKind::kRoad;
@@ -58,6 +79,8 @@ struct MclNodeParams {
   std::string particles_channel = "PARTICLES";  // decimated particle output
   map::MapParams map;               // how the OSM extract is compiled
   VoBridgeParams vo_bridge;         // motion prior over LOST / missing / overdue VO
+  std::string gnss_channel = "GNSS";  // gnss_fix_t: initialises the filter (never needed after)
+  InitPoseParams init_pose;
 
   template <typename A>
   void Serialize(A* a) {
@@ -71,6 +94,8 @@ struct MclNodeParams {
     a->Visit("particles_channel", &particles_channel, "", "output channel of the decimated particles");
     a->VisitStruct("map", &map, "how the OSM extract is compiled (projection, tags, raster)");
     a->VisitStruct("vo_bridge", &vo_bridge, "constant-velocity motion prior while VO is lost or silent");
+    a->Visit("gnss_channel", &gnss_channel, "", "GNSS fixes that can initialise the filter (\"\" = none)");
+    a->VisitStruct("init_pose", &init_pose, "a known start pose");
   }
 };
 
@@ -88,12 +113,27 @@ class MclNode : public Module {
 #endif
     FilterContext ctx;
     ctx.osm_path = p_.osm;
-    ctx.shared_map = LoadMapCached(p_.osm, p_.map);
+    const std::shared_ptr<const map::Map> m = LoadMapCached(p_.osm, p_.map);
+    ctx.shared_map = m;
     ctx.params = ReadFilterSection(cfg);
     filter_impl_ = MakeFilter(p_.filter == FilterKind::kRoad ? "road" : "pathmap", ctx);
     in_.landmarks.reserve(256);
     particles_.reserve(p_.particles_out);
     bridge_ = VoBridge(p_.vo_bridge);
+    projection_ = m->projection();
+    const InitPoseParams& ip = p_.init_pose;
+    if (ip.enabled) {
+      const map::DistanceMap& dt = m->distance();
+      const Eigen::Vector2d c = (Eigen::Vector2d(ip.x, ip.y) - dt.origin_map()) / dt.resolution_m();
+      if (!(c.x() >= -0.5 && c.y() >= -0.5 && c.x() <= dt.width() - 0.5 && c.y() <= dt.height() - 0.5))
+        throw Error(cfg.Child("init_pose").Where("x") + ": the start pose (" + std::to_string(ip.x) + ", " +
+                    std::to_string(ip.y) + ") m lies outside the map of " + p_.osm);
+      in_.pose_prior.x = ip.x;
+      in_.pose_prior.y = ip.y;
+      in_.pose_prior.heading_rad = ip.heading_deg * M_PI / 180.0;
+      in_.pose_prior.sigma_m = ip.sigma_m;
+      in_.pose_prior.heading_sigma_rad = ip.heading_sigma_deg * M_PI / 180.0;
+    }
   }
 
   void Connect(Ports& ports) override {
@@ -101,6 +141,8 @@ class MclNode : public Module {
     place_ = ports.AddInput<place_match_t>("PLACE_MATCH", InputPolicy::Latest());
     // One track set per observed frame: a fifo, so two frames in one period both reach the filter.
     tracks_ = ports.AddInput<landmark_tracks_t>("LANDMARK_TRACKS", InputPolicy::Fifo(16));
+    if (!p_.gnss_channel.empty()) gnss_ = ports.AddInput<gnss_fix_t>(p_.gnss_channel, InputPolicy::Latest());
+    c_gnss_rejected_ = ports.AddCounter("gnss_rejected");
     pose_ = ports.AddOutput<pose_mcl_t>(p_.pose_channel);
     parts_ = ports.AddOutput<particles_t>(p_.particles_channel);
     c_vo_rejected_ = ports.AddCounter("vo_rejected");
@@ -142,7 +184,12 @@ class MclNode : public Module {
       if (in_.has_place) in_.place = ToPlaceMatch(place_->msg());
       in_.landmarks.clear();
       in_.has_landmarks = TakeTracksFor(inc.utime);
+      in_.has_fix = TakeFixFor(inc.utime);
+      // The start pose until the filter has initialised from it (or from anything else).
+      in_.has_pose_prior = p_.init_pose.enabled && !initialised_;
+      in_.pose_prior.utime = inc.utime;
       out = filter_impl_->Update(in_);
+      initialised_ = initialised_ || out.state != FilterState::kNotInitialized;
       PublishPose(out, sw.ElapsedMs());
       stepped = true;
     }
@@ -165,6 +212,36 @@ class MclNode : public Module {
     if (!place_held_ && place_->Take()) place_held_ = true;
     if (!place_held_ || place_->msg().utime > utime) return false;
     place_held_ = false;
+    return true;
+  }
+
+  // The newest GNSS fix measured at or before frame `utime`, in the map frame; a fix without a
+  // position or with a non-finite field is counted and dropped (the real-time loop never throws).
+  bool TakeFixFor(int64_t utime) {
+    if (!gnss_) return false;
+    if (!gnss_held_ && gnss_->Take()) gnss_held_ = true;
+    if (!gnss_held_ || gnss_->msg().utime > utime) return false;
+    gnss_held_ = false;
+    const gnss_fix_t& g = gnss_->msg();
+    const bool usable = g.fix_type != gnss_fix_t::FIX_NONE && std::isfinite(g.latitude_deg) &&
+                        std::isfinite(g.longitude_deg) && std::abs(g.latitude_deg) <= 90.0 &&
+                        std::abs(g.longitude_deg) <= 180.0 && std::isfinite(g.cov_enu[0]) &&
+                        std::isfinite(g.cov_enu[1]) && std::isfinite(g.cov_enu[3]) && std::isfinite(g.cov_enu[4]) &&
+                        g.cov_enu[0] >= 0 && g.cov_enu[4] >= 0;
+    if (!usable) {
+      ++*c_gnss_rejected_;
+      return false;
+    }
+    try {
+      const Eigen::Vector2d p = projection_.Forward({g.latitude_deg, g.longitude_deg});
+      in_.fix.utime = g.utime;
+      in_.fix.x = p.x();
+      in_.fix.y = p.y();
+      in_.fix.cov << g.cov_enu[0], g.cov_enu[1], g.cov_enu[3], g.cov_enu[4];
+    } catch (...) {
+      ++*c_gnss_rejected_;
+      return false;
+    }
     return true;
   }
 
@@ -278,6 +355,11 @@ class MclNode : public Module {
   FilterInput in_;
   std::vector<ParticlePose> particles_;
   bool place_held_ = false, tracks_held_ = false;  // taken, not yet due (newer than the frame)
+  bool gnss_held_ = false;
+  bool initialised_ = false;  // the filter has left NOT_INITIALIZED once (the start pose is spent)
+  Input<gnss_fix_t>* gnss_ = nullptr;
+  int64_t* c_gnss_rejected_ = nullptr;
+  map::Projection projection_;
   Input<vo_delta_t>* vo_ = nullptr;
   Input<place_match_t>* place_ = nullptr;
   Input<landmark_tracks_t>* tracks_ = nullptr;

@@ -589,6 +589,22 @@ bool RoadMcl::TryInitialise(const FilterInput& in, bool place_ok, double scale_p
   return in.has_fix && InitFromFix(in.fix, scale_prior);
 }
 
+// Gaussian log-likelihood of each particle's position under the fix, with the fix's larger
+// sigma but at least init_sigma_m (a biased receiver), added to the pending log-weights that
+// the next measurement update applies.
+void RoadMcl::AddFixLikelihood(const PositionFix& fix) {
+  if (!std::isfinite(fix.x) || !std::isfinite(fix.y) || !fix.cov.allFinite()) return;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(0.5 * (fix.cov + fix.cov.transpose()));
+  const double sigma = std::max(params_.init_sigma_m, std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff())));
+  const double inv2s2 = 1.0 / (2.0 * sigma * sigma);
+  if (pending_log_w_.size() != x_.size()) pending_log_w_.assign(x_.size(), 0.0);
+  for (size_t i = 0; i < x_.size(); ++i) {
+    const double dx = x_[i] - fix.x, dy = y_[i] - fix.y;
+    pending_log_w_[i] -= (dx * dx + dy * dy) * inv2s2;
+  }
+  ++counters_.fix_used;
+}
+
 // A GNSS fix: like a place match without a heading, spread by the fix's own uncertainty (its
 // larger axis) but never narrower than init_sigma_m, so a fix whose bias exceeds its reported
 // sigma still has the truth inside the 3 sigma disc in most cases.
@@ -654,6 +670,9 @@ void RoadMcl::ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* ou
     if (pending_log_w_.size() != x_.size()) pending_log_w_.assign(x_.size(), 0.0);
     term_->AddLogLikelihood(in, x_.data(), y_.data(), h_.data(), x_.size(), pending_log_w_.data());
   }
+  // ---- a position fix while the cloud has not converged: weighs the hypotheses (a single fix
+  // leaves the driving direction open; the next ones decide it). Once OK the fixes are not used.
+  if (in.has_fix && state_ != FilterState::kOk && !x_.empty()) AddFixLikelihood(in.fix);
   // ---- measurement (on road only, every update_spacing_m) ----
   if (on_road_ && window_.since_update_m() >= params_.update_spacing_m && window_.window_m() >= params_.min_window_m) {
     MeasurementUpdate();

@@ -160,3 +160,38 @@ TEST_CASE("maploc eval runs the setup's modules on a scenario and scores the rec
     CHECK(a == b);
   }
 }
+
+TEST_CASE("the mcl module starts from a start pose or a GNSS fix without place recognition", "[mcl][eval][gnss]") {
+  const std::string dir = DataDir();
+  const std::string maploc_bin = std::string(MAPLOC_BINARY_DIR) + "/bin/maploc";
+  const std::string calib = std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_06/calib.txt";
+  const auto eval = [&](const std::string& name, std::vector<std::string> extra) {
+    std::vector<std::string> argv = {maploc_bin, "eval", "--data", dir, "--seq", "06", "--pr-rate", "0", "--no-png",
+                                     "--out", std::string(MAPLOC_BINARY_DIR) + "/mcl_eval_test_data/" + name,
+                                     "--config", std::string(MAPLOC_SOURCE_DIR) + "/config/kitti_stereo.yaml",
+                                     "--param", "modules.vo.calib=" + calib};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    const runtime::ProcessResult r = runtime::RunCaptured(argv, 300);
+    INFO(r.out << r.err);
+    REQUIRE(r.exit_code == 0);
+    return r.out;
+  };
+  SECTION("exact start pose") {
+    const std::string out = eval("init_exact", {"--init-pose", "0"});
+    // No place match at all: the pose is the only absolute input. Particles start exactly at the
+    // truth; ~44 m of VO at 2.5 % (+ the road's pull, which only helps) stays within 5 sigma of
+    // the VO drift: 5 * 0.025 * 44 = 5.5 m.
+    CHECK(ResultValue(out, "all_after_init_max_m") < 5.5);
+  }
+  SECTION("GNSS fixes, biased") {
+    // 1 Hz fixes, 3 m noise, 3 m bias: the filter initialises on the roads within 3 sigma
+    // (init_sigma_m 7 m) of the first fix; afterwards the drift of <= 44 m of VO adds 5.5 m:
+    // the bound is 3 * 7 + 5.5 m.
+    const std::string out = eval("init_gnss", {"--gnss-rate", "1", "--gnss-sigma", "3", "--gnss-bias", "3"});
+    CHECK(ResultValue(out, "all_after_init_max_m") < 26.5);
+  }
+  SECTION("nothing absolute: the filter stays not initialised") {
+    const std::string out = eval("init_none", {});
+    CHECK(out.find("\"all_after_init_max_m\": null") != std::string::npos);
+  }
+}

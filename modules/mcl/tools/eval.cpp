@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <random>
 
 #include <fmt/format.h>
 #include <opencv2/core.hpp>
@@ -34,6 +35,8 @@ struct EvalOptions {
   std::string data, seq = "00", vo = "stereo", mode, out, log, config;
   std::vector<std::string> params;  // --param
   bool ugd = true;                  // mono: also run the UGD baseline (Fig. 2)
+  double init_pose_sigma_m = -1;    // --init-pose: >= 0 starts the filters from the true pose + noise
+  double init_heading_sigma_deg = -1;
   bool png = true;
   ScenarioParams scenario;
 };
@@ -488,6 +491,23 @@ void PrintResultLine(const EvalRun& x) {
   PrintResult(j);
 }
 
+// --init-pose SIGMA: the drive's first true pose, displaced by one draw of N(0, SIGMA^2) per axis
+// and N(0, heading_sigma^2) (seeded by --seed), given to the filters with that uncertainty.
+void SetInitPose(const EvalOptions& opt, const Drive& drive, EvalConfigRequest* q) {
+  const SE2& T = drive.T_map_body.front();
+  std::mt19937_64 rng(opt.scenario.seed ^ 0x5bd1e995ULL);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const double hs = opt.init_heading_sigma_deg >= 0 ? opt.init_heading_sigma_deg : (opt.init_pose_sigma_m > 0 ? 2.0 : 0.0);
+  q->init_pose = true;
+  q->init_x = T.x + opt.init_pose_sigma_m * n01(rng);
+  q->init_y = T.y + opt.init_pose_sigma_m * n01(rng);
+  q->init_heading_deg = T.theta * 180.0 / M_PI + hs * n01(rng);
+  q->init_sigma_m = opt.init_pose_sigma_m;
+  q->init_heading_sigma_deg = hs;
+  fmt::print("  start pose: ({:.2f}, {:.2f}) m, {:.1f} deg; the truth plus N(0, {:.2f} m), N(0, {:.1f} deg)\n", q->init_x,
+             q->init_y, q->init_heading_deg, opt.init_pose_sigma_m, hs);
+}
+
 void RunEval(const EvalOptions& opt, int* exit_code) {
   EvalRun x;
   x.opt = opt;
@@ -510,6 +530,7 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
   q.mono = x.mono;
   q.ugd = opt.ugd;
   q.params = opt.params;
+  if (opt.init_pose_sigma_m >= 0) SetInitPose(opt, drive, &q);
   const EvalConfig ec = BuildEvalConfig(q);
   x.config_file = q.config_path;
   x.ef.names = ec.instances.labels;
@@ -574,6 +595,13 @@ void RegisterEvalCli(cli::Cli& cli) {
                   "short form road.KEY=V / pathmap.KEY=V: every mcl instance running that filter (repeatable)");
   cmd->add_flag("!--no-ugd", o->ugd, "Mono: do not run the UGD baseline");
   cmd->add_flag("!--no-png", o->png, "Skip the PNGs");
+  cmd->add_option("--init-pose", o->init_pose_sigma_m,
+                  "Start every filter from the drive's first true pose displaced by N(0, SIGMA^2) per axis [m]\n"
+                  "(0 = exact), with that uncertainty (modules.<mcl>.init_pose); place matches and GNSS then only correct")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--init-heading-sigma", o->init_heading_sigma_deg,
+                  "--init-pose: heading noise and uncertainty [deg] (default 2, or 0 with an exact pose)")
+      ->check(CLI::NonNegativeNumber);
   AddScenarioOptions(cmd, &o->scenario, &o->vo);
   cmd->callback([&cli, o] { RunEval(*o, &cli.exit_code); });
 }

@@ -9,6 +9,7 @@
 #include "maploc/mcl/pathmap/pathmap_config.hpp"
 #include "maploc/mcl/road_mcl.hpp"
 #include "maploc/runtime/params.hpp"
+#include "maploc/common/strings.hpp"
 #include "mcl_tools.hpp"
 
 namespace maploc::mcl {
@@ -87,6 +88,15 @@ class EvalConfigBuilder {
     in_.filters.push_back(filter);
     in_.channels.push_back(channel);
     ov_.push_back("modules." + name + ".osm=" + q_.osm);
+    if (q_.init_pose) {
+      const std::string ip = "modules." + name + ".init_pose.";
+      ov_.push_back(ip + "enabled=true");
+      ov_.push_back(ip + "x=" + ShortestText(q_.init_x));
+      ov_.push_back(ip + "y=" + ShortestText(q_.init_y));
+      ov_.push_back(ip + "heading_deg=" + ShortestText(q_.init_heading_deg));
+      ov_.push_back(ip + "sigma_m=" + ShortestText(q_.init_sigma_m));
+      ov_.push_back(ip + "heading_sigma_deg=" + ShortestText(q_.init_heading_sigma_deg));
+    }
     const std::string s = std::to_string(q_.seed);
     if (filter == "road") {
       ov_.push_back("modules." + name + ".road.seed=" + s);

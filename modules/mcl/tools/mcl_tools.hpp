@@ -36,6 +36,9 @@ struct EvalConfigRequest {
   uint64_t seed = 1;
   bool mono = false, ugd = true;
   std::vector<std::string> params;  // --param
+  // --init-pose: every mcl instance starts from this pose (modules.<m>.init_pose).
+  bool init_pose = false;
+  double init_x = 0, init_y = 0, init_heading_deg = 0, init_sigma_m = 0, init_heading_sigma_deg = 0;
 };
 struct EvalConfig {
   std::string file;

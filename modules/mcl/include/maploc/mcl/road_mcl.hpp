@@ -278,6 +278,7 @@ class RoadMcl : public LocalizationFilter {
   bool AcceptPlace(const FilterInput& in);
   bool TryInitialise(const FilterInput& in, bool place_ok, double scale_prior);
   bool InitFromFix(const PositionFix& fix, double scale_prior);
+  void AddFixLikelihood(const PositionFix& fix);
   void ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* out);
   void UpdateState(const FilterOutput& out);
   void MutualCheck(const PlaceMatch& place, FilterOutput* out);
