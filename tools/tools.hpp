@@ -8,4 +8,5 @@ void RegisterRig2Lcm(cli::Cli& cli);
 void RegisterTop(cli::Cli& cli);
 void RegisterSpy(cli::Cli& cli);
 void RegisterBenchRuntime(cli::Cli& cli);
+void RegisterBenchLoad(cli::Cli& cli);
 }  // namespace maploc::tools

@@ -8,5 +8,6 @@ void RegisterToolsCli(cli::Cli& cli) {
   tools::RegisterTop(cli);
   tools::RegisterSpy(cli);
   tools::RegisterBenchRuntime(cli);
+  tools::RegisterBenchLoad(cli);
 }
 }  // namespace maploc
