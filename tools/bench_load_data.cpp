@@ -177,6 +177,7 @@ PreparedData PrepareLoadData(const DataOptions& o) {
   so.num_cameras = kPanoCameras;
   so.size = {kPanoWidth, kPanoHeight};
   so.max_frames = d.source_frames;
+  so.png_compression = 1;  // 240 images of 1024 x 768 in a temporary folder: level 9 takes minutes
   camera::WriteKittiStandInRig(so);
   d.steps.push_back(fmt::format("rig standin --kitti {} --width {} --height {} --max-frames {} --out {}", o.kitti_dir,
                                 kPanoWidth, kPanoHeight, d.source_frames, so.out_dir) + lap());

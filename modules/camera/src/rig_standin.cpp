@@ -75,7 +75,9 @@ size_t WriteKittiStandInRig(const StandInOptions& o) {
   }
   WriteRigCalibration(o.out_dir + "/rig.txt", cams);
   const auto& files = o.right_eye ? seq.right_images : seq.left_images;
-  const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 9};
+  if (o.png_compression < 0 || o.png_compression > 9)
+    throw Error("rig standin: PNG compression must be 0-9, got " + std::to_string(o.png_compression));
+  const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, o.png_compression};
   for (size_t i = 0; i < n; ++i) {
     const cv::Mat img = cv::imread(files[i], cv::IMREAD_GRAYSCALE);
     if (img.empty()) throw Error(files[i] + ": cannot decode image");

@@ -30,6 +30,7 @@ struct StandInOptions {
   ImageSize size{160, 120};      // per-camera image size [px]
   int max_frames = 0;            // 0 = all frames
   std::string gps_csv;           // per-frame GNSS CSV; "" = kitti_dir/gps.csv when it exists
+  int png_compression = 9;       // PNG level 0-9: 9 for folders that are kept, 1 for large temporary ones [-]
 };
 
 /// Writes the rig folder (rig.txt, cam0..camN-1/, times.txt, poses.txt of the eye, gps.csv);
