@@ -219,13 +219,13 @@ int64_t Counter(const module_stats_t& s, const std::string& name) {
 }
 
 void PrintTable(const Recording& rec, int64_t measure_from_us, JsonObject* res, int64_t* misses, int64_t* drops) {
-  std::printf("\n%-9s %7s %8s %8s %8s %8s %9s %9s %7s %6s %9s\n", "module", "steps", "step p50", "p99 med",
-              "p99 worst", "max", "late p99", "e2e p99", "misses", "drops", "received");
+  std::printf("\n%-9s %7s %8s %8s %9s %8s %9s %8s %9s %7s %6s %9s\n", "module", "steps", "step p50", "p99 med",
+              "p99 worst", "max", "late p99", "e2e p99", "e2e worst", "misses", "drops", "received");
   for (size_t m = 0; m < kModules.size(); ++m) {
     const ModuleRow r = Summarise(rec.stats[m], measure_from_us);
-    std::printf("%-9s %7lld %8.2f %8.2f %9.2f %8.2f %9.2f %9.2f %7lld %6lld %9lld\n", kModules[m].c_str(),
+    std::printf("%-9s %7lld %8.2f %8.2f %9.2f %8.2f %9.2f %8.2f %9.2f %7lld %6lld %9lld\n", kModules[m].c_str(),
                 static_cast<long long>(r.steps), r.step_p50, r.step_p99_median, r.step_p99_worst, r.step_max,
-                r.lateness_p99_worst, r.latency_p99_worst, static_cast<long long>(r.misses),
+                r.lateness_p99_worst, r.latency_p99_median, r.latency_p99_worst, static_cast<long long>(r.misses),
                 static_cast<long long>(r.dropped), static_cast<long long>(r.received));
     *misses += r.misses;
     *drops += r.dropped;
@@ -235,14 +235,16 @@ void PrintTable(const Recording& rec, int64_t measure_from_us, JsonObject* res, 
     res->Add("steps_" + k, static_cast<long long>(r.steps));
     res->Add("deadline_misses_" + k, static_cast<long long>(r.misses));
     res->Add("drops_" + k, static_cast<long long>(r.dropped));
+    if (k == "vo") res->Add("vo_stats_e2e_p99_median_ms", static_cast<double>(r.latency_p99_median));
     if (k == "mcl") {
       res->Add("mcl_stats_e2e_p99_worst_ms", static_cast<double>(r.latency_p99_worst));
       res->Add("mcl_stats_e2e_p99_median_ms", static_cast<double>(r.latency_p99_median));
     }
   }
   std::printf("(step and e2e [ms] over the 1 s STATS reports after the warm-up: p50 = median of the reports' p50,\n"
-              " p99 med / worst = median / largest report p99, late = wake-up lateness; misses, drops, received:\n"
-              " totals since start, all inputs of the module)\n");
+              " p99 med / worst = median / largest report p99, late = wake-up lateness (largest report p99), e2e =\n"
+              " publish time - capture time of the source sample (median / largest report p99); misses, drops,\n"
+              " received: totals since start, all inputs of the module)\n");
   const module_stats_t& vo = rec.last[2];
   const module_stats_t& mcl = rec.last[4];
   std::printf("vo lost %lld, degraded %lld; mcl reinits %lld, measurement updates %lld; PLACE_MATCH %lld (%lld confident)\n",
@@ -350,7 +352,7 @@ int RunLoad(const Args& a) {
   res.Add("runtime_exit_code", code);
   res.AddBool("targets_met", misses == 0 && p99 <= 100.0 && rss_ok);
   if (!a.stats_log.empty()) std::printf("STATS_* and POSE_MCL recorded: maploc top --log %s\n", a.stats_log.c_str());
-  if (!a.keep) fs::remove_all(work);
+  if (!a.keep && a.work.empty()) fs::remove_all(work);  // a --work folder is the caller's, kept for reuse
   PrintResult(res);
   return code;
 }
@@ -370,8 +372,8 @@ void RegisterBenchLoad(cli::Cli& cli) {
   c->add_option("--warmup", a->warmup_s, "warm-up excluded from latencies and the RSS start [s]")->check(CLI::NonNegativeNumber)->capture_default_str();
   c->add_option("--kitti", a->kitti, "KITTI odometry folder with gps.csv (the frames)")->capture_default_str();
   c->add_option("--osm", a->osm, "OSM extract of the drive (mcl's map, the database's frame)")->capture_default_str();
-  c->add_option("--work", a->work, "folder for the prepared data (default: a temporary folder)");
-  c->add_flag("--keep", a->keep, "keep the work folder");
+  c->add_option("--work", a->work, "folder for the prepared data, kept and reused by the next run (default: a temporary folder)");
+  c->add_flag("--keep", a->keep, "keep the temporary folder");
   c->add_option("--stats-log", a->stats_log, "record STATS_* and POSE_MCL here (view with `maploc top --log`)");
   c->add_option("--param", a->params, "PATH=VALUE override of the generated config (e.g. modules.mcl.rate_hz=0)");
   c->callback([a, &cli] { cli.exit_code = RunLoad(*a); });
