@@ -100,3 +100,10 @@ if(MAPLOC_BUILD_TESTS)
     DEPS maploc_runtime maploc_camera maploc_placerec maploc_lcmtypes opencv_imgcodecs)
   add_dependencies(rig_placedb_test maploc)
 endif()
+
+if(MAPLOC_BUILD_TESTS)
+  # `maploc bench load` on the bundled frames: the rig's sizes, the scaled calibration, the whole
+  # chain stepping, RESULT's fields; bad options. Runs the real-time chain for a few seconds.
+  maploc_add_test(bench_load_test SOURCES bench_load_test.cpp DEPS maploc_runtime maploc_common maploc_lcmtypes)
+  add_dependencies(bench_load_test maploc)
+endif()
