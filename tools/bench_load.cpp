@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <chrono>
@@ -27,6 +28,7 @@
 #include "maploc/module_stats_t.hpp"
 #include "maploc/place_match_t.hpp"
 #include "maploc/pose_mcl_t.hpp"
+#include "maploc/vo_delta_t.hpp"
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/registry.hpp"
 #include "maploc/runtime/runtime.hpp"
@@ -54,9 +56,13 @@ struct StatsSample {
   float step_p50 = 0, step_p99 = 0, step_max = 0, lateness_p99 = 0, latency_p99 = 0, latency_max = 0;
 };
 
+/// One POSE_MCL: capture -> bus, split at the VO_DELTA it used (-1 when that one was not seen).
 struct LatencySample {
   int64_t t_us = 0;
-  double ms = 0;
+  double ms = 0;        // capture -> POSE_MCL
+  double vo_ms = -1;    // capture -> VO_DELTA on the bus
+  double wait_ms = -1;  // VO_DELTA on the bus -> the filter's step starts (mailbox, the period's wait)
+  double step_ms = 0;   // the filter's step (pose_mcl_t.step_ms)
 };
 
 /// What the probe records; written by the probe's thread while the runtime runs, read after.
@@ -80,6 +86,7 @@ class ProbeModule : public Module {
       channels_.push_back(ch);
     }
     pose_ = ports.AddInput<pose_mcl_t>("POSE_MCL", InputPolicy::Fifo(256));
+    vo_ = ports.AddInput<vo_delta_t>("VO_DELTA", InputPolicy::Fifo(256));
     place_ = ports.AddInput<place_match_t>("PLACE_MATCH", InputPolicy::Fifo(64));
     buf_.reserve(1 << 16);
   }
@@ -102,10 +109,17 @@ class ProbeModule : public Module {
         r.last[m] = s;
         Log(channels_[m], s);
       }
+    while (vo_->Take()) vo_seen_[static_cast<size_t>(vo_->msg().seq) % vo_seen_.size()] = {vo_->msg().utime, vo_->recv_utime()};
     while (pose_->Take()) {
       const pose_mcl_t& p = pose_->msg();
+      LatencySample x{pose_->recv_utime(), (pose_->recv_utime() - p.utime) * 1e-3, -1, -1, p.step_ms};
+      for (const auto& v : vo_seen_)
+        if (v[0] == p.utime) {
+          x.vo_ms = (v[1] - p.utime) * 1e-3;
+          x.wait_ms = (pose_->recv_utime() - v[1]) * 1e-3 - p.step_ms;
+        }
       if (r.latency.size() < r.latency.capacity())
-        r.latency.push_back({pose_->recv_utime(), (pose_->recv_utime() - p.utime) * 1e-3});
+        r.latency.push_back(x);
       else
         ++r.latency_overflow;
       Log("POSE_MCL", p);
@@ -128,6 +142,8 @@ class ProbeModule : public Module {
   std::vector<Input<module_stats_t>*> stats_;
   std::vector<std::string> channels_;
   Input<pose_mcl_t>* pose_ = nullptr;
+  Input<vo_delta_t>* vo_ = nullptr;
+  std::array<std::array<int64_t, 2>, 64> vo_seen_{};  // (utime, bus receive time) of recent VO_DELTAs
   Input<place_match_t>* place_ = nullptr;
   std::vector<uint8_t> buf_;
 };
@@ -293,6 +309,20 @@ void AddLatency(const Recording& rec, int64_t measure_from_us, JsonObject* res, 
   res->Add("p99_latency_ms", *p99).Add("p50_latency_ms", ms.empty() ? std::nan("") : Percentile(ms, 50));
   res->Add("max_latency_ms", ms.empty() ? std::nan("") : Percentile(ms, 100));
   res->Add("latency_samples", static_cast<long long>(ms.size())).Add("latency_over_100ms", static_cast<long long>(over));
+  std::vector<double> vo, wait, step;
+  for (const auto& s : rec.latency)
+    if (s.t_us >= measure_from_us && s.vo_ms >= 0) {
+      vo.push_back(s.vo_ms);
+      wait.push_back(s.wait_ms);
+      step.push_back(s.step_ms);
+    }
+  if (vo.empty()) return;
+  std::printf("  split at the VO_DELTA used (%zu poses): capture -> VO_DELTA p50 %.1f / p99 %.1f ms; VO_DELTA -> filter "
+              "step (waiting for the filter's period) p50 %.1f / p99 %.1f ms; filter step p50 %.1f / p99 %.1f ms\n",
+              vo.size(), Percentile(vo, 50), Percentile(vo, 99), Percentile(wait, 50), Percentile(wait, 99),
+              Percentile(step, 50), Percentile(step, 99));
+  res->Add("vo_p99_ms", Percentile(vo, 99)).Add("mcl_wait_p50_ms", Percentile(wait, 50));
+  res->Add("mcl_wait_p99_ms", Percentile(wait, 99)).Add("mcl_step_p99_ms", Percentile(step, 99));
 }
 
 int RunLoad(const Args& a) {
