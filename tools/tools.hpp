@@ -7,4 +7,5 @@ void RegisterKitti2Lcm(cli::Cli& cli);
 void RegisterTop(cli::Cli& cli);
 void RegisterSpy(cli::Cli& cli);
 void RegisterBenchRuntime(cli::Cli& cli);
+void RegisterView(cli::Cli& cli);  // tools/view
 }  // namespace maploc::tools

@@ -7,5 +7,6 @@ void RegisterToolsCli(cli::Cli& cli) {
   tools::RegisterTop(cli);
   tools::RegisterSpy(cli);
   tools::RegisterBenchRuntime(cli);
+  tools::RegisterView(cli);
 }
 }  // namespace maploc
