@@ -21,6 +21,18 @@ if(MAPLOC_BUILD_TESTS)
 endif()
 
 if(MAPLOC_BUILD_TESTS)
+  # `maploc view`: state and raw HTTP in-process; the page in headless Chromium over a log and
+  # live over udpm in a private network namespace (skipped without chromium / namespaces).
+  maploc_add_test(view_test SOURCES view_test.cpp DEPS maploc_view)
+  foreach(_mode log udpm)
+    add_test(NAME integration:view_browser_${_mode}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/view_browser.sh ${_mode} $<TARGET_FILE:maploc> ${CMAKE_SOURCE_DIR}
+              ${CMAKE_BINARY_DIR}/tests/view_${_mode})
+    set_tests_properties(integration:view_browser_${_mode} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 240)
+  endforeach()
+endif()
+
+if(MAPLOC_BUILD_TESTS)
   add_test(NAME integration:sigint_clean_shutdown
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sigint_shutdown.sh $<TARGET_FILE:maploc> ${CMAKE_BINARY_DIR}/tests/sigint)
   set_tests_properties(integration:sigint_clean_shutdown PROPERTIES TIMEOUT 60)

@@ -6,7 +6,7 @@ NUL-terminated JSON), so no WebSocket library is needed. The page's event stream
 which keeps --dump-dom with a virtual-time budget from finishing; the protocol reads the DOM of
 the running page instead.
 
-usage: view_browser.py URL --min-poses N [--timeout S] [--screenshot PNG] [--width W --height H]
+usage: view_browser.py URL --min-poses N [--min-health M] [--timeout S] [--screenshot PNG]
 Prints `pose updates: N, frames: F, time: ...` and exits 0 when the page counted at least N pose
 updates within the timeout, 1 otherwise, 77 when no Chromium is installed.
 """
@@ -77,6 +77,7 @@ def main():
     ap.add_argument("url")
     ap.add_argument("--min-poses", type=int, default=1)
     ap.add_argument("--timeout", type=float, default=30.0)
+    ap.add_argument("--min-health", type=int, default=0, help="modules the health panel must list")
     ap.add_argument("--screenshot", default="")
     ap.add_argument("--width", type=int, default=1280)
     ap.add_argument("--height", type=int, default=800)
@@ -96,7 +97,8 @@ def main():
             expr = ("JSON.stringify({poses: Number(document.getElementById('pose-updates').textContent), "
                     "frames: Number(document.getElementById('frames').textContent), "
                     "time: document.getElementById('time').textContent, "
-                    "conn: document.getElementById('conn').textContent})")
+                    "conn: document.getElementById('conn').textContent, "
+                    "health: document.querySelectorAll('#health tr.module').length})")
             state = {}
             deadline = time.time() + a.timeout
             while time.time() < deadline:
@@ -104,12 +106,13 @@ def main():
                 value = r.get("result", {}).get("value")
                 if value:
                     state = json.loads(value)
-                    if state["poses"] >= a.min_poses:
+                    if state["poses"] >= a.min_poses and state["health"] >= a.min_health:
                         break
                 time.sleep(0.5)
             print(f"pose updates: {state.get('poses')}, frames: {state.get('frames')}, "
-                  f"time: {state.get('time')}, stream: {state.get('conn')}")
-            ok = state.get("poses", 0) >= a.min_poses
+                  f"modules in the health panel: {state.get('health')}, time: {state.get('time')}, "
+                  f"stream: {state.get('conn')}")
+            ok = state.get("poses", 0) >= a.min_poses and state.get("health", 0) >= a.min_health
             if a.screenshot:
                 time.sleep(0.5)  # one more frame drawn
                 png = dt.call("Page.captureScreenshot", {"format": "png"}, session)["data"]

@@ -325,15 +325,26 @@ int ViewServer::Bind() {
 
 void ViewServer::Serve() {
   if (port_ < 0) Bind();
+  serving_ = true;
+  if (stopping_.load()) {
+    serving_ = false;
+    return;
+  }
   ticker_ = std::thread([this] { Tick(); });
   if (bus_) live_ = std::thread([this] { LiveLoop(); });
   http_->listen_after_bind();
+  serving_ = false;
 }
 
 void ViewServer::Stop() {
-  if (stopping_.exchange(true)) return;
+  stopping_ = true;
   cv_.notify_all();
-  if (http_) http_->stop();
+  // httplib's stop() only acts once the listen loop runs: repeat it until Serve() has returned,
+  // so a Stop() that comes while Serve() is starting is not lost.
+  while (serving_.load()) {
+    http_->stop();
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
 }
 
 }  // namespace maploc::view

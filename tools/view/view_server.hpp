@@ -88,6 +88,7 @@ class ViewServer {
   int Bind();
   /// Serves until Stop() (from another thread or a signal watcher).
   void Serve();
+  /// Ends Serve() (waits until it returns when it is running); safe from any thread but Serve()'s.
   void Stop();
   /// One line: what is viewed (log / URL, events, duration, map roads).
   std::string Describe() const;
@@ -116,6 +117,7 @@ class ViewServer {
   int clients_ = 0;
   bool autoplay_ = true;  // a log starts playing when the first page connects
   std::atomic<bool> stopping_{false};
+  std::atomic<bool> serving_{false};  // Serve() is between its start and the end of listening
   std::thread ticker_, live_;
   int port_ = -1;
 };

@@ -192,7 +192,7 @@ bool ViewState::Observe(const std::string& channel, const uint8_t* data, size_t 
       const double a = m.cov[i][0], b = m.cov[i][1], d = m.cov[i][2];
       const double xx = c * c * a - 2 * c * s * b + s * s * d, yy = s * s * a + 2 * c * s * b + c * c * d,
                    xy = c * s * (a - d) + (c * c - s * s) * b;
-      landmarks_.push_back(Point2{static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(xx),
+      landmarks_.push_back(DrawPoint{static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(xx),
                                   static_cast<float>(xy), static_cast<float>(yy), m.track_id[i]});
     }
   } else if (channel == "MAP_UPDATE") {
@@ -201,7 +201,7 @@ bool ViewState::Observe(const std::string& channel, const uint8_t* data, size_t 
     ++counts_.map_update;
     features_.clear();
     for (int i = 0; i < m.num; ++i)
-      features_.push_back(Point2{static_cast<float>(m.x[i]), static_cast<float>(m.y[i]), m.cov[i][0], m.cov[i][1],
+      features_.push_back(DrawPoint{static_cast<float>(m.x[i]), static_cast<float>(m.y[i]), m.cov[i][0], m.cov[i][1],
                                  m.cov[i][2], m.feature_id[i]});
   } else if (channel == "CONFIG") {
     ObserveConfig(data, size);
@@ -290,11 +290,11 @@ std::string ViewState::Frame(TrailCursor* cursor, int64_t now_us, const std::str
     fmt::format_to(std::back_inserter(out), ",{},{}]", p.confident ? 1 : 0, p.t_us);
   }
   out += "],";
-  for (const auto& [name, pts] : {std::pair<const char*, const std::vector<Point2>*>{"landmarks", &landmarks_},
-                                  std::pair<const char*, const std::vector<Point2>*>{"features", &features_}}) {
+  for (const auto& [name, pts] : {std::pair<const char*, const std::vector<DrawPoint>*>{"landmarks", &landmarks_},
+                                  std::pair<const char*, const std::vector<DrawPoint>*>{"features", &features_}}) {
     fmt::format_to(std::back_inserter(out), "\"{}\":[", name);
     for (size_t i = 0; i < pts->size(); ++i) {
-      const Point2& q = (*pts)[i];
+      const DrawPoint& q = (*pts)[i];
       if (i > 0) out += ',';
       out += '[';
       Num(&out, q.x, 2), out += ',', Num(&out, q.y, 2), out += ',', Num(&out, q.cxx, 4), out += ',';

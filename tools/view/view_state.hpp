@@ -43,6 +43,12 @@ struct DrawPose {
   int num_particles = 0;
 };
 
+/// A map-frame point with its (x, y) covariance: a landmark (id = track) or a feature (id = feature).
+struct DrawPoint {
+  float x, y, cxx, cxy, cyy;  // [m], [m^2]
+  int id;
+};
+
 struct Trail {
   std::vector<float> xy;  // x0, y0, x1, y1, ... [m]
   int generation = 0;     // changes when points were dropped (a page must fetch it again)
@@ -97,6 +103,8 @@ class ViewState {
   size_t num_particles_drawn() const { return particles_x_.size(); }
   int particles_total() const { return particles_total_; }
   size_t num_place_matches() const { return places_.size(); }
+  const std::vector<DrawPoint>& landmarks() const { return landmarks_; }
+  const std::vector<DrawPoint>& features() const { return features_; }
   const std::map<std::string, ModuleHealth>& health() const { return health_; }
   /// The OSM path of the filter in the newest CONFIG message ("" if none): modules.mcl.osm.
   const std::string& config_osm() const { return config_osm_; }
@@ -106,10 +114,6 @@ class ViewState {
     float x, y, confidence, probability;
     bool confident;
     int64_t t_us;
-  };
-  struct Point2 {
-    float x, y, cxx, cxy, cyy;
-    int id;
   };
   void ObserveStats(const uint8_t* data, size_t size, int64_t t_us);
   void ObserveConfig(const uint8_t* data, size_t size);
@@ -121,7 +125,7 @@ class ViewState {
   std::vector<float> particles_x_, particles_y_, particles_w_;
   int particles_total_ = 0;
   std::deque<Place> places_;
-  std::vector<Point2> landmarks_, features_;
+  std::vector<DrawPoint> landmarks_, features_;
   std::map<std::string, ModuleHealth> health_;
   std::string config_osm_;
 };

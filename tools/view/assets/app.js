@@ -188,7 +188,7 @@ function panel(f) {
     let h = '<tr><th>module</th><th>p99 ms</th><th>miss</th><th>drop</th><th>gap</th></tr>';
     for (const s of f.health) {
       const late = s.period_ms > 0 && s.step_p99_ms > s.period_ms;
-      h += '<tr' + (s.silent ? ' class="bad" title="no STATS for ' + s.since_report_s + ' s"' : '') + '><td>' +
+      h += '<tr class="module' + (s.silent ? ' bad" title="no STATS for ' + s.since_report_s + ' s"' : '"') + '><td>' +
            esc(s.module) + (s.silent ? ' (silent)' : '') + '</td>' + cell(s.step_p99_ms.toFixed(2), late) +
            cell(s.misses, s.misses > 0) + cell(s.drops, s.drops > 0) + cell(s.gaps, s.gaps > 0) + '</tr>';
       if (s.stale) h += '<tr><td colspan="5" class="bad">stale: ' + esc(s.stale) + '</td></tr>';
@@ -212,8 +212,16 @@ function onFrame(f) {
   $('time').textContent = fmtTime(f);
   $('play').innerHTML = f.playing ? '&#10074;&#10074;' : '&#9654;';
   if (!f.live && !seeking) { $('seek').max = f.duration_s; $('seek').value = f.t_rel_s; }
+  if (!f.live) setSpeed(f.speed);
   panel(f);
   requestDraw();
+}
+
+function setSpeed(v) {
+  const sel = $('speed');
+  if (Number(sel.value) === v) return;
+  if (![...sel.options].some((o) => Number(o.value) === v)) sel.add(new Option(v + '\u00d7', String(v)));
+  sel.value = String(v);
 }
 
 function control(q) { fetch('/api/control?' + q, { method: 'POST' }); }
