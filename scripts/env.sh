@@ -6,5 +6,6 @@ maploc_site() { "$maploc_venv/bin/python" -c 'import sysconfig; print(sysconfig.
 maploc_need_setup() {
   [ -x "$maploc_venv/bin/lcm-gen" ] && cmp -s "$maploc_root/requirements.txt" "$maploc_venv/.maploc-requirements" \
     && [ -f /usr/include/catch2/catch.hpp ] && [ -f /usr/include/suitesparse/cholmod.h ] \
-    && [ -d /usr/include/osmium ] && [ -f /usr/include/CLI/CLI.hpp ] && command -v ninja >/dev/null
+    && [ -d /usr/include/osmium ] && [ -f /usr/include/CLI/CLI.hpp ] && [ -f /usr/include/httplib.h ] \
+    && command -v ninja >/dev/null
 }

@@ -14,7 +14,10 @@
 
 #include "maploc/common/build_paths.hpp"
 #include "maploc/common/error.hpp"
+#include <fmt/format.h>
+
 #include "maploc/landmark_tracks_t.hpp"
+#include "maploc/map/map.hpp"
 #include "maploc/module_stats_t.hpp"
 #include "maploc/particles_t.hpp"
 #include "maploc/place_match_t.hpp"
@@ -337,4 +340,22 @@ TEST_CASE("the view refuses to start on a bad log or address, naming it") {
   o.bind = "127.0.0.1";
   o.map_osm = "nowhere.osm";
   CHECK_THROWS_WITH(view::ViewServer(o), Catch::Contains("nowhere.osm"));
+}
+
+TEST_CASE("the roads are drawn in the filter's map frame (the projection map::Map::Compile uses)") {
+  const std::string osm = std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_06/kitti_06.osm";
+  size_t n = 0;
+  const std::string j = view::RoadsJson(osm, &n);
+  const map::Map m = map::Map::Compile(osm, map::MapParams());
+  size_t ways = 0;
+  for (const map::RoadWay& w : m.roads().ways()) ways += w.num_segments > 0 ? 1 : 0;
+  CHECK(n == ways);
+  // Every segment start of the filter's network appears in the JSON at the printed 0.1 m.
+  for (size_t i = 0; i < m.roads().segments().size(); i += 17) {
+    const Eigen::Vector2d& p = m.roads().segments()[i].p_a;
+    const std::string xy = fmt::format("{:.1f},{:.1f}", p.x(), p.y());
+    INFO(xy);
+    CHECK(j.find(xy) != std::string::npos);
+  }
+  CHECK_THROWS_WITH(view::RoadsJson("nowhere.osm", &n), Catch::Contains("nowhere.osm"));
 }

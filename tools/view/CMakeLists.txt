@@ -1,7 +1,10 @@
 # tools/view: `maploc view`, the browser map view (a separate process on the bus, or a log player).
 # cpp-httplib is Debian's compiled libcpp-httplib (its pkg-config flags select the library's ABI).
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+pkg_check_modules(HTTPLIB QUIET IMPORTED_TARGET cpp-httplib)
+if(NOT HTTPLIB_FOUND)
+  message(FATAL_ERROR "cpp-httplib not found (pkg-config cpp-httplib): run scripts/setup, or apt-get install libcpp-httplib-dev")
+endif()
 
 set(_assets ${CMAKE_CURRENT_SOURCE_DIR}/assets/index.html ${CMAKE_CURRENT_SOURCE_DIR}/assets/app.js)
 set(_assets_cpp ${CMAKE_CURRENT_BINARY_DIR}/view_assets.cpp)

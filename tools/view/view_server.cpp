@@ -7,7 +7,6 @@
 
 #include <fmt/format.h>
 
-#include "maploc/common/build_paths.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/time.hpp"
 #include "maploc/map/map.hpp"
@@ -117,12 +116,19 @@ ViewServer::~ViewServer() {
   if (live_.joinable()) live_.join();
 }
 
-void ViewServer::LoadMap(const std::string& osm) {
+std::string RoadsJson(const std::string& osm, size_t* num_roads) {
   if (!std::filesystem::exists(osm)) throw Error(osm + ": OSM extract not found (--map)");
-  const map::Map m = map::Map::LoadOrCompile(osm, map::MapParams(), std::string(MAPLOC_BINARY_DIR) + "/map-cache");
+  size_t n = 0;
+  // The road network only, projected as map::Map::Compile does (origin = centre of the extract's
+  // bounding box, default projection parameters): the filter's map frame without its distance
+  // raster, which the view does not need (tens of MB for a KITTI extract).
+  const map::MapParams mp;
+  const map::OsmExtract extract = map::LoadOsm(osm, mp.osm);
+  const map::LatLon centre{0.5 * (extract.min_ll.lat_deg + extract.max_ll.lat_deg),
+                           0.5 * (extract.min_ll.lon_deg + extract.max_ll.lon_deg)};
+  const map::RoadNetwork roads = map::RoadNetwork::Build(extract, map::Projection::Create(mp.projection, centre));
   // One polyline per way, 0.1 m resolution: what the page draws, sent once.
   std::string j = "{\"roads\":[";
-  const auto& roads = m.roads();
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
   bool first_way = true;
   for (const map::RoadWay& w : roads.ways()) {
@@ -136,12 +142,20 @@ void ViewServer::LoadMap(const std::string& osm) {
       x0 = std::min(x0, p.x()), y0 = std::min(y0, p.y()), x1 = std::max(x1, p.x()), y1 = std::max(y1, p.y());
     }
     j += ']';
-    ++map_roads_;
+    ++n;
   }
-  if (map_roads_ == 0) x0 = y0 = x1 = y1 = 0;
+  if (n == 0) x0 = y0 = x1 = y1 = 0;
+  std::string name = std::filesystem::path(osm).filename().string();
+  for (char& c : name)
+    if (c == '"' || c == '\\' || static_cast<unsigned char>(c) < 0x20) c = '_';  // stays a JSON string
   fmt::format_to(std::back_inserter(j), "],\"bbox\":[{:.1f},{:.1f},{:.1f},{:.1f}],\"source\":\"{}\"}}", x0, y0, x1,
-                 y1, std::filesystem::path(osm).filename().string());
-  map_json_ = std::move(j);
+                 y1, name);
+  *num_roads = n;
+  return j;
+}
+
+void ViewServer::LoadMap(const std::string& osm) {
+  map_json_ = RoadsJson(osm, &map_roads_);
   map_source_ = osm;
 }
 

@@ -39,6 +39,11 @@ struct ViewOptions {
   ViewParams params;
 };
 
+/// The drivable roads of an OSM extract in the filter's map frame (the projection map::Map::Compile
+/// uses with default parameters), as JSON {"roads":[[x0,y0,x1,y1,...],...],"bbox":[...],"source":..}
+/// with one polyline per way at 0.1 m. Throws maploc::Error naming the file.
+std::string RoadsJson(const std::string& osm, size_t* num_roads);
+
 /// A log's drawn channels in memory, played in log time.
 class LogPlayer {
  public:
