@@ -32,7 +32,11 @@ fi
 ip link set lo up
 ip link set lo multicast on
 ip route add 224.0.0.0/4 dev lo
-url="udpm://239.255.76.67:7667?ttl=0"
+# PARTICLES are ~20 kB (fragmented datagrams): raise the namespace's receive buffers as
+# tests/multiprocess_udpm.sh does, so the count of POSE_MCL seen measures the view, not the kernel.
+sysctl -q -w net.core.rmem_max=33554432 net.core.rmem_default=33554432 2>/dev/null ||
+  echo "note: cannot raise net.core.rmem_* in this namespace; messages may be lost"
+url="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=33554432"
 work=$(mktemp -d)
 pids=()
 cleanup() { for p in "${pids[@]+"${pids[@]}"}"; do kill "$p" 2>/dev/null || true; done; rm -rf "$work"; }
