@@ -12,10 +12,10 @@
 #include <filesystem>
 #include <thread>
 
-#include "maploc/common/build_paths.hpp"
-#include "maploc/common/error.hpp"
 #include <fmt/format.h>
 
+#include "maploc/common/build_paths.hpp"
+#include "maploc/common/error.hpp"
 #include "maploc/landmark_tracks_t.hpp"
 #include "maploc/map/map.hpp"
 #include "maploc/module_stats_t.hpp"
