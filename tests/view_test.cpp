@@ -132,7 +132,7 @@ TEST_CASE("landmarks are moved from the odometry frame into the map frame with t
   CHECK(q.id == 7);
 }
 
-TEST_CASE("bytes that do not decode are counted, never drawn; non-finite numbers are JSON null") {
+TEST_CASE("bytes that do not decode are counted, never drawn, and non-finite numbers are JSON null") {
   ViewState s;
   auto b = Encode(Pose(1, 1, 2, 0));
   CHECK_FALSE(s.Observe("POSE_MCL", b.data(), b.size() - 3, 0));
@@ -304,7 +304,7 @@ TEST_CASE("oversized request lines and headers get 4xx") {
   CHECK(Status(Raw(f.port, Get("/"))) == 200);
 }
 
-TEST_CASE("the event stream sends frames; the player takes play, pause, speed and seek") {
+TEST_CASE("the event stream sends frames and the player takes play, pause, speed and seek") {
   ServerFixture f;
   const std::string ev = Raw(f.port, Get("/api/events"), 600);
   CHECK(Status(ev) == 200);
