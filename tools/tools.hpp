@@ -9,4 +9,5 @@ void RegisterTop(cli::Cli& cli);
 void RegisterSpy(cli::Cli& cli);
 void RegisterBenchRuntime(cli::Cli& cli);
 void RegisterBenchLoad(cli::Cli& cli);
+void RegisterView(cli::Cli& cli);  // tools/view
 }  // namespace maploc::tools

@@ -9,5 +9,6 @@ void RegisterToolsCli(cli::Cli& cli) {
   tools::RegisterSpy(cli);
   tools::RegisterBenchRuntime(cli);
   tools::RegisterBenchLoad(cli);
+  tools::RegisterView(cli);
 }
 }  // namespace maploc
