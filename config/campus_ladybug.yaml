@@ -35,3 +35,4 @@ modules:
   mcl:
     osm: data/kitti_06/kitti_06.osm
     filter: road
+    phase_ms: 50          # steps 50 ms after the camera's (VO's budget): capture -> POSE_MCL ~55 ms, not up to 150

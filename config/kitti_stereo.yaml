@@ -36,6 +36,7 @@ modules:
   mcl:
     osm: ../shared/data/kitti_gps_osm_karlsruhe/osm/kitti_00.osm
     filter: road          # paper A; `maploc run --print-config` lists the road: keys and defaults
+    phase_ms: 50          # steps 50 ms after the camera's (VO's budget): capture -> POSE_MCL ~55 ms, not up to 150
   graph:
     optimize_hz: 2        # DESIGN: 1-2 Hz
     builder:

@@ -417,3 +417,13 @@ TEST_CASE("cli a binary g2o file is named in one error line of printable text", 
   CheckOneLineError(r, "binary.g2o:1: \\x1b[2J\\x9b\\xff\\x01VERTEX\\x07: unknown tag");
   for (char c : r.err) CHECK(((c >= 0x20 && c < 0x7f) || c == '\n'));
 }
+
+TEST_CASE("cli a phase_ms outside the module's period is one error line naming the key", "[cli]") {
+  // A 10 Hz module has a 100 ms period, so a phase of 100 ms or more is no phase.
+  fs::create_directories(kTmp);
+  const std::string cfg = (kTmp / "phase.yaml").string();
+  std::ofstream(cfg) << "bus: {url: 'memq://'}\nmodules:\n  ping: {rate_hz: 10, phase_ms: 100}\n";
+  CheckOneLineError(Run("run --config " + cfg + " --check-config"), "phase_ms");
+  std::ofstream(cfg) << "bus: {url: 'memq://'}\nmodules:\n  ping: {rate_hz: 10, phase_ms: 99}\n";
+  CHECK(Run("run --config " + cfg + " --check-config").code == 0);
+}

@@ -189,7 +189,7 @@ std::string MakeConfig(const Args& a, const load::PreparedData& d) {
       " gnss_channel: ''}}\n"
       "  vo: {{calib: '{}'}}\n"
       "  placerec: {{input_type: pano, database: '{}'}}\n"
-      "  mcl: {{osm: '{}', filter: road}}\n"
+      "  mcl: {{osm: '{}', filter: road, phase_ms: 50}}\n"
       "  graph: {{optimize_hz: 2}}\n"
       "  load_probe: {{type: bench_load_probe}}\n",
       d.stereo_log, 10 * a.rate, d.pano_log, 2 * a.rate, d.calib, d.database, ProjectPath(a.osm));

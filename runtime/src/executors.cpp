@@ -47,7 +47,10 @@ struct ChannelFilter {
 
 int64_t PeriodUs(double rate_hz) { return std::max<int64_t>(1, std::llround(1e6 / rate_hz)); }
 
-void ModuleLoop(ModuleSlot& s, const Clock& clock, const std::atomic<bool>& stop, double stats_period_s) {
+// epoch_us: the common time origin of the periodic modules' deadlines, so a module's phase_ms
+// places its steps relative to the others' (e.g. the filter half a period after the camera).
+void ModuleLoop(ModuleSlot& s, const Clock& clock, const std::atomic<bool>& stop, double stats_period_s,
+                int64_t epoch_us) {
   const std::string warning = ApplyThreadPlacement(s.thread);
   if (!warning.empty()) spdlog::warn("module {}: {}", s.name, warning);  // before the real-time loop
   const int64_t stats_period_us = static_cast<int64_t>(stats_period_s * 1e6);
@@ -60,7 +63,11 @@ void ModuleLoop(ModuleSlot& s, const Clock& clock, const std::atomic<bool>& stop
     while (s.next_stats_us <= now) s.next_stats_us += stats_period_us;
   };
   if (s.periodic()) {
-    s.timer = PeriodicTimer(clock.NowUs(), PeriodUs(s.rate_hz));
+    // A thread that starts after its first deadline joins at the next one (no miss counted).
+    const int64_t period = PeriodUs(s.rate_hz), now0 = clock.NowUs();
+    int64_t first = epoch_us + s.phase_us;
+    if (now0 > first) first += ((now0 - first + period - 1) / period) * period;
+    s.timer = PeriodicTimer(first, period);
     int64_t missed = 0;
     while (!stop.load() && !s.ended.load()) {
       const int64_t deadline = s.timer.next_deadline_us();
@@ -202,9 +209,10 @@ int Runtime::Impl::RunThreaded(const RunOptions& opt, std::atomic<bool>& stop, R
   });
   PublishConfig();
   const int64_t start_us = clock->NowUs();
+  const int64_t epoch_us = start_us + 10000;  // every module thread is up by then
   for (auto& sp : slots) {
     ModuleSlot* s = sp.get();
-    s->worker = std::thread([this, s] { ModuleLoop(*s, *clock, stop_modules, stats_period_s); });
+    s->worker = std::thread([this, s, epoch_us] { ModuleLoop(*s, *clock, stop_modules, stats_period_s, epoch_us); });
   }
   std::thread watchdog_thread([this] { WatchdogLoop(); });
   std::atomic<bool> replay_done{log == nullptr};

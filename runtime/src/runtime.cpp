@@ -180,6 +180,11 @@ Runtime::Runtime(const ConfigNode& cfg, bool replay, const std::vector<std::stri
     slot->module->Connect(*slot->ports);
     slot->rate_hz = mc.Get("rate_hz", slot->ports->rate_hz());
     if (slot->rate_hz < 0) throw Error(mc.Where("rate_hz") + ": must be >= 0 [Hz] (0 = event-driven)");
+    const double phase_ms = mc.Get("phase_ms", 0.0);
+    if (!(phase_ms >= 0) || (slot->rate_hz > 0 && phase_ms >= 1000.0 / slot->rate_hz))
+      throw Error(mc.Where("phase_ms") + ": expected 0 <= phase_ms < the period (" +
+                  std::to_string(slot->rate_hz > 0 ? 1000.0 / slot->rate_hz : 0.0) + " ms), got " + std::to_string(phase_ms));
+    slot->phase_us = static_cast<int64_t>(std::llround(phase_ms * 1000.0));
     const ConfigNode tc = mc.Child("thread");
     slot->thread.cpus = tc.Get("cpus", std::vector<int>{});
     slot->thread.policy = tc.Get("policy", std::string("other"));

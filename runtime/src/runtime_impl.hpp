@@ -48,6 +48,7 @@ struct ModuleSlot {
   std::unique_ptr<Module> module;
   std::unique_ptr<Ports> ports;
   double rate_hz = 0;
+  int64_t phase_us = 0;  // periodic: deadlines at epoch + phase + k period (threaded executors)
   ThreadPlacement thread;
   ModuleTiming timing;
   Histogram step_period, step_total, lateness_period, lateness_total;

@@ -16,6 +16,8 @@
 //       type: <registered type>  (default: the instance name)
 //       enabled: true
 //       rate_hz: <Hz>          # overrides the module's schedule; 0 = event-driven
+//       phase_ms: 0            # periodic, threaded modes: deadlines at a common epoch + phase
+//                              # + k periods (0 <= phase < period); lockstep ignores it
 //       thread: {cpus: [], policy: other|fifo|rr, priority: 0}
 //       watchdog: {stall_ms, stale_factor, stale_min_ms}   # defaults: bus.watchdog
 //       fault: {stall_after_s: 0, stall_for_s: 0}          # injected stall (threaded modes; tests)
