@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The fault table: each row a scripted fault through the real modules, with its measured outcome.
 
-The chain is the localisation chain of config/kitti_scenario_chain.yaml without the graph
+The chain is the localisation chain of config/pathmap.yaml (road filter) without the graph
 (landmarks + mcl on the KITTI 07 OSM map), fed a `maploc scenario` log of KITTI 07 (simulated
 VO, place matches and landmark observations from the real drive; ground truth from KITTI). Each
 row edits that log (or asks the scenario generator, or the runtime's fault keys) for one fault,

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # CPU of `maploc view` while the KITTI chain runs in real time: inside a private network
-# namespace, `maploc run --config config/kitti_scenario_chain.yaml --replay S07 --param
+# namespace, `maploc run --config config/pathmap.yaml --replay S07 --param
 # bus.url=udpm://...` plays the scenario at speed 1 while `maploc view --url udpm://...` watches
 # the bus with one page open in headless Chromium (so frames are really built and sent).
 # CPU = (utime + stime) / wall over the chain's run, from /proc/PID/stat; 100 % = one core.
@@ -65,7 +65,7 @@ PY
 done
 
 v0=$(ticks "$view"); t0=$(date +%s.%N)
-"$bin" run --config config/kitti_scenario_chain.yaml --param "bus.url=$url" --replay "$scenario" --no-progress \
+"$bin" run --config config/pathmap.yaml --param "bus.url=$url" --replay "$scenario" --no-progress \
   --quiet > "$work/run.out" 2>&1 &
 run=$!; pids+=($run)
 r_last=0

@@ -1,5 +1,5 @@
 # Map enrichment across drives (paper B: the back end's optimised landmarks feed the map of the
-# next drive). The chain of config/kitti_scenario_chain.yaml with the Path-Map filter; the three
+# next drive). The Path-Map chain of config/pathmap.yaml (landmarks, Path-Map filter, graph); the three
 # runs of `modules/graph/tools/enrich_experiment` set the feature files with --param:
 #   drive 1:  modules.graph.map_out=MAP1.csv                       (OSM point features only)
 #   drive 2:  modules.mcl.pathmap.features_csv=MAP1.csv modules.graph.features_csv=MAP1.csv
