@@ -4,6 +4,7 @@ project(maploc VERSION 0.1.0 LANGUAGES C CXX)
 # ---- options ------------------------------------------------------------------------------
 option(MAPLOC_WERROR "Treat warnings as errors (CI turns this on)" OFF)
 set(MAPLOC_SANITIZE "" CACHE STRING "Sanitizers: address,undefined | thread | empty")
+option(MAPLOC_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; a build folder of its own)" OFF)
 option(MAPLOC_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(MAPLOC_BUILD_JAVA "Build the Java jar of the message types (for lcm-spy)" ON)
 
@@ -62,3 +63,4 @@ foreach(m mcl graph)
 endforeach()
 add_subdirectory(tools)
 add_subdirectory(tests)
+add_subdirectory(tests/fuzz)

@@ -15,6 +15,18 @@ function(maploc_setup_warnings_and_sanitizers)
     add_compile_options(-fsanitize=${MAPLOC_SANITIZE} -fno-omit-frame-pointer -g)
     add_link_options(-fsanitize=${MAPLOC_SANITIZE})
   endif()
+  if(MAPLOC_FUZZ)
+    # libFuzzer ships with clang only. Everything is instrumented for coverage (fuzzer-no-link) and
+    # checked by ASan+UBSan; a UB report aborts so that libFuzzer keeps the input.
+    if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+      message(FATAL_ERROR "MAPLOC_FUZZ needs clang (CXX=clang++ CC=clang; scripts/fuzz), not ${CMAKE_CXX_COMPILER_ID}")
+    endif()
+    if(MAPLOC_SANITIZE)
+      message(FATAL_ERROR "MAPLOC_FUZZ brings its own sanitizers (address,undefined): leave MAPLOC_SANITIZE empty")
+    endif()
+    add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+    add_link_options(-fsanitize=address,undefined)
+  endif()
 endfunction()
 
 # maploc_add_library(NAME SOURCES ... [DEPS ...]): a static library with include/ as public headers.
