@@ -12,6 +12,14 @@ lcm_wrap_types(
   DESTINATION ${CMAKE_BINARY_DIR}/lcmtypes
   ${MAPLOC_LCM_FILES})
 
+# Bounds checks in the generated C++ decoders (negative or oversized counts and string lengths are
+# decode errors, not std::terminate or a 2 GB allocation): cmake/LcmDecodeGuards.cmake says why.
+foreach(_h ${maploc_cpp_headers})
+  add_custom_command(OUTPUT ${_h} APPEND
+    COMMAND ${CMAKE_COMMAND} -DHEADER=${_h} -P ${PROJECT_SOURCE_DIR}/cmake/LcmDecodeGuards.cmake
+    DEPENDS ${PROJECT_SOURCE_DIR}/cmake/LcmDecodeGuards.cmake)
+endforeach()
+
 lcm_add_library(maploc_lcmtypes CPP ${maploc_cpp_headers})
 target_include_directories(maploc_lcmtypes INTERFACE ${CMAKE_BINARY_DIR}/lcmtypes)
 target_link_libraries(maploc_lcmtypes INTERFACE lcm)

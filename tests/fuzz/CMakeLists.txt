@@ -32,3 +32,8 @@ foreach(t ${MAPLOC_FUZZ_TARGETS})
     add_test(NAME fuzz_replay:${t} COMMAND fuzz_replay_${t} ${_inputs})
   endif()
 endforeach()
+
+# The bounds checks of the generated decoders that the messages target made necessary.
+if(NOT MAPLOC_FUZZ)
+  maploc_add_test(decode_guard_test SOURCES decode_guard_test.cpp DEPS maploc_runtime maploc_lcmtypes)
+endif()
