@@ -110,10 +110,15 @@ bool DirdParams::Validate(std::string* error) const {
     if (error) *error = m;
     return false;
   };
-  if (work_width <= 0 || work_width % kDirdTilePx != 0)
-    return fail("dird.work_width must be a positive multiple of 48 px, got " + std::to_string(work_width));
-  if (work_height <= 0 || work_height % kDirdTilePx != 0)
-    return fail("dird.work_height must be a positive multiple of 48 px, got " + std::to_string(work_height));
+  // The upper bound (100 tiles, far above any sensor's width) keeps DirdDescriptorBytes inside int:
+  // a damaged database header claimed a 155189264 px wide working image.
+  constexpr int kMaxWorkPx = 100 * kDirdTilePx;
+  if (work_width <= 0 || work_width % kDirdTilePx != 0 || work_width > kMaxWorkPx)
+    return fail("dird.work_width must be a positive multiple of 48 px up to " + std::to_string(kMaxWorkPx) + ", got " +
+                std::to_string(work_width));
+  if (work_height <= 0 || work_height % kDirdTilePx != 0 || work_height > kMaxWorkPx)
+    return fail("dird.work_height must be a positive multiple of 48 px up to " + std::to_string(kMaxWorkPx) + ", got " +
+                std::to_string(work_height));
   if (!(norm_eps > 0.f)) return fail("dird.norm_eps must be > 0 grey levels");
   if (pooling == DirdPooling::kDense && mode == DirdMode::kCompat)
     return fail("dird.pooling dense needs the improved mode (compat reproduces the reference)");
