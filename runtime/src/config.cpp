@@ -73,7 +73,8 @@ ConfigNode ConfigNode::FromString(const std::string& yaml, const std::string& so
   try {
     state->root = YAML::Load(yaml);
   } catch (const YAML::Exception& e) {
-    throw Error(source_name + ": not valid YAML: " + e.what());
+    // yaml-cpp quotes the offending character raw (e.g. an unknown escape): escape it.
+    throw Error(source_name + ": not valid YAML: " + PrintableExcerpt(e.what(), 240));
   }
   if (state->root.IsNull()) state->root = YAML::Node(YAML::NodeType::Map);
   if (!state->root.IsMap()) throw Error(source_name + ": expected a YAML mapping at the top level");
@@ -116,7 +117,7 @@ void ApplyOverride(ConfigState& s, const std::string& text) {
   try {
     value = YAML::Load(text.substr(eq + 1));
   } catch (const YAML::Exception& e) {
-    throw Error("--param " + text + ": the value is not valid YAML: " + e.what());
+    throw Error("--param " + text + ": the value is not valid YAML: " + PrintableExcerpt(e.what(), 240));
   }
   std::vector<std::string> parent(path.begin(), path.end() - 1);
   for (size_t i = 0; i < parent.size(); ++i) {
@@ -171,7 +172,7 @@ T GetAs(const ConfigState& s, const std::vector<std::string>& path, const std::s
   try {
     return n[key].as<T>();
   } catch (const YAML::Exception&) {
-    std::string got = n[key].IsScalar() ? "'" + n[key].Scalar() + "'" : "a non-scalar";
+    std::string got = n[key].IsScalar() ? "'" + PrintableExcerpt(n[key].Scalar()) + "'" : "a non-scalar";
     throw Error(where + ": expected " + expected + ", got " + got);
   }
 }
@@ -282,7 +283,7 @@ void CheckNode(const ConfigState& s, const YAML::Node& n, std::vector<std::strin
       const std::string param = OverrideBelow(s, JoinPath(path, key));
       std::string msg = (param.empty() ? s.file + ":" + std::to_string(kv.first.Mark().line + 1)
                                        : "--param " + param) +
-                        ": unknown key '" + JoinPath(path, key) + "'";
+                        ": unknown key '" + PrintableExcerpt(JoinPath(path, key), 120) + "'";
       std::string best;
       int best_d = 1 << 30;
       if (it != s.known.end()) {

@@ -58,7 +58,7 @@ class YamlReadArchive {
       }
     }
     const std::string closest = ClosestName(s, candidates);
-    throw Error(node_.Where(name) + ": expected one of " + names + ", got '" + s + "'" +
+    throw Error(node_.Where(name) + ": expected one of " + names + ", got '" + PrintableExcerpt(s) + "'" +
                 (closest.empty() ? "" : " (did you mean '" + closest + "'?)"));
   }
 
@@ -147,7 +147,7 @@ void ReadParams(const ConfigNode& node, S* p) {
         }
       }
       if (!found)
-        throw Error(node.Where("preset") + ": unknown preset '" + name + "', expected one of " + names +
+        throw Error(node.Where("preset") + ": unknown preset '" + PrintableExcerpt(name) + "', expected one of " + names +
                     " (did you mean '" + ClosestName(name, candidates) + "'?)");
     }
   }

@@ -1,0 +1,4 @@
+map:
+  projection:
+    kind: utm[2J
+  rster: {}

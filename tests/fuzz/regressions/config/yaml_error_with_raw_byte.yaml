@@ -1,0 +1,3 @@
+map:
+  osm:
+    feature_tags: ["a\"]
