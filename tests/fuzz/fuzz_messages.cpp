@@ -3,6 +3,7 @@
 // persistent message). Input: byte 0 picks the type (modulo the number of types) and whether the
 // type's fingerprint is put in front of the rest (bit 7 clear) or the rest goes on the bus as it
 // is (a foreign or damaged header). A decoded message must encode, and decode to the same message.
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -29,14 +30,17 @@ void DecodeAs(const uint8_t* data, size_t size, bool with_fingerprint) {
     const T& msg = input.msg();
     const int n = msg.getEncodedSize();
     maploc::fuzz::Check(n > 0 && static_cast<size_t>(n) <= wire.size(), "encoded size within the received bytes");
-    std::vector<uint8_t> again(static_cast<size_t>(n));
-    maploc::fuzz::Check(msg.encode(again.data(), 0, n) == n, "a decoded message encodes");
-    // LCM accepts a string whose terminating byte is not NUL and writes NUL back, so the check is
-    // that encoding is a fixed point after one decode, not that it reproduces the wire bytes.
+    // LCM accepts what it does not write back (a string with a NUL inside is encoded up to the NUL,
+    // a string's last byte is not checked to be NUL), so the check is that one encode gives
+    // bytes that decode and encode to themselves, not that it reproduces the wire.
+    std::vector<uint8_t> once(static_cast<size_t>(n));
+    const int m = msg.encode(once.data(), 0, n);
+    maploc::fuzz::Check(m > 0 && m <= n, "a decoded message encodes");
     T copy;
-    maploc::fuzz::Check(copy.decode(again.data(), 0, n) == n, "an encoded message decodes");
-    std::vector<uint8_t> twice(static_cast<size_t>(n));
-    maploc::fuzz::Check(copy.encode(twice.data(), 0, n) == n && twice == again, "encode(decode(x)) is stable");
+    maploc::fuzz::Check(copy.decode(once.data(), 0, m) == m, "an encoded message decodes");
+    std::vector<uint8_t> twice(static_cast<size_t>(m));
+    maploc::fuzz::Check(copy.encode(twice.data(), 0, m) == m && std::equal(twice.begin(), twice.end(), once.begin()),
+                        "encode(decode(encode(x))) == encode(x)");
   }
   maploc::fuzz::Check(decoded + input.decode_errors() + input.wrong_type() == 2,
                       "every message is decoded or counted");

@@ -2,7 +2,7 @@
 // The file ends with an FNV-1a checksum that a mutation almost never matches; so that the fields
 // behind it are reached, bit 0 of byte 0 selects whether the harness rewrites the last 8 bytes with
 // the checksum of the rest (the bytes after byte 0 are the file). A file that parses serialises
-// back to the same bytes.
+// back to the same database.
 #include <cstdint>
 #include <cstring>
 #include <string>
@@ -20,7 +20,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   try {
     const auto db = maploc::placerec::PlaceDatabase::Parse(bytes, "fuzz.placedb");
-    maploc::fuzz::Check(db.Serialise() == bytes, "a database that parses serialises to the same bytes");
+    // Not byte-identical to the input (the pad byte and on_road != 0 are written canonically), but
+    // what Serialise writes parses back to a database that serialises to the same bytes.
+    const std::string written = db.Serialise();
+    maploc::fuzz::Check(written.size() == bytes.size(), "a database serialises to its file's size");
+    maploc::fuzz::Check(maploc::placerec::PlaceDatabase::Parse(written, "written.placedb").Serialise() == written,
+                        "a serialised database parses back to the same database");
   } catch (const maploc::Error& e) {
     maploc::fuzz::CheckPrintable(e.what());
   }
