@@ -67,6 +67,24 @@ ConfigNode::ConfigNode() : state_(std::make_shared<ConfigState>()) {
 ConfigNode::ConfigNode(std::shared_ptr<ConfigState> state, std::vector<std::string> path)
     : state_(std::move(state)), path_(std::move(path)) {}
 
+namespace {
+// Every mapping key is a plain scalar (the strict checks compare keys as text): a complex key
+// (`? [a, b]: 1`, `? : 1`) is an error naming the file and the line, not yaml-cpp's "bad
+// conversion" thrown later from CheckAllUsed.
+void RequireScalarKeys(const YAML::Node& n, const std::string& source) {
+  if (!n.IsMap()) return;
+  for (const auto& kv : n) {
+    if (!kv.first.IsScalar()) {
+      const int line = kv.first.Mark().line >= 0 ? kv.first.Mark().line : kv.second.Mark().line;
+      throw Error(source + (line >= 0 ? ":" + std::to_string(line + 1) : std::string()) +
+                  ": a key must be a plain name, not " +
+                  (kv.first.IsNull() ? "empty" : kv.first.IsMap() ? "a mapping" : "a sequence"));
+    }
+    RequireScalarKeys(kv.second, source);
+  }
+}
+}  // namespace
+
 ConfigNode ConfigNode::FromString(const std::string& yaml, const std::string& source_name) {
   auto state = std::make_shared<ConfigState>();
   state->file = source_name;
@@ -78,6 +96,7 @@ ConfigNode ConfigNode::FromString(const std::string& yaml, const std::string& so
   }
   if (state->root.IsNull()) state->root = YAML::Node(YAML::NodeType::Map);
   if (!state->root.IsMap()) throw Error(source_name + ": expected a YAML mapping at the top level");
+  RequireScalarKeys(state->root, source_name);
   state->effective = YAML::Node(YAML::NodeType::Map);
   return ConfigNode(state, {});
 }
@@ -119,6 +138,7 @@ void ApplyOverride(ConfigState& s, const std::string& text) {
   } catch (const YAML::Exception& e) {
     throw Error("--param " + text + ": the value is not valid YAML: " + PrintableExcerpt(e.what(), 240));
   }
+  RequireScalarKeys(value, "--param " + text);
   std::vector<std::string> parent(path.begin(), path.end() - 1);
   for (size_t i = 0; i < parent.size(); ++i) {
     const std::vector<std::string> prefix(parent.begin(), parent.begin() + static_cast<std::ptrdiff_t>(i) + 1);

@@ -1,0 +1,5 @@
+map:
+  projection:
+   ? :
+  method: gausolver.max_iteranewtoþÿÿön
+  ordeéring
