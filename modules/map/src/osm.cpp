@@ -12,6 +12,7 @@
 #include <osmium/visitor.hpp>
 
 #include "maploc/common/error.hpp"
+#include "maploc/common/strings.hpp"
 
 namespace maploc::map {
 namespace {
@@ -199,9 +200,10 @@ OsmExtract LoadOsm(const std::string& path, const OsmParams& params) {
     throw;
   } catch (const osmium::xml_error& e) {
     throw Error(path + ": malformed OSM XML at line " + std::to_string(e.line) + ", column " +
-                std::to_string(e.column) + ": " + e.error_string);
+                std::to_string(e.column) + ": " + PrintableExcerpt(e.error_string, 160));
   } catch (const std::exception& e) {
-    throw Error(path + ": cannot read as OSM (.osm XML 0.6 / .osm.pbf): " + e.what());
+    // libosmium quotes the offending text raw (e.g. "illegal id: '...'"): escape it.
+    throw Error(path + ": cannot read as OSM (.osm XML 0.6 / .osm.pbf): " + PrintableExcerpt(e.what(), 160));
   }
   if (out.ways.empty()) {
     std::string classes;
