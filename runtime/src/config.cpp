@@ -85,9 +85,29 @@ void RequireScalarKeys(const YAML::Node& n, const std::string& source) {
 }
 }  // namespace
 
+namespace {
+// YAML text is Unicode: bytes that are not UTF-8 would be read, but --print-config would write
+// them back as other characters. Returns the 1-based line of the first invalid sequence, 0 if none.
+int FirstNonUtf8Line(const std::string& text) {
+  int line = 1;
+  for (size_t i = 0; i < text.size();) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    const size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xe ? 3 : (c >> 3) == 0x1e ? 4 : 0;
+    if (n == 0 || i + n > text.size() || (n == 2 && c < 0xc2)) return line;
+    for (size_t k = 1; k < n; ++k)
+      if ((static_cast<unsigned char>(text[i + k]) >> 6) != 0x2) return line;
+    if (c == '\n') ++line;
+    i += n;
+  }
+  return 0;
+}
+}  // namespace
+
 ConfigNode ConfigNode::FromString(const std::string& yaml, const std::string& source_name) {
   auto state = std::make_shared<ConfigState>();
   state->file = source_name;
+  if (const int line = FirstNonUtf8Line(yaml))
+    throw Error(source_name + ":" + std::to_string(line) + ": not UTF-8 text (a YAML config is Unicode)");
   try {
     state->root = YAML::Load(yaml);
   } catch (const YAML::Exception& e) {
