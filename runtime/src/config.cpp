@@ -67,16 +67,56 @@ ConfigNode::ConfigNode() : state_(std::make_shared<ConfigState>()) {
 ConfigNode::ConfigNode(std::shared_ptr<ConfigState> state, std::vector<std::string> path)
     : state_(std::move(state)), path_(std::move(path)) {}
 
+namespace {
+// Every mapping key is a plain scalar (the strict checks compare keys as text): a complex key
+// (`? [a, b]: 1`, `? : 1`) is an error naming the file and the line, not yaml-cpp's "bad
+// conversion" thrown later from CheckAllUsed.
+void RequireScalarKeys(const YAML::Node& n, const std::string& source) {
+  if (!n.IsMap()) return;
+  for (const auto& kv : n) {
+    if (!kv.first.IsScalar()) {
+      const int line = kv.first.Mark().line >= 0 ? kv.first.Mark().line : kv.second.Mark().line;
+      throw Error(source + (line >= 0 ? ":" + std::to_string(line + 1) : std::string()) +
+                  ": a key must be a plain name, not " +
+                  (kv.first.IsNull() ? "empty" : kv.first.IsMap() ? "a mapping" : "a sequence"));
+    }
+    RequireScalarKeys(kv.second, source);
+  }
+}
+}  // namespace
+
+namespace {
+// YAML text is Unicode: bytes that are not UTF-8 would be read, but --print-config would write
+// them back as other characters. Returns the 1-based line of the first invalid sequence, 0 if none.
+int FirstNonUtf8Line(const std::string& text) {
+  int line = 1;
+  for (size_t i = 0; i < text.size();) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    const size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xe ? 3 : (c >> 3) == 0x1e ? 4 : 0;
+    if (n == 0 || i + n > text.size() || (n == 2 && c < 0xc2)) return line;
+    for (size_t k = 1; k < n; ++k)
+      if ((static_cast<unsigned char>(text[i + k]) >> 6) != 0x2) return line;
+    if (c == '\n') ++line;
+    i += n;
+  }
+  return 0;
+}
+}  // namespace
+
 ConfigNode ConfigNode::FromString(const std::string& yaml, const std::string& source_name) {
   auto state = std::make_shared<ConfigState>();
   state->file = source_name;
+  if (const int line = FirstNonUtf8Line(yaml))
+    throw Error(source_name + ":" + std::to_string(line) + ": not UTF-8 text (a YAML config is Unicode)");
   try {
     state->root = YAML::Load(yaml);
   } catch (const YAML::Exception& e) {
-    throw Error(source_name + ": not valid YAML: " + e.what());
+    // yaml-cpp quotes the offending character raw (e.g. an unknown escape): escape it.
+    throw Error(source_name + ": not valid YAML: " + PrintableExcerpt(e.what(), 240));
   }
   if (state->root.IsNull()) state->root = YAML::Node(YAML::NodeType::Map);
   if (!state->root.IsMap()) throw Error(source_name + ": expected a YAML mapping at the top level");
+  RequireScalarKeys(state->root, source_name);
   state->effective = YAML::Node(YAML::NodeType::Map);
   return ConfigNode(state, {});
 }
@@ -116,8 +156,9 @@ void ApplyOverride(ConfigState& s, const std::string& text) {
   try {
     value = YAML::Load(text.substr(eq + 1));
   } catch (const YAML::Exception& e) {
-    throw Error("--param " + text + ": the value is not valid YAML: " + e.what());
+    throw Error("--param " + text + ": the value is not valid YAML: " + PrintableExcerpt(e.what(), 240));
   }
+  RequireScalarKeys(value, "--param " + text);
   std::vector<std::string> parent(path.begin(), path.end() - 1);
   for (size_t i = 0; i < parent.size(); ++i) {
     const std::vector<std::string> prefix(parent.begin(), parent.begin() + static_cast<std::ptrdiff_t>(i) + 1);
@@ -171,7 +212,7 @@ T GetAs(const ConfigState& s, const std::vector<std::string>& path, const std::s
   try {
     return n[key].as<T>();
   } catch (const YAML::Exception&) {
-    std::string got = n[key].IsScalar() ? "'" + n[key].Scalar() + "'" : "a non-scalar";
+    std::string got = n[key].IsScalar() ? "'" + PrintableExcerpt(n[key].Scalar()) + "'" : "a non-scalar";
     throw Error(where + ": expected " + expected + ", got " + got);
   }
 }
@@ -282,7 +323,7 @@ void CheckNode(const ConfigState& s, const YAML::Node& n, std::vector<std::strin
       const std::string param = OverrideBelow(s, JoinPath(path, key));
       std::string msg = (param.empty() ? s.file + ":" + std::to_string(kv.first.Mark().line + 1)
                                        : "--param " + param) +
-                        ": unknown key '" + JoinPath(path, key) + "'";
+                        ": unknown key '" + PrintableExcerpt(JoinPath(path, key), 120) + "'";
       std::string best;
       int best_d = 1 << 30;
       if (it != s.known.end()) {
