@@ -436,7 +436,9 @@ void TimeSearch(const BenchOptions& o, int B, const ExtractTiming& ext, JsonObje
 
 int RunBench(const BenchOptions& o) {
   cv::setNumThreads(1);  // one core: the speed targets are single-threaded
-  const std::string data = ResolveDataDir(o.data_dir, "vpr_corridor_vprbench");
+  // The default data set only when a folder is not given (explicit folders need no ../shared).
+  const bool all_given = !o.query_dir.empty() && !o.ref_dir.empty() && !o.gt_csv.empty() && !o.scores_dir.empty();
+  const std::string data = all_given ? std::string() : ResolveDataDir(o.data_dir, "vpr_corridor_vprbench");
   const std::string qdir = o.query_dir.empty() ? data + "/query" : o.query_dir;
   const std::string rdir = o.ref_dir.empty() ? data + "/ref" : o.ref_dir;
   const std::string gt_csv = o.gt_csv.empty() ? data + "/ground_truth.csv" : o.gt_csv;
