@@ -602,6 +602,13 @@ void RoadMcl::AddFixLikelihood(const PositionFix& fix) {
     const double dx = x_[i] - fix.x, dy = y_[i] - fix.y;
     pending_log_w_[i] -= (dx * dx + dy * dy) * inv2s2;
   }
+  CountFix(fix);
+}
+
+// fix_used counts fixes, not their uses: the fix that initialised the filter weighs it too.
+void RoadMcl::CountFix(const PositionFix& fix) {
+  if (fix.utime == last_fix_utime_) return;
+  last_fix_utime_ = fix.utime;
   ++counters_.fix_used;
 }
 
@@ -616,7 +623,7 @@ bool RoadMcl::InitFromFix(const PositionFix& fix, double scale_prior) {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(0.5 * (fix.cov + fix.cov.transpose()));
   const double sigma = std::max(params_.init_sigma_m, std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff())));
   if (!InitFromPlace(fix.x, fix.y, 0.0, false, scale_prior, sigma)) return false;
-  ++counters_.fix_used;
+  CountFix(fix);
   return true;
 }
 

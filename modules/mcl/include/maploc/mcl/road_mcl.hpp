@@ -39,6 +39,7 @@
 #include <cstdint>
 #include <random>
 #include <string>
+#include <limits>
 #include <vector>
 
 #include "maploc/common/params.hpp"
@@ -279,6 +280,7 @@ class RoadMcl : public LocalizationFilter {
   bool TryInitialise(const FilterInput& in, bool place_ok, double scale_prior);
   bool InitFromFix(const PositionFix& fix, double scale_prior);
   void AddFixLikelihood(const PositionFix& fix);
+  void CountFix(const PositionFix& fix);
   void ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* out);
   void UpdateState(const FilterOutput& out);
   void MutualCheck(const PlaceMatch& place, FilterOutput* out);
@@ -320,6 +322,7 @@ class RoadMcl : public LocalizationFilter {
   int64_t term_steps_ = 0;             // steps on which term_ weighed the particles
 
   FilterState state_ = FilterState::kNotInitialized;
+  int64_t last_fix_utime_ = std::numeric_limits<int64_t>::min();  // the last fix counted in fix_used
   bool mono_ = false;
   bool on_road_ = true;
   double scale_mean_ = 1.0, scale_std_ = 0.0, ugd_a_ = 1.0, ugd_b_ = 1.0;
