@@ -1,5 +1,7 @@
 #include "maploc/runtime/log_dispatch.hpp"
 
+#include <algorithm>
+
 namespace maploc::runtime {
 
 int64_t LogDispatchStats::total_decode_errors() const {
@@ -66,6 +68,16 @@ LogDispatchStats LogDispatch::Run(const std::string& path) {
   st.corrupted = reader.corrupted();
   st.truncated = reader.truncated();
   return st;
+}
+
+std::vector<std::string> LogChannels(const std::string& path) {
+  std::vector<std::string> channels;
+  LogDispatch log;
+  log.OnAny([&](const LogEvent& ev) {
+    if (std::find(channels.begin(), channels.end(), ev.channel) == channels.end()) channels.push_back(ev.channel);
+  });
+  log.Run(path);
+  return channels;
 }
 
 }  // namespace maploc::runtime

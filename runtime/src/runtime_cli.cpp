@@ -1,5 +1,6 @@
 // `maploc run` (and, through RegisterToolsCli, the tools: kitti2lcm, top, spy, bench runtime).
 #include <cstdio>
+#include <regex>
 #include <memory>
 #include <string>
 #include <vector>
@@ -10,6 +11,7 @@
 #include "maploc/common/error.hpp"
 #include "maploc/runtime/builtin_modules.hpp"
 #include "maploc/runtime/cli.hpp"
+#include "maploc/runtime/log_dispatch.hpp"
 #include "maploc/runtime/registry.hpp"
 #include "maploc/runtime/runtime.hpp"
 
@@ -68,7 +70,25 @@ void RegisterRuntimeCli(cli::Cli& cli) {
     runtime::ConfigNode cfg = runtime::ConfigNode::LoadFile(args->config);
     cfg.ApplyOverrides(args->params);
     const bool replay = !args->replay.empty();
-    runtime::Runtime rt(cfg, replay);
+    // A module whose every output the replayed log already holds gives way to the log (no
+    // second publisher of a channel); --replay-channels narrows what the log plays.
+    std::vector<std::string> log_channels;
+    if (replay && !args->print_config && !args->check_config) {
+      std::regex keep;
+      try {
+        keep = std::regex(args->replay_channels.empty() ? std::string(".*") : args->replay_channels);
+      } catch (const std::regex_error& e) {
+        throw Error("--replay-channels '" + args->replay_channels + "' is not a valid regular expression: " + e.what());
+      }
+      for (const std::string& c : runtime::LogChannels(args->replay))
+        if (std::regex_match(c, keep)) log_channels.push_back(c);
+    }
+    runtime::Runtime rt(cfg, replay, log_channels);
+    if (!rt.SkippedByLog().empty()) {
+      std::string names;
+      for (const auto& n : rt.SkippedByLog()) names += (names.empty() ? "" : ", ") + n;
+      std::fprintf(stderr, "maploc run: not run, the log holds their outputs: %s\n", names.c_str());
+    }
     if (args->print_config) {
       std::printf("%s", rt.EffectiveYaml().c_str());
       return;

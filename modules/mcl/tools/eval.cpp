@@ -49,23 +49,12 @@ struct ModulesRun {
   std::string problem;
 };
 
-// The channels a log holds (the modules that publish only these give way to the log).
-std::vector<std::string> LogChannels(const std::string& path) {
-  std::vector<std::string> channels;
-  runtime::LogDispatch log;
-  log.OnAny([&](const runtime::LogEvent& ev) {
-    if (std::find(channels.begin(), channels.end(), ev.channel) == channels.end()) channels.push_back(ev.channel);
-  });
-  log.Run(path);
-  return channels;
-}
-
 // The setup's modules in lockstep on the scenario log, in-process (runtime::Runtime, as
 // `maploc run --replay LOG --lockstep --record OUT`), recorded for scoring.
 ModulesRun RunModules(const EvalConfig& ec, const std::string& log_path, const std::string& record_path) {
   ModulesRun m;
   m.record_path = record_path;
-  runtime::Runtime rt(ec.cfg, true, LogChannels(log_path));
+  runtime::Runtime rt(ec.cfg, true, runtime::LogChannels(log_path));
   m.ran = rt.ModuleNames();
   m.skipped = rt.SkippedByLog();
   runtime::RunOptions ro;

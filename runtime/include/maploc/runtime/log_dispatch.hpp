@@ -87,4 +87,8 @@ class LogDispatch {
   std::vector<std::function<void(const LogEvent&)>> any_;
 };
 
+/// The channels a log holds, in order of first appearance (one pass, nothing decoded). Throws
+/// maploc::Error naming the log when it cannot be read.
+std::vector<std::string> LogChannels(const std::string& path);
+
 }  // namespace maploc::runtime
