@@ -456,6 +456,7 @@ modules:
     n_ok = sum(r["ok"] for r in ROWS)
     print()
     print(f"| fault | ok | recovery [s] | measured outcome |")
+    print("| --- | --- | --- | --- |")
     print(f"|---|---|---|---|")
     for r in ROWS:
         rs = "" if math.isnan(r["recovery_s"]) else f"{r['recovery_s']:.1f}"
