@@ -6,6 +6,9 @@
 # CPU = (utime + stime) / wall over the chain's run, from /proc/PID/stat; 100 % = one core.
 # usage: tools/view/bench_view_cpu.sh [MAPLOC_BIN] [SCENARIO_LOG]   (run from the project root)
 #   default SCENARIO_LOG out/s07.lcm, generated from ../shared/data when missing.
+#   MAPLOC_VIEW_CHAIN=stereo: instead, the stereo car's chain with its images on the bus: camera
+#   (the bundled KITTI 06 frames, looped, 10 Hz) -> vo -> mcl -> graph, live for 60 s, so the
+#   view's socket also receives the ~0.9 MB stereo frames it does not draw.
 # Prints a table and a last line `RESULT {json}`.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
@@ -16,16 +19,18 @@ if [ "${MAPLOC_IN_NETNS:-}" != 1 ]; then
     echo "error: cannot create a network namespace (needs root or unprivileged user namespaces)" >&2
     exit 1
   fi
-  exec unshare --net env MAPLOC_IN_NETNS=1 bash "$0" "$bin" "$scenario"
+  exec unshare --net env MAPLOC_IN_NETNS=1 MAPLOC_VIEW_CHAIN="${MAPLOC_VIEW_CHAIN:-}" bash "$0" "$bin" "$scenario"
 fi
+chain=${MAPLOC_VIEW_CHAIN:-scenario}
 command -v chromium >/dev/null || { echo "error: chromium is not installed (scripts/setup installs it)" >&2; exit 1; }
 cd "$root"
 osm=../shared/data/kitti_gps_osm_karlsruhe/osm/kitti_07.osm
+[ "$chain" = stereo ] && osm=data/kitti_06/kitti_06.osm
 if [ ! -f "$osm" ]; then
   echo "error: $osm not found: this benchmark needs the KITTI/OSM data in ../shared/data (see README)" >&2
   exit 1
 fi
-if [ ! -f "$scenario" ]; then
+if [ "$chain" = scenario ] && [ ! -f "$scenario" ]; then
   mkdir -p "$(dirname "$scenario")"
   "$bin" scenario --seq 07 --features data/sim_features/07.csv --out "$scenario"
 fi
@@ -65,8 +70,22 @@ PY
 done
 
 v0=$(ticks "$view"); t0=$(date +%s.%N)
-"$bin" run --config config/pathmap.yaml --param "bus.url=$url" --replay "$scenario" --no-progress \
-  --quiet > "$work/run.out" 2>&1 &
+if [ "$chain" = stereo ]; then
+  label="maploc run (KITTI 06 stereo, live)"
+  cat > "$work/chain.yaml" <<EOF
+bus: {url: "$url"}
+modules:
+  camera: {kitti: data/kitti_06, rate_hz: 10, loop: true, stamp: clock}
+  vo: {calib: data/kitti_06/calib.txt}
+  mcl: {osm: data/kitti_06/kitti_06.osm, filter: road, phase_ms: 50}
+  graph: {optimize_hz: 2}
+EOF
+  "$bin" run --config "$work/chain.yaml" --duration 60 --no-progress --quiet > "$work/run.out" 2>&1 &
+else
+  label="maploc run (KITTI 07 chain, 1x)"
+  "$bin" run --config config/pathmap.yaml --param "bus.url=$url" --replay "$scenario" --no-progress \
+    --quiet > "$work/run.out" 2>&1 &
+fi
 run=$!; pids+=($run)
 r_last=0
 while kill -0 "$run" 2>/dev/null; do
@@ -78,19 +97,20 @@ v1=$(ticks "$view"); t1=$(date +%s.%N)
 status=$(python3 -c "import urllib.request,sys; print(urllib.request.urlopen('http://127.0.0.1:$port/api/status').read().decode())")
 rss_kb=$(awk '/VmHWM/ {print $2}' "/proc/$view/status")
 
-python3 - "$v0" "$v1" "$t0" "$t1" "$r_last" "$hz" "$rss_kb" "$status" <<'PY'
+python3 - "$v0" "$v1" "$t0" "$t1" "$r_last" "$hz" "$rss_kb" "$status" "$label" "$chain" <<'PY'
 import json, sys
 v0, v1, t0, t1, r, hz, rss = (float(x) for x in sys.argv[1:8])
 status = json.loads(sys.argv[8])
+label, chain = sys.argv[9], sys.argv[10]
 wall = t1 - t0
 view_pct = (v1 - v0) / hz / wall * 100
 chain_pct = r / hz / wall * 100
 print(f"{'process':<34} {'CPU s':>8} {'CPU %':>8}")
 print(f"{'maploc view (+1 page, 10 Hz)':<34} {(v1 - v0) / hz:8.2f} {view_pct:8.1f}")
-print(f"{'maploc run (KITTI 07 chain, 1x)':<34} {r / hz:8.2f} {chain_pct:8.1f}")
+print(f"{label:<34} {r / hz:8.2f} {chain_pct:8.1f}")
 print(f"wall {wall:.1f} s over udpm in a network namespace; view peak RSS {rss / 1024:.1f} MB; "
       f"POSE_MCL seen by the view {status['pose_mcl']}")
-print("RESULT " + json.dumps({"bench": "view_cpu", "wall_s": round(wall, 1), "view_cpu_pct": round(view_pct, 2),
+print("RESULT " + json.dumps({"bench": "view_cpu", "chain": chain, "wall_s": round(wall, 1), "view_cpu_pct": round(view_pct, 2),
                               "chain_cpu_pct": round(chain_pct, 1), "view_rss_mb": round(rss / 1024, 1),
                               "pose_mcl_seen": status["pose_mcl"]}))
 PY
