@@ -109,6 +109,19 @@ void ModuleSlot::PrepareStats() {
   m.counter_values.assign(m.counter_names.size(), 0);
 }
 
+void ModuleSlot::FillInputStats(int64_t now_us) {
+  auto& m = stats->msg();
+  for (size_t i = 0; i < ports->inputs().size(); ++i) {
+    const InputBase& in = *ports->inputs()[i];
+    auto& s = m.inputs[i];
+    s.received = in.received();
+    s.dropped = in.dropped();
+    s.seq_gaps = in.seq_gaps();
+    s.decode_errors = in.decode_errors() + in.wrong_type();
+    s.age_ms = in.last_utime() > 0 ? static_cast<float>((now_us - in.last_utime()) * 1e-3) : -1.f;
+  }
+}
+
 void ModuleSlot::PublishStats(int64_t now_us) {
   std::lock_guard<std::mutex> lock(stats_mu);  // the watchdog thread publishes it too
   auto& m = stats->msg();
@@ -123,15 +136,7 @@ void ModuleSlot::PublishStats(int64_t now_us) {
   m.latency_p50_ms = static_cast<float>(timing.latency_period.PercentileMs(50));
   m.latency_p99_ms = static_cast<float>(timing.latency_period.PercentileMs(99));
   m.latency_max_ms = static_cast<float>(timing.latency_period.max_ms());
-  for (size_t i = 0; i < ports->inputs().size(); ++i) {
-    const InputBase& in = *ports->inputs()[i];
-    auto& s = m.inputs[i];
-    s.received = in.received();
-    s.dropped = in.dropped();
-    s.seq_gaps = in.seq_gaps();
-    s.decode_errors = in.decode_errors() + in.wrong_type();
-    s.age_ms = in.last_utime() > 0 ? static_cast<float>((now_us - in.last_utime()) * 1e-3) : -1.f;
-  }
+  FillInputStats(now_us);
   size_t k = 0;
   for (int i = 0; i < kNumStepStatus; ++i) m.counter_values[k++] = status_counts[static_cast<size_t>(i)];
   for (const auto& c : ports->counters()) m.counter_values[k++] = *c.second;

@@ -80,6 +80,8 @@ struct ModuleSlot {
   void RunStep(const StepContext& ctx);
   /// Fills and publishes STATS_<NAME>, then resets the per-period histograms.
   void PublishStats(int64_t now_us);
+  /// The per-input counters and ages of the stats message (caller holds stats_mu).
+  void FillInputStats(int64_t now_us);
   /// The preallocated stats message (names filled once).
   void PrepareStats();
   /// Watchdog thread: re-publishes the last stats with fresh input counters and its verdict.

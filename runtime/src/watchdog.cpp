@@ -55,15 +55,7 @@ void ModuleSlot::PublishWatchdogStats(int64_t now_us) {
   std::lock_guard<std::mutex> lock(stats_mu);
   auto& m = stats->msg();
   m.utime = now_us;
-  for (size_t i = 0; i < ports->inputs().size(); ++i) {
-    const InputBase& in = *ports->inputs()[i];
-    auto& s = m.inputs[i];
-    s.received = in.received();
-    s.dropped = in.dropped();
-    s.seq_gaps = in.seq_gaps();
-    s.decode_errors = in.decode_errors() + in.wrong_type();
-    s.age_ms = in.last_utime() > 0 ? static_cast<float>((now_us - in.last_utime()) * 1e-3) : -1.f;
-  }
+  FillInputStats(now_us);
   m.counter_values[wd_counter_index] = wd_state.load();
   m.counter_values[wd_counter_index + 1] = wd_stalled_ms.load();
   m.counter_values[wd_counter_index + 2] = wd_stale_mask.load();
