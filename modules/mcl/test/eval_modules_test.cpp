@@ -20,6 +20,7 @@
 #include "maploc/runtime/subprocess.hpp"
 #include "maploc/sim/scenario.hpp"
 #include "mcl_tools.hpp"
+#include "bundled_drive.hpp"
 #include "replay.hpp"
 
 using namespace maploc;
@@ -28,25 +29,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The bundled files in the layout of ../shared/data (copied once per build tree).
-std::string DataDir() {
-  const fs::path src = fs::path(MAPLOC_SOURCE_DIR) / "data" / "kitti_06";
-  const fs::path dst = fs::path(MAPLOC_BINARY_DIR) / "mcl_eval_test_data";
-  const std::map<std::string, std::string> files = {
-      {"kitti_odometry_ground_truth/poses/06.txt", "poses.txt"},
-      {"kitti_odometry_ground_truth/times/06.txt", "times.txt"},
-      {"kitti_gps_osm_karlsruhe/gps_per_odometry_frame/06.csv", "gps.csv"},
-      {"kitti_gps_osm_karlsruhe/osm/kitti_06.osm", "kitti_06.osm"}};
-  for (const auto& [rel, name] : files) {
-    const fs::path to = dst / rel;
-    fs::create_directories(to.parent_path());
-    if (fs::exists(to)) continue;
-    const fs::path tmp = to.string() + ".tmp" + std::to_string(::getpid());  // ctest runs cases in parallel
-    fs::copy_file(src / name, tmp, fs::copy_options::overwrite_existing);
-    fs::rename(tmp, to);
-  }
-  return dst.string();
-}
+std::string DataDir() { return test::BundledDriveDir("mcl_eval_test_data"); }
 
 std::string ReadAll(const std::string& path) {
   std::ifstream f(path, std::ios::binary);

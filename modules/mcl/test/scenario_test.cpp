@@ -25,6 +25,7 @@
 #include "maploc/runtime/params.hpp"
 #include "maploc/runtime/lcm_log.hpp"
 #include "maploc/runtime/registry.hpp"
+#include "bundled_drive.hpp"
 #include "replay.hpp"
 #include "maploc/sim/scenario.hpp"
 #include "maploc/common/build_paths.hpp"
@@ -35,26 +36,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The bundled files arranged in the layout of ../shared/data (symlinks in the build tree).
-std::string BundledDataDir() {
-  const fs::path src = fs::path(MAPLOC_SOURCE_DIR) / "data" / "kitti_06";
-  const fs::path dst = fs::path(MAPLOC_BINARY_DIR) / "mcl_test_data";
-  const std::map<std::string, std::string> files = {
-      {"kitti_odometry_ground_truth/poses/06.txt", "poses.txt"},
-      {"kitti_odometry_ground_truth/times/06.txt", "times.txt"},
-      {"kitti_gps_osm_karlsruhe/gps_per_odometry_frame/06.csv", "gps.csv"},
-      {"kitti_gps_osm_karlsruhe/osm/kitti_06.osm", "kitti_06.osm"}};
-  for (const auto& [rel, name] : files) {
-    const fs::path to = dst / rel;
-    fs::create_directories(to.parent_path());
-    if (fs::exists(to)) continue;
-    // ctest runs the cases of this file in parallel processes: copy, then rename atomically.
-    const fs::path tmp = to.string() + ".tmp" + std::to_string(::getpid());
-    fs::copy_file(src / name, tmp, fs::copy_options::overwrite_existing);
-    fs::rename(tmp, to);
-  }
-  return dst.string();
-}
+std::string BundledDataDir() { return test::BundledDriveDir("mcl_test_data"); }
 
 const map::Map& BundledMap() {
   static const map::Map m = map::Map::Compile(BundledDataDir() + "/kitti_gps_osm_karlsruhe/osm/kitti_06.osm", map::MapParams{});
