@@ -10,16 +10,9 @@
 # Exit 77 (ctest: skipped) when no network namespace can be created (unprivileged CI).
 set -euo pipefail
 bin=$1 src=$2 work=$3 venv=$4
-if [ "${MAPLOC_IN_NETNS:-}" != 1 ]; then
-  if ! unshare --net true 2>/dev/null; then
-    echo "SKIP: cannot create a network namespace here (needs root or unprivileged user namespaces)"
-    exit 77
-  fi
-  exec unshare --net env MAPLOC_IN_NETNS=1 bash "$0" "$@"
-fi
-ip link set lo up
-ip link set lo multicast on
-ip route add 224.0.0.0/4 dev lo
+source "$(dirname "${BASH_SOURCE[0]}")/netns.sh"
+maploc_enter_netns "$@"
+maploc_netns_multicast
 url="udpm://239.255.76.67:7667?ttl=0"
 rm -rf "$work" && mkdir -p "$work" && cd "$work"
 cat > chain.yaml <<YAML

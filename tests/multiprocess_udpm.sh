@@ -9,20 +9,10 @@
 # Exit 77 (ctest: skipped) when no network namespace can be created (unprivileged CI).
 set -euo pipefail
 bin=$1 src=$2 work=$3 venv=$4 pytypes=$5
-if [ "${MAPLOC_IN_NETNS:-}" != 1 ]; then
-  if ! unshare --net true 2>/dev/null; then
-    echo "SKIP: cannot create a network namespace here (needs root or unprivileged user namespaces)"
-    exit 77
-  fi
-  exec unshare --net env MAPLOC_IN_NETNS=1 bash "$0" "$@"
-fi
-ip link set lo up
-ip link set lo multicast on
-ip route add 224.0.0.0/4 dev lo
-# A stereo pair is ~0.9 MB (14 datagrams): with the default 208 kB receive buffer whole frames
-# are lost (lcm-proj/lcm#501). The namespace has its own net.core limits: raise them here.
-sysctl -q -w net.core.rmem_max=33554432 net.core.rmem_default=33554432 2>/dev/null ||
-  echo "note: cannot raise net.core.rmem_* in this namespace; large frames may be lost"
+source "$(dirname "${BASH_SOURCE[0]}")/netns.sh"
+maploc_enter_netns "$@"
+maploc_netns_multicast
+maploc_netns_big_buffers
 url="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=33554432"
 rm -rf "$work" && mkdir -p "$work" && cd "$work"
 cat > live.yaml <<YAML

@@ -15,13 +15,8 @@ if ! command -v chromium >/dev/null 2>&1; then
   echo "SKIP: chromium is not installed (apt-get install chromium; scripts/setup installs it)"
   exit 77
 fi
-if [ "$mode" = udpm ] && [ "${MAPLOC_IN_NETNS:-}" != 1 ]; then
-  if ! unshare --net true 2>/dev/null; then
-    echo "SKIP: cannot create a network namespace here (needs root or unprivileged user namespaces)"
-    exit 77
-  fi
-  exec unshare --net env MAPLOC_IN_NETNS=1 bash "$0" "$@"
-fi
+source "$(dirname "${BASH_SOURCE[0]}")/netns.sh"
+[ "$mode" = udpm ] && maploc_enter_netns "$@"
 rm -rf "$work" && mkdir -p "$work" && cd "$work"
 
 # The layout `maploc scenario --data` reads, made of the bundled files.
@@ -36,9 +31,7 @@ ln -s "$src/data/kitti_06/kitti_06.osm" $d/kitti_gps_osm_karlsruhe/osm/kitti_06.
 
 url="memq://"
 if [ "$mode" = udpm ]; then
-  ip link set lo up
-  ip link set lo multicast on
-  ip route add 224.0.0.0/4 dev lo
+  maploc_netns_multicast
   url="udpm://239.255.76.67:7667?ttl=0"
 fi
 cat > chain.yaml <<YAML
