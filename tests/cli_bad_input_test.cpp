@@ -373,6 +373,32 @@ TEST_CASE("cli bench graph --anchor-gtsam without a usable Python is one error l
   CHECK(no_module.out.empty());
 }
 
+TEST_CASE("cli graph-perturb and bench graph --perturb: bad arguments are one error line", "[cli][graph]") {
+  const std::string g2o = WriteFile("perturb_in.g2o",
+                                    "VERTEX_SE2 0 0 0 0\nVERTEX_SE2 1 1 0 0\nVERTEX_SE2 2 2 0 0\n"
+                                    "EDGE_SE2 0 1 1 0 0 1 0 0 1 0 1\nEDGE_SE2 1 2 1 0 0 1 0 0 1 0 1\n"
+                                    "EDGE_SE2 0 2 2.1 0 0 1 0 0 1 0 1\n");
+  const std::string out = (kTmp / "perturb_out.g2o").string();
+  CheckOneLineError(Run("graph-perturb " + g2o + " " + out + " --heading-sigma -1"),
+                    "--heading-sigma -1: expected a heading sigma >= 0 [deg]");
+  CheckOneLineError(Run("graph-perturb " + g2o + " " + (kTmp / "perturb_out.txt").string() + " --heading-sigma 1"),
+                    "OUT must be a .g2o file");
+  CheckOneLineError(Run("graph-perturb /nonexistent/in.g2o " + out + " --heading-sigma 1"), "/nonexistent/in.g2o");
+  CheckOneLineError(Run("graph-perturb " + g2o + " /nonexistent/dir/out.g2o --heading-sigma 1"),
+                    "/nonexistent/dir/out.g2o");
+  CheckOneLineError(Run("bench graph " + g2o + " --perturb 1,-2 --repeats 1"), "--perturb -2: expected heading sigmas");
+  // A good call writes a file that reads back with the same edges, and the bench runs the copies.
+  const Result ok = Run("graph-perturb " + g2o + " " + out + " --heading-sigma 5 --seed 3");
+  INFO(ok.out << ok.err);
+  CHECK(ok.code == 0);
+  CHECK_THAT(ok.out, Catch::Contains("2 chain steps"));
+  const Result bench = Run("bench graph " + g2o + " --perturb 0,5 --repeats 1");
+  INFO(bench.out << bench.err);
+  CHECK(bench.code == 0);
+  CHECK_THAT(bench.out, Catch::Contains("perturb_in+h0s1") && Catch::Contains("perturb_in+h5s1") &&
+                            Catch::Contains("\"perturb_heading_deg\": 5"));
+}
+
 namespace {
 /// A stand-in for the LIBVISO2 runner (same command line: DIR f cu cv base N OUT): a shell script.
 std::string FakeRunner(const std::string& name, const std::string& body) {

@@ -70,8 +70,9 @@ GtsamAnchor::GtsamAnchor(std::string python)
   version_ = n["gtsam"] ? n["gtsam"].as<std::string>() : "?";
 }
 
-GtsamRun GtsamAnchor::Run(const std::string& file, int repeats) const {
-  const Output o = RunScript(python_, script_, {"--repeats", std::to_string(repeats), file});
+GtsamRun GtsamAnchor::Run(const std::string& file, int repeats, bool lago) const {
+  const Output o =
+      RunScript(python_, script_, {"--repeats", std::to_string(repeats), "--init", lago ? "lago" : "file", file});
   if (o.code != 0) {
     throw Error("GTSAM anchor on " + file + " failed (exit " + std::to_string(o.code) + "): " + o.err);
   }
@@ -82,7 +83,11 @@ GtsamRun GtsamAnchor::Run(const std::string& file, int repeats) const {
     return r;
   }
   try {
+    r.init = n["init"].as<std::string>();
     r.time_ms = n["time_ms"].as<double>();
+    r.init_ms = n["init_ms"].as<double>();
+    r.cpu_ms = n["cpu_ms"].as<double>();
+    r.chi2_start = n["chi2_start"].as<double>();
     r.iterations = n["iterations"].as<int>();
     r.chi2_initial = n["chi2_initial"].as<double>();
     r.chi2 = n["chi2"].as<double>();

@@ -12,9 +12,12 @@ std::string DefaultAnchorPython();
 /// One file solved by GTSAM (chi2 with the project's definition, sum e^T Omega e over the file's edges).
 struct GtsamRun {
   std::string skipped;  // why the file was not solved (landmarks, not g2o); empty when it was
-  double time_ms = 0;   // LM construction + optimize(), median of the repeats [ms]
+  std::string init;     // what LM started from: "file", "lago (odometric path)", "lago (spanning tree)"
+  double time_ms = 0;   // initialisation + LM construction + optimize(), median of the repeats [ms]
+  double cpu_ms = 0;    // the same span in CPU time of the Python process (all threads) [ms]
+  double init_ms = 0;   // the initialisation alone (lago), median of the repeats [ms]
   int iterations = 0;
-  double chi2_initial = 0, chi2 = 0;
+  double chi2_initial = 0, chi2_start = 0, chi2 = 0;  // the file's values, LM's start, LM's result
 };
 
 class GtsamAnchor {
@@ -23,8 +26,9 @@ class GtsamAnchor {
   explicit GtsamAnchor(std::string python);
   const std::string& version() const { return version_; }
   const std::string& python() const { return python_; }
+  /// LM from the file's values (lago false) or from gtsam.lago.initialize (lago true).
   /// Throws Error when the script fails on the file (its last stderr line in the message).
-  GtsamRun Run(const std::string& file, int repeats) const;
+  GtsamRun Run(const std::string& file, int repeats, bool lago) const;
 
  private:
   std::string python_, script_, version_;

@@ -3,7 +3,7 @@
 
 Optional and out of tree: `<venv>/bin/pip install gtsam==4.3.0` (the project does not require it).
 
-Usage: gtsam_anchor.py [--repeats N] FILE   -> one JSON line on stdout
+Usage: gtsam_anchor.py [--repeats N] [--init file|lago] FILE   -> one JSON line on stdout
        gtsam_anchor.py --check              -> {"gtsam": VERSION} when the module imports
 
 The graph is VERTEX_SE2 / EDGE_SE2 (information matrix, upper triangle) as BetweenFactorPose2 with
@@ -15,8 +15,17 @@ prior left out); the two agree to second order in the residuals, so closely at a
 A file with landmarks (VERTEX_XY, EDGE_SE2_XY) or other tags is reported as skipped: GTSAM's
 Python bindings have no factor for a landmark position in the frame of a pose.
 
-time_ms is LevenbergMarquardtOptimizer's construction (initial linearisation) and optimize(), the
-median of the repeats; reading the file and building the graph are not timed. Default parameters.
+Start (--init): `file` (default) starts from the file's values; `lago` from gtsam.lago.initialize (LAGO,
+Carlone et al. 2014, from the measurements only: orientations on the graph, then positions), along the
+odometric path when every pose k has an edge to pose k + 1 (GTSAM's odometric-path option needs it), else
+on GTSAM's spanning tree. The solver's own linear initialisation is the same method, so `bench graph`
+compares like with like: LAGO + LM on both sides, or LM from the file's values on both sides.
+
+time_ms is the initialisation (lago only), LevenbergMarquardtOptimizer's construction (initial
+linearisation) and optimize(), the median of the repeats (init_ms: the initialisation's median);
+reading the file and building the graph are not timed. Default parameters. cpu_ms is the same span in
+CPU time of the process (all its threads; under `taskset -c 1` they share the one core), which a
+loaded machine disturbs less than the wall time.
 Exit status: 0 with a JSON line (also for a skipped file), 2 for a bad file, 3 when gtsam is missing.
 """
 import argparse
@@ -91,7 +100,16 @@ def chi2(gtsam, edges, values):
     return total
 
 
-def run(path, repeats):
+def consecutive_odometry(vertices, edges):
+    """True when every vertex k but the last has an edge to vertex k + 1 (GTSAM's odometric path)."""
+    ids = sorted(vertices)
+    if ids != list(range(ids[0], ids[0] + len(ids))):
+        return False
+    pairs = {(i, j) for i, j, _, _ in edges}
+    return all((k, k + 1) in pairs for k in ids[:-1])
+
+
+def run(path, repeats, init):
     gtsam = import_gtsam()
     name = os.path.basename(path)
     if not path.endswith(".g2o"):
@@ -103,20 +121,31 @@ def run(path, repeats):
         sys.stderr.write(f"{path}: no VERTEX_SE2 / EDGE_SE2 lines\n")
         sys.exit(2)
     graph, initial, n = build(gtsam, vertices, edges)
-    times, result, iterations = [], None, 0
+    odometric = consecutive_odometry(vertices, edges)
+    times, cpu_times, init_times, result, start, iterations = [], [], [], None, initial, 0
     for _ in range(repeats):
+        c0 = time.process_time()
         t0 = time.perf_counter()
-        optimizer = gtsam.LevenbergMarquardtOptimizer(graph, initial, gtsam.LevenbergMarquardtParams())
+        if init == "lago":
+            start = gtsam.lago.initialize(graph, odometric)
+        t1 = time.perf_counter()
+        optimizer = gtsam.LevenbergMarquardtOptimizer(graph, start, gtsam.LevenbergMarquardtParams())
         result = optimizer.optimize()
         times.append((time.perf_counter() - t0) * 1e3)
+        cpu_times.append((time.process_time() - c0) * 1e3)
+        init_times.append((t1 - t0) * 1e3)
         iterations = optimizer.iterations()
     return {
         "file": name,
         "poses": len(vertices),
         "edges": len(edges),
+        "init": init if init == "file" else ("lago (odometric path)" if odometric else "lago (spanning tree)"),
         "time_ms": statistics.median(times),
+        "cpu_ms": statistics.median(cpu_times),
+        "init_ms": statistics.median(init_times),
         "iterations": iterations,
         "chi2_initial": chi2(gtsam, edges, initial),
+        "chi2_start": chi2(gtsam, edges, start),
         "chi2": chi2(gtsam, edges, result),
         "chi2_gtsam_local": 2.0 * graph.error(result) - 2.0 * graph.at(n).error(result),
         "gtsam": importlib.metadata.version("gtsam"),
@@ -127,6 +156,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("file", nargs="?")
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--init", choices=("file", "lago"), default="file", help="start of the LM solve")
     p.add_argument("--check", action="store_true", help="only check that gtsam imports")
     a = p.parse_args()
     if a.check:
@@ -138,7 +168,7 @@ def main():
     if not os.path.isfile(a.file):
         sys.stderr.write(f"{a.file}: no such file\n")
         sys.exit(2)
-    print(json.dumps(run(a.file, a.repeats)))
+    print(json.dumps(run(a.file, a.repeats, a.init)))
 
 
 if __name__ == "__main__":
