@@ -1,7 +1,7 @@
 # modules/graph: algorithm core (maploc_graph, no LCM), node adapter (maploc_graph_node) and CLI
 # commands (maploc_graph_tools).
 maploc_add_library(maploc_graph
-  SOURCES src/graph.cpp src/edges.cpp src/solver.cpp src/solver_impl.cpp src/solver_init.cpp src/solver_marginals.cpp src/perturb.cpp src/io.cpp src/builder.cpp src/enrich.cpp
+  SOURCES src/graph.cpp src/edges.cpp src/solver.cpp src/solver_impl.cpp src/solver_init.cpp src/solver_marginals.cpp src/block_cholesky.cpp src/perturb.cpp src/io.cpp src/builder.cpp src/enrich.cpp
   DEPS maploc_common Eigen3::Eigen CHOLMOD::CHOLMOD)
 target_include_directories(maploc_graph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 

@@ -135,9 +135,11 @@ class Solver::SolveRun {
     s_.gauge_fixed_id = m_.gauge_var >= 0 ? graph_.variables()[m_.gauge_var].id : -1;
     s_.num_unknowns = m_.n;
     s_.nnz_h = m_.n > 0 ? static_cast<int*>(m_.H->p)[m_.n] : 0;
-    s_.nnz_l = static_cast<int64_t>(m_.c.lnz);
-    s_.factor_flops = m_.c.fl;
-    if (m_.L != nullptr) {
+    s_.nnz_l = m_.use_block ? m_.block.nnz_l() : static_cast<int64_t>(m_.c.lnz);
+    s_.factor_flops = m_.use_block ? m_.block.flops() : m_.c.fl;
+    if (m_.use_block) {
+      s_.ordering_used = "block AMD";
+    } else if (m_.L != nullptr) {
       s_.ordering_used = m_.block_amd ? std::string("block AMD (CHOLMOD ") + OrderingName(m_.L->ordering) + ")"
                                       : OrderingName(m_.L->ordering);
     }
@@ -346,7 +348,9 @@ class Solver::SolveRun {
       s_.message += "; H was singular, GN ran with damping " + std::to_string(lambda_);
     }
     graph_.Costs(&s_.chi2_final, &s_.cost_final);
-    if (m_.L != nullptr) {
+    if (m_.use_block) {
+      s_.factorization_used = "block LL' (3x3)";
+    } else if (m_.L != nullptr) {
       s_.factorization_used = m_.L->is_super ? "supernodal LL'" : (m_.L->is_ll ? "simplicial LL'" : "simplicial LDL'");
     }
     s_.peak_memory_bytes = static_cast<double>(m_.c.memory_usage);

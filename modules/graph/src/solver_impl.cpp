@@ -166,6 +166,10 @@ void Solver::Impl::AllocatePattern(const Graph& gr, const BlockRows& br) {
 
 /// CHOLMOD's settings for the requested factorisation and ordering, then cholmod_analyze.
 void Solver::Impl::Analyze(const SolverOptions& opt) {
+  if (use_block) {
+    block.Analyze(n, static_cast<const int*>(H->p), static_cast<const int*>(H->i));
+    return;
+  }
   c.supernodal = opt.factorization == Factorization::kSimplicial  ? CHOLMOD_SIMPLICIAL
                  : opt.factorization == Factorization::kSupernodal ? CHOLMOD_SUPERNODAL
                                                                    : CHOLMOD_AUTO;
@@ -191,6 +195,7 @@ void Solver::Impl::Analyze(const SolverOptions& opt) {
 void Solver::Impl::BuildPattern(const Graph& gr, const SolverOptions& opt, Summary* s) {
   Stopwatch sw;
   FreeNumeric();
+  use_block = false;
   OrderColumns(gr, opt);
   const BlockRows br = ComputeBlockRows(gr);
   LocateEdges(gr, br);
@@ -205,6 +210,8 @@ void Solver::Impl::BuildPattern(const Graph& gr, const SolverOptions& opt, Summa
     return;
   }
   AllocatePattern(gr, br);
+  use_block = block_amd && opt.factorization == Factorization::kAuto;
+  for (int v : block_order) use_block = use_block && gr.variables()[v].type == VariableType::kPose;
   s->pattern_ms += sw.ElapsedMs();
   sw.Restart();
   Analyze(opt);
@@ -341,6 +348,7 @@ void Solver::Impl::SetDamping(double lambda, Damping damping, double min_diag) {
 }
 
 bool Solver::Impl::Factorize() {
+  if (use_block) return block.Factorize(static_cast<const double*>(H->x));
   const int ok = cholmod_factorize(H, L, &c);
   if (!ok || c.status != CHOLMOD_OK || L->minor != L->n) return false;
   if (!L->is_super && !L->is_ll) {
@@ -360,6 +368,12 @@ bool Solver::Impl::Factorize() {
 }
 
 bool Solver::Impl::SolveStep(std::vector<double>* dx) {
+  if (use_block) {
+    dx->resize(n);
+    for (int cc = 0; cc < n; ++cc) (*dx)[cc] = -g[cc];
+    block.Solve(dx->data());
+    return std::all_of(dx->begin(), dx->end(), [](double v) { return std::isfinite(v); });
+  }
   double* b = static_cast<double*>(B->x);
   for (int cc = 0; cc < n; ++cc) b[cc] = -g[cc];
   if (!cholmod_solve2(CHOLMOD_A, L, B, nullptr, &X, nullptr, &Y, &E, &c)) return false;

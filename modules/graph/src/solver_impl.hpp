@@ -12,6 +12,7 @@
 
 #include <cholmod.h>
 
+#include "block_cholesky.hpp"
 #include "maploc/graph/solver.hpp"
 
 namespace maploc::graph {
@@ -41,6 +42,10 @@ struct Solver::Impl {
   std::vector<int> diag_index; // per column: position of H(c, c) in H->x
   std::vector<int> active_edges;  // edges touching a free variable
   std::vector<int> block_order;   // free variables in elimination order (block AMD or graph order)
+  /// Factorisation kAuto on a graph whose free variables are all poses, in block AMD order: H is
+  /// factorised on its 3x3 blocks (BlockCholesky3) and CHOLMOD's L is not used.
+  bool use_block = false;
+  BlockCholesky3 block;
 
   std::vector<double> g, hdiag;
   std::vector<Vec3> backup, best;

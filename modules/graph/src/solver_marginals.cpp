@@ -31,6 +31,18 @@ bool Solver::ComputeMarginals(const Graph& graph, const std::vector<int>& variab
     if (m.col0[v] < 0) continue;
     for (int r = 0; r < Dim(vars[v].type); ++r) cols.emplace_back(static_cast<int>(k), r);
   }
+  if (m.use_block) {
+    std::vector<double> x(m.n);
+    for (const auto& [k, r] : cols) {
+      std::fill(x.begin(), x.end(), 0.0);
+      const int c0 = m.col0[variable_indices[k]];
+      x[c0 + r] = 1.0;
+      m.block.Solve(x.data());
+      Eigen::MatrixXd& cov = (*covariances)[k];
+      for (int i = 0; i < cov.rows(); ++i) cov(i, r) = x[c0 + i];
+    }
+    return true;
+  }
   cholmod_dense* Bk = cholmod_zeros(m.n, kChunk, CHOLMOD_REAL, &m.c);
   cholmod_dense *Xk = nullptr, *Yk = nullptr, *Ek = nullptr;
   bool ok = Bk != nullptr;

@@ -278,3 +278,59 @@ TEST_CASE("The linear initialisation is not used on anchored graphs", "[graph][s
   Solver solver;
   CHECK_FALSE(solver.Solve(g).linear_init);  // a fixed variable: the graph's own frame
 }
+
+TEST_CASE("The 3x3 block factorisation of pose graphs gives CHOLMOD's solution", "[graph][solver][data]") {
+  // The same elimination order and arithmetic up to rounding: the iterations match, and the
+  // final chi2 (stationary at the optimum, so step rounding of ~cond(H) eps ~ 1e-8 enters only at
+  // second order) agrees to 1e-9 relative.
+  for (const char* file : {"intel_g2o_edition.g2o", "manhattan_olson_3500.g2o"}) {
+    Graph a = ReadG2o(kDataDir + file), b = a;
+    SolverOptions o;
+    o.linear_init = false;  // several nonlinear iterations through both factorisations
+    Solver block_solver(o);
+    o.factorization = Factorization::kSimplicial;
+    Solver cholmod_solver(o);
+    const Summary sa = block_solver.Solve(a), sb = cholmod_solver.Solve(b);
+    INFO(file << "\n" << sa.FullReport() << sb.FullReport());
+    CHECK(sa.factorization_used == "block LL' (3x3)");
+    CHECK(sb.factorization_used == "simplicial LDL'");
+    CHECK(sa.nnz_l == sb.nnz_l);  // same order, same fill
+    CHECK(sa.iterations == sb.iterations);
+    CHECK(std::abs(sa.chi2_final - sb.chi2_final) < 1e-9 * sb.chi2_final);
+    CHECK(RmsPoseDifference(a, b) < 1e-6);
+    // Marginals through either factor (the same H^-1 columns).
+    std::vector<Eigen::MatrixXd> ca, cb;
+    REQUIRE(block_solver.ComputeMarginals(a, {1, 100, 500}, &ca));
+    REQUIRE(cholmod_solver.ComputeMarginals(a, {1, 100, 500}, &cb));
+    for (size_t k = 0; k < ca.size(); ++k) {
+      CHECK((ca[k] - cb[k]).cwiseAbs().maxCoeff() < 1e-9 * cb[k].cwiseAbs().maxCoeff());
+    }
+  }
+}
+
+TEST_CASE("The block factorisation reports a singular pose graph as a failure", "[graph][solver]") {
+  // A consistent square loop of poses with nothing fixed: a 3-dof gauge freedom, H singular.
+  const std::vector<SE2> truth = {SE2(0, 0, 0), SE2(4, 0, M_PI / 2), SE2(4, 4, M_PI), SE2(0, 4, -M_PI / 2)};
+  auto make = [&]() {
+    Graph g;
+    for (int i = 0; i < 4; ++i) g.AddPose(i, SE2(truth[i].x + 0.1 * i, truth[i].y - 0.05 * i, truth[i].theta + 0.02 * i));
+    const Eigen::Matrix3d info = Eigen::Vector3d(100, 100, 400).asDiagonal();
+    for (int i = 0; i < 4; ++i) g.AddOdometryEdge(i, (i + 1) % 4, Between(truth[i], truth[(i + 1) % 4]), info);
+    return g;
+  };
+  SolverOptions o;
+  o.method = Method::kGaussNewton;  // undamped
+  o.fix_gauge = false;
+  o.linear_init = false;
+  Graph g = make();
+  const Summary s = Solver(o).Solve(g);
+  INFO(s.FullReport());
+  CHECK(s.factorization_used == "block LL' (3x3)");
+  CHECK(s.factorization_failures > 0);
+  o.fix_gauge = true;
+  Graph g2 = make();
+  const Summary s2 = Solver(o).Solve(g2);
+  INFO(s2.FullReport());
+  CHECK(s2.factorization_failures == 0);
+  CHECK(s2.chi2_final < 1e-12);
+}

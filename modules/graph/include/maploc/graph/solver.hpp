@@ -17,6 +17,9 @@
 namespace maploc::graph {
 
 enum class Method : int8_t { kGaussNewton = 0, kLevenbergMarquardt = 1 };
+/// kAuto: a pure pose graph (every free variable an SE(2) pose) in block AMD order is factorised
+/// on its 3x3 blocks (the solver's own block LL', no CHOLMOD factor), anything else by CHOLMOD,
+/// which picks simplicial or supernodal. kSimplicial / kSupernodal: CHOLMOD's, always.
 enum class Factorization : int8_t { kAuto = 0, kSimplicial = 1, kSupernodal = 2 };
 /// Fill-reducing ordering. kBlockAmd: AMD on the variable (block) graph, H assembled directly in
 /// that order and factorised by CHOLMOD with its natural ordering, so cholmod_factorize needs no
@@ -48,7 +51,7 @@ inline params::Choices<Damping> DampingChoices() {
 
 struct SolverOptions {
   Method method = Method::kLevenbergMarquardt;  // GN was non-monotone on DLR (algorithms.md §5.2)
-  Factorization factorization = Factorization::kAuto;  // CHOLMOD picks; simplicial wins on 2-D graphs
+  Factorization factorization = Factorization::kAuto;  // 3x3 blocks on pose graphs, else CHOLMOD picks
   /// Marquardt's diag(H) scaling: M3500 is so ill-conditioned that identity damping of
   /// 1e-5 max(diag H) (algorithms.md §5.2) truncated the weak directions and needed 28
   /// iterations where Gauss-Newton needs 5; scale-invariant diag(H) damping with a small tau
@@ -125,7 +128,7 @@ struct Summary {
   Method method_requested = Method::kLevenbergMarquardt;
   Method method_used = Method::kLevenbergMarquardt;
   Factorization factorization_requested = Factorization::kAuto;
-  std::string factorization_used;  // "simplicial LDL'", "supernodal LL'"
+  std::string factorization_used;  // "block LL' (3x3)", "simplicial LDL'", "supernodal LL'"
   std::string ordering_used;       // CHOLMOD's chosen fill-reducing ordering ("AMD", "METIS", ...)
   Termination termination = Termination::kFailed;
   std::string message;             // human-readable reason
