@@ -6,45 +6,52 @@
 namespace maploc::graph {
 namespace {
 
-/// Block row of the first row of column 3k + 2 (the last column of block k holds every row of
-/// the block column).
-inline int LastCol(int k) { return 3 * k + 2; }
+/// The last column of block k holds every row of the block column.
+template <int D>
+inline int LastCol(int k) {
+  return D * k + D - 1;
+}
 
-/// The lower Cholesky factor of a 3x3 SPD block; false when a pivot is not above tol[i].
-bool Chol3(const Eigen::Matrix3d& S, const double tol[3], Eigen::Matrix3d* Lkk) {
-  Eigen::Matrix3d& L = *Lkk;
+/// The lower Cholesky factor of a D x D SPD block; false when a pivot (the scalar LDL' pivot)
+/// is not above tol[i].
+template <int D>
+bool CholBlock(const Eigen::Matrix<double, D, D>& S, const double* tol, Eigen::Matrix<double, D, D>* Lkk) {
+  Eigen::Matrix<double, D, D>& L = *Lkk;
   L.setZero();
-  const double d0 = S(0, 0);
-  if (!(d0 > tol[0])) return false;
-  L(0, 0) = std::sqrt(d0);
-  L(1, 0) = S(1, 0) / L(0, 0);
-  L(2, 0) = S(2, 0) / L(0, 0);
-  const double d1 = S(1, 1) - L(1, 0) * L(1, 0);
-  if (!(d1 > tol[1])) return false;
-  L(1, 1) = std::sqrt(d1);
-  L(2, 1) = (S(2, 1) - L(2, 0) * L(1, 0)) / L(1, 1);
-  const double d2 = S(2, 2) - L(2, 0) * L(2, 0) - L(2, 1) * L(2, 1);
-  if (!(d2 > tol[2])) return false;
-  L(2, 2) = std::sqrt(d2);
+  for (int j = 0; j < D; ++j) {
+    double d = S(j, j);
+    for (int m = 0; m < j; ++m) d -= L(j, m) * L(j, m);
+    if (!(d > tol[j])) return false;
+    L(j, j) = std::sqrt(d);
+    for (int i = j + 1; i < D; ++i) {
+      double v = S(i, j);
+      for (int m = 0; m < j; ++m) v -= L(i, m) * L(j, m);
+      L(i, j) = v / L(j, j);
+    }
+  }
   return true;
 }
 
-/// Inverse of a lower-triangular 3x3 block (nonzero diagonal).
-Eigen::Matrix3d InvLower3(const Eigen::Matrix3d& L) {
-  Eigen::Matrix3d R = Eigen::Matrix3d::Zero();
-  R(0, 0) = 1.0 / L(0, 0);
-  R(1, 1) = 1.0 / L(1, 1);
-  R(2, 2) = 1.0 / L(2, 2);
-  R(1, 0) = -L(1, 0) * R(0, 0) * R(1, 1);
-  R(2, 1) = -L(2, 1) * R(1, 1) * R(2, 2);
-  R(2, 0) = -(L(2, 0) * R(0, 0) + L(2, 1) * R(1, 0)) * R(2, 2);
+/// Inverse of a lower-triangular D x D block (nonzero diagonal), by forward substitution.
+template <int D>
+Eigen::Matrix<double, D, D> InvLower(const Eigen::Matrix<double, D, D>& L) {
+  Eigen::Matrix<double, D, D> R = Eigen::Matrix<double, D, D>::Zero();
+  for (int c = 0; c < D; ++c) {
+    R(c, c) = 1.0 / L(c, c);
+    for (int i = c + 1; i < D; ++i) {
+      double v = 0.0;
+      for (int m = c; m < i; ++m) v -= L(i, m) * R(m, c);
+      R(i, c) = v / L(i, i);
+    }
+  }
   return R;
 }
 
 }  // namespace
 
-void BlockCholesky3::Analyze(int n, const int* Hp, const int* Hi) {
-  nb_ = n / 3;
+template <int D>
+void BlockCholesky<D>::Analyze(int n, const int* Hp, const int* Hi) {
+  nb_ = n / D;
   Hp_ = Hp;
   Hi_ = Hi;
   // Elimination tree of the block pattern (Liu's algorithm with path compression).
@@ -52,8 +59,8 @@ void BlockCholesky3::Analyze(int n, const int* Hp, const int* Hi) {
   std::vector<int> ancestor(nb_, -1);
   std::vector<int> count(nb_, 0);  // strictly lower blocks per column of L
   for (int k = 0; k < nb_; ++k) {
-    for (int p = Hp[LastCol(k)]; p < Hp[LastCol(k) + 1]; p += 3) {
-      for (int i = Hi[p] / 3; i != -1 && i < k;) {
+    for (int p = Hp[LastCol<D>(k)]; p < Hp[LastCol<D>(k) + 1]; p += D) {
+      for (int i = Hi[p] / D; i != -1 && i < k;) {
         const int next = ancestor[i];
         ancestor[i] = k;
         if (next == -1) parent_[i] = k;
@@ -66,8 +73,8 @@ void BlockCholesky3::Analyze(int n, const int* Hp, const int* Hi) {
   stack_.resize(nb_);
   for (int k = 0; k < nb_; ++k) {
     mark_[k] = k;
-    for (int p = Hp[LastCol(k)]; p < Hp[LastCol(k) + 1]; p += 3) {
-      for (int i = Hi[p] / 3; i < k && mark_[i] != k; i = parent_[i]) {
+    for (int p = Hp[LastCol<D>(k)]; p < Hp[LastCol<D>(k) + 1]; p += D) {
+      for (int i = Hi[p] / D; i < k && mark_[i] != k; i = parent_[i]) {
         mark_[i] = k;
         ++count[i];
       }
@@ -82,7 +89,8 @@ void BlockCholesky3::Analyze(int n, const int* Hp, const int* Hi) {
   work_.assign(nb_, Block::Zero());
 }
 
-bool BlockCholesky3::Factorize(const double* Hx) {
+template <int D>
+bool BlockCholesky<D>::Factorize(const double* Hx) {
   const int* Hp = Hp_;
   const int* Hi = Hi_;
   for (int k = 0; k < nb_; ++k) fill_[k] = Lp_[k];
@@ -93,27 +101,28 @@ bool BlockCholesky3::Factorize(const double* Hx) {
     int top = nb_;
     mark_[k] = k;
     Block S = Block::Zero();
-    for (int c = 0; c < 3; ++c) {
-      const int col = 3 * k + c;
+    for (int c = 0; c < D; ++c) {
+      const int col = D * k + c;
       for (int p = Hp[col]; p < Hp[col + 1]; ++p) {
-        const int r = Hi[p], i = r / 3;
+        const int r = Hi[p], i = r / D;
         if (i == k) {
-          S(r - 3 * k, c) = Hx[p];
-          S(c, r - 3 * k) = Hx[p];
+          S(r - D * k, c) = Hx[p];
+          S(c, r - D * k) = Hx[p];
         } else {
-          work_[i](r - 3 * i, c) = Hx[p];
+          work_[i](r - D * i, c) = Hx[p];
         }
       }
     }
-    for (int p = Hp[LastCol(k)]; p < Hp[LastCol(k) + 1]; p += 3) {
+    for (int p = Hp[LastCol<D>(k)]; p < Hp[LastCol<D>(k) + 1]; p += D) {
       int len = 0;
-      for (int i = Hi[p] / 3; mark_[i] != k; i = parent_[i]) {
+      for (int i = Hi[p] / D; mark_[i] != k; i = parent_[i]) {
         stack_[len++] = i;  // the path up to a marked node, pushed in reverse below
         mark_[i] = k;
       }
       while (len > 0) stack_[--top] = stack_[--len];
     }
-    const double tol[3] = {1e-12 * std::abs(S(0, 0)), 1e-12 * std::abs(S(1, 1)), 1e-12 * std::abs(S(2, 2))};
+    double tol[D];
+    for (int c = 0; c < D; ++c) tol[c] = 1e-12 * std::abs(S(c, c));
     // Row k of L: L_kj = (L_jj^-1 x_j)^T for the reach in topological order; each solved block
     // updates the rows below it in column j that belong to row k's reach.
     for (; top < nb_; ++top) {
@@ -126,37 +135,45 @@ bool BlockCholesky3::Factorize(const double* Hx) {
       Lx_[fill_[j]++] = Y.transpose();
     }
     Block Lkk;
-    if (!Chol3(S, tol, &Lkk)) return false;
-    Linv_[k] = InvLower3(Lkk);
+    if (!CholBlock<D>(S, tol, &Lkk)) return false;
+    Linv_[k] = InvLower<D>(Lkk);
   }
   return true;
 }
 
-void BlockCholesky3::Solve(double* b) const {
-  using Vec = Eigen::Map<Eigen::Vector3d>;
+template <int D>
+void BlockCholesky<D>::Solve(double* b) const {
+  using Vec = Eigen::Map<Eigen::Matrix<double, D, 1>>;
   for (int j = 0; j < nb_; ++j) {  // L y = b
-    Vec bj(b + 3 * j);
+    Vec bj(b + D * j);
     bj = (Linv_[j] * bj).eval();
-    for (int p = Lp_[j]; p < Lp_[j + 1]; ++p) Vec(b + 3 * Li_[p]).noalias() -= Lx_[p] * bj;
+    for (int p = Lp_[j]; p < Lp_[j + 1]; ++p) Vec(b + D * Li_[p]).noalias() -= Lx_[p] * bj;
   }
   for (int j = nb_ - 1; j >= 0; --j) {  // L^T x = y
-    Vec bj(b + 3 * j);
-    for (int p = Lp_[j]; p < Lp_[j + 1]; ++p) bj.noalias() -= Lx_[p].transpose() * Vec(b + 3 * Li_[p]);
+    Vec bj(b + D * j);
+    for (int p = Lp_[j]; p < Lp_[j + 1]; ++p) bj.noalias() -= Lx_[p].transpose() * Vec(b + D * Li_[p]);
     bj = (Linv_[j].transpose() * bj).eval();
   }
 }
 
-int64_t BlockCholesky3::nnz_l() const { return 9 * static_cast<int64_t>(Lp_.empty() ? 0 : Lp_[nb_]) + 6 * nb_; }
+template <int D>
+int64_t BlockCholesky<D>::nnz_l() const {
+  return D * D * static_cast<int64_t>(Lp_.empty() ? 0 : Lp_[nb_]) + D * (D + 1) / 2 * static_cast<int64_t>(nb_);
+}
 
-double BlockCholesky3::flops() const {
+template <int D>
+double BlockCholesky<D>::flops() const {
   // Per column j with c strictly lower blocks: the update of the c (c + 1) / 2 block pairs and
-  // the block solves, 2 * 27 flops per 3x3 product.
+  // the block solves, 2 D^3 flops per block product.
   double f = 0.0;
   for (int j = 0; j < nb_; ++j) {
     const double c = Lp_[j + 1] - Lp_[j];
-    f += 54.0 * (c * (c + 1) / 2.0 + c);
+    f += 2.0 * D * D * D * (c * (c + 1) / 2.0 + c);
   }
   return f;
 }
+
+template class BlockCholesky<1>;
+template class BlockCholesky<3>;
 
 }  // namespace maploc::graph

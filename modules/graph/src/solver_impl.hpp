@@ -112,6 +112,8 @@ struct Solver::Impl {
   /// Orientations, then positions, from linear least squares (LAGO); false leaves the graph
   /// in an unspecified state (the caller restores it).
   bool InitializeLinearly(Graph& gr);
+  /// Its two Laplacian solves when use_block: on H's block pattern, by BlockCholesky<1>.
+  bool InitializeOnBlocks(Graph& gr, const std::vector<double>& theta_tree);
 };
 
 }  // namespace maploc::graph

@@ -97,6 +97,7 @@ class Laplacian {
   bool ok() const { return T_ != nullptr; }
   int n() const { return n_; }
   int idx(int v) const { return idx_[v]; }
+  const std::vector<int>& indices() const { return idx_; }
   /// The Laplacian with edge weights w as an upper-triangular sparse matrix (null on failure).
   cholmod_sparse* Matrix(const std::vector<double>& w) {
     double* Tx = static_cast<double*>(T_->x);
@@ -131,31 +132,30 @@ class Laplacian {
 
 /// Right-hand side of the orientation problem: w (theta_1 - theta_0 - delta)^2 per edge with
 /// delta = z + 2 pi k regularised against the tree; a known root moves over.
-void OrientationRhs(const Graph& gr, const Laplacian& lap, int root, const std::vector<double>& theta_tree,
+void OrientationRhs(const Graph& gr, const std::vector<int>& idx, int root, const std::vector<double>& theta_tree,
                     const std::vector<double>& w_rot, double* b) {
   const auto& edges = gr.edges();
   for (size_t k = 0; k < edges.size(); ++k) {
     const Edge& e = edges[k];
     const double z = e.measurement.z();
     const double delta = z + 2 * M_PI * std::round((theta_tree[e.var1] - theta_tree[e.var0] - z) / (2 * M_PI));
-    const int a = lap.idx(e.var0), bb = lap.idx(e.var1);
+    const int a = idx[e.var0], bb = idx[e.var1];
     if (bb >= 0) b[bb] += w_rot[k] * (delta + (a < 0 ? theta_tree[root] : 0.0));
     if (a >= 0) b[a] -= w_rot[k] * (delta - (bb < 0 ? theta_tree[root] : 0.0));
   }
 }
 
 /// Right-hand sides (x then y) of the position problem given the orientations.
-void PositionRhs(const Graph& gr, const Laplacian& lap, int root, const std::vector<double>& theta,
+void PositionRhs(const Graph& gr, const std::vector<int>& idx, int n, int root, const std::vector<double>& theta,
                  const std::vector<double>& w_pos, double* b) {
   const auto& edges = gr.edges();
-  const int n = lap.n();
   const Vec3 root_value = gr.variables()[root].value;
   for (size_t k = 0; k < edges.size(); ++k) {
     const Edge& e = edges[k];
     const double ci = std::cos(theta[e.var0]), si = std::sin(theta[e.var0]);
     const double dx = ci * e.measurement.x() - si * e.measurement.y();
     const double dy = si * e.measurement.x() + ci * e.measurement.y();
-    const int a = lap.idx(e.var0), bb = lap.idx(e.var1);
+    const int a = idx[e.var0], bb = idx[e.var1];
     for (int d = 0; d < 2; ++d) {
       const double delta = d == 0 ? dx : dy;
       const double t_root = root_value(d);
@@ -167,34 +167,94 @@ void PositionRhs(const Graph& gr, const Laplacian& lap, int root, const std::vec
 }
 
 /// Writes the solved poses; false (values partly written) on a non-finite one.
-bool WritePoses(Graph& gr, const Laplacian& lap, const std::vector<double>& theta, const double* x) {
+bool WritePoses(Graph& gr, const std::vector<int>& idx, int n, const std::vector<double>& theta, const double* x) {
   auto& mv = gr.mutable_variables();
   const int nv = static_cast<int>(mv.size());
   for (int v = 0; v < nv; ++v) {
-    if (lap.idx(v) < 0) continue;
-    const double px = x[lap.idx(v)], py = x[static_cast<size_t>(lap.n()) + lap.idx(v)], th = WrapAngle(theta[v]);
+    if (idx[v] < 0) continue;
+    const double px = x[idx[v]], py = x[static_cast<size_t>(n) + idx[v]], th = WrapAngle(theta[v]);
     if (!std::isfinite(px) || !std::isfinite(py) || !std::isfinite(th)) return false;
     mv[v].value = Vec3(px, py, th);
   }
   return true;
 }
 
+/// Edge weights of the two problems: the heading information, the mean position information.
+void Weights(const Graph& gr, std::vector<double>* w_rot, std::vector<double>* w_pos) {
+  const auto& edges = gr.edges();
+  w_rot->resize(edges.size());
+  w_pos->resize(edges.size());
+  for (size_t k = 0; k < edges.size(); ++k) {
+    (*w_rot)[k] = std::max(edges[k].information(2, 2), 1e-12);
+    (*w_pos)[k] = std::max(0.5 * (edges[k].information(0, 0) + edges[k].information(1, 1)), 1e-12);
+  }
+}
+
 }  // namespace
 
-bool Solver::Impl::InitializeLinearly(Graph& gr) {
+/// The Laplacian has H's block pattern (one scalar per 3x3 block, the root's row and column
+/// removed as H's gauge pose is): it is laid out in H's block order and factorised by the same
+/// block algorithm with 1x1 blocks, so neither CHOLMOD nor a triplet sort is involved.
+bool Solver::Impl::InitializeOnBlocks(Graph& gr, const std::vector<double>& theta_tree) {
   const auto& edges = gr.edges();
+  const int nv = static_cast<int>(gr.variables().size());
+  const int nb = n / 3;
+  const int* Hp = static_cast<const int*>(H->p);
+  const int* Hi = static_cast<const int*>(H->i);
+  std::vector<int> idx(nv, -1);
+  for (int v = 0; v < nv; ++v) {
+    if (col0[v] >= 0) idx[v] = col0[v] / 3;
+  }
+  // Column k: the block rows above (every third row of H's column 3k), then the diagonal.
+  std::vector<int> Lp(nb + 1, 0), Li;
+  Li.reserve(static_cast<size_t>(Hp[n] / 9) + nb);
+  for (int k = 0; k < nb; ++k) {
+    for (int p = Hp[3 * k]; p < Hp[3 * k + 1] - 1; p += 3) Li.push_back(Hi[p] / 3);
+    Li.push_back(k);
+    Lp[k + 1] = static_cast<int>(Li.size());
+  }
+  std::vector<double> Lx(Li.size());
+  BlockCholesky<1> chol;
+  chol.Analyze(nb, Lp.data(), Li.data());
+  auto fill = [&](const std::vector<double>& w) {
+    std::fill(Lx.begin(), Lx.end(), 0.0);
+    for (size_t k = 0; k < edges.size(); ++k) {
+      const int a = idx[edges[k].var0], b = idx[edges[k].var1];
+      if (a >= 0) Lx[Lp[a + 1] - 1] += w[k];
+      if (b >= 0) Lx[Lp[b + 1] - 1] += w[k];
+      if (a >= 0 && b >= 0 && a != b) Lx[Lp[std::max(a, b)] + edge_off[k] / 3] -= w[k];
+    }
+    return chol.Factorize(Lx.data());
+  };
+  std::vector<double> w_rot, w_pos;
+  Weights(gr, &w_rot, &w_pos);
+  std::vector<double> rhs(2 * static_cast<size_t>(nb), 0.0);
+  if (!fill(w_rot)) return false;
+  OrientationRhs(gr, idx, gauge_var, theta_tree, w_rot, rhs.data());
+  chol.Solve(rhs.data());
+  std::vector<double> theta(nv, theta_tree[gauge_var]);
+  for (int v = 0; v < nv; ++v) {
+    if (idx[v] >= 0) theta[v] = rhs[idx[v]];
+  }
+  if (!fill(w_pos)) return false;
+  std::fill(rhs.begin(), rhs.end(), 0.0);
+  PositionRhs(gr, idx, nb, gauge_var, theta, w_pos, rhs.data());
+  chol.Solve(rhs.data());
+  chol.Solve(rhs.data() + nb);
+  return WritePoses(gr, idx, nb, theta, rhs.data());
+}
+
+bool Solver::Impl::InitializeLinearly(Graph& gr) {
   const int nv = static_cast<int>(gr.variables().size());
   const int root = gauge_var;
   std::vector<double> theta_tree;
   if (!TreeOrientations(gr, root, &theta_tree)) return false;  // disconnected: leave the values alone
+  if (use_block) return InitializeOnBlocks(gr, theta_tree);
   Laplacian lap(gr, root, &c);  // unknowns: every pose but the root
   if (!lap.ok()) return false;
   const int n = lap.n();
-  std::vector<double> w_rot(edges.size()), w_pos(edges.size());
-  for (size_t k = 0; k < edges.size(); ++k) {
-    w_rot[k] = std::max(edges[k].information(2, 2), 1e-12);
-    w_pos[k] = std::max(0.5 * (edges[k].information(0, 0) + edges[k].information(1, 1)), 1e-12);
-  }
+  std::vector<double> w_rot, w_pos;
+  Weights(gr, &w_rot, &w_pos);
   bool ok = true;
   cholmod_sparse* A = nullptr;
   cholmod_factor* F = nullptr;
@@ -219,7 +279,7 @@ bool Solver::Impl::InitializeLinearly(Graph& gr) {
   if (ok) {
     double* b = static_cast<double*>(rhs->x);
     std::fill(b, b + 2 * static_cast<size_t>(n), 0.0);
-    OrientationRhs(gr, lap, root, theta_tree, w_rot, b);
+    OrientationRhs(gr, lap.indices(), root, theta_tree, w_rot, b);
     sol = cholmod_solve(CHOLMOD_A, F, rhs, &c);
     ok = sol != nullptr;
   }
@@ -235,11 +295,11 @@ bool Solver::Impl::InitializeLinearly(Graph& gr) {
   if (ok) {
     double* b = static_cast<double*>(rhs->x);
     std::fill(b, b + 2 * static_cast<size_t>(n), 0.0);
-    PositionRhs(gr, lap, root, theta, w_pos, b);
+    PositionRhs(gr, lap.indices(), n, root, theta, w_pos, b);
     sol = cholmod_solve(CHOLMOD_A, F, rhs, &c);
     ok = sol != nullptr;
   }
-  if (ok) ok = WritePoses(gr, lap, theta, static_cast<const double*>(sol->x));
+  if (ok) ok = WritePoses(gr, lap.indices(), n, theta, static_cast<const double*>(sol->x));
   if (sol) cholmod_free_dense(&sol, &c);
   if (rhs) cholmod_free_dense(&rhs, &c);
   if (A) cholmod_free_sparse(&A, &c);
