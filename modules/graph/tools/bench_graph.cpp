@@ -117,9 +117,17 @@ struct Case {
   Graph graph;
 };
 
-/// Removes the temporary folder of the perturbed files on every exit path.
+/// The temporary folder of the perturbed files and solved graphs, made on first use and removed on
+/// every exit path.
 struct TempDir {
   fs::path dir;
+  const fs::path& Get() {
+    if (dir.empty()) {
+      dir = fs::temp_directory_path() / ("maploc_bench_graph_" + std::to_string(getpid()));
+      fs::create_directories(dir);
+    }
+    return dir;
+  }
   ~TempDir() {
     std::error_code ec;
     if (!dir.empty()) fs::remove_all(dir, ec);
@@ -146,17 +154,13 @@ std::vector<Case> MakeCases(const BenchGraphArgs& args, TempDir* tmp) {
     const bool perturbable = !args.perturb_deg.empty() && IsPurePoseGraph(c.graph);
     cases.push_back(c);
     if (!perturbable) continue;
-    if (tmp->dir.empty()) {
-      tmp->dir = fs::temp_directory_path() / ("maploc_bench_graph_" + std::to_string(getpid()));
-      fs::create_directories(tmp->dir);
-    }
     for (double deg : args.perturb_deg) {
       Case p = c;
       p.perturb_deg = deg;
       PerturbOdometryChain(p.graph, deg * M_PI / 180.0, args.perturb_seed);
       const std::string suffix = "+h" + LevelName(deg) + "s" + std::to_string(args.perturb_seed);
       p.name = fs::path(path).stem().string() + suffix;
-      p.path = (tmp->dir / (p.name + ".g2o")).string();
+      p.path = (tmp->Get() / (p.name + ".g2o")).string();
       WriteG2o(p.graph, p.path);
       cases.push_back(std::move(p));
     }
@@ -166,19 +170,24 @@ std::vector<Case> MakeCases(const BenchGraphArgs& args, TempDir* tmp) {
 
 /// GTSAM's LM on the same case, started like ours: one row of the anchor table and its keys in
 /// the case's RESULT entry.
-void AddAnchor(const GtsamAnchor& anchor, const Case& c, int repeats, const Summary& s, double ours_ms,
-               double ours_cpu_ms, JsonObject* o, std::vector<std::string>* rows) {
-  const GtsamRun g = anchor.Run(c.path, repeats, s.linear_init);
-  char row[320];
+void AddAnchor(const GtsamAnchor& anchor, const Case& c, int repeats, const Summary& s, const Graph& solved,
+               double ours_ms, double ours_cpu_ms, TempDir* tmp, JsonObject* o, std::vector<std::string>* rows) {
+  const std::string ours = (tmp->Get() / (c.name + ".ours.g2o")).string();
+  WriteG2o(solved, ours);
+  const GtsamRun g = anchor.Run(c.path, repeats, s.linear_init, ours);
+  char row[400];
   if (!g.skipped.empty()) {
     std::snprintf(row, sizeof(row), "%-30s skipped: %s", c.name.c_str(), g.skipped.c_str());
     o->Add("gtsam_skipped", g.skipped);
   } else {
     const double ratio = ours_ms / g.time_ms, cpu_ratio = ours_cpu_ms / g.cpu_ms;
     const double rel = std::abs(s.chi2_final - g.chi2) / std::max(std::abs(g.chi2), 1e-300);
-    std::snprintf(row, sizeof(row), "%-30s %-5s %-22s %9.3f %9.3f %7.3f %8.3f %8.3f %7.3f %5d %5d %14.6f %14.6f %9.2e",
+    // The same comparison in GTSAM's cost (Logmap residuals): which solver is lower in each.
+    const double rel_local = (g.ours_chi2_gtsam_local - g.chi2_gtsam_local) / std::max(std::abs(g.chi2_gtsam_local), 1e-300);
+    std::snprintf(row, sizeof(row),
+                  "%-30s %-5s %-22s %9.3f %9.3f %7.3f %8.3f %8.3f %7.3f %5d %5d %14.6f %14.6f %9.2e %10.2e",
                   c.name.c_str(), s.linear_init ? "lago" : "file", g.init.c_str(), ours_ms, g.time_ms, ratio,
-                  ours_cpu_ms, g.cpu_ms, cpu_ratio, s.iterations, g.iterations, s.chi2_final, g.chi2, rel);
+                  ours_cpu_ms, g.cpu_ms, cpu_ratio, s.iterations, g.iterations, s.chi2_final, g.chi2, rel, rel_local);
     o->Add("gtsam_init", g.init)
         .Add("gtsam_ms", g.time_ms)
         .Add("gtsam_cpu_ms", g.cpu_ms)
@@ -188,6 +197,9 @@ void AddAnchor(const GtsamAnchor& anchor, const Case& c, int repeats, const Summ
         .AddRaw("gtsam_chi2_start", Num10(g.chi2_start))
         .AddRaw("gtsam_chi2", Num10(g.chi2))
         .Add("chi2_rel_diff_vs_gtsam", rel)
+        .AddRaw("gtsam_local_chi2", Num10(g.chi2_gtsam_local))
+        .AddRaw("ours_gtsam_local_chi2", Num10(g.ours_chi2_gtsam_local))
+        .Add("gtsam_local_rel_diff", rel_local)
         .Add("time_ratio_vs_gtsam", ratio);
   }
   rows->push_back(row);
@@ -197,9 +209,11 @@ void PrintAnchorTable(const GtsamAnchor& anchor, int repeats, const std::vector<
   std::printf("anchor: GTSAM %s Levenberg-Marquardt (default parameters, prior on the first pose), started like ours "
               "(our linear init used: gtsam.lago.initialize, timed; else the file's values), median of %d, in %s\n",
               anchor.version().c_str(), repeats, anchor.python().c_str());
-  std::printf("%-30s %-5s %-22s %9s %9s %7s %8s %8s %7s %5s %5s %14s %14s %9s\n", "file", "ours", "gtsam_start",
+  std::printf("chi2_rel: |ours - GTSAM's| / GTSAM's in the project's chi2 (g2o's (x, y, theta) edge error); "
+              "gtsam_rel: (ours - GTSAM's) / GTSAM's in GTSAM's own cost (Logmap residuals), > 0 where GTSAM is lower\n");
+  std::printf("%-30s %-5s %-22s %9s %9s %7s %8s %8s %7s %5s %5s %14s %14s %9s %10s\n", "file", "ours", "gtsam_start",
               "ours_ms", "gtsam_ms", "ratio", "ours_cpu", "g_cpu", "cpu_rat", "iter", "g_it", "chi2_ours", "chi2_gtsam",
-              "chi2_rel");
+              "chi2_rel", "gtsam_rel");
   for (const std::string& r : rows) std::printf("%s\n", r.c_str());
 }
 
@@ -253,7 +267,7 @@ int RunBenchGraph(const BenchGraphArgs& args) {
   if (args.anchor_gtsam) {
     anchor = std::make_unique<GtsamAnchor>(args.anchor_python.empty() ? DefaultAnchorPython() : args.anchor_python);
   }
-  TempDir tmp;
+  TempDir tmp;  // before the cases: destroyed after them
   const std::vector<Case> cases = MakeCases(args, &tmp);
   std::printf("bench graph: %s, CHOLMOD %s, damping %s, %d repeat(s) per file (median total; a fresh solver "
               "each time, so analysis is included)\n",
@@ -270,10 +284,11 @@ int RunBenchGraph(const BenchGraphArgs& args) {
   for (const Case& c : cases) {
     std::vector<double> totals, cpus;
     Summary s;
+    Graph solved;
     for (int r = 0; r < args.repeats; ++r) {
-      Graph g = c.graph;
+      solved = c.graph;
       Solver solver(options);
-      s = solver.Solve(g);
+      s = solver.Solve(solved);
       totals.push_back(s.total_ms);
       cpus.push_back(s.total_cpu_ms);
     }
@@ -286,7 +301,7 @@ int RunBenchGraph(const BenchGraphArgs& args) {
                 TerminationName(s.termination));
     if (args.verbose) PrintTrace(s);
     JsonObject o = CaseJson(c, s, totals, cpus, per_iter, args.perturb_seed);
-    if (anchor) AddAnchor(*anchor, c, args.repeats, s, total_ms, Percentile(cpus, 50), &o, &anchor_rows);
+    if (anchor) AddAnchor(*anchor, c, args.repeats, s, solved, total_ms, Percentile(cpus, 50), &tmp, &o, &anchor_rows);
     items.push_back(o.Str());
   }
   if (anchor) PrintAnchorTable(*anchor, args.repeats, anchor_rows);

@@ -70,9 +70,11 @@ GtsamAnchor::GtsamAnchor(std::string python)
   version_ = n["gtsam"] ? n["gtsam"].as<std::string>() : "?";
 }
 
-GtsamRun GtsamAnchor::Run(const std::string& file, int repeats, bool lago) const {
-  const Output o =
-      RunScript(python_, script_, {"--repeats", std::to_string(repeats), "--init", lago ? "lago" : "file", file});
+GtsamRun GtsamAnchor::Run(const std::string& file, int repeats, bool lago, const std::string& ours) const {
+  std::vector<std::string> args = {"--repeats", std::to_string(repeats), "--init", lago ? "lago" : "file"};
+  if (!ours.empty()) args.insert(args.end(), {"--ours", ours});
+  args.push_back(file);
+  const Output o = RunScript(python_, script_, args);
   if (o.code != 0) {
     throw Error("GTSAM anchor on " + file + " failed (exit " + std::to_string(o.code) + "): " + o.err);
   }
@@ -91,6 +93,8 @@ GtsamRun GtsamAnchor::Run(const std::string& file, int repeats, bool lago) const
     r.iterations = n["iterations"].as<int>();
     r.chi2_initial = n["chi2_initial"].as<double>();
     r.chi2 = n["chi2"].as<double>();
+    r.chi2_gtsam_local = n["chi2_gtsam_local"].as<double>();
+    if (n["ours_chi2_gtsam_local"]) r.ours_chi2_gtsam_local = n["ours_chi2_gtsam_local"].as<double>();
   } catch (const YAML::Exception& e) {
     throw Error("GTSAM anchor on " + file + ": missing or bad field in '" + o.out + "' (" + e.what() + ")");
   }

@@ -18,6 +18,8 @@ struct GtsamRun {
   double init_ms = 0;   // the initialisation alone (lago), median of the repeats [ms]
   int iterations = 0;
   double chi2_initial = 0, chi2_start = 0, chi2 = 0;  // the file's values, LM's start, LM's result
+  /// GTSAM's own cost (2 x error(), Logmap residuals, prior left out) at its result and at ours.
+  double chi2_gtsam_local = 0, ours_chi2_gtsam_local = 0;
 };
 
 class GtsamAnchor {
@@ -26,9 +28,10 @@ class GtsamAnchor {
   explicit GtsamAnchor(std::string python);
   const std::string& version() const { return version_; }
   const std::string& python() const { return python_; }
-  /// LM from the file's values (lago false) or from gtsam.lago.initialize (lago true).
+  /// LM from the file's values (lago false) or from gtsam.lago.initialize (lago true); GTSAM's
+  /// cost is also evaluated at `ours` (a g2o file of our result) unless it is empty.
   /// Throws Error when the script fails on the file (its last stderr line in the message).
-  GtsamRun Run(const std::string& file, int repeats, bool lago) const;
+  GtsamRun Run(const std::string& file, int repeats, bool lago, const std::string& ours = "") const;
 
  private:
   std::string python_, script_, version_;

@@ -3,7 +3,7 @@
 
 Optional and out of tree: `<venv>/bin/pip install gtsam==4.3.0` (the project does not require it).
 
-Usage: gtsam_anchor.py [--repeats N] [--init file|lago] FILE   -> one JSON line on stdout
+Usage: gtsam_anchor.py [--repeats N] [--init file|lago] [--ours SOLVED.g2o] FILE   -> one JSON line on stdout
        gtsam_anchor.py --check              -> {"gtsam": VERSION} when the module imports
 
 The graph is VERTEX_SE2 / EDGE_SE2 (information matrix, upper triangle) as BetweenFactorPose2 with
@@ -12,6 +12,9 @@ project's, sum e^T Omega e over the file's edges with e = (x, y, theta) of measu
 (g2o's edge error), the prior left out. GTSAM minimises its own error, in which the pip build's Pose2
 local coordinates are Logmap, not (x, y, theta): it is printed as chi2_gtsam_local (2 x error(), the
 prior left out); the two agree to second order in the residuals, so closely at an optimum.
+With --ours (another solver's result for FILE, as g2o vertices) GTSAM's own cost is also evaluated
+there (ours_chi2_gtsam_local): where the residuals are large the two costs have different minimisers,
+and each solver should be lowest in its own cost.
 A file with landmarks (VERTEX_XY, EDGE_SE2_XY) or other tags is reported as skipped: GTSAM's
 Python bindings have no factor for a landmark position in the frame of a pose.
 
@@ -109,7 +112,7 @@ def consecutive_odometry(vertices, edges):
     return all((k, k + 1) in pairs for k in ids[:-1])
 
 
-def run(path, repeats, init):
+def run(path, repeats, init, ours=None):
     gtsam = import_gtsam()
     name = os.path.basename(path)
     if not path.endswith(".g2o"):
@@ -135,7 +138,7 @@ def run(path, repeats, init):
         cpu_times.append((time.process_time() - c0) * 1e3)
         init_times.append((t1 - t0) * 1e3)
         iterations = optimizer.iterations()
-    return {
+    out = {
         "file": name,
         "poses": len(vertices),
         "edges": len(edges),
@@ -150,6 +153,16 @@ def run(path, repeats, init):
         "chi2_gtsam_local": 2.0 * graph.error(result) - 2.0 * graph.at(n).error(result),
         "gtsam": importlib.metadata.version("gtsam"),
     }
+    if ours:
+        solved, _, _ = read_g2o(ours)
+        if set(solved) != set(vertices):
+            sys.stderr.write(f"{ours}: its VERTEX_SE2 ids are not those of {path}\n")
+            sys.exit(2)
+        values = gtsam.Values()
+        for k, v in solved.items():
+            values.insert(k, gtsam.Pose2(*v))
+        out["ours_chi2_gtsam_local"] = 2.0 * graph.error(values) - 2.0 * graph.at(n).error(values)
+    return out
 
 
 def main():
@@ -157,6 +170,7 @@ def main():
     p.add_argument("file", nargs="?")
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--init", choices=("file", "lago"), default="file", help="start of the LM solve")
+    p.add_argument("--ours", help="g2o file with another solver's result: GTSAM's cost there too")
     p.add_argument("--check", action="store_true", help="only check that gtsam imports")
     a = p.parse_args()
     if a.check:
@@ -168,7 +182,10 @@ def main():
     if not os.path.isfile(a.file):
         sys.stderr.write(f"{a.file}: no such file\n")
         sys.exit(2)
-    print(json.dumps(run(a.file, a.repeats, a.init)))
+    if a.ours and not os.path.isfile(a.ours):
+        sys.stderr.write(f"{a.ours}: no such file\n")
+        sys.exit(2)
+    print(json.dumps(run(a.file, a.repeats, a.init, a.ours)))
 
 
 if __name__ == "__main__":
