@@ -1,7 +1,7 @@
 # modules/placerec: algorithm core (maploc_placerec, no LCM), node adapter (maploc_placerec_node)
 # and CLI commands (maploc_placerec_tools).
 maploc_add_library(maploc_placerec
-  SOURCES src/dird.cpp src/l1.cpp src/database.cpp src/matcher.cpp src/logistic_fit.cpp src/sad_baseline.cpp src/placedb.cpp
+  SOURCES src/dird.cpp src/l1.cpp src/database.cpp src/matcher.cpp src/logistic_fit.cpp src/sad_baseline.cpp src/placedb.cpp src/codes.cpp
   DEPS maploc_common opencv_core opencv_imgproc)
 
 maploc_add_adapter(maploc_placerec_node node SOURCES placerec_node.cpp

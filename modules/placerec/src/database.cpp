@@ -1,9 +1,13 @@
-// Place database file. Layout (little endian, version 1):
+// Place database file. Layout (little endian, version 2):
 //   "MLPLACDB" | u32 version | u32 num_cameras | u32 descriptor_bytes |
 //   u8 dird_mode, u8 dird_pooling, u8 dense_stride_px, u8 zero | i32 work_width | i32 work_height | f32 norm_eps | u64 num_nodes |
 //   num_cameras x (f64 d0, f64 alpha, f64 weight) |
 //   num_nodes x (i32 id, i32 source_frame, f64 x, f64 y, f64 heading_rad, u8 on_road) |
-//   num_nodes x num_cameras x descriptor_bytes | u64 FNV-1a of everything before it.
+//   num_nodes x num_cameras x descriptor_bytes |
+//   u8 has_codes (0 | 1) | [codes: u32 dims | u32 fit_samples | f32 step | num_cameras x dims x
+//   descriptor_bytes f32 basis | num_cameras x dims f32 offset | num_nodes x num_cameras x dims u8] |
+//   u64 FNV-1a of everything before it.
+// Version 1 is the same without the has_codes byte and the codes.
 #include "maploc/placerec/database.hpp"
 
 #include <cmath>
@@ -78,7 +82,12 @@ void PlaceDatabase::Reserve(size_t n) {
   descriptors_.reserve(n * num_cameras_ * static_cast<size_t>(descriptor_bytes_));
 }
 
+void PlaceDatabase::BuildCodes(const CompactCodeParams& params) {
+  codes_ = CompactCodes::Fit(descriptors_.data(), nodes_.size(), num_cameras_, descriptor_bytes_, params);
+}
+
 void PlaceDatabase::Add(const PlaceNode& node, const uint8_t* descriptors) {
+  if (!codes_.empty()) codes_ = CompactCodes();  // stale: refit after adding nodes
   nodes_.push_back(node);
   descriptors_.insert(descriptors_.end(), descriptors,
                       descriptors + static_cast<size_t>(num_cameras_) * descriptor_bytes_);
@@ -113,6 +122,8 @@ std::string PlaceDatabase::Serialise() const {
     Put<uint8_t>(&s, n.on_road ? 1 : 0);
   }
   s.append(reinterpret_cast<const char*>(descriptors_.data()), descriptors_.size());
+  Put<uint8_t>(&s, has_codes() ? 1 : 0);
+  if (has_codes()) codes_.Serialise(&s);
   Put<uint64_t>(&s, Fnv1a64(reinterpret_cast<const uint8_t*>(s.data()), s.size()));
   return s;
 }
@@ -142,9 +153,9 @@ PlaceDatabase PlaceDatabase::Parse(const std::string& bytes, const std::string& 
   Reader r(bytes);
   r.Get<uint64_t>();
   const uint32_t version = r.Get<uint32_t>();
-  if (version != kVersion)
-    throw Error(where + "version " + std::to_string(version) + " is not supported (expected " +
-                std::to_string(kVersion) + ")");
+  if (version != kVersion && version != 1)
+    throw Error(where + "version " + std::to_string(version) + " is not supported (expected 1 or " +
+                std::to_string(kVersion) + "; rebuild it with maploc placedb build)");
   const uint32_t num_cameras = r.Get<uint32_t>();
   const uint32_t descriptor_bytes = r.Get<uint32_t>();
   DirdParams dird;
@@ -171,8 +182,24 @@ PlaceDatabase PlaceDatabase::Parse(const std::string& bytes, const std::string& 
                 std::to_string(dird.work_height) + " working image");
   // Sizes in 64 bits with an upper bound so that a corrupted count cannot overflow the product.
   if (num_nodes > (uint64_t(1) << 32)) throw Error(where + "field num_nodes = " + std::to_string(num_nodes) + " is implausible");
-  const uint64_t expected = kHeaderBytes + num_cameras * kCameraBytes + num_nodes * kNodeBytes +
-                            num_nodes * num_cameras * descriptor_bytes + 8;
+  const uint64_t fixed = kHeaderBytes + num_cameras * kCameraBytes + num_nodes * kNodeBytes +
+                         num_nodes * num_cameras * descriptor_bytes + (version >= 2 ? 1 : 0) + 8;
+  uint64_t expected = fixed;
+  uint8_t has_codes = 0;
+  if (version >= 2 && bytes.size() >= fixed) {
+    has_codes = static_cast<uint8_t>(bytes[fixed - 9]);
+    if (has_codes > 1) throw Error(where + "field has_codes = " + std::to_string(has_codes) + ", expected 0 or 1");
+    if (has_codes == 1) {
+      if (bytes.size() < fixed + 12) expected = fixed + 12;
+      else {
+        uint32_t dims = 0;
+        std::memcpy(&dims, bytes.data() + fixed - 8, 4);
+        if (dims > 1024) throw Error(where + "field code_dims = " + std::to_string(dims) + " is implausible");
+        expected = fixed + 12 + (uint64_t(num_cameras) * dims * descriptor_bytes + uint64_t(num_cameras) * dims) * 4 +
+                   num_nodes * num_cameras * dims;
+      }
+    }
+  }
   if (bytes.size() < expected)
     throw Error(where + "truncated: " + std::to_string(bytes.size()) + " bytes, the header (" +
                 std::to_string(num_nodes) + " nodes x " + std::to_string(num_cameras) + " cameras x " +
@@ -204,6 +231,12 @@ PlaceDatabase PlaceDatabase::Parse(const std::string& bytes, const std::string& 
   const size_t blob = static_cast<size_t>(num_nodes * num_cameras * descriptor_bytes);
   db.descriptors_.assign(reinterpret_cast<const uint8_t*>(bytes.data()) + r.pos(),
                          reinterpret_cast<const uint8_t*>(bytes.data()) + r.pos() + blob);
+  db.file_version_ = version;
+  if (has_codes == 1) {
+    size_t pos = r.pos() + blob + 1;
+    db.codes_ = CompactCodes::Parse(bytes, &pos, static_cast<size_t>(num_nodes), static_cast<int>(num_cameras),
+                                    static_cast<int>(descriptor_bytes), where);
+  }
   return db;
 }
 

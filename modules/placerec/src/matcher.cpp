@@ -26,6 +26,7 @@ bool MatcherParams::Validate(std::string* error) const {
   for (double v : sequence_speeds)
     if (!(v >= 0 && v <= 100)) return fail("matcher.sequence_speeds must be in [0, 100] nodes per frame");
   if (global_candidates < 1) return fail("matcher.global_candidates must be >= 1");
+  if (global_coarse_k < 0) return fail("matcher.global_coarse_k must be >= 0 (0 = exact scan)");
   return true;
 }
 
@@ -34,6 +35,52 @@ PlaceMatcher::PlaceMatcher(const PlaceDatabase& db, const MatcherParams& params)
   if (!params_.Validate(&err)) throw Error("place matcher: " + err);
   for (const auto& l : db_.logistic()) weight_sum_ += l.weight;
   if (!(weight_sum_ > 0)) throw Error("place matcher: the camera weights of the database sum to 0");
+  // Scratch of the global search sized here: Match() does not allocate afterwards.
+  const size_t n = db_.size();
+  scores_.reserve(n);
+  idx_.reserve(n);
+  cand_nodes_.reserve(std::max(n, static_cast<size_t>(params_.global_candidates)));
+  cand_scores_.reserve(std::max(static_cast<size_t>(params_.window_size) + 1, static_cast<size_t>(params_.global_candidates)));
+  if (db_.has_codes()) {
+    coarse_.resize(n);
+    query_code_.resize(static_cast<size_t>(db_.codes().code_bytes()));
+    const size_t k = std::max(params_.global_coarse_k, params_.global_candidates);
+    coarse_nodes_.reserve(k);
+    coarse_scores_.reserve(k);
+    for (const auto& l : db_.logistic()) coarse_all_cameras_ = coarse_all_cameras_ && l.weight > 0;
+  }
+}
+
+size_t PlaceMatcher::CoarseK(size_t wanted) const {
+  if (!db_.has_codes() || params_.global_coarse_k <= 0 || wanted >= db_.size()) return 0;
+  return wanted;
+}
+
+void PlaceMatcher::CoarseCandidates(const uint8_t* query, size_t k, std::vector<uint32_t>* out) const {
+  const CompactCodes& cc = db_.codes();
+  const size_t n = db_.size();
+  k = std::min(k, n);
+  out->clear();
+  if (k == 0) return;
+  cc.Encode(query, query_code_.data());
+  const uint8_t* q = query_code_.data();
+  const size_t D = static_cast<size_t>(cc.dims()), bytes = static_cast<size_t>(cc.code_bytes());
+  const auto& lg = db_.logistic();
+  // Contiguous codes, one psadbw stream: ~1/54 of the descriptor bytes at 64 dims per camera.
+  if (coarse_all_cameras_) {
+    for (size_t i = 0; i < n; ++i) coarse_[i] = (uint64_t(L1Distance(q, cc.NodeCode(i), bytes)) << 32) | i;
+  } else {
+    for (size_t i = 0; i < n; ++i) {
+      const uint8_t* code = cc.NodeCode(i);
+      uint32_t d = 0;
+      for (int c = 0; c < db_.num_cameras(); ++c)
+        if (lg[static_cast<size_t>(c)].weight > 0) d += L1Distance(q + c * D, code + c * D, D);
+      coarse_[i] = (uint64_t(d) << 32) | i;
+    }
+  }
+  // Ties broken by the lower node index (the low word), as the exact scan does.
+  std::nth_element(coarse_.begin(), coarse_.begin() + static_cast<long>(k - 1), coarse_.end());
+  for (size_t i = 0; i < k; ++i) out->push_back(static_cast<uint32_t>(coarse_[i] & 0xffffffffu));
 }
 
 void PlaceMatcher::Score(const uint8_t* query, size_t begin, size_t end, double* scores) const {
@@ -86,9 +133,20 @@ MatchResult PlaceMatcher::SearchRange(const uint8_t* query, size_t begin, size_t
   return r;
 }
 
-MatchResult PlaceMatcher::SearchGlobal(const uint8_t* query) const {
+MatchResult PlaceMatcher::SearchGlobalExact(const uint8_t* query) const {
   MatchResult r = SearchRange(query, 0, db_.size());
   r.global = true;
+  return r;
+}
+
+MatchResult PlaceMatcher::SearchGlobal(const uint8_t* query) const {
+  const size_t k = CoarseK(static_cast<size_t>(params_.global_coarse_k));
+  if (k == 0) return SearchGlobalExact(query);
+  CoarseCandidates(query, k, &coarse_nodes_);
+  coarse_scores_.resize(coarse_nodes_.size());
+  for (size_t i = 0; i < coarse_nodes_.size(); ++i) Score(query, coarse_nodes_[i], coarse_nodes_[i] + 1, &coarse_scores_[i]);
+  MatchResult r = Rank(coarse_nodes_, coarse_scores_, true);
+  r.num_compared = static_cast<int>(db_.size());
   return r;
 }
 
@@ -118,7 +176,8 @@ double PlaceMatcher::SequenceScore(size_t k) {
   return best;
 }
 
-MatchResult PlaceMatcher::Rank(const std::vector<uint32_t>& nodes, const std::vector<double>& scores, bool global) {
+MatchResult PlaceMatcher::Rank(const std::vector<uint32_t>& nodes, const std::vector<double>& scores,
+                               bool global) const {
   MatchResult r;
   if (nodes.empty()) return r;
   std::vector<uint32_t>& idx = idx_;
@@ -163,14 +222,24 @@ MatchResult PlaceMatcher::SequenceSearch(size_t begin, size_t end) {
 MatchResult PlaceMatcher::SequenceGlobal() {
   // Single-frame scores of every node fill the current frame's cache; the best candidates are
   // then rescored along their sequences (the past frames' scores are computed on demand).
+  // With compact codes only the coarse pass's candidates get their single-frame score.
   Frame& f = history_[static_cast<size_t>(frame_ % params_.sequence_length)];
   const size_t n = db_.size();
-  Score(f.query.data(), 0, n, f.p.data());
-  std::fill(f.stamp.begin(), f.stamp.end(), f.gen);
   std::vector<uint32_t>& idx = cand_nodes_;
-  idx.resize(n);
-  for (size_t i = 0; i < n; ++i) idx[i] = static_cast<uint32_t>(i);
-  const size_t m = std::min(n, static_cast<size_t>(params_.global_candidates));
+  const size_t kc = CoarseK(static_cast<size_t>(std::max(params_.global_coarse_k, params_.global_candidates)));
+  if (kc == 0) {
+    Score(f.query.data(), 0, n, f.p.data());
+    std::fill(f.stamp.begin(), f.stamp.end(), f.gen);
+    idx.resize(n);
+    for (size_t i = 0; i < n; ++i) idx[i] = static_cast<uint32_t>(i);
+  } else {
+    CoarseCandidates(f.query.data(), kc, &idx);
+    for (uint32_t k : idx) {
+      Score(f.query.data(), k, k + 1, &f.p[k]);
+      f.stamp[k] = f.gen;
+    }
+  }
+  const size_t m = std::min(idx.size(), static_cast<size_t>(params_.global_candidates));
   std::partial_sort(idx.begin(), idx.begin() + static_cast<long>(m), idx.end(),
                     [&](uint32_t a, uint32_t b) { return f.p[a] > f.p[b] || (f.p[a] == f.p[b] && a < b); });
   idx.resize(m);

@@ -16,7 +16,7 @@ bool PlaceDbBuildParams::Validate(std::string* error) const {
     if (error) *error = "placedb.num_cameras must be 1..64";
     return false;
   }
-  return dird.Validate(error);
+  return dird.Validate(error) && codes.Validate(error);
 }
 
 bool PlaceDbFitParams::Validate(std::string* error) const {
@@ -89,6 +89,7 @@ PlaceDatabase BuildPlaceDatabase(const std::vector<TraversalFrame>& frames, cons
     n.on_road = on_road ? on_road(f) : true;
     db.Add(n, d.data());
   }
+  if (db.size() >= 2) db.BuildCodes(params.codes);  // fitted on this (reference) traversal only
   return db;
 }
 

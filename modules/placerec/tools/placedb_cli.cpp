@@ -310,9 +310,16 @@ void AddSourceOptions(CLI::App* app, SourceOptions* o) {
 void PrintInfo(const PlaceDatabase& db, const std::string& path) {
   std::printf("place database %s\n", path.c_str());
   std::printf("  version %u, %zu nodes, %d camera(s), %d bytes per descriptor, DIRD %s %dx%d eps %.3g\n",
-              PlaceDatabase::kVersion, db.size(), db.num_cameras(), db.descriptor_bytes(),
+              db.file_version(), db.size(), db.num_cameras(), db.descriptor_bytes(),
               db.dird().mode == DirdMode::kCompat ? "compat" : "improved", db.dird().work_width, db.dird().work_height,
               db.dird().norm_eps);
+  if (db.has_codes())
+    std::printf("  compact codes: %d dims x %d camera(s) = %d bytes per node, PCA of %d reference nodes, step %.3g\n",
+                db.codes().dims(), db.num_cameras(), db.codes().code_bytes(), db.codes().fit_samples(),
+                db.codes().step());
+  else
+    std::printf("  compact codes: none (the global search scans every descriptor; add them with "
+                "maploc placedb codes %s)\n", path.c_str());
   for (int c = 0; c < db.num_cameras(); ++c)
     std::printf("  camera %d: d0 = %.1f, alpha = %.4g, weight = %.2f\n", c, db.logistic()[c].d0,
                 db.logistic()[c].alpha, db.logistic()[c].weight);
@@ -386,7 +393,7 @@ OnRoadLabel MakeLabel(const BuildOpts& b, const std::shared_ptr<const map::Map>&
 
 void RegisterPlacedbCli(cli::Cli& cli) {
   CLI::App* top = cli.root->add_subcommand(
-      "placedb", "Place-recognition database: build, info, fit.\nExample: maploc placedb info /tmp/kitti06.pdb");
+      "placedb", "Place-recognition database: build, info, codes, fit.\nExample: maploc placedb info /tmp/kitti06.pdb");
   top->require_subcommand(1);
 
   auto b = std::make_shared<BuildOpts>();
@@ -432,6 +439,29 @@ void RegisterPlacedbCli(cli::Cli& cli) {
   info->add_option("file", *info_path, "database file")->required();
   info->callback([info_path, &cli] {
     PrintInfo(PlaceDatabase::Load(*info_path), *info_path);
+    cli.exit_code = 0;
+  });
+
+  struct CodesOpts {
+    std::string db, out;
+    CompactCodeParams p;
+  };
+  auto co = std::make_shared<CodesOpts>();
+  CLI::App* codes = top->add_subcommand(
+      "codes",
+      "Fit the compact codes of the coarse global search on the database's own descriptors (also for a\n"
+      "version-1 file, which has none) and write the database in the current format.\n"
+      "Example: maploc placedb codes /tmp/kitti06.pdb --dims 64");
+  codes->add_option("file", co->db, "database file")->required();
+  codes->add_option("--out", co->out, "write the database here (default: overwrite the file)");
+  codes->add_option("--dims", co->p.dims, "PCA projections per camera (rounded up to 16)")->capture_default_str();
+  codes->add_option("--fit-samples", co->p.max_fit_samples, "nodes the PCA is fitted on")->capture_default_str();
+  codes->callback([co, &cli] {
+    PlaceDatabase db = PlaceDatabase::Load(co->db);
+    db.BuildCodes(co->p);
+    const std::string out = co->out.empty() ? co->db : co->out;
+    db.Save(out);
+    PrintInfo(PlaceDatabase::Load(out), out);
     cli.exit_code = 0;
   });
 

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "maploc/placerec/codes.hpp"
 #include "maploc/placerec/dird.hpp"
 
 namespace maploc::placerec {
@@ -27,7 +28,8 @@ struct PlaceNode {
 
 class PlaceDatabase {
  public:
-  static constexpr uint32_t kVersion = 1;
+  /// 2: compact codes after the descriptors (version 1 files still load, without codes).
+  static constexpr uint32_t kVersion = 2;
 
   PlaceDatabase() = default;
   PlaceDatabase(int num_cameras, const DirdParams& dird);  // throws maploc::Error
@@ -50,6 +52,14 @@ class PlaceDatabase {
   const uint8_t* NodeDescriptors(size_t k) const { return Descriptor(k, 0); }
   void Reserve(size_t n);
 
+  /// Fits the compact codes of the coarse global search on this database's descriptors (the
+  /// reference traversal) and encodes every node. Add() afterwards drops them.
+  void BuildCodes(const CompactCodeParams& params);
+  bool has_codes() const { return !codes_.empty() && codes_.size() == nodes_.size(); }
+  const CompactCodes& codes() const { return codes_; }
+  /// Format version of the file it was read from (kVersion for a built one).
+  uint32_t file_version() const { return file_version_; }
+
   /// Throws maploc::Error naming the file when it cannot be written.
   void Save(const std::string& path) const;
   /// Throws maploc::Error naming the file and what is wrong (magic, version, truncation, checksum).
@@ -65,6 +75,8 @@ class PlaceDatabase {
   std::vector<CameraLogistic> logistic_;
   std::vector<PlaceNode> nodes_;
   std::vector<uint8_t> descriptors_;
+  CompactCodes codes_;
+  uint32_t file_version_ = kVersion;
 };
 
 /// FNV-1a 64-bit hash, the file checksum.

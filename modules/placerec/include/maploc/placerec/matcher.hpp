@@ -46,6 +46,9 @@ struct MatcherParams {
   int sequence_length = 1;       // frames [-]
   std::vector<double> sequence_speeds = {0.5, 0.75, 1.0, 1.25, 1.5};  // database nodes per frame [-]
   int global_candidates = 50;    // with sequences: single-frame best nodes rescored globally [-]
+  // Compressed global search (database with compact codes): the coarse pass ranks every node by
+  // the L1 distance of its codes, the best global_coarse_k are scored exactly. 0 = exact scan.
+  int global_coarse_k = 100;     // nodes [-]
   bool Validate(std::string* error) const;
 
   template <typename A>
@@ -68,6 +71,8 @@ struct MatcherParams {
              params::Between(0, 100));
     a->Visit("global_candidates", &global_candidates, "-", "with sequences: single-frame best nodes rescored globally",
              AtLeast(1));
+    a->Visit("global_coarse_k", &global_coarse_k, "-",
+             "global search: nodes of the compact-code pass scored exactly; 0 = exact scan of every node", AtLeast(0));
   }
 };
 
@@ -98,8 +103,17 @@ class PlaceMatcher {
   void Score(const uint8_t* query, size_t begin, size_t end, double* scores) const;
   /// Stateless search over [begin, end) with the confidence test (not thread-safe: scratch).
   MatchResult SearchRange(const uint8_t* query, size_t begin, size_t end) const;
-  /// SearchRange over the whole database, flagged global.
+  /// Global search, flagged global: with compact codes and global_coarse_k > 0 the coarse pass
+  /// then eq. (4) on its best global_coarse_k nodes (the rival of the confidence test is the best
+  /// of those outside the exclusion); otherwise SearchRange over the whole database.
   MatchResult SearchGlobal(const uint8_t* query) const;
+  /// The exact scan of every node, whatever the codes (benchmarks, tests).
+  MatchResult SearchGlobalExact(const uint8_t* query) const;
+  /// Coarse pass only: the k nodes of smallest code distance to query (any order) into out.
+  /// k <= size(); needs compact codes. No allocation when k <= global search's own k.
+  void CoarseCandidates(const uint8_t* query, size_t k, std::vector<uint32_t>* out) const;
+  /// Nodes the coarse pass keeps for a global search (0: the exact scan runs).
+  size_t CoarseK(size_t wanted) const;
 
   /// Stateful per-frame matching (window / global policy, sequence score when enabled).
   /// query: num_cameras x descriptor_bytes. Never throws.
@@ -117,6 +131,11 @@ class PlaceMatcher {
   mutable std::vector<uint32_t> idx_;
   std::vector<uint32_t> cand_nodes_;
   std::vector<double> cand_scores_;
+  mutable std::vector<uint64_t> coarse_;        // (code distance << 32 | node) per node
+  mutable std::vector<uint8_t> query_code_;
+  mutable std::vector<uint32_t> coarse_nodes_;
+  mutable std::vector<double> coarse_scores_;
+  bool coarse_all_cameras_ = true;  // every camera has weight > 0: one scan over the whole code
   // Sequence history: per frame slot the query and a lazily filled eq. (4) score per node
   // (valid when stamp == gen, so that recycling a slot costs nothing).
   struct Frame {
@@ -127,7 +146,7 @@ class PlaceMatcher {
   };
   double FrameScore(int tau, size_t k);
   double SequenceScore(size_t k);
-  MatchResult Rank(const std::vector<uint32_t>& nodes, const std::vector<double>& scores, bool global);
+  MatchResult Rank(const std::vector<uint32_t>& nodes, const std::vector<double>& scores, bool global) const;
   MatchResult SequenceSearch(size_t begin, size_t end);
   MatchResult SequenceGlobal();
   std::vector<Frame> history_;

@@ -30,6 +30,7 @@ struct PlaceDbBuildParams {
   double spacing_m = 2.0;  // distance between consecutive nodes [m]
   int num_cameras = 1;     // images per frame [-]
   DirdParams dird;
+  CompactCodeParams codes;  // fitted on the built nodes (databases of >= 2 nodes)
   bool Validate(std::string* error) const;
 
   template <typename A>
@@ -37,6 +38,7 @@ struct PlaceDbBuildParams {
     a->Visit("spacing_m", &spacing_m, "m", "distance between consecutive nodes", params::NonNegative());
     a->Visit("num_cameras", &num_cameras, "-", "images per frame", params::Between(1, 64));
     a->VisitStruct("dird", &dird, "the descriptor");
+    a->VisitStruct("codes", &codes, "compact codes of the coarse global search");
   }
 };
 
