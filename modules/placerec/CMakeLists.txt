@@ -7,7 +7,7 @@ maploc_add_library(maploc_placerec
 maploc_add_adapter(maploc_placerec_node node SOURCES placerec_node.cpp
   DEPS maploc_runtime maploc_placerec maploc_lcmtypes opencv_imgcodecs)
 maploc_add_adapter(maploc_placerec_tools tools
-  SOURCES placerec_cli.cpp bench_placerec.cpp bench_util.cpp placedb_cli.cpp vpr_eval.cpp
+  SOURCES placerec_cli.cpp bench_placerec.cpp bench_search.cpp bench_util.cpp placedb_cli.cpp vpr_eval.cpp
   DEPS maploc_runtime maploc_placerec maploc_placerec_node maploc_map opencv_imgcodecs)
 
 maploc_add_test(placerec_test

@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "bench_search.hpp"
 #include "bench_util.hpp"
 #include "maploc/common/error.hpp"
 #include "maploc/common/result.hpp"
@@ -49,6 +50,9 @@ struct BenchOptions {
   bool timing = true;
   bool scaling = false;
   int scaling_max = 100000;   // largest database of the scaling table [nodes]
+  int large_nodes = 100000;   // second global search timing (real-derived database) [nodes], 0 = skip
+  int coarse_k = MatcherParams().global_coarse_k;
+  CompactCodeParams codes;
 };
 
 struct Row {
@@ -116,24 +120,6 @@ double StreamMs(const PlaceDatabase& db, size_t nodes, int repeats, uint64_t* si
   });
 }
 
-// Distinctiveness score of the best match (Lowe's ratio test, applied to places): 1 - d_best /
-// d_rival with the rival the best reference outside +-exclusion of the best. Uses only the query's
-// own distances to the database; same ranking of references as -d, different AUC-PR.
-VprMetrics RatioScore(const std::vector<double>& neg_dist, int nq, int nr, int exclusion, const VprGroundTruth& gt) {
-  std::vector<double> s(neg_dist.size());
-  for (int q = 0; q < nq; ++q) {
-    const double* row = &neg_dist[size_t(q) * nr];
-    const int best = static_cast<int>(std::max_element(row, row + nr) - row);
-    double rival = -1e300;
-    for (int r = 0; r < nr; ++r)
-      if (std::abs(r - best) > exclusion) rival = std::max(rival, row[r]);
-    const double ratio = rival > -1e300 && rival < 0 ? 1.0 - row[best] / rival : 0.0;  // row = -d
-    // Keep the ranking of the row (for Recall@N) and put the distinctiveness on top of it.
-    for (int r = 0; r < nr; ++r) s[size_t(q) * nr + r] = r == best ? 1.0 + ratio : row[r] / (1.0 + std::fabs(row[r]));
-  }
-  return EvaluateScoreMatrix(s, nq, nr, gt);
-}
-
 void PrintTable(std::vector<Row> rows) {
   std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.m.auc_pr > b.m.auc_pr; });
   std::printf("\n%-28s %8s %8s %8s %8s  %s\n", "technique", "AUC-PR", "R@1", "R@5", "R@10", "source");
@@ -159,7 +145,7 @@ std::vector<uint8_t> DescribeAll(DirdExtractor* ex, const std::vector<cv::Mat>& 
 // index distance 1..2, the ground truth's tolerance; different = >= 3); then the matcher over the
 // queries in order. No parameter sees a query image.
 SeqOutcome RunSequential(const DirdParams& dp, const std::vector<uint8_t>& qd, const std::vector<uint8_t>& rd,
-                         const MatcherParams& mp, const VprGroundTruth& gt) {
+                         const MatcherParams& mp, const VprGroundTruth& gt, const CompactCodeParams& codes) {
   SeqOutcome out;
   PlaceDatabase db(1, dp);
   const size_t B = static_cast<size_t>(db.descriptor_bytes());
@@ -181,6 +167,7 @@ SeqOutcome RunSequential(const DirdParams& dp, const std::vector<uint8_t>& qd, c
   out.fit = FitLogistic(fd, fy);
   db.logistic()[0].d0 = out.fit.d0;
   db.logistic()[0].alpha = out.fit.alpha;
+  if (mp.global_coarse_k > 0) db.BuildCodes(codes);  // fitted on the references alone
   PlaceMatcher matcher(db, mp);
   std::vector<std::vector<int>> ranked;
   std::vector<double> ratio, prob;
@@ -264,7 +251,8 @@ std::vector<DirdParams> Variants(const DirdParams& dp, bool with_variants) {
 
 // One DIRD variant: single-image and sequential rows; the headline (v == 0) also runs the
 // confidence-triggered matcher and reports its extraction time.
-void EvaluateVariant(size_t v, const DirdParams& variant, const VprData& d, const MatcherParams& mp,
+void EvaluateVariant(size_t v, const DirdParams& variant, const CompactCodeParams& codes, const VprData& d,
+                     const MatcherParams& mp,
                      const std::string& seq_tag, std::vector<Row>* rows, JsonObject* res, double* extract_small_ms) {
   DirdExtractor vex(variant);
   const double c0 = ThreadCpuNowMs();
@@ -274,7 +262,7 @@ void EvaluateVariant(size_t v, const DirdParams& variant, const VprData& d, cons
   const auto s = NegL1Matrix(qd, rd, static_cast<size_t>(vex.descriptor_bytes()));
   const VprMetrics raw = EvaluateScoreMatrix(s, d.nq, d.nr, d.gt);
   const VprMetrics ratio = RatioScore(s, d.nq, d.nr, mp.exclusion_radius, d.gt);
-  const SeqOutcome seq = RunSequential(variant, qd, rd, mp, d.gt);
+  const SeqOutcome seq = RunSequential(variant, qd, rd, mp, d.gt, codes);
   rows->push_back({tag + " single (ratio)", "this run", ratio});
   rows->push_back({tag + " single (-L1)", "this run", raw});
   rows->push_back({tag + seq_tag + " (ratio)", "this run", seq.ratio});
@@ -291,11 +279,22 @@ void EvaluateVariant(size_t v, const DirdParams& variant, const VprData& d, cons
     // The confidence-triggered global search, with the reference-fitted logistic.
     MatcherParams trig = mp;
     trig.min_margin = MatcherParams().min_margin;
-    const SeqOutcome t = RunSequential(variant, qd, rd, trig, d.gt);
+    const SeqOutcome t = RunSequential(variant, qd, rd, trig, d.gt, codes);
     rows->push_back({tag + seq_tag + " conf.-trig. (ratio)", "this run", t.ratio});
     res->Add("auc_pr_seq_conftrigger", t.ratio.auc_pr).Add("recall1_seq_conftrigger", t.ratio.recall1);
     std::printf("%s with the confidence trigger (margin >= %.2f): %d of %d queries ran a global search\n", tag.c_str(),
                 trig.min_margin, t.globals, d.nq);
+    // The headline's global searches use the compact codes (K = global_coarse_k); the same matcher
+    // with the exact scan, and with a coarse pass keeping only 10 of the references.
+    MatcherParams exact = mp, k10 = mp;
+    exact.global_coarse_k = 0;
+    k10.global_coarse_k = 10;
+    const SeqOutcome se = RunSequential(variant, qd, rd, exact, d.gt, codes), s10 = RunSequential(variant, qd, rd, k10, d.gt, codes);
+    rows->push_back({tag + seq_tag + " exact global (ratio)", "this run", se.ratio});
+    rows->push_back({tag + seq_tag + " coarse K=10 (ratio)", "this run", s10.ratio});
+    res->Add("auc_pr_seq_exact", se.ratio.auc_pr).Add("recall1_seq_exact", se.ratio.recall1);
+    res->Add("auc_pr_seq_k10", s10.ratio.auc_pr).Add("recall1_seq_k10", s10.ratio.recall1);
+    EvaluateCompressedSearch(qd, rd, vex.descriptor_bytes(), d.gt, mp.exclusion_radius, mp.global_coarse_k, codes, res);
   } else {
     const std::string key = variant.mode == DirdMode::kCompat ? "compat"
                             : variant.pooling == DirdPooling::kDense ? "dense" : "sparse";
@@ -375,21 +374,39 @@ ExtractTiming TimeExtraction(const BenchOptions& o, DirdExtractor& ex, const cv:
   return {extract_ms, extract_bgr_ms, extract_wall};
 }
 
-// Search: 10,000 nodes x 6 cameras of random descriptors (global, streaming floor, window,
-// tracking with the sequence score).
-void TimeSearch(const BenchOptions& o, int B, const ExtractTiming& ext, JsonObject* res) {
+void PrintGlobalTiming(const GlobalTiming& t, int B, int k) {
+  const double mb = t.nodes * 6.0 * B / 1e6;
+  std::printf("  global search %zuk x 6 cams, exact        %8.3f ms  (%.0f MB; wall %.3f)\n", t.nodes / 1000, t.exact_ms,
+              mb, t.exact_wall_ms);
+  std::printf("  global search %zuk x 6 cams, compressed   %8.3f ms  (coarse pass %.3f ms + exact on K = %d; wall %.3f); "
+              "exact best in K %.3f, same best %.3f\n",
+              t.nodes / 1000, t.global_ms, t.coarse_ms, k, t.global_wall_ms, t.recall_in_k, t.same_best);
+  std::printf("  streaming read of the %zuk descriptors   %8.3f ms  (bandwidth floor, %.1f GB/s): exact / floor = %.2f\n",
+              t.nodes / 1000, t.stream_ms, mb / t.stream_ms / 1e3, t.exact_ms / t.stream_ms);
+}
+
+// Real-derived queries at random nodes of an n-node database.
+std::vector<std::vector<uint8_t>> Queries(const std::vector<uint8_t>& qd, int B, size_t n, int count, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<size_t> pos(0, n - 1);
+  std::vector<std::vector<uint8_t>> q;
+  for (int i = 0; i < count; ++i) q.push_back(RealDerivedQuery(qd, B, pos(rng), 6));
+  return q;
+}
+
+// Search: 10,000 nodes x 6 cameras made from the real reference descriptors (global exact and
+// compressed, streaming floor, window, tracking with the sequence score), then the large database.
+void TimeSearch(const BenchOptions& o, const std::vector<uint8_t>& qd, const std::vector<uint8_t>& rd, int B,
+                const ExtractTiming& ext, JsonObject* res) {
   const size_t N = 10000;
-  const PlaceDatabase big = RandomDatabase(N, 6);
-  PlaceMatcher bm(big, MatcherParams());
-  std::vector<uint8_t> q(6 * static_cast<size_t>(B));
-  FillRandom(q.data(), q.size(), 777);
+  const PlaceDatabase big = RealDerivedDatabase(rd, B, N, 6, &o.codes);
+  MatcherParams gp;
+  gp.global_coarse_k = o.coarse_k;
+  const auto queries = Queries(qd, B, N, 21, 777);
+  const std::vector<uint8_t>& q = queries[0];
+  const GlobalTiming t10 = TimeGlobalSearch(big, queries, gp, 15, 51);
+  const double bytes_per_node = static_cast<double>(big.Serialise().size()) / N;
   int sink = 0;
-  std::vector<double> all;
-  bm.SearchGlobal(q.data());  // warm-up
-  const double global_ms = MedianMs(15, [&](int) { sink += bm.SearchGlobal(q.data()).node; }, &all);
-  const double global_p90 = Percentile(all, 90), global_wall = g_last_wall_ms;
-  uint64_t sink2 = 0;
-  const double stream_ms = StreamMs(big, N, 15, &sink2), stream_wall = g_last_wall_ms;
   MatcherParams wp;
   wp.window_size = 20;
   PlaceMatcher wm(big, wp);
@@ -417,21 +434,34 @@ void TimeSearch(const BenchOptions& o, int B, const ExtractTiming& ext, JsonObje
     sink += r.node;
   }
   const double track_seq_us = Percentile(track_us, 50), track_seq_p90 = Percentile(track_us, 90);
-  std::printf("  global search 10k x 6 cams      %8.3f ms  (p90 %.3f; %.0f MB; wall %.3f)\n", global_ms, global_p90,
-              N * 6.0 * B / 1e6, global_wall);
-  std::printf("  streaming read, same bytes      %8.3f ms  (bandwidth floor, %.1f GB/s; wall %.3f): search / floor = %.2f\n",
-              stream_ms, N * 6.0 * B / stream_ms / 1e6, stream_wall, global_ms / stream_ms);
+  PrintGlobalTiming(t10, B, o.coarse_k);
+  std::printf("  database file bytes per node            %8.0f  (descriptors %d, codes %d)\n", bytes_per_node, 6 * B,
+              big.codes().code_bytes());
   std::printf("  window search 21 x 6 cams       %8.1f us cold (wall %.1f), %.1f us warm\n", window_cold_us,
               window_cold_wall, window_warm_us);
   res->Add("extract_ms", ext.ms).Add("extract_bgr_ms", ext.bgr_ms);
-  res->Add("global_search_10k_ms", global_ms).Add("stream_floor_10k_ms", stream_ms);
-  res->Add("extract_wall_ms", ext.wall_ms).Add("global_search_10k_wall_ms", global_wall);
+  res->Add("global_search_10k_ms", t10.global_ms).Add("exact_search_10k_ms", t10.exact_ms);
+  res->Add("stream_floor_10k_ms", t10.stream_ms).Add("coarse_pass_10k_ms", t10.coarse_ms);
+  res->Add("db_bytes_per_node", bytes_per_node).Add("global_coarse_k", o.coarse_k);
+  res->Add("code_dims", big.codes().dims()).Add("exact_best_in_k_10k", t10.recall_in_k);
+  res->Add("extract_wall_ms", ext.wall_ms).Add("global_search_10k_wall_ms", t10.global_wall_ms);
+  res->Add("exact_search_10k_wall_ms", t10.exact_wall_ms);
   res->Add("timing_clock", "thread_cpu");
   std::printf("  tracking Match() w=20 L=%d       %8.1f us median, p90 %.1f (sequence score, 400 frames)\n",
               o.seq_length, track_seq_us, track_seq_p90);
   res->Add("track_match_us", track_seq_us);
   res->Add("window_search_us", window_cold_us).Add("window_search_warm_us", window_warm_us);
-  if (sink == -12345 || sink2 == 1) std::printf(" ");
+  if (sink == -12345) std::printf(" ");
+  if (o.large_nodes > 0) {
+    const size_t L = static_cast<size_t>(o.large_nodes);
+    const PlaceDatabase large = RealDerivedDatabase(rd, B, L, 6, &o.codes);
+    const GlobalTiming tl = TimeGlobalSearch(large, Queries(qd, B, L, 21, 778), gp, 5, 21);
+    PrintGlobalTiming(tl, B, o.coarse_k);
+    const std::string n = std::to_string(L / 1000) + "k";
+    res->Add("global_search_" + n + "_ms", tl.global_ms).Add("exact_search_" + n + "_ms", tl.exact_ms);
+    res->Add("stream_floor_" + n + "_ms", tl.stream_ms).Add("coarse_pass_" + n + "_ms", tl.coarse_ms);
+    res->Add("exact_best_in_k_" + n, tl.recall_in_k).Add("global_search_" + n + "_wall_ms", tl.global_wall_ms);
+  }
 }
 
 int RunBench(const BenchOptions& o) {
@@ -463,7 +493,7 @@ int RunBench(const BenchOptions& o) {
   JsonObject res;
   DirdExtractor ex(dp);
   double extract_small_ms = 0;
-  for (size_t v = 0; v < variants.size(); ++v) EvaluateVariant(v, variants[v], d, mp, seq_tag, &rows, &res, &extract_small_ms);
+  for (size_t v = 0; v < variants.size(); ++v) EvaluateVariant(v, variants[v], o.codes, d, mp, seq_tag, &rows, &res, &extract_small_ms);
   EvaluateSad(d, exclusion, &rows, &res);
   AddPublishedRows(scores_dir, d, &rows);
   PrintTable(rows);
@@ -473,7 +503,8 @@ int RunBench(const BenchOptions& o) {
   res.Add("extract_small_ms", extract_small_ms);
   if (o.timing) {
     const ExtractTiming ext = TimeExtraction(o, ex, d.rimg[0], d.qimg[0].size(), extract_small_ms);
-    TimeSearch(o, ex.descriptor_bytes(), ext, &res);
+    const auto qd = DescribeAll(&ex, d.qimg), rd = DescribeAll(&ex, d.rimg);
+    TimeSearch(o, qd, rd, ex.descriptor_bytes(), ext, &res);
   }
   if (o.scaling) res.AddRaw("scaling", RunScaling(o.scaling_max));
   PrintResult(res);
@@ -542,6 +573,11 @@ void RegisterPlacerecBench(cli::Cli& cli) {
   b->add_flag("!--no-variants", o->variants, "only the headline descriptor (no dense/compat comparison rows)");
   b->add_option("--repeats", o->timing_repeats, "extraction timing repeats")->capture_default_str();
   b->add_flag("!--no-timing", o->timing, "skip the timing runs");
+  b->add_option("--large", o->large_nodes, "nodes of the second global search timing (real-derived, ~21 kB each), 0 = skip")
+      ->capture_default_str();
+  b->add_option("--coarse-k", o->coarse_k, "compressed global search: nodes scored exactly after the coarse pass")
+      ->capture_default_str();
+  b->add_option("--code-dims", o->codes.dims, "compact codes: PCA projections per camera")->capture_default_str();
   b->add_flag("--scaling", o->scaling, "add the 1k..100k-node global search scaling table (needs ~2 GB)");
   b->add_option("--scaling-max", o->scaling_max, "largest database of the scaling table [nodes]")->capture_default_str();
   b->callback([o, &cli] { cli.exit_code = RunBench(*o); });
