@@ -17,3 +17,12 @@ maploc_add_test(placerec_test
 maploc_add_test(placerec_node_test
   SOURCES test/placerec_node_test.cpp
   DEPS maploc_placerec_tools opencv_imgcodecs)
+
+# Own executable: it replaces the global operator new to count allocations.
+maploc_add_test(placerec_codes_test
+  SOURCES test/codes_test.cpp
+  DEPS maploc_placerec maploc_camera opencv_imgcodecs opencv_imgproc)
+if(TARGET placerec_codes_test)
+  # GCC cannot see that the replaced operator new/delete pair malloc/free.
+  target_compile_options(placerec_codes_test PRIVATE -Wno-mismatched-new-delete)
+endif()

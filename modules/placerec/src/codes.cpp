@@ -32,17 +32,27 @@ T Get(const std::string& b, size_t* pos) {
 }
 
 float Dot(const float* a, const float* b, int n) {
-  __m128 s0 = _mm_setzero_ps(), s1 = _mm_setzero_ps();
+  // Four independent sums hide the add latency; the order is fixed, so a query and a database
+  // node with the same descriptor get the same code.
+  __m128 s0 = _mm_setzero_ps(), s1 = _mm_setzero_ps(), s2 = _mm_setzero_ps(), s3 = _mm_setzero_ps();
   int i = 0;
-  for (; i + 8 <= n; i += 8) {
+  for (; i + 16 <= n; i += 16) {
     s0 = _mm_add_ps(s0, _mm_mul_ps(_mm_loadu_ps(a + i), _mm_loadu_ps(b + i)));
     s1 = _mm_add_ps(s1, _mm_mul_ps(_mm_loadu_ps(a + i + 4), _mm_loadu_ps(b + i + 4)));
+    s2 = _mm_add_ps(s2, _mm_mul_ps(_mm_loadu_ps(a + i + 8), _mm_loadu_ps(b + i + 8)));
+    s3 = _mm_add_ps(s3, _mm_mul_ps(_mm_loadu_ps(a + i + 12), _mm_loadu_ps(b + i + 12)));
   }
+  for (; i + 4 <= n; i += 4) s0 = _mm_add_ps(s0, _mm_mul_ps(_mm_loadu_ps(a + i), _mm_loadu_ps(b + i)));
   alignas(16) float t[4];
-  _mm_store_ps(t, _mm_add_ps(s0, s1));
+  _mm_store_ps(t, _mm_add_ps(_mm_add_ps(s0, s1), _mm_add_ps(s2, s3)));
   float s = (t[0] + t[1]) + (t[2] + t[3]);
   for (; i < n; ++i) s += a[i] * b[i];
   return s;
+}
+
+uint8_t Quantise(float v) {
+  const long q = std::lround(v) + CompactCodes::kQuantCenter;
+  return static_cast<uint8_t>(std::clamp(q, 0L, 255L));
 }
 
 }  // namespace
@@ -119,10 +129,7 @@ void CompactCodes::EncodeCamera(const uint8_t* x, int c, uint8_t* code) const {
     const float* rows = &basis_[static_cast<size_t>(c) * dims_ * B] + b0;
     for (int j = 0; j < dims_; ++j) acc[j] += Dot(rows + static_cast<size_t>(j) * B, xf, len);
   }
-  for (int j = 0; j < dims_; ++j) {
-    const long q = std::lround(acc[j]) + kQuantCenter;
-    code[j] = static_cast<uint8_t>(std::clamp(q, 0L, 255L));
-  }
+  for (int j = 0; j < dims_; ++j) code[j] = Quantise(acc[j]);
 }
 
 void CompactCodes::Encode(const uint8_t* descriptors, uint8_t* code) const {
@@ -131,10 +138,36 @@ void CompactCodes::Encode(const uint8_t* descriptors, uint8_t* code) const {
 }
 
 void CompactCodes::Append(const uint8_t* descriptors, size_t n) {
-  const size_t node_bytes = static_cast<size_t>(num_cameras_) * descriptor_bytes_;
+  // Blocks of nodes share each basis chunk while it is in cache (one node at a time streams the
+  // whole basis, ~0.9 MB per camera, from memory). Same chunks, same Dot: the codes are those
+  // Encode gives.
+  constexpr size_t kBlock = 16;
+  const int B = descriptor_bytes_;
+  const size_t node_bytes = static_cast<size_t>(num_cameras_) * B;
   const size_t old = codes_.size();
   codes_.resize(old + n * static_cast<size_t>(code_bytes()));
-  for (size_t k = 0; k < n; ++k) Encode(descriptors + k * node_bytes, &codes_[old + k * code_bytes()]);
+  std::vector<float> acc(kBlock * dims_), xf(kBlock * kChunk);
+  for (size_t k0 = 0; k0 < n; k0 += kBlock) {
+    const size_t m = std::min(kBlock, n - k0);
+    for (int c = 0; c < num_cameras_; ++c) {
+      const float* off = &offset_[static_cast<size_t>(c) * dims_];
+      for (size_t b = 0; b < m; ++b)
+        for (int j = 0; j < dims_; ++j) acc[b * dims_ + j] = -off[j];
+      for (int b0 = 0; b0 < B; b0 += kChunk) {
+        const int len = std::min(kChunk, B - b0);
+        for (size_t b = 0; b < m; ++b) {
+          const uint8_t* x = descriptors + (k0 + b) * node_bytes + static_cast<size_t>(c) * B + b0;
+          for (int i = 0; i < len; ++i) xf[b * kChunk + i] = x[i];
+        }
+        const float* rows = &basis_[static_cast<size_t>(c) * dims_ * B] + b0;
+        for (int j = 0; j < dims_; ++j)
+          for (size_t b = 0; b < m; ++b) acc[b * dims_ + j] += Dot(rows + static_cast<size_t>(j) * B, &xf[b * kChunk], len);
+      }
+      for (size_t b = 0; b < m; ++b)
+        for (int j = 0; j < dims_; ++j)
+          codes_[old + (k0 + b) * code_bytes() + static_cast<size_t>(c) * dims_ + j] = Quantise(acc[b * dims_ + j]);
+    }
+  }
 }
 
 void CompactCodes::Serialise(std::string* s) const {

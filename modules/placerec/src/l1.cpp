@@ -42,4 +42,32 @@ uint32_t L1Distance(const uint8_t* a, const uint8_t* b, size_t n) {
   return sum + L1DistanceScalar(a + i, b + i, n - i);
 }
 
+uint32_t SquaredL2DistanceScalar(const uint8_t* a, const uint8_t* b, size_t n) {
+  uint32_t sum = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const int d = int(a[i]) - int(b[i]);
+    sum += static_cast<uint32_t>(d * d);
+  }
+  return sum;
+}
+
+uint32_t SquaredL2Distance(const uint8_t* a, const uint8_t* b, size_t n) {
+  const __m128i zero = _mm_setzero_si128();
+  __m128i acc0 = _mm_setzero_si128(), acc1 = _mm_setzero_si128();
+  size_t i = 0;
+  // Differences widened to 16 bits (|d| <= 255), pmaddwd squares and adds pairs into 32 bits.
+  for (; i + 16 <= n; i += 16) {
+    const __m128i a0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a + i));
+    const __m128i b0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + i));
+    const __m128i lo = _mm_sub_epi16(_mm_unpacklo_epi8(a0, zero), _mm_unpacklo_epi8(b0, zero));
+    const __m128i hi = _mm_sub_epi16(_mm_unpackhi_epi8(a0, zero), _mm_unpackhi_epi8(b0, zero));
+    acc0 = _mm_add_epi32(acc0, _mm_madd_epi16(lo, lo));
+    acc1 = _mm_add_epi32(acc1, _mm_madd_epi16(hi, hi));
+  }
+  __m128i acc = _mm_add_epi32(acc0, acc1);
+  acc = _mm_add_epi32(acc, _mm_shuffle_epi32(acc, _MM_SHUFFLE(1, 0, 3, 2)));
+  acc = _mm_add_epi32(acc, _mm_shuffle_epi32(acc, _MM_SHUFFLE(2, 3, 0, 1)));
+  return static_cast<uint32_t>(_mm_cvtsi128_si32(acc)) + SquaredL2DistanceScalar(a + i, b + i, n - i);
+}
+
 }  // namespace maploc::placerec

@@ -16,11 +16,17 @@ namespace maploc::placerec {
 namespace {
 
 constexpr size_t kNodesPerFrame = 4;  // synthetic nodes between two source frames
-constexpr size_t kCameraOffset = 19;  // source frames between neighbouring cameras
 
 void Blend(const std::vector<uint8_t>& src, int B, size_t k, int c, uint64_t noise_seed, uint8_t* out) {
   const size_t n_src = src.size() / static_cast<size_t>(B);
-  const size_t r = (k / kNodesPerFrame + kCameraOffset * static_cast<size_t>(c)) % n_src, r2 = (r + 1) % n_src;
+  // Each place (kNodesPerFrame nodes) gets its own tuple of source frames, one per camera, so that
+  // two places of a large database rarely share all of them (a repeating pattern would make
+  // hundreds of near-identical nodes).
+  uint64_t h = (k / kNodesPerFrame) * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(c) * 0xC2B2AE3D27D4EB4Full + 1;
+  h ^= h >> 29;
+  h *= 0xBF58476D1CE4E5B9ull;
+  h ^= h >> 32;
+  const size_t r = static_cast<size_t>(h % n_src), r2 = (r + 1) % n_src;
   const float t = static_cast<float>(k % kNodesPerFrame) / kNodesPerFrame;
   const uint8_t* a = &src[r * B];
   const uint8_t* b = &src[r2 * B];

@@ -16,9 +16,10 @@ namespace maploc::placerec {
 double MedianCpuMs(int repeats, const std::function<void(int)>& fn, double* wall_ms = nullptr);
 
 /// A database of `nodes` x `cameras` made from real descriptors (n_src x B, one camera each):
-/// node k, camera c interpolates source frames r, r + 1 (r = k / 4 + 19 c, cyclic) at (k mod 4) / 4,
-/// plus deterministic +-4 noise; so consecutive nodes change smoothly like a traversal and the
-/// cameras see different frames. With codes: fitted on this database alone.
+/// place p = k / 4 draws one source frame r_c per camera (a hash of p and c); node k, camera c
+/// interpolates frames r_c, r_c + 1 at (k mod 4) / 4, plus deterministic +-4 noise. Nodes of a
+/// place change smoothly, places differ in their tuple of frames. With codes: fitted on this
+/// database alone.
 PlaceDatabase RealDerivedDatabase(const std::vector<uint8_t>& src, int B, size_t nodes, int cameras,
                                   const CompactCodeParams* codes);
 /// The query of node k built the same way from another traversal's descriptors (no noise).

@@ -1,10 +1,12 @@
 #pragma once
 // Compact codes of the place database for the coarse pass of the global search: per camera, a
 // PCA of the reference (database) descriptors, the first `dims` projections quantised to 8 bits
-// with one step shared by every dimension and camera. Because the step is shared, the L1 distance
-// between two codes is (up to quantisation) the L1 distance of the projections in descriptor
-// units, and the sum over cameras approximates eq. (4)'s sum of per-camera distances. The coarse
-// pass ranks every node by it; only the best K are scored exactly (algorithms.md §1.5).
+// with one step shared by every dimension and camera. Because the step is shared, the squared L2
+// distance between two codes is (up to quantisation) the squared L2 distance of the descriptors'
+// projections on the reference span: the PCA preserves L2 there, and the query's part outside the
+// span adds the same amount to every node. The sum over cameras stands in for eq. (4)'s sum of
+// per-camera terms. The coarse pass ranks every node by it; only the best K are scored exactly
+// with eq. (1)-(4).
 #include <cstdint>
 #include <string>
 #include <vector>

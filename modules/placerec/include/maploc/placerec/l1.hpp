@@ -9,6 +9,11 @@ namespace maploc::placerec {
 /// database-sized inputs (algorithms.md §1.5: ~125 ns per 3456-byte pair).
 uint32_t L1Distance(const uint8_t* a, const uint8_t* b, size_t n);
 
+/// Sum of squared differences (the compact codes' coarse distance: PCA keeps L2), SSE2
+/// pmaddwd, 16 bytes per iteration, any length. Exact for n < 66051 (no 32-bit overflow).
+uint32_t SquaredL2Distance(const uint8_t* a, const uint8_t* b, size_t n);
+uint32_t SquaredL2DistanceScalar(const uint8_t* a, const uint8_t* b, size_t n);
+
 /// Plain loop, the reference for tests.
 uint32_t L1DistanceScalar(const uint8_t* a, const uint8_t* b, size_t n);
 
