@@ -50,6 +50,21 @@ class Reader {
   size_t pos_ = 0;
 };
 
+// Version 2: the file size with the code section the has_codes byte announces (the fixed part
+// alone when the file is too short to hold that byte: the caller reports the truncation).
+uint64_t WithCodes(const std::string& bytes, uint64_t fixed, uint64_t num_cameras, uint64_t descriptor_bytes,
+                   uint64_t num_nodes, const std::string& where, uint8_t* has_codes) {
+  if (bytes.size() < fixed) return fixed;
+  *has_codes = static_cast<uint8_t>(bytes[fixed - 9]);
+  if (*has_codes > 1) throw Error(where + "field has_codes = " + std::to_string(*has_codes) + ", expected 0 or 1");
+  if (*has_codes == 0) return fixed;
+  if (bytes.size() < fixed + 12) return fixed + 12;
+  uint32_t dims = 0;
+  std::memcpy(&dims, bytes.data() + fixed - 8, 4);
+  if (dims > 1024) throw Error(where + "field code_dims = " + std::to_string(dims) + " is implausible");
+  return fixed + 12 + (num_cameras * dims * descriptor_bytes + num_cameras * dims) * 4 + num_nodes * num_cameras * dims;
+}
+
 }  // namespace
 
 uint64_t Fnv1a64(const uint8_t* data, size_t n) {
@@ -184,22 +199,9 @@ PlaceDatabase PlaceDatabase::Parse(const std::string& bytes, const std::string& 
   if (num_nodes > (uint64_t(1) << 32)) throw Error(where + "field num_nodes = " + std::to_string(num_nodes) + " is implausible");
   const uint64_t fixed = kHeaderBytes + num_cameras * kCameraBytes + num_nodes * kNodeBytes +
                          num_nodes * num_cameras * descriptor_bytes + (version >= 2 ? 1 : 0) + 8;
-  uint64_t expected = fixed;
   uint8_t has_codes = 0;
-  if (version >= 2 && bytes.size() >= fixed) {
-    has_codes = static_cast<uint8_t>(bytes[fixed - 9]);
-    if (has_codes > 1) throw Error(where + "field has_codes = " + std::to_string(has_codes) + ", expected 0 or 1");
-    if (has_codes == 1) {
-      if (bytes.size() < fixed + 12) expected = fixed + 12;
-      else {
-        uint32_t dims = 0;
-        std::memcpy(&dims, bytes.data() + fixed - 8, 4);
-        if (dims > 1024) throw Error(where + "field code_dims = " + std::to_string(dims) + " is implausible");
-        expected = fixed + 12 + (uint64_t(num_cameras) * dims * descriptor_bytes + uint64_t(num_cameras) * dims) * 4 +
-                   num_nodes * num_cameras * dims;
-      }
-    }
-  }
+  const uint64_t expected = version >= 2 ? WithCodes(bytes, fixed, num_cameras, descriptor_bytes, num_nodes, where, &has_codes)
+                                         : fixed;
   if (bytes.size() < expected)
     throw Error(where + "truncated: " + std::to_string(bytes.size()) + " bytes, the header (" +
                 std::to_string(num_nodes) + " nodes x " + std::to_string(num_cameras) + " cameras x " +

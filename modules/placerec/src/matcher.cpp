@@ -26,6 +26,7 @@ bool MatcherParams::Validate(std::string* error) const {
   for (double v : sequence_speeds)
     if (!(v >= 0 && v <= 100)) return fail("matcher.sequence_speeds must be in [0, 100] nodes per frame");
   if (global_candidates < 1) return fail("matcher.global_candidates must be >= 1");
+  if (sequence_contrast_radius < 0) return fail("matcher.sequence_contrast_radius must be >= 0 nodes (0 = off)");
   if (global_coarse_k < 0) return fail("matcher.global_coarse_k must be >= 0 (0 = exact scan)");
   return true;
 }
@@ -85,23 +86,25 @@ void PlaceMatcher::CoarseCandidates(const uint8_t* query, size_t k, std::vector<
   for (size_t i = 0; i < k; ++i) out->push_back(static_cast<uint32_t>(coarse_[i] & 0xffffffffu));
 }
 
-void PlaceMatcher::Score(const uint8_t* query, size_t begin, size_t end, double* scores) const {
+void PlaceMatcher::Score(const uint8_t* query, size_t begin, size_t end, double* scores, double* distances) const {
   const int C = db_.num_cameras();
   const size_t B = static_cast<size_t>(db_.descriptor_bytes());
   const auto& lg = db_.logistic();
   const double inv_weight_sum = 1.0 / weight_sum_;
   for (size_t k = begin; k < end; ++k) {
     const uint8_t* node = db_.NodeDescriptors(k);
-    double p = 0.0;
+    double p = 0.0, dsum = 0.0;
     for (int c = 0; c < C; ++c) {
       if (lg[c].weight == 0) continue;
       const double d = L1Distance(query + c * B, node + c * B, B);
+      dsum += lg[c].weight * d;
       // Eq. (3): 1 - 1 / (1 + exp(-alpha (d - d0))) = 1 / (1 + exp(alpha (d - d0))).
       // In double: a fitted alpha is steep enough that double exp would underflow (z > 87) for
       // ordinary different-place distances, making every far node tie at 0.
       p += lg[c].weight / (1.0 + std::exp(lg[c].alpha * (d - lg[c].d0)));
     }
     scores[k - begin] = p * inv_weight_sum;  // eq. (4), normalised to [0, 1]
+    if (distances) distances[k - begin] = dsum * inv_weight_sum;
   }
 }
 
@@ -155,27 +158,53 @@ MatchResult PlaceMatcher::SearchGlobal(const uint8_t* query) const {
 double PlaceMatcher::FrameScore(int tau, size_t k) {
   Frame& f = history_[static_cast<size_t>((frame_ - tau) % params_.sequence_length)];
   if (f.stamp[k] != f.gen) {
-    Score(f.query.data(), k, k + 1, &f.p[k]);
+    Score(f.query.data(), k, k + 1, &f.p[k], &f.d[k]);
     f.stamp[k] = f.gen;
   }
   return f.p[k];
 }
 
+double PlaceMatcher::ContrastScore(int tau, size_t k) {
+  Frame& f = history_[static_cast<size_t>((frame_ - tau) % params_.sequence_length)];
+  if (f.zstamp[k] == f.gen) return f.z[k];
+  const size_t R = static_cast<size_t>(params_.sequence_contrast_radius);
+  const size_t lo = k >= R ? k - R : 0, hi = std::min(db_.size(), k + R + 1);
+  // On the distances, not on eq. (4): the logistic saturates far from d0, where a z-score of its
+  // tiny differences would be noise.
+  double sum = 0.0, sum2 = 0.0;
+  for (size_t j = lo; j < hi; ++j) {
+    FrameScore(tau, j);
+    const double v = f.d[j];
+    sum += v;
+    sum2 += v * v;
+  }
+  const double n = static_cast<double>(hi - lo), mean = sum / n;
+  const double sd = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
+  // A flat neighbourhood (every node equally far, below a byte per descriptor) says nothing: z = 0.
+  const double min_sd = 1.0;
+  const double z = sd > min_sd ? (mean - f.d[k]) / sd : 0.0;
+  f.z[k] = z;
+  f.zstamp[k] = f.gen;
+  return z;
+}
+
 double PlaceMatcher::SequenceScore(size_t k) {
   const int frames = static_cast<int>(std::min<int64_t>(params_.sequence_length, frame_ + 1));
-  double best = 0.0;
+  const bool contrast = params_.sequence_contrast_radius > 0;
+  double best = contrast ? -1e300 : 0.0;
   for (double v : params_.sequence_speeds) {
     double sum = 0.0;
     int n = 0;
     for (int tau = 0; tau < frames; ++tau) {
       const long j = static_cast<long>(k) - std::lround(v * tau);
       if (j < 0) break;
-      sum += FrameScore(tau, static_cast<size_t>(j));
+      sum += contrast ? ContrastScore(tau, static_cast<size_t>(j)) : FrameScore(tau, static_cast<size_t>(j));
       ++n;
     }
     best = std::max(best, sum / static_cast<double>(n));  // n >= 1: tau = 0 is node k itself
   }
-  return best;
+  // The mean z-score back to (0, 1), monotone, so that ranks and the ratio test keep their meaning.
+  return contrast ? 1.0 / (1.0 + std::exp(-best)) : best;
 }
 
 MatchResult PlaceMatcher::Rank(const std::vector<uint32_t>& nodes, const std::vector<double>& scores,
@@ -230,14 +259,14 @@ MatchResult PlaceMatcher::SequenceGlobal() {
   std::vector<uint32_t>& idx = cand_nodes_;
   const size_t kc = CoarseK(static_cast<size_t>(std::max(params_.global_coarse_k, params_.global_candidates)));
   if (kc == 0) {
-    Score(f.query.data(), 0, n, f.p.data());
+    Score(f.query.data(), 0, n, f.p.data(), f.d.data());
     std::fill(f.stamp.begin(), f.stamp.end(), f.gen);
     idx.resize(n);
     for (size_t i = 0; i < n; ++i) idx[i] = static_cast<uint32_t>(i);
   } else {
     CoarseCandidates(f.query.data(), kc, &idx);
     for (uint32_t k : idx) {
-      Score(f.query.data(), k, k + 1, &f.p[k]);
+      Score(f.query.data(), k, k + 1, &f.p[k], &f.d[k]);
       f.stamp[k] = f.gen;
     }
   }
@@ -274,9 +303,13 @@ MatchResult PlaceMatcher::Match(const uint8_t* query) {
     if (f.p.size() != db_.size()) {
       f.p.assign(db_.size(), 0.0);
       f.stamp.assign(db_.size(), 0);
+      f.d.assign(db_.size(), 0.0);
+      f.z.assign(db_.size(), 0.0);
+      f.zstamp.assign(db_.size(), 0);
     }
     if (++f.gen == 0) {  // wrapped after 2^32 frames: restart the stamps
       std::fill(f.stamp.begin(), f.stamp.end(), 0);
+      std::fill(f.zstamp.begin(), f.zstamp.end(), 0);
       f.gen = 1;
     }
   }

@@ -52,6 +52,9 @@ struct BenchOptions {
   int scaling_max = 100000;   // largest database of the scaling table [nodes]
   int large_nodes = 100000;   // second global search timing (real-derived database) [nodes], 0 = skip
   int coarse_k = MatcherParams().global_coarse_k;
+  int seq_contrast = 0;       // sequence score: local contrast radius [nodes], 0 = off
+  std::vector<double> seq_speeds = MatcherParams().sequence_speeds;
+  bool fit_seq = false;       // sequence length fitted on the reference traversal (even/odd split)
   CompactCodeParams codes;
 };
 
@@ -128,61 +131,11 @@ void PrintTable(std::vector<Row> rows) {
                 r.m.recall10, r.source.c_str());
 }
 
-struct SeqOutcome {
-  VprMetrics ratio, prob;  // best-match score: the matcher's distinctiveness / its probability
-  int globals = 0;
-  LogisticFit fit;
-};
-
 std::vector<uint8_t> DescribeAll(DirdExtractor* ex, const std::vector<cv::Mat>& images) {
   const size_t B = static_cast<size_t>(ex->descriptor_bytes());
   std::vector<uint8_t> d(images.size() * B);
   for (size_t i = 0; i < images.size(); ++i) ex->Compute(images[i], cv::Mat(), &d[i * B]);
   return d;
-}
-
-// Database of the references; logistic fitted on the reference traversal only (same place =
-// index distance 1..2, the ground truth's tolerance; different = >= 3); then the matcher over the
-// queries in order. No parameter sees a query image.
-SeqOutcome RunSequential(const DirdParams& dp, const std::vector<uint8_t>& qd, const std::vector<uint8_t>& rd,
-                         const MatcherParams& mp, const VprGroundTruth& gt, const CompactCodeParams& codes) {
-  SeqOutcome out;
-  PlaceDatabase db(1, dp);
-  const size_t B = static_cast<size_t>(db.descriptor_bytes());
-  const int nr = static_cast<int>(rd.size() / B), nq = static_cast<int>(qd.size() / B);
-  for (int r = 0; r < nr; ++r) {
-    PlaceNode n;
-    n.id = r;
-    n.source_frame = r;
-    n.x = r;
-    db.Add(n, &rd[size_t(r) * B]);
-  }
-  std::vector<double> fd;
-  std::vector<int> fy;
-  for (int i = 0; i < nr; ++i)
-    for (int j = i + 1; j < nr; ++j) {
-      fd.push_back(L1Distance(&rd[size_t(i) * B], &rd[size_t(j) * B], B));
-      fy.push_back(j - i <= 2 ? 1 : 0);
-    }
-  out.fit = FitLogistic(fd, fy);
-  db.logistic()[0].d0 = out.fit.d0;
-  db.logistic()[0].alpha = out.fit.alpha;
-  if (mp.global_coarse_k > 0) db.BuildCodes(codes);  // fitted on the references alone
-  PlaceMatcher matcher(db, mp);
-  std::vector<std::vector<int>> ranked;
-  std::vector<double> ratio, prob;
-  for (int q = 0; q < nq; ++q) {
-    const MatchResult m = matcher.Match(&qd[size_t(q) * B]);
-    std::vector<int> ids;
-    for (const auto& c : m.top) ids.push_back(c.node);
-    ranked.push_back(ids);
-    ratio.push_back(m.distinctiveness);
-    prob.push_back(m.probability);
-    out.globals += m.global ? 1 : 0;
-  }
-  out.ratio = EvaluateMatches(ranked, ratio, gt);
-  out.prob = EvaluateMatches(ranked, prob, gt);
-  return out;
 }
 
 std::vector<double> NegL1Matrix(const std::vector<uint8_t>& qd, const std::vector<uint8_t>& rd, size_t B) {
@@ -485,12 +438,20 @@ int RunBench(const BenchOptions& o) {
   mp.min_margin = o.min_margin;
   mp.global_every = o.global_every;
   mp.num_top = 10;
+  mp.global_coarse_k = o.coarse_k;
+  mp.sequence_contrast_radius = o.seq_contrast;
+  mp.sequence_speeds = o.seq_speeds;
   const int exclusion = mp.exclusion_radius;
-  const std::string seq_tag = " seq. w=" + std::to_string(o.window) + " L=" + std::to_string(o.seq_length);
+  JsonObject res;
+  if (o.fit_seq) {  // the sequence length from the reference traversal alone
+    DirdExtractor fx(dp);
+    mp.sequence_length = FitSequenceLengthOnReference(dp, DescribeAll(&fx, d.rimg), mp, o.codes,
+                                                      {1, 2, 3, 5, 8, 10, 15, 20}, &res);
+  }
+  const std::string seq_tag = " seq. w=" + std::to_string(o.window) + " L=" + std::to_string(mp.sequence_length);
 
   const std::vector<DirdParams> variants = Variants(dp, o.variants);
   std::vector<Row> rows;
-  JsonObject res;
   DirdExtractor ex(dp);
   double extract_small_ms = 0;
   for (size_t v = 0; v < variants.size(); ++v) EvaluateVariant(v, variants[v], o.codes, d, mp, seq_tag, &rows, &res, &extract_small_ms);
@@ -499,7 +460,7 @@ int RunBench(const BenchOptions& o) {
   PrintTable(rows);
   std::printf("(ratio) = best-match score 1 - d_best / d_rival, rival outside +-%d refs; (-L1) = raw distance;\n"
               "(prob) = the matcher's eq. (4) probability. Same top-N, hence same Recall@N.\n", exclusion);
-  res.Add("mode", o.mode).Add("pooling", o.pooling).Add("window", o.window).Add("seq_length", o.seq_length);
+  res.Add("mode", o.mode).Add("pooling", o.pooling).Add("window", o.window).Add("seq_length", mp.sequence_length);
   res.Add("extract_small_ms", extract_small_ms);
   if (o.timing) {
     const ExtractTiming ext = TimeExtraction(o, ex, d.rimg[0], d.qimg[0].size(), extract_small_ms);
@@ -577,6 +538,11 @@ void RegisterPlacerecBench(cli::Cli& cli) {
       ->capture_default_str();
   b->add_option("--coarse-k", o->coarse_k, "compressed global search: nodes scored exactly after the coarse pass")
       ->capture_default_str();
+  b->add_option("--seq-contrast", o->seq_contrast, "sequence score: local contrast radius R [nodes], 0 = off")
+      ->capture_default_str();
+  b->add_option("--seq-speeds", o->seq_speeds, "sequence score: speeds [nodes per frame]")->capture_default_str();
+  b->add_flag("--fit-seq-length", o->fit_seq,
+              "fit the sequence length on the reference traversal (even frames vs odd frames) instead of --seq-length");
   b->add_option("--code-dims", o->codes.dims, "compact codes: PCA projections per camera")->capture_default_str();
   b->add_flag("--scaling", o->scaling, "add the 1k..100k-node global search scaling table (needs ~2 GB)");
   b->add_option("--scaling-max", o->scaling_max, "largest database of the scaling table [nodes]")->capture_default_str();

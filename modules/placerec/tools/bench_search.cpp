@@ -11,6 +11,7 @@
 #include "maploc/common/stopwatch.hpp"
 #include "maploc/common/time.hpp"
 #include "maploc/placerec/l1.hpp"
+#include "maploc/placerec/logistic_fit.hpp"
 
 namespace maploc::placerec {
 namespace {
@@ -150,6 +151,74 @@ VprMetrics RatioScore(const std::vector<double>& neg_dist, int nq, int nr, int e
     for (int r = 0; r < nr; ++r) s[size_t(q) * nr + r] = r == best ? 1.0 + ratio : row[r] / (1.0 + std::fabs(row[r]));
   }
   return EvaluateScoreMatrix(s, nq, nr, gt);
+}
+
+SeqOutcome RunSequential(const DirdParams& dp, const std::vector<uint8_t>& qd, const std::vector<uint8_t>& rd,
+                         const MatcherParams& mp, const VprGroundTruth& gt, const CompactCodeParams& codes) {
+  SeqOutcome out;
+  PlaceDatabase db(1, dp);
+  const size_t B = static_cast<size_t>(db.descriptor_bytes());
+  const int nr = static_cast<int>(rd.size() / B), nq = static_cast<int>(qd.size() / B);
+  for (int r = 0; r < nr; ++r) {
+    PlaceNode n;
+    n.id = r;
+    n.source_frame = r;
+    n.x = r;
+    db.Add(n, &rd[size_t(r) * B]);
+  }
+  std::vector<double> fd;
+  std::vector<int> fy;
+  for (int i = 0; i < nr; ++i)
+    for (int j = i + 1; j < nr; ++j) {
+      fd.push_back(L1Distance(&rd[size_t(i) * B], &rd[size_t(j) * B], B));
+      fy.push_back(j - i <= 2 ? 1 : 0);
+    }
+  out.fit = FitLogistic(fd, fy);
+  db.logistic()[0].d0 = out.fit.d0;
+  db.logistic()[0].alpha = out.fit.alpha;
+  if (mp.global_coarse_k > 0) db.BuildCodes(codes);  // fitted on the references alone
+  PlaceMatcher matcher(db, mp);
+  std::vector<std::vector<int>> ranked;
+  std::vector<double> ratio, prob;
+  for (int q = 0; q < nq; ++q) {
+    const MatchResult m = matcher.Match(&qd[size_t(q) * B]);
+    std::vector<int> ids;
+    for (const auto& c : m.top) ids.push_back(c.node);
+    ranked.push_back(ids);
+    ratio.push_back(m.distinctiveness);
+    prob.push_back(m.probability);
+    out.globals += m.global ? 1 : 0;
+  }
+  out.ratio = EvaluateMatches(ranked, ratio, gt);
+  out.prob = EvaluateMatches(ranked, prob, gt);
+  return out;
+}
+
+int FitSequenceLengthOnReference(const DirdParams& dp, const std::vector<uint8_t>& rd, const MatcherParams& mp,
+                                 const CompactCodeParams& codes, const std::vector<int>& lengths, JsonObject* res) {
+  const size_t B = static_cast<size_t>(DirdDescriptorBytes(dp));
+  const size_t n = rd.size() / B;
+  std::vector<uint8_t> even, odd;
+  for (size_t i = 0; i < n; ++i) (i % 2 == 0 ? even : odd).insert((i % 2 == 0 ? even : odd).end(), &rd[i * B], &rd[i * B] + B);
+  // Odd frame 2j + 1 lies between even nodes j and j + 1: correct within one node of that gap.
+  VprGroundTruth gt(odd.size() / B);
+  const int ne = static_cast<int>(even.size() / B);
+  for (size_t j = 0; j < gt.size(); ++j)
+    for (int k = static_cast<int>(j) - 1; k <= static_cast<int>(j) + 2; ++k)
+      if (k >= 0 && k < ne) gt[j].push_back(k);
+  std::printf("\nsequence length fitted on the reference traversal (even frames = database, odd = queries):\n");
+  std::printf("%8s %8s %8s\n", "L", "AUC-PR", "R@1");
+  int best = lengths.front();
+  double best_auc = -1;
+  for (int L : lengths) {
+    MatcherParams p = mp;
+    p.sequence_length = L;
+    const SeqOutcome o = RunSequential(dp, odd, even, p, gt, codes);
+    std::printf("%8d %8.3f %8.3f\n", L, o.ratio.auc_pr, o.ratio.recall1);
+    if (o.ratio.auc_pr > best_auc + 1e-9) best_auc = o.ratio.auc_pr, best = L;
+  }
+  res->Add("seq_length_fitted_on_ref", best).Add("auc_pr_seq_ref_split", best_auc);
+  return best;
 }
 
 void EvaluateCompressedSearch(const std::vector<uint8_t>& qd, const std::vector<uint8_t>& rd, int B,

@@ -7,6 +7,7 @@
 
 #include "maploc/common/result.hpp"
 #include "maploc/placerec/database.hpp"
+#include "maploc/placerec/logistic_fit.hpp"
 #include "maploc/placerec/matcher.hpp"
 #include "vpr_eval.hpp"
 
@@ -43,6 +44,24 @@ GlobalTiming TimeGlobalSearch(const PlaceDatabase& db, const std::vector<std::ve
 /// d_rival with the rival the best reference outside +-exclusion of the best. Uses only the query's
 /// own distances to the database; same ranking of references as -d, different AUC-PR.
 VprMetrics RatioScore(const std::vector<double>& neg_dist, int nq, int nr, int exclusion, const VprGroundTruth& gt);
+
+struct SeqOutcome {
+  VprMetrics ratio, prob;  // best-match score: the matcher's distinctiveness / its probability
+  int globals = 0;
+  LogisticFit fit;
+};
+
+/// Database of the references (1 camera); logistic fitted on the reference traversal only (same
+/// place = index distance 1..2, the ground truth's tolerance; different = >= 3); codes when
+/// mp.global_coarse_k > 0; then the matcher over the queries in order.
+SeqOutcome RunSequential(const DirdParams& dp, const std::vector<uint8_t>& qd, const std::vector<uint8_t>& rd,
+                         const MatcherParams& mp, const VprGroundTruth& gt, const CompactCodeParams& codes);
+
+/// The sequence length fitted on the reference traversal alone: its even frames are the database,
+/// its odd frames the queries (a query is correct within one node), the matcher with each length
+/// of `lengths`; returns the length of the best AUC-PR (the shortest among ties) and prints the table.
+int FitSequenceLengthOnReference(const DirdParams& dp, const std::vector<uint8_t>& rd, const MatcherParams& mp,
+                                 const CompactCodeParams& codes, const std::vector<int>& lengths, JsonObject* res);
 
 /// Corridor-style evaluation of the compressed single-image search against the exact one, for a
 /// few coarse K: a 1-camera database of the references (codes fitted on them), every query a

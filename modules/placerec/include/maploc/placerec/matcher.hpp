@@ -46,6 +46,11 @@ struct MatcherParams {
   int sequence_length = 1;       // frames [-]
   std::vector<double> sequence_speeds = {0.5, 0.75, 1.0, 1.25, 1.5};  // database nodes per frame [-]
   int global_candidates = 50;    // with sequences: single-frame best nodes rescored globally [-]
+  // SeqSLAM's local contrast enhancement (Milford & Wyeth, ICRA 2012) of each frame's scores
+  // before the sequence average: (mean - d_k) / std of the eq. (1) distances (weighted mean over the
+// cameras) over nodes k - R .. k + R, the averaged
+  // z-score mapped back to (0, 1) by a logistic. 0 = off.
+  int sequence_contrast_radius = 0;  // R [nodes]
   // Compressed global search (database with compact codes): the coarse pass ranks every node by
   // the L1 distance of its codes, the best global_coarse_k are scored exactly. 0 = exact scan.
   int global_coarse_k = 100;     // nodes [-]
@@ -71,6 +76,8 @@ struct MatcherParams {
              params::Between(0, 100));
     a->Visit("global_candidates", &global_candidates, "-", "with sequences: single-frame best nodes rescored globally",
              AtLeast(1));
+    a->Visit("sequence_contrast_radius", &sequence_contrast_radius, "nodes",
+             "sequence score: local contrast normalisation of each frame's scores over +-R nodes; 0 = off", AtLeast(0));
     a->Visit("global_coarse_k", &global_coarse_k, "-",
              "global search: nodes of the compact-code pass scored exactly; 0 = exact scan of every node", AtLeast(0));
   }
@@ -100,7 +107,8 @@ class PlaceMatcher {
 
   /// Eq. (4)/(1) for nodes [begin, end): scores[k - begin] = sum_c w_c p_c / sum_c w_c.
   /// query: num_cameras x descriptor_bytes, camera-major (the database's layout).
-  void Score(const uint8_t* query, size_t begin, size_t end, double* scores) const;
+  /// distances, when given: the weighted mean of the per-camera L1 distances (eq. 1) [byte units].
+  void Score(const uint8_t* query, size_t begin, size_t end, double* scores, double* distances = nullptr) const;
   /// Stateless search over [begin, end) with the confidence test (not thread-safe: scratch).
   MatchResult SearchRange(const uint8_t* query, size_t begin, size_t end) const;
   /// Global search, flagged global: with compact codes and global_coarse_k > 0 the coarse pass
@@ -142,9 +150,13 @@ class PlaceMatcher {
     std::vector<uint8_t> query;
     std::vector<double> p;
     std::vector<uint32_t> stamp;
+    std::vector<double> d;          // weighted mean L1 distance, filled with p
+    std::vector<double> z;          // contrast-normalised score (sequence_contrast_radius > 0)
+    std::vector<uint32_t> zstamp;
     uint32_t gen = 0;
   };
   double FrameScore(int tau, size_t k);
+  double ContrastScore(int tau, size_t k);
   double SequenceScore(size_t k);
   MatchResult Rank(const std::vector<uint32_t>& nodes, const std::vector<double>& scores, bool global) const;
   MatchResult SequenceSearch(size_t begin, size_t end);
