@@ -71,7 +71,7 @@ void PlaceMatcher::CoarseCandidates(const uint8_t* query, size_t k, std::vector<
   // top 10 of 111 for 98 % of the queries with L2, 87 % with L1 of the same codes). Contiguous
   // codes, one stream of 1/54 of the descriptor bytes at 64 dims per camera.
   if (coarse_all_cameras_) {
-    for (size_t i = 0; i < n; ++i) coarse_[i] = (uint64_t(SquaredL2Distance(q, cc.NodeCode(i), bytes)) << 32) | i;
+    SquaredL2Rows(q, cc.NodeCode(0), bytes, n, coarse_.data());
   } else {
     for (size_t i = 0; i < n; ++i) {
       const uint8_t* code = cc.NodeCode(i);

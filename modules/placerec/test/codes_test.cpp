@@ -112,6 +112,19 @@ TEST_CASE("Squared L2 of byte vectors: SIMD equals the plain loop", "[placerec][
   }
   std::vector<uint8_t> z(384, 0), f(384, 255);  // the largest code distance
   CHECK(SquaredL2Distance(z.data(), f.data(), 384) == 384u * 255u * 255u);
+  // The scan (AVX2 on a CPU that has it) gives the same sums, index in the low word.
+  for (size_t len : {size_t(16), size_t(40), size_t(384)}) {
+    const size_t n = 37;
+    std::vector<uint8_t> q(len), rows(n * len);
+    for (auto& v : q) v = uint8_t(u(rng));
+    for (auto& v : rows) v = uint8_t(u(rng));
+    std::vector<uint64_t> out(n);
+    SquaredL2Rows(q.data(), rows.data(), len, n, out.data());
+    for (size_t i = 0; i < n; ++i) {
+      CHECK((out[i] & 0xffffffffu) == i);
+      CHECK((out[i] >> 32) == SquaredL2DistanceScalar(q.data(), &rows[i * len], len));
+    }
+  }
 }
 
 TEST_CASE("Compact codes: a node's own descriptors encode to its stored code", "[placerec][codes]") {

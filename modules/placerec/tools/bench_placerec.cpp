@@ -331,9 +331,9 @@ void PrintGlobalTiming(const GlobalTiming& t, int B, int k) {
   const double mb = t.nodes * 6.0 * B / 1e6;
   std::printf("  global search %zuk x 6 cams, exact        %8.3f ms  (%.0f MB; wall %.3f)\n", t.nodes / 1000, t.exact_ms,
               mb, t.exact_wall_ms);
-  std::printf("  global search %zuk x 6 cams, compressed   %8.3f ms  (coarse pass %.3f ms + exact on K = %d; wall %.3f); "
-              "exact best in K %.3f, same best %.3f\n",
-              t.nodes / 1000, t.global_ms, t.coarse_ms, k, t.global_wall_ms, t.recall_in_k, t.same_best);
+  std::printf("  global search %zuk x 6 cams, compressed   %8.3f ms  (coarse pass %.3f ms, of which query codes %.3f, + exact on K = %d; "
+              "wall %.3f); exact best in K %.3f, same best %.3f\n",
+              t.nodes / 1000, t.global_ms, t.coarse_ms, t.encode_ms, k, t.global_wall_ms, t.recall_in_k, t.same_best);
   std::printf("  streaming read of the %zuk descriptors   %8.3f ms  (bandwidth floor, %.1f GB/s): exact / floor = %.2f\n",
               t.nodes / 1000, t.stream_ms, mb / t.stream_ms / 1e3, t.exact_ms / t.stream_ms);
 }
@@ -395,6 +395,7 @@ void TimeSearch(const BenchOptions& o, const std::vector<uint8_t>& qd, const std
   res->Add("extract_ms", ext.ms).Add("extract_bgr_ms", ext.bgr_ms);
   res->Add("global_search_10k_ms", t10.global_ms).Add("exact_search_10k_ms", t10.exact_ms);
   res->Add("stream_floor_10k_ms", t10.stream_ms).Add("coarse_pass_10k_ms", t10.coarse_ms);
+  res->Add("query_codes_10k_ms", t10.encode_ms);
   res->Add("db_bytes_per_node", bytes_per_node).Add("global_coarse_k", o.coarse_k);
   res->Add("code_dims", big.codes().dims()).Add("exact_best_in_k_10k", t10.recall_in_k);
   res->Add("extract_wall_ms", ext.wall_ms).Add("global_search_10k_wall_ms", t10.global_wall_ms);
@@ -413,6 +414,7 @@ void TimeSearch(const BenchOptions& o, const std::vector<uint8_t>& qd, const std
     const std::string n = std::to_string(L / 1000) + "k";
     res->Add("global_search_" + n + "_ms", tl.global_ms).Add("exact_search_" + n + "_ms", tl.exact_ms);
     res->Add("stream_floor_" + n + "_ms", tl.stream_ms).Add("coarse_pass_" + n + "_ms", tl.coarse_ms);
+    res->Add("query_codes_" + n + "_ms", tl.encode_ms);
     res->Add("exact_best_in_k_" + n, tl.recall_in_k).Add("global_search_" + n + "_wall_ms", tl.global_wall_ms);
   }
 }

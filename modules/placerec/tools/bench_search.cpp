@@ -132,6 +132,11 @@ GlobalTiming TimeGlobalSearch(const PlaceDatabase& db, const std::vector<std::ve
     m.CoarseCandidates(queries[i % nq].data(), static_cast<size_t>(mp.global_coarse_k), &cand);
     sink += static_cast<int>(cand[0]);
   });
+  std::vector<uint8_t> code(static_cast<size_t>(db.codes().code_bytes()));
+  t.encode_ms = MedianCpuMs(compressed_repeats, [&](int i) {
+    db.codes().Encode(queries[i % nq].data(), code.data());
+    sink += code[0];
+  });
   uint64_t sink2 = 0;
   t.stream_ms = StreamCpuMs(db, exact_repeats, &sink2);
   if (sink == -12345 || sink2 == 1) std::printf(" ");

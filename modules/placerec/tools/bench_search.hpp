@@ -31,6 +31,7 @@ struct GlobalTiming {
   double exact_ms = 0, exact_wall_ms = 0;      // eq. (4) on every node
   double global_ms = 0, global_wall_ms = 0;    // compressed: coarse pass + exact on the best K
   double coarse_ms = 0;                        // coarse pass alone (encode + scan + select)
+  double encode_ms = 0;                        // the query's codes alone (6 projections)
   double stream_ms = 0;                        // streaming read of the descriptor bytes
   double recall_in_k = 0;                      // exact best inside the coarse top K [fraction]
   double same_best = 0;                        // compressed best == exact best [fraction]

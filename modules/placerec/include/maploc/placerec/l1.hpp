@@ -14,6 +14,11 @@ uint32_t L1Distance(const uint8_t* a, const uint8_t* b, size_t n);
 uint32_t SquaredL2Distance(const uint8_t* a, const uint8_t* b, size_t n);
 uint32_t SquaredL2DistanceScalar(const uint8_t* a, const uint8_t* b, size_t n);
 
+/// The coarse scan: out[i] = (SquaredL2Distance(q, rows + i len, len) << 32) | i for i < n, rows
+/// contiguous. AVX2 when the CPU has it (checked once at run time: the build targets SSE4.2), the
+/// same sums either way.
+void SquaredL2Rows(const uint8_t* q, const uint8_t* rows, size_t len, size_t n, uint64_t* out);
+
 /// Plain loop, the reference for tests.
 uint32_t L1DistanceScalar(const uint8_t* a, const uint8_t* b, size_t n);
 
