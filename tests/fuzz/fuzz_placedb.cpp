@@ -23,7 +23,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     // Not byte-identical to the input (the pad byte and on_road != 0 are written canonically), but
     // what Serialise writes parses back to a database that serialises to the same bytes.
     const std::string written = db.Serialise();
-    maploc::fuzz::Check(written.size() == bytes.size(), "a database serialises to its file's size");
+    // A version-1 file is written in the current format (one has_codes byte more).
+    const size_t upgrade = db.file_version() == maploc::placerec::PlaceDatabase::kVersion ? 0 : 1;
+    maploc::fuzz::Check(written.size() == bytes.size() + upgrade, "a database serialises to its file's size");
     maploc::fuzz::Check(maploc::placerec::PlaceDatabase::Parse(written, "written.placedb").Serialise() == written,
                         "a serialised database parses back to the same database");
   } catch (const maploc::Error& e) {
