@@ -335,15 +335,22 @@ void PrintGlobalTiming(const GlobalTiming& t, int B, int k) {
               "wall %.3f); exact best in K %.3f, same best %.3f\n",
               t.nodes / 1000, t.global_ms, t.coarse_ms, t.encode_ms, k, t.global_wall_ms, t.recall_in_k, t.same_best);
   std::printf("  streaming read of the %zuk descriptors   %8.3f ms  (bandwidth floor, %.1f GB/s): exact / floor = %.2f\n",
-              t.nodes / 1000, t.stream_ms, mb / t.stream_ms / 1e3, t.exact_ms / t.stream_ms);
+              t.nodes / 1000, t.stream_ms, mb / t.stream_ms, t.exact_ms / t.stream_ms);
+  std::printf("  queries whose best node is in their own place: exact %.3f, compressed %.3f\n", t.exact_place,
+              t.compressed_place);
 }
 
 // Real-derived queries at random nodes of an n-node database.
-std::vector<std::vector<uint8_t>> Queries(const std::vector<uint8_t>& qd, int B, size_t n, int count, unsigned seed) {
+std::vector<std::vector<uint8_t>> Queries(const std::vector<uint8_t>& qd, int B, size_t n, int count, unsigned seed,
+                                          std::vector<size_t>* truth) {
   std::mt19937 rng(seed);
   std::uniform_int_distribution<size_t> pos(0, n - 1);
   std::vector<std::vector<uint8_t>> q;
-  for (int i = 0; i < count; ++i) q.push_back(RealDerivedQuery(qd, B, pos(rng), 6));
+  truth->clear();
+  for (int i = 0; i < count; ++i) {
+    truth->push_back(pos(rng));
+    q.push_back(RealDerivedQuery(qd, B, truth->back(), 6));
+  }
   return q;
 }
 
@@ -355,9 +362,10 @@ void TimeSearch(const BenchOptions& o, const std::vector<uint8_t>& qd, const std
   const PlaceDatabase big = RealDerivedDatabase(rd, B, N, 6, &o.codes);
   MatcherParams gp;
   gp.global_coarse_k = o.coarse_k;
-  const auto queries = Queries(qd, B, N, 21, 777);
+  std::vector<size_t> truth;
+  const auto queries = Queries(qd, B, N, 21, 777, &truth);
   const std::vector<uint8_t>& q = queries[0];
-  const GlobalTiming t10 = TimeGlobalSearch(big, queries, gp, 15, 51);
+  const GlobalTiming t10 = TimeGlobalSearch(big, queries, truth, gp, 15, 51);
   const double bytes_per_node = static_cast<double>(big.Serialise().size()) / N;
   int sink = 0;
   MatcherParams wp;
@@ -398,6 +406,7 @@ void TimeSearch(const BenchOptions& o, const std::vector<uint8_t>& qd, const std
   res->Add("query_codes_10k_ms", t10.encode_ms);
   res->Add("db_bytes_per_node", bytes_per_node).Add("global_coarse_k", o.coarse_k);
   res->Add("code_dims", big.codes().dims()).Add("exact_best_in_k_10k", t10.recall_in_k);
+  res->Add("place_exact_10k", t10.exact_place).Add("place_compressed_10k", t10.compressed_place);
   res->Add("extract_wall_ms", ext.wall_ms).Add("global_search_10k_wall_ms", t10.global_wall_ms);
   res->Add("exact_search_10k_wall_ms", t10.exact_wall_ms);
   res->Add("timing_clock", "thread_cpu");
@@ -409,12 +418,15 @@ void TimeSearch(const BenchOptions& o, const std::vector<uint8_t>& qd, const std
   if (o.large_nodes > 0) {
     const size_t L = static_cast<size_t>(o.large_nodes);
     const PlaceDatabase large = RealDerivedDatabase(rd, B, L, 6, &o.codes);
-    const GlobalTiming tl = TimeGlobalSearch(large, Queries(qd, B, L, 21, 778), gp, 5, 21);
+    std::vector<size_t> ltruth;
+    const auto lq = Queries(qd, B, L, 21, 778, &ltruth);
+    const GlobalTiming tl = TimeGlobalSearch(large, lq, ltruth, gp, 5, 21);
     PrintGlobalTiming(tl, B, o.coarse_k);
     const std::string n = std::to_string(L / 1000) + "k";
     res->Add("global_search_" + n + "_ms", tl.global_ms).Add("exact_search_" + n + "_ms", tl.exact_ms);
     res->Add("stream_floor_" + n + "_ms", tl.stream_ms).Add("coarse_pass_" + n + "_ms", tl.coarse_ms);
     res->Add("query_codes_" + n + "_ms", tl.encode_ms);
+    res->Add("place_exact_" + n, tl.exact_place).Add("place_compressed_" + n, tl.compressed_place);
     res->Add("exact_best_in_k_" + n, tl.recall_in_k).Add("global_search_" + n + "_wall_ms", tl.global_wall_ms);
   }
 }

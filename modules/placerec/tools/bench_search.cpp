@@ -105,23 +105,30 @@ std::vector<uint8_t> RealDerivedQuery(const std::vector<uint8_t>& src, int B, si
   return q;
 }
 
+size_t RealDerivedPlace(size_t k) { return k / kNodesPerFrame; }
+
 GlobalTiming TimeGlobalSearch(const PlaceDatabase& db, const std::vector<std::vector<uint8_t>>& queries,
-                              const MatcherParams& mp, int exact_repeats, int compressed_repeats) {
+                              const std::vector<size_t>& truth, const MatcherParams& mp, int exact_repeats, int compressed_repeats) {
   GlobalTiming t;
   t.nodes = db.size();
   PlaceMatcher m(db, mp);
   const size_t nq = queries.size();
   std::vector<int> exact_best(nq);
   int sink = 0;
-  size_t in_k = 0, same = 0;
+  size_t in_k = 0, same = 0, exact_place = 0, compressed_place = 0;
   std::vector<uint32_t> cand;
   cand.reserve(static_cast<size_t>(mp.global_coarse_k));
   for (size_t i = 0; i < nq; ++i) {  // accuracy first (also warms the code pages)
     exact_best[i] = m.SearchGlobalExact(queries[i].data()).node;
     m.CoarseCandidates(queries[i].data(), static_cast<size_t>(mp.global_coarse_k), &cand);
     in_k += std::find(cand.begin(), cand.end(), static_cast<uint32_t>(exact_best[i])) != cand.end() ? 1 : 0;
-    same += m.SearchGlobal(queries[i].data()).node == exact_best[i] ? 1 : 0;
+    const int fast = m.SearchGlobal(queries[i].data()).node;
+    same += fast == exact_best[i] ? 1 : 0;
+    exact_place += RealDerivedPlace(static_cast<size_t>(exact_best[i])) == RealDerivedPlace(truth[i]) ? 1 : 0;
+    compressed_place += RealDerivedPlace(static_cast<size_t>(fast)) == RealDerivedPlace(truth[i]) ? 1 : 0;
   }
+  t.exact_place = static_cast<double>(exact_place) / nq;
+  t.compressed_place = static_cast<double>(compressed_place) / nq;
   t.recall_in_k = static_cast<double>(in_k) / nq;
   t.same_best = static_cast<double>(same) / nq;
   t.exact_ms = MedianCpuMs(exact_repeats, [&](int i) { sink += m.SearchGlobalExact(queries[i % nq].data()).node; },

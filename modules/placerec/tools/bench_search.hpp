@@ -35,10 +35,16 @@ struct GlobalTiming {
   double stream_ms = 0;                        // streaming read of the descriptor bytes
   double recall_in_k = 0;                      // exact best inside the coarse top K [fraction]
   double same_best = 0;                        // compressed best == exact best [fraction]
+  double exact_place = 0, compressed_place = 0;  // best node in the query's place [fraction]
 };
 
-/// Exact / compressed / streaming times on db for the given queries (each node-shaped).
+/// The place of node k in a RealDerivedDatabase (its nodes share the tuple of source frames).
+size_t RealDerivedPlace(size_t k);
+
+/// Exact / compressed / streaming times on db for the given queries (each node-shaped), made at
+/// nodes truth[i].
 GlobalTiming TimeGlobalSearch(const PlaceDatabase& db, const std::vector<std::vector<uint8_t>>& queries,
+                              const std::vector<size_t>& truth,
                               const MatcherParams& mp, int exact_repeats, int compressed_repeats);
 
 /// Distinctiveness score of the best match (Lowe's ratio test, applied to places): 1 - d_best /
