@@ -46,6 +46,14 @@ struct MatcherParams {
   int sequence_length = 1;       // frames [-]
   std::vector<double> sequence_speeds = {0.5, 0.75, 1.0, 1.25, 1.5};  // database nodes per frame [-]
   int global_candidates = 50;    // with sequences: single-frame best nodes rescored globally [-]
+  // SeqSLAM's local contrast enhancement (Milford & Wyeth, ICRA 2012) of each frame's scores
+  // before the sequence average: (mean - d_k) / std of the eq. (1) distances (weighted mean over the
+// cameras) over nodes k - R .. k + R, the averaged
+  // z-score mapped back to (0, 1) by a logistic. 0 = off.
+  int sequence_contrast_radius = 0;  // R [nodes]
+  // Compressed global search (database with compact codes): the coarse pass ranks every node by
+  // the L1 distance of its codes, the best global_coarse_k are scored exactly. 0 = exact scan.
+  int global_coarse_k = 100;     // nodes [-]
   bool Validate(std::string* error) const;
 
   template <typename A>
@@ -68,6 +76,10 @@ struct MatcherParams {
              params::Between(0, 100));
     a->Visit("global_candidates", &global_candidates, "-", "with sequences: single-frame best nodes rescored globally",
              AtLeast(1));
+    a->Visit("sequence_contrast_radius", &sequence_contrast_radius, "nodes",
+             "sequence score: local contrast normalisation of each frame's scores over +-R nodes; 0 = off", AtLeast(0));
+    a->Visit("global_coarse_k", &global_coarse_k, "-",
+             "global search: nodes of the compact-code pass scored exactly; 0 = exact scan of every node", AtLeast(0));
   }
 };
 
@@ -95,11 +107,21 @@ class PlaceMatcher {
 
   /// Eq. (4)/(1) for nodes [begin, end): scores[k - begin] = sum_c w_c p_c / sum_c w_c.
   /// query: num_cameras x descriptor_bytes, camera-major (the database's layout).
-  void Score(const uint8_t* query, size_t begin, size_t end, double* scores) const;
+  /// distances, when given: the weighted mean of the per-camera L1 distances (eq. 1) [byte units].
+  void Score(const uint8_t* query, size_t begin, size_t end, double* scores, double* distances = nullptr) const;
   /// Stateless search over [begin, end) with the confidence test (not thread-safe: scratch).
   MatchResult SearchRange(const uint8_t* query, size_t begin, size_t end) const;
-  /// SearchRange over the whole database, flagged global.
+  /// Global search, flagged global: with compact codes and global_coarse_k > 0 the coarse pass
+  /// then eq. (4) on its best global_coarse_k nodes (the rival of the confidence test is the best
+  /// of those outside the exclusion); otherwise SearchRange over the whole database.
   MatchResult SearchGlobal(const uint8_t* query) const;
+  /// The exact scan of every node, whatever the codes (benchmarks, tests).
+  MatchResult SearchGlobalExact(const uint8_t* query) const;
+  /// Coarse pass only: the k nodes of smallest code distance to query (any order) into out.
+  /// k <= size(); needs compact codes. No allocation when k <= global search's own k.
+  void CoarseCandidates(const uint8_t* query, size_t k, std::vector<uint32_t>* out) const;
+  /// Nodes the coarse pass keeps for a global search (0: the exact scan runs).
+  size_t CoarseK(size_t wanted) const;
 
   /// Stateful per-frame matching (window / global policy, sequence score when enabled).
   /// query: num_cameras x descriptor_bytes. Never throws.
@@ -117,17 +139,26 @@ class PlaceMatcher {
   mutable std::vector<uint32_t> idx_;
   std::vector<uint32_t> cand_nodes_;
   std::vector<double> cand_scores_;
+  mutable std::vector<uint64_t> coarse_;        // (code distance << 32 | node) per node
+  mutable std::vector<uint8_t> query_code_;
+  mutable std::vector<uint32_t> coarse_nodes_;
+  mutable std::vector<double> coarse_scores_;
+  bool coarse_all_cameras_ = true;  // every camera has weight > 0: one scan over the whole code
   // Sequence history: per frame slot the query and a lazily filled eq. (4) score per node
   // (valid when stamp == gen, so that recycling a slot costs nothing).
   struct Frame {
     std::vector<uint8_t> query;
     std::vector<double> p;
     std::vector<uint32_t> stamp;
+    std::vector<double> d;          // weighted mean L1 distance, filled with p
+    std::vector<double> z;          // contrast-normalised score (sequence_contrast_radius > 0)
+    std::vector<uint32_t> zstamp;
     uint32_t gen = 0;
   };
   double FrameScore(int tau, size_t k);
+  double ContrastScore(int tau, size_t k);
   double SequenceScore(size_t k);
-  MatchResult Rank(const std::vector<uint32_t>& nodes, const std::vector<double>& scores, bool global);
+  MatchResult Rank(const std::vector<uint32_t>& nodes, const std::vector<double>& scores, bool global) const;
   MatchResult SequenceSearch(size_t begin, size_t end);
   MatchResult SequenceGlobal();
   std::vector<Frame> history_;
