@@ -18,6 +18,7 @@
 #include <opencv2/core.hpp>
 
 #include "maploc/common/params.hpp"
+#include "maploc/vo/klt.hpp"
 #include "maploc/vo/camera_model.hpp"
 #include "maploc/vo/motion.hpp"
 #include "maploc/vo/stereo_pose.hpp"
@@ -33,7 +34,7 @@ struct StereoParams {
   int min_feature_distance_px = 8;  // minimum distance between features [px]
   int border_px = 10;             // no features this close to the image border [px]
   // Lucas-Kanade
-  int klt_window = 9;            // window side [px] (odd)
+  int klt_window = 9;             // window side [px] (odd, at most 31)
   int klt_levels = 3;             // pyramid levels above the base for temporal tracking [-]
   int stereo_levels = 4;          // pyramid levels for the left-right match of new features (disparity up to ~150 px) [-]
   int tracked_stereo_levels = 1;  // the same for tracked features, whose disparity is predicted [-]
@@ -76,7 +77,7 @@ struct StereoParams {
     a->Visit("min_feature_distance_px", &min_feature_distance_px, "px", "minimum distance between features",
              NonNegative());
     a->Visit("border_px", &border_px, "px", "no features this close to the image border", NonNegative());
-    a->Visit("klt_window", &klt_window, "px", "Lucas-Kanade window side (odd)", AtLeast(5));
+    a->Visit("klt_window", &klt_window, "px", "Lucas-Kanade window side (odd)", Between(5, 31));
     a->Visit("klt_levels", &klt_levels, "-", "pyramid levels above the base for temporal tracking", Between(0, 6));
     a->Visit("stereo_levels", &stereo_levels, "-", "pyramid levels for the left-right match of new features",
              Between(0, 6));
@@ -110,18 +111,49 @@ struct StereoProfile {
   double pyramid_ms = 0, track_ms = 0, detect_ms = 0, stereo_ms = 0, estimate_ms = 0, total_ms = 0;
 };
 
-/// Appends FAST corners (strongest first) to *pts until every params.bucket_px bucket holds
-/// params.max_per_bucket features, keeping min_feature_distance_px from all features.
-/// When `half` (the image at half resolution) is given, corners are detected there.
+/// Appends FAST-9 corners (strongest first) to *pts until every params.bucket_px bucket holds
+/// params.max_per_bucket features, keeping min_feature_distance_px from all features; only the
+/// buckets that still need features are searched. When `half` (the image at half resolution) is
+/// given, corners are detected there. Keeps its buffers: after the first call at an image size,
+/// Detect allocates only if *pts must grow beyond its capacity.
+class BucketedDetector {
+ public:
+  void Detect(const cv::Mat& image, const StereoParams& params, std::vector<cv::Point2f>* pts,
+              const cv::Mat& half = cv::Mat());
+
+ private:
+  struct Corner {
+    int score;
+    cv::Point2f pt;
+  };
+  std::vector<int> count_;      // features per bucket
+  std::vector<uint8_t> occ_;    // occupancy grid at the minimum feature distance
+  cv::Mat score_;               // FAST scores (saturated at 255) of the scanned pixels, else 0
+  std::vector<Corner> corners_;  // the corners of one bucket
+};
+
+/// BucketedDetector::Detect with a detector of its own (allocates).
 void DetectBucketed(const cv::Mat& image, const StereoParams& params, std::vector<cv::Point2f>* pts,
                     const cv::Mat& half = cv::Mat());
+
+/// Buffers of EstimateMotionRansac, reused across calls.
+struct RansacWorkspace {
+  std::vector<int> best, cur, sample;
+  void Reserve(size_t n) {
+    best.reserve(n);
+    cur.reserve(n);
+    sample.reserve(3);
+  }
+};
 
 /// 3-point RANSAC (hypotheses solved by Gauss-Newton from T_guess, which is also scored as a
 /// hypothesis), adaptive iteration bound for 99.9 % confidence, then two rounds of refinement
 /// and inlier re-selection. False when fewer than params.min_inliers remain or GN diverges.
+/// *inliers receives the inlier indices. With a workspace reserved for obs.size() entries (and
+/// *inliers as well) it does not allocate; without one it uses a local one.
 bool EstimateMotionRansac(const CameraModel& cam, const std::vector<StereoObservation>& obs,
                           const Eigen::Isometry3d& T_guess, const StereoParams& params, std::mt19937* rng,
-                          std::vector<int>* inliers, PoseSolverResult* result);
+                          std::vector<int>* inliers, PoseSolverResult* result, RansacWorkspace* workspace = nullptr);
 
 class StereoOdometry {
  public:
@@ -142,7 +174,8 @@ class StereoOdometry {
   const std::vector<cv::Point2f>& features() const { return prev_left_; }
 
  private:
-  // The features of the current frame on their way through one Process() call.
+  // The features of the current frame on their way through one Process() call. Members, so
+  // their capacity (reserved once for the largest feature set) is reused every frame.
   struct Candidates {  // after tracking and detection
     std::vector<cv::Point2f> left, guess_right;
     std::vector<int> track_of;  // index into prev_* for tracked features, -1 for new ones
@@ -159,32 +192,47 @@ class StereoOdometry {
 
   /// Empty when the pair can be processed, else why not (also sets the size of a 0x0 camera).
   const char* CheckInput(const cv::Mat& left, const cv::Mat& right);
+  /// Reserves every per-frame buffer for max_features_ (once per image size).
+  void Reserve();
   /// 1. prev-left -> cur-left, seeded by the constant-velocity prediction, forward-backward checked.
-  void TrackPrevious(Candidates* c) const;
+  void TrackPrevious();
   /// 3. left -> right along the rectified row, triangulation and the circular observations.
-  StereoMatches MatchStereo(Candidates& c) const;
-  /// 4. RANSAC motion, covariance and status into *m; marks the outlier tracks in *drop. Returns
+  void MatchStereo();
+  /// 4. RANSAC motion, covariance and status into *m; marks the outlier tracks in drop_. Returns
   /// why the motion is lost, or nullptr.
-  const char* EstimateMotion(const StereoMatches& s, Motion* m, std::vector<uint8_t>* drop);
+  const char* EstimateMotion(Motion* m);
   /// Disparity fusion of the surviving tracks through the motion T (fusion_frames > 1).
-  void FuseDisparities(const Eigen::Isometry3d& T, const std::vector<uint8_t>& drop, StereoMatches* s,
-                       std::vector<int>* count) const;
+  void FuseDisparities(const Eigen::Isometry3d& T);
   /// The matched features, minus the dropped ones, become the previous frame of the next call.
-  void KeepTracks(const StereoMatches& s, const std::vector<uint8_t>& drop, const std::vector<int>& count);
+  void KeepTracks();
 
   CameraModel camera_;
   StereoParams params_;
+  LkOptions lk_;
   std::mt19937 rng_;
   StereoProfile profile_;
 
   bool have_prev_ = false;
   int64_t prev_utime_ = 0;
-  std::vector<cv::Mat> prev_pyr_;          // left pyramid of the previous frame (with derivatives)
-  std::vector<cv::Mat> cur_pyr_, right_pyr_;  // reused every frame (no reallocation at a fixed size)
+  // Pyramids of the previous and current left and the current right image (buffers reused).
+  Pyramid prev_pyr_, cur_pyr_, right_pyr_;
+  BucketedDetector detector_;
   std::vector<cv::Point2f> prev_left_;     // features of the previous frame
   std::vector<Eigen::Vector3d> prev_X_;    // their 3-D points in the previous left camera frame
   std::vector<int> prev_count_;            // frames fused into each point's disparity
   Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  // last T_prev_cur (prediction)
+
+  // Per-frame buffers, sized by Reserve(): at most max_features_ features exist in a frame (the
+  // kept tracks are capped at one full grid, the new features fill at most one more).
+  size_t max_features_ = 0;
+  cv::Size reserved_size_;
+  Candidates cand_;
+  StereoMatches match_;
+  RansacWorkspace ransac_;
+  std::vector<int> inliers_, count_;
+  std::vector<uint8_t> status_, status_back_, drop_, is_inlier_;
+  std::vector<cv::Point2f> pred_, pred_right_, back_;
+  std::vector<double> flow_sorted_;
 };
 
 }  // namespace maploc::vo

@@ -1,0 +1,221 @@
+// FAST-9 corners (Rosten and Drummond, ECCV 2006: 9 contiguous pixels of the 16 on a radius-3
+// circle all brighter than centre + t or all darker than centre - t) with the usual score (the
+// largest t for which the pixel stays a corner) and 3x3 non-maximum suppression, computed only
+// inside the buckets that still need features. The score orders corners as OpenCV's cv::FAST
+// does (its score is this one minus 1), so the selection is the same, without its per-call row
+// buffers and keypoint vector.
+#include <algorithm>
+#include <cstddef>
+#include <cstring>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+#include "maploc/vo/stereo_odometry.hpp"
+
+namespace maploc::vo {
+
+namespace {
+// The circle in order (x, y), so that contiguous indices are neighbours on the circle.
+constexpr int kCircle[16][2] = {{0, 3},  {1, 3},   {2, 2},   {3, 1},   {3, 0},  {3, -1}, {2, -2}, {1, -3},
+                                {0, -3}, {-1, -3}, {-2, -2}, {-3, -1}, {-3, 0}, {-3, 1}, {-2, 2}, {-1, 3}};
+
+bool HasArcOf9(unsigned m) {
+  const unsigned m2 = m | (m << 16);  // the circle unrolled twice: an arc may wrap
+  const unsigned r2 = m2 & (m2 >> 1), r4 = r2 & (r2 >> 2), r8 = r4 & (r4 >> 4);
+  return (r8 & (m2 >> 8)) != 0;
+}
+
+/// 0 for no corner, else the largest arc minimum (> t) of the brighter or darker arcs of 9.
+int FastScore(const uint8_t* c, const std::ptrdiff_t* off, int t) {
+  const int v = c[0], hi = v + t, lo = v - t;
+  const int p0 = c[off[0]], p4 = c[off[4]], p8 = c[off[8]], p12 = c[off[12]];
+  // Every arc of 9 holds one of circle points 0 / 8 and one of 4 / 12.
+  const bool bright = (p0 > hi || p8 > hi) && (p4 > hi || p12 > hi);
+  const bool dark = (p0 < lo || p8 < lo) && (p4 < lo || p12 < lo);
+  if (!bright && !dark) return 0;
+  int d[16];
+  unsigned mb = 0, md = 0;
+  for (int k = 0; k < 16; ++k) {
+    d[k] = c[off[k]] - v;
+    if (d[k] > t) mb |= 1u << k;
+    if (d[k] < -t) md |= 1u << k;
+  }
+  const bool is_bright = HasArcOf9(mb), is_dark = HasArcOf9(md);
+  if (!is_bright && !is_dark) return 0;
+  // Minimum (maximum) of every arc of 9 by doubling: runs of 2, 4, 8, then 8 + 1.
+  int e[25];
+  for (int k = 0; k < 25; ++k) e[k] = d[k & 15];
+  int best = t;
+  if (is_bright) {
+    int m[24];
+    for (int k = 0; k < 24; ++k) m[k] = std::min(e[k], e[k + 1]);
+    for (int k = 0; k < 22; ++k) m[k] = std::min(m[k], m[k + 2]);
+    for (int k = 0; k < 18; ++k) m[k] = std::min(m[k], m[k + 4]);
+    for (int k = 0; k < 16; ++k) best = std::max(best, std::min(m[k], e[k + 8]));
+  }
+  if (is_dark) {
+    int m[24];
+    for (int k = 0; k < 24; ++k) m[k] = std::max(e[k], e[k + 1]);
+    for (int k = 0; k < 22; ++k) m[k] = std::max(m[k], m[k + 2]);
+    for (int k = 0; k < 18; ++k) m[k] = std::max(m[k], m[k + 4]);
+    for (int k = 0; k < 16; ++k) best = std::max(best, -std::max(m[k], e[k + 8]));
+  }
+  return best;
+}
+/// Bit i set when pixel c + i is a corner (16 pixels at once; c[off[k] + 15] must be readable).
+/// Without SSE2 only the quick test of points 0 / 4 / 8 / 12 (FastScore does the rest).
+unsigned CompassMask16(const uint8_t* c, const std::ptrdiff_t* off, int t) {
+#if defined(__SSE2__)
+  auto load = [&](std::ptrdiff_t o) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(c + o)); };
+  const __m128i t8 = _mm_set1_epi8(static_cast<char>(t));
+  const __m128i v = load(0);
+  const __m128i hi = _mm_adds_epu8(v, t8), lo = _mm_subs_epu8(v, t8);
+  // Saturating differences: non-zero exactly where p > v + t (bright) or p < v - t (dark).
+  const __m128i p0 = load(off[0]), p4 = load(off[4]), p8 = load(off[8]), p12 = load(off[12]);
+  const __m128i b = _mm_min_epu8(_mm_max_epu8(_mm_subs_epu8(p0, hi), _mm_subs_epu8(p8, hi)),
+                                 _mm_max_epu8(_mm_subs_epu8(p4, hi), _mm_subs_epu8(p12, hi)));
+  const __m128i d = _mm_min_epu8(_mm_max_epu8(_mm_subs_epu8(lo, p0), _mm_subs_epu8(lo, p8)),
+                                 _mm_max_epu8(_mm_subs_epu8(lo, p4), _mm_subs_epu8(lo, p12)));
+  const __m128i zero = _mm_cmpeq_epi8(_mm_max_epu8(b, d), _mm_setzero_si128());
+  if (_mm_movemask_epi8(zero) == 0xFFFF) return 0;
+  // The full test: the longest run of brighter (darker) circle points, the circle unrolled to
+  // 16 + 8 points so that a run may wrap; a corner has a run of 9.
+  const __m128i one = _mm_set1_epi8(1), ones = _mm_set1_epi8(-1);
+  __m128i rb = _mm_setzero_si128(), rd = rb, mb = rb, md = rb;
+  for (int k = 0; k < 25; ++k) {
+    const __m128i p = load(off[k & 15]);
+    const __m128i is_b = _mm_xor_si128(_mm_cmpeq_epi8(_mm_subs_epu8(p, hi), _mm_setzero_si128()), ones);
+    const __m128i is_d = _mm_xor_si128(_mm_cmpeq_epi8(_mm_subs_epu8(lo, p), _mm_setzero_si128()), ones);
+    rb = _mm_and_si128(_mm_add_epi8(rb, one), is_b);
+    rd = _mm_and_si128(_mm_add_epi8(rd, one), is_d);
+    mb = _mm_max_epu8(mb, rb);
+    md = _mm_max_epu8(md, rd);
+  }
+  const __m128i corner = _mm_cmpgt_epi8(_mm_max_epu8(mb, md), _mm_set1_epi8(8));
+  return static_cast<unsigned>(_mm_movemask_epi8(corner));
+#else
+  unsigned m = 0;
+  for (int i = 0; i < 16; ++i) {
+    const int v = c[i], hi = v + t, lo = v - t;
+    const int p0 = c[i + off[0]], p4 = c[i + off[4]], p8 = c[i + off[8]], p12 = c[i + off[12]];
+    if (((p0 > hi || p8 > hi) && (p4 > hi || p12 > hi)) || ((p0 < lo || p8 < lo) && (p4 < lo || p12 < lo)))
+      m |= 1u << i;
+  }
+  return m;
+#endif
+}
+
+/// Scores of the corners of row y, columns [xa, xb), into s[x] (a row of the zeroed score map).
+/// Calls emit(x, score) for each corner.
+template <typename Emit>
+void ScoreRow(const cv::Mat& img, int y, int xa, int xb, const std::ptrdiff_t* off, int t, uint8_t* s, Emit emit) {
+  const uint8_t* r = img.ptr<uint8_t>(y);
+  auto score = [&](int x) {
+    if (const int v = FastScore(r + x, off, t)) {
+      s[x] = static_cast<uint8_t>(std::min(v, 255));
+      emit(x, v);
+    }
+  };
+  int x = xa;
+  // 16 at a time while the rightmost circle pixel (x + 15 + 3) stays inside the row.
+  for (; x + 16 <= xb && x + 19 <= img.cols; x += 16)
+    for (unsigned m = CompassMask16(r + x, off, t); m; m &= m - 1) score(x + __builtin_ctz(m));
+  for (; x < xb; ++x) score(x);
+}
+}  // namespace
+
+void BucketedDetector::Detect(const cv::Mat& left, const StereoParams& params, std::vector<cv::Point2f>* pts,
+                              const cv::Mat& half) {
+  const int b = params.bucket_px, cols = (left.cols + b - 1) / b, rows = (left.rows + b - 1) / b;
+  count_.assign(static_cast<size_t>(cols * rows), 0);
+  // Occupancy at the minimum feature distance: a new corner needs its cell and the 8 around free.
+  const int d = std::max(1, params.min_feature_distance_px);
+  const int oc = left.cols / d + 2, orows = left.rows / d + 2;
+  occ_.assign(static_cast<size_t>(oc * orows), 0);
+  // A bucket's corners: at most its pixels (no growth after the first call).
+  corners_.reserve(static_cast<size_t>(b * b));
+  for (const auto& p : *pts) {
+    const int bx = std::clamp(static_cast<int>(p.x) / b, 0, cols - 1);
+    const int by = std::clamp(static_cast<int>(p.y) / b, 0, rows - 1);
+    ++count_[by * cols + bx];
+    const int cx = static_cast<int>(p.x) / d + 1, cy = static_cast<int>(p.y) / d + 1;
+    if (cx >= 1 && cy >= 1 && cx < oc - 1 && cy < orows - 1) occ_[cy * oc + cx] = 1;
+  }
+  // Corners of the half-resolution image (4x fewer pixels) map to 2 x + 0.5: LK tracks the
+  // patch, not the corner, so a 1 px (full-resolution) location offset costs nothing downstream.
+  const bool use_half = !half.empty();
+  const cv::Mat& img = use_half ? half : left;
+  std::ptrdiff_t off[16];
+  for (int k = 0; k < 16; ++k)
+    off[k] = static_cast<std::ptrdiff_t>(kCircle[k][1]) * static_cast<std::ptrdiff_t>(img.step[0]) + kCircle[k][0];
+  const int border = params.border_px;
+  // FAST scores of the scanned pixels, 0 elsewhere (zeroed once per call, buffer reused).
+  score_.create(img.rows, img.cols, CV_8UC1);
+  std::memset(score_.data, 0, score_.total());  // create() makes a continuous buffer
+  for (int by = 0; by < rows; ++by) {
+    for (int bx = 0; bx < cols; ++bx) {
+      const int bi = by * cols + bx;
+      if (count_[bi] >= params.max_per_bucket) continue;
+      // The bucket's admissible full-resolution pixels, then the detection image's pixels.
+      int x0 = std::max(bx * b, border), x1 = std::min((bx + 1) * b, left.cols - border);
+      int y0 = std::max(by * b, border), y1 = std::min((by + 1) * b, left.rows - border);
+      if (use_half) {
+        x0 = (x0 + 1) / 2, x1 = (x1 + 1) / 2, y0 = (y0 + 1) / 2, y1 = (y1 + 1) / 2;
+      }
+      x0 = std::max(x0, 3), y0 = std::max(y0, 3);
+      x1 = std::min(x1, img.cols - 3), y1 = std::min(y1, img.rows - 3);
+      if (x0 >= x1 || y0 >= y1) continue;
+      // Scores with a 1 px margin for the suppression (0 for no corner and outside the
+      // FAST-able area); the corners of the bucket proper are the candidates.
+      const int xa = std::max(x0 - 1, 3), xb = std::min(x1 + 1, img.cols - 3);
+      corners_.clear();
+      for (int y = std::max(y0 - 1, 3); y < std::min(y1 + 1, img.rows - 3); ++y) {
+        const bool inner = y >= y0 && y < y1;
+        ScoreRow(img, y, xa, xb, off, params.fast_threshold, score_.ptr<uint8_t>(y), [&](int x, int v) {
+          if (inner && x >= x0 && x < x1) corners_.push_back({v, cv::Point2f(static_cast<float>(x), static_cast<float>(y))});
+        });
+      }
+      // 3 x 3 non-maximum suppression.
+      size_t kept = 0;
+      for (size_t k = 0; k < corners_.size(); ++k) {
+        const int x = static_cast<int>(corners_[k].pt.x), y = static_cast<int>(corners_[k].pt.y);
+        const int v = std::min(corners_[k].score, 255);
+        const uint8_t* a = score_.ptr<uint8_t>(y - 1) + x;
+        const uint8_t* m = score_.ptr<uint8_t>(y) + x;
+        const uint8_t* c = score_.ptr<uint8_t>(y + 1) + x;
+        if (v <= a[-1] || v <= a[0] || v <= a[1] || v <= m[-1] || v <= m[1] || v <= c[-1] || v <= c[0] || v <= c[1])
+          continue;
+        Corner kc = corners_[k];
+        if (use_half) kc.pt = kc.pt * 2.0f + cv::Point2f(0.5f, 0.5f);
+        corners_[kept++] = kc;
+      }
+      corners_.resize(kept);
+      std::sort(corners_.begin(), corners_.end(), [](const Corner& a, const Corner& c) { return a.score > c.score; });
+      for (size_t k = 0; k < corners_.size() && count_[bi] < params.max_per_bucket; ++k) {
+        const cv::Point2f& p = corners_[k].pt;
+        const int cx = static_cast<int>(p.x) / d + 1, cy = static_cast<int>(p.y) / d + 1;
+        bool free = true;
+        for (int dy = -1; dy <= 1 && free; ++dy)
+          for (int dx = -1; dx <= 1; ++dx)
+            if (occ_[(cy + dy) * oc + cx + dx]) {
+              free = false;
+              break;
+            }
+        if (!free) continue;
+        ++count_[bi];
+        occ_[cy * oc + cx] = 1;
+        pts->push_back(p);
+      }
+    }
+  }
+}
+
+void DetectBucketed(const cv::Mat& image, const StereoParams& params, std::vector<cv::Point2f>* pts,
+                    const cv::Mat& half) {
+  BucketedDetector detector;
+  detector.Detect(image, params, pts, half);
+}
+
+}  // namespace maploc::vo
