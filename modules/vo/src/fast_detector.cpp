@@ -11,6 +11,10 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define MAPLOC_FAST_AVX2 1  // a 32-pixel variant, chosen at run time when the CPU has AVX2
+#endif
 
 #include "maploc/vo/stereo_odometry.hpp"
 
@@ -64,9 +68,23 @@ int FastScore(const uint8_t* c, const std::ptrdiff_t* off, int t) {
   }
   return best;
 }
-/// Bit i set when pixel c + i is a corner (16 pixels at once; c[off[k] + 15] must be readable).
-/// Without SSE2 only the quick test of points 0 / 4 / 8 / 12 (FastScore does the rest).
-unsigned CompassMask16(const uint8_t* c, const std::ptrdiff_t* off, int t) {
+#if defined(__SSE2__)
+/// Largest arc minimum over the 16 arcs of 9 of e[0..24] (the circle unrolled), per byte lane:
+/// minima of runs of 2, 4, 8, then 8 + 1.
+inline __m128i MaxArcMin(const __m128i* e) {
+  __m128i m[24];
+  for (int k = 0; k < 24; ++k) m[k] = _mm_min_epu8(e[k], e[k + 1]);
+  for (int k = 0; k < 22; ++k) m[k] = _mm_min_epu8(m[k], m[k + 2]);
+  for (int k = 0; k < 18; ++k) m[k] = _mm_min_epu8(m[k], m[k + 4]);
+  __m128i best = _mm_setzero_si128();
+  for (int k = 0; k < 16; ++k) best = _mm_max_epu8(best, _mm_min_epu8(m[k], e[k + 8]));
+  return best;
+}
+#endif
+
+/// Scores of the 16 pixels c[0..15] into score[0..15] (FastScore, 0 for no corner); returns the
+/// bit mask of the corners. c[off[k] + 15] must be readable.
+unsigned Score16(const uint8_t* c, const std::ptrdiff_t* off, int t, uint8_t* score) {
 #if defined(__SSE2__)
   auto load = [&](std::ptrdiff_t o) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(c + o)); };
   const __m128i t8 = _mm_set1_epi8(static_cast<char>(t));
@@ -78,34 +96,76 @@ unsigned CompassMask16(const uint8_t* c, const std::ptrdiff_t* off, int t) {
                                  _mm_max_epu8(_mm_subs_epu8(p4, hi), _mm_subs_epu8(p12, hi)));
   const __m128i d = _mm_min_epu8(_mm_max_epu8(_mm_subs_epu8(lo, p0), _mm_subs_epu8(lo, p8)),
                                  _mm_max_epu8(_mm_subs_epu8(lo, p4), _mm_subs_epu8(lo, p12)));
-  const __m128i zero = _mm_cmpeq_epi8(_mm_max_epu8(b, d), _mm_setzero_si128());
-  if (_mm_movemask_epi8(zero) == 0xFFFF) return 0;
-  // The full test: the longest run of brighter (darker) circle points, the circle unrolled to
-  // 16 + 8 points so that a run may wrap; a corner has a run of 9.
-  const __m128i one = _mm_set1_epi8(1), ones = _mm_set1_epi8(-1);
-  __m128i rb = _mm_setzero_si128(), rd = rb, mb = rb, md = rb;
-  for (int k = 0; k < 25; ++k) {
-    const __m128i p = load(off[k & 15]);
-    const __m128i is_b = _mm_xor_si128(_mm_cmpeq_epi8(_mm_subs_epu8(p, hi), _mm_setzero_si128()), ones);
-    const __m128i is_d = _mm_xor_si128(_mm_cmpeq_epi8(_mm_subs_epu8(lo, p), _mm_setzero_si128()), ones);
-    rb = _mm_and_si128(_mm_add_epi8(rb, one), is_b);
-    rd = _mm_and_si128(_mm_add_epi8(rd, one), is_d);
-    mb = _mm_max_epu8(mb, rb);
-    md = _mm_max_epu8(md, rd);
+  if (_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(b, d), _mm_setzero_si128())) == 0xFFFF) return 0;
+  // The score: the largest arc minimum of the brighter (p - v) and darker (v - p) differences,
+  // saturated at 0; a corner when it exceeds t.
+  __m128i eb[25], ed[25];
+  for (int k = 0; k < 16; ++k) {
+    const __m128i p = load(off[k]);
+    eb[k] = _mm_subs_epu8(p, v);
+    ed[k] = _mm_subs_epu8(v, p);
   }
-  const __m128i corner = _mm_cmpgt_epi8(_mm_max_epu8(mb, md), _mm_set1_epi8(8));
-  return static_cast<unsigned>(_mm_movemask_epi8(corner));
+  for (int k = 16; k < 25; ++k) {
+    eb[k] = eb[k - 16];
+    ed[k] = ed[k - 16];
+  }
+  const __m128i best = _mm_max_epu8(MaxArcMin(eb), MaxArcMin(ed));
+  const __m128i not_corner = _mm_cmpeq_epi8(_mm_subs_epu8(best, t8), _mm_setzero_si128());
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(score), _mm_andnot_si128(not_corner, best));
+  return ~static_cast<unsigned>(_mm_movemask_epi8(not_corner)) & 0xFFFFu;
 #else
   unsigned m = 0;
   for (int i = 0; i < 16; ++i) {
-    const int v = c[i], hi = v + t, lo = v - t;
-    const int p0 = c[i + off[0]], p4 = c[i + off[4]], p8 = c[i + off[8]], p12 = c[i + off[12]];
-    if (((p0 > hi || p8 > hi) && (p4 > hi || p12 > hi)) || ((p0 < lo || p8 < lo) && (p4 < lo || p12 < lo)))
-      m |= 1u << i;
+    score[i] = static_cast<uint8_t>(std::min(FastScore(c + i, off, t), 255));
+    if (score[i]) m |= 1u << i;
   }
   return m;
 #endif
 }
+
+#if defined(MAPLOC_FAST_AVX2)
+__attribute__((target("avx2"))) inline __m256i MaxArcMin32(const __m256i* e) {
+  __m256i m[24];
+  for (int k = 0; k < 24; ++k) m[k] = _mm256_min_epu8(e[k], e[k + 1]);
+  for (int k = 0; k < 22; ++k) m[k] = _mm256_min_epu8(m[k], m[k + 2]);
+  for (int k = 0; k < 18; ++k) m[k] = _mm256_min_epu8(m[k], m[k + 4]);
+  __m256i best = _mm256_setzero_si256();
+  for (int k = 0; k < 16; ++k) best = _mm256_max_epu8(best, _mm256_min_epu8(m[k], e[k + 8]));
+  return best;
+}
+
+/// Score16 for 32 pixels with AVX2.
+__attribute__((target("avx2"))) unsigned Score32(const uint8_t* c, const std::ptrdiff_t* off, int t, uint8_t* score) {
+#define load(o) _mm256_loadu_si256(reinterpret_cast<const __m256i*>(c + (o)))  // lambdas lose the target
+  const __m256i t8 = _mm256_set1_epi8(static_cast<char>(t)), zero = _mm256_setzero_si256();
+  const __m256i v = load(0);
+  const __m256i hi = _mm256_adds_epu8(v, t8), lo = _mm256_subs_epu8(v, t8);
+  const __m256i p0 = load(off[0]), p4 = load(off[4]), p8 = load(off[8]), p12 = load(off[12]);
+  const __m256i b = _mm256_min_epu8(_mm256_max_epu8(_mm256_subs_epu8(p0, hi), _mm256_subs_epu8(p8, hi)),
+                                    _mm256_max_epu8(_mm256_subs_epu8(p4, hi), _mm256_subs_epu8(p12, hi)));
+  const __m256i d = _mm256_min_epu8(_mm256_max_epu8(_mm256_subs_epu8(lo, p0), _mm256_subs_epu8(lo, p8)),
+                                    _mm256_max_epu8(_mm256_subs_epu8(lo, p4), _mm256_subs_epu8(lo, p12)));
+  if (static_cast<unsigned>(_mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_max_epu8(b, d), zero))) == 0xFFFFFFFFu)
+    return 0;
+  __m256i eb[25], ed[25];
+  for (int k = 0; k < 16; ++k) {
+    const __m256i p = load(off[k]);
+    eb[k] = _mm256_subs_epu8(p, v);
+    ed[k] = _mm256_subs_epu8(v, p);
+  }
+  for (int k = 16; k < 25; ++k) {
+    eb[k] = eb[k - 16];
+    ed[k] = ed[k - 16];
+  }
+  const __m256i best = _mm256_max_epu8(MaxArcMin32(eb), MaxArcMin32(ed));
+  const __m256i not_corner = _mm256_cmpeq_epi8(_mm256_subs_epu8(best, t8), zero);
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(score), _mm256_andnot_si256(not_corner, best));
+  return ~static_cast<unsigned>(_mm256_movemask_epi8(not_corner));
+#undef load
+}
+
+const bool kHaveAvx2 = __builtin_cpu_supports("avx2");
+#endif
 
 /// Scores of the corners of row y, columns [xa, xb), into s[x] (a row of the zeroed score map).
 /// Calls emit(x, score) for each corner.
@@ -119,9 +179,26 @@ void ScoreRow(const cv::Mat& img, int y, int xa, int xb, const std::ptrdiff_t* o
     }
   };
   int x = xa;
+  uint8_t sc[32];
+#if defined(MAPLOC_FAST_AVX2)
+  if (kHaveAvx2) {
+    for (; x + 32 <= xb && x + 35 <= img.cols; x += 32) {
+      for (unsigned m = Score32(r + x, off, t, sc); m; m &= m - 1) {
+        const int i = __builtin_ctz(m);
+        s[x + i] = sc[i];
+        emit(x + i, sc[i]);
+      }
+    }
+  }
+#endif
   // 16 at a time while the rightmost circle pixel (x + 15 + 3) stays inside the row.
-  for (; x + 16 <= xb && x + 19 <= img.cols; x += 16)
-    for (unsigned m = CompassMask16(r + x, off, t); m; m &= m - 1) score(x + __builtin_ctz(m));
+  for (; x + 16 <= xb && x + 19 <= img.cols; x += 16) {
+    for (unsigned m = Score16(r + x, off, t, sc); m; m &= m - 1) {
+      const int i = __builtin_ctz(m);
+      s[x + i] = sc[i];
+      emit(x + i, sc[i]);
+    }
+  }
   for (; x < xb; ++x) score(x);
 }
 }  // namespace

@@ -40,17 +40,6 @@ struct Bilinear {
   }
 };
 
-void SamplePatch(const Pyramid& p, int l, float x0, float y0, int side, float* out) {
-  const Bilinear w(x0, y0);
-  const size_t st = p.step(l);
-  for (int i = 0; i < side; ++i) {
-    const uint8_t* r0 = p.ptr(l, w.iy + i, w.ix);
-    const uint8_t* r1 = r0 + st;
-    float* o = out + i * side;
-    for (int j = 0; j < side; ++j) o[j] = w.w00 * r0[j] + w.w01 * r0[j + 1] + w.w10 * r1[j] + w.w11 * r1[j + 1];
-  }
-}
-
 /// The template of one level: intensities and Scharr gradients (grey levels per px) of the
 /// window, and the inverse of the gradient matrix. False when the window is too flat.
 /// Rows are `stride` (win rounded up to 8) apart, so the tracking loop reads them 8 at a time.
@@ -106,6 +95,30 @@ inline void Bilinear8(const uint8_t* r0, const uint8_t* r1, const __m128 w[4], _
   *hi = half(_mm_unpackhi_epi16);
 }
 #endif
+
+void SamplePatch(const Pyramid& p, int l, float x0, float y0, int side, float* out) {
+  const Bilinear w(x0, y0);
+  const size_t st = p.step(l);
+  int j8 = 0;
+#if defined(__SSE2__)
+  j8 = side / 8 * 8;
+  const __m128 wv[4] = {_mm_set1_ps(w.w00), _mm_set1_ps(w.w01), _mm_set1_ps(w.w10), _mm_set1_ps(w.w11)};
+#endif
+  for (int i = 0; i < side; ++i) {
+    const uint8_t* r0 = p.ptr(l, w.iy + i, w.ix);
+    const uint8_t* r1 = r0 + st;
+    float* o = out + i * side;
+#if defined(__SSE2__)
+    for (int j = 0; j < j8; j += 8) {
+      __m128 lo, hi;
+      Bilinear8(r0 + j, r1 + j, wv, &lo, &hi);
+      _mm_storeu_ps(o + j, lo);
+      _mm_storeu_ps(o + j + 4, hi);
+    }
+#endif
+    for (int j = j8; j < side; ++j) o[j] = w.w00 * r0[j] + w.w01 * r0[j + 1] + w.w10 * r1[j] + w.w11 * r1[j + 1];
+  }
+}
 
 /// sum (J - I) gx and sum (J - I) gy over the window with J bilinear at (x0, y0) + (j, i).
 void Mismatch(const Template& t, const Pyramid& to, int l, float x0, float y0, int win, float* b1, float* b2) {
@@ -215,14 +228,23 @@ void Pyramid::Build(const cv::Mat& image, int max_level, int border_px) {
   auto row = [&](int l, int y) { return full_[l].ptr<uint8_t>(y + B) + B; };
   auto fill_border = [&](int l) {
     const int w = size_[l].width, h = size_[l].height;
+    // Reflected about the edge pixel (OpenCV's BORDER_REFLECT_101); replicated where a level
+    // is narrower than the border.
+    auto mirror = [](int i, int n) {
+      if (n == 1) return 0;
+      while (i < 0 || i >= n) i = i < 0 ? -i : 2 * (n - 1) - i;
+      return i;
+    };
     for (int y = 0; y < h; ++y) {
       uint8_t* r = row(l, y);
-      std::memset(r - B, r[0], B);
-      std::memset(r + w, r[w - 1], B);
+      for (int k = 1; k <= B; ++k) {
+        r[-k] = r[mirror(-k, w)];
+        r[w - 1 + k] = r[mirror(w - 1 + k, w)];
+      }
     }
     for (int y = 1; y <= B; ++y) {
-      std::memcpy(row(l, -y) - B, row(l, 0) - B, w + 2 * B);
-      std::memcpy(row(l, h - 1 + y) - B, row(l, h - 1) - B, w + 2 * B);
+      std::memcpy(row(l, -y) - B, row(l, mirror(-y, h)) - B, w + 2 * B);
+      std::memcpy(row(l, h - 1 + y) - B, row(l, mirror(h - 1 + y, h)) - B, w + 2 * B);
     }
   };
   for (int y = 0; y < size_[0].height; ++y) std::memcpy(row(0, y), image.ptr<uint8_t>(y), size_[0].width);

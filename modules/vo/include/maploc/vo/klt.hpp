@@ -17,7 +17,8 @@ namespace maploc::vo {
 
 /// Levels 0..max_level of an 8-bit grey image: level 0 a copy, each next level the 5x5 binomial
 /// ([1 4 6 4 1] / 16 separable) of the previous one subsampled by 2, size ((w + 1) / 2, (h + 1) / 2),
-/// so pixel x of level l + 1 sits at 2 x of level l. Every level has a replicated border of
+/// so pixel x of level l + 1 sits at 2 x of level l. Every level has a reflected border (the
+/// pixel mirrored about the edge pixel, OpenCV's BORDER_REFLECT_101) of
 /// border() pixels on all sides: reads up to border() pixels outside the level are valid.
 class Pyramid {
  public:
