@@ -211,8 +211,8 @@ void BucketedDetector::Detect(const cv::Mat& left, const StereoParams& params, s
   const int d = std::max(1, params.min_feature_distance_px);
   const int oc = left.cols / d + 2, orows = left.rows / d + 2;
   occ_.assign(static_cast<size_t>(oc * orows), 0);
-  // A bucket's corners: at most its pixels (no growth after the first call).
-  corners_.reserve(static_cast<size_t>(b * b));
+  // A band's corners: at most its pixels (no growth after the first call).
+  corners_.reserve(static_cast<size_t>(b) * static_cast<size_t>(left.cols));
   for (const auto& p : *pts) {
     const int bx = std::clamp(static_cast<int>(p.x) / b, 0, cols - 1);
     const int by = std::clamp(static_cast<int>(p.y) / b, 0, rows - 1);
@@ -224,6 +224,8 @@ void BucketedDetector::Detect(const cv::Mat& left, const StereoParams& params, s
   // patch, not the corner, so a 1 px (full-resolution) location offset costs nothing downstream.
   const bool use_half = !half.empty();
   const cv::Mat& img = use_half ? half : left;
+  // Full-resolution coordinate a (a bucket or border edge) -> first detection pixel at or after it.
+  auto to_det = [&](int a) { return use_half ? (a + 1) / 2 : a; };
   std::ptrdiff_t off[16];
   for (int k = 0; k < 16; ++k)
     off[k] = static_cast<std::ptrdiff_t>(kCircle[k][1]) * static_cast<std::ptrdiff_t>(img.step[0]) + kCircle[k][0];
@@ -232,59 +234,73 @@ void BucketedDetector::Detect(const cv::Mat& left, const StereoParams& params, s
   score_.create(img.rows, img.cols, CV_8UC1);
   std::memset(score_.data, 0, score_.total());  // create() makes a continuous buffer
   for (int by = 0; by < rows; ++by) {
-    for (int bx = 0; bx < cols; ++bx) {
-      const int bi = by * cols + bx;
-      if (count_[bi] >= params.max_per_bucket) continue;
-      // The bucket's admissible full-resolution pixels, then the detection image's pixels.
-      int x0 = std::max(bx * b, border), x1 = std::min((bx + 1) * b, left.cols - border);
-      int y0 = std::max(by * b, border), y1 = std::min((by + 1) * b, left.rows - border);
-      if (use_half) {
-        x0 = (x0 + 1) / 2, x1 = (x1 + 1) / 2, y0 = (y0 + 1) / 2, y1 = (y1 + 1) / 2;
+    // One band of buckets: its admissible rows, scanned once over each run of buckets that
+    // still need features (long rows keep the 32-pixel loop busy).
+    const int y0 = std::max(to_det(std::max(by * b, border)), 3);
+    const int y1 = std::min(to_det(std::min((by + 1) * b, left.rows - border)), img.rows - 3);
+    if (y0 >= y1) continue;
+    corners_.clear();
+    for (int bx = 0; bx < cols;) {
+      if (count_[by * cols + bx] >= params.max_per_bucket) {
+        ++bx;
+        continue;
       }
-      x0 = std::max(x0, 3), y0 = std::max(y0, 3);
-      x1 = std::min(x1, img.cols - 3), y1 = std::min(y1, img.rows - 3);
-      if (x0 >= x1 || y0 >= y1) continue;
+      int bx1 = bx + 1;
+      while (bx1 < cols && count_[by * cols + bx1] < params.max_per_bucket) ++bx1;
+      const int x0 = std::max(to_det(std::max(bx * b, border)), 3);
+      const int x1 = std::min(to_det(std::min(bx1 * b, left.cols - border)), img.cols - 3);
+      bx = bx1;
+      if (x0 >= x1) continue;
       // Scores with a 1 px margin for the suppression (0 for no corner and outside the
-      // FAST-able area); the corners of the bucket proper are the candidates.
+      // FAST-able area); the corners of the run proper are the candidates.
       const int xa = std::max(x0 - 1, 3), xb = std::min(x1 + 1, img.cols - 3);
-      corners_.clear();
       for (int y = std::max(y0 - 1, 3); y < std::min(y1 + 1, img.rows - 3); ++y) {
         const bool inner = y >= y0 && y < y1;
         ScoreRow(img, y, xa, xb, off, params.fast_threshold, score_.ptr<uint8_t>(y), [&](int x, int v) {
-          if (inner && x >= x0 && x < x1) corners_.push_back({v, cv::Point2f(static_cast<float>(x), static_cast<float>(y))});
+          if (!inner || x < x0 || x >= x1) return;
+          const float fx = static_cast<float>(x), fy = static_cast<float>(y);
+          const cv::Point2f pt = use_half ? cv::Point2f(2 * fx + 0.5f, 2 * fy + 0.5f) : cv::Point2f(fx, fy);
+          const int bucket = by * cols + std::min(static_cast<int>(pt.x) / b, cols - 1);
+          corners_.push_back({v, bucket, x, y, pt});
         });
       }
-      // 3 x 3 non-maximum suppression.
-      size_t kept = 0;
-      for (size_t k = 0; k < corners_.size(); ++k) {
-        const int x = static_cast<int>(corners_[k].pt.x), y = static_cast<int>(corners_[k].pt.y);
-        const int v = std::min(corners_[k].score, 255);
-        const uint8_t* a = score_.ptr<uint8_t>(y - 1) + x;
-        const uint8_t* m = score_.ptr<uint8_t>(y) + x;
-        const uint8_t* c = score_.ptr<uint8_t>(y + 1) + x;
-        if (v <= a[-1] || v <= a[0] || v <= a[1] || v <= m[-1] || v <= m[1] || v <= c[-1] || v <= c[0] || v <= c[1])
-          continue;
-        Corner kc = corners_[k];
-        if (use_half) kc.pt = kc.pt * 2.0f + cv::Point2f(0.5f, 0.5f);
-        corners_[kept++] = kc;
-      }
-      corners_.resize(kept);
-      std::sort(corners_.begin(), corners_.end(), [](const Corner& a, const Corner& c) { return a.score > c.score; });
-      for (size_t k = 0; k < corners_.size() && count_[bi] < params.max_per_bucket; ++k) {
-        const cv::Point2f& p = corners_[k].pt;
-        const int cx = static_cast<int>(p.x) / d + 1, cy = static_cast<int>(p.y) / d + 1;
-        bool free = true;
-        for (int dy = -1; dy <= 1 && free; ++dy)
-          for (int dx = -1; dx <= 1; ++dx)
-            if (occ_[(cy + dy) * oc + cx + dx]) {
-              free = false;
-              break;
-            }
-        if (!free) continue;
-        ++count_[bi];
-        occ_[cy * oc + cx] = 1;
-        pts->push_back(p);
-      }
+    }
+    // 3 x 3 non-maximum suppression.
+    size_t kept = 0;
+    for (size_t k = 0; k < corners_.size(); ++k) {
+      const Corner& c = corners_[k];
+      const int v = std::min(c.score, 255);
+      const uint8_t* a = score_.ptr<uint8_t>(c.y - 1) + c.x;
+      const uint8_t* m = score_.ptr<uint8_t>(c.y) + c.x;
+      const uint8_t* n = score_.ptr<uint8_t>(c.y + 1) + c.x;
+      if (v <= a[-1] || v <= a[0] || v <= a[1] || v <= m[-1] || v <= m[1] || v <= n[-1] || v <= n[0] || v <= n[1])
+        continue;
+      corners_[kept] = c;
+      corners_[kept].order = static_cast<int>(kept);
+      ++kept;
+    }
+    corners_.resize(kept);
+    // Bucket by bucket, strongest first (ties in scan order).
+    std::sort(corners_.begin(), corners_.end(), [](const Corner& p, const Corner& q) {
+      if (p.bucket != q.bucket) return p.bucket < q.bucket;
+      if (p.score != q.score) return p.score > q.score;
+      return p.order < q.order;
+    });
+    for (const Corner& c : corners_) {
+      if (count_[c.bucket] >= params.max_per_bucket) continue;
+      const cv::Point2f& p = c.pt;
+      const int cx = static_cast<int>(p.x) / d + 1, cy = static_cast<int>(p.y) / d + 1;
+      bool free = true;
+      for (int dy = -1; dy <= 1 && free; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+          if (occ_[(cy + dy) * oc + cx + dx]) {
+            free = false;
+            break;
+          }
+      if (!free) continue;
+      ++count_[c.bucket];
+      occ_[cy * oc + cx] = 1;
+      pts->push_back(p);
     }
   }
 }

@@ -123,13 +123,15 @@ class BucketedDetector {
 
  private:
   struct Corner {
-    int score;
-    cv::Point2f pt;
+    int score, bucket;
+    int x, y;        // in the detection image
+    cv::Point2f pt;  // full resolution
+    int order = 0;   // scan order among the band's corners (ties)
   };
   std::vector<int> count_;      // features per bucket
   std::vector<uint8_t> occ_;    // occupancy grid at the minimum feature distance
   cv::Mat score_;               // FAST scores (saturated at 255) of the scanned pixels, else 0
-  std::vector<Corner> corners_;  // the corners of one bucket
+  std::vector<Corner> corners_;  // the corners of one band of buckets
 };
 
 /// BucketedDetector::Detect with a detector of its own (allocates).
