@@ -164,7 +164,11 @@ __attribute__((target("avx2"))) unsigned Score32(const uint8_t* c, const std::pt
 #undef load
 }
 
-const bool kHaveAvx2 = __builtin_cpu_supports("avx2");
+bool HaveAvx2() {
+  // __builtin_cpu_init first: this may run before the CPU detection's own constructor.
+  static const bool have = (__builtin_cpu_init(), __builtin_cpu_supports("avx2"));
+  return have;
+}
 #endif
 
 /// Scores of the corners of row y, columns [xa, xb), into s[x] (a row of the zeroed score map).
@@ -181,7 +185,7 @@ void ScoreRow(const cv::Mat& img, int y, int xa, int xb, const std::ptrdiff_t* o
   int x = xa;
   uint8_t sc[32];
 #if defined(MAPLOC_FAST_AVX2)
-  if (kHaveAvx2) {
+  if (HaveAvx2()) {
     for (; x + 32 <= xb && x + 35 <= img.cols; x += 32) {
       for (unsigned m = Score32(r + x, off, t, sc); m; m &= m - 1) {
         const int i = __builtin_ctz(m);

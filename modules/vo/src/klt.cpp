@@ -7,6 +7,10 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define MAPLOC_LK_AVX2 1  // an 8-wide FMA variant of the window loop, chosen at run time
+#endif
 
 namespace maploc::vo {
 
@@ -55,8 +59,40 @@ struct Template {
     const int side = win + 2;
     stride = (win + 7) / 8 * 8;
     float s11 = 0, s12 = 0, s22 = 0;
+    int j4 = 0;
+#if defined(__SSE2__)
+    j4 = win / 4 * 4;
+    const __m128 k3 = _mm_set1_ps(3.0f / 32), k10 = _mm_set1_ps(10.0f / 32);
+    __m128 v11 = _mm_setzero_ps(), v12 = v11, v22 = v11;
     for (int i = 0; i < win; ++i) {
-      for (int j = 0; j < win; ++j) {
+      for (int j = 0; j < j4; j += 4) {
+        const float* c = patch + (i + 1) * side + (j + 1);
+        auto at = [&](int o) { return _mm_loadu_ps(c + o); };
+        const __m128 x = _mm_add_ps(_mm_mul_ps(k3, _mm_add_ps(_mm_sub_ps(at(-side + 1), at(-side - 1)),
+                                                              _mm_sub_ps(at(side + 1), at(side - 1)))),
+                                    _mm_mul_ps(k10, _mm_sub_ps(at(1), at(-1))));
+        const __m128 y = _mm_add_ps(_mm_mul_ps(k3, _mm_add_ps(_mm_sub_ps(at(side - 1), at(-side - 1)),
+                                                              _mm_sub_ps(at(side + 1), at(-side + 1)))),
+                                    _mm_mul_ps(k10, _mm_sub_ps(at(side), at(-side))));
+        const int k = i * stride + j;
+        _mm_store_ps(I + k, at(0));
+        _mm_store_ps(gx + k, x);
+        _mm_store_ps(gy + k, y);
+        v11 = _mm_add_ps(v11, _mm_mul_ps(x, x));
+        v12 = _mm_add_ps(v12, _mm_mul_ps(x, y));
+        v22 = _mm_add_ps(v22, _mm_mul_ps(y, y));
+      }
+    }
+    alignas(16) float h[3][4];
+    _mm_store_ps(h[0], v11);
+    _mm_store_ps(h[1], v12);
+    _mm_store_ps(h[2], v22);
+    s11 = (h[0][0] + h[0][1]) + (h[0][2] + h[0][3]);
+    s12 = (h[1][0] + h[1][1]) + (h[1][2] + h[1][3]);
+    s22 = (h[2][0] + h[2][1]) + (h[2][2] + h[2][3]);
+#endif
+    for (int i = 0; i < win; ++i) {
+      for (int j = j4; j < win; ++j) {
         const float* c = patch + (i + 1) * side + (j + 1);
         const float x = (3 * (c[-side + 1] - c[-side - 1]) + 10 * (c[1] - c[-1]) + 3 * (c[side + 1] - c[side - 1])) *
                         (1.0f / 32);
@@ -161,6 +197,52 @@ void Mismatch(const Template& t, const Pyramid& to, int l, float x0, float y0, i
   *b2 = s2;
 }
 
+#if defined(MAPLOC_LK_AVX2)
+/// Mismatch with AVX2 + FMA (8 columns per instruction).
+__attribute__((target("avx2,fma"))) void MismatchAvx2(const Template& t, const Pyramid& to, int l, float x0, float y0,
+                                                       int win, float* b1, float* b2) {
+  const Bilinear w(x0, y0);
+  const size_t st = to.step(l);
+  const int j8 = win / 8 * 8;
+  const __m256 w00 = _mm256_set1_ps(w.w00), w01 = _mm256_set1_ps(w.w01), w10 = _mm256_set1_ps(w.w10),
+               w11 = _mm256_set1_ps(w.w11);
+  __m256 v1 = _mm256_setzero_ps(), v2 = _mm256_setzero_ps();
+  float s1 = 0, s2 = 0;
+#define MAPLOC_LOAD8(p) _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))))
+  for (int i = 0; i < win; ++i) {
+    const uint8_t* r0 = to.ptr(l, w.iy + i, w.ix);
+    const uint8_t* r1 = r0 + st;
+    const int k0 = i * t.stride;
+    for (int j = 0; j < j8; j += 8) {
+      const __m256 J = _mm256_fmadd_ps(
+          w00, MAPLOC_LOAD8(r0 + j),
+          _mm256_fmadd_ps(w01, MAPLOC_LOAD8(r0 + j + 1),
+                          _mm256_fmadd_ps(w10, MAPLOC_LOAD8(r1 + j), _mm256_mul_ps(w11, MAPLOC_LOAD8(r1 + j + 1)))));
+      const __m256 d = _mm256_sub_ps(J, _mm256_loadu_ps(t.I + k0 + j));
+      v1 = _mm256_fmadd_ps(d, _mm256_loadu_ps(t.gx + k0 + j), v1);
+      v2 = _mm256_fmadd_ps(d, _mm256_loadu_ps(t.gy + k0 + j), v2);
+    }
+    for (int j = j8; j < win; ++j) {
+      const float d = w.w00 * r0[j] + w.w01 * r0[j + 1] + w.w10 * r1[j] + w.w11 * r1[j + 1] - t.I[k0 + j];
+      s1 += d * t.gx[k0 + j];
+      s2 += d * t.gy[k0 + j];
+    }
+  }
+#undef MAPLOC_LOAD8
+  alignas(32) float a[8], b[8];
+  _mm256_store_ps(a, v1);
+  _mm256_store_ps(b, v2);
+  *b1 = s1 + ((a[0] + a[1]) + (a[2] + a[3])) + ((a[4] + a[5]) + (a[6] + a[7]));
+  *b2 = s2 + ((b[0] + b[1]) + (b[2] + b[3])) + ((b[4] + b[5]) + (b[6] + b[7]));
+}
+
+bool HaveAvx2Fma() {
+  // __builtin_cpu_init first: this may run before the CPU detection's own constructor.
+  static const bool have = (__builtin_cpu_init(), __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"));
+  return have;
+}
+#endif
+
 /// Gauss-Newton steps on level l from *q; false when the window leaves the level.
 bool IterateLevel(const Template& t, const Pyramid& to, int l, int win, const LkOptions& o, cv::Point2f* q) {
   const float half = static_cast<float>(win / 2);
@@ -170,7 +252,12 @@ bool IterateLevel(const Template& t, const Pyramid& to, int l, int win, const Lk
     const float x0 = q->x - half, y0 = q->y - half;
     if (!Readable(to, l, x0, y0, win)) return false;
     float b1 = 0, b2 = 0;
-    Mismatch(t, to, l, x0, y0, win, &b1, &b2);
+#if defined(MAPLOC_LK_AVX2)
+    if (HaveAvx2Fma())
+      MismatchAvx2(t, to, l, x0, y0, win, &b1, &b2);
+    else
+#endif
+      Mismatch(t, to, l, x0, y0, win, &b1, &b2);
     const cv::Point2f delta((t.a12 * b2 - t.a22 * b1) / t.det, (t.a12 * b1 - t.a11 * b2) / t.det);
     *q += delta;
     if (delta.dot(delta) <= eps2) break;
