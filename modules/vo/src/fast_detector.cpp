@@ -207,105 +207,118 @@ void ScoreRow(const cv::Mat& img, int y, int xa, int xb, const std::ptrdiff_t* o
 }
 }  // namespace
 
+void BucketedDetector::CountExisting(const std::vector<cv::Point2f>& pts) {
+  count_.assign(static_cast<size_t>(grid_.width * grid_.height), 0);
+  occ_.assign(static_cast<size_t>(occ_cols_ * occ_rows_), 0);
+  for (const auto& p : pts) {
+    const int bx = std::clamp(static_cast<int>(p.x) / bucket_, 0, grid_.width - 1);
+    const int by = std::clamp(static_cast<int>(p.y) / bucket_, 0, grid_.height - 1);
+    ++count_[by * grid_.width + bx];
+    const int cx = static_cast<int>(p.x) / cell_ + 1, cy = static_cast<int>(p.y) / cell_ + 1;
+    if (cx >= 1 && cy >= 1 && cx < occ_cols_ - 1 && cy < occ_rows_ - 1) occ_[cy * occ_cols_ + cx] = 1;
+  }
+}
+
+void BucketedDetector::ScanBand(const cv::Mat& img, const cv::Size& full, int by, bool use_half, const StereoParams& p,
+                                const std::ptrdiff_t* off) {
+  // Full-resolution coordinate a (a bucket or border edge) -> first detection pixel at or after it.
+  auto to_det = [&](int a) { return use_half ? (a + 1) / 2 : a; };
+  const int b = bucket_, cols = grid_.width, border = p.border_px;
+  corners_.clear();
+  const int y0 = std::max(to_det(std::max(by * b, border)), 3);
+  const int y1 = std::min(to_det(std::min((by + 1) * b, full.height - border)), img.rows - 3);
+  if (y0 >= y1) return;
+  for (int bx = 0; bx < cols;) {
+    if (count_[by * cols + bx] >= p.max_per_bucket) {
+      ++bx;
+      continue;
+    }
+    int bx1 = bx + 1;
+    while (bx1 < cols && count_[by * cols + bx1] < p.max_per_bucket) ++bx1;
+    const int x0 = std::max(to_det(std::max(bx * b, border)), 3);
+    const int x1 = std::min(to_det(std::min(bx1 * b, full.width - border)), img.cols - 3);
+    bx = bx1;
+    if (x0 >= x1) continue;
+    // Scores with a 1 px margin for the suppression (0 for no corner and outside the
+    // FAST-able area); the corners of the run proper are the candidates.
+    const int xa = std::max(x0 - 1, 3), xb = std::min(x1 + 1, img.cols - 3);
+    for (int y = std::max(y0 - 1, 3); y < std::min(y1 + 1, img.rows - 3); ++y) {
+      const bool inner = y >= y0 && y < y1;
+      ScoreRow(img, y, xa, xb, off, p.fast_threshold, score_.ptr<uint8_t>(y), [&](int x, int v) {
+        if (!inner || x < x0 || x >= x1) return;
+        const float fx = static_cast<float>(x), fy = static_cast<float>(y);
+        const cv::Point2f pt = use_half ? cv::Point2f(2 * fx + 0.5f, 2 * fy + 0.5f) : cv::Point2f(fx, fy);
+        const int bucket = by * cols + std::min(static_cast<int>(pt.x) / b, cols - 1);
+        corners_.push_back({v, bucket, x, y, pt});
+      });
+    }
+  }
+}
+
+void BucketedDetector::SuppressNonMaxima() {
+  size_t kept = 0;
+  for (size_t k = 0; k < corners_.size(); ++k) {
+    const Corner& c = corners_[k];
+    const int v = std::min(c.score, 255);
+    const uint8_t* a = score_.ptr<uint8_t>(c.y - 1) + c.x;
+    const uint8_t* m = score_.ptr<uint8_t>(c.y) + c.x;
+    const uint8_t* n = score_.ptr<uint8_t>(c.y + 1) + c.x;
+    if (v <= a[-1] || v <= a[0] || v <= a[1] || v <= m[-1] || v <= m[1] || v <= n[-1] || v <= n[0] || v <= n[1])
+      continue;
+    corners_[kept] = c;
+    corners_[kept].order = static_cast<int>(kept);
+    ++kept;
+  }
+  corners_.resize(kept);
+}
+
+void BucketedDetector::InsertBand(int max_per_bucket, std::vector<cv::Point2f>* pts) {
+  // Bucket by bucket, strongest first (ties in scan order).
+  std::sort(corners_.begin(), corners_.end(), [](const Corner& p, const Corner& q) {
+    if (p.bucket != q.bucket) return p.bucket < q.bucket;
+    if (p.score != q.score) return p.score > q.score;
+    return p.order < q.order;
+  });
+  for (const Corner& c : corners_) {
+    if (count_[c.bucket] >= max_per_bucket) continue;
+    const int cx = static_cast<int>(c.pt.x) / cell_ + 1, cy = static_cast<int>(c.pt.y) / cell_ + 1;
+    bool free = true;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) free = free && !occ_[(cy + dy) * occ_cols_ + cx + dx];
+    if (!free) continue;
+    ++count_[c.bucket];
+    occ_[cy * occ_cols_ + cx] = 1;
+    pts->push_back(c.pt);
+  }
+}
+
 void BucketedDetector::Detect(const cv::Mat& left, const StereoParams& params, std::vector<cv::Point2f>* pts,
                               const cv::Mat& half) {
-  const int b = params.bucket_px, cols = (left.cols + b - 1) / b, rows = (left.rows + b - 1) / b;
-  count_.assign(static_cast<size_t>(cols * rows), 0);
+  bucket_ = params.bucket_px;
+  grid_ = cv::Size((left.cols + bucket_ - 1) / bucket_, (left.rows + bucket_ - 1) / bucket_);
   // Occupancy at the minimum feature distance: a new corner needs its cell and the 8 around free.
-  const int d = std::max(1, params.min_feature_distance_px);
-  const int oc = left.cols / d + 2, orows = left.rows / d + 2;
-  occ_.assign(static_cast<size_t>(oc * orows), 0);
+  cell_ = std::max(1, params.min_feature_distance_px);
+  occ_cols_ = left.cols / cell_ + 2;
+  occ_rows_ = left.rows / cell_ + 2;
   // A band's corners: at most its pixels (no growth after the first call).
-  corners_.reserve(static_cast<size_t>(b) * static_cast<size_t>(left.cols));
-  for (const auto& p : *pts) {
-    const int bx = std::clamp(static_cast<int>(p.x) / b, 0, cols - 1);
-    const int by = std::clamp(static_cast<int>(p.y) / b, 0, rows - 1);
-    ++count_[by * cols + bx];
-    const int cx = static_cast<int>(p.x) / d + 1, cy = static_cast<int>(p.y) / d + 1;
-    if (cx >= 1 && cy >= 1 && cx < oc - 1 && cy < orows - 1) occ_[cy * oc + cx] = 1;
-  }
+  corners_.reserve(static_cast<size_t>(bucket_) * static_cast<size_t>(left.cols));
+  CountExisting(*pts);
   // Corners of the half-resolution image (4x fewer pixels) map to 2 x + 0.5: LK tracks the
   // patch, not the corner, so a 1 px (full-resolution) location offset costs nothing downstream.
   const bool use_half = !half.empty();
   const cv::Mat& img = use_half ? half : left;
-  // Full-resolution coordinate a (a bucket or border edge) -> first detection pixel at or after it.
-  auto to_det = [&](int a) { return use_half ? (a + 1) / 2 : a; };
   std::ptrdiff_t off[16];
   for (int k = 0; k < 16; ++k)
     off[k] = static_cast<std::ptrdiff_t>(kCircle[k][1]) * static_cast<std::ptrdiff_t>(img.step[0]) + kCircle[k][0];
-  const int border = params.border_px;
   // FAST scores of the scanned pixels, 0 elsewhere (zeroed once per call, buffer reused).
   score_.create(img.rows, img.cols, CV_8UC1);
   std::memset(score_.data, 0, score_.total());  // create() makes a continuous buffer
-  for (int by = 0; by < rows; ++by) {
-    // One band of buckets: its admissible rows, scanned once over each run of buckets that
-    // still need features (long rows keep the 32-pixel loop busy).
-    const int y0 = std::max(to_det(std::max(by * b, border)), 3);
-    const int y1 = std::min(to_det(std::min((by + 1) * b, left.rows - border)), img.rows - 3);
-    if (y0 >= y1) continue;
-    corners_.clear();
-    for (int bx = 0; bx < cols;) {
-      if (count_[by * cols + bx] >= params.max_per_bucket) {
-        ++bx;
-        continue;
-      }
-      int bx1 = bx + 1;
-      while (bx1 < cols && count_[by * cols + bx1] < params.max_per_bucket) ++bx1;
-      const int x0 = std::max(to_det(std::max(bx * b, border)), 3);
-      const int x1 = std::min(to_det(std::min(bx1 * b, left.cols - border)), img.cols - 3);
-      bx = bx1;
-      if (x0 >= x1) continue;
-      // Scores with a 1 px margin for the suppression (0 for no corner and outside the
-      // FAST-able area); the corners of the run proper are the candidates.
-      const int xa = std::max(x0 - 1, 3), xb = std::min(x1 + 1, img.cols - 3);
-      for (int y = std::max(y0 - 1, 3); y < std::min(y1 + 1, img.rows - 3); ++y) {
-        const bool inner = y >= y0 && y < y1;
-        ScoreRow(img, y, xa, xb, off, params.fast_threshold, score_.ptr<uint8_t>(y), [&](int x, int v) {
-          if (!inner || x < x0 || x >= x1) return;
-          const float fx = static_cast<float>(x), fy = static_cast<float>(y);
-          const cv::Point2f pt = use_half ? cv::Point2f(2 * fx + 0.5f, 2 * fy + 0.5f) : cv::Point2f(fx, fy);
-          const int bucket = by * cols + std::min(static_cast<int>(pt.x) / b, cols - 1);
-          corners_.push_back({v, bucket, x, y, pt});
-        });
-      }
-    }
-    // 3 x 3 non-maximum suppression.
-    size_t kept = 0;
-    for (size_t k = 0; k < corners_.size(); ++k) {
-      const Corner& c = corners_[k];
-      const int v = std::min(c.score, 255);
-      const uint8_t* a = score_.ptr<uint8_t>(c.y - 1) + c.x;
-      const uint8_t* m = score_.ptr<uint8_t>(c.y) + c.x;
-      const uint8_t* n = score_.ptr<uint8_t>(c.y + 1) + c.x;
-      if (v <= a[-1] || v <= a[0] || v <= a[1] || v <= m[-1] || v <= m[1] || v <= n[-1] || v <= n[0] || v <= n[1])
-        continue;
-      corners_[kept] = c;
-      corners_[kept].order = static_cast<int>(kept);
-      ++kept;
-    }
-    corners_.resize(kept);
-    // Bucket by bucket, strongest first (ties in scan order).
-    std::sort(corners_.begin(), corners_.end(), [](const Corner& p, const Corner& q) {
-      if (p.bucket != q.bucket) return p.bucket < q.bucket;
-      if (p.score != q.score) return p.score > q.score;
-      return p.order < q.order;
-    });
-    for (const Corner& c : corners_) {
-      if (count_[c.bucket] >= params.max_per_bucket) continue;
-      const cv::Point2f& p = c.pt;
-      const int cx = static_cast<int>(p.x) / d + 1, cy = static_cast<int>(p.y) / d + 1;
-      bool free = true;
-      for (int dy = -1; dy <= 1 && free; ++dy)
-        for (int dx = -1; dx <= 1; ++dx)
-          if (occ_[(cy + dy) * oc + cx + dx]) {
-            free = false;
-            break;
-          }
-      if (!free) continue;
-      ++count_[c.bucket];
-      occ_[cy * oc + cx] = 1;
-      pts->push_back(p);
-    }
+  // Band by band of buckets: each band's rows are scanned once over the runs of buckets that
+  // still need features (long rows keep the 32-pixel loop busy).
+  for (int by = 0; by < grid_.height; ++by) {
+    ScanBand(img, left.size(), by, use_half, params, off);
+    SuppressNonMaxima();
+    InsertBand(params.max_per_bucket, pts);
   }
 }
 

@@ -10,6 +10,7 @@
 //     closes the circle prev-left/right -> cur-left -> cur-right;
 //  4. 3-point RANSAC + Gauss-Newton on the 4-D stereo reprojection error (stereo_pose.hpp),
 //     adaptive iteration count, then refinement on the inliers.
+#include <cstddef>
 #include <cstdint>
 #include <random>
 #include <string>
@@ -128,6 +129,18 @@ class BucketedDetector {
     cv::Point2f pt;  // full resolution
     int order = 0;   // scan order among the band's corners (ties)
   };
+  /// Features per bucket and occupancy of the given features.
+  void CountExisting(const std::vector<cv::Point2f>& pts);
+  /// Scores (into score_) and corners (into corners_) of bucket row `by` in the detection image.
+  void ScanBand(const cv::Mat& img, const cv::Size& full, int by, bool use_half, const StereoParams& p,
+                const std::ptrdiff_t* off);
+  /// Keeps the corners whose score beats all 8 neighbours.
+  void SuppressNonMaxima();
+  /// Adds the band's corners, strongest first per bucket, where bucket and distance allow.
+  void InsertBand(int max_per_bucket, std::vector<cv::Point2f>* pts);
+
+  int bucket_ = 0, cell_ = 1, occ_cols_ = 0, occ_rows_ = 0;
+  cv::Size grid_;               // buckets
   std::vector<int> count_;      // features per bucket
   std::vector<uint8_t> occ_;    // occupancy grid at the minimum feature distance
   cv::Mat score_;               // FAST scores (saturated at 255) of the scanned pixels, else 0
