@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -24,6 +25,7 @@ void* __libc_malloc(size_t);  // NOLINT: glibc's own entry points, which the rep
 void* __libc_calloc(size_t, size_t);
 void* __libc_realloc(void*, size_t);
 void* __libc_memalign(size_t, size_t);
+void __libc_free(void*);
 }
 
 namespace {
@@ -39,8 +41,8 @@ void* operator new(std::size_t n) {
   if (void* p = __libc_malloc(n == 0 ? 1 : n)) return p;
   throw std::bad_alloc();
 }
-void operator delete(void* p) noexcept { std::free(p); }  // NOLINT: pairs with the malloc above
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p) noexcept { __libc_free(p); }  // pairs with the __libc_malloc above
+void operator delete(void* p, std::size_t) noexcept { __libc_free(p); }
 
 extern "C" {
 void* malloc(size_t n) {
@@ -135,6 +137,23 @@ Count RunCounted(const Frames& f, const StereoParams& params, size_t warmup) {
   return c;
 }
 }  // namespace
+
+TEST_CASE("the counters see OpenCV, Eigen and operator new allocations", "[vo][alloc]") {
+  g_news = 0;
+  g_mallocs = 0;
+  g_counting = true;
+  {
+    cv::Mat image(64, 64, CV_8UC1);           // cv::fastMalloc: posix_memalign
+    Eigen::MatrixXd dynamic(16, 16);          // Eigen's aligned malloc
+    std::vector<int> v(16);                   // operator new
+    image.setTo(1);
+    dynamic.setZero();
+    v[0] = image.at<uint8_t>(0, 0) + static_cast<int>(dynamic(0, 0));
+  }
+  g_counting = false;
+  CHECK(g_mallocs.load() >= 2);
+  CHECK(g_news.load() >= 1);
+}
 
 TEST_CASE("stereo VO does not allocate per frame in steady state (KITTI 06, native size)", "[vo][alloc]") {
   const Frames f = LoadFrames();
