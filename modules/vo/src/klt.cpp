@@ -248,7 +248,8 @@ bool IterateLevel(const Template& t, const Pyramid& to, int l, int win, const Lk
   const float half = static_cast<float>(win / 2);
   const float eps2 = o.eps_px * o.eps_px;
   cv::Point2f prev_delta(0, 0);
-  for (int it = 0; it < o.iterations; ++it) {
+  const int iterations = l > 0 ? std::max(1, o.iterations / 2) : o.iterations;
+  for (int it = 0; it < iterations; ++it) {
     const float x0 = q->x - half, y0 = q->y - half;
     if (!Readable(to, l, x0, y0, win)) return false;
     float b1 = 0, b2 = 0;

@@ -55,7 +55,10 @@ class Pyramid {
 
 struct LkOptions {
   int window = 9;            // odd window side [px]
-  int iterations = 20;       // per level [-]
+  // At level 0; coarser levels stop at half as many: their result only has to fall in the
+  // finer level's convergence basin, and the points that use up the bound there are the ones
+  // that do not converge at all (about 5 % of point-levels on KITTI, a third of all iterations).
+  int iterations = 20;  // [-]
   float eps_px = 0.03f;      // stop when the update is smaller [px]
   // Smallest eigenvalue of the window's mean gradient matrix [(grey level / px)^2]; a flatter
   // window is not tracked. 0.1 matches OpenCV's default minEigThreshold 1e-4 in its scaling.

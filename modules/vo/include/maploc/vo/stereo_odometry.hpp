@@ -39,7 +39,7 @@ struct StereoParams {
   int klt_levels = 3;             // pyramid levels above the base for temporal tracking [-]
   int stereo_levels = 4;          // pyramid levels for the left-right match of new features (disparity up to ~150 px) [-]
   int tracked_stereo_levels = 1;  // the same for tracked features, whose disparity is predicted [-]
-  int klt_iterations = 20;        // per level [-]
+  int klt_iterations = 20;        // at the finest level; half on the coarser ones [-]
   double klt_eps = 0.03;          // convergence [px]
   double fb_threshold_px = 1.0;   // forward-backward check on temporal tracks [px]; <= 0 disables
   double stereo_row_tolerance_px = 1.0;  // |v_right - v_left| allowed [px]
@@ -84,7 +84,8 @@ struct StereoParams {
              Between(0, 6));
     a->Visit("tracked_stereo_levels", &tracked_stereo_levels, "-",
              "pyramid levels for the left-right match of tracked features", Between(0, 6));
-    a->Visit("klt_iterations", &klt_iterations, "-", "Lucas-Kanade iterations per level", AtLeast(1));
+    a->Visit("klt_iterations", &klt_iterations, "-", "Lucas-Kanade iterations at the finest level (half on coarser ones)",
+             AtLeast(1));
     a->Visit("klt_eps", &klt_eps, "px", "Lucas-Kanade convergence", NonNegative());
     a->Visit("fb_threshold_px", &fb_threshold_px, "px", "forward-backward check on temporal tracks; <= 0 disables");
     a->Visit("stereo_row_tolerance_px", &stereo_row_tolerance_px, "px", "|v_right - v_left| allowed", NonNegative());
