@@ -29,7 +29,8 @@ TrajectoryWindowSettings WindowSettings(const RoadMclParams& p) {
 }  // namespace
 
 RoadMcl::RoadMcl(const RoadMclParams& params, const RoadField& field)
-    : params_(params), field_(field), rng_(params.seed), window_(WindowSettings(params)) {
+    : params_(params), field_(field), rng_(params.seed), window_(WindowSettings(params)),
+      global_window_(GlobalWindowSettings(params)) {
   std::string err;
   if (!params_.Validate(&err)) throw Error("RoadMclParams: " + err);
   if (!field_.valid()) throw Error("RoadMcl: the road distance map is empty");
@@ -44,6 +45,7 @@ void RoadMcl::Reset() {
   ClearWindow();
   state_ = FilterState::kNotInitialized;
   mutual_disagree_ = 0;
+  GlobalClear();
 }
 
 void RoadMcl::ClearWindow() { window_.Clear(); }
@@ -705,11 +707,20 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
   if (state_ == FilterState::kNotInitialized) {
     if (vo_ok) window_.Append(dx, dy, dh, scale_mean_);
     if (!TryInitialise(in, place_ok, scale_prior)) {
-      out.state = FilterState::kNotInitialized;
+      // Nothing initialised: the map-wide search (road_mcl_global.cpp), once it has started.
+      if (GlobalStep(in, vo_ok, scale_prior, &out)) {
+        out.scale_mean = mono_ ? scale_mean_ : 1.0;
+        out.scale_std = scale_std_;
+        out.on_road = on_road_;
+        out.reinit_count = reinit_count_;
+      } else {
+        out.state = FilterState::kNotInitialized;
+      }
       out.counters = counters_;
       last_ = out;
       return out;
     }
+    GlobalClear();  // a place match, a prior or a fix initialised: the search (if any) ends
   } else if (vo_ok) {
     // ---- prediction ----
     const double nf = on_road_ ? 1.0 : params_.off_road_noise_factor;

@@ -10,6 +10,12 @@ bool RoadMclParams::Validate(std::string* error) const {
   std::string e = params::Check(*this);
   if (e.empty() && !(ugd_high > ugd_low))
     e = "ugd_high: value " + std::to_string(ugd_high) + ", expected > ugd_low (" + std::to_string(ugd_low) + ")";
+  if (e.empty() && global_min_particles > global_max_particles)
+    e = "global_min_particles: value " + std::to_string(global_min_particles) + ", expected <= global_max_particles (" +
+        std::to_string(global_max_particles) + ")";
+  if (e.empty() && global_init && !(global_start_m <= global_window_length_m))
+    e = "global_start_m: value " + std::to_string(global_start_m) + ", expected <= global_window_length_m (" +
+        std::to_string(global_window_length_m) + ": the search starts on a window that long)";
   if (e.empty()) return true;
   if (error) *error = e;
   return false;

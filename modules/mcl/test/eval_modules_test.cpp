@@ -173,8 +173,8 @@ TEST_CASE("the mcl module starts from a start pose or a GNSS fix without place r
     const std::string out = eval("init_gnss", {"--gnss-rate", "1", "--gnss-sigma", "3", "--gnss-bias", "3"});
     CHECK(ResultValue(out, "all_after_init_max_m") < 26.5);
   }
-  SECTION("nothing absolute: the filter stays not initialised") {
-    const std::string out = eval("init_none", {});
+  SECTION("nothing absolute and the map-wide search off: the filter stays not initialised") {
+    const std::string out = eval("init_none", {"--param", "road.global_init=false"});
     CHECK(out.find("\"all_after_init_max_m\": null") != std::string::npos);
   }
 }

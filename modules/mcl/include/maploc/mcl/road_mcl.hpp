@@ -144,6 +144,41 @@ struct RoadMclParams {
   // (2 place_sigma_m) left a paper B run stuck 5.5 m off after wrong first associations for 16 s
   // (00 seed 2, simulated features) and was no better on 52 paper A runs (means within 0.03 m).
   double place_inject_min_m = 0.0;
+  // ---- Map-only global localisation (road_mcl_global.cpp) ----
+  // Without a place match, a pose prior or a fix the filter searches the whole map: once the
+  // window spans global_start_m, hypotheses on every road cell (global_spacing_m grid) with both
+  // road directions x global_headings headings, each a rigid transform of the odometry frame
+  // into the map (no per-step prediction), are scored by the chamfer cost of a subsampled window.
+  // Resampling (ESS) sizes the cloud by KLD sampling (Fox 2003, algorithms.md §7) over
+  // (x, y, heading) bins, clamped to [global_min_particles, global_max_particles]; the copies are
+  // jittered about their current pose. The state stays INITIALIZING until one mode holds
+  // global_ok_mode_weight of the weight; then the cloud is handed over to the tracking filter
+  // (num_particles) and the state is OK. A place match, a prior or a fix before that initialises
+  // as without the search.
+  bool global_init = true;              // search the map when nothing else initialises [-]
+  double global_start_m = 20.0;         // window length at which the search starts [m]
+  // The search's own trajectory window: longer than the tracker's (more turns decide sooner; a
+  // heading-rate error of 0.0075 deg/m bows 250 m by ~1 m, half sigma_c) [m].
+  double global_window_length_m = 100.0;
+  double global_spacing_m = 2.0;        // position spacing of the initial hypotheses [m]
+  double global_grid_m = 2.0;           // cell of the distance map the search reads (coarser: in cache) [m]
+  int global_headings = 3;              // headings per road direction, spaced global_heading_step_rad [-]
+  double global_heading_step_rad = 0.05;  // [rad] (2.9 deg)
+  int global_window_points = 32;        // window points of the search's chamfer cost [-]
+  int global_min_particles = 20000;     // KLD clamp, low [-]
+  int global_max_particles = 100000;    // KLD clamp, high: bounds the step time [-]
+  double global_kld_epsilon = 0.05;     // KLD bound on the K-L divergence [-]
+  double global_kld_z = 2.33;           // KLD: upper 1 - delta quantile of N(0, 1) (delta = 0.01) [-]
+  double global_bin_m = 4.0;            // KLD bin size in x and y [m]
+  int global_bin_headings = 16;         // KLD bins over the heading circle [-]
+  // Resample the search when ESS < this * N [-]. 1: at every update (the weights are replaced by
+  // each window's likelihood as in tracking, so evidence piles up only through resampling; at 0.5
+  // two modes at a 2:1 likelihood ratio never resample and the search never decides).
+  double global_resample_ess_fraction = 1.0;
+  double global_jitter_m = 0.5;         // std of the position jitter of a resampled copy [m]
+  double global_jitter_rad = 0.01;      // std of its heading jitter [rad]
+  double global_ok_mode_weight = 0.95;  // the search decides when one mode holds this much weight [-]
+  double global_chamfer_sigma_m = 2.0;  // sigma_c of the search's window likelihood [m]
   uint64_t seed = 1;
 
   template <typename A>
@@ -210,6 +245,26 @@ void RoadMclParams::Serialize(A* a) {
   a->Visit("place_inject_fraction", &place_inject_fraction, "-", "share of particles moved to a place match (0 = off)", Between(0.0, 0.5));
   a->Visit("place_inject_sigma_m", &place_inject_sigma_m, "m", "spread of the injected particles about the match", Positive());
   a->Visit("place_inject_min_m", &place_inject_min_m, "m", "only matches farther than this from the estimate inject", NonNegative());
+  a->Visit("global_init", &global_init, "-", "search the whole map when no place match, prior or fix initialises");
+  a->Visit("global_start_m", &global_start_m, "m", "window length at which the map-wide search starts", Positive());
+  a->Visit("global_window_length_m", &global_window_length_m, "m", "trajectory window of the search", Positive());
+  a->Visit("global_spacing_m", &global_spacing_m, "m", "position spacing of the search's initial hypotheses", Positive());
+  a->Visit("global_grid_m", &global_grid_m, "m", "cell of the distance map the search reads", Positive());
+  a->Visit("global_headings", &global_headings, "-", "headings per road direction in the search", Between(1, 15));
+  a->Visit("global_heading_step_rad", &global_heading_step_rad, "rad", "spacing of those headings", NonNegative());
+  a->Visit("global_window_points", &global_window_points, "-", "window points of the search's chamfer cost", AtLeast(2));
+  a->Visit("global_min_particles", &global_min_particles, "-", "KLD sampling: fewest hypotheses while searching", AtLeast(10));
+  a->Visit("global_max_particles", &global_max_particles, "-", "KLD sampling: most hypotheses while searching", Between(10, 1e7));
+  a->Visit("global_kld_epsilon", &global_kld_epsilon, "-", "KLD sampling: bound on the K-L divergence", Range{0.0, 1.0, true, true});
+  a->Visit("global_kld_z", &global_kld_z, "-", "KLD sampling: upper quantile of N(0, 1)", Positive());
+  a->Visit("global_bin_m", &global_bin_m, "m", "KLD sampling: bin size in x and y", Positive());
+  a->Visit("global_bin_headings", &global_bin_headings, "-", "KLD sampling: bins over the heading circle", Between(1, 256));
+  a->Visit("global_resample_ess_fraction", &global_resample_ess_fraction, "-", "resample the search when ESS < this * N",
+           Range{0.0, 1.0, true, false});
+  a->Visit("global_jitter_m", &global_jitter_m, "m", "position jitter of a resampled copy while searching", NonNegative());
+  a->Visit("global_jitter_rad", &global_jitter_rad, "rad", "heading jitter of a resampled copy while searching", NonNegative());
+  a->Visit("global_chamfer_sigma_m", &global_chamfer_sigma_m, "m", "sigma_c of the search's window likelihood", Positive());
+  a->Visit("global_ok_mode_weight", &global_ok_mode_weight, "-", "the search decides when one mode holds this weight", Fraction());
   a->Visit("seed", &seed, "-", "random generator seed (lockstep replays are bit-identical)");
 }
 
@@ -271,6 +326,8 @@ class RoadMcl : public LocalizationFilter {
   double ugd_b() const { return ugd_b_; }
   FilterState state() const { return state_; }
   const RoadMclParams& params() const { return params_; }
+  /// Hypotheses of the map-wide search (0 when it is not running).
+  size_t global_hypotheses() const { return global_.tx.size(); }
 
  private:
   // Pieces of Update: the input checks (bad input is counted and skipped, never thrown), the
@@ -320,6 +377,44 @@ class RoadMcl : public LocalizationFilter {
   ParticleLikelihood* term_ = nullptr;
   std::vector<double> pending_log_w_;  // term_'s evidence not yet drawn from by a resample
   int64_t term_steps_ = 0;             // steps on which term_ weighed the particles
+
+  // ---- map-only global localisation (road_mcl_global.cpp) ----
+  // The hypotheses while searching: T_map_odo (translation, heading and its cos / sin), weight.
+  struct GlobalCloud {
+    std::vector<float> tx, ty, th, c, s, w;
+    std::vector<float> tmp;
+    std::vector<double> log_w;
+    std::vector<int> idx, pick;
+    std::vector<float> ax, ay, cc, ss, costs, wx, wy;  // chamfer job scratch, subsampled window
+    std::vector<float> px, py, pc, ps;                  // current vehicle poses (cos, sin of heading)
+    std::vector<uint64_t> bin_of;                       // mode bin of each hypothesis
+    // The distance map resampled at global_grid_m (the search's look-ups stay in cache).
+    std::vector<float> grid;
+    int grid_w = 0, grid_h = 0;
+    double grid_x0 = 0, grid_y0 = 0, grid_res = 1;
+    uint64_t rng = 0;                                   // splitmix64 state of the jitter
+    std::vector<uint64_t> keys;                         // bin hash table (KLD and mode)
+    std::vector<double> key_w;
+    std::vector<uint32_t> key_stamp;
+    uint32_t stamp = 0;
+    int updates = 0;
+    bool judge = false;     // measured, the judgement (estimate, decision, resample) is due
+    bool no_roads = false;  // the map has no road cell to start from
+  };
+  /// While NOT_INITIALIZED and nothing else initialised: starts, updates and decides the search;
+  /// false while it has not started (out untouched), else fills out.
+  bool GlobalStep(const FilterInput& in, bool vo_ok, double scale_prior, FilterOutput* out);
+  size_t GlobalStart();
+  void GlobalMeasure();
+  void GlobalResample();
+  bool GlobalEstimate(FilterOutput* out);
+  void GlobalHandOver(double scale_prior);
+  void GlobalClear();
+  void GlobalPoses();
+  static TrajectoryWindowSettings GlobalWindowSettings(const RoadMclParams& p);
+  size_t GlobalCountBins(const std::vector<int>& idx, size_t n);
+  GlobalCloud global_;
+  TrajectoryWindow global_window_;  // the search's window (global_window_length_m)
 
   FilterState state_ = FilterState::kNotInitialized;
   int64_t last_fix_utime_ = std::numeric_limits<int64_t>::min();  // the last fix counted in fix_used

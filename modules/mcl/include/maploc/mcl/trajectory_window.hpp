@@ -54,6 +54,10 @@ class TrajectoryWindow {
   const std::vector<float>& ajy() const { return ajy_; }
   const std::vector<PlaceAnchor>& anchors() const { return anchors_; }
 
+  // The integrated VO pose [VO units, rad]: the body frame of qx / qy in the odometry frame.
+  double odo_x() const { return odo_x_; }
+  double odo_y() const { return odo_y_; }
+  double odo_h() const { return odo_h_; }
   double travel_m() const { return travel_m_; }            // distance driven since construction [m]
   double window_m() const { return window_m_; }            // length the points span [m]
   double since_update_m() const { return since_update_m_; }  // travel since MarkUpdated [m]
