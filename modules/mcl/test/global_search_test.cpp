@@ -14,6 +14,7 @@
 #include "maploc/runtime/subprocess.hpp"
 
 using namespace maploc;
+using maploc::mcl::RoadMclParams;
 
 namespace {
 
@@ -43,10 +44,11 @@ std::string Eval(const std::string& name, const std::vector<std::string>& extra)
 }
 
 // When the road shape can first decide, from the ground truth (KITTI poses, 10 Hz frames): the
-// search starts once global_start_m are driven; a straight or one bend fits every road of the
-// extract alike, so the first turn of more than 45 deg within 30 m of travel after the start is
-// the earliest shape that can single out a road, and it is judged on full windows once the
-// vehicle has driven one tracker window (window_length_m) past it. Returns that time [s].
+// search starts once global_start_m are driven. A straight fits every road of the extract, one
+// turn (an L) every corner with that angle; two turns and the road between them (a Z or a U)
+// single out a pair of corners. A turn: more than 45 deg of heading change within 30 m of travel;
+// the second one starts after the first. The pair is judged on full windows once the vehicle has
+// driven one tracker window (window_length_m) past the second turn. Returns that time [s].
 double ShapeDecidesBy(const RoadMclParams& p) {
   std::ifstream f(kDrive + "/kitti_odometry_ground_truth/poses/07.txt");
   REQUIRE(f.good());
@@ -63,15 +65,21 @@ double ShapeDecidesBy(const RoadMclParams& p) {
     yaw.push_back(std::atan2(m[2], m[10]));
   }
   REQUIRE(travel.size() > 100);
-  size_t turn = 0;
-  for (size_t i = 1, j = 0; i < travel.size() && turn == 0; ++i) {
-    while (travel[i] - travel[j] > 30.0) ++j;
-    const double d = std::abs(std::remainder(yaw[i] - yaw[j], 2.0 * M_PI));
-    if (travel[j] >= p.global_start_m && d > M_PI / 4) turn = i;
-  }
-  REQUIRE(turn > 0);
-  for (size_t i = turn; i < travel.size(); ++i)
-    if (travel[i] >= travel[turn] + p.window_length_m) return 0.1 * static_cast<double>(i);
+  // The first frame after which the heading has turned > 45 deg within 30 m, looking back no
+  // further than travel `from` [m].
+  const auto next_turn = [&](double from) -> size_t {
+    for (size_t i = 1, j = 0; i < travel.size(); ++i) {
+      while (j < i && (travel[i] - travel[j] > 30.0 || travel[j] < from)) ++j;
+      if (j < i && std::abs(std::remainder(yaw[i] - yaw[j], 2.0 * M_PI)) > M_PI / 4) return i;
+    }
+    return 0;
+  };
+  const size_t first = next_turn(p.global_start_m);
+  REQUIRE(first > 0);
+  const size_t second = next_turn(travel[first]);
+  REQUIRE(second > first);
+  for (size_t i = second; i < travel.size(); ++i)
+    if (travel[i] >= travel[second] + p.window_length_m) return 0.1 * static_cast<double>(i);
   return 0.1 * static_cast<double>(travel.size());
 }
 
