@@ -456,7 +456,7 @@ void PrintResultLine(const EvalRun& x) {
   j.Add("on_road_mean_m", main.on_road.mean_m).Add("all_after_init_mean_m", main.all_after_init.mean_m);
   j.Add("all_after_init_max_m", main.all_after_init.max_m);
   j.Add("vo_mean_m", vo.mean_m).Add("vo_max_m", vo.max_m).Add("pr_mean_m", pr.mean_m).Add("pr_median_m", pr.median_m);
-  j.Add("step_p50_ms", main.step_p50_ms).Add("steps", static_cast<long long>(r.steps.size()));
+  j.Add("step_p50_ms", main.step_p50_ms).Add("step_p99_ms", main.step_p99_ms).Add("steps", static_cast<long long>(r.steps.size()));
   if (ss.frames > 0) j.Add("vo_t_rel_pct", ss.vo_t_rel_pct).Add("vo_r_rel_deg_per_m", ss.vo_r_rel_deg_per_m);
   j.Add("in_range_mean_m", main.in_range.mean_m).Add("in_range_frames", n_in_range);
   j.Add("features", fsp.features_csv.empty() ? std::string("osm") : fsp.features_csv);

@@ -18,7 +18,9 @@
 //    particles draw a fresh scale from it ("the estimated scale will be used to generate
 //    particles in the next time step").
 //  - Initialisation from a confident on-road place match (particles on roads near the place,
-//    headings along the road tangent), or exhaustive over the whole map (baseline).
+//    headings along the road tangent), or exhaustive over the whole map (baseline). Without
+//    either, a map-wide search (the global_* parameters, road_mcl_global.cpp) decides the road
+//    from the trajectory's shape and hands over to the tracker.
 //  - Off-road (place label): VO alone, inflated diffusion. Mutual check: re-initialise after
 //    mutual_check_count consecutive confident matches farther than mutual_check_eps_m.
 //  - Estimate: weighted mean of the dominant mode (heaviest spatial bin and its neighbourhood).
@@ -166,7 +168,7 @@ struct RoadMclParams {
   double global_heading_step_rad = 0.05;  // [rad] (2.9 deg)
   int global_window_points = 32;        // window points of the search's chamfer cost [-]
   int global_min_particles = 20000;     // KLD clamp, low [-]
-  int global_max_particles = 100000;    // KLD clamp, high: bounds the step time [-]
+  int global_max_particles = 60000;     // KLD clamp, high: bounds the step time [-]
   double global_kld_epsilon = 0.05;     // KLD bound on the K-L divergence [-]
   double global_kld_z = 2.33;           // KLD: upper 1 - delta quantile of N(0, 1) (delta = 0.01) [-]
   double global_bin_m = 4.0;            // KLD bin size in x and y [m]
