@@ -160,7 +160,9 @@ size_t RoadMcl::GlobalStart() {
   if (n == 0) return 0;
   g.w.assign(n, 1.0f / static_cast<float>(n));
   g.updates = 0;
-  g.rng = static_cast<uint64_t>(rng_());
+  // The search draws from its own generator: the filter's stays untouched until the hand-over, so
+  // a place match, prior or fix that ends the search initialises exactly as without it.
+  g.rng = params_.seed ^ 0x5DEECE66Dull;
   // The distance map at global_grid_m, sampled from the fine one (bilinear): a 0.5 m map of a
   // city extract is hundreds of MB, and 10^5 hypotheses x K look-ups would miss the cache on
   // nearly every one. Not finer than the map itself.
@@ -276,7 +278,7 @@ size_t RoadMcl::GlobalCountBins(const std::vector<int>& idx, size_t n) {
 void RoadMcl::GlobalResample() {
   GlobalCloud& g = global_;
   const size_t n_in = g.tx.size();
-  LowVarianceResample(g.w, u01_(rng_), &g.idx);
+  LowVarianceResample(g.w, static_cast<double>(SplitMix(&g.rng) >> 11) * 0x1.0p-53, &g.idx);
   // KLD: the bins the resampled set occupies decide its size.
   const size_t k = GlobalCountBins(g.idx, n_in);
   const double want = KldParticles(k, params_.global_kld_epsilon, params_.global_kld_z);
