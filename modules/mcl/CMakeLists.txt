@@ -15,7 +15,7 @@ add_subdirectory(pathmap)
 maploc_add_adapter(maploc_mcl_node node SOURCES mcl_node.cpp
   DEPS maploc_runtime maploc_mcl maploc_mcl_pathmap maploc_map maploc_common_node maploc_lcmtypes)
 target_compile_definitions(maploc_mcl_node PRIVATE MAPLOC_HAVE_PATHMAP=1)
-maploc_add_adapter(maploc_mcl_tools tools SOURCES mcl_cli.cpp replay.cpp eval.cpp eval_config.cpp bench.cpp
+maploc_add_adapter(maploc_mcl_tools tools SOURCES mcl_cli.cpp replay.cpp eval.cpp eval_config.cpp bench.cpp unmap.cpp
   DEPS maploc_runtime maploc_mcl maploc_mcl_node maploc_mcl_pathmap maploc_mcl_pathmap_tools maploc_sim
        maploc_map maploc_common_node maploc_lcmtypes maploc_eval opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(maploc_mcl_tools PRIVATE MAPLOC_HAVE_PATHMAP=1)

@@ -23,6 +23,7 @@
 #include "maploc/runtime/runtime.hpp"
 #include "mcl_tools.hpp"
 #include "replay.hpp"
+#include "unmap.hpp"
 #include "maploc/sim/scenario.hpp"
 
 namespace maploc::mcl {
@@ -39,6 +40,8 @@ struct EvalOptions {
   double init_heading_sigma_deg = -1;
   bool png = true;
   ScenarioParams scenario;
+  std::vector<std::string> unmap;  // --unmap M,LEN
+  double unmap_radius_m = 12.0;    // road points this close to a cut stretch's path are removed [m]
 };
 
 // What the lockstep run of the modules did.
@@ -113,12 +116,31 @@ struct FilterEval {
   ErrorStats integrated, on_road, all_after_init;
   ErrorStats in_range;  // integrated frames with >= 1 map feature within lm_range_m of the truth
   double ttl_s = NAN;
+  double capture_s = NAN;  // longest stretch with error > kCaptureErrorM from ttl_s on [s]
   int reinits = 0;
   double step_p50_ms = 0, step_p99_ms = 0;
   std::vector<double> err;
   double scale_cover = NAN, scale_n = 0;  // mono: coverage of the true scale (20 m) after localization
   double scale_cover_window = NAN;        // ... of the true scale over the filter's window
 };
+
+// Capture: the filter holds a wrong hypothesis (error above this) for a while after it localized [m].
+constexpr double kCaptureErrorM = 20.0;
+
+// Longest time from t_from on during which err stays above thr (a lost or NaN estimate counts as
+// above) [s]; NaN when t_from is NaN (never localized).
+double LongestAbove(const std::vector<double>& t, const std::vector<double>& err, double t_from, double thr) {
+  if (!std::isfinite(t_from)) return NAN;
+  double longest = 0, start = NAN;
+  for (size_t i = 0; i < t.size(); ++i) {
+    if (t[i] < t_from) continue;
+    const bool above = !(err[i] <= thr);
+    if (above && std::isnan(start)) start = t[i];
+    if (!std::isnan(start)) longest = std::max(longest, t[i] - start);  // until the first frame below
+    if (!above) start = NAN;
+  }
+  return longest;
+}
 
 FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd, const std::vector<bool>& in_range) {
   FilterEval e;
@@ -165,6 +187,7 @@ FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd, const
     }
   }
   e.integrated = ComputeStats(pi, hi);
+  e.capture_s = LongestAbove(t, err, e.ttl_s, kCaptureErrorM);
   e.on_road = ComputeStats(po, ho);
   e.all_after_init = ComputeStats(pa, ha);
   e.in_range = ComputeStats(pr, hr);
@@ -191,7 +214,10 @@ struct EvalRun {
   EvalOptions opt;
   bool mono = false;
   std::string out_dir, log_path;
-  std::shared_ptr<const map::Map> m;
+  std::shared_ptr<const map::Map> m;  // the map the filter and the scenario get (cut by --unmap)
+  std::vector<UnmapStretch> unmap;
+  UnmapSummary unmap_summary;
+  std::vector<double> unmap_recover_s;  // per stretch: re-entry -> error < 5 m held 10 s [s]
   ScenarioSummary ss;
   EvalFilters ef;
   ReplayResult r;
@@ -275,6 +301,8 @@ void PrintTable(const EvalRun& x) {
     PrintRow(e.name + ": integrated, features in range", e.in_range);
     fmt::print("  {:<34s} time to localize {:.1f} s, re-inits {}, step p50 {:.3f} ms p99 {:.3f} ms\n", "",
                e.ttl_s, e.reinits, e.step_p50_ms, e.step_p99_ms);
+    fmt::print("  {:<34s} capture (longest stretch > {:.0f} m after localized) {:.1f} s\n", "", kCaptureErrorM,
+               e.capture_s);
     if (std::isfinite(e.scale_cover))
       fmt::print("  {:<34s} true scale over the last {:.0f} m (the filter's window) inside the {} on {:.1f} % of {}\n"
                  "  {:<34s} updates; over the last 20 m (runs ahead of the window when the scale moves): {:.1f} %\n",
@@ -307,6 +335,35 @@ double KidnapRecovery(const EvalRun& x) {
                ss.kidnap_jump_m, tk, kidnap_recovery_s);
   }
   return kidnap_recovery_s;
+}
+
+// --unmap: per stretch, from the first frame after it on which the truth is back within
+// kReentryRoadM of a (mapped) road until the error is < 5 m and stays so for 10 s (as the
+// kidnapping recovery); NaN when that never happens.
+void UnmapRecovery(EvalRun* x) {
+  constexpr double kReentryRoadM = 5.0;
+  const ReplayResult& r = x->r;
+  for (size_t k = 0; k < x->unmap.size(); ++k) {
+    const UnmapStretch& u = x->unmap[k];
+    size_t i0 = r.steps.size();
+    for (size_t i = 0; i < r.steps.size(); ++i)
+      if (r.steps[i].distance_m >= u.start_m + u.length_m &&
+          x->m->distance().Distance(r.steps[i].gt.x, r.steps[i].gt.y) <= kReentryRoadM) { i0 = i; break; }
+    std::vector<double> tt, ee, in_err;
+    for (size_t i = 0; i < r.steps.size(); ++i) {
+      if (i >= i0) { tt.push_back(r.steps[i].t_s); ee.push_back(x->evals[0].err[i]); }
+      const double d = r.steps[i].distance_m;
+      if (d >= u.start_m && d <= u.start_m + u.length_m && std::isfinite(x->evals[0].err[i]))
+        in_err.push_back(x->evals[0].err[i]);
+    }
+    const double t0 = i0 < r.steps.size() ? r.steps[i0].t_s : NAN;
+    const double rec = tt.empty() ? NAN : TimeToLocalize(tt, ee, 5.0, 10.0) - t0;
+    x->unmap_recover_s.push_back(rec);
+    const ErrorStats st = ComputeStats(in_err, {});
+    fmt::print("  unmapped {:.0f}-{:.0f} m: error inside mean {:.2f} m max {:.2f} m; back on the map at t = {:.1f} s "
+               "(error {:.1f} m), under 5 m (held 10 s) after {:.1f} s\n",
+               u.start_m, u.start_m + u.length_m, st.mean_m, st.max_m, t0, ee.empty() ? NAN : ee[0], rec);
+  }
 }
 
 // Fig. 2 (mono): the true scale against each filter's GGD mean +- 3 sd or UGD [a, b].
@@ -457,6 +514,13 @@ void PrintResultLine(const EvalRun& x) {
   j.Add("all_after_init_max_m", main.all_after_init.max_m);
   j.Add("vo_mean_m", vo.mean_m).Add("vo_max_m", vo.max_m).Add("pr_mean_m", pr.mean_m).Add("pr_median_m", pr.median_m);
   j.Add("step_p50_ms", main.step_p50_ms).Add("steps", static_cast<long long>(r.steps.size()));
+  j.Add("step_p99_ms", main.step_p99_ms).AddBool("localized", std::isfinite(main.ttl_s)).Add("capture_s", main.capture_s);
+  if (!x.unmap.empty()) {
+    double worst = 0;
+    for (double v : x.unmap_recover_s) worst = std::isfinite(v) && std::isfinite(worst) ? std::max(worst, v) : NAN;
+    j.Add("unmap_recover_s", worst).Add("unmap_driven_m", x.unmap_summary.driven_m);
+    j.Add("unmap_stretches", static_cast<long long>(x.unmap.size()));
+  }
   if (ss.frames > 0) j.Add("vo_t_rel_pct", ss.vo_t_rel_pct).Add("vo_r_rel_deg_per_m", ss.vo_r_rel_deg_per_m);
   j.Add("in_range_mean_m", main.in_range.mean_m).Add("in_range_frames", n_in_range);
   j.Add("features", fsp.features_csv.empty() ? std::string("osm") : fsp.features_csv);
@@ -508,12 +572,28 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
   const DrivePaths paths = DrivePathsFor(opt.data, opt.seq);
   x.m = LoadMapCached(paths.osm);
   const Drive drive = LoadDrive(opt.data, opt.seq, *x.m);
+  std::string osm = paths.osm;
+  if (!opt.unmap.empty()) {
+    // The filter (and the graph) load the cut extract; the scenario labels its place matches
+    // on-road from the cut map, as a place database built on that map would.
+    x.unmap = ParseUnmap(opt.unmap);
+    x.unmap_summary = WriteUnmappedOsm(paths.osm, *x.m, drive, x.unmap, opt.unmap_radius_m,
+                                       x.out_dir + fmt::format("/unmapped_{}.osm", opt.seq));
+    osm = x.unmap_summary.osm_path;
+    auto cut = LoadMapCached(osm);
+    const Eigen::Vector2d probe = drive.T_map_body.front().translation();
+    if ((cut->projection().Forward(x.m->projection().Reverse(probe)) - probe).norm() > 1e-3)
+      throw Error(osm + ": the cut extract's map frame differs from " + paths.osm + "'s");
+    x.m = cut;
+    fmt::print("  unmapped: {} stretch(es), {:.0f} m of the drive; {} highway ways cut within {:.0f} m of the path -> {}\n",
+               x.unmap.size(), x.unmap_summary.driven_m, x.unmap_summary.ways_cut, opt.unmap_radius_m, osm);
+  }
 
   // ---- the setup's config (checked before the scenario is generated) ----
   EvalConfigRequest q;
   q.config_path = opt.config.empty() ? DefaultEvalConfig(opt.mode) : opt.config;
   q.mode = opt.mode;
-  q.osm = paths.osm;
+  q.osm = osm;
   q.features_csv = opt.scenario.features_csv;
   q.seed = opt.scenario.seed;
   q.mono = x.mono;
@@ -546,6 +626,7 @@ void RunEval(const EvalOptions& opt, int* exit_code) {
   EvaluateRun(&x);
   PrintTable(x);
   x.kidnap_recovery_s = KidnapRecovery(x);
+  UnmapRecovery(&x);
   WriteOutputs(x);
   PrintResultLine(x);
   *exit_code = 0;
@@ -592,6 +673,13 @@ void RegisterEvalCli(cli::Cli& cli) {
                   "--init-pose: heading noise and uncertainty [deg] (default 2, or 0 with an exact pose)")
       ->check(CLI::NonNegativeNumber);
   AddScenarioOptions(cmd, &o->scenario, &o->vo);
+  cmd->add_option("--unmap", o->unmap,
+                  "Remove the map's roads along the drive from metre M of the ground-truth path for LEN metres\n"
+                  "(M,LEN; repeatable): the filter, the graph and the place database's on-road labels get the cut\n"
+                  "extract (written to the output folder as unmapped_<seq>.osm); RESULT adds unmap_recover_s");
+  cmd->add_option("--unmap-radius", o->unmap_radius_m,
+                  "--unmap: road points within this distance of the stretch's path are removed [m]")
+      ->check(CLI::PositiveNumber);
   cmd->callback([&cli, o] { RunEval(*o, &cli.exit_code); });
 }
 
