@@ -44,9 +44,14 @@ void RoadMcl::Reset() {
   ClearWindow();
   state_ = FilterState::kNotInitialized;
   mutual_disagree_ = 0;
+  off_map_ = false;
 }
 
-void RoadMcl::ClearWindow() { window_.Clear(); }
+// The window restarts, and with it the off-map test (road_mcl_offmap.cpp) of its tail.
+void RoadMcl::ClearWindow() {
+  window_.Clear();
+  off_map_ = false;
+}
 
 // ---------------------------------------------------------------------------------------------
 // Scale (GGD / UGD)
@@ -629,7 +634,7 @@ bool RoadMcl::InitFromFix(const PositionFix& fix, double scale_prior) {
 
 void RoadMcl::UpdateState(const FilterOutput& out) {
   const double pos_std = std::sqrt(std::max(0.0, out.cov(0, 0) + out.cov(1, 1)));
-  if (!on_road_) {
+  if (!on_road_ || off_map_) {
     state_ = FilterState::kOffRoad;
   } else if (out.mode_weight >= params_.ok_mode_weight && pos_std <= params_.ok_mode_std_m &&
              counters_.measurement_updates > 0) {
@@ -670,6 +675,7 @@ void RoadMcl::ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* ou
   if (place_ok) {
     if (on_road_ && !in.place.on_road) ClearWindow();  // the off-road part is not matched
     on_road_ = in.place.on_road;
+    if (on_road_ && off_map_) LeaveOffMap();  // a mapped place near the cloud: the road is back
     if (on_road_) AddPlaceAnchor(in.place.x, in.place.y);
   }
   // ---- extra measurement on the current poses (paper B's landmarks: pathmap window engine) ----
@@ -682,9 +688,11 @@ void RoadMcl::ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* ou
   if (in.has_fix && state_ != FilterState::kOk && !x_.empty()) AddFixLikelihood(in.fix);
   // ---- measurement (on road only, every update_spacing_m) ----
   if (on_road_ && window_.since_update_m() >= params_.update_spacing_m && window_.window_m() >= params_.min_window_m) {
-    MeasurementUpdate();
+    if (!OffMapCheck()) {
+      MeasurementUpdate();
+      out->measurement_applied = true;
+    }
     window_.MarkUpdated();
-    out->measurement_applied = true;
   }
   if (!on_road_) ClearWindow();
 }
@@ -712,12 +720,15 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
     }
   } else if (vo_ok) {
     // ---- prediction ----
-    const double nf = on_road_ ? 1.0 : params_.off_road_noise_factor;
+    const double nf = !on_road_ ? params_.off_road_noise_factor : off_map_ ? params_.off_map_noise_factor : 1.0;
     PredictParticles(dx, dy, dh, in.vo.cov, nf);
     window_.Append(dx, dy, dh, scale_mean_);
   }
 
-  ObserveRoad(in, place_ok, &out);
+  // The place's road label, unless it is an on-road one far from a cloud that is off the road or
+  // the map (road_mcl_offmap.cpp: an aliased match).
+  const bool label_ok = place_ok && PlaceLabelTrusted(in.place);
+  ObserveRoad(in, label_ok, &out);
   // Particles off the grid (counted, they keep the truncated cost).
   if (!x_.empty() && !field_.Inside(x_[0], y_[0])) ++counters_.out_of_map;
 
@@ -726,7 +737,7 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
   // Place injection after the estimate: the copies are judged by the next update, on the whole
   // window. Only for a match that disagrees with the estimate (a correct cloud is left alone),
   // and not on the step that initialised from this very match.
-  if (place_ok && on_road_ && in.place.on_road && !initialised_now && !x_.empty() &&
+  if (label_ok && on_road_ && in.place.on_road && !initialised_now && !off_map_ && !x_.empty() &&
       std::hypot(in.place.x - out.x, in.place.y - out.y) > params_.place_inject_min_m)
     InjectNearPlace(in.place.x, in.place.y);
 

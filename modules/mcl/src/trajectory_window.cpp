@@ -15,6 +15,18 @@ void TrajectoryWindow::Clear() {
   dirty_ = true;
 }
 
+void TrajectoryWindow::KeepLast(double length_m) {
+  size_t drop = 0;
+  while (drop + 1 < points_.size() && travel_m_ - points_[drop].travel_m > length_m) ++drop;
+  if (drop > 0) points_.erase(points_.begin(), points_.begin() + drop);
+  const double oldest_m = points_.empty() ? travel_m_ : points_.front().travel_m;
+  size_t old = 0;
+  while (old < anchors_.size() && anchors_[old].travel_m < oldest_m) ++old;
+  if (old > 0) anchors_.erase(anchors_.begin(), anchors_.begin() + old);
+  window_m_ = points_.empty() ? 0.0 : travel_m_ - points_.front().travel_m;
+  dirty_ = true;
+}
+
 void TrajectoryWindow::Append(double dx, double dy, double dheading, double scale) {
   const double c = std::cos(odo_h_), s = std::sin(odo_h_);
   odo_x_ += c * dx - s * dy;

@@ -21,6 +21,14 @@
 //    headings along the road tangent), or exhaustive over the whole map (baseline).
 //  - Off-road (place label): VO alone, inflated diffusion. Mutual check: re-initialise after
 //    mutual_check_count consecutive confident matches farther than mutual_check_eps_m.
+//  - Off the map (an extension, off with off_map_enter_m = 0; road_mcl_offmap.cpp): the filter
+//    itself notices that the vehicle drives where the map has no road, without a place label
+//    (sparse place recognition): when even the best particle cannot put the last off_map_tail_m of
+//    its trajectory on a road (mean truncated distance > off_map_enter_m), it carries on like
+//    paper A's off-road mode (no chamfer update, diffusion x off_map_noise_factor) and keeps the
+//    window growing; it takes the road again when off_map_return_fraction of the particles fit that
+//    tail to a road within off_map_return_m, and then matches only the tail (the off-map points
+//    leave the window). A confident on-road place match ends the off-map mode too.
 //  - Estimate: weighted mean of the dominant mode (heaviest spatial bin and its neighbourhood).
 //  - Place anchors (an extension of paper A, off with place_sigma_m = 0): the confident on-road
 //    place matches received while the window was driven are stored with the VO pose at that
@@ -144,6 +152,19 @@ struct RoadMclParams {
   // (2 place_sigma_m) left a paper B run stuck 5.5 m off after wrong first associations for 16 s
   // (00 seed 2, simulated features) and was no better on 52 paper A runs (means within 0.03 m).
   double place_inject_min_m = 0.0;
+  // ---- Off the map (road_mcl_offmap.cpp) ----
+  // Enter when the best particle's mean truncated road distance over the tail exceeds this [m]
+  // (0 = off). On the map the best of the cloud fits its tail within ~1 m (sigma_c 2 m covers the
+  // lane and map error); a tail that leaves the road's end costs x^2 / (2 L) after x metres, so
+  // 6 m is reached ~19 m after the mapped road ends for a 30 m tail.
+  double off_map_enter_m = 6.0;
+  double off_map_tail_m = 30.0;          // recent trajectory tested [m]
+  double off_map_return_m = 2.5;         // a particle's tail fits a road within this ... [m]
+  // ... and back on the map when this share of the particles fit: a cloud that dead-reckoned
+  // with the VO is centred on the true road, a parallel road tens of metres away holds a few
+  // percent of it [-].
+  double off_map_return_fraction = 0.1;
+  double off_map_noise_factor = 1.5;     // diffusion multiplier while off the map [-]
   uint64_t seed = 1;
 
   template <typename A>
@@ -210,6 +231,13 @@ void RoadMclParams::Serialize(A* a) {
   a->Visit("place_inject_fraction", &place_inject_fraction, "-", "share of particles moved to a place match (0 = off)", Between(0.0, 0.5));
   a->Visit("place_inject_sigma_m", &place_inject_sigma_m, "m", "spread of the injected particles about the match", Positive());
   a->Visit("place_inject_min_m", &place_inject_min_m, "m", "only matches farther than this from the estimate inject", NonNegative());
+  a->Visit("off_map_enter_m", &off_map_enter_m, "m",
+           "off the map when the best particle's tail is farther than this from the roads (0 = off)", NonNegative());
+  a->Visit("off_map_tail_m", &off_map_tail_m, "m", "recent trajectory tested for off-map / back on the map", Positive());
+  a->Visit("off_map_return_m", &off_map_return_m, "m", "a particle's tail fits a road within this", Positive());
+  a->Visit("off_map_return_fraction", &off_map_return_fraction, "-", "back on the map when this share of particles fit",
+           Fraction());
+  a->Visit("off_map_noise_factor", &off_map_noise_factor, "-", "diffusion multiplier while off the map", NonNegative());
   a->Visit("seed", &seed, "-", "random generator seed (lockstep replays are bit-identical)");
 }
 
@@ -270,6 +298,9 @@ class RoadMcl : public LocalizationFilter {
   double ugd_a() const { return ugd_a_; }
   double ugd_b() const { return ugd_b_; }
   FilterState state() const { return state_; }
+  /// Off the map by the filter's own test (off_map_enter_m), not by a place label.
+  bool off_map() const { return off_map_; }
+  int64_t off_map_entries() const { return off_map_entries_; }
   const RoadMclParams& params() const { return params_; }
 
  private:
@@ -290,6 +321,12 @@ class RoadMcl : public LocalizationFilter {
   void AddPlaceAnchor(double x_m, double y_m);
   void AddPlaceCosts(std::vector<double>* log_w) const;
   void InjectNearPlace(double x_m, double y_m);
+  // Off the map (road_mcl_offmap.cpp): whether this update opportunity is off the map (no
+  // chamfer update), switching the mode in and out; the tail costs.
+  bool OffMapCheck();
+  bool PlaceLabelTrusted(const PlaceMatch& place) const;
+  void TailCosts();
+  void LeaveOffMap();
   void EstimateScale();
   void RedrawScales();
   void ComputeEstimate(FilterOutput* out);
@@ -332,6 +369,10 @@ class RoadMcl : public LocalizationFilter {
   double ess_ = 0.0;
   FilterCounters counters_;
   FilterOutput last_;
+  // Off the map (road_mcl_offmap.cpp).
+  bool off_map_ = false;
+  int64_t off_map_entries_ = 0;
+  std::vector<float> tail_cost_;  // per particle [m]
 };
 
 }  // namespace maploc::mcl

@@ -32,6 +32,8 @@ class TrajectoryWindow {
 
   /// Drops the points and anchors; the window restarts at the current pose.
   void Clear();
+  /// Keeps only the points (and anchors) of the last length_m of travel, at least the newest one.
+  void KeepLast(double length_m);
   /// Integrates one VO increment [VO units, rad]; `scale` [m per VO unit] measures the travel.
   void Append(double dx, double dy, double dheading, double scale);
   /// Keeps a place match as an anchor at the current pose, at most one per anchor_spacing_m.
