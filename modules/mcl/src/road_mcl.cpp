@@ -672,10 +672,11 @@ void RoadMcl::MutualCheck(const PlaceMatch& place, FilterOutput* out) {
 // update_spacing_m).
 void RoadMcl::ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* out) {
   // ---- on/off-road from the place label (paper A §2.3) ----
-  if (place_ok) {
+  if (place_ok && params_.off_map_enter_m > 0) {
+    ObservePlaceLabel(in.place);  // the off-map mode takes the label (road_mcl_offmap.cpp)
+  } else if (place_ok) {
     if (on_road_ && !in.place.on_road) ClearWindow();  // the off-road part is not matched
     on_road_ = in.place.on_road;
-    if (on_road_ && off_map_) LeaveOffMap();  // a mapped place near the cloud: the road is back
     if (on_road_) AddPlaceAnchor(in.place.x, in.place.y);
   }
   // ---- extra measurement on the current poses (paper B's landmarks: pathmap window engine) ----

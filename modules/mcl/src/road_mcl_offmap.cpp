@@ -5,11 +5,14 @@
 // The test is on the recent part of the trajectory window, the "tail": every update opportunity
 // (update_spacing_m of travel) computes each particle's mean truncated road distance over the
 // tail points, T_i = (1/K_t) sum_k min(DT(m_k), tau), with the particle's own heading-rate bend.
-//  - On the map, the best particle's T is the lane offset plus map error (~1 m). Past the end of a
-//    mapped road no particle can keep its whole tail on a road (turning the tail onto another road
-//    costs the turn), so min_i T_i > off_map_enter_m means off the map: no chamfer update (it would
-//    drag the cloud onto whatever road lies beside the true path, the capture this mode prevents),
-//    diffusion x off_map_noise_factor, and the window keeps growing.
+//  - On the map, a converged cloud's weighted mean T is the lane offset plus map error (~1-2 m).
+//    Past the end of a mapped road the bulk of the cloud, centred on the true pose, has its tail
+//    running off the road; only its fringe that lags behind along the road fits. The weighted mean
+//    (not the best particle: the lagging fringe would hide the road's end while the updates drag
+//    the cloud back along the road) above off_map_enter_m means off the map: no chamfer update (it
+//    would drag the cloud onto whatever road lies beside or behind the true path, the capture this
+//    mode prevents), diffusion x off_map_noise_factor, and the window keeps growing.
+//  - An off-road place label enters the mode too, an on-road one near the estimate ends it.
 //  - Back on the map when a share off_map_return_fraction of the particles have T_i <
 //    off_map_return_m: the cloud dead-reckoned with the VO is centred near the true road, so a
 //    sizeable share of it fits that road, while a road tens of metres beside the path holds only
@@ -62,6 +65,19 @@ bool RoadMcl::PlaceLabelTrusted(const PlaceMatch& place) const {
   return std::hypot(place.x - last_.x, place.y - last_.y) <= params_.mutual_check_eps_m;
 }
 
+// With the off-map mode on, it replaces paper A's label-driven off-road mode: an off-road match
+// enters it (the window is kept, unlike paper A's, so that the tail test can find the road again
+// between sparse matches), an on-road one ends it and anchors the window.
+void RoadMcl::ObservePlaceLabel(const PlaceMatch& place) {
+  if (!place.on_road) {
+    if (!off_map_) ++off_map_entries_;
+    off_map_ = true;
+    return;
+  }
+  if (off_map_) LeaveOffMap();
+  AddPlaceAnchor(place.x, place.y);
+}
+
 void RoadMcl::LeaveOffMap() {
   off_map_ = false;
   window_.KeepLast(params_.off_map_tail_m);
@@ -72,8 +88,11 @@ bool RoadMcl::OffMapCheck() {
   if (window_.dirty()) window_.Rebuild(scale_mean_);
   TailCosts();
   if (!off_map_) {
-    const float best = *std::min_element(tail_cost_.begin(), tail_cost_.end());
-    if (best <= params_.off_map_enter_m) return false;
+    // Only a converged cloud: a spread one (initialising) has most of its tails off the roads.
+    if (state_ != FilterState::kOk) return false;
+    double sw = 0, sc = 0;
+    for (size_t i = 0; i < tail_cost_.size(); ++i) { sw += w_[i]; sc += w_[i] * tail_cost_[i]; }
+    if (!(sw > 0) || sc / sw <= params_.off_map_enter_m) return false;
     off_map_ = true;
     ++off_map_entries_;
     return true;

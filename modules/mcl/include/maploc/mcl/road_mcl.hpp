@@ -23,12 +23,14 @@
 //    mutual_check_count consecutive confident matches farther than mutual_check_eps_m.
 //  - Off the map (an extension, off with off_map_enter_m = 0; road_mcl_offmap.cpp): the filter
 //    itself notices that the vehicle drives where the map has no road, without a place label
-//    (sparse place recognition): when even the best particle cannot put the last off_map_tail_m of
-//    its trajectory on a road (mean truncated distance > off_map_enter_m), it carries on like
+//    (sparse place recognition): when the converged cloud cannot put the last off_map_tail_m of
+//    its trajectory on a road (weighted mean truncated distance > off_map_enter_m), it carries on like
 //    paper A's off-road mode (no chamfer update, diffusion x off_map_noise_factor) and keeps the
 //    window growing; it takes the road again when off_map_return_fraction of the particles fit that
 //    tail to a road within off_map_return_m, and then matches only the tail (the off-map points
-//    leave the window). A confident on-road place match ends the off-map mode too.
+//    leave the window). With it on, it also takes the place labels: an off-road match enters the
+//    mode (the window is kept, so the road's return is found without waiting for an on-road
+//    match), an on-road one near the estimate ends it.
 //  - Estimate: weighted mean of the dominant mode (heaviest spatial bin and its neighbourhood).
 //  - Place anchors (an extension of paper A, off with place_sigma_m = 0): the confident on-road
 //    place matches received while the window was driven are stored with the VO pose at that
@@ -153,11 +155,11 @@ struct RoadMclParams {
   // (00 seed 2, simulated features) and was no better on 52 paper A runs (means within 0.03 m).
   double place_inject_min_m = 0.0;
   // ---- Off the map (road_mcl_offmap.cpp) ----
-  // Enter when the best particle's mean truncated road distance over the tail exceeds this [m]
-  // (0 = off). On the map the best of the cloud fits its tail within ~1 m (sigma_c 2 m covers the
-  // lane and map error); a tail that leaves the road's end costs x^2 / (2 L) after x metres, so
-  // 6 m is reached ~19 m after the mapped road ends for a 30 m tail.
-  double off_map_enter_m = 6.0;
+  // Enter when the converged cloud's weighted mean truncated road distance over the tail exceeds
+  // this [m] (0 = off). On the map a correct tail costs ~1-2 m (sigma_c covers the lane and map
+  // error); a tail that leaves the road's end costs x^2 / (2 L) after x metres, so 4 m is reached
+  // ~15 m after the mapped road ends for a 30 m tail.
+  double off_map_enter_m = 4.0;
   double off_map_tail_m = 30.0;          // recent trajectory tested [m]
   double off_map_return_m = 2.5;         // a particle's tail fits a road within this ... [m]
   // ... and back on the map when this share of the particles fit: a cloud that dead-reckoned
@@ -325,6 +327,7 @@ class RoadMcl : public LocalizationFilter {
   // chamfer update), switching the mode in and out; the tail costs.
   bool OffMapCheck();
   bool PlaceLabelTrusted(const PlaceMatch& place) const;
+  void ObservePlaceLabel(const PlaceMatch& place);
   void TailCosts();
   void LeaveOffMap();
   void EstimateScale();
