@@ -18,11 +18,12 @@ bool RoadMclParams::Validate(std::string* error) const {
 std::vector<params::Preset<RoadMclParams>> RoadMclParams::Presets() {
   return {
       {"paper_a",
-       "paper A's filter (Yang et al.): place anchors, heading-rate bias and place injection off",
+       "paper A's filter (Yang et al.): place anchors, heading-rate bias, place injection and the off-map test off",
        [](RoadMclParams* p) {
          p->place_sigma_m = 0.0;
          p->heading_bias_std_rad_per_m = 0.0;
          p->place_inject_fraction = 0.0;
+         p->off_map_enter_m = 0.0;
        }},
   };
 }

@@ -166,7 +166,10 @@ struct RoadMclParams {
   // with the VO is centred on the true road, a parallel road tens of metres away holds a few
   // percent of it [-].
   double off_map_return_fraction = 0.1;
-  double off_map_noise_factor = 1.5;     // diffusion multiplier while off the map [-]
+  // Diffusion multiplier while off the map [-]: the prediction's own noise and heading-rate bias
+  // already cover the VO's drift; inflating it (1.5, 3) spread the cloud wider than the drift and
+  // made its mode jump (seed 1 of 00, 05, 07 with cut stretches, 1 and 0.1 Hz: 1.0 best).
+  double off_map_noise_factor = 1.0;
   uint64_t seed = 1;
 
   template <typename A>
