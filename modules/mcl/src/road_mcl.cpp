@@ -51,6 +51,7 @@ void RoadMcl::Reset() {
 void RoadMcl::ClearWindow() {
   window_.Clear();
   off_map_ = false;
+  rejoining_ = false;
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -16,8 +16,8 @@
 //  - Back on the map when a share off_map_return_fraction of the particles have T_i <
 //    off_map_return_m: the cloud dead-reckoned with the VO is centred near the true road, so a
 //    sizeable share of it fits that road, while a road tens of metres beside the path holds only
-//    the cloud's fringe. The window then keeps only the tail (the off-map points leave the
-//    chamfer cost) and the chamfer updates resume.
+//    the cloud's fringe. The window then keeps only its last off_map_rejoin_window_m (the off-map
+//    points leave the chamfer cost) and the chamfer updates resume.
 #include <algorithm>
 #include <cmath>
 
@@ -60,8 +60,10 @@ void RoadMcl::TailCosts() {
 // place on some mapped road). Taking it would end the off-road mode with a window that does not
 // belong to that road, and inject a tight cluster that becomes the spread cloud's mode. The
 // filter's mode stays as it is; the mutual check still counts the match.
+// The same holds after the filter took the road again until its cloud has converged (state OK).
 bool RoadMcl::PlaceLabelTrusted(const PlaceMatch& place) const {
-  if (!place.on_road || params_.off_map_enter_m <= 0 || (on_road_ && !off_map_) || x_.empty()) return true;
+  const bool off = !on_road_ || off_map_ || rejoining_;
+  if (!place.on_road || params_.off_map_enter_m <= 0 || !off || x_.empty()) return true;
   return std::hypot(place.x - last_.x, place.y - last_.y) <= params_.mutual_check_eps_m;
 }
 
@@ -80,11 +82,13 @@ void RoadMcl::ObservePlaceLabel(const PlaceMatch& place) {
 
 void RoadMcl::LeaveOffMap() {
   off_map_ = false;
-  window_.KeepLast(params_.off_map_tail_m);
+  rejoining_ = true;
+  window_.KeepLast(params_.off_map_rejoin_window_m);
 }
 
 bool RoadMcl::OffMapCheck() {
   if (params_.off_map_enter_m <= 0 || x_.empty()) return false;
+  if (state_ == FilterState::kOk) rejoining_ = false;
   if (window_.dirty()) window_.Rebuild(scale_mean_);
   TailCosts();
   if (!off_map_) {

@@ -27,7 +27,7 @@
 //    its trajectory on a road (weighted mean truncated distance > off_map_enter_m), it carries on like
 //    paper A's off-road mode (no chamfer update, diffusion x off_map_noise_factor) and keeps the
 //    window growing; it takes the road again when off_map_return_fraction of the particles fit that
-//    tail to a road within off_map_return_m, and then matches only the tail (the off-map points
+//    tail to a road within off_map_return_m, and then matches only the last off_map_rejoin_window_m (the off-map points
 //    leave the window). With it on, it also takes the place labels: an off-road match enters the
 //    mode (the window is kept, so the road's return is found without waiting for an on-road
 //    match), an on-road one near the estimate ends it.
@@ -166,6 +166,10 @@ struct RoadMclParams {
   // with the VO is centred on the true road, a parallel road tens of metres away holds a few
   // percent of it [-].
   double off_map_return_fraction = 0.1;
+  // Back on the map, the window keeps only this much of the tail [m]: when the fringe of the cloud
+  // that runs ahead fits first, the true tail still begins off the map, and matching all of it
+  // pulls the cloud ahead along the road (the mirror of the drag at the road's end).
+  double off_map_rejoin_window_m = 10.0;
   // Diffusion multiplier while off the map [-]: the prediction's own noise and heading-rate bias
   // already cover the VO's drift; inflating it (1.5, 3) spread the cloud wider than the drift and
   // made its mode jump (seed 1 of 00, 05, 07 with cut stretches, 1 and 0.1 Hz: 1.0 best).
@@ -242,6 +246,7 @@ void RoadMclParams::Serialize(A* a) {
   a->Visit("off_map_return_m", &off_map_return_m, "m", "a particle's tail fits a road within this", Positive());
   a->Visit("off_map_return_fraction", &off_map_return_fraction, "-", "back on the map when this share of particles fit",
            Fraction());
+  a->Visit("off_map_rejoin_window_m", &off_map_rejoin_window_m, "m", "window kept when the road is back", Positive());
   a->Visit("off_map_noise_factor", &off_map_noise_factor, "-", "diffusion multiplier while off the map", NonNegative());
   a->Visit("seed", &seed, "-", "random generator seed (lockstep replays are bit-identical)");
 }
@@ -377,6 +382,7 @@ class RoadMcl : public LocalizationFilter {
   FilterOutput last_;
   // Off the map (road_mcl_offmap.cpp).
   bool off_map_ = false;
+  bool rejoining_ = false;  // left the off-map mode, the cloud has not converged (state OK) since
   int64_t off_map_entries_ = 0;
   std::vector<float> tail_cost_;  // per particle [m]
 };
