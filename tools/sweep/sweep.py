@@ -178,6 +178,70 @@ def fmt(v):
     return str(v)
 
 
+def make_jobs(conds, drives, seeds, work, data):
+    """Every eval of the grid."""
+    jobs = []
+    for c in conds:
+        for seq in drives:
+            for seed in seeds:
+                args = list(c.get("args", [])) + list(c.get("drive_args", {}).get(seq, []))
+                out = os.path.join(work, c["name"], f"{seq}_seed{seed}")
+                jobs.append({"cond": c["name"], "seq": seq, "seed": seed, "args": args, "out": out,
+                             "data": ["--data", data] if data else []})
+    return jobs
+
+
+def print_rows(g, conds, drives, seeds, done):
+    """One row per condition x drive: each seed's figures, pass/fail per criterion."""
+    rows, all_pass = [], True
+    crit_keys = []
+    for c in conds:
+        for seq in drives:
+            for k in criteria_of(g, c, seq):
+                if k not in crit_keys:
+                    crit_keys.append(k)
+    head = f"{'condition':<22s} {'drive':<5s} " + " ".join(f"{k:>{max(12, 6 * len(seeds))}s}" for k in g["show"])
+    head += " | " + " ".join(f"{k[:14]:>14s}" for k in crit_keys)
+    print(f"\n  per seed ({'/'.join(str(s) for s in seeds)}); a criterion passes when every seed meets it\n")
+    print(head)
+    for c in conds:
+        for seq in drives:
+            runs = [j for j in done if j["cond"] == c["name"] and j["seq"] == seq]
+            crit = criteria_of(g, c, seq)
+            passes = {k: all(check(j["result"], k, *criteria_of(g, c, seq, j["seed"])[k]) for j in runs) for k in crit}
+            row_ok = all(passes.values()) and all(j["result"] is not None for j in runs)
+            all_pass = all_pass and row_ok
+            line = f"{c['name']:<22s} {seq:<5s} "
+            line += " ".join(f"{'/'.join(fmt((j['result'] or {}).get(k)) for j in runs):>{max(12, 6 * len(seeds))}s}"
+                             for k in g["show"])
+            line += " | " + " ".join(f"{('ok' if passes[k] else 'FAIL') + ' ' + crit[k][0] + fmt(crit[k][1]) if k in crit else '':>14s}"
+                                     for k in crit_keys)
+            print(line)
+            rows.append({"condition": c["name"], "seq": seq, "pass": row_ok,
+                         "criteria": {k: {"test": f"{crit[k][0]} {crit[k][1]}", "pass": passes[k]} for k in crit}})
+    return rows, all_pass
+
+
+def print_aggregates(g, conds, done):
+    """The aggregate criteria of each condition over its runs."""
+    all_pass = True
+    aggregates = []
+    for c in conds:
+        agg = dict(g["aggregate"])
+        agg.update(c.get("aggregate", {}))
+        for key, spec in agg.items():
+            stat, op, val = parse_test(spec, f"aggregate.{key}", with_stat=True)
+            runs = [j for j in done if j["cond"] == c["name"]]
+            vals = [float(j["result"][key]) if j["result"] and j["result"].get(key) is not None else math.inf for j in runs]
+            got = STATS[stat](vals) if vals else math.nan
+            ok = OPS[op](got, val)
+            all_pass = all_pass and ok
+            aggregates.append({"condition": c["name"], "key": key, "test": spec,
+                               "value": got if math.isfinite(got) else None, "pass": ok})
+            print(f"  {c['name']}: {stat} {key} over {len(vals)} runs = {fmt(got)} ({'ok' if ok else 'FAIL'} {op} {fmt(val)})")
+    return aggregates, all_pass
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("grid")
@@ -207,14 +271,7 @@ def main():
         if missing:
             die(f"{a.grid}: no condition {', '.join(missing)}")
         conds = [c for c in conds if c["name"] in want]
-    jobs = []
-    for c in conds:
-        for seq in drives:
-            for seed in seeds:
-                args = list(c.get("args", [])) + list(c.get("drive_args", {}).get(seq, []))
-                out = os.path.join(a.work, grid_name, c["name"], f"{seq}_seed{seed}")
-                jobs.append({"cond": c["name"], "seq": seq, "seed": seed, "args": args, "out": out,
-                             "data": ["--data", a.data] if a.data else []})
+    jobs = make_jobs(conds, drives, seeds, os.path.join(a.work, grid_name), a.data)
     print(f"sweep {a.grid}: {len(conds)} conditions x {len(drives)} drives x {len(seeds)} seeds "
           f"= {len(jobs)} evals, -j {a.j}" + (f"; {g['description']}" if g.get("description") else ""), flush=True)
     t0 = time.time()
@@ -222,46 +279,9 @@ def main():
         done = list(ex.map(lambda j: run_one(j, a.maploc, a.dry_run), jobs))
     if a.dry_run:
         return 0
-    rows, all_pass = [], True
-    crit_keys = []
-    for c in conds:
-        for seq in drives:
-            for k in criteria_of(g, c, seq):
-                if k not in crit_keys:
-                    crit_keys.append(k)
-    head = f"{'condition':<22s} {'drive':<5s} " + " ".join(f"{k:>{max(12, 6 * len(seeds))}s}" for k in g["show"])
-    head += " | " + " ".join(f"{k[:14]:>14s}" for k in crit_keys)
-    print(f"\n  per seed ({'/'.join(str(s) for s in seeds)}); a criterion passes when every seed meets it\n")
-    print(head)
-    for c in conds:
-        for seq in drives:
-            runs = [j for j in done if j["cond"] == c["name"] and j["seq"] == seq]
-            crit = criteria_of(g, c, seq)
-            passes = {k: all(check(j["result"], k, *criteria_of(g, c, seq, j["seed"])[k]) for j in runs) for k in crit}
-            row_ok = all(passes.values()) and all(j["result"] is not None for j in runs)
-            all_pass = all_pass and row_ok
-            line = f"{c['name']:<22s} {seq:<5s} "
-            line += " ".join(f"{'/'.join(fmt((j['result'] or {}).get(k)) for j in runs):>{max(12, 6 * len(seeds))}s}"
-                             for k in g["show"])
-            line += " | " + " ".join(f"{('ok' if passes[k] else 'FAIL') + ' ' + crit[k][0] + fmt(crit[k][1]) if k in crit else '':>14s}"
-                                     for k in crit_keys)
-            print(line)
-            rows.append({"condition": c["name"], "seq": seq, "pass": row_ok,
-                         "criteria": {k: {"test": f"{crit[k][0]} {crit[k][1]}", "pass": passes[k]} for k in crit}})
-    aggregates = []
-    for c in conds:
-        agg = dict(g["aggregate"])
-        agg.update(c.get("aggregate", {}))
-        for key, spec in agg.items():
-            stat, op, val = parse_test(spec, f"aggregate.{key}", with_stat=True)
-            runs = [j for j in done if j["cond"] == c["name"]]
-            vals = [float(j["result"][key]) if j["result"] and j["result"].get(key) is not None else math.inf for j in runs]
-            got = STATS[stat](vals) if vals else math.nan
-            ok = OPS[op](got, val)
-            all_pass = all_pass and ok
-            aggregates.append({"condition": c["name"], "key": key, "test": spec,
-                               "value": got if math.isfinite(got) else None, "pass": ok})
-            print(f"  {c['name']}: {stat} {key} over {len(vals)} runs = {fmt(got)} ({'ok' if ok else 'FAIL'} {op} {fmt(val)})")
+    rows, all_pass = print_rows(g, conds, drives, seeds, done)
+    aggregates, agg_pass = print_aggregates(g, conds, done)
+    all_pass = all_pass and agg_pass
     failed = sum(1 for j in done if j["result"] is None)
     print(f"\n  {len(done)} evals in {time.time() - t0:.0f} s ({failed} failed); outputs in {os.path.join(a.work, grid_name)}; "
           f"{'all criteria pass' if all_pass else 'some criteria FAIL'}")

@@ -93,82 +93,86 @@ std::vector<UnmapStretch> ParseUnmap(const std::vector<std::string>& specs) {
   return out;
 }
 
-UnmapSummary WriteUnmappedOsm(const std::string& osm_in, const map::Map& m, const Drive& drive,
-                              const std::vector<UnmapStretch>& stretches, double radius_m,
-                              const std::string& osm_out) {
-  UnmapSummary sum;
-  sum.osm_path = osm_out;
-  const Corridor cor = MakeCorridor(drive, stretches, radius_m);
-  if (cor.p.empty())
-    throw Error(fmt::format("--unmap: no frame of the drive ({:.0f} m long) lies in the stretches",
-                            drive.distance_m.empty() ? 0.0 : drive.distance_m.back()));
-  // Pass 1: every node's location and every highway way (the other objects are copied as read).
+namespace {
+
+// Pass 1: every node's location and every highway way (their ids' maxima for the new objects).
+struct Extract {
   std::unordered_map<osmium::object_id_type, osmium::Location> loc;
   std::vector<WayCopy> ways;
   osmium::object_id_type max_node = 0, max_way = 0;
+};
+
+Extract ReadExtract(const std::string& osm_in) {
+  Extract x;
   try {
     osmium::io::Reader reader(osm_in, osmium::osm_entity_bits::node | osmium::osm_entity_bits::way);
     while (osmium::memory::Buffer buf = reader.read()) {
       for (const osmium::Node& n : buf.select<osmium::Node>()) {
-        loc[n.id()] = n.location();
-        max_node = std::max(max_node, n.id());
+        x.loc[n.id()] = n.location();
+        x.max_node = std::max(x.max_node, n.id());
       }
       for (const osmium::Way& w : buf.select<osmium::Way>()) {
-        max_way = std::max(max_way, w.id());
+        x.max_way = std::max(x.max_way, w.id());
         if (!w.tags()["highway"]) continue;
         WayCopy c;
         c.id = w.id();
         for (const osmium::Tag& t : w.tags()) c.tags.emplace_back(t.key(), t.value());
         for (const osmium::NodeRef& r : w.nodes()) c.refs.push_back(r.ref());
-        ways.push_back(std::move(c));
+        x.ways.push_back(std::move(c));
       }
     }
     reader.close();
   } catch (const std::exception& e) {
     throw Error(osm_in + ": cannot read the OSM extract for --unmap: " + e.what());
   }
-  // Each highway way: subdivided near the corridor, the points inside it dropped, the rest kept
-  // as runs of >= 2 points (the first run keeps the way's id).
-  osmium::memory::Buffer nodes_out{1 << 16, osmium::memory::Buffer::auto_grow::yes};
-  osmium::memory::Buffer ways_out{1 << 16, osmium::memory::Buffer::auto_grow::yes};
-  osmium::object_id_type next_node = max_node + 1, next_way = max_way + 1;
-  auto xy = [&](const osmium::Location& l) { return m.projection().Forward({l.lat(), l.lon()}); };
-  for (const WayCopy& w : ways) {
+  return x;
+}
+
+// One highway way: subdivided near the corridor (new nodes into nodes_out), the points inside
+// it dropped, the rest kept as runs of >= 2 points (the first run keeps the way's id). Returns
+// whether the way lost a part.
+struct Cutter {
+  const Extract& x;
+  const Corridor& cor;
+  const map::Map& m;
+  osmium::memory::Buffer& nodes_out;
+  osmium::memory::Buffer& ways_out;
+  osmium::object_id_type next_node, next_way;
+
+  Eigen::Vector2d Xy(const osmium::Location& l) const { return m.projection().Forward({l.lat(), l.lon()}); }
+
+  // The points between two located nodes a, b (exclusive), every kSubdivideM near the corridor.
+  void Subdivide(const osmium::Location& la, const osmium::Location& lb,
+                 std::vector<std::pair<osmium::object_id_type, bool>>* pts) {
+    const Eigen::Vector2d a = Xy(la), b = Xy(lb);
+    const int n = static_cast<int>(std::ceil((b - a).norm() / kSubdivideM));
+    if (n <= 1 || !cor.MayTouch(a, b)) return;
+    for (int j = 1; j < n; ++j) {
+      const double f = static_cast<double>(j) / n;
+      const osmium::Location l(la.lon() + f * (lb.lon() - la.lon()), la.lat() + f * (lb.lat() - la.lat()));
+      osmium::builder::add_node(nodes_out, osmium::builder::attr::_id(next_node), osmium::builder::attr::_version(1),
+                                osmium::builder::attr::_location(l));
+      pts->emplace_back(next_node++, cor.Near(a + f * (b - a)));
+    }
+  }
+
+  bool Cut(const WayCopy& w) {
     std::vector<std::pair<osmium::object_id_type, bool>> pts;  // (node, inside the corridor)
-    bool any_cut = false;
     for (size_t k = 0; k < w.refs.size(); ++k) {
-      const auto it = loc.find(w.refs[k]);
-      if (it == loc.end() || !it->second.valid()) { pts.emplace_back(w.refs[k], false); continue; }
+      const auto it = x.loc.find(w.refs[k]);
+      if (it == x.loc.end() || !it->second.valid()) { pts.emplace_back(w.refs[k], false); continue; }
       if (k > 0) {
-        const auto prev = loc.find(w.refs[k - 1]);
-        if (prev != loc.end() && prev->second.valid()) {
-          const Eigen::Vector2d a = xy(prev->second), b = xy(it->second);
-          const int n = static_cast<int>(std::ceil((b - a).norm() / kSubdivideM));
-          if (n > 1 && cor.MayTouch(a, b)) {
-            for (int j = 1; j < n; ++j) {
-              const double f = static_cast<double>(j) / n;
-              const osmium::Location l(prev->second.lon() + f * (it->second.lon() - prev->second.lon()),
-                                       prev->second.lat() + f * (it->second.lat() - prev->second.lat()));
-              const bool in = cor.Near(a + f * (b - a));
-              osmium::builder::add_node(nodes_out, osmium::builder::attr::_id(next_node),
-                                        osmium::builder::attr::_version(1), osmium::builder::attr::_location(l));
-              pts.emplace_back(next_node++, in);
-              any_cut = any_cut || in;
-            }
-          }
-        }
+        const auto prev = x.loc.find(w.refs[k - 1]);
+        if (prev != x.loc.end() && prev->second.valid()) Subdivide(prev->second, it->second, &pts);
       }
-      const bool in = cor.Near(xy(it->second));
-      pts.emplace_back(w.refs[k], in);
-      any_cut = any_cut || in;
+      pts.emplace_back(w.refs[k], cor.Near(Xy(it->second)));
     }
     std::vector<std::vector<osmium::object_id_type>> runs(1);
+    bool any_cut = false;
     for (const auto& [id, in] : pts) {
-      if (in) {
-        if (!runs.back().empty()) runs.emplace_back();
-        continue;
-      }
-      runs.back().push_back(id);
+      any_cut = any_cut || in;
+      if (!in) runs.back().push_back(id);
+      else if (!runs.back().empty()) runs.emplace_back();
     }
     bool first = true;
     for (const auto& run : runs) {
@@ -178,9 +182,13 @@ UnmapSummary WriteUnmappedOsm(const std::string& osm_in, const map::Map& m, cons
       osmium::builder::add_way(ways_out, osmium::builder::attr::_id(id), osmium::builder::attr::_version(1),
                                osmium::builder::attr::_nodes(run), osmium::builder::attr::_tags(w.tags));
     }
-    if (any_cut) ++sum.ways_cut;
+    return any_cut;
   }
-  // Pass 2: copy the nodes, then the new nodes, the rewritten highways, the other ways.
+};
+
+// Pass 2: the nodes as read, the new nodes, the rewritten highways, the other ways as read.
+void WriteExtract(const std::string& osm_in, const std::string& osm_out, osmium::memory::Buffer nodes_out,
+                  osmium::memory::Buffer ways_out) {
   try {
     osmium::io::Header header;
     header.set("generator", "maploc --unmap");
@@ -201,6 +209,25 @@ UnmapSummary WriteUnmappedOsm(const std::string& osm_in, const map::Map& m, cons
   } catch (const std::exception& e) {
     throw Error(osm_out + ": cannot write the cut OSM extract: " + e.what());
   }
+}
+
+}  // namespace
+
+UnmapSummary WriteUnmappedOsm(const std::string& osm_in, const map::Map& m, const Drive& drive,
+                              const std::vector<UnmapStretch>& stretches, double radius_m,
+                              const std::string& osm_out) {
+  UnmapSummary sum;
+  sum.osm_path = osm_out;
+  const Corridor cor = MakeCorridor(drive, stretches, radius_m);
+  if (cor.p.empty())
+    throw Error(fmt::format("--unmap: no frame of the drive ({:.0f} m long) lies in the stretches",
+                            drive.distance_m.empty() ? 0.0 : drive.distance_m.back()));
+  const Extract x = ReadExtract(osm_in);
+  osmium::memory::Buffer nodes_out{1 << 16, osmium::memory::Buffer::auto_grow::yes};
+  osmium::memory::Buffer ways_out{1 << 16, osmium::memory::Buffer::auto_grow::yes};
+  Cutter cut{x, cor, m, nodes_out, ways_out, x.max_node + 1, x.max_way + 1};
+  for (const WayCopy& w : x.ways) sum.ways_cut += cut.Cut(w);
+  WriteExtract(osm_in, osm_out, std::move(nodes_out), std::move(ways_out));
   for (size_t i = 1; i < drive.T_map_body.size(); ++i) {
     const double d = drive.distance_m[i];
     for (const UnmapStretch& s : stretches)
