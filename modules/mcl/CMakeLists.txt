@@ -1,7 +1,7 @@
 # modules/mcl: algorithm core (maploc_mcl, no LCM), node adapter (maploc_mcl_node) and CLI commands,
 # evaluator and benchmarks (maploc_mcl_tools).
 maploc_add_library(maploc_mcl
-  SOURCES src/filter.cpp src/sampling.cpp src/road_field.cpp src/road_mcl.cpp src/road_mcl_global.cpp src/trajectory_window.cpp src/chamfer_kernels.cpp src/road_mcl_params.cpp src/road_mcl_factory.cpp
+  SOURCES src/filter.cpp src/sampling.cpp src/road_field.cpp src/road_mcl.cpp src/road_mcl_global.cpp src/road_mcl_offmap.cpp src/trajectory_window.cpp src/chamfer_kernels.cpp src/road_mcl_params.cpp src/road_mcl_factory.cpp
   DEPS maploc_common maploc_map Eigen3::Eigen)
 # The chamfer kernels promise bit-identical per-point terms on every path (chamfer_kernels.hpp):
 # no a*b+c contraction into FMA even when a build adds -march flags.
@@ -15,7 +15,7 @@ add_subdirectory(pathmap)
 maploc_add_adapter(maploc_mcl_node node SOURCES mcl_node.cpp
   DEPS maploc_runtime maploc_mcl maploc_mcl_pathmap maploc_map maploc_common_node maploc_lcmtypes)
 target_compile_definitions(maploc_mcl_node PRIVATE MAPLOC_HAVE_PATHMAP=1)
-maploc_add_adapter(maploc_mcl_tools tools SOURCES mcl_cli.cpp replay.cpp eval.cpp eval_config.cpp bench.cpp
+maploc_add_adapter(maploc_mcl_tools tools SOURCES mcl_cli.cpp replay.cpp eval.cpp eval_config.cpp bench.cpp unmap.cpp
   DEPS maploc_runtime maploc_mcl maploc_mcl_node maploc_mcl_pathmap maploc_mcl_pathmap_tools maploc_sim
        maploc_map maploc_common_node maploc_lcmtypes maploc_eval opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(maploc_mcl_tools PRIVATE MAPLOC_HAVE_PATHMAP=1)
@@ -28,3 +28,4 @@ maploc_add_test(mcl_chamfer_simd_test SOURCES test/chamfer_simd_test.cpp DEPS ma
 maploc_add_test(mcl_scenario_test SOURCES test/scenario_test.cpp DEPS maploc_mcl_tools)
 maploc_add_test(mcl_eval_test SOURCES test/eval_modules_test.cpp DEPS maploc_mcl_tools)
 maploc_add_test(mcl_global_test SOURCES test/global_search_test.cpp DEPS maploc_mcl maploc_runtime)
+maploc_add_test(mcl_offmap_test SOURCES test/offmap_test.cpp DEPS maploc_mcl_tools)

@@ -23,6 +23,16 @@
 //    from the trajectory's shape and hands over to the tracker.
 //  - Off-road (place label): VO alone, inflated diffusion. Mutual check: re-initialise after
 //    mutual_check_count consecutive confident matches farther than mutual_check_eps_m.
+//  - Off the map (an extension, off with off_map_enter_m = 0; road_mcl_offmap.cpp): the filter
+//    itself notices that the vehicle drives where the map has no road, without a place label
+//    (sparse place recognition): when the converged cloud cannot put the last off_map_tail_m of
+//    its trajectory on a road (weighted mean truncated distance > off_map_enter_m), it carries on like
+//    paper A's off-road mode (no chamfer update, diffusion x off_map_noise_factor) and keeps the
+//    window growing; it takes the road again when off_map_return_fraction of the particles fit that
+//    tail to a road within off_map_return_m, and then matches only the last off_map_rejoin_window_m (the off-map points
+//    leave the window). With it on, it also takes the place labels: an off-road match enters the
+//    mode (the window is kept, so the road's return is found without waiting for an on-road
+//    match), an on-road one near the estimate ends it.
 //  - Estimate: weighted mean of the dominant mode (heaviest spatial bin and its neighbourhood).
 //  - Place anchors (an extension of paper A, off with place_sigma_m = 0): the confident on-road
 //    place matches received while the window was driven are stored with the VO pose at that
@@ -181,6 +191,29 @@ struct RoadMclParams {
   double global_jitter_rad = 0.01;      // std of its heading jitter [rad]
   double global_ok_mode_weight = 0.95;  // the search decides when one mode holds this much weight [-]
   double global_chamfer_sigma_m = 2.0;  // sigma_c of the search's window likelihood [m]
+  // ---- Off the map (road_mcl_offmap.cpp) ----
+  // Enter when the converged cloud's weighted mean truncated road distance over the tail exceeds
+  // this [m] (0 = off). On the map a correct tail costs ~1-2 m (sigma_c covers the lane and map
+  // error); a tail that leaves the road's end costs x^2 / (2 L) after x metres, so 4 m is reached
+  // ~15 m after the mapped road ends for a 30 m tail. Off by default: with 4 m on, the default
+  // setting (1 Hz, full maps) changed on 09 seed 3 (mean 1.80 -> 2.16 m: a one-frame 277 m jump at
+  // 29 s broke the time to localize) while 00 05 07 and 09 seeds 1-2 stayed within 0.01 m;
+  // tools/sweep/unmap.toml runs it with 4.
+  double off_map_enter_m = 0.0;
+  double off_map_tail_m = 30.0;          // recent trajectory tested [m]
+  double off_map_return_m = 2.5;         // a particle's tail fits a road within this ... [m]
+  // ... and back on the map when this share of the particles fit: a cloud that dead-reckoned
+  // with the VO is centred on the true road, a parallel road tens of metres away holds a few
+  // percent of it [-].
+  double off_map_return_fraction = 0.1;
+  // Back on the map, the window keeps only this much of the tail [m]: when the fringe of the cloud
+  // that runs ahead fits first, the true tail still begins off the map, and matching all of it
+  // pulls the cloud ahead along the road (the mirror of the drag at the road's end).
+  double off_map_rejoin_window_m = 10.0;
+  // Diffusion multiplier while off the map [-]: the prediction's own noise and heading-rate bias
+  // already cover the VO's drift; inflating it (1.5, 3) spread the cloud wider than the drift and
+  // made its mode jump (seed 1 of 00, 05, 07 with cut stretches, 1 and 0.1 Hz: 1.0 best).
+  double off_map_noise_factor = 1.0;
   uint64_t seed = 1;
 
   template <typename A>
@@ -267,6 +300,14 @@ void RoadMclParams::Serialize(A* a) {
   a->Visit("global_jitter_rad", &global_jitter_rad, "rad", "heading jitter of a resampled copy while searching", NonNegative());
   a->Visit("global_chamfer_sigma_m", &global_chamfer_sigma_m, "m", "sigma_c of the search's window likelihood", Positive());
   a->Visit("global_ok_mode_weight", &global_ok_mode_weight, "-", "the search decides when one mode holds this weight", Fraction());
+  a->Visit("off_map_enter_m", &off_map_enter_m, "m",
+           "off the map when the best particle's tail is farther than this from the roads (0 = off)", NonNegative());
+  a->Visit("off_map_tail_m", &off_map_tail_m, "m", "recent trajectory tested for off-map / back on the map", Positive());
+  a->Visit("off_map_return_m", &off_map_return_m, "m", "a particle's tail fits a road within this", Positive());
+  a->Visit("off_map_return_fraction", &off_map_return_fraction, "-", "back on the map when this share of particles fit",
+           Fraction());
+  a->Visit("off_map_rejoin_window_m", &off_map_rejoin_window_m, "m", "window kept when the road is back", Positive());
+  a->Visit("off_map_noise_factor", &off_map_noise_factor, "-", "diffusion multiplier while off the map", NonNegative());
   a->Visit("seed", &seed, "-", "random generator seed (lockstep replays are bit-identical)");
 }
 
@@ -327,6 +368,9 @@ class RoadMcl : public LocalizationFilter {
   double ugd_a() const { return ugd_a_; }
   double ugd_b() const { return ugd_b_; }
   FilterState state() const { return state_; }
+  /// Off the map by the filter's own test (off_map_enter_m), not by a place label.
+  bool off_map() const { return off_map_; }
+  int64_t off_map_entries() const { return off_map_entries_; }
   const RoadMclParams& params() const { return params_; }
   /// Hypotheses of the map-wide search (0 when it is not running).
   size_t global_hypotheses() const { return global_.tx.size(); }
@@ -349,6 +393,13 @@ class RoadMcl : public LocalizationFilter {
   void AddPlaceAnchor(double x_m, double y_m);
   void AddPlaceCosts(std::vector<double>* log_w) const;
   void InjectNearPlace(double x_m, double y_m);
+  // Off the map (road_mcl_offmap.cpp): whether this update opportunity is off the map (no
+  // chamfer update), switching the mode in and out; the tail costs.
+  bool OffMapCheck();
+  bool PlaceLabelTrusted(const PlaceMatch& place) const;
+  void ObservePlaceLabel(const PlaceMatch& place);
+  void TailCosts();
+  void LeaveOffMap();
   void EstimateScale();
   void RedrawScales();
   void ComputeEstimate(FilterOutput* out);
@@ -429,6 +480,11 @@ class RoadMcl : public LocalizationFilter {
   double ess_ = 0.0;
   FilterCounters counters_;
   FilterOutput last_;
+  // Off the map (road_mcl_offmap.cpp).
+  bool off_map_ = false;
+  bool rejoining_ = false;  // left the off-map mode, the cloud has not converged (state OK) since
+  int64_t off_map_entries_ = 0;
+  std::vector<float> tail_cost_;  // per particle [m]
 };
 
 }  // namespace maploc::mcl
