@@ -1,7 +1,7 @@
 # modules/mcl: algorithm core (maploc_mcl, no LCM), node adapter (maploc_mcl_node) and CLI commands,
 # evaluator and benchmarks (maploc_mcl_tools).
 maploc_add_library(maploc_mcl
-  SOURCES src/filter.cpp src/sampling.cpp src/road_field.cpp src/road_mcl.cpp src/trajectory_window.cpp src/chamfer_kernels.cpp src/road_mcl_params.cpp src/road_mcl_factory.cpp
+  SOURCES src/filter.cpp src/sampling.cpp src/road_field.cpp src/road_mcl.cpp src/road_mcl_hypotheses.cpp src/trajectory_window.cpp src/chamfer_kernels.cpp src/road_mcl_params.cpp src/road_mcl_factory.cpp
   DEPS maploc_common maploc_map Eigen3::Eigen)
 # The chamfer kernels promise bit-identical per-point terms on every path (chamfer_kernels.hpp):
 # no a*b+c contraction into FMA even when a build adds -march flags.

@@ -46,7 +46,10 @@ void RoadMcl::Reset() {
   mutual_disagree_ = 0;
 }
 
-void RoadMcl::ClearWindow() { window_.Clear(); }
+void RoadMcl::ClearWindow() {
+  window_.Clear();
+  ClearHypotheses();  // they are judged on the window
+}
 
 // ---------------------------------------------------------------------------------------------
 // Scale (GGD / UGD)
@@ -104,11 +107,9 @@ void RoadMcl::RedrawScales() {
 // Initialisation
 // ---------------------------------------------------------------------------------------------
 
-bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool heading_known,
-                            double scale_prior, double sigma_m) {
+bool RoadMcl::CollectPlaceCells(double px, double py, double sigma) {
   // Candidate road cells within 3 sigma of the place, weighted by the Gaussian of the place
   // uncertainty (paper A: "only the nearby on-road area will be considered").
-  const double sigma = sigma_m > 0.0 ? sigma_m : params_.init_sigma_m;
   const double r = 3.0 * sigma;
   const double res = field_.resolution_m;
   const int ix0 = static_cast<int>(std::floor((px - r - field_.x0_m) / res));
@@ -116,8 +117,8 @@ bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool hea
   const int ix1 = static_cast<int>(std::ceil((px + r - field_.x0_m) / res));
   const int iy1 = static_cast<int>(std::ceil((py + r - field_.y0_m) / res));
   const float on_road = static_cast<float>(params_.init_on_road_cell_factor * res);
-  std::vector<Eigen::Vector2d> cells;
-  std::vector<double> cum;
+  place_cells_.clear();
+  place_cum_.clear();
   double total = 0;
   const double inv2s2 = 1.0 / (2.0 * sigma * sigma);
   for (int iy = std::max(iy0, 0); iy <= std::min(iy1, field_.height - 1); ++iy)
@@ -126,11 +127,36 @@ bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool hea
       const Eigen::Vector2d c = field_.CellCentre(ix, iy);
       const double d2 = (c - Eigen::Vector2d(px, py)).squaredNorm();
       if (d2 > r * r) continue;
-      cells.push_back(c);
+      place_cells_.push_back(c);
       total += std::exp(-d2 * inv2s2);
-      cum.push_back(total);
+      place_cum_.push_back(total);
     }
-  if (cells.empty()) {
+  return !place_cells_.empty();
+}
+
+void RoadMcl::DrawNearPlace(double place_heading, bool heading_known, float* x, float* y, float* h) {
+  const double res = field_.resolution_m;
+  const double u = u01_(rng_) * place_cum_.back();
+  const size_t k = std::min<size_t>(std::lower_bound(place_cum_.begin(), place_cum_.end(), u) - place_cum_.begin(),
+                                    place_cells_.size() - 1);
+  const double cx = place_cells_[k].x() + (u01_(rng_) - 0.5) * res;
+  const double cy = place_cells_[k].y() + (u01_(rng_) - 0.5) * res;
+  double tangent = field_.tangent_heading_rad ? field_.tangent_heading_rad(cx, cy) : 0.0;
+  // The vehicle is parallel to the road: tangent or tangent + pi. With a known driving
+  // direction take the one within 90 deg of it, else both with equal probability.
+  if (heading_known) {
+    if (std::cos(tangent - place_heading) < 0) tangent += M_PI;
+  } else if (u01_(rng_) < 0.5) {
+    tangent += M_PI;
+  }
+  *x = static_cast<float>(cx);
+  *y = static_cast<float>(cy);
+  *h = static_cast<float>(WrapAngle(tangent + params_.init_heading_sigma_rad * n01_(rng_)));
+}
+
+bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool heading_known,
+                            double scale_prior, double sigma_m) {
+  if (!CollectPlaceCells(px, py, sigma_m > 0.0 ? sigma_m : params_.init_sigma_m)) {
     ++counters_.out_of_map;
     return false;
   }
@@ -139,22 +165,7 @@ bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool hea
   x_.resize(n); y_.resize(n); h_.resize(n); s_.resize(n); b_.resize(n); w_.assign(n, 1.0f / n);
   for (size_t i = 0; i < n; ++i) {
     b_[i] = static_cast<float>(params_.heading_bias_std_rad_per_m * n01_(rng_));
-    const double u = u01_(rng_) * total;
-    const size_t k = std::min<size_t>(std::lower_bound(cum.begin(), cum.end(), u) - cum.begin(),
-                                      cells.size() - 1);
-    const double cx = cells[k].x() + (u01_(rng_) - 0.5) * res;
-    const double cy = cells[k].y() + (u01_(rng_) - 0.5) * res;
-    double tangent = field_.tangent_heading_rad ? field_.tangent_heading_rad(cx, cy) : 0.0;
-    // The vehicle is parallel to the road: tangent or tangent + pi. With a known driving
-    // direction take the one within 90 deg of it, else both with equal probability.
-    if (heading_known) {
-      if (std::cos(tangent - place_heading) < 0) tangent += M_PI;
-    } else if (u01_(rng_) < 0.5) {
-      tangent += M_PI;
-    }
-    x_[i] = static_cast<float>(cx);
-    y_[i] = static_cast<float>(cy);
-    h_[i] = static_cast<float>(WrapAngle(tangent + params_.init_heading_sigma_rad * n01_(rng_)));
+    DrawNearPlace(place_heading, heading_known, &x_[i], &y_[i], &h_[i]);
     s_[i] = static_cast<float>(SampleScale());
   }
   ClearWindow();
@@ -410,6 +421,7 @@ bool RoadMcl::MeasurementUpdate() {
   log_w_.resize(x_.size());
   for (size_t i = 0; i < x_.size(); ++i) log_w_[i] = -static_cast<double>(costs_[i]) * costs_[i] * inv;
   AddPlaceCosts(&log_w_);
+  if (!hyps_.empty()) main_window_score_ = LogMeanExp(log_w_.data(), log_w_.size());
   if (pending_log_w_.size() == x_.size())
     for (size_t i = 0; i < x_.size(); ++i) log_w_[i] += pending_log_w_[i];
   double lmax = -std::numeric_limits<double>::infinity();
@@ -683,6 +695,7 @@ void RoadMcl::ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* ou
   // ---- measurement (on road only, every update_spacing_m) ----
   if (on_road_ && window_.since_update_m() >= params_.update_spacing_m && window_.window_m() >= params_.min_window_m) {
     MeasurementUpdate();
+    ScoreHypotheses();
     window_.MarkUpdated();
     out->measurement_applied = true;
   }
@@ -714,6 +727,7 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
     // ---- prediction ----
     const double nf = on_road_ ? 1.0 : params_.off_road_noise_factor;
     PredictParticles(dx, dy, dh, in.vo.cov, nf);
+    PredictHypotheses(dx, dy, dh, in.vo.cov, nf);
     window_.Append(dx, dy, dh, scale_mean_);
   }
 
@@ -725,15 +739,22 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
   ess_ = EffectiveSampleSize(w_);
   // Place injection after the estimate: the copies are judged by the next update, on the whole
   // window. Only for a match that disagrees with the estimate (a correct cloud is left alone),
-  // and not on the step that initialised from this very match.
+  // and not on the step that initialised from this very match. With the place hypotheses on,
+  // a match beyond mutual_check_eps_m starts a hypothesis instead: copies injected there would
+  // form a mode of the main cloud that a look-alike window can carry for a while.
+  const double place_e = std::hypot(in.place.x - out.x, in.place.y - out.y);
   if (place_ok && on_road_ && in.place.on_road && !initialised_now && !x_.empty() &&
-      std::hypot(in.place.x - out.x, in.place.y - out.y) > params_.place_inject_min_m)
+      place_e > params_.place_inject_min_m &&
+      (params_.hypothesis_particles == 0 || place_e <= params_.mutual_check_eps_m))
     InjectNearPlace(in.place.x, in.place.y);
 
   UpdateState(out);
   out.state = state_;
-  // ---- mutual check: place vs metric estimate (paper A §2.3) ----
-  if (place_ok && !params_.exhaustive_init) MutualCheck(in.place, &out);
+  // ---- mutual check: place vs metric estimate (paper A §2.3), or the place hypotheses ----
+  if (params_.hypothesis_particles > 0)
+    StepHypotheses(in, place_ok && !params_.exhaustive_init, initialised_now, &out);
+  else if (place_ok && !params_.exhaustive_init)
+    MutualCheck(in.place, &out);
 
   out.scale_mean = mono_ ? scale_mean_ : 1.0;
   out.scale_std = scale_std_;

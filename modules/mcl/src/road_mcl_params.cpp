@@ -18,11 +18,13 @@ bool RoadMclParams::Validate(std::string* error) const {
 std::vector<params::Preset<RoadMclParams>> RoadMclParams::Presets() {
   return {
       {"paper_a",
-       "paper A's filter (Yang et al.): place anchors, heading-rate bias and place injection off",
+       "paper A's filter (Yang et al.): place anchors, heading-rate bias, place injection and place hypotheses off "
+       "(the mutual check re-initialises)",
        [](RoadMclParams* p) {
          p->place_sigma_m = 0.0;
          p->heading_bias_std_rad_per_m = 0.0;
          p->place_inject_fraction = 0.0;
+         p->hypothesis_particles = 0;
        }},
   };
 }

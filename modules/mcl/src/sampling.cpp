@@ -58,4 +58,15 @@ void LowVarianceResample(const std::vector<float>& w, double u01, std::vector<in
   }
 }
 
+double LogMeanExp(const double* l, size_t n) {
+  double lmax = -std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < n; ++i)
+    if (std::isfinite(l[i])) lmax = std::max(lmax, l[i]);
+  if (!std::isfinite(lmax)) return -std::numeric_limits<double>::infinity();
+  double sum = 0.0;
+  for (size_t i = 0; i < n; ++i)
+    if (std::isfinite(l[i])) sum += std::exp(l[i] - lmax);
+  return lmax + std::log(sum / static_cast<double>(n));
+}
+
 }  // namespace maploc::mcl

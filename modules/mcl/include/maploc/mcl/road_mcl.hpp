@@ -29,6 +29,16 @@
 //    log w_i = -C_i^2/(2 sc^2) + sum_m log(exp(-d_im^2/(2 sp^2)) + f) (robust to aliasing: a wrong
 //    match far from every particle shifts all weights equally). This removes the along-track drift
 //    that the road shape cannot observe on long straights.
+//  - Place hypotheses (an extension, off with hypothesis_particles = 0: the mutual check then
+//    re-initialises): a confident on-road match far from the estimate does not move the filter;
+//    it starts a small particle set at the place (road_mcl_hypotheses.cpp). A particle already
+//    implies its whole window in the map, so the candidate is scored at once on the same window
+//    (chamfer + anchors) as the main cloud, propagated with the same VO and resampled within
+//    itself. The filter switches to it only when its window score leads the main cloud's by a
+//    margin over a travelled span and a later match at another database node lands on it (a
+//    burst that repeats one look-alike node is one piece of evidence, not several); a candidate
+//    far behind or long unsupported is dropped. At a sparse rate an aliased first match alike:
+//    the next correct match starts a candidate that the window and the later matches confirm.
 //  - Heading-rate bias (an extension, off with heading_bias_std_rad_per_m = 0): VO heading drifts
 //    at a slowly varying rate beta [rad/m] (scenario.hpp's error model; real VO alike), which bends
 //    the whole window so no rigid transform fits a straight road. Each particle also carries beta:
@@ -144,6 +154,27 @@ struct RoadMclParams {
   // (2 place_sigma_m) left a paper B run stuck 5.5 m off after wrong first associations for 16 s
   // (00 seed 2, simulated features) and was no better on 52 paper A runs (means within 0.03 m).
   double place_inject_min_m = 0.0;
+  // ---- Place hypotheses (road_mcl_hypotheses.cpp) ----
+  // Particles per candidate (0 = off: the mutual check re-initialises at the place instead).
+  // 200: ~10 % of the main cloud's chamfer work per candidate; a candidate only needs to find
+  // the best fit of its window near one place.
+  int hypothesis_particles = 200;      // [-]
+  int max_hypotheses = 4;              // candidates alive at once [-]
+  // Lead of the candidate's window log-likelihood (log-mean-exp over its particles) over the
+  // main cloud's needed to count towards a switch: one place anchor explained that the other
+  // misses is log((1 + f) / f) = 3.0 at f = 0.05 [-].
+  double hypothesis_switch_margin = 3.0;
+  double hypothesis_switch_m = 30.0;   // travel over which the lead must hold [m]
+  // A candidate this far behind the main cloud is dropped: about three anchors it misses that
+  // the main cloud explains [-].
+  double hypothesis_drop_margin = 10.0;
+  // A later match at another database node within this of the candidate's mean supports it
+  // (aliased matches fall >= 50 m from the truth in the scenario, a correct one within ~5 m) [m].
+  double hypothesis_support_m = 15.0;
+  int hypothesis_min_support = 1;      // supporting matches needed to switch [-]
+  // A candidate without support after this much travel is dropped: one match spacing at 0.1 Hz
+  // and urban speed (~100 m) and the window length again [m].
+  double hypothesis_max_age_m = 250.0;
   uint64_t seed = 1;
 
   template <typename A>
@@ -210,6 +241,18 @@ void RoadMclParams::Serialize(A* a) {
   a->Visit("place_inject_fraction", &place_inject_fraction, "-", "share of particles moved to a place match (0 = off)", Between(0.0, 0.5));
   a->Visit("place_inject_sigma_m", &place_inject_sigma_m, "m", "spread of the injected particles about the match", Positive());
   a->Visit("place_inject_min_m", &place_inject_min_m, "m", "only matches farther than this from the estimate inject", NonNegative());
+  a->Visit("hypothesis_particles", &hypothesis_particles, "-",
+           "particles per place hypothesis (0 = off: the mutual check re-initialises)", Between(0, 1e5));
+  a->Visit("max_hypotheses", &max_hypotheses, "-", "place hypotheses alive at once", Between(1, 64));
+  a->Visit("hypothesis_switch_margin", &hypothesis_switch_margin, "-",
+           "window log-likelihood lead of a hypothesis over the main cloud that counts towards a switch", NonNegative());
+  a->Visit("hypothesis_switch_m", &hypothesis_switch_m, "m", "travel over which the lead must hold", NonNegative());
+  a->Visit("hypothesis_drop_margin", &hypothesis_drop_margin, "-",
+           "a hypothesis this far behind the main cloud is dropped", Positive());
+  a->Visit("hypothesis_support_m", &hypothesis_support_m, "m",
+           "a later match at another node within this of a hypothesis supports it", Positive());
+  a->Visit("hypothesis_min_support", &hypothesis_min_support, "-", "supporting matches needed to switch", AtLeast(0));
+  a->Visit("hypothesis_max_age_m", &hypothesis_max_age_m, "m", "an unsupported hypothesis is dropped after this travel", Positive());
   a->Visit("seed", &seed, "-", "random generator seed (lockstep replays are bit-identical)");
 }
 
@@ -296,6 +339,20 @@ class RoadMcl : public LocalizationFilter {
   double ScalePrior(const OdometryIncrement& vo) const;
   void InitScale(double prior);
   double SampleScale();
+  // Place sampling shared by InitFromPlace and the hypotheses: the road cells within 3 sigma of
+  // a place (place_cells_, place_cum_; false when none) and one pose drawn from them.
+  bool CollectPlaceCells(double px, double py, double sigma);
+  void DrawNearPlace(double place_heading, bool heading_known, float* x, float* y, float* h);
+  // Place hypotheses (road_mcl_hypotheses.cpp).
+  void StepHypotheses(const FilterInput& in, bool place_ok, bool initialised_now, FilterOutput* out);
+  void ObservePlaceHypotheses(const PlaceMatch& place, const FilterOutput& est);
+  void SpawnHypothesis(const PlaceMatch& place);
+  void PredictHypotheses(double dx, double dy, double dheading, const Eigen::Matrix3d& cov, double noise_factor);
+  void ScoreHypotheses();
+  void SwitchToHypothesis(size_t k);
+  void DropHypothesis(size_t k);
+  void SwapHypothesisArrays();
+  void ClearHypotheses();
 
   RoadMclParams params_;
   RoadField field_;
@@ -332,6 +389,25 @@ class RoadMcl : public LocalizationFilter {
   double ess_ = 0.0;
   FilterCounters counters_;
   FilterOutput last_;
+
+  std::vector<Eigen::Vector2d> place_cells_;  // CollectPlaceCells
+  std::vector<double> place_cum_;
+  // Place hypotheses: hypothesis k owns particles [k M, (k + 1) M) of the h*_ arrays (M =
+  // hypothesis_particles), swapped into x_ ... b_ for the shared loops.
+  struct Hypothesis {
+    int origin_node = -1;        // database node of the match that started it
+    int support = 0;             // later matches at other nodes that landed on it
+    double start_travel_m = 0;   // window_.travel_m() at its start
+    double lead_since_m = -1;    // travel when its lead over the main cloud began (-1: none)
+    double score = 0;            // last window score minus the main cloud's [-]
+    double mx = 0, my = 0;       // particle mean [m]
+  };
+  std::vector<Hypothesis> hyps_;
+  std::vector<float> hx_, hy_, hh_, hs_, hb_, hw_, hcosts_;
+  std::vector<double> hlog_w_;
+  std::vector<int> hidx_;
+  double main_window_score_ = 0;  // log-mean-exp of the main cloud's window likelihood
+  int switch_to_ = -1;            // the hypothesis ScoreHypotheses chose (-1: none)
 };
 
 }  // namespace maploc::mcl

@@ -29,6 +29,10 @@ double EffectiveSampleSize(const std::vector<float>& weights_normalised);
 /// (and sets uniform weights) when every log-weight is -inf or NaN.
 bool NormaliseLogWeights(const std::vector<double>& log_w, std::vector<float>* w);
 
+/// log((1/n) sum exp(l_i)) over l[0, n) (max-subtracted), the log of a particle set's mean
+/// likelihood; -inf when n = 0 or no term is finite.
+double LogMeanExp(const double* l, size_t n);
+
 /// Low-variance (systematic) resampling (Thrun, Probabilistic Robotics, Table 4.4): one random
 /// offset r in [0, 1/N), pointers r + m/N. `u01` is the offset in [0, 1) (scaled by 1/N here) so
 /// tests can pass a fixed value. Returns the selected source index per output slot.
