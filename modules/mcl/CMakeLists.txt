@@ -27,3 +27,4 @@ maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp test/road_mcl_extensions
 maploc_add_test(mcl_chamfer_simd_test SOURCES test/chamfer_simd_test.cpp DEPS maploc_mcl maploc_map)
 maploc_add_test(mcl_scenario_test SOURCES test/scenario_test.cpp DEPS maploc_mcl_tools)
 maploc_add_test(mcl_eval_test SOURCES test/eval_modules_test.cpp DEPS maploc_mcl_tools)
+maploc_add_test(mcl_hypotheses_test SOURCES test/road_mcl_hypotheses_test.cpp DEPS maploc_mcl_tools)
