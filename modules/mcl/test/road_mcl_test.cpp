@@ -239,6 +239,7 @@ TEST_CASE("mutual check re-initialises after n consecutive disagreeing places", 
   p.num_particles = 500;
   p.mutual_check_eps_m = 25.0;
   p.mutual_check_count = 3;
+  p.hypothesis_particles = 0;  // the mutual check is the re-initialisation without place hypotheses
   RoadMcl mcl(p, road.field);
   std::mt19937_64 rng(9);
   FilterInput in;
