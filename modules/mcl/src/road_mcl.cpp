@@ -245,7 +245,12 @@ void RoadMcl::SetWindow(const std::vector<Eigen::Vector2f>& q) { window_.SetBody
 
 void RoadMcl::AddPlaceAnchor(double x_m, double y_m) {
   if (params_.place_sigma_m <= 0) return;
-  window_.AddAnchor(x_m, y_m);
+  // With the place hypotheses on, a match far from the estimate (the last one) is spaced apart
+  // from the others only: an aliased match does not take the anchor slot of the next correct one,
+  // and it still scores the hypotheses (all particles of the main cloud get its floor alike).
+  const bool far = params_.hypothesis_particles > 0 && last_.state != FilterState::kNotInitialized &&
+                   std::hypot(x_m - last_.x, y_m - last_.y) > params_.mutual_check_eps_m;
+  window_.AddAnchor(x_m, y_m, far ? 1 : 0);
 }
 
 void RoadMcl::InjectNearPlace(double px, double py) {

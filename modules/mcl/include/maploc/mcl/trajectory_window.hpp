@@ -34,8 +34,10 @@ class TrajectoryWindow {
   void Clear();
   /// Integrates one VO increment [VO units, rad]; `scale` [m per VO unit] measures the travel.
   void Append(double dx, double dy, double dheading, double scale);
-  /// Keeps a place match as an anchor at the current pose, at most one per anchor_spacing_m.
-  void AddAnchor(double x_m, double y_m);
+  /// Keeps a place match as an anchor at the current pose, at most one per anchor_spacing_m of
+  /// its spacing class (0 or 1; the filter keeps matches far from its estimate in class 1, so an
+  /// aliased one does not take the slot of the next correct one).
+  void AddAnchor(double x_m, double y_m, int spacing_class = 0);
   /// Recomputes the body-frame points, bends and anchor positions (call when dirty()).
   void Rebuild(double scale);
   /// Replaces the body-frame points by `q_body` [VO units] (tests, benchmarks): a rigid window.
@@ -74,6 +76,7 @@ class TrajectoryWindow {
   double odo_x_ = 0, odo_y_ = 0, odo_h_ = 0;  // integrated VO pose [VO units, rad]
   double since_point_m_ = 0, since_update_m_ = 0, window_m_ = 0;
   double travel_m_ = 0;
+  double last_anchor_m_[2] = {-1e300, -1e300};  // travel at the last anchor of each spacing class
 };
 
 }  // namespace maploc::mcl
