@@ -172,9 +172,11 @@ struct RoadMclParams {
   // (aliased matches fall >= 50 m from the truth in the scenario, a correct one within ~5 m) [m].
   double hypothesis_support_m = 15.0;
   int hypothesis_min_support = 1;      // supporting matches needed to switch [-]
-  // A candidate without support after this much travel is dropped: one match spacing at 0.1 Hz
-  // and urban speed (~100 m) and the window length again [m].
-  double hypothesis_max_age_m = 250.0;
+  // A candidate without support after this much travel is dropped. At 0.1 Hz and 11 m/s (09)
+  // matches come 110 m apart; with 30 % aliasing the next correct one after the candidate's is
+  // often two or three matches later: 250 m dropped the candidate before it (09 seed 3 never
+  // localized); 500 m outlasts three spacings and a window length [m].
+  double hypothesis_max_age_m = 500.0;
   uint64_t seed = 1;
 
   template <typename A>
