@@ -24,12 +24,14 @@ bool RoadMclParams::Validate(std::string* error) const {
 std::vector<params::Preset<RoadMclParams>> RoadMclParams::Presets() {
   return {
       {"paper_a",
-       "paper A's filter (Yang et al.): place anchors, heading-rate bias, place injection and the off-map test off",
+       "paper A's filter (Yang et al.): place anchors, heading-rate bias, place injection, the off-map test and place "
+       "hypotheses off (the mutual check re-initialises)",
        [](RoadMclParams* p) {
          p->place_sigma_m = 0.0;
          p->heading_bias_std_rad_per_m = 0.0;
          p->place_inject_fraction = 0.0;
          p->off_map_enter_m = 0.0;
+         p->hypothesis_particles = 0;
        }},
   };
 }
