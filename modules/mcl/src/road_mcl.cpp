@@ -718,6 +718,30 @@ void RoadMcl::ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* ou
   if (!on_road_) ClearWindow();
 }
 
+// Place injection after the estimate: the copies are judged by the next update, on the whole
+// window. Only for a match that disagrees with the estimate (a correct cloud is left alone), and
+// (the caller) not on the step that initialised from this very match. With the place hypotheses
+// on, a match beyond mutual_check_eps_m starts a hypothesis instead: copies injected there would
+// form a mode of the main cloud that a look-alike window can carry for a while.
+void RoadMcl::MaybeInjectNearPlace(const PlaceMatch& place, const FilterOutput& out) {
+  if (!on_road_ || !place.on_road || off_map_ || x_.empty()) return;
+  const double place_e = std::hypot(place.x - out.x, place.y - out.y);
+  if (place_e <= params_.place_inject_min_m) return;
+  if (params_.hypothesis_particles > 0 && place_e > params_.mutual_check_eps_m) return;
+  InjectNearPlace(place.x, place.y);
+}
+
+// The filter's scale, road, resampling and counter fields of a step's output.
+void RoadMcl::FillOutput(FilterOutput* out) const {
+  out->scale_mean = mono_ ? scale_mean_ : 1.0;
+  out->scale_std = scale_std_;
+  out->on_road = on_road_;
+  out->ess = ess_;
+  out->reinit_count = reinit_count_;
+  out->num_particles = static_cast<int32_t>(x_.size());
+  out->counters = counters_;
+}
+
 // The per-step loop (algorithms.md §3.5b, paper A Fig. 1).
 FilterOutput RoadMcl::Update(const FilterInput& in) {
   FilterOutput out = last_;
@@ -765,16 +789,7 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
 
   ComputeEstimate(&out);
   ess_ = EffectiveSampleSize(w_);
-  // Place injection after the estimate: the copies are judged by the next update, on the whole
-  // window. Only for a match that disagrees with the estimate (a correct cloud is left alone),
-  // and not on the step that initialised from this very match. With the place hypotheses on,
-  // a match beyond mutual_check_eps_m starts a hypothesis instead: copies injected there would
-  // form a mode of the main cloud that a look-alike window can carry for a while.
-  const double place_e = std::hypot(in.place.x - out.x, in.place.y - out.y);
-  if (label_ok && on_road_ && in.place.on_road && !initialised_now && !off_map_ && !x_.empty() &&
-      place_e > params_.place_inject_min_m &&
-      (params_.hypothesis_particles == 0 || place_e <= params_.mutual_check_eps_m))
-    InjectNearPlace(in.place.x, in.place.y);
+  if (label_ok && !initialised_now) MaybeInjectNearPlace(in.place, out);
 
   UpdateState(out);
   out.state = state_;
@@ -784,13 +799,7 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
   else if (place_ok && !params_.exhaustive_init)
     MutualCheck(in.place, &out);
 
-  out.scale_mean = mono_ ? scale_mean_ : 1.0;
-  out.scale_std = scale_std_;
-  out.on_road = on_road_;
-  out.ess = ess_;
-  out.reinit_count = reinit_count_;
-  out.num_particles = static_cast<int32_t>(x_.size());
-  out.counters = counters_;
+  FillOutput(&out);
   last_ = out;
   return out;
 }

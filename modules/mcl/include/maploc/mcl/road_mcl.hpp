@@ -438,6 +438,8 @@ class RoadMcl : public LocalizationFilter {
   void AddPlaceAnchor(double x_m, double y_m);
   void AddPlaceCosts(std::vector<double>* log_w) const;
   void InjectNearPlace(double x_m, double y_m);
+  void MaybeInjectNearPlace(const PlaceMatch& place, const FilterOutput& out);
+  void FillOutput(FilterOutput* out) const;
   // Off the map (road_mcl_offmap.cpp): whether this update opportunity is off the map (no
   // chamfer update), switching the mode in and out; the tail costs.
   bool OffMapCheck();
