@@ -1,7 +1,11 @@
 // The graph node in the lockstep runtime on a generated log (VO_DELTA + POSE_MCL).
 #include <atomic>
+#include <cstdio>
 #include <fstream>
 #include <random>
+#include <string>
+
+#include <unistd.h>
 
 #include <catch2/catch.hpp>
 
@@ -163,10 +167,11 @@ struct FeatureRun {
 // 60 s at 10 Hz and 1 m/s on a straight road with surveyed poles every 10 m, 5 m left and right;
 // the filter is off by a constant (0.6, -0.5) m (a correlated error the priors cannot average
 // away); the tracker reports every pole within 15 m at 0.1 m noise in the odometry frame.
+// Its files carry the process id: ctest runs the test cases that call it as parallel processes.
 FeatureRun RunWithFeatures(bool with_features, const std::string& extra_keys = "") {
-  const std::string dir = std::string(MAPLOC_BINARY_DIR) + "/tests/";
-  const std::string log = dir + "graph_node_features_in.lcm";
-  const std::string csv = dir + "graph_node_features.csv";
+  const std::string dir = std::string(MAPLOC_BINARY_DIR) + "/tests/graph_node_" + std::to_string(getpid()) + "_";
+  const std::string log = dir + "features_in.lcm";
+  const std::string csv = dir + "features.csv";
   const SE2 T0(300, -40, 0.3);
   std::vector<Eigen::Vector2d> poles;
   for (int k = 0; k < 7; ++k) {
@@ -233,7 +238,7 @@ FeatureRun RunWithFeatures(bool with_features, const std::string& extra_keys = "
   RunOptions opt;
   opt.mode = RunOptions::Mode::kLockstep;
   opt.replay_log = log;
-  opt.record_path = dir + "graph_node_features_out.lcm";
+  opt.record_path = dir + "features_out.lcm";
   opt.progress = false;
   opt.quiet = true;
   std::atomic<bool> stop{false};
@@ -265,6 +270,7 @@ FeatureRun RunWithFeatures(bool with_features, const std::string& extra_keys = "
     REQUIRE(last_update.track_id[k] == fid - 500);  // matched to its own pole
     if (std::hypot(last_update.x[k] - f.x(), last_update.y[k] - f.y()) < 1e-6) ++out.fixed_on_features;
   }
+  for (const std::string& f : {log, csv, opt.record_path}) std::remove(f.c_str());
   return out;
 }
 
