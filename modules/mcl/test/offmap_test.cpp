@@ -7,6 +7,9 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <system_error>
+
+#include <unistd.h>
 
 #include "maploc/common/build_paths.hpp"
 #include "maploc/map/map.hpp"
@@ -25,10 +28,18 @@ const std::string kData = std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_07_drive
 const std::string kOsm = kData + "/kitti_gps_osm_karlsruhe/osm/kitti_07.osm";
 constexpr double kStartM = 200.0, kLengthM = 250.0, kRadiusM = 12.0;
 
+// One folder per process (ctest runs this file's test cases as parallel processes, and each
+// writes the cut extract), removed when the process ends.
 std::string WorkDir() {
-  const fs::path d = fs::path(MAPLOC_BINARY_DIR) / "mcl_offmap_test_data";
-  fs::create_directories(d);
-  return d.string();
+  static const struct Dir {
+    fs::path d = fs::path(MAPLOC_BINARY_DIR) / ("mcl_offmap_test_data_" + std::to_string(getpid()));
+    Dir() { fs::create_directories(d); }
+    ~Dir() {
+      std::error_code ec;
+      fs::remove_all(d, ec);
+    }
+  } dir;
+  return dir.d.string();
 }
 
 struct CutDrive {
