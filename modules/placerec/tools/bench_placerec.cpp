@@ -96,17 +96,7 @@ double g_last_wall_ms = 0;  // wall-clock median of the last MedianMs (includes 
 // Median thread-CPU time of fn() over `repeats` calls [ms]; the wall median goes to g_last_wall_ms.
 template <typename F>
 double MedianMs(int repeats, F&& fn, std::vector<double>* all = nullptr) {
-  std::vector<double> t, w;
-  for (int i = 0; i < repeats; ++i) {
-    const double c0 = ThreadCpuNowMs();
-    Stopwatch sw;
-    fn(i);
-    w.push_back(sw.ElapsedMs());
-    t.push_back(ThreadCpuNowMs() - c0);
-  }
-  if (all) *all = t;
-  g_last_wall_ms = Percentile(w, 50);
-  return Percentile(t, 50);
+  return MedianCpuMs(repeats, fn, &g_last_wall_ms, all);
 }
 
 // Streaming read of the descriptor array with the same instruction (psadbw against a zero

@@ -66,7 +66,7 @@ std::vector<double> NegL1(const std::vector<uint8_t>& qd, const std::vector<uint
 
 }  // namespace
 
-double MedianCpuMs(int repeats, const std::function<void(int)>& fn, double* wall_ms) {
+double MedianCpuMs(int repeats, const std::function<void(int)>& fn, double* wall_ms, std::vector<double>* all_cpu_ms) {
   std::vector<double> t, w;
   for (int i = 0; i < repeats; ++i) {
     const double c0 = ThreadCpuNowMs();
@@ -76,6 +76,7 @@ double MedianCpuMs(int repeats, const std::function<void(int)>& fn, double* wall
     t.push_back(ThreadCpuNowMs() - c0);
   }
   if (wall_ms) *wall_ms = Percentile(w, 50);
+  if (all_cpu_ms) *all_cpu_ms = t;
   return Percentile(t, 50);
 }
 

@@ -14,7 +14,8 @@
 namespace maploc::placerec {
 
 /// Median thread-CPU time of fn(i) over `repeats` calls [ms]; *wall_ms gets the wall median.
-double MedianCpuMs(int repeats, const std::function<void(int)>& fn, double* wall_ms = nullptr);
+double MedianCpuMs(int repeats, const std::function<void(int)>& fn, double* wall_ms = nullptr,
+                   std::vector<double>* all_cpu_ms = nullptr);
 
 /// A database of `nodes` x `cameras` made from real descriptors (n_src x B, one camera each):
 /// place p = k / 4 draws one source frame r_c per camera (a hash of p and c); node k, camera c
