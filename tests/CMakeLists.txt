@@ -1,6 +1,8 @@
 # Integration and end-to-end replay tests (module tests live in modules/<name>/test/).
 add_library(maploc_catch_main STATIC catch_main.cpp)
 target_link_libraries(maploc_catch_main PUBLIC Catch2::Catch2)
+# Helpers shared by the test executables (maploc/testing/...).
+target_include_directories(maploc_catch_main PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # GCC 12 with sanitizers reports a maybe-uninitialized false positive inside <regex> of Catch2.
 target_compile_options(maploc_catch_main PRIVATE -Wno-maybe-uninitialized)
 

@@ -12,18 +12,10 @@
 #include "maploc/runtime/module.hpp"
 #include "maploc/stereo_frame_t.hpp"
 
-namespace {
-std::atomic<long> g_allocs{0};
-std::atomic<bool> g_counting{false};
-}  // namespace
+#include "maploc/testing/count_new.hpp"
 
-void* operator new(std::size_t n) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocs.fetch_add(1);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }  // NOLINT: pairs with the malloc above
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+using maploc::testing::g_allocs;
+using maploc::testing::g_counting;
 
 namespace {
 using namespace maploc::runtime;
