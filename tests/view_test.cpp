@@ -10,6 +10,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <string>
+#include <system_error>
 #include <thread>
 
 #include <fmt/format.h>
@@ -232,8 +234,10 @@ std::string Get(const std::string& target, const std::string& headers = "") {
   return "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n" + headers + "\r\n";
 }
 
+// Its log lives in a folder of its own process: ctest runs the test cases that use it as parallel
+// processes, and each writes the log.
 struct ServerFixture {
-  fs::path dir = fs::path(MAPLOC_BINARY_DIR) / "tests" / "view";
+  fs::path dir = fs::path(MAPLOC_BINARY_DIR) / "tests" / ("view_" + std::to_string(getpid()));
   std::unique_ptr<view::ViewServer> server;
   std::thread serving;
   int port = -1;
@@ -257,6 +261,8 @@ struct ServerFixture {
   ~ServerFixture() {
     server->Stop();
     serving.join();
+    std::error_code ec;
+    fs::remove_all(dir, ec);
   }
 };
 
