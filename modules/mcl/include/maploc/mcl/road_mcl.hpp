@@ -200,7 +200,13 @@ struct RoadMclParams {
   double global_jitter_m = 0.5;         // std of the position jitter of a resampled copy [m]
   double global_jitter_rad = 0.01;      // std of its heading jitter [rad]
   double global_ok_mode_weight = 0.95;  // the search decides when one mode holds this much weight [-]
-  double global_chamfer_sigma_m = 2.0;  // sigma_c of the search's window likelihood [m]
+  // sigma_c of the search's window likelihood [m]. Sharper than the tracker's 2 m: every update
+  // multiplies the window likelihood into the resampled cloud, so sigma sets how fast a mode that
+  // fits better gains weight, and the search is information-limited (a look-alike corner 100-500 m
+  // away fits until a turn tells them apart). Map-only, seeds 1-3 of 00 05 07 09: 2.0 median time
+  // to localise 36.7 s; 1.5 32.6 s, every OK on the right road; 1.25 and 1.0 lost the truth and
+  // said OK on a wrong road (00 seed 3; 05 seed 1).
+  double global_chamfer_sigma_m = 1.5;
   // ---- Off the map (road_mcl_offmap.cpp) ----
   // Enter when the converged cloud's weighted mean truncated road distance over the tail exceeds
   // this [m] (0 = off). On the map a correct tail costs ~1-2 m (sigma_c covers the lane and map
