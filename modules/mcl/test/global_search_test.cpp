@@ -95,6 +95,9 @@ TEST_CASE("without place matches, prior or fix the filter localises from the who
     // eval's time to localize starts at the filter's first OK (error < 10 m held 30 s from then).
     REQUIRE(std::isfinite(ttl));
     CHECK(ttl <= t_bound);
+    // The search says OK only on the right road: on its first OK frame the estimate is already
+    // within the localisation threshold (10 m), not on a look-alike corner hundreds of metres off.
+    CHECK(ResultValue(out, "first_ok_error_m") < 10.0);
     // After the decision the tracker holds the error under the localisation threshold (10 m) for
     // the rest of the drive, and the mean within 3 sigma_c of the window likelihood (a cloud
     // whose mean cost exceeds that carries < e^-4.5 of a fitting one's weight).
@@ -104,5 +107,6 @@ TEST_CASE("without place matches, prior or fix the filter localises from the who
   SECTION("the search off: never localised") {
     const std::string out = Eval("search_off", {"--param", "road.global_init=false"});
     CHECK(std::isnan(ResultValue(out, "time_to_localize_s")));
+    CHECK(std::isnan(ResultValue(out, "first_ok_error_m")));
   }
 }

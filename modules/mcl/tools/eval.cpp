@@ -116,6 +116,7 @@ struct FilterEval {
   ErrorStats integrated, on_road, all_after_init;
   ErrorStats in_range;  // integrated frames with >= 1 map feature within lm_range_m of the truth
   double ttl_s = NAN;
+  double first_ok_error_m = NAN;  // error on the first frame the filter reports OK (NaN: never OK) [m]
   double capture_s = NAN;  // longest stretch with error > kCaptureErrorM from ttl_s on [s]
   int reinits = 0;
   double step_p50_ms = 0, step_p99_ms = 0;
@@ -163,6 +164,7 @@ FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd, const
   std::vector<double> err_ttl = err;
   bool seen_ok = false;
   for (size_t i = 0; i < err_ttl.size(); ++i) {
+    if (!seen_ok && r.steps[i].out[fi].state == FilterState::kOk) e.first_ok_error_m = err[i];
     seen_ok = seen_ok || r.steps[i].out[fi].state == FilterState::kOk;
     if (!seen_ok) err_ttl[i] = NAN;
   }
@@ -509,7 +511,7 @@ void PrintResultLine(const EvalRun& x) {
   j.Add("mean_m", main.integrated.mean_m).Add("median_m", main.integrated.median_m).Add("max_m", main.integrated.max_m);
   j.Add("rmse_m", main.integrated.rmse_m);
   j.Add("heading_mean_deg", main.integrated.heading_mean_deg);
-  j.Add("reinits", main.reinits).Add("time_to_localize_s", main.ttl_s);
+  j.Add("reinits", main.reinits).Add("time_to_localize_s", main.ttl_s).Add("first_ok_error_m", main.first_ok_error_m);
   j.Add("on_road_mean_m", main.on_road.mean_m).Add("all_after_init_mean_m", main.all_after_init.mean_m);
   j.Add("all_after_init_max_m", main.all_after_init.max_m);
   j.Add("vo_mean_m", vo.mean_m).Add("vo_max_m", vo.max_m).Add("pr_mean_m", pr.mean_m).Add("pr_median_m", pr.median_m);
