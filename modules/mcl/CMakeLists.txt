@@ -2,6 +2,7 @@
 # evaluator and benchmarks (maploc_mcl_tools).
 maploc_add_library(maploc_mcl
   SOURCES src/filter.cpp src/sampling.cpp src/road_field.cpp src/road_mcl.cpp src/road_mcl_global.cpp src/road_mcl_hypotheses.cpp src/road_mcl_offmap.cpp
+          src/road_mcl_anchors.cpp
           src/trajectory_window.cpp src/chamfer_kernels.cpp src/road_mcl_params.cpp src/road_mcl_factory.cpp
   DEPS maploc_common maploc_map Eigen3::Eigen)
 # The chamfer kernels promise bit-identical per-point terms on every path (chamfer_kernels.hpp):
@@ -23,7 +24,8 @@ target_compile_definitions(maploc_mcl_tools PRIVATE MAPLOC_HAVE_PATHMAP=1)
 # bench mcl times every chamfer kernel (a private header of the core).
 target_include_directories(maploc_mcl_tools PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 
-maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp test/road_mcl_extensions_test.cpp test/vo_bridge_test.cpp
+maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp test/road_mcl_extensions_test.cpp test/road_mcl_anchors_test.cpp
+  test/vo_bridge_test.cpp
   DEPS maploc_mcl maploc_runtime)
 maploc_add_test(mcl_chamfer_simd_test SOURCES test/chamfer_simd_test.cpp DEPS maploc_mcl maploc_map)
 maploc_add_test(mcl_scenario_test SOURCES test/scenario_test.cpp DEPS maploc_mcl_tools)

@@ -36,7 +36,7 @@ RoadMcl::RoadMcl(const RoadMclParams& params, const RoadField& field)
   if (!field_.valid()) throw Error("RoadMcl: the road distance map is empty");
   x_.reserve(params_.num_particles);
   last_.state = FilterState::kNotInitialized;
-
+  FarAnchorsConfigure();  // long-lived place anchors (road_mcl_anchors.cpp)
 }
 
 void RoadMcl::Reset() {
@@ -47,6 +47,7 @@ void RoadMcl::Reset() {
   mutual_disagree_ = 0;
   GlobalClear();
   off_map_ = false;
+  FarAnchorsClear();
 }
 
 // The window restarts, and with it the off-map test (road_mcl_offmap.cpp) of its tail and the
@@ -258,6 +259,7 @@ void RoadMcl::AddPlaceAnchor(double x_m, double y_m) {
   const bool far = params_.hypothesis_particles > 0 && last_.state != FilterState::kNotInitialized &&
                    std::hypot(x_m - last_.x, y_m - last_.y) > params_.mutual_check_eps_m;
   window_.AddAnchor(x_m, y_m, far ? 1 : 0);
+  FarAnchorsAdd();  // kept beyond the window (road_mcl_anchors.cpp)
 }
 
 void RoadMcl::InjectNearPlace(double px, double py) {
@@ -285,7 +287,8 @@ void RoadMcl::InjectNearPlace(double px, double py) {
 
 void RoadMcl::AddPlaceCosts(std::vector<double>* log_w) const {
   // log(exp(-d^2 / (2 sp^2)) + f) per anchor: the particle's transformed past pose m = t + s R q
-  // against the matched place.
+  // against the matched place; then the anchors kept beyond the window (road_mcl_anchors.cpp).
+  AddFarAnchorCosts(log_w);
   const std::vector<float>& ax = window_.ax();
   const std::vector<float>& ay = window_.ay();
   const std::vector<float>& ajx = window_.ajx();
@@ -425,6 +428,7 @@ void RoadMcl::ComputeChamferCosts(std::vector<float>* costs) const {
 bool RoadMcl::MeasurementUpdate() {
   if (x_.empty()) return false;
   if (window_.dirty()) window_.Rebuild(scale_mean_);
+  FarAnchorsRebuild();
   ComputeChamferCosts(&costs_);
   // log w = -C^2 / (2 sigma_c^2): the window likelihood replaces the previous weight (the
   // trajectory window already carries the history; multiplying overlapping windows would count
@@ -690,6 +694,7 @@ void RoadMcl::MutualCheck(const PlaceMatch& place, FilterOutput* out) {
 // (paper B's landmarks: pathmap window engine) and the chamfer update (on road only, every
 // update_spacing_m).
 void RoadMcl::ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* out) {
+  FarAnchorsRecordPath();  // the VO path back to the kept anchors (road_mcl_anchors.cpp)
   // ---- on/off-road from the place label (paper A §2.3) ----
   if (place_ok && params_.off_map_enter_m > 0) {
     ObservePlaceLabel(in.place);  // the off-map mode takes the label (road_mcl_offmap.cpp)

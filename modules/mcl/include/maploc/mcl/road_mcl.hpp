@@ -41,6 +41,12 @@
 //    log w_i = -C_i^2/(2 sc^2) + sum_m log(exp(-d_im^2/(2 sp^2)) + f) (robust to aliasing: a wrong
 //    match far from every particle shifts all weights equally). This removes the along-track drift
 //    that the road shape cannot observe on long straights.
+//  - Long-lived place anchors (an extension, off by default: far_anchors = 0; road_mcl_anchors.cpp):
+//    an anchor that leaves the window is kept (the last far_anchors, with its VO pose) and scored
+//    in the same robust term with sigmas along and across its chord that grow with the travel
+//    beyond the window (the VO's scale and heading drift, see the params), un-bent by the
+//    particle's beta like the window, and forgotten when a sigma exceeds far_anchor_max_sigma_m.
+//    Measured: it does not help at sparse rates (the cloud already carries the evidence).
 //  - Place hypotheses (an extension, off with hypothesis_particles = 0: the mutual check then
 //    re-initialises): a confident on-road match far from the estimate does not move the filter;
 //    it starts a small particle set at the place (road_mcl_hypotheses.cpp). A particle already
@@ -247,6 +253,26 @@ struct RoadMclParams {
   // often two or three matches later: 250 m dropped the candidate before it (09 seed 3 never
   // localized); 500 m outlasts three spacings and a window length [m].
   double hypothesis_max_age_m = 500.0;
+  // ---- Long-lived place anchors (road_mcl_anchors.cpp) ----
+  // Place anchors that left the window stay in the likelihood with variances that grow with the
+  // travel D beyond the window (the VO drift that the window's fit does not absorb), along the
+  // anchor's chord and across it, until either sigma exceeds far_anchor_max_sigma_m:
+  //  - along: place_sigma^2 + the integrated OU scale error (std sigma_s, correlation c_s;
+  //    scenario.hpp: 2.5 % x 0.8 = 2 %, 150 m), 2 sigma_s^2 c_s^2 (D/c_s - 1 + exp(-D/c_s)):
+  //    1.8 m at 100 m, 3.3 m at 200 m; mono: the GGD's log-scale walk, log_scale_noise^2 D^3 / 3;
+  //  - across: place_sigma^2 + Var x(D), x = int_0^D theta the lateral offset, theta = int beta +
+  //    white the heading error, beta the heading-rate bias OU (heading_bias_std / corr: 0.017
+  //    deg/m, 100 m), white far_anchor_heading_noise (scenario.hpp: 0.02 deg / sqrt(m));
+  //    propagated as a linear SDE at construction: 1.3 m at 100 m, 4.8 m at 200 m, 9.7 m at 300 m.
+  //  The across sigma reaches 10 m ~300 m beyond the window: the anchor is forgotten there.
+  // Off by default: it made the 0.1 / 0.2 Hz rows worse (modules/mcl/README.md; the cloud already
+  // carries a match's evidence once its anchor left the window).
+  int far_anchors = 0;                        // anchors kept beyond the window (0 = off) [-]
+  double far_anchor_max_sigma_m = 10.0;       // forgotten when s_m exceeds this [m]
+  double far_anchor_scale_std = 0.02;         // sigma_s: VO scale error, OU std [-]
+  double far_anchor_scale_corr_m = 150.0;     // c_s: its correlation length [m]
+  double far_anchor_heading_noise_rad_per_sqrt_m = 3.5e-4;  // white VO heading noise [rad / sqrt(m)]
+  double far_anchor_path_spacing_m = 5.0;     // spacing of the VO path kept for their bend [m]
   uint64_t seed = 1;
 
   template <typename A>
@@ -353,6 +379,16 @@ void RoadMclParams::Serialize(A* a) {
            "a later match at another node within this of a hypothesis supports it", Positive());
   a->Visit("hypothesis_min_support", &hypothesis_min_support, "-", "supporting matches needed to switch", AtLeast(0));
   a->Visit("hypothesis_max_age_m", &hypothesis_max_age_m, "m", "an unsupported hypothesis is dropped after this travel", Positive());
+  a->Visit("far_anchors", &far_anchors, "-", "place anchors kept after they leave the window (0 = off)", Between(0, 256));
+  a->Visit("far_anchor_max_sigma_m", &far_anchor_max_sigma_m, "m", "a kept anchor is forgotten when its sigma exceeds this",
+           Positive());
+  a->Visit("far_anchor_scale_std", &far_anchor_scale_std, "-", "VO scale error std (OU) for a kept anchor's sigma",
+           NonNegative());
+  a->Visit("far_anchor_scale_corr_m", &far_anchor_scale_corr_m, "m", "correlation length of that scale error", Positive());
+  a->Visit("far_anchor_heading_noise_rad_per_sqrt_m", &far_anchor_heading_noise_rad_per_sqrt_m, "rad/sqrt(m)",
+           "white VO heading noise for a kept anchor's sigma", NonNegative());
+  a->Visit("far_anchor_path_spacing_m", &far_anchor_path_spacing_m, "m", "spacing of the VO path kept for their bend",
+           Positive());
   a->Visit("seed", &seed, "-", "random generator seed (lockstep replays are bit-identical)");
 }
 
@@ -467,6 +503,15 @@ class RoadMcl : public LocalizationFilter {
   void DropHypothesis(size_t k);
   void SwapHypothesisArrays();
   void ClearHypotheses();
+  // Long-lived place anchors (road_mcl_anchors.cpp).
+  void FarAnchorsConfigure();
+  void FarAnchorsClear();
+  void FarAnchorsAdd();
+  void FarAnchorsRecordPath();
+  void FarAnchorsRebuild();
+  double FarAnchorsWindowStart() const;
+  bool FarAnchorVariance(double beyond_m, double* var_par, double* var_perp) const;
+  void AddFarAnchorCosts(std::vector<double>* log_w) const;
 
   RoadMclParams params_;
   RoadField field_;
@@ -565,6 +610,22 @@ class RoadMcl : public LocalizationFilter {
   std::vector<int> hidx_;
   double main_window_score_ = 0;  // log-mean-exp of the main cloud's window likelihood
   int switch_to_ = -1;            // the hypothesis ScoreHypotheses chose (-1: none)
+  // Long-lived place anchors: every anchor the window took (oldest first; the ones still in the
+  // window are scored by it), the coarse VO path back to the oldest, and per scored anchor its
+  // body-frame position, bend and 1 / (2 s_m^2).
+  struct FarAnchors {
+    std::vector<TrajectoryWindow::PlaceAnchor> ring;
+    struct PathPoint { double x, y, travel_m; };
+    std::vector<PathPoint> path;  // oldest first [VO units, m]
+    double since_path_m = 0;
+    // Variances along the chord (stereo, mono) and across it per table step beyond the window [m^2].
+    std::vector<double> var_stereo, var_mono, var_perp;
+    double table_step_m = 5.0;
+    std::vector<float> qx, qy, jx, jy, ux, uy, inv_par, inv_perp, mx, my;
+    size_t scored = 0;
+    int64_t forgotten = 0;
+  };
+  FarAnchors far_;
 };
 
 }  // namespace maploc::mcl

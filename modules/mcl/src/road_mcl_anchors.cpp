@@ -1,0 +1,243 @@
+// Long-lived place anchors of the road filter (road_mcl.hpp; off with far_anchors = 0, the
+// default): the place anchors that left the trajectory window stay in the window likelihood,
+// with variances that grow with the travel beyond the window, until they no longer constrain.
+//
+// The idea: the window (100 m) holds the anchors of the matches received while it was driven; at
+// a sparse place-recognition rate (0.1-0.2 Hz, matches 100-200 m apart) it holds at most one. An
+// anchor's VO pose is known in the odometry frame, so its position in the current body frame is
+// known for as long as it is kept, at the price of the VO drift accrued since: the particle's
+// transform (scale, heading, heading-rate bias un-bending) is fitted on the window, and the drift
+// beyond it is the anchor's extra uncertainty (RoadMclParams, "Long-lived place anchors").
+//
+// The error of a kept anchor is split along its chord q / |q| (the VO scale error scales q) and
+// across it (a heading error rotates q about the vehicle): log(exp(-e_par^2 / (2 s_par^2) -
+// e_perp^2 / (2 s_perp^2)) + f), the window anchors' robust term with two sigmas. An aliased
+// match far from every particle shifts all weights alike, as in the window; the place hypotheses
+// (road_mcl_hypotheses.cpp) are judged on the same term through AddPlaceCosts.
+//
+// Why it is off: on the simulated drives it made the sparse rows worse, not better (seed 1 of
+// 00 05 07 09 at 0.1 and 0.2 Hz, modules/mcl/README.md). The information of a match is already
+// carried by the cloud once its anchor leaves the window: the prediction moves the particles with
+// the same VO whose drift the kept anchor's sigma describes, so scoring the anchor again counts
+// that evidence twice, with errors that the kept anchors share (one VO drift), and the cloud is
+// pulled by the VO's drift realisation instead.
+//
+// Storage is reserved at construction (ring, path, per-anchor arrays): the steady state does not
+// allocate.
+#include <algorithm>
+#include <cmath>
+
+#include "maploc/mcl/road_mcl.hpp"
+
+namespace maploc::mcl {
+namespace {
+
+// Largest travel beyond the window the sigma table covers [m] (an anchor is forgotten at the
+// latest there, whatever far_anchor_max_sigma_m says).
+constexpr double kMaxBeyondM = 2000.0;
+
+// Variance of the lateral offset x(D) = int_0^D theta after D metres [m^2], theta the heading
+// error: d beta = -beta / c dl + OU noise (stationary std sigma_b, unknown at the window's end),
+// d theta = beta dl + white (sigma_w / sqrt(m)), d x = theta dl. The 3x3 covariance of (beta,
+// theta, x) is propagated in 1 m steps; out[k] = Var x(k * step).
+void LateralVariance(double sigma_b, double corr_m, double sigma_w, double step_m, size_t n, std::vector<double>* out) {
+  double p[3][3] = {{sigma_b * sigma_b, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+  const double dl = 1.0, rho = std::exp(-dl / corr_m);
+  const double f[3][3] = {{rho, 0, 0}, {dl, 1, 0}, {0, dl, 1}};
+  const double q[3] = {sigma_b * sigma_b * (1.0 - rho * rho), sigma_w * sigma_w * dl, 0.0};
+  const int per_step = std::max(1, static_cast<int>(std::lround(step_m / dl)));
+  out->assign(n, 0.0);
+  for (size_t k = 1; k < n; ++k) {
+    for (int it = 0; it < per_step; ++it) {
+      double fp[3][3] = {}, np[3][3] = {};
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+          for (int m = 0; m < 3; ++m) fp[i][j] += f[i][m] * p[m][j];
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+          for (int m = 0; m < 3; ++m) np[i][j] += fp[i][m] * f[j][m];
+          p[i][j] = np[i][j] + (i == j ? q[i] : 0.0);
+        }
+    }
+    (*out)[k] = p[2][2];
+  }
+}
+
+}  // namespace
+
+void RoadMcl::FarAnchorsConfigure() {
+  if (params_.far_anchors <= 0 || params_.place_sigma_m <= 0) return;
+  // The variance tables every table_step_m of travel beyond the window, along the chord (scale)
+  // and across it (heading), up to the first step where either sigma exceeds
+  // far_anchor_max_sigma_m (the anchor is forgotten there).
+  const double step = far_.table_step_m;
+  const size_t n_max = static_cast<size_t>(kMaxBeyondM / step) + 1;
+  std::vector<double> lat;
+  LateralVariance(params_.heading_bias_std_rad_per_m, params_.heading_bias_corr_m,
+                  params_.far_anchor_heading_noise_rad_per_sqrt_m, step, n_max, &lat);
+  const double ss = params_.far_anchor_scale_std, cs = params_.far_anchor_scale_corr_m;
+  const double sm = params_.log_scale_noise_per_sqrt_m;
+  const double sp2 = params_.place_sigma_m * params_.place_sigma_m;
+  const double limit = params_.far_anchor_max_sigma_m * params_.far_anchor_max_sigma_m;
+  for (size_t k = 0; k < n_max; ++k) {
+    const double d = static_cast<double>(k) * step, x = d / cs;
+    const double perp = sp2 + lat[k];
+    const double stereo = sp2 + 2.0 * ss * ss * cs * cs * (x - 1.0 + std::exp(-x));
+    const double mono = sp2 + sm * sm * d * d * d / 3.0;
+    if (perp > limit) break;
+    if (stereo <= limit && far_.var_stereo.size() == k) far_.var_stereo.push_back(stereo);
+    if (mono <= limit && far_.var_mono.size() == k) far_.var_mono.push_back(mono);
+    far_.var_perp.push_back(perp);
+  }
+  const size_t ring = static_cast<size_t>(params_.max_place_anchors + params_.far_anchors);
+  far_.ring.reserve(ring);
+  for (std::vector<float>* v : {&far_.qx, &far_.qy, &far_.jx, &far_.jy, &far_.ux, &far_.uy, &far_.inv_par,
+                                &far_.inv_perp, &far_.mx, &far_.my})
+    v->resize(static_cast<size_t>(params_.far_anchors));
+  const double span_m = params_.window_length_m + step * static_cast<double>(far_.var_perp.size());
+  far_.path.reserve(static_cast<size_t>(span_m / params_.far_anchor_path_spacing_m) + 16);
+}
+
+void RoadMcl::FarAnchorsClear() {
+  far_.ring.clear();
+  far_.path.clear();
+  far_.scored = 0;
+}
+
+// After window_.AddAnchor: the anchor the window took (if it took one) joins the ring.
+void RoadMcl::FarAnchorsAdd() {
+  if (params_.far_anchors <= 0) return;
+  const std::vector<TrajectoryWindow::PlaceAnchor>& wa = window_.anchors();
+  if (wa.empty() || wa.back().travel_m != window_.travel_m()) return;  // spaced out by the window
+  const TrajectoryWindow::PlaceAnchor& a = wa.back();
+  if (!far_.ring.empty() && far_.ring.back().travel_m == a.travel_m && far_.ring.back().x_m == a.x_m &&
+      far_.ring.back().y_m == a.y_m)
+    return;
+  if (far_.ring.size() == far_.ring.capacity()) far_.ring.erase(far_.ring.begin());
+  far_.ring.push_back(a);
+}
+
+// Every step after the VO increment: the coarse VO path, and the anchors that are forgotten
+// (sigma beyond the table, or more than far_anchors beyond the window).
+void RoadMcl::FarAnchorsRecordPath() {
+  if (params_.far_anchors <= 0) return;
+  const double travel = window_.travel_m();
+  if (far_.path.empty() || travel - far_.path.back().travel_m >= params_.far_anchor_path_spacing_m) {
+    if (far_.path.size() == far_.path.capacity()) far_.path.erase(far_.path.begin());
+    far_.path.push_back({window_.odo_x(), window_.odo_y(), travel});
+  }
+  const double window_start = FarAnchorsWindowStart();
+  double var_par, var_perp;
+  size_t beyond = 0;
+  while (beyond < far_.ring.size() && far_.ring[beyond].travel_m < window_start) ++beyond;
+  size_t drop = 0;
+  while (drop < beyond && (beyond - drop > static_cast<size_t>(params_.far_anchors) ||
+                           !FarAnchorVariance(travel - far_.ring[drop].travel_m - window_.window_m(), &var_par, &var_perp)))
+    ++drop;
+  if (drop > 0) {
+    far_.ring.erase(far_.ring.begin(), far_.ring.begin() + static_cast<std::ptrdiff_t>(drop));
+    far_.forgotten += static_cast<int64_t>(drop);
+  }
+  // The path is needed back to the oldest anchor only (one point older for the last segment).
+  const double keep_from = far_.ring.empty() ? travel : far_.ring.front().travel_m;
+  size_t old = 0;
+  while (old + 1 < far_.path.size() && far_.path[old + 1].travel_m <= keep_from) ++old;
+  if (old > 0) far_.path.erase(far_.path.begin(), far_.path.begin() + static_cast<std::ptrdiff_t>(old));
+}
+
+// Travel of the oldest anchor the window still holds (those from it on are scored there); the
+// current travel when it holds none.
+double RoadMcl::FarAnchorsWindowStart() const {
+  const std::vector<TrajectoryWindow::PlaceAnchor>& wa = window_.anchors();
+  return wa.empty() ? window_.travel_m() + 1.0 : wa.front().travel_m;
+}
+
+// The variances along and across the chord of an anchor `beyond_m` past the window's oldest
+// point [m^2]; false when it is forgotten.
+bool RoadMcl::FarAnchorVariance(double beyond_m, double* var_par, double* var_perp) const {
+  const std::vector<double>& var = mono_ ? far_.var_mono : far_.var_stereo;
+  const size_t k = static_cast<size_t>(std::ceil(std::max(0.0, beyond_m) / far_.table_step_m));
+  if (k >= var.size() || k >= far_.var_perp.size()) return false;
+  *var_par = var[k];
+  *var_perp = far_.var_perp[k];
+  return true;
+}
+
+// Before a measurement update: the body-frame position of every anchor beyond the window, its
+// bend d q / d beta (the coarse path walked back from the vehicle like the window's J,
+// trajectory_window.cpp: the particle's beta un-bends the far path with the same lever l as the
+// window; a lever saturating beyond the window, L + c (1 - exp(-(l - L) / c)) for the bias'
+// correlation c, measured worse on 07 at 0.1 Hz: 1.64 m mean against 1.57 m), the unit chord
+// q / |q| and the two variances.
+void RoadMcl::FarAnchorsRebuild() {
+  far_.scored = 0;
+  if (params_.far_anchors <= 0 || far_.ring.empty()) return;
+  const double travel = window_.travel_m(), L = window_.window_m(), window_start = FarAnchorsWindowStart();
+  const double c = std::cos(window_.odo_h()), s = std::sin(window_.odo_h());
+  const double ox = window_.odo_x(), oy = window_.odo_y(), scale = std::max(scale_mean_, 1e-6);
+  auto body = [&](double x, double y, double* rx, double* ry) {
+    *rx = c * (x - ox) + s * (y - oy);
+    *ry = -s * (x - ox) + c * (y - oy);
+  };
+  double prev_x = 0, prev_y = 0, l = 0, jx = 0, jy = 0;
+  size_t p = far_.path.size();
+  for (size_t m = far_.ring.size(); m-- > 0;) {
+    const TrajectoryWindow::PlaceAnchor& a = far_.ring[m];
+    if (a.travel_m >= window_start) continue;  // still in the window: scored there
+    while (p > 0 && far_.path[p - 1].travel_m > a.travel_m) {  // the path points newer than it
+      --p;
+      double rx, ry;
+      body(far_.path[p].x, far_.path[p].y, &rx, &ry);
+      const double vx = rx - prev_x, vy = ry - prev_y, seg = std::hypot(vx, vy) * scale;
+      const double k = l + 0.5 * seg;
+      jx += k * -vy;
+      jy += k * vx;
+      l += seg;
+      prev_x = rx;
+      prev_y = ry;
+    }
+    double var_par, var_perp;
+    if (!FarAnchorVariance(travel - a.travel_m - L, &var_par, &var_perp) || far_.scored >= far_.qx.size()) break;
+    double rx, ry;
+    body(a.odo_x, a.odo_y, &rx, &ry);
+    const double vx = rx - prev_x, vy = ry - prev_y, seg = std::hypot(vx, vy) * scale;
+    const double k = l + 0.5 * seg, norm = std::max(std::hypot(rx, ry), 1e-9);
+    const size_t i = far_.scored++;
+    far_.qx[i] = static_cast<float>(rx);
+    far_.qy[i] = static_cast<float>(ry);
+    far_.jx[i] = static_cast<float>(jx + k * -vy);
+    far_.jy[i] = static_cast<float>(jy + k * vx);
+    far_.ux[i] = static_cast<float>(rx / norm);
+    far_.uy[i] = static_cast<float>(ry / norm);
+    far_.inv_par[i] = static_cast<float>(1.0 / (2.0 * var_par));
+    far_.inv_perp[i] = static_cast<float>(1.0 / (2.0 * var_perp));
+    far_.mx[i] = static_cast<float>(a.x_m);
+    far_.my[i] = static_cast<float>(a.y_m);
+  }
+}
+
+// log(exp(-e_par^2 / (2 s_par^2) - e_perp^2 / (2 s_perp^2)) + f) per kept anchor beyond the
+// window, e split along and across the anchor's chord as the particle maps it, for the particles
+// in x_ ... b_ (the main cloud, or a hypothesis' swapped in).
+void RoadMcl::AddFarAnchorCosts(std::vector<double>* log_w) const {
+  const size_t na = far_.scored;
+  if (na == 0) return;
+  const double f = params_.place_outlier_floor;
+  for (size_t i = 0; i < x_.size(); ++i) {
+    const double ch = std::cos(h_[i]), sh = std::sin(h_[i]);
+    const double c = ch * s_[i], sn = sh * s_[i];
+    const double bi = b_[i];
+    double acc = 0;
+    for (size_t m = 0; m < na; ++m) {
+      const double px = far_.qx[m] + bi * far_.jx[m], py = far_.qy[m] + bi * far_.jy[m];
+      const double ex = x_[i] + c * px - sn * py - far_.mx[m];
+      const double ey = y_[i] + sn * px + c * py - far_.my[m];
+      const double ux = ch * far_.ux[m] - sh * far_.uy[m], uy = sh * far_.ux[m] + ch * far_.uy[m];
+      const double e_par = ex * ux + ey * uy, e_perp = ey * ux - ex * uy;
+      acc += std::log(std::exp(-e_par * e_par * far_.inv_par[m] - e_perp * e_perp * far_.inv_perp[m]) + f);
+    }
+    (*log_w)[i] += acc;
+  }
+}
+
+}  // namespace maploc::mcl

@@ -1,0 +1,97 @@
+// Long-lived place anchors (road_mcl_anchors.cpp): an anchor that left the trajectory window is
+// still scored, with the along-chord sigma of the VO drift model, and forgotten once its sigma
+// passes far_anchor_max_sigma_m. On a straight road the window alone cannot tell two positions
+// along the road apart, so the weight ratio of a particle shifted along it measures the kept
+// anchor's term exactly; the expected values come from the sigma model in road_mcl.hpp.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "maploc/mcl/road_mcl.hpp"
+
+using namespace maploc;
+using namespace maploc::mcl;
+
+namespace {
+
+// A straight east-west road y = 0, 1.2 km long, 0.5 m cells.
+OwnedRoadField StraightRoad() {
+  return OwnedRoadField::FromFunction(
+      -100.0, -100.0, 0.5, 2400, 400, [](double, double y) { return static_cast<float>(std::abs(y)); },
+      [](double, double) { return 0.0; });
+}
+
+// Initialises from an exact place match at the origin (the one anchor), drives `metres` east at
+// 1 m per step with exact stereo VO and no further matches, then weighs two particles on the
+// true pose and `shift_m` ahead of it along the road: returns w(ahead) / w(true).
+double WeightRatioAfter(const RoadMclParams& p, int metres, double shift_m) {
+  OwnedRoadField road = StraightRoad();
+  RoadMcl mcl(p, road.field);
+  FilterInput first;
+  first.has_place = true;
+  first.place.node_id = 1;
+  first.place.probability = 0.9;
+  first.place.confident = true;
+  first.place.on_road = true;
+  mcl.Update(first);
+  for (int i = 1; i <= metres; ++i) {
+    FilterInput in;
+    in.utime = i * 100000;
+    in.has_vo = true;
+    in.vo.utime = in.utime;
+    in.vo.dx = 1.0;
+    mcl.Update(in);
+  }
+  const float x = static_cast<float>(metres);
+  mcl.SetParticles({{x, 0.f, 0.f, 1.f, 0.5f}, {x + static_cast<float>(shift_m), 0.f, 0.f, 1.f, 0.5f}});
+  mcl.MeasurementUpdate();
+  return mcl.weights()[1] / mcl.weights()[0];
+}
+
+// The kept anchor's term for an along-chord error e, D metres beyond the window (road_mcl.hpp:
+// place_sigma^2 + 2 sigma_s^2 c_s^2 (D / c_s - 1 + exp(-D / c_s))), relative to e = 0.
+double ExpectedRatio(const RoadMclParams& p, double beyond_m, double e) {
+  const double cs = p.far_anchor_scale_corr_m, ss = p.far_anchor_scale_std, x = beyond_m / cs;
+  const double var = p.place_sigma_m * p.place_sigma_m + 2.0 * ss * ss * cs * cs * (x - 1.0 + std::exp(-x));
+  const double f = p.place_outlier_floor;
+  return (std::exp(-e * e / (2.0 * var)) + f) / (1.0 + f);
+}
+
+}  // namespace
+
+TEST_CASE("a place anchor that left the window still holds the along-track position", "[mcl][anchors]") {
+  RoadMclParams p;
+  p.num_particles = 200;
+  p.seed = 3;
+  p.far_anchors = 8;  // heading-rate bias on (default): the weighed particles carry beta = 0
+  const double shift_m = 6.0;
+  // 150 m: the anchor at the start is 50 m beyond the 100 m window (the travel is measured with
+  // the cloud's scale, 1 +- 1 %, and the sigma table steps by 5 m: 45-55 m).
+  const double ratio = WeightRatioAfter(p, 150, shift_m);
+  const double lo = std::min(ExpectedRatio(p, 45.0, shift_m), ExpectedRatio(p, 55.0, shift_m));
+  const double hi = std::max(ExpectedRatio(p, 45.0, shift_m), ExpectedRatio(p, 55.0, shift_m));
+  INFO("w(6 m ahead) / w(true) = " << ratio << ", expected " << lo << " .. " << hi);
+  CHECK(ratio >= lo - 1e-3);
+  CHECK(ratio <= hi + 1e-3);
+
+  // Far beyond the window the across-chord sigma passes far_anchor_max_sigma_m (10 m at ~300 m
+  // beyond it with the default heading-rate bias model, road_mcl.hpp): the anchor is forgotten and the straight road cannot tell the two
+  // particles apart.
+  CHECK(WeightRatioAfter(p, 520, shift_m) == Approx(1.0).epsilon(1e-6));
+
+  // Without the kept anchors the same drive cannot tell them apart at 150 m either.
+  RoadMclParams off = p;
+  off.far_anchors = 0;
+  CHECK(WeightRatioAfter(off, 150, shift_m) == Approx(1.0).epsilon(1e-6));
+}
+
+TEST_CASE("long-lived anchor parameters are validated", "[mcl][anchors]") {
+  OwnedRoadField road = StraightRoad();
+  RoadMclParams p;
+  p.far_anchors = -1;
+  REQUIRE_THROWS_WITH(RoadMcl(p, road.field), Catch::Contains("far_anchors"));
+  p = RoadMclParams();
+  p.far_anchor_max_sigma_m = 0.0;
+  REQUIRE_THROWS_WITH(RoadMcl(p, road.field), Catch::Contains("far_anchor_max_sigma_m"));
+}
