@@ -106,7 +106,7 @@ void RoadMcl::FarAnchorsClear() {
 
 // After window_.AddAnchor: the anchor the window took (if it took one) joins the ring.
 void RoadMcl::FarAnchorsAdd() {
-  if (params_.far_anchors <= 0) return;
+  if (far_.ring.capacity() == 0) return;  // off (far_anchors or place_sigma_m 0): nothing reserved
   const std::vector<TrajectoryWindow::PlaceAnchor>& wa = window_.anchors();
   if (wa.empty() || wa.back().travel_m != window_.travel_m()) return;  // spaced out by the window
   const TrajectoryWindow::PlaceAnchor& a = wa.back();
@@ -120,7 +120,7 @@ void RoadMcl::FarAnchorsAdd() {
 // Every step after the VO increment: the coarse VO path, and the anchors that are forgotten
 // (sigma beyond the table, or more than far_anchors beyond the window).
 void RoadMcl::FarAnchorsRecordPath() {
-  if (params_.far_anchors <= 0) return;
+  if (far_.path.capacity() == 0) return;  // off: nothing reserved
   const double travel = window_.travel_m();
   if (far_.path.empty() || travel - far_.path.back().travel_m >= params_.far_anchor_path_spacing_m) {
     if (far_.path.size() == far_.path.capacity()) far_.path.erase(far_.path.begin());
