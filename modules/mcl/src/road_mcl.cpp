@@ -260,6 +260,7 @@ void RoadMcl::AddPlaceAnchor(double x_m, double y_m) {
                    std::hypot(x_m - last_.x, y_m - last_.y) > params_.mutual_check_eps_m;
   window_.AddAnchor(x_m, y_m, far ? 1 : 0);
   FarAnchorsAdd();  // kept beyond the window (road_mcl_anchors.cpp)
+  AddPlaceEvidenceOnce();
 }
 
 void RoadMcl::InjectNearPlace(double px, double py) {
@@ -436,8 +437,14 @@ bool RoadMcl::MeasurementUpdate() {
   const double inv = 1.0 / (2.0 * params_.chamfer_sigma_m * params_.chamfer_sigma_m);
   log_w_.resize(x_.size());
   for (size_t i = 0; i < x_.size(); ++i) log_w_[i] = -static_cast<double>(costs_[i]) * costs_[i] * inv;
-  AddPlaceCosts(&log_w_);
-  if (!hyps_.empty()) main_window_score_ = LogMeanExp(log_w_.data(), log_w_.size());
+  if (params_.place_evidence_once) {
+    // The matches weighed the cloud once (road_mcl_anchors.cpp); the anchors still score the
+    // main cloud against the place hypotheses.
+    if (!hyps_.empty()) main_window_score_ = MainScoreWithAnchors();
+  } else {
+    AddPlaceCosts(&log_w_);
+    if (!hyps_.empty()) main_window_score_ = LogMeanExp(log_w_.data(), log_w_.size());
+  }
   if (pending_log_w_.size() == x_.size())
     for (size_t i = 0; i < x_.size(); ++i) log_w_[i] += pending_log_w_[i];
   double lmax = -std::numeric_limits<double>::infinity();

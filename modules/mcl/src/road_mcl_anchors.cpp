@@ -28,6 +28,7 @@
 #include <cmath>
 
 #include "maploc/mcl/road_mcl.hpp"
+#include "maploc/mcl/sampling.hpp"
 
 namespace maploc::mcl {
 namespace {
@@ -66,6 +67,7 @@ void LateralVariance(double sigma_b, double corr_m, double sigma_w, double step_
 }  // namespace
 
 void RoadMcl::FarAnchorsConfigure() {
+  if (params_.place_evidence_once) score_log_w_.reserve(static_cast<size_t>(params_.num_particles));
   if (params_.far_anchors <= 0 || params_.place_sigma_m <= 0) return;
   // The variance tables every table_step_m of travel beyond the window, along the chord (scale)
   // and across it (heading), up to the first step where either sigma exceeds
@@ -238,6 +240,32 @@ void RoadMcl::AddFarAnchorCosts(std::vector<double>* log_w) const {
     }
     (*log_w)[i] += acc;
   }
+}
+
+// place_evidence_once: after window_.AddAnchor, the anchor the window took (if it took one) weighs
+// the main cloud's current poses once, log(exp(-d^2 / (2 sp^2)) + f), into the pending evidence
+// (road_mcl.hpp: kept until a resample draws from it, never counted twice). A match far from every
+// particle (aliased) adds log f to all of them alike.
+void RoadMcl::AddPlaceEvidenceOnce() {
+  if (!params_.place_evidence_once || x_.empty()) return;
+  const std::vector<TrajectoryWindow::PlaceAnchor>& wa = window_.anchors();
+  if (wa.empty() || wa.back().travel_m != window_.travel_m()) return;  // spaced out by the window
+  const TrajectoryWindow::PlaceAnchor& a = wa.back();
+  if (pending_log_w_.size() != x_.size()) pending_log_w_.assign(x_.size(), 0.0);
+  const double inv = 1.0 / (2.0 * params_.place_sigma_m * params_.place_sigma_m);
+  const double f = params_.place_outlier_floor;
+  for (size_t i = 0; i < x_.size(); ++i) {
+    const double ex = x_[i] - a.x_m, ey = y_[i] - a.y_m;
+    pending_log_w_[i] += std::log(std::exp(-(ex * ex + ey * ey) * inv) + f);
+  }
+}
+
+// place_evidence_once: the main cloud's window score with the anchors (chamfer in log_w_ plus
+// AddPlaceCosts), the score the place hypotheses are compared with (road_mcl_hypotheses.cpp).
+double RoadMcl::MainScoreWithAnchors() {
+  score_log_w_.assign(log_w_.begin(), log_w_.end());
+  AddPlaceCosts(&score_log_w_);
+  return LogMeanExp(score_log_w_.data(), score_log_w_.size());
 }
 
 }  // namespace maploc::mcl

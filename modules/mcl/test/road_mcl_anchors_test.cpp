@@ -130,6 +130,55 @@ TEST_CASE("the long-lived anchors allocate nothing in the filter step", "[mcl][a
   CHECK(on == off);
 }
 
+namespace {
+
+// Along-track std of the cloud's mode [m] 28 m after one exact match at x = 12 m: 2000 particles
+// spread evenly over x in [-20, 20] m on the straight road, exact VO east, 1 m per step.
+double AlongStdAfterOneMatch(const RoadMclParams& p) {
+  OwnedRoadField road = StraightRoad();
+  RoadMcl mcl(p, road.field);
+  std::vector<ParticlePose> cloud;
+  for (int k = 0; k < 2000; ++k) cloud.push_back({-20.f + 40.f * (k + 0.5f) / 2000.f, 0.f, 0.f, 1.f, 1.f / 2000.f});
+  mcl.SetParticles(cloud);
+  FilterOutput out;
+  for (int i = 1; i <= 40; ++i) {
+    FilterInput in;
+    in.utime = i * 100000;
+    in.has_vo = true;
+    in.vo.utime = in.utime;
+    in.vo.dx = 1.0;
+    if (i == 12) {
+      in.has_place = true;
+      in.place.node_id = 1;
+      in.place.x = 12.0;
+      in.place.probability = 0.9;
+      in.place.confident = true;
+      in.place.on_road = true;
+    }
+    out = mcl.Update(in);
+  }
+  return std::sqrt(out.cov(0, 0));
+}
+
+}  // namespace
+
+TEST_CASE("place evidence weighed once counts a match once", "[mcl][anchors]") {
+  // Weighed once, the match turns the even prior over +-20 m into prior x (exp(-d^2 / 2 sp^2) + f):
+  // within the mode's 10 m radius a Gaussian of sp = 3 m (mass sqrt(2 pi) 3 = 7.5) on a floor of
+  // f = 0.05 (mass 1 over +-10 m, variance 33.3 m^2): variance (7.5 x 9 + 33.3) / 8.5 = 11.9 m^2,
+  // std 3.4 m, widened by 28 m of prediction noise (< 0.6 m). Scored at every window update the
+  // same match re-selects the cloud at each resample and the std shrinks far below sp.
+  RoadMclParams p;
+  p.num_particles = 2000;
+  p.seed = 5;
+  p.place_inject_fraction = 0.0;  // no copies moved onto the match: the evidence alone
+  p.place_evidence_once = true;
+  const double sd = AlongStdAfterOneMatch(p);
+  INFO("along-track std of the mode 28 m after the match: " << sd << " m");
+  CHECK(sd > 0.8 * 3.4);
+  CHECK(sd < 1.2 * (3.4 + 0.6));
+}
+
 TEST_CASE("long-lived anchor parameters are validated", "[mcl][anchors]") {
   OwnedRoadField road = StraightRoad();
   RoadMclParams p;
