@@ -48,6 +48,7 @@ void RoadMcl::Reset() {
   GlobalClear();
   off_map_ = false;
   FarAnchorsClear();
+  last_evidence_node_ = -1;
 }
 
 // The window restarts, and with it the off-map test (road_mcl_offmap.cpp) of its tail and the
@@ -260,7 +261,6 @@ void RoadMcl::AddPlaceAnchor(double x_m, double y_m) {
                    std::hypot(x_m - last_.x, y_m - last_.y) > params_.mutual_check_eps_m;
   window_.AddAnchor(x_m, y_m, far ? 1 : 0);
   FarAnchorsAdd();  // kept beyond the window (road_mcl_anchors.cpp)
-  AddPlaceEvidenceOnce();
 }
 
 void RoadMcl::InjectNearPlace(double px, double py) {
@@ -709,6 +709,7 @@ void RoadMcl::ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* ou
     if (on_road_ && !in.place.on_road) ClearWindow();  // the off-road part is not matched
     on_road_ = in.place.on_road;
     if (on_road_) AddPlaceAnchor(in.place.x, in.place.y);
+    if (on_road_) AddPlaceEvidenceOnce(in.place);  // road_mcl_anchors.cpp
   }
   // ---- extra measurement on the current poses (paper B's landmarks: pathmap window engine) ----
   if (term_ && !x_.empty()) {

@@ -242,20 +242,19 @@ void RoadMcl::AddFarAnchorCosts(std::vector<double>* log_w) const {
   }
 }
 
-// place_evidence_once: after window_.AddAnchor, the anchor the window took (if it took one) weighs
-// the main cloud's current poses once, log(exp(-d^2 / (2 sp^2)) + f), into the pending evidence
+// place_evidence_once: a confident on-road match at another node than the last one weighs the main
+// cloud's current poses once, log(exp(-d^2 / (2 sp^2)) + f), into the pending evidence
 // (road_mcl.hpp: kept until a resample draws from it, never counted twice). A match far from every
 // particle (aliased) adds log f to all of them alike.
-void RoadMcl::AddPlaceEvidenceOnce() {
-  if (!params_.place_evidence_once || x_.empty()) return;
-  const std::vector<TrajectoryWindow::PlaceAnchor>& wa = window_.anchors();
-  if (wa.empty() || wa.back().travel_m != window_.travel_m()) return;  // spaced out by the window
-  const TrajectoryWindow::PlaceAnchor& a = wa.back();
+void RoadMcl::AddPlaceEvidenceOnce(const PlaceMatch& place) {
+  if (!params_.place_evidence_once || params_.place_sigma_m <= 0 || x_.empty()) return;
+  if (place.node_id == last_evidence_node_) return;
+  last_evidence_node_ = place.node_id;
   if (pending_log_w_.size() != x_.size()) pending_log_w_.assign(x_.size(), 0.0);
   const double inv = 1.0 / (2.0 * params_.place_sigma_m * params_.place_sigma_m);
   const double f = params_.place_outlier_floor;
   for (size_t i = 0; i < x_.size(); ++i) {
-    const double ex = x_[i] - a.x_m, ey = y_[i] - a.y_m;
+    const double ex = x_[i] - place.x, ey = y_[i] - place.y;
     pending_log_w_[i] += std::log(std::exp(-(ex * ex + ey * ey) * inv) + f);
   }
 }

@@ -78,6 +78,7 @@ void RoadMcl::ObservePlaceLabel(const PlaceMatch& place) {
   }
   if (off_map_) LeaveOffMap();
   AddPlaceAnchor(place.x, place.y);
+  AddPlaceEvidenceOnce(place);  // road_mcl_anchors.cpp
 }
 
 void RoadMcl::LeaveOffMap() {

@@ -273,11 +273,12 @@ struct RoadMclParams {
   double far_anchor_scale_corr_m = 150.0;     // c_s: its correlation length [m]
   double far_anchor_heading_noise_rad_per_sqrt_m = 3.5e-4;  // white VO heading noise [rad / sqrt(m)]
   double far_anchor_path_spacing_m = 5.0;     // spacing of the VO path kept for their bend [m]
-  // Place evidence once (false: the anchors score every window update). A match the window takes
-  // as an anchor weighs the main cloud once, at the particles' current poses, with the anchor's
-  // robust term, as pending evidence that stays in the weights until a resample draws from it
-  // (as a position fix does); the window anchors then score only the main cloud against the place
-  // hypotheses. Scored at every update, an anchor re-selects the cloud at each resample while it
+  // Place evidence once (false: the anchors score every window update). A confident on-road
+  // match at another database node than the last one weighs the main cloud once, at the
+  // particles' current poses, with the anchor's robust term, as pending evidence that stays in the
+  // weights until a resample draws from it (as a position fix does; the same node again is the
+  // same error: a standing or slow vehicle); the window anchors then score only the main cloud
+  // against the place hypotheses. Scored at every update, an anchor re-selects the cloud at each resample while it
   // is in the window: the cloud collapses onto that match's own error (a database node, +-2.5 m
   // along the road) and forgets what the earlier matches and the VO told it; weighed once, each
   // match is fused with the cloud's prior.
@@ -523,7 +524,7 @@ class RoadMcl : public LocalizationFilter {
   double FarAnchorsWindowStart() const;
   bool FarAnchorVariance(double beyond_m, double* var_par, double* var_perp) const;
   void AddFarAnchorCosts(std::vector<double>* log_w) const;
-  void AddPlaceEvidenceOnce();
+  void AddPlaceEvidenceOnce(const PlaceMatch& place);
   double MainScoreWithAnchors();
 
   RoadMclParams params_;
@@ -640,6 +641,7 @@ class RoadMcl : public LocalizationFilter {
   };
   FarAnchors far_;
   std::vector<double> score_log_w_;  // MainScoreWithAnchors scratch
+  int last_evidence_node_ = -1;      // database node of the last match weighed once
 };
 
 }  // namespace maploc::mcl
