@@ -66,6 +66,7 @@ TEST_CASE("a place anchor that left the window still holds the along-track posit
   p.num_particles = 200;
   p.seed = 3;
   p.far_anchors = 8;  // heading-rate bias on (default): the weighed particles carry beta = 0
+  p.place_evidence_once = false;  // the kept anchors weigh the cloud with the window's anchors
   const double shift_m = 6.0;
   // 150 m: the anchor at the start is 50 m beyond the 100 m window (the travel is measured with
   // the cloud's scale, 1 +- 1 %, and the sigma table steps by 5 m: 45-55 m).
