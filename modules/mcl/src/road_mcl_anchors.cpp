@@ -22,8 +22,12 @@
 // that evidence twice, with errors that the kept anchors share (one VO drift), and the cloud is
 // pulled by the VO's drift realisation instead.
 //
-// Storage is reserved at construction (ring, path, per-anchor arrays): the steady state does not
-// allocate.
+// Place evidence once (place_evidence_once, off by default; the last two functions): each
+// confident on-road match weighs the main cloud once, as pending evidence, instead of as a window
+// anchor re-scored at every update (road_mcl.hpp for the why and the figures).
+//
+// Storage is reserved at construction (ring, path, per-anchor arrays, the score scratch): the
+// steady state does not allocate.
 #include <algorithm>
 #include <cmath>
 

@@ -47,6 +47,9 @@
 //    beyond the window (the VO's scale and heading drift, see the params), un-bent by the
 //    particle's beta like the window, and forgotten when a sigma exceeds far_anchor_max_sigma_m.
 //    Measured: it does not help at sparse rates (the cloud already carries the evidence).
+//  - Place evidence once (an extension, off by default: place_evidence_once; road_mcl_anchors.cpp):
+//    each confident on-road match weighs the cloud once as pending evidence (like a fix) instead
+//    of as a window anchor re-scored at every update; the anchors still judge the hypotheses.
 //  - Place hypotheses (an extension, off with hypothesis_particles = 0: the mutual check then
 //    re-initialises): a confident on-road match far from the estimate does not move the filter;
 //    it starts a small particle set at the place (road_mcl_hypotheses.cpp). A particle already
@@ -278,10 +281,12 @@ struct RoadMclParams {
   // particles' current poses, with the anchor's robust term, as pending evidence that stays in the
   // weights until a resample draws from it (as a position fix does; the same node again is the
   // same error: a standing or slow vehicle); the window anchors then score only the main cloud
-  // against the place hypotheses. Scored at every update, an anchor re-selects the cloud at each resample while it
-  // is in the window: the cloud collapses onto that match's own error (a database node, +-2.5 m
-  // along the road) and forgets what the earlier matches and the VO told it; weighed once, each
-  // match is fused with the cloud's prior.
+  // against the place hypotheses. Scored at every update, an anchor re-selects the cloud at each
+  // resample while it is in the window: the cloud collapses onto that match's own error (a
+  // database node, +-2.5 m along the road) and forgets what the earlier matches and the VO told
+  // it; weighed once, each match is fused with the cloud's prior. Off by default: 1 Hz means a
+  // third lower (seed 1: 00 0.87, 05 1.12, 07 0.89, 09 1.06 m), but the off-map, biased-VO anchor
+  // and injection tests fail with it on (modules/mcl/README.md, "Place evidence once").
   bool place_evidence_once = false;
   uint64_t seed = 1;
 
