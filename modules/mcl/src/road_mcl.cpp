@@ -23,6 +23,8 @@ TrajectoryWindowSettings WindowSettings(const RoadMclParams& p) {
   w.lane_offset_m = p.lane_offset_m;
   w.max_anchors = static_cast<size_t>(std::max(p.max_place_anchors, 0));
   w.anchor_spacing_m = p.place_anchor_spacing_m;
+  w.far_length_m = p.window_far_length_m;
+  w.far_spacing_m = p.window_far_spacing_m;
   return w;
 }
 
@@ -329,6 +331,11 @@ void RoadMcl::PredictParticles(double dx, double dy, double dheading, const Eige
   // Stereo too: the VO scale error drifts along the drive (scale bias and drift of the VO).
   const double sd_ls = noise_factor * (mono_ ? params_.log_scale_noise_per_sqrt_m : params_.stereo_log_scale_noise_per_sqrt_m) * std::sqrt(d_m);
   const double nf = noise_factor;
+  // Stereo scale as an Ornstein-Uhlenbeck process about 1 (stereo_scale_corr_m > 0): log s <-
+  // rho log s + sd_ls_ou n, stationary std stereo_scale_std; else the random walk above.
+  const bool scale_ou = !mono_ && params_.stereo_scale_corr_m > 0;
+  const double rho_s = scale_ou ? std::exp(-d_m / params_.stereo_scale_corr_m) : 1.0;
+  const double sd_ls_ou = scale_ou ? nf * params_.stereo_scale_std * std::sqrt(std::max(0.0, 1.0 - rho_s * rho_s)) : 0.0;
   // OU step over d_m: b <- rho b + std sqrt(1 - rho^2) n.
   const double rho_b = std::exp(-d_m / params_.heading_bias_corr_m);
   const double sd_b = params_.heading_bias_std_rad_per_m * std::sqrt(std::max(0.0, 1.0 - rho_b * rho_b));
@@ -346,7 +353,10 @@ void RoadMcl::PredictParticles(double dx, double dy, double dheading, const Eige
     y_[i] += static_cast<float>(s * (sn * xx + c * xy) + c * lat);
     h_[i] = static_cast<float>(WrapAngle(h_[i] + dh + sd_h * n01_(rng_)));
     if (sd_b > 0) b_[i] = static_cast<float>(rho_b * b_[i] + sd_b * n01_(rng_));
-    if (sd_ls > 0) s_[i] = static_cast<float>(s * std::exp(sd_ls * n01_(rng_)));
+    if (scale_ou)
+      s_[i] = static_cast<float>(std::exp(rho_s * std::log(s) + sd_ls_ou * n01_(rng_)));
+    else if (sd_ls > 0)
+      s_[i] = static_cast<float>(s * std::exp(sd_ls * n01_(rng_)));
   }
 }
 

@@ -39,20 +39,37 @@ void TrajectoryWindow::Append(double dx, double dy, double dheading, double scal
   if (since_point_m_ >= settings_.spacing_m) {
     points_.push_back({odo_x_, odo_y_, odo_h_, travel_m_});
     since_point_m_ = 0;
-    // Drop the oldest points beyond the point cap and the window length (measured on the
-    // points' own travel stamps, so the window keeps its length whatever the point spacing).
-    const size_t cap = settings_.max_points;
-    size_t drop = points_.size() > cap ? points_.size() - cap : 0;
-    while (drop + 1 < points_.size() && travel_m_ - points_[drop].travel_m > settings_.length_m) ++drop;
-    if (drop > 0) points_.erase(points_.begin(), points_.begin() + drop);
-    window_m_ = travel_m_ - points_.front().travel_m;
+    Trim();
   }
+  dirty_ = true;
+}
+
+void TrajectoryWindow::Trim() {
+  // Drop the oldest points beyond the point cap and the window length (measured on the points'
+  // own travel stamps, so the window keeps its length whatever the point spacing).
+  const size_t cap = settings_.max_points;
+  const double keep_m = settings_.length_m + std::max(settings_.far_length_m, 0.0);
+  size_t drop = points_.size() > cap ? points_.size() - cap : 0;
+  while (drop + 1 < points_.size() && travel_m_ - points_[drop].travel_m > keep_m) ++drop;
+  if (drop > 0) points_.erase(points_.begin(), points_.begin() + drop);
+  if (settings_.far_length_m > 0 && points_.size() > 2) {
+    // Far part (older than length_m): a point stays only if it lies far_spacing_m past the
+    // previous kept one. The near points age into it one by one, so each pass drops at most the
+    // point that just aged in; the in-place compaction never allocates.
+    size_t out = 1;
+    for (size_t k = 1; k < points_.size(); ++k) {
+      const bool far = travel_m_ - points_[k].travel_m > settings_.length_m;
+      if (far && points_[k].travel_m - points_[out - 1].travel_m < settings_.far_spacing_m) continue;
+      points_[out++] = points_[k];
+    }
+    points_.resize(out);
+  }
+  window_m_ = travel_m_ - points_.front().travel_m;
   // Anchors older than the window leave it with their trajectory points.
   size_t old = 0;
   const double oldest_m = points_.empty() ? travel_m_ : points_.front().travel_m;
   while (old < anchors_.size() && anchors_[old].travel_m < oldest_m) ++old;
   if (old > 0) anchors_.erase(anchors_.begin(), anchors_.begin() + old);
-  dirty_ = true;
 }
 
 void TrajectoryWindow::AddAnchor(double x_m, double y_m, int spacing_class) {

@@ -247,6 +247,20 @@ struct RoadMclParams {
   // often two or three matches later: 250 m dropped the candidate before it (09 seed 3 never
   // localized); 500 m outlasts three spacings and a window length [m].
   double hypothesis_max_age_m = 500.0;
+  // ---- Tracking accuracy without place matches: far window, step composition ----
+  // Far window (0 = off): beyond window_length_m the trajectory points are kept this much longer,
+  // thinned to one per window_far_spacing_m, so turns further back still fix the scale and the
+  // along-track position on the straights after them; the sparser points weigh that older,
+  // more drifted part less in the mean chamfer cost [m].
+  double window_far_length_m = 0.0;
+  double window_far_spacing_m = 5.0;   // spacing of the far window's points [m]
+  // Stereo scale as the VO's own error model (scenario.hpp: OU, std 2 %, 150 m correlation)
+  // instead of a random walk (0 = the random walk of stereo_log_scale_noise_per_sqrt_m): each
+  // particle's log scale reverts to 0 with this correlation length and stationary std
+  // stereo_scale_std; the short-range walk is the same, 0.02 sqrt(2 / 150 m). The random walk lets
+  // the cloud's scale spread grow without bound between resamples (on 00 with ORB odometry it
+  // reached 5 %, +-15 m along-track after a 300 m straight, over which the mode wandered) [m].
+  double stereo_scale_corr_m = 0.0;
   uint64_t seed = 1;
 
   template <typename A>
@@ -353,6 +367,11 @@ void RoadMclParams::Serialize(A* a) {
            "a later match at another node within this of a hypothesis supports it", Positive());
   a->Visit("hypothesis_min_support", &hypothesis_min_support, "-", "supporting matches needed to switch", AtLeast(0));
   a->Visit("hypothesis_max_age_m", &hypothesis_max_age_m, "m", "an unsupported hypothesis is dropped after this travel", Positive());
+  a->Visit("window_far_length_m", &window_far_length_m, "m",
+           "trajectory kept beyond window_length_m, thinned to window_far_spacing_m (0 = off)", NonNegative());
+  a->Visit("window_far_spacing_m", &window_far_spacing_m, "m", "spacing of the far window's points", Positive());
+  a->Visit("stereo_scale_corr_m", &stereo_scale_corr_m, "m",
+           "stereo scale: OU correlation length about 1, stationary std stereo_scale_std (0 = random walk)", NonNegative());
   a->Visit("seed", &seed, "-", "random generator seed (lockstep replays are bit-identical)");
 }
 

@@ -20,6 +20,10 @@ struct TrajectoryWindowSettings {
   double lane_offset_m = 0.0;      // points shifted this far left of each past pose [m]
   size_t max_anchors = 64;         // cap of place anchors [-]
   double anchor_spacing_m = 15.0;  // travel between kept anchors [m]
+  // Far window: beyond length_m the points are kept for far_length_m more, thinned to one per
+  // far_spacing_m (0 = off). Sparser points weigh that part less in the mean chamfer cost.
+  double far_length_m = 0.0;       // [m]
+  double far_spacing_m = 5.0;      // [m]
 };
 
 class TrajectoryWindow {
@@ -32,7 +36,8 @@ class TrajectoryWindow {
 
   /// Drops the points and anchors; the window restarts at the current pose.
   void Clear();
-  /// Keeps only the points (and anchors) of the last length_m of travel, at least the newest one.
+  /// Keeps only the points (and anchors) of the last length_m of travel, at least the newest one
+  /// (the far window, if any, restarts from there).
   void KeepLast(double length_m);
   /// Integrates one VO increment [VO units, rad]; `scale` [m per VO unit] measures the travel.
   void Append(double dx, double dy, double dheading, double scale);
@@ -70,6 +75,9 @@ class TrajectoryWindow {
  private:
   // A point of the VO trajectory in the odometry frame; travel_m: travel_m_ when recorded.
   struct OdoPoint { double x, y, h, travel_m; };
+  // Drops the points beyond the cap and the window (near and far), thins the far part, and
+  // the anchors older than the oldest point.
+  void Trim();
 
   TrajectoryWindowSettings settings_;
   std::vector<OdoPoint> points_;  // oldest first
