@@ -23,7 +23,7 @@ target_compile_definitions(maploc_mcl_tools PRIVATE MAPLOC_HAVE_PATHMAP=1)
 # bench mcl times every chamfer kernel (a private header of the core).
 target_include_directories(maploc_mcl_tools PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 
-maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp test/road_mcl_extensions_test.cpp test/vo_bridge_test.cpp
+maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp test/road_mcl_extensions_test.cpp test/road_mcl_tracking_test.cpp test/vo_bridge_test.cpp
   DEPS maploc_mcl maploc_runtime)
 maploc_add_test(mcl_chamfer_simd_test SOURCES test/chamfer_simd_test.cpp DEPS maploc_mcl maploc_map)
 maploc_add_test(mcl_scenario_test SOURCES test/scenario_test.cpp DEPS maploc_mcl_tools)
