@@ -55,7 +55,7 @@ TEST_CASE("the stereo scale OU keeps the cloud's scale spread at its stationary 
   RoadMclParams p;
   p.num_particles = 1000;
   p.seed = 3;
-  p.stereo_scale_corr_m = 150.0;
+  REQUIRE(p.stereo_scale_corr_m > 0.0);  // the default
   RoadMcl ou(p, road.field);
   const FilterOutput a = DriveEastFromPose(&ou, 1200);
   p.stereo_scale_corr_m = 0.0;

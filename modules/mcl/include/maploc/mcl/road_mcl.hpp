@@ -58,6 +58,13 @@
 //    q_k(beta) = q_k + beta J_k with J_k = sum_j l_j perp(v_j) over the window segments v_j between
 //    point k and the vehicle (l_j: their distance back along the path). Resampling selects beta as
 //    it selects the scale.
+//  - Stereo scale as an Ornstein-Uhlenbeck process (an extension, off with stereo_scale_corr_m =
+//    0: a random walk): each particle's log scale reverts to 0 (a stereo VO is metric) with the
+//    VO's scale-error correlation length, so the cloud's scale spread stays at stereo_scale_std
+//    where the road shape does not select it (straights), instead of growing with the distance
+//    since the last resample; the along-track spread and the mode's wander along it with it.
+//  - Far window (an extension, off with window_far_length_m = 0; trajectory_window.hpp): the
+//    trajectory beyond window_length_m is kept window_far_length_m longer at a sparser spacing.
 #include <cstdint>
 #include <random>
 #include <string>
@@ -110,7 +117,8 @@ struct RoadMclParams {
   // (0.002 alone: the true scale left the GGD 3-sigma interval on 1.6 % of 09's updates.)
   double log_scale_noise_per_sqrt_m = 0.003;     // [1 / sqrt(m)]
   // Stereo scale random walk: the VO scale error is OU with std 2 % and a 150 m correlation
-  // (scenario.hpp), i.e. a walk of 0.02 sqrt(2 / 150 m) = 0.0023 / sqrt(m) [1 / sqrt(m)].
+  // (scenario.hpp), i.e. a walk of 0.02 sqrt(2 / 150 m) = 0.0023 / sqrt(m) [1 / sqrt(m)]. Used only
+  // with stereo_scale_corr_m = 0 (else the OU process of stereo_scale_std and that length).
   double stereo_log_scale_noise_per_sqrt_m = 0.0023;
   double off_road_noise_factor = 3.0;  // diffusion multiplier while off road [-]
   // Scale.
@@ -254,13 +262,17 @@ struct RoadMclParams {
   // more drifted part less in the mean chamfer cost [m].
   double window_far_length_m = 0.0;
   double window_far_spacing_m = 5.0;   // spacing of the far window's points [m]
-  // Stereo scale as the VO's own error model (scenario.hpp: OU, std 2 %, 150 m correlation)
-  // instead of a random walk (0 = the random walk of stereo_log_scale_noise_per_sqrt_m): each
-  // particle's log scale reverts to 0 with this correlation length and stationary std
-  // stereo_scale_std; the short-range walk is the same, 0.02 sqrt(2 / 150 m). The random walk lets
-  // the cloud's scale spread grow without bound between resamples (on 00 with ORB odometry it
-  // reached 5 %, +-15 m along-track after a 300 m straight, over which the mode wandered) [m].
-  double stereo_scale_corr_m = 0.0;
+  // Stereo scale as an OU process about 1, the form of the VO's own scale error (scenario.hpp:
+  // std 2 %, 150 m correlation), instead of a random walk (0 = the random walk of
+  // stereo_log_scale_noise_per_sqrt_m): each particle's log scale reverts to 0 with this
+  // correlation length, stationary std stereo_scale_std. The random walk let the cloud's scale
+  // spread grow without bound between resamples (00, ORB odometry: 5 % after 3 km, +-15 m
+  // along-track on the 300 m straight, over which the mode wandered 17 m). No place recognition,
+  // exact start, seeds 1-3: S-PTAM / ORB 00 2.23 / 2.05 m mean (walk) -> 1.76 / 1.48 (150 m) ->
+  // 1.80 / 1.46 (300 m); simulated VO 00 05 07 09: 2.89 -> 2.85 -> 2.77 m. The default setting
+  // (1 Hz, 10 %), seeds 1-3: 1.29 -> 1.32 -> 1.31 m; reverting about the cloud's own scale mean
+  // instead of 1 kept it at 1.26 but lost most of the gain without places (2.08 / 1.71 m) [m].
+  double stereo_scale_corr_m = 300.0;
   uint64_t seed = 1;
 
   template <typename A>
