@@ -333,7 +333,9 @@ void RoadMcl::PredictParticles(double dx, double dy, double dheading, const Eige
   const double nf = noise_factor;
   // Stereo scale as an Ornstein-Uhlenbeck process about 1 (stereo_scale_corr_m > 0): log s <-
   // rho log s + sd_ls_ou n, stationary std stereo_scale_std; else the random walk above.
-  const bool scale_ou = !mono_ && params_.stereo_scale_corr_m > 0;
+  // Only while no place anchor is in the window: anchors select the scale all along, and then the
+  // walk follows the VO's scale error without the OU's pull towards 1.
+  const bool scale_ou = !mono_ && params_.stereo_scale_corr_m > 0 && window_.anchors().empty();
   const double rho_s = scale_ou ? std::exp(-d_m / params_.stereo_scale_corr_m) : 1.0;
   const double sd_ls_ou = scale_ou ? nf * params_.stereo_scale_std * std::sqrt(std::max(0.0, 1.0 - rho_s * rho_s)) : 0.0;
   // OU step over d_m: b <- rho b + std sqrt(1 - rho^2) n.

@@ -63,6 +63,8 @@
 //    VO's scale-error correlation length, so the cloud's scale spread stays at stereo_scale_std
 //    where the road shape does not select it (straights), instead of growing with the distance
 //    since the last resample; the along-track spread and the mode's wander along it with it.
+//    Only while no place anchor is in the window (anchors select the scale all along; there the
+//    walk follows the VO's scale error without a pull towards 1).
 //  - Far window (an extension, off with window_far_length_m = 0; trajectory_window.hpp): the
 //    trajectory beyond window_length_m is kept window_far_length_m longer at a sparser spacing.
 #include <cstdint>
@@ -264,14 +266,16 @@ struct RoadMclParams {
   double window_far_spacing_m = 5.0;   // spacing of the far window's points [m]
   // Stereo scale as an OU process about 1, the form of the VO's own scale error (scenario.hpp:
   // std 2 %, 150 m correlation), instead of a random walk (0 = the random walk of
-  // stereo_log_scale_noise_per_sqrt_m): each particle's log scale reverts to 0 with this
-  // correlation length, stationary std stereo_scale_std. The random walk let the cloud's scale
-  // spread grow without bound between resamples (00, ORB odometry: 5 % after 3 km, +-15 m
-  // along-track on the 300 m straight, over which the mode wandered 17 m). No place recognition,
-  // exact start, seeds 1-3: S-PTAM / ORB 00 2.23 / 2.05 m mean (walk) -> 1.76 / 1.48 (150 m) ->
-  // 1.80 / 1.46 (300 m); simulated VO 00 05 07 09: 2.89 -> 2.85 -> 2.77 m. The default setting
-  // (1 Hz, 10 %), seeds 1-3: 1.29 -> 1.32 -> 1.31 m; reverting about the cloud's own scale mean
-  // instead of 1 kept it at 1.26 but lost most of the gain without places (2.08 / 1.71 m) [m].
+  // stereo_log_scale_noise_per_sqrt_m), while no place anchor is in the window: each particle's
+  // log scale reverts to 0 with this correlation length, stationary std stereo_scale_std. The
+  // random walk let the cloud's scale spread grow without bound between resamples (00, ORB
+  // odometry: 5 % after 3 km, +-15 m along-track on the 300 m straight, over which the mode
+  // wandered 17 m). No place recognition, exact start, seeds 1-3: S-PTAM / ORB 00 2.23 / 2.05 m
+  // mean (walk) -> 1.76 / 1.48 (150 m) -> 1.80 / 1.46 (300 m); simulated VO 00 05 07 09: 2.89 ->
+  // 2.85 -> 2.77 m. With anchors in the window the OU cost the default setting (1 Hz) 1.29 ->
+  // 1.31 m (seeds 1-3) and 07 at 0.1-0.2 Hz up to 0.7 m (its pull towards 1 against the scale
+  // the anchors select): there the walk stays, and the default setting is unchanged. Reverting
+  // about the cloud's own scale mean instead of 1 lost most of the gain (2.08 / 1.71 m) [m].
   double stereo_scale_corr_m = 300.0;
   uint64_t seed = 1;
 
