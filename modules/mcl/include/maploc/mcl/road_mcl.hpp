@@ -67,6 +67,15 @@
 //    q_k(beta) = q_k + beta J_k with J_k = sum_j l_j perp(v_j) over the window segments v_j between
 //    point k and the vehicle (l_j: their distance back along the path). Resampling selects beta as
 //    it selects the scale.
+//  - Stereo scale as an Ornstein-Uhlenbeck process (an extension, off with stereo_scale_corr_m =
+//    0: a random walk): each particle's log scale reverts to 0 (a stereo VO is metric) with the
+//    VO's scale-error correlation length, so the cloud's scale spread stays at stereo_scale_std
+//    where the road shape does not select it (straights), instead of growing with the distance
+//    since the last resample; the along-track spread and the mode's wander along it with it.
+//    Only while no place anchor is in the window (anchors select the scale all along; there the
+//    walk follows the VO's scale error without a pull towards 1).
+//  - Far window (an extension, off with window_far_length_m = 0; trajectory_window.hpp): the
+//    trajectory beyond window_length_m is kept window_far_length_m longer at a sparser spacing.
 #include <cstdint>
 #include <random>
 #include <string>
@@ -119,7 +128,8 @@ struct RoadMclParams {
   // (0.002 alone: the true scale left the GGD 3-sigma interval on 1.6 % of 09's updates.)
   double log_scale_noise_per_sqrt_m = 0.003;     // [1 / sqrt(m)]
   // Stereo scale random walk: the VO scale error is OU with std 2 % and a 150 m correlation
-  // (scenario.hpp), i.e. a walk of 0.02 sqrt(2 / 150 m) = 0.0023 / sqrt(m) [1 / sqrt(m)].
+  // (scenario.hpp), i.e. a walk of 0.02 sqrt(2 / 150 m) = 0.0023 / sqrt(m) [1 / sqrt(m)]. Used only
+  // with stereo_scale_corr_m = 0 (else the OU process of stereo_scale_std and that length).
   double stereo_log_scale_noise_per_sqrt_m = 0.0023;
   double off_road_noise_factor = 3.0;  // diffusion multiplier while off road [-]
   // Scale.
@@ -294,6 +304,26 @@ struct RoadMclParams {
   // third lower (seed 1: 00 0.87, 05 1.12, 07 0.89, 09 1.06 m), but the off-map, biased-VO anchor
   // and injection tests fail with it on (modules/mcl/README.md, "Place evidence once").
   bool place_evidence_once = false;
+  // ---- Tracking accuracy without place matches: far window, stereo scale OU ----
+  // Far window (0 = off): beyond window_length_m the trajectory points are kept this much longer,
+  // thinned to one per window_far_spacing_m, so turns further back still fix the scale and the
+  // along-track position on the straights after them; the sparser points weigh that older,
+  // more drifted part less in the mean chamfer cost [m].
+  double window_far_length_m = 0.0;
+  double window_far_spacing_m = 5.0;   // spacing of the far window's points [m]
+  // Stereo scale as an OU process about 1, the form of the VO's own scale error (scenario.hpp:
+  // std 2 %, 150 m correlation), instead of a random walk (0 = the random walk of
+  // stereo_log_scale_noise_per_sqrt_m), while no place anchor is in the window: each particle's
+  // log scale reverts to 0 with this correlation length, stationary std stereo_scale_std. The
+  // random walk let the cloud's scale spread grow without bound between resamples (00, ORB
+  // odometry: 5 % after 3 km, +-15 m along-track on the 300 m straight, over which the mode
+  // wandered 17 m). No place recognition, exact start, seeds 1-3: S-PTAM / ORB 00 2.23 / 2.05 m
+  // mean (walk) -> 1.76 / 1.48 (150 m) -> 1.80 / 1.46 (300 m); simulated VO 00 05 07 09: 2.89 ->
+  // 2.85 -> 2.77 m. With anchors in the window the OU cost the default setting (1 Hz) 1.29 ->
+  // 1.31 m (seeds 1-3) and 07 at 0.1-0.2 Hz up to 0.7 m (its pull towards 1 against the scale
+  // the anchors select): there the walk stays, and the default setting is unchanged. Reverting
+  // about the cloud's own scale mean instead of 1 lost most of the gain (2.08 / 1.71 m) [m].
+  double stereo_scale_corr_m = 300.0;
   uint64_t seed = 1;
 
   template <typename A>
@@ -412,6 +442,11 @@ void RoadMclParams::Serialize(A* a) {
            Positive());
   a->Visit("place_evidence_once", &place_evidence_once, "-",
            "a place match weighs the cloud once (pending evidence) instead of at every window update");
+  a->Visit("window_far_length_m", &window_far_length_m, "m",
+           "trajectory kept beyond window_length_m, thinned to window_far_spacing_m (0 = off)", NonNegative());
+  a->Visit("window_far_spacing_m", &window_far_spacing_m, "m", "spacing of the far window's points", Positive());
+  a->Visit("stereo_scale_corr_m", &stereo_scale_corr_m, "m",
+           "stereo scale: OU correlation length about 1, stationary std stereo_scale_std (0 = random walk)", NonNegative());
   a->Visit("seed", &seed, "-", "random generator seed (lockstep replays are bit-identical)");
 }
 
