@@ -112,6 +112,7 @@ std::string ScenarioParams::Describe() const {
     << "\n  pr_db_spacing_m: " << pr_db_spacing_m << "\n  pr_db_noise_m: " << pr_db_noise_m
     << "\n  pr_alias_min_m: " << pr_alias_min_m;
   if (pr_alias_burst_s > 0) o << "\n  pr_alias_burst_s: " << pr_alias_burst_s;
+  if (odometry_frame_offset != 0) o << "\n  odometry_frame_offset: " << odometry_frame_offset;
   o << "\n  on_road_max_m: " << on_road_max_m
     << "\n  lm_range_m: " << lm_range_m << "\n  lm_noise_m: " << lm_noise_m
     << "\n  lm_miss: " << lm_miss << "\n  lm_clutter: " << lm_clutter
@@ -231,7 +232,11 @@ std::vector<SE2> RealOdometry(const Drive& drive, const ScenarioParams& prm) {
   if (poses.size() != drive.poses.size())
     throw Error(fmt::format("{}: {} poses, expected {} (one per frame of sequence {})", prm.odometry_path,
                             poses.size(), drive.poses.size(), drive.seq));
-  for (const auto& p : poses) real_odo.push_back(PlanarFromKitti(p));
+  const int n = static_cast<int>(poses.size());
+  for (int k = 0; k < n; ++k) {
+    const int i = std::clamp(k - prm.odometry_frame_offset, 0, n - 1);
+    real_odo.push_back(PlanarFromKitti(poses[static_cast<size_t>(i)]));
+  }
   return real_odo;
 }
 

@@ -23,6 +23,9 @@ namespace mcl {
 void AddScenarioOptions(CLI::App* cmd, ScenarioParams* p, std::string* vo) {
   cmd->add_option("--vo", *vo, "stereo | mono (mono: unknown global scale)")->check(CLI::IsMember({"stereo", "mono"}));
   cmd->add_option("--odometry", p->odometry_path, "Real odometry (KITTI pose file, one pose per frame) instead of the error model");
+  cmd->add_option("--odometry-frame-offset", p->odometry_frame_offset,
+                  "Pose i of the --odometry file is the pose of frame i + N (a tracker that started late) [frames]")
+      ->check(CLI::Range(-100, 100));
   cmd->add_option("--trans-pct", p->trans_pct, "VO translation error target [%]");
   cmd->add_option("--rot-deg-per-m", p->rot_deg_per_m, "VO rotation error target [deg/m]");
   cmd->add_option("--pr-rate", p->pr_rate_hz, "Place matches per second [Hz]");

@@ -60,6 +60,12 @@ struct ScenarioParams {
   double mono_scale_drift_per_sqrt_m = 0.002;  // [1/sqrt(m)]
   double ground_scale_rel_std = 0.1;           // noise of the ground-plane scale hint [-]
   std::string odometry_path;       // real trajectory (KITTI pose format) instead of the model
+  /// Pose i of the odometry file is the pose of frame i + this (frames before the first pose hold
+  /// it, the file's last poses past the drive are unused). A file written by a tracker that started
+  /// a frame late: KITTI_00_SPTAM.txt's steps match the ground truth's one frame later (its
+  /// per-frame step lengths differ from the ground truth's by 0.011 m on average at +1, 0.015 m at
+  /// 0; ORB-SLAM's file: 0.011 m at 0) [frames].
+  int odometry_frame_offset = 0;
   double pr_rate_hz = 1.0;         // place matches per second [Hz]
   double pr_alias = 0.1;           // probability of an aliased (wrong) match [-]
   double pr_db_spacing_m = 5.0;    // database node spacing along the drive [m]
@@ -113,6 +119,8 @@ struct ScenarioParams {
     a->Visit("mono_scale_drift_per_sqrt_m", &mono_scale_drift_per_sqrt_m, "1/sqrt(m)", "mono scale random walk", NonNegative());
     a->Visit("ground_scale_rel_std", &ground_scale_rel_std, "-", "noise of the ground-plane scale hint", NonNegative());
     a->Visit("odometry_path", &odometry_path, "", "real trajectory (KITTI pose format) instead of the model");
+    a->Visit("odometry_frame_offset", &odometry_frame_offset, "frames", "pose i of the odometry file is frame i + this",
+             Between(-100, 100));
     a->Visit("pr_rate_hz", &pr_rate_hz, "Hz", "place matches per second", NonNegative());
     a->Visit("pr_alias", &pr_alias, "-", "probability of an aliased (wrong) match", Fraction());
     a->Visit("pr_db_spacing_m", &pr_db_spacing_m, "m", "database node spacing along the drive", Positive());
