@@ -515,3 +515,46 @@ TEST_CASE("road filter initialises from a GNSS fix or a start pose without a pla
     CHECK(o.counters.out_of_map == 1);
   }
 }
+
+namespace {
+
+// The VO_DELTA increments (dx, dy) of a scenario log, in log order.
+std::vector<std::pair<double, double>> VoSteps(const std::string& log_path) {
+  std::vector<std::pair<double, double>> steps;
+  lcm::LogFile log(log_path, "r");
+  while (const lcm::LogEvent* ev = log.readNextEvent())
+    if (ev->channel == "VO_DELTA") {
+      vo_delta_t v;
+      v.decode(ev->data, 0, ev->datalen);
+      steps.emplace_back(v.dx, v.dy);
+    }
+  return steps;
+}
+
+}  // namespace
+
+TEST_CASE("real odometry read with a frame offset: pose i of the file is frame i + N", "[mcl][scenario]") {
+  const std::string dir = BundledDataDir();
+  const Drive drive = LoadDrive(dir, "06", BundledMap());
+  ScenarioParams p;
+  p.pr_rate_hz = 0.0;
+  p.odometry_path = dir + "/kitti_odometry_ground_truth/poses/06.txt";  // the truth as odometry
+  const std::string folder = std::string(MAPLOC_BINARY_DIR) + "/mcl_test_data/odo_offset_" + std::to_string(getpid());
+  GenerateScenario(drive, BundledMap(), p, folder + "/a.lcmlog");
+  p.odometry_frame_offset = 1;
+  GenerateScenario(drive, BundledMap(), p, folder + "/b.lcmlog");
+  const auto a = VoSteps(folder + "/a.lcmlog");
+  const auto b = VoSteps(folder + "/b.lcmlog");
+  fs::remove_all(folder);
+  REQUIRE(a.size() == 39);
+  REQUIRE(b.size() == a.size());
+  // Frame 0 and frame 1 both hold the file's first pose: no motion in the first step; every
+  // later step is the file's step one frame earlier (the vehicle moves ~1 m per frame, so a
+  // step that was not shifted differs by far more than the rounding of the log's floats).
+  REQUIRE(std::hypot(b[0].first, b[0].second) < 1e-6);
+  REQUIRE(std::hypot(a[0].first, a[0].second) > 0.3);
+  for (size_t k = 1; k < a.size(); ++k) {
+    REQUIRE(b[k].first == Approx(a[k - 1].first).margin(1e-4));
+    REQUIRE(b[k].second == Approx(a[k - 1].second).margin(1e-4));
+  }
+}
