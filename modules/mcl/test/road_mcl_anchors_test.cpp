@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "maploc/mcl/road_mcl.hpp"
+#include "straight_road.hpp"
 #include "maploc/testing/count_new.hpp"
 
 using namespace maploc;
@@ -16,12 +17,8 @@ using namespace maploc::mcl;
 
 namespace {
 
-// A straight east-west road y = 0, 1.2 km long, 0.5 m cells.
-OwnedRoadField StraightRoad() {
-  return OwnedRoadField::FromFunction(
-      -100.0, -100.0, 0.5, 2400, 400, [](double, double y) { return static_cast<float>(std::abs(y)); },
-      [](double, double) { return 0.0; });
-}
+// A straight east-west road y = 0, 1.2 km long (straight_road.hpp).
+OwnedRoadField StraightRoad() { return test::StraightRoadField(2400); }
 
 // Initialises from an exact place match at the origin (the one anchor), drives `metres` east at
 // 1 m per step with exact stereo VO and no further matches, then weighs two particles on the

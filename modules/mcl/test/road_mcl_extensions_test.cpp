@@ -8,6 +8,7 @@
 
 #include "maploc/common/se2.hpp"
 #include "maploc/mcl/road_mcl.hpp"
+#include "straight_road.hpp"
 #include "maploc/runtime/params.hpp"
 
 using namespace maploc;
@@ -15,12 +16,8 @@ using namespace maploc::mcl;
 
 namespace {
 
-// A straight east-west road y = 0, 1 km long, 0.5 m cells.
-OwnedRoadField StraightRoad() {
-  return OwnedRoadField::FromFunction(
-      -100.0, -100.0, 0.5, 2400, 400, [](double, double y) { return static_cast<float>(std::abs(y)); },
-      [](double, double) { return 0.0; });
-}
+// A straight east-west road y = 0, 1.2 km long (straight_road.hpp).
+OwnedRoadField StraightRoad() { return test::StraightRoadField(2400); }
 
 PlaceMatch PlaceAt(double x, double y) {
   PlaceMatch p;

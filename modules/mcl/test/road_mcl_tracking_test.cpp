@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "maploc/mcl/road_mcl.hpp"
+#include "straight_road.hpp"
 #include "maploc/mcl/trajectory_window.hpp"
 
 using namespace maploc;
@@ -14,12 +15,8 @@ using namespace maploc::mcl;
 
 namespace {
 
-// A straight east-west road y = 0, 1.6 km long, 0.5 m cells.
-OwnedRoadField LongStraightRoad() {
-  return OwnedRoadField::FromFunction(
-      -100.0, -100.0, 0.5, 3600, 400, [](double, double y) { return static_cast<float>(std::abs(y)); },
-      [](double, double) { return 0.0; });
-}
+// A straight east-west road y = 0, 1.8 km long (straight_road.hpp).
+OwnedRoadField LongStraightRoad() { return test::StraightRoadField(3600); }
 
 // Starts at the origin heading east (exact start pose) and drives `metres` east at 1 m per step
 // with an exact stereo VO; no place match.
