@@ -230,10 +230,11 @@ struct RoadMclParams {
   // Enter when the converged cloud's weighted mean truncated road distance over the tail exceeds
   // this [m] (0 = off). On the map a correct tail costs ~1-2 m (sigma_c covers the lane and map
   // error); a tail that leaves the road's end costs x^2 / (2 L) after x metres, so 4 m is reached
-  // ~15 m after the mapped road ends for a 30 m tail. Off by default: with 4 m on, the default
-  // setting (1 Hz, full maps) changed on 09 seed 3 (mean 1.80 -> 2.16 m: a one-frame 277 m jump at
-  // 29 s broke the time to localize) while 00 05 07 and 09 seeds 1-2 stayed within 0.01 m;
-  // tools/sweep/unmap.toml runs it with 4.
+  // ~15 m after the mapped road ends for a 30 m tail. Off by default: with 4 m on, full maps at
+  // 1 Hz are unchanged (12 runs within 0.01 m), but with sparse aliased matches or none a drifted
+  // cloud takes a road's end for the map's (sparse_pr.toml: 05 at 0.1-0.2 Hz, 30 % aliasing, never
+  // localized; map_only.toml 00 seed 3 max 75.6 m; modules/mcl/README.md). tools/sweep/unmap.toml
+  // runs it with 4.
   double off_map_enter_m = 0.0;
   double off_map_tail_m = 30.0;          // recent trajectory tested [m]
   double off_map_return_m = 2.5;         // a particle's tail fits a road within this ... [m]
