@@ -252,8 +252,12 @@ void RoadMcl::AddFarAnchorCosts(std::vector<double>* log_w) const {
 // particle (aliased) adds log f to all of them alike.
 void RoadMcl::AddPlaceEvidenceOnce(const PlaceMatch& place) {
   if (!params_.place_evidence_once || params_.place_sigma_m <= 0 || x_.empty()) return;
-  if (place.node_id == last_evidence_node_) return;
+  // The same database entry again (node and its position) is the same error: a standing or slow
+  // vehicle, or a burst that repeats one look-alike node.
+  if (place.node_id == last_evidence_node_ && place.x == last_evidence_x_ && place.y == last_evidence_y_) return;
   last_evidence_node_ = place.node_id;
+  last_evidence_x_ = place.x;
+  last_evidence_y_ = place.y;
   if (pending_log_w_.size() != x_.size()) pending_log_w_.assign(x_.size(), 0.0);
   const double inv = 1.0 / (2.0 * params_.place_sigma_m * params_.place_sigma_m);
   const double f = params_.place_outlier_floor;

@@ -303,7 +303,7 @@ struct RoadMclParams {
   // it; weighed once, each match is fused with the cloud's prior. Off by default: 1 Hz means a
   // third lower (seed 1: 00 0.87, 05 1.12, 07 0.89, 09 1.06 m), but the off-map, biased-VO anchor
   // and injection tests fail with it on (modules/mcl/README.md, "Place evidence once").
-  bool place_evidence_once = false;
+  bool place_evidence_once = true;
   // ---- Tracking accuracy without place matches: far window, stereo scale OU ----
   // Far window (0 = off): beyond window_length_m the trajectory points are kept this much longer,
   // thinned to one per window_far_spacing_m, so turns further back still fix the scale and the
@@ -688,6 +688,7 @@ class RoadMcl : public LocalizationFilter {
   FarAnchors far_;
   std::vector<double> score_log_w_;  // MainScoreWithAnchors scratch
   int last_evidence_node_ = -1;      // database node of the last match weighed once
+  double last_evidence_x_ = 0, last_evidence_y_ = 0;  // and its position [m]
 };
 
 }  // namespace maploc::mcl
