@@ -47,9 +47,10 @@
 //    beyond the window (the VO's scale and heading drift, see the params), un-bent by the
 //    particle's beta like the window, and forgotten when a sigma exceeds far_anchor_max_sigma_m.
 //    Measured: it does not help at sparse rates (the cloud already carries the evidence).
-//  - Place evidence once (an extension, off by default: place_evidence_once; road_mcl_anchors.cpp):
+//  - Place evidence once (an extension, on by default: place_evidence_once; road_mcl_anchors.cpp):
 //    each confident on-road match weighs the cloud once as pending evidence (like a fix) instead
 //    of as a window anchor re-scored at every update; the anchors still judge the hypotheses.
+//    Off, the window anchors weigh the cloud at every update (and the long-lived anchors with them).
 //  - Place hypotheses (an extension, off with hypothesis_particles = 0: the mutual check then
 //    re-initialises): a confident on-road match far from the estimate does not move the filter;
 //    it starts a small particle set at the place (road_mcl_hypotheses.cpp). A particle already
@@ -292,17 +293,20 @@ struct RoadMclParams {
   double far_anchor_scale_corr_m = 150.0;     // c_s: its correlation length [m]
   double far_anchor_heading_noise_rad_per_sqrt_m = 3.5e-4;  // white VO heading noise [rad / sqrt(m)]
   double far_anchor_path_spacing_m = 5.0;     // spacing of the VO path kept for their bend [m]
-  // Place evidence once (false: the anchors score every window update). A confident on-road
-  // match at another database node than the last one weighs the main cloud once, at the
-  // particles' current poses, with the anchor's robust term, as pending evidence that stays in the
-  // weights until a resample draws from it (as a position fix does; the same node again is the
-  // same error: a standing or slow vehicle); the window anchors then score only the main cloud
-  // against the place hypotheses. Scored at every update, an anchor re-selects the cloud at each
-  // resample while it is in the window: the cloud collapses onto that match's own error (a
-  // database node, +-2.5 m along the road) and forgets what the earlier matches and the VO told
-  // it; weighed once, each match is fused with the cloud's prior. Off by default: 1 Hz means a
-  // third lower (seed 1: 00 0.87, 05 1.12, 07 0.89, 09 1.06 m), but the off-map, biased-VO anchor
-  // and injection tests fail with it on (modules/mcl/README.md, "Place evidence once").
+  // Place evidence once (true; false: the window anchors weigh the cloud at every update). A
+  // confident on-road match weighs the main cloud once, at the particles' current poses, with the
+  // anchor's robust term, as pending evidence that stays in the weights until a resample draws
+  // from it (as a position fix does). The same database entry again, node id and position, is the
+  // same error (a standing or slow vehicle, an aliasing burst repeating one node) and is not
+  // weighed again; a match at another node or another position is new evidence. The window
+  // anchors then score only the main cloud against the place hypotheses, and the long-lived
+  // anchors (far_anchors) weigh only the hypotheses: that extension needs false. Scored at every
+  // update, an anchor re-selects the cloud at each resample while it is in the window: the cloud
+  // collapses onto that match's own error (a database node, +-2.5 m along the road) and forgets
+  // what the earlier matches and the VO told it; weighed once, each match is fused with the
+  // cloud's prior. Measured on (modules/mcl/README.md, "Place evidence once"): the default setting
+  // seed 1 00 0.87, 05 1.12, 07 0.89, 09 1.06 m mean (off: 1.32, 1.40, 1.36, 1.36), every run of
+  // default.toml seeds 1-3 within its bounds; see the README for the sparse, unmap and fault figures.
   bool place_evidence_once = true;
   // ---- Tracking accuracy without place matches: far window, stereo scale OU ----
   // Far window (0 = off): beyond window_length_m the trajectory points are kept this much longer,
