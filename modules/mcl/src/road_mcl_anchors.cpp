@@ -22,17 +22,19 @@
 // that evidence twice, with errors that the kept anchors share (one VO drift), and the cloud is
 // pulled by the VO's drift realisation instead.
 //
-// With place_evidence_once (the default) the kept anchors weigh only the place hypotheses (the
-// main cloud's score leaves the anchors out): this extension is measured with it off.
+// With place_evidence_once the kept anchors weigh only the place hypotheses (the main cloud's
+// score leaves the anchors out): this extension needs it off.
 //
-// Place evidence once (place_evidence_once, on by default; the last two functions): each
+// Place evidence once (place_evidence_once, off by default; the last two functions): each
 // confident on-road match weighs the main cloud once, as pending evidence, instead of as a window
 // anchor re-scored at every update (road_mcl.hpp for the why and the figures). A match is the
 // same evidence as the last one only at the same node and the same position: keyed on the node
 // id alone, the tests' matches (one id, positions along the road: place anchors against a biased
 // VO, place injection) were weighed once in all, and the cloud drifted with the VO (4.9 m and
 // 6.7 m against their 3 m bounds); in the simulated drives a node's position is fixed, so they are
-// unchanged bit for bit.
+// unchanged bit for bit. Why it stays off (road_mcl.hpp): a match weighed once against a cloud
+// that drifted away from it (after an unmapped stretch) gives every particle the floor, so its
+// evidence is lost where a window anchor would keep pulling the cloud back.
 //
 // Storage is reserved at construction (ring, path, per-anchor arrays, the score scratch): the
 // steady state does not allocate.

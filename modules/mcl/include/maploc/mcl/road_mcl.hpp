@@ -47,7 +47,7 @@
 //    beyond the window (the VO's scale and heading drift, see the params), un-bent by the
 //    particle's beta like the window, and forgotten when a sigma exceeds far_anchor_max_sigma_m.
 //    Measured: it does not help at sparse rates (the cloud already carries the evidence).
-//  - Place evidence once (an extension, on by default: place_evidence_once; road_mcl_anchors.cpp):
+//  - Place evidence once (an extension, off by default: place_evidence_once; road_mcl_anchors.cpp):
 //    each confident on-road match weighs the cloud once as pending evidence (like a fix) instead
 //    of as a window anchor re-scored at every update; the anchors still judge the hypotheses.
 //    Off, the window anchors weigh the cloud at every update (and the long-lived anchors with them).
@@ -293,21 +293,25 @@ struct RoadMclParams {
   double far_anchor_scale_corr_m = 150.0;     // c_s: its correlation length [m]
   double far_anchor_heading_noise_rad_per_sqrt_m = 3.5e-4;  // white VO heading noise [rad / sqrt(m)]
   double far_anchor_path_spacing_m = 5.0;     // spacing of the VO path kept for their bend [m]
-  // Place evidence once (true; false: the window anchors weigh the cloud at every update). A
-  // confident on-road match weighs the main cloud once, at the particles' current poses, with the
-  // anchor's robust term, as pending evidence that stays in the weights until a resample draws
-  // from it (as a position fix does). The same database entry again, node id and position, is the
-  // same error (a standing or slow vehicle, an aliasing burst repeating one node) and is not
-  // weighed again; a match at another node or another position is new evidence. The window
-  // anchors then score only the main cloud against the place hypotheses, and the long-lived
-  // anchors (far_anchors) weigh only the hypotheses: that extension needs false. Scored at every
-  // update, an anchor re-selects the cloud at each resample while it is in the window: the cloud
-  // collapses onto that match's own error (a database node, +-2.5 m along the road) and forgets
-  // what the earlier matches and the VO told it; weighed once, each match is fused with the
-  // cloud's prior. Measured on (modules/mcl/README.md, "Place evidence once"): the default setting
-  // seed 1 00 0.87, 05 1.12, 07 0.89, 09 1.06 m mean (off: 1.32, 1.40, 1.36, 1.36), every run of
-  // default.toml seeds 1-3 within its bounds; see the README for the sparse, unmap and fault figures.
-  bool place_evidence_once = true;
+  // Place evidence once (false: the window anchors weigh the cloud at every update). A confident
+  // on-road match weighs the main cloud once, at the particles' current poses, with the anchor's
+  // robust term, as pending evidence that stays in the weights until a resample draws from it (as
+  // a position fix does). The same database entry again, node id and position, is the same error
+  // (a standing or slow vehicle, an aliasing burst repeating one node) and is not weighed again;
+  // a match at another node or another position is new evidence. The window anchors then score
+  // only the main cloud against the place hypotheses, and the long-lived anchors (far_anchors)
+  // weigh only the hypotheses: that extension needs false. Scored at every update, an anchor
+  // re-selects the cloud at each resample while it is in the window: the cloud collapses onto
+  // that match's own error (a database node, +-2.5 m along the road) and forgets what the earlier
+  // matches and the VO told it; weighed once, each match is fused with the cloud's prior.
+  // Off by default although the mcl tests pass either way: measured on (modules/mcl/README.md,
+  // "Place evidence once"), the default setting's mean is a quarter to a third lower (seed 1: 00
+  // 0.87, 05 1.12, 07 0.89, 09 1.06 m against 1.32, 1.40, 1.36, 1.36), but the return from an
+  // unmapped stretch is slower on all six unmap.toml runs at 1 Hz (3.7 against 2.5 s median) and
+  // 00 seed 1 at 0.1 Hz is captured for 26.8 s (off 11.8 s): a match weighed once against a cloud
+  // that drifted 20 m gives every particle the floor (exp(-20^2 / (2 3^2)) << f), and its evidence
+  // is gone; a window anchor keeps scoring it until the cloud reaches it.
+  bool place_evidence_once = false;
   // ---- Tracking accuracy without place matches: far window, stereo scale OU ----
   // Far window (0 = off): beyond window_length_m the trajectory points are kept this much longer,
   // thinned to one per window_far_spacing_m, so turns further back still fix the scale and the
