@@ -22,9 +22,19 @@
 // that evidence twice, with errors that the kept anchors share (one VO drift), and the cloud is
 // pulled by the VO's drift realisation instead.
 //
+// With place_evidence_once the kept anchors weigh only the place hypotheses (the main cloud's
+// score leaves the anchors out): this extension needs it off.
+//
 // Place evidence once (place_evidence_once, off by default; the last two functions): each
 // confident on-road match weighs the main cloud once, as pending evidence, instead of as a window
-// anchor re-scored at every update (road_mcl.hpp for the why and the figures).
+// anchor re-scored at every update (road_mcl.hpp for the why and the figures). A match is the
+// same evidence as the last one only at the same node and the same position: keyed on the node
+// id alone, the tests' matches (one id, positions along the road: place anchors against a biased
+// VO, place injection) were weighed once in all, and the cloud drifted with the VO (4.9 m and
+// 6.7 m against their 3 m bounds); in the simulated drives a node's position is fixed, so they are
+// unchanged bit for bit. Why it stays off (road_mcl.hpp): a match weighed once against a cloud
+// that drifted away from it (after an unmapped stretch) gives every particle the floor, so its
+// evidence is lost where a window anchor would keep pulling the cloud back.
 //
 // Storage is reserved at construction (ring, path, per-anchor arrays, the score scratch): the
 // steady state does not allocate.
@@ -252,8 +262,12 @@ void RoadMcl::AddFarAnchorCosts(std::vector<double>* log_w) const {
 // particle (aliased) adds log f to all of them alike.
 void RoadMcl::AddPlaceEvidenceOnce(const PlaceMatch& place) {
   if (!params_.place_evidence_once || params_.place_sigma_m <= 0 || x_.empty()) return;
-  if (place.node_id == last_evidence_node_) return;
+  // The same database entry again (node and its position) is the same error: a standing or slow
+  // vehicle, or a burst that repeats one look-alike node.
+  if (place.node_id == last_evidence_node_ && place.x == last_evidence_x_ && place.y == last_evidence_y_) return;
   last_evidence_node_ = place.node_id;
+  last_evidence_x_ = place.x;
+  last_evidence_y_ = place.y;
   if (pending_log_w_.size() != x_.size()) pending_log_w_.assign(x_.size(), 0.0);
   const double inv = 1.0 / (2.0 * params_.place_sigma_m * params_.place_sigma_m);
   const double f = params_.place_outlier_floor;
