@@ -41,6 +41,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Core>
+
 #include "maploc/mcl/road_mcl.hpp"
 #include "maploc/mcl/sampling.hpp"
 
@@ -56,25 +58,17 @@ constexpr double kMaxBeyondM = 2000.0;
 // d theta = beta dl + white (sigma_w / sqrt(m)), d x = theta dl. The 3x3 covariance of (beta,
 // theta, x) is propagated in 1 m steps; out[k] = Var x(k * step).
 void LateralVariance(double sigma_b, double corr_m, double sigma_w, double step_m, size_t n, std::vector<double>* out) {
-  double p[3][3] = {{sigma_b * sigma_b, 0, 0}, {0, 0, 0}, {0, 0, 0}};
   const double dl = 1.0, rho = std::exp(-dl / corr_m);
-  const double f[3][3] = {{rho, 0, 0}, {dl, 1, 0}, {0, dl, 1}};
-  const double q[3] = {sigma_b * sigma_b * (1.0 - rho * rho), sigma_w * sigma_w * dl, 0.0};
+  Eigen::Matrix3d p = Eigen::Matrix3d::Zero(), f;
+  p(0, 0) = sigma_b * sigma_b;
+  f << rho, 0, 0, dl, 1, 0, 0, dl, 1;
+  const Eigen::Matrix3d q =
+      Eigen::Vector3d(sigma_b * sigma_b * (1.0 - rho * rho), sigma_w * sigma_w * dl, 0.0).asDiagonal();
   const int per_step = std::max(1, static_cast<int>(std::lround(step_m / dl)));
   out->assign(n, 0.0);
   for (size_t k = 1; k < n; ++k) {
-    for (int it = 0; it < per_step; ++it) {
-      double fp[3][3] = {}, np[3][3] = {};
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j)
-          for (int m = 0; m < 3; ++m) fp[i][j] += f[i][m] * p[m][j];
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) {
-          for (int m = 0; m < 3; ++m) np[i][j] += fp[i][m] * f[j][m];
-          p[i][j] = np[i][j] + (i == j ? q[i] : 0.0);
-        }
-    }
-    (*out)[k] = p[2][2];
+    for (int it = 0; it < per_step; ++it) p = f * p * f.transpose() + q;
+    (*out)[k] = p(2, 2);
   }
 }
 
