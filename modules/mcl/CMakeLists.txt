@@ -27,6 +27,12 @@ target_include_directories(maploc_mcl_tools PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/
 maploc_add_test(mcl_test SOURCES test/road_mcl_test.cpp test/road_mcl_extensions_test.cpp test/road_mcl_anchors_test.cpp
   test/road_mcl_tracking_test.cpp test/vo_bridge_test.cpp
   DEPS maploc_mcl maploc_runtime)
+# Own executable: it replaces the global operator new to count allocations.
+maploc_add_test(mcl_alloc_test SOURCES test/road_mcl_alloc_test.cpp DEPS maploc_mcl)
+if(TARGET mcl_alloc_test)
+  # GCC cannot see that the replaced operator new/delete pair malloc/free.
+  target_compile_options(mcl_alloc_test PRIVATE -Wno-mismatched-new-delete)
+endif()
 maploc_add_test(mcl_chamfer_simd_test SOURCES test/chamfer_simd_test.cpp DEPS maploc_mcl maploc_map)
 maploc_add_test(mcl_scenario_test SOURCES test/scenario_test.cpp DEPS maploc_mcl_tools)
 maploc_add_test(mcl_eval_test SOURCES test/eval_modules_test.cpp DEPS maploc_mcl_tools)

@@ -4,9 +4,15 @@
 // must not be inline, so include this header in exactly one source file of a test executable.
 // (Tests that must also see malloc, posix_memalign and the like replace those too:
 // modules/vo/test/vo_alloc_test.cpp.)
+// ASan replaces operator new itself and reports the pairs that bypass it (allocations made inside
+// the shared libraries, freed here), so these executables stay out of scripts/sanitize address.
 #include <atomic>
 #include <cstdlib>
 #include <new>
+
+#if defined(__SANITIZE_ADDRESS__)
+#error "count_new.hpp replaces the global operator new; keep its test executable out of the ASan build"
+#endif
 
 namespace maploc::testing {
 inline std::atomic<long> g_allocs{0};
