@@ -70,7 +70,10 @@ TEST_CASE("a module stalled for 3 s is reported within 1 s and recovers", "[watc
     if (out_t[i] - out_t[i - 1] > out_t[gap_at + 1] - out_t[gap_at]) gap_at = i - 1;
   const int64_t stall_begin = out_t[gap_at], stall_end = out_t[gap_at + 1];
   INFO("stall from " << stall_begin << " to " << stall_end << " us");
-  REQUIRE((stall_end - stall_begin) / 1000.0 >= kStallForMs);
+  // The stamps are delivery times: the last message before the hang may reach the recorder late
+  // on a loaded machine (2996 ms seen under ASan), which shortens the gap by that delay; two
+  // watchdog periods bound it, as for stalled_ms below.
+  REQUIRE((stall_end - stall_begin) / 1000.0 >= kStallForMs - 2 * kPeriodMs);
 
   auto first_after = [](const std::vector<Report>& v, int64_t t, auto pred) -> const Report* {
     for (const auto& r : v)
