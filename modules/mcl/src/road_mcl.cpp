@@ -254,15 +254,16 @@ void RoadMcl::SetWindow(const std::vector<Eigen::Vector2f>& q) { window_.SetBody
 // Prediction and trajectory window
 // ---------------------------------------------------------------------------------------------
 
-void RoadMcl::AddPlaceAnchor(double x_m, double y_m) {
-  if (params_.place_sigma_m <= 0) return;
+bool RoadMcl::AddPlaceAnchor(double x_m, double y_m) {
+  if (params_.place_sigma_m <= 0) return false;
   // With the place hypotheses on, a match far from the estimate (the last one) is spaced apart
   // from the others only: an aliased match does not take the anchor slot of the next correct one,
   // and it still scores the hypotheses (all particles of the main cloud get its floor alike).
   const bool far = params_.hypothesis_particles > 0 && last_.state != FilterState::kNotInitialized &&
                    std::hypot(x_m - last_.x, y_m - last_.y) > params_.mutual_check_eps_m;
-  window_.AddAnchor(x_m, y_m, far ? 1 : 0);
+  const bool kept = window_.AddAnchor(x_m, y_m, far ? 1 : 0);
   FarAnchorsAdd();  // kept beyond the window (road_mcl_anchors.cpp)
+  return kept;
 }
 
 void RoadMcl::InjectNearPlace(double px, double py) {
@@ -288,10 +289,10 @@ void RoadMcl::InjectNearPlace(double px, double py) {
   if (sum > 0) for (float& v : w_) v = static_cast<float>(v / sum);
 }
 
-void RoadMcl::AddPlaceCosts(std::vector<double>* log_w) const {
+void RoadMcl::AddPlaceCosts(std::vector<double>* log_w, bool skip_weighed) const {
   // log(exp(-d^2 / (2 sp^2)) + f) per anchor: the particle's transformed past pose m = t + s R q
   // against the matched place; then the anchors kept beyond the window (road_mcl_anchors.cpp).
-  AddFarAnchorCosts(log_w);
+  if (!skip_weighed) AddFarAnchorCosts(log_w);
   const std::vector<float>& ax = window_.ax();
   const std::vector<float>& ay = window_.ay();
   const std::vector<float>& ajx = window_.ajx();
@@ -306,6 +307,7 @@ void RoadMcl::AddPlaceCosts(std::vector<double>* log_w) const {
     const double bi = b_[i];
     double acc = 0;
     for (size_t m = 0; m < na; ++m) {
+      if (skip_weighed && anchors[m].weighed_once) continue;
       const double px = ax[m] + bi * ajx[m], py = ay[m] + bi * ajy[m];
       const double ex = x_[i] + c * px - sn * py - anchors[m].x_m;
       const double ey = y_[i] + sn * px + c * py - anchors[m].y_m;
@@ -451,8 +453,9 @@ bool RoadMcl::MeasurementUpdate() {
   for (size_t i = 0; i < x_.size(); ++i) log_w_[i] = -static_cast<double>(costs_[i]) * costs_[i] * inv;
   if (params_.place_evidence_once) {
     // The matches weighed the cloud once (road_mcl_anchors.cpp); the anchors still score the
-    // main cloud against the place hypotheses.
+    // main cloud against the place hypotheses. The matches the cloud did not see stay anchors.
     if (!hyps_.empty()) main_window_score_ = MainScoreWithAnchors();
+    AddPlaceCosts(&log_w_, /*skip_weighed=*/true);
   } else {
     AddPlaceCosts(&log_w_);
     if (!hyps_.empty()) main_window_score_ = LogMeanExp(log_w_.data(), log_w_.size());
@@ -477,28 +480,32 @@ bool RoadMcl::MeasurementUpdate() {
   ess_ = EffectiveSampleSize(w_);
   bool resampled = false;
   if (ess_ < params_.resample_ess_fraction * x_.size()) {
-    LowVarianceResample(w_, u01_(rng_), &resample_idx_);
-    const size_t n = params_.num_particles < static_cast<int>(x_.size()) ? params_.num_particles : x_.size();
-    // After an exhaustive init the set shrinks to the tracking size here.
-    std::vector<int>& idx = gather_idx_;
-    idx.resize(n);
-    for (size_t m = 0; m < n; ++m) idx[m] = resample_idx_[(m * resample_idx_.size()) / n];
-    auto gather = [&](std::vector<float>& v) {
-      tmp_.resize(n);
-      for (size_t m = 0; m < n; ++m) tmp_[m] = v[idx[m]];
-      v.swap(tmp_);
-    };
-    gather(x_); gather(y_); gather(h_); gather(s_); gather(b_);
-    w_.assign(n, 1.0f / n);
-    pending_log_w_.clear();  // the drawn set now carries that evidence
-    ++counters_.resamples;
+    ResampleCloud();
     resampled = true;
-    EstimateScale();
-    RedrawScales();
   } else {
     EstimateScale();
   }
   return resampled;
+}
+
+void RoadMcl::ResampleCloud() {
+  LowVarianceResample(w_, u01_(rng_), &resample_idx_);
+  const size_t n = params_.num_particles < static_cast<int>(x_.size()) ? params_.num_particles : x_.size();
+  // After an exhaustive init the set shrinks to the tracking size here.
+  std::vector<int>& idx = gather_idx_;
+  idx.resize(n);
+  for (size_t m = 0; m < n; ++m) idx[m] = resample_idx_[(m * resample_idx_.size()) / n];
+  auto gather = [&](std::vector<float>& v) {
+    tmp_.resize(n);
+    for (size_t m = 0; m < n; ++m) tmp_[m] = v[idx[m]];
+    v.swap(tmp_);
+  };
+  gather(x_); gather(y_); gather(h_); gather(s_); gather(b_);
+  w_.assign(n, 1.0f / n);
+  pending_log_w_.clear();  // the drawn set now carries that evidence
+  ++counters_.resamples;
+  EstimateScale();
+  RedrawScales();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -720,9 +727,9 @@ void RoadMcl::ObserveRoad(const FilterInput& in, bool place_ok, FilterOutput* ou
   } else if (place_ok) {
     if (on_road_ && !in.place.on_road) ClearWindow();  // the off-road part is not matched
     on_road_ = in.place.on_road;
-    if (on_road_) AddPlaceAnchor(in.place.x, in.place.y);
-    if (on_road_) AddPlaceEvidenceOnce(in.place);  // road_mcl_anchors.cpp
+    if (on_road_) AddPlaceEvidenceOnce(in.place, AddPlaceAnchor(in.place.x, in.place.y));  // road_mcl_anchors.cpp
   }
+  if (place_ok && (!on_road_ || off_map_)) OffRoadPlaceUpdate(in.place);  // road_mcl_offmap.cpp
   // ---- extra measurement on the current poses (paper B's landmarks: pathmap window engine) ----
   if (term_ && !x_.empty()) {
     if (pending_log_w_.size() != x_.size()) pending_log_w_.assign(x_.size(), 0.0);

@@ -25,16 +25,17 @@
 // With place_evidence_once the kept anchors weigh only the place hypotheses (the main cloud's
 // score leaves the anchors out): this extension needs it off.
 //
-// Place evidence once (place_evidence_once, off by default; the last two functions): each
+// Place evidence once (place_evidence_once, on by default; the last two functions): each
 // confident on-road match weighs the main cloud once, as pending evidence, instead of as a window
 // anchor re-scored at every update (road_mcl.hpp for the why and the figures). A match is the
 // same evidence as the last one only at the same node and the same position: keyed on the node
 // id alone, the tests' matches (one id, positions along the road: place anchors against a biased
 // VO, place injection) were weighed once in all, and the cloud drifted with the VO (4.9 m and
 // 6.7 m against their 3 m bounds); in the simulated drives a node's position is fixed, so they are
-// unchanged bit for bit. Why it stays off (road_mcl.hpp): a match weighed once against a cloud
-// that drifted away from it (after an unmapped stretch) gives every particle the floor, so its
-// evidence is lost where a window anchor would keep pulling the cloud back.
+// unchanged bit for bit. A match the cloud does not see (place_once_unseen_as_anchor) stays a
+// window anchor: weighed once against a cloud that is far from it, it would give every particle
+// the floor and its evidence would be lost, where a window anchor keeps scoring the particles
+// that reach it.
 //
 // Storage is reserved at construction (ring, path, per-anchor arrays, the score scratch): the
 // steady state does not allocate.
@@ -252,19 +253,32 @@ void RoadMcl::AddFarAnchorCosts(std::vector<double>* log_w) const {
 
 // place_evidence_once: a confident on-road match at another node than the last one weighs the main
 // cloud's current poses once, log(exp(-d^2 / (2 sp^2)) + f), into the pending evidence
-// (road_mcl.hpp: kept until a resample draws from it, never counted twice). A match far from every
-// particle (aliased) adds log f to all of them alike.
-void RoadMcl::AddPlaceEvidenceOnce(const PlaceMatch& place) {
+// (road_mcl.hpp: kept until a resample draws from it, never counted twice), and its window anchor
+// (anchor_kept: the window took one) then scores only the hypotheses. A match the cloud does not
+// see (sum_i w_i exp(-d_i^2 / (2 sp^2)) < f) stays a window anchor instead
+// (place_once_unseen_as_anchor): weighed once, it would give every particle about the floor.
+void RoadMcl::AddPlaceEvidenceOnce(const PlaceMatch& place, bool anchor_kept) {
   if (!params_.place_evidence_once || params_.place_sigma_m <= 0 || x_.empty()) return;
   // The same database entry again (node and its position) is the same error: a standing or slow
   // vehicle, or a burst that repeats one look-alike node.
-  if (place.node_id == last_evidence_node_ && place.x == last_evidence_x_ && place.y == last_evidence_y_) return;
+  const bool same = place.node_id == last_evidence_node_ && place.x == last_evidence_x_ && place.y == last_evidence_y_;
   last_evidence_node_ = place.node_id;
   last_evidence_x_ = place.x;
   last_evidence_y_ = place.y;
-  if (pending_log_w_.size() != x_.size()) pending_log_w_.assign(x_.size(), 0.0);
   const double inv = 1.0 / (2.0 * params_.place_sigma_m * params_.place_sigma_m);
   const double f = params_.place_outlier_floor;
+  if (!same && params_.place_once_unseen_as_anchor) {
+    // Unseen (the cloud-averaged likelihood term below the floor): left a window anchor.
+    double seen = 0;
+    for (size_t i = 0; i < x_.size(); ++i) {
+      const double ex = x_[i] - place.x, ey = y_[i] - place.y;
+      seen += w_[i] * std::exp(-(ex * ex + ey * ey) * inv);
+    }
+    if (seen < f) return;
+  }
+  if (anchor_kept) window_.MarkNewestAnchorWeighed();
+  if (same) return;
+  if (pending_log_w_.size() != x_.size()) pending_log_w_.assign(x_.size(), 0.0);
   for (size_t i = 0; i < x_.size(); ++i) {
     const double ex = x_[i] - place.x, ey = y_[i] - place.y;
     pending_log_w_[i] += std::log(std::exp(-(ex * ex + ey * ey) * inv) + f);

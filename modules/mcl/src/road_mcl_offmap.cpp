@@ -20,6 +20,7 @@
 //    points leave the chamfer cost) and the chamfer updates resume.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "maploc/mcl/road_mcl.hpp"
 
@@ -77,14 +78,54 @@ void RoadMcl::ObservePlaceLabel(const PlaceMatch& place) {
     return;
   }
   if (off_map_) LeaveOffMap();
-  AddPlaceAnchor(place.x, place.y);
-  AddPlaceEvidenceOnce(place);  // road_mcl_anchors.cpp
+  AddPlaceEvidenceOnce(place, AddPlaceAnchor(place.x, place.y));  // road_mcl_anchors.cpp
 }
 
 void RoadMcl::LeaveOffMap() {
   off_map_ = false;
   rejoining_ = true;
   window_.KeepLast(params_.off_map_rejoin_window_m);
+}
+
+// Off the road or the map (off_road_place_updates): the road cannot bound the VO drift there, a
+// place match can. The match weighs each particle's current pose with the place anchors' robust
+// term, log(exp(-d^2 / (2 sp^2)) + f), together with the pending evidence, and the cloud is
+// resampled at once (on road the next window update would replace these weights). The same
+// database entry again is the same error and is not weighed twice. A match the cloud does not see,
+// sum_i w_i exp(-d_i^2 / (2 sp^2)) < f, is left out: an aliased one gives every particle about the
+// floor, and resampling on that would only cost diversity.
+bool RoadMcl::OffRoadPlaceUpdate(const PlaceMatch& place) {
+  if (!params_.off_road_place_updates || params_.place_sigma_m <= 0 || x_.empty()) return false;
+  if (place.node_id == last_evidence_node_ && place.x == last_evidence_x_ && place.y == last_evidence_y_) return false;
+  last_evidence_node_ = place.node_id;
+  last_evidence_x_ = place.x;
+  last_evidence_y_ = place.y;
+  const size_t n = x_.size();
+  const double inv = 1.0 / (2.0 * params_.place_sigma_m * params_.place_sigma_m);
+  const double f = params_.place_outlier_floor;
+  log_w_.resize(n);
+  double seen = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double ex = x_[i] - place.x, ey = y_[i] - place.y;
+    log_w_[i] = std::exp(-(ex * ex + ey * ey) * inv);
+    seen += w_[i] * log_w_[i];
+  }
+  if (!(seen >= f)) return false;
+  const bool pending = pending_log_w_.size() == n;
+  double lmax = -std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < n; ++i) {
+    log_w_[i] = std::log(static_cast<double>(w_[i])) + std::log(log_w_[i] + f) + (pending ? pending_log_w_[i] : 0.0);
+    if (std::isfinite(log_w_[i])) lmax = std::max(lmax, log_w_[i]);
+  }
+  double sum = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double e = std::isfinite(log_w_[i]) ? std::exp(log_w_[i] - lmax) : 0.0;
+    w_[i] = static_cast<float>(e);
+    sum += e;
+  }
+  for (float& v : w_) v = static_cast<float>(v / sum);
+  ResampleCloud();
+  return true;
 }
 
 bool RoadMcl::OffMapCheck() {

@@ -24,7 +24,8 @@ bool RoadMclParams::Validate(std::string* error) const {
 std::vector<params::Preset<RoadMclParams>> RoadMclParams::Presets() {
   return {
       {"paper_a",
-       "paper A's filter (Yang et al.): place anchors, heading-rate bias, place injection, the off-map test and place "
+       "paper A's filter (Yang et al.): place anchors (and with them the place evidence and the off-road place updates), "
+       "heading-rate bias, place injection, the off-map test and place "
        "hypotheses off (the mutual check re-initialises)",
        [](RoadMclParams* p) {
          p->place_sigma_m = 0.0;

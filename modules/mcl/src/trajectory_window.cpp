@@ -72,13 +72,14 @@ void TrajectoryWindow::Trim() {
   if (old > 0) anchors_.erase(anchors_.begin(), anchors_.begin() + old);
 }
 
-void TrajectoryWindow::AddAnchor(double x_m, double y_m, int spacing_class) {
+bool TrajectoryWindow::AddAnchor(double x_m, double y_m, int spacing_class) {
   double& last_m = last_anchor_m_[spacing_class == 0 ? 0 : 1];
-  if (!anchors_.empty() && travel_m_ - last_m < settings_.anchor_spacing_m) return;
+  if (!anchors_.empty() && travel_m_ - last_m < settings_.anchor_spacing_m) return false;
   last_m = travel_m_;
   if (anchors_.size() >= settings_.max_anchors) anchors_.erase(anchors_.begin());
   anchors_.push_back({odo_x_, odo_y_, x_m, y_m, travel_m_});
   dirty_ = true;
+  return true;
 }
 
 void TrajectoryWindow::SetBody(const std::vector<Eigen::Vector2f>& q) {

@@ -133,6 +133,51 @@ TEST_CASE("place evidence weighed once counts a match once", "[mcl][anchors]") {
   CHECK(sd < 1.2 * (3.4 + 0.6));
 }
 
+TEST_CASE("a place match the cloud does not see stays a window anchor", "[mcl][anchors]") {
+  // A cloud 30 m behind the vehicle (exact VO east, 1 m per step) gets a match at the vehicle:
+  // every particle is 28-32 m from it, far beyond sigma sqrt(2 ln(1 / f)) = 7.3 m, so weighed once
+  // it would give each one the floor. Kept as a window anchor, it still scores whatever particles
+  // reach it: two set on the match and 5 m beyond it weigh exp(-5^2 / (2 sigma^2)) + f against
+  // 1 + f (the road is straight: their chamfer costs are equal). Weighed once, the anchor scores
+  // only the hypotheses and the ratio is 1.
+  auto ratio = [](bool unseen_as_anchor) {
+    OwnedRoadField road = StraightRoad();
+    RoadMclParams p;
+    p.num_particles = 200;
+    p.seed = 4;
+    p.place_evidence_once = true;
+    p.place_once_unseen_as_anchor = unseen_as_anchor;
+    RoadMcl mcl(p, road.field);
+    std::vector<ParticlePose> cloud;
+    for (int k = 0; k < 200; ++k) cloud.push_back({-32.f + 4.f * (k + 0.5f) / 200.f, 0.f, 0.f, 1.f, 1.f / 200.f});
+    mcl.SetParticles(cloud);
+    for (int i = 1; i <= 20; ++i) {
+      FilterInput in;
+      in.utime = i * 100000;
+      in.has_vo = true;
+      in.vo.utime = in.utime;
+      in.vo.dx = 1.0;
+      if (i == 20) {
+        in.has_place = true;
+        in.place.node_id = 7;
+        in.place.x = 20.0;
+        in.place.probability = 0.9;
+        in.place.confident = true;
+        in.place.on_road = true;
+      }
+      mcl.Update(in);
+    }
+    mcl.SetParticles({{20.f, 0.f, 0.f, 1.f, 0.5f}, {25.f, 0.f, 0.f, 1.f, 0.5f}});
+    mcl.MeasurementUpdate();
+    return mcl.weights()[1] / mcl.weights()[0];
+  };
+  const RoadMclParams d;
+  const double f = d.place_outlier_floor, sp = d.place_sigma_m;
+  const double expected = (std::exp(-25.0 / (2.0 * sp * sp)) + f) / (1.0 + f);
+  CHECK(ratio(true) == Approx(expected).epsilon(1e-3));
+  CHECK(ratio(false) == Approx(1.0).epsilon(1e-6));
+}
+
 TEST_CASE("long-lived anchor parameters are validated", "[mcl][anchors]") {
   OwnedRoadField road = StraightRoad();
   RoadMclParams p;

@@ -184,6 +184,52 @@ TEST_CASE("an extra particle likelihood weighs until a resample draws from it an
   REQUIRE(b.weights()[1] == Approx(0.5f).epsilon(1e-5));
 }
 
+TEST_CASE("off the road a place match weighs and resamples the cloud", "[mcl]") {
+  // 4000 particles spread evenly over x in [-20, 20] m on the road, one confident match labelled
+  // off-road at x = 12 m (paper A's off-road mode: no chamfer update there). Weighed by
+  // exp(-d^2 / (2 sigma^2)) + f and resampled, the cloud is the mixture of a Gaussian about 12 m
+  // (mass sqrt(2 pi) sigma) and the floor over the 40 m (mass 40 f), whose mean and std follow
+  // below. Off, the cloud keeps its uniform spread, 40 / sqrt(12) = 11.5 m.
+  auto along_std = [](bool on, double* mean) {
+    OwnedRoadField road = StraightRoad();
+    RoadMclParams p;
+    p.num_particles = 4000;
+    p.seed = 9;
+    p.off_road_place_updates = on;
+    RoadMcl mcl(p, road.field);
+    std::vector<ParticlePose> cloud;
+    for (int k = 0; k < 4000; ++k) cloud.push_back({-20.f + 40.f * (k + 0.5f) / 4000.f, 0.f, 0.f, 1.f, 1.f / 4000.f});
+    mcl.SetParticles(cloud);
+    FilterInput in;
+    in.utime = 100000;
+    in.has_place = true;
+    in.place = PlaceAt(12.0, 0.0);
+    in.place.on_road = false;
+    mcl.Update(in);
+    std::vector<ParticlePose> out;
+    mcl.GetParticles(4000, &out);
+    double sw = 0, sx = 0, sxx = 0;
+    for (const ParticlePose& q : out) { sw += q.weight; sx += q.weight * q.x; sxx += q.weight * q.x * q.x; }
+    *mean = sx / sw;
+    return std::sqrt(sxx / sw - *mean * *mean);
+  };
+  const RoadMclParams d;
+  const double sp = d.place_sigma_m, f = d.place_outlier_floor, kPi = 3.14159265358979;
+  // The mixture: Gaussian N(12, sigma^2) with mass g (its tails within [-20, 20]: 12 + 3 sigma <
+  // 20 holds for sigma <= 2.6; for sigma = 3 the cut tail is 0.4 %, below the tolerance), uniform
+  // U(-20, 20) with mass u.
+  const double g = std::sqrt(2.0 * kPi) * sp, u = 40.0 * f, a = g / (g + u);
+  const double m_exp = a * 12.0;
+  const double var_exp = a * (sp * sp + 144.0) + (1.0 - a) * (1600.0 / 12.0) - m_exp * m_exp;
+  double m_on = 0, m_off = 0;
+  const double s_on = along_std(true, &m_on), s_off = along_std(false, &m_off);
+  INFO("on: mean " << m_on << " std " << s_on << "; expected mean " << m_exp << " std " << std::sqrt(var_exp)
+                   << "; off: mean " << m_off << " std " << s_off);
+  CHECK(s_on == Approx(std::sqrt(var_exp)).epsilon(0.1));
+  CHECK(m_on == Approx(m_exp).margin(1.0));
+  CHECK(s_off == Approx(40.0 / std::sqrt(12.0)).epsilon(0.02));
+}
+
 TEST_CASE("place injection pulls back a cloud converged off by a translation", "[mcl]") {
   // The whole cloud starts 8 m ahead of the truth on a straight road (as after a bad first
   // match): every particle is equally wrong, so the anchors cannot re-weigh it back, and with

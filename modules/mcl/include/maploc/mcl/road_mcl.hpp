@@ -23,6 +23,10 @@
 //    from the trajectory's shape and hands over to the tracker.
 //  - Off-road (place label): VO alone, inflated diffusion. Mutual check: re-initialise after
 //    mutual_check_count consecutive confident matches farther than mutual_check_eps_m.
+//  - Place updates off the road (an extension, off with off_road_place_updates = false;
+//    road_mcl_offmap.cpp): off the road or the map a confident place match weighs the cloud with
+//    the place anchors' robust term and the cloud is resampled, so VO drift is bounded between
+//    matches where the road cannot bound it.
 //  - Off the map (an extension, off with off_map_enter_m = 0; road_mcl_offmap.cpp): the filter
 //    itself notices that the vehicle drives where the map has no road, without a place label
 //    (sparse place recognition): when the converged cloud cannot put the last off_map_tail_m of
@@ -47,10 +51,11 @@
 //    beyond the window (the VO's scale and heading drift, see the params), un-bent by the
 //    particle's beta like the window, and forgotten when a sigma exceeds far_anchor_max_sigma_m.
 //    Measured: it does not help at sparse rates (the cloud already carries the evidence).
-//  - Place evidence once (an extension, off by default: place_evidence_once; road_mcl_anchors.cpp):
+//  - Place evidence once (an extension, off with place_evidence_once = false; road_mcl_anchors.cpp):
 //    each confident on-road match weighs the cloud once as pending evidence (like a fix) instead
-//    of as a window anchor re-scored at every update; the anchors still judge the hypotheses.
-//    Off, the window anchors weigh the cloud at every update (and the long-lived anchors with them).
+//    of as a window anchor re-scored at every update; the anchors still judge the hypotheses, and
+//    a match the cloud does not see stays a window anchor. Off, the window anchors weigh the cloud
+//    at every update (and the long-lived anchors with them).
 //  - Place hypotheses (an extension, off with hypothesis_particles = 0: the mutual check then
 //    re-initialises): a confident on-road match far from the estimate does not move the filter;
 //    it starts a small particle set at the place (road_mcl_hypotheses.cpp). A particle already
@@ -251,6 +256,12 @@ struct RoadMclParams {
   // already cover the VO's drift; inflating it (1.5, 3) spread the cloud wider than the drift and
   // made its mode jump (seed 1 of 00, 05, 07 with cut stretches, 1 and 0.1 Hz: 1.0 best).
   double off_map_noise_factor = 1.0;
+  // Off the road or the map (a place label, or the off-map test), a confident match weighs the
+  // cloud, log(exp(-d^2 / (2 place_sigma_m^2)) + place_outlier_floor), and the cloud is resampled;
+  // a match the cloud does not see (weighted likelihood below the floor: aliased, or the cloud
+  // drifted away) is left out. Paper A runs on VO alone there, and its drift grows unchecked: 300 m
+  // unmapped on 00 drifted 15-21 m at 1 Hz place recognition (tools/sweep/unmap.toml).
+  bool off_road_place_updates = true;
   // ---- Place hypotheses (road_mcl_hypotheses.cpp) ----
   // Particles per candidate (0 = off: the mutual check re-initialises at the place instead).
   // 200: ~10 % of the main cloud's chamfer work per candidate; a candidate only needs to find
@@ -305,14 +316,17 @@ struct RoadMclParams {
   // re-selects the cloud at each resample while it is in the window: the cloud collapses onto
   // that match's own error (a database node, +-2.5 m along the road) and forgets what the earlier
   // matches and the VO told it; weighed once, each match is fused with the cloud's prior.
-  // Off by default although the mcl tests pass either way: measured on (modules/mcl/README.md,
-  // "Place evidence once"), the default setting's mean is a quarter to a third lower (seed 1: 00
-  // 0.87, 05 1.12, 07 0.89, 09 1.06 m against 1.32, 1.40, 1.36, 1.36), but the return from an
-  // unmapped stretch is slower on all six unmap.toml runs at 1 Hz (3.7 against 2.5 s median) and
-  // 00 seed 1 at 0.1 Hz is captured for 26.8 s (off 11.8 s): a match weighed once against a cloud
-  // that drifted 20 m gives every particle the floor (exp(-20^2 / (2 3^2)) << f), and its evidence
-  // is gone; a window anchor keeps scoring it until the cloud reaches it.
-  bool place_evidence_once = false;
+  // Measured (modules/mcl/README.md, "Place evidence once"): the default setting's mean is a
+  // quarter to a third lower (seed 1: 00 0.87, 05 1.12, 07 0.89, 09 1.06 m against 1.32, 1.40,
+  // 1.36, 1.36 with false).
+  bool place_evidence_once = true;
+  // With place_evidence_once: a match the cloud does not see (sum_i w_i exp(-d_i^2 / (2 sigma^2))
+  // below the floor f: every particle farther than sigma sqrt(2 ln(1 / f)), 7.3 m, from it, as
+  // after a kidnapping or a long drift) stays a window anchor, re-scored at every update until the
+  // cloud reaches it or it leaves the window; weighed once it would give every particle the floor
+  // and be lost. An aliased match far from the cloud scores it alike as a window anchor, as
+  // without place_evidence_once. false: every match is weighed once.
+  bool place_once_unseen_as_anchor = true;
   // ---- Tracking accuracy without place matches: far window, stereo scale OU ----
   // Far window (0 = off): beyond window_length_m the trajectory points are kept this much longer,
   // thinned to one per window_far_spacing_m, so turns further back still fix the scale and the
@@ -427,6 +441,8 @@ void RoadMclParams::Serialize(A* a) {
            Fraction());
   a->Visit("off_map_rejoin_window_m", &off_map_rejoin_window_m, "m", "window kept when the road is back", Positive());
   a->Visit("off_map_noise_factor", &off_map_noise_factor, "-", "diffusion multiplier while off the map", NonNegative());
+  a->Visit("off_road_place_updates", &off_road_place_updates, "-",
+           "off the road or the map, a confident place match weighs and resamples the cloud");
   a->Visit("hypothesis_particles", &hypothesis_particles, "-",
            "particles per place hypothesis (0 = off: the mutual check re-initialises)", Between(0, 1e5));
   a->Visit("max_hypotheses", &max_hypotheses, "-", "place hypotheses alive at once", Between(1, 64));
@@ -451,6 +467,8 @@ void RoadMclParams::Serialize(A* a) {
            Positive());
   a->Visit("place_evidence_once", &place_evidence_once, "-",
            "a place match weighs the cloud once (pending evidence) instead of at every window update");
+  a->Visit("place_once_unseen_as_anchor", &place_once_unseen_as_anchor, "-",
+           "with place_evidence_once: a match the cloud does not see stays a window anchor");
   a->Visit("window_far_length_m", &window_far_length_m, "m",
            "trajectory kept beyond window_length_m, thinned to window_far_spacing_m (0 = off)", NonNegative());
   a->Visit("window_far_spacing_m", &window_far_spacing_m, "m", "spacing of the far window's points", Positive());
@@ -507,6 +525,9 @@ class RoadMcl : public LocalizationFilter {
   void ComputeChamferCosts(std::vector<float>* costs) const;
   /// One measurement update: costs -> weights -> maybe resample. Returns true if resampled.
   bool MeasurementUpdate();
+  /// Off the road or the map: one confident place match weighs the cloud, which is resampled
+  /// (off_road_place_updates). Returns true if it did.
+  bool OffRoadPlaceUpdate(const PlaceMatch& place);
   const std::vector<float>& weights() const { return w_; }
   /// Points of the matched window (K of the chamfer cost), the vehicle's own included.
   size_t window_points() const { return window_.qx().size(); }
@@ -538,8 +559,10 @@ class RoadMcl : public LocalizationFilter {
   void PredictParticles(double dx, double dy, double dheading, const Eigen::Matrix3d& cov,
                         double noise_factor);
   void ClearWindow();
-  void AddPlaceAnchor(double x_m, double y_m);
-  void AddPlaceCosts(std::vector<double>* log_w) const;
+  bool AddPlaceAnchor(double x_m, double y_m);  // whether the window kept it
+  // skip_weighed: leaves out the anchors already weighed once and the long-lived ones (the main
+  // cloud's score under place_evidence_once).
+  void AddPlaceCosts(std::vector<double>* log_w, bool skip_weighed = false) const;
   void InjectNearPlace(double x_m, double y_m);
   void MaybeInjectNearPlace(const PlaceMatch& place, const FilterOutput& out);
   void FillOutput(FilterOutput* out) const;
@@ -550,6 +573,7 @@ class RoadMcl : public LocalizationFilter {
   void ObservePlaceLabel(const PlaceMatch& place);
   void TailCosts();
   void LeaveOffMap();
+  void ResampleCloud();  // low-variance resampling of the main cloud by w_, pending evidence cleared
   void EstimateScale();
   void RedrawScales();
   void ComputeEstimate(FilterOutput* out);
@@ -579,7 +603,7 @@ class RoadMcl : public LocalizationFilter {
   double FarAnchorsWindowStart() const;
   bool FarAnchorVariance(double beyond_m, double* var_par, double* var_perp) const;
   void AddFarAnchorCosts(std::vector<double>* log_w) const;
-  void AddPlaceEvidenceOnce(const PlaceMatch& place);
+  void AddPlaceEvidenceOnce(const PlaceMatch& place, bool anchor_kept);
   double MainScoreWithAnchors();
 
   RoadMclParams params_;

@@ -29,8 +29,12 @@ struct TrajectoryWindowSettings {
 class TrajectoryWindow {
  public:
   /// A confident place match: the VO pose when it came [VO units], the matched place [m, map]
-  /// and the travel then [m].
-  struct PlaceAnchor { double odo_x, odo_y, x_m, y_m, travel_m; };
+  /// and the travel then [m]; weighed_once: the filter already weighed its cloud with it (the
+  /// anchor then scores only the place hypotheses).
+  struct PlaceAnchor {
+    double odo_x, odo_y, x_m, y_m, travel_m;
+    bool weighed_once = false;
+  };
 
   explicit TrajectoryWindow(const TrajectoryWindowSettings& settings) : settings_(settings) {}
 
@@ -44,7 +48,10 @@ class TrajectoryWindow {
   /// Keeps a place match as an anchor at the current pose, at most one per anchor_spacing_m of
   /// its spacing class (0 or 1; the filter keeps matches far from its estimate in class 1, so an
   /// aliased one does not take the slot of the next correct one).
-  void AddAnchor(double x_m, double y_m, int spacing_class = 0);
+  /// Returns whether it was kept.
+  bool AddAnchor(double x_m, double y_m, int spacing_class = 0);
+  /// Marks the newest anchor as weighed once (PlaceAnchor::weighed_once).
+  void MarkNewestAnchorWeighed() { if (!anchors_.empty()) anchors_.back().weighed_once = true; }
   /// Recomputes the body-frame points, bends and anchor positions (call when dirty()).
   void Rebuild(double scale);
   /// Replaces the body-frame points by `q_body` [VO units] (tests, benchmarks): a rigid window.
