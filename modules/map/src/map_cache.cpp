@@ -2,10 +2,14 @@
 // and the parameters so a runtime start is a few memcpy's instead of a parse + EDT.
 // Layout (little-endian host order, this machine only): magic, version, key, params, projection,
 // roads, features, raster, end marker. Any mismatch -> maploc::Error and a recompile upstream.
+#include <atomic>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <string>
+
+#include <unistd.h>
 
 #include "maploc/common/error.hpp"
 #include "maploc/common/time.hpp"
@@ -241,10 +245,18 @@ Map Map::LoadOrCompile(const std::string& osm_path, const MapParams& params, con
   std::error_code ec;
   std::filesystem::create_directories(cache_dir, ec);
   if (ec) throw Error(cache_dir + ": cannot create the map cache folder: " + ec.message());
-  const std::string tmp = path + ".tmp";
+  // Processes (a sweep's parallel evaluations) and threads may compile the same entry at once:
+  // each writes its own temporary file, and the rename (atomic on POSIX) lets the last one win;
+  // all of them hold equal contents.
+  static std::atomic<uint64_t> writer{0};
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(writer++);
   m.Save(tmp);
   std::filesystem::rename(tmp, path, ec);
-  if (ec) throw Error(path + ": cannot move the cache entry into place: " + ec.message());
+  if (ec) {
+    const std::string why = ec.message();
+    std::filesystem::remove(tmp, ec);
+    throw Error(path + ": cannot move the cache entry into place: " + why);
+  }
   m.stats_.cache_path = path;
   return m;
 }

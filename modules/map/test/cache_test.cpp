@@ -1,5 +1,7 @@
 #include <filesystem>
 #include <fstream>
+#include <thread>
+#include <vector>
 
 #include <catch2/catch.hpp>
 
@@ -55,4 +57,41 @@ TEST_CASE("a corrupt or foreign cache file is a clear error", "[map][cache][erro
   REQUIRE_THROWS_WITH(Map::LoadCache(path), Catch::Contains("truncated") || Catch::Contains("corrupt"));
   std::ofstream(path) << "hello world, definitely not a map";
   REQUIRE_THROWS_WITH(Map::LoadCache(path), Catch::Contains("not a maploc map cache"));
+}
+
+TEST_CASE("writers compiling the same cache entry at once all succeed", "[map][cache]") {
+  // A sweep runs its evaluations in parallel on a fresh cache: each compiles the same entry and
+  // moves it into place. Four threads at once; every one returns the map, and the entry left is
+  // whole (a later load hits it).
+  const std::string dir = std::string(MAPLOC_BINARY_DIR) + "/map_test_cache_race";
+  std::filesystem::remove_all(dir);
+  MapParams params;
+  params.raster.resolution_m = 2.0;
+  std::vector<std::thread> threads;
+  std::vector<std::string> errors(4);
+  std::vector<size_t> segments(4, 0);
+  for (int k = 0; k < 4; ++k)
+    threads.emplace_back([&, k] {
+      try {
+        segments[k] = Map::LoadOrCompile(kKitti06, params, dir).roads().segments().size();
+      } catch (const maploc::Error& e) {
+        errors[k] = e.what();
+      }
+    });
+  for (std::thread& t : threads) t.join();
+  for (int k = 0; k < 4; ++k) {
+    INFO("writer " << k << ": " << errors[k]);
+    CHECK(errors[k].empty());
+    CHECK(segments[k] > 0);
+  }
+  const Map again = Map::LoadOrCompile(kKitti06, params, dir);
+  CHECK(again.stats().from_cache);
+  CHECK(again.roads().segments().size() == segments[0]);
+  size_t left = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    INFO(e.path().filename().string());
+    CHECK(e.path().extension() == ".maploc-map");  // no temporary left behind
+    ++left;
+  }
+  CHECK(left == 1);
 }
