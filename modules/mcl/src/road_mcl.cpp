@@ -51,6 +51,8 @@ void RoadMcl::Reset() {
   off_map_ = false;
   FarAnchorsClear();
   last_evidence_node_ = -1;
+  corroborated_ = true;
+  bridged_s_ = 0;
 }
 
 // The window restarts, and with it the off-map test (road_mcl_offmap.cpp) of its tail and the
@@ -181,6 +183,7 @@ bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool hea
   }
   ClearWindow();
   pending_log_w_.clear();
+  corroborated_ = true;  // TryInitialise and MutualCheck then wait for a second match
   ++counters_.inits;
   state_ = FilterState::kInitializing;
   return true;
@@ -206,6 +209,7 @@ bool RoadMcl::InitFromPose(const PosePrior& pose, double scale_prior) {
   }
   ClearWindow();
   pending_log_w_.clear();
+  corroborated_ = true;  // TryInitialise and MutualCheck then wait for a second match
   ++counters_.inits;
   ++counters_.fix_used;
   state_ = FilterState::kInitializing;
@@ -233,6 +237,7 @@ size_t RoadMcl::InitExhaustive(double scale_prior) {
   w_.assign(x_.size(), x_.empty() ? 0.0f : 1.0f / x_.size());
   ClearWindow();
   pending_log_w_.clear();
+  corroborated_ = true;  // TryInitialise and MutualCheck then wait for a second match
   ++counters_.inits;
   state_ = FilterState::kInitializing;
   return x_.size();
@@ -266,7 +271,7 @@ bool RoadMcl::AddPlaceAnchor(double x_m, double y_m) {
   return kept;
 }
 
-void RoadMcl::InjectNearPlace(double px, double py) {
+void RoadMcl::InjectNearPlace(double px, double py, double node_heading) {
   const size_t n = x_.size();
   const size_t m = static_cast<size_t>(params_.place_inject_fraction * static_cast<double>(n));
   if (m == 0) return;
@@ -279,6 +284,10 @@ void RoadMcl::InjectNearPlace(double px, double py) {
   for (size_t j = 0; j < m; ++j) {
     const size_t dst = pick(rng_), src = pick(rng_);
     h_[dst] = h_[src]; s_[dst] = s_[src]; b_[dst] = b_[src];
+    if (std::isfinite(node_heading)) {  // the node's heading, in the copy's driving direction
+      const double flip = std::abs(WrapAngle(node_heading - h_[src])) > M_PI / 2 ? M_PI : 0.0;
+      h_[dst] = static_cast<float>(WrapAngle(node_heading + flip + params_.init_heading_sigma_rad * n01_(rng_)));
+    }
     x_[dst] = static_cast<float>(px) + sigma * static_cast<float>(n01_(rng_));
     y_[dst] = static_cast<float>(py) + sigma * static_cast<float>(n01_(rng_));
     w_[dst] = 1.0f / static_cast<float>(n);
@@ -636,8 +645,12 @@ bool RoadMcl::TryInitialise(const FilterInput& in, bool place_ok, double scale_p
   // A known start pose first, then a confident on-road place match, then a position fix.
   if (in.has_pose_prior && InitFromPose(in.pose_prior, scale_prior)) return true;
   if (place_ok && in.place.on_road) {
-    if (field_.Inside(in.place.x, in.place.y))
-      return InitFromPlace(in.place.x, in.place.y, in.place.heading_rad, in.place.heading_known, scale_prior);
+    if (field_.Inside(in.place.x, in.place.y)) {
+      if (!InitFromPlace(in.place.x, in.place.y, in.place.heading_rad, in.place.heading_known, scale_prior))
+        return false;
+      AwaitSecondPlace(in.place);
+      return true;
+    }
     ++counters_.out_of_map;
   }
   return in.has_fix && InitFromFix(in.fix, scale_prior);
@@ -686,11 +699,42 @@ void RoadMcl::UpdateState(const FilterOutput& out) {
   if (!on_road_ || off_map_) {
     state_ = FilterState::kOffRoad;
   } else if (out.mode_weight >= params_.ok_mode_weight && pos_std <= params_.ok_mode_std_m &&
-             counters_.measurement_updates > 0) {
+             counters_.measurement_updates > 0 && corroborated_) {
     state_ = FilterState::kOk;
   } else if (state_ != FilterState::kOk) {
     state_ = FilterState::kInitializing;
   }
+}
+
+// ok_needs_second_place: after an initialisation from this match, OK waits for another one.
+void RoadMcl::AwaitSecondPlace(const PlaceMatch& place) {
+  if (!params_.ok_needs_second_place) return;
+  corroborated_ = false;
+  init_node_ = place.node_id;
+  init_x_ = place.x;
+  init_y_ = place.y;
+}
+
+// A confident on-road match at another database entry (node id or position) within
+// mutual_check_eps_m of the estimate corroborates the initialisation.
+void RoadMcl::ObserveSecondPlace(const PlaceMatch& place, const FilterOutput& est) {
+  if (corroborated_ || !place.on_road) return;
+  if (place.node_id == init_node_ && place.x == init_x_ && place.y == init_y_) return;
+  if (std::hypot(place.x - est.x, place.y - est.y) <= params_.mutual_check_eps_m) corroborated_ = true;
+}
+
+// window_restart_after_bridge_s: bridged increments are summed; the first measured one after a
+// long enough run restarts the window (and with it the off-map test and the hypotheses).
+void RoadMcl::RestartWindowAfterBridge(const OdometryIncrement& vo) {
+  if (vo.status == OdometryStatus::kDegraded) {
+    bridged_s_ += std::max<int64_t>(0, vo.utime - vo.prev_utime) * 1e-6;
+    return;
+  }
+  if (params_.window_restart_after_bridge_s > 0 && bridged_s_ >= params_.window_restart_after_bridge_s) {
+    ClearWindow();
+    ++window_restarts_;
+  }
+  bridged_s_ = 0;
 }
 
 void RoadMcl::MutualCheck(const PlaceMatch& place, FilterOutput* out) {
@@ -708,6 +752,7 @@ void RoadMcl::MutualCheck(const PlaceMatch& place, FilterOutput* out) {
   }
   if (mutual_disagree_ < params_.mutual_check_count || !place.on_road || !field_.Inside(place.x, place.y)) return;
   if (!InitFromPlace(place.x, place.y, place.heading_rad, place.heading_known, mono_ ? scale_mean_ : 1.0)) return;
+  AwaitSecondPlace(place);
   mutual_disagree_ = 0;
   ++reinit_count_;
   ++counters_.reinits;
@@ -760,7 +805,12 @@ void RoadMcl::MaybeInjectNearPlace(const PlaceMatch& place, const FilterOutput& 
   const double place_e = std::hypot(place.x - out.x, place.y - out.y);
   if (place_e <= params_.place_inject_min_m) return;
   if (params_.hypothesis_particles > 0 && place_e > params_.mutual_check_eps_m) return;
-  InjectNearPlace(place.x, place.y);
+  // Node headings only for a match near the estimate (a correction): beyond mutual_check_eps_m
+  // (the place hypotheses off) copies that fit the match's road would let a few aliased matches
+  // move the estimate before the mutual check has counted them.
+  const bool node_heading = params_.place_inject_node_heading && place.heading_known &&
+                            std::isfinite(place.heading_rad) && place_e <= params_.mutual_check_eps_m;
+  InjectNearPlace(place.x, place.y, node_heading ? place.heading_rad : std::numeric_limits<double>::quiet_NaN());
 }
 
 // The filter's scale, road, resampling and counter fields of a step's output.
@@ -805,6 +855,7 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
     }
     GlobalClear();  // a place match, a prior or a fix initialised: the search (if any) ends
   } else if (vo_ok) {
+    RestartWindowAfterBridge(in.vo);
     // ---- prediction ----
     const double nf = !on_road_ ? params_.off_road_noise_factor : off_map_ ? params_.off_map_noise_factor : 1.0;
     PredictParticles(dx, dy, dh, in.vo.cov, nf);
@@ -822,6 +873,7 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
   ComputeEstimate(&out);
   ess_ = EffectiveSampleSize(w_);
   if (label_ok && !initialised_now) MaybeInjectNearPlace(in.place, out);
+  if (label_ok && !initialised_now) ObserveSecondPlace(in.place, out);
 
   UpdateState(out);
   out.state = state_;

@@ -265,24 +265,29 @@ void RoadMcl::AddPlaceEvidenceOnce(const PlaceMatch& place, bool anchor_kept) {
   last_evidence_node_ = place.node_id;
   last_evidence_x_ = place.x;
   last_evidence_y_ = place.y;
-  const double inv = 1.0 / (2.0 * params_.place_sigma_m * params_.place_sigma_m);
   const double f = params_.place_outlier_floor;
   if (!same && params_.place_once_unseen_as_anchor) {
     // Unseen (the cloud-averaged likelihood term below the floor): left a window anchor.
     double seen = 0;
-    for (size_t i = 0; i < x_.size(); ++i) {
-      const double ex = x_[i] - place.x, ey = y_[i] - place.y;
-      seen += w_[i] * std::exp(-(ex * ex + ey * ey) * inv);
-    }
+    for (size_t i = 0; i < x_.size(); ++i) seen += w_[i] * PlaceGaussian(i, place);
     if (seen < f) return;
   }
   if (anchor_kept) window_.MarkNewestAnchorWeighed();
   if (same) return;
   if (pending_log_w_.size() != x_.size()) pending_log_w_.assign(x_.size(), 0.0);
-  for (size_t i = 0; i < x_.size(); ++i) {
-    const double ex = x_[i] - place.x, ey = y_[i] - place.y;
-    pending_log_w_[i] += std::log(std::exp(-(ex * ex + ey * ey) * inv) + f);
-  }
+  for (size_t i = 0; i < x_.size(); ++i) pending_log_w_[i] += std::log(PlaceGaussian(i, place) + f);
+}
+
+double RoadMcl::PlaceGaussian(size_t i, const PlaceMatch& place) const {
+  const double sa = params_.place_sigma_m, sc = params_.place_cross_sigma_m;
+  const double ex = x_[i] - place.x, ey = y_[i] - place.y;
+  if (sc == sa) return std::exp(-(ex * ex + ey * ey) / (2.0 * sa * sa));  // isotropic
+  // The node's heading gives the road's axis whatever the particle's heading error (after a
+  // camera dropout the bridged heading can be off by 90 degrees); the sign does not matter.
+  const double axis = place.heading_known && std::isfinite(place.heading_rad) ? place.heading_rad : h_[i];
+  const double c = std::cos(axis), sn = std::sin(axis);
+  const double ea = c * ex + sn * ey, ec = c * ey - sn * ex;
+  return std::exp(-ea * ea / (2.0 * sa * sa) - ec * ec / (2.0 * sc * sc));
 }
 
 // place_evidence_once: the main cloud's window score with the anchors (chamfer in log_w_ plus

@@ -387,6 +387,7 @@ void RoadMcl::GlobalHandOver(double scale_prior) {
     b_[m] = static_cast<float>(params_.heading_bias_std_rad_per_m * n01_(rng_));
   }
   pending_log_w_.clear();
+  corroborated_ = true;  // the road's shape decided, not one match
   ++counters_.inits;
   GlobalClear();
 }

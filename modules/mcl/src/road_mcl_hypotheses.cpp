@@ -167,6 +167,7 @@ void RoadMcl::SwitchToHypothesis(size_t k) {
   pending_log_w_.clear();
   ClearHypotheses();
   mutual_disagree_ = 0;
+  corroborated_ = true;  // its support counted other nodes
   ++reinit_count_;
   ++counters_.reinits;
   state_ = FilterState::kInitializing;

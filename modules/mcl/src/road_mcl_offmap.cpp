@@ -101,13 +101,11 @@ bool RoadMcl::OffRoadPlaceUpdate(const PlaceMatch& place) {
   last_evidence_x_ = place.x;
   last_evidence_y_ = place.y;
   const size_t n = x_.size();
-  const double inv = 1.0 / (2.0 * params_.place_sigma_m * params_.place_sigma_m);
   const double f = params_.place_outlier_floor;
   log_w_.resize(n);
   double seen = 0;
   for (size_t i = 0; i < n; ++i) {
-    const double ex = x_[i] - place.x, ey = y_[i] - place.y;
-    log_w_[i] = std::exp(-(ex * ex + ey * ey) * inv);
+    log_w_[i] = PlaceGaussian(i, place);
     seen += w_[i] * log_w_[i];
   }
   if (!(seen >= f)) return false;

@@ -230,6 +230,73 @@ TEST_CASE("off the road a place match weighs and resamples the cloud", "[mcl]") 
   CHECK(s_off == Approx(40.0 / std::sqrt(12.0)).epsilon(0.02));
 }
 
+TEST_CASE("a place match weighs across the heading with place_cross_sigma_m", "[mcl]") {
+  // A grid of particles heading east, x in [-20, 20] m, y in [-6, 6] m, one confident match (its
+  // node heading east) labelled off-road at (12, 0) (the off-road place update: no chamfer). The
+  // resampled cloud's moments are the grid's moments under the weights
+  // exp(-dx^2 / (2 sa^2) - dy^2 / (2 sc^2)) + f (sa = place_sigma_m along the heading, x;
+  // sc = place_cross_sigma_m across, y), to the resampling noise (2025 draws: ~2 % on a std). A
+  // small floor f (0.001): with the default 0.05 the floor's share of the 40 x 12 m grid hides
+  // the y-spread of the Gaussian part.
+  constexpr double kFloor = 0.001;
+  std::vector<ParticlePose> grid;
+  for (int i = 0; i <= 80; ++i)
+    for (int j = 0; j <= 24; ++j) grid.push_back({-20.f + 0.5f * i, -6.f + 0.5f * j, 0.f, 1.f, 0.f});
+  for (ParticlePose& q : grid) q.weight = 1.f / static_cast<float>(grid.size());
+  auto moments = [&](const std::vector<ParticlePose>& c, const std::vector<double>& w, double* sx, double* sy) {
+    double sw = 0, mx = 0, my = 0, vx = 0, vy = 0;
+    for (size_t k = 0; k < c.size(); ++k) { sw += w[k]; mx += w[k] * c[k].x; my += w[k] * c[k].y; }
+    mx /= sw; my /= sw;
+    for (size_t k = 0; k < c.size(); ++k) {
+      vx += w[k] * (c[k].x - mx) * (c[k].x - mx);
+      vy += w[k] * (c[k].y - my) * (c[k].y - my);
+    }
+    *sx = std::sqrt(vx / sw);
+    *sy = std::sqrt(vy / sw);
+  };
+  auto after = [&](double cross_sigma, double* sx, double* sy) {
+    OwnedRoadField road = StraightRoad();
+    RoadMclParams p;
+    p.num_particles = static_cast<int>(grid.size());
+    p.seed = 11;
+    p.place_cross_sigma_m = cross_sigma;
+    p.place_outlier_floor = kFloor;
+    RoadMcl mcl(p, road.field);
+    mcl.SetParticles(grid);
+    FilterInput in;
+    in.utime = 100000;
+    in.has_place = true;
+    in.place = PlaceAt(12.0, 0.0);
+    in.place.on_road = false;
+    mcl.Update(in);
+    std::vector<ParticlePose> out;
+    mcl.GetParticles(grid.size(), &out);
+    std::vector<double> w;
+    for (const ParticlePose& q : out) w.push_back(q.weight);
+    moments(out, w, sx, sy);
+  };
+  auto expected = [&](double sc, double* sx, double* sy) {
+    const RoadMclParams d;
+    std::vector<double> w;
+    for (const ParticlePose& q : grid) {
+      const double ex = q.x - 12.0, ey = q.y;
+      w.push_back(std::exp(-ex * ex / (2 * d.place_sigma_m * d.place_sigma_m) - ey * ey / (2 * sc * sc)) + kFloor);
+    }
+    moments(grid, w, sx, sy);
+  };
+  double ax, ay, ex, ey, ix, iy, jx, jy;
+  after(1.5, &ax, &ay);
+  expected(1.5, &ex, &ey);
+  after(3.0, &ix, &iy);
+  expected(3.0, &jx, &jy);
+  INFO("cross 1.5: std x " << ax << " y " << ay << " (expected " << ex << ", " << ey << "); isotropic 3: " << ix
+                            << ", " << iy << " (expected " << jx << ", " << jy << ")");
+  CHECK(ay == Approx(ey).epsilon(0.1));
+  CHECK(ax == Approx(ex).epsilon(0.1));
+  CHECK(iy == Approx(jy).epsilon(0.1));
+  CHECK(ey < 0.8 * jy);  // the two models are told apart beyond the tolerance
+}
+
 TEST_CASE("place injection pulls back a cloud converged off by a translation", "[mcl]") {
   // The whole cloud starts 8 m ahead of the truth on a straight road (as after a bad first
   // match): every particle is equally wrong, so the anchors cannot re-weigh it back, and with
@@ -259,4 +326,140 @@ TEST_CASE("place injection pulls back a cloud converged off by a translation", "
   INFO("with injection " << with << " m, without " << without << " m");
   CHECK(without > 5.0);
   CHECK(with < 3.0);
+}
+
+TEST_CASE("the window restarts when VO returns after a bridged stretch", "[mcl]") {
+  // 30 m of measured VO east at 10 m/s (0.1 s steps), then `bridged` steps of bridged motion
+  // (STATUS_DEGRADED, as the node's motion prior feeds them over a dropout), then one measured
+  // step. A restart leaves the window spanning only that step (1 m).
+  auto drive = [](double restart_after_s, int bridged, double* before_m, double* after_m) {
+    OwnedRoadField road = StraightRoad();
+    RoadMclParams p;
+    p.num_particles = 300;
+    p.seed = 5;
+    p.window_restart_after_bridge_s = restart_after_s;
+    RoadMcl mcl(p, road.field);
+    FilterInput first;
+    first.has_place = true;
+    first.place = PlaceAt(0.0, 0.0);
+    mcl.Update(first);
+    int64_t t = 0;
+    auto step = [&](OdometryStatus status) {
+      FilterInput in;
+      in.has_vo = true;
+      in.vo.prev_utime = t;
+      t += 100000;
+      in.utime = in.vo.utime = t;
+      in.vo.dx = 1.0;
+      in.vo.status = status;
+      mcl.Update(in);
+    };
+    for (int i = 0; i < 30; ++i) step(OdometryStatus::kOk);
+    for (int i = 0; i < bridged; ++i) step(OdometryStatus::kDegraded);
+    *before_m = mcl.window_m();
+    step(OdometryStatus::kOk);
+    *after_m = mcl.window_m();
+    return mcl.window_restarts();
+  };
+  double before = 0, after = 0;
+  CHECK(drive(2.0, 25, &before, &after) == 1);  // 2.5 s bridged
+  CHECK(before >= 50.0);  // 55 m driven, window_length_m 100
+  CHECK(after <= 1.5);
+  CHECK(drive(2.0, 15, &before, &after) == 0);  // 1.5 s: kept
+  CHECK(after >= before);
+  CHECK(drive(0.0, 25, &before, &after) == 0);  // off
+  CHECK(after >= before);
+}
+
+TEST_CASE("after a place initialisation OK waits for a second match near the estimate", "[mcl]") {
+  // One match at the start initialises; 40 m east on a straight road make the cloud compact
+  // (its along-track spread is the init sigma, below ok_mode_std_m). Then: the same match again
+  // (same node, same place), a match 200 m ahead (beyond mutual_check_eps_m), and a match at
+  // another node at the vehicle (within it). Only the last one corroborates.
+  auto run = [](bool needs_second, FilterState* after_one, FilterState* after_same, FilterState* after_far,
+                FilterState* after_near) {
+    OwnedRoadField road = StraightRoad();
+    RoadMclParams p;
+    p.num_particles = 500;
+    p.seed = 4;
+    p.ok_needs_second_place = needs_second;
+    RoadMcl mcl(p, road.field);
+    *after_one = DriveEast(&mcl, 40, 0.0, 0.0, 0).state;
+    int64_t t = 40 * 100000;
+    auto step = [&](const PlaceMatch* place) {
+      FilterInput in;
+      t += 100000;
+      in.utime = in.vo.utime = t;
+      in.vo.prev_utime = t - 100000;
+      in.has_vo = true;
+      in.vo.dx = 1.0;
+      if (place) {
+        in.has_place = true;
+        in.place = *place;
+      }
+      return mcl.Update(in).state;
+    };
+    const PlaceMatch same = PlaceAt(0.0, 0.0);
+    *after_same = step(&same);
+    PlaceMatch far = PlaceAt(242.0, 0.0);
+    far.node_id = 2;
+    *after_far = step(&far);
+    PlaceMatch near = PlaceAt(43.0, 0.0);
+    near.node_id = 3;
+    *after_near = step(&near);
+    for (int i = 0; i < 3; ++i) *after_near = step(nullptr);
+  };
+  FilterState one, same, far, near;
+  run(true, &one, &same, &far, &near);
+  INFO("on: " << FilterStateName(one) << " " << FilterStateName(same) << " " << FilterStateName(far) << " "
+              << FilterStateName(near));
+  CHECK(one == FilterState::kInitializing);
+  CHECK(same == FilterState::kInitializing);
+  CHECK(far == FilterState::kInitializing);
+  CHECK(near == FilterState::kOk);
+  run(false, &one, &same, &far, &near);
+  INFO("off: " << FilterStateName(one));
+  CHECK(one == FilterState::kOk);  // the cloud alone would say OK after the first match
+}
+
+TEST_CASE("injected copies take the matched node's heading with place_inject_node_heading", "[mcl]") {
+  // 1000 particles 8 m beside the road y = 0, all heading 0.6 rad (35 degrees off the road, as a
+  // cloud after a camera dropout); one confident match at (0, 0) whose node heads east (0 rad),
+  // 8 m from the estimate (within mutual_check_eps_m: it injects). place_inject_fraction 0.05:
+  // about 50 copies (random slots, a few drawn twice) land near the match. With the option they
+  // head 0 +- init_heading_sigma_rad; without, 0.6 like their source.
+  auto near_heading = [](bool node_heading, int* near_match, int* near_match_east) {
+    OwnedRoadField road = StraightRoad();
+    RoadMclParams p;
+    p.num_particles = 1000;
+    p.seed = 6;
+    p.place_inject_node_heading = node_heading;
+    RoadMcl mcl(p, road.field);
+    mcl.SetParticles(std::vector<ParticlePose>(1000, {0.f, 8.f, 0.6f, 1.f, 1e-3f}));
+    FilterInput in;
+    in.utime = 100000;
+    in.has_place = true;
+    in.place = PlaceAt(0.0, 0.0);
+    in.place.on_road = true;
+    in.place.heading_known = true;
+    mcl.Update(in);
+    std::vector<ParticlePose> out;
+    mcl.GetParticles(1000, &out);
+    *near_match = *near_match_east = 0;
+    for (const ParticlePose& q : out) {
+      if (std::hypot(q.x, q.y - 8.f) < 1e-3f) continue;  // not moved
+      ++*near_match;
+      if (std::abs(q.heading_rad) < 3 * p.init_heading_sigma_rad) ++*near_match_east;
+    }
+  };
+  int moved = 0, east = 0;
+  near_heading(true, &moved, &east);
+  INFO("on: " << moved << " moved, " << east << " heading east");
+  CHECK(moved >= 40);  // 50 draws, at most a few slots twice
+  CHECK(moved <= 50);
+  CHECK(east >= moved - 1);  // 3 sigma: 0.3 % outside
+  near_heading(false, &moved, &east);
+  INFO("off: " << moved << " moved, " << east << " heading east");
+  CHECK(moved >= 40);
+  CHECK(east == 0);
 }

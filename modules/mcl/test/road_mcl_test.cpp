@@ -174,6 +174,9 @@ TEST_CASE("stereo MCL converges on an L-shaped road from a place match", "[mcl]"
   RoadMclParams p;
   p.num_particles = 1000;
   p.seed = 3;
+  // The road's shape alone after one match: OK from the cloud (by default OK also waits for a
+  // second match, road_mcl_extensions_test.cpp).
+  p.ok_needs_second_place = false;
   RoadMcl mcl(p, road.field);
   std::mt19937_64 rng(11);
   const std::vector<SE2> gt = LDrive(100);

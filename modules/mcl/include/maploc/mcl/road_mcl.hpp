@@ -113,6 +113,15 @@ struct RoadMclParams {
   // 130 m 1.45 m, 200 m 1.93 m.
   double window_length_m = 100.0;
   double window_spacing_m = 1.0;       // spacing of matched trajectory points [m]
+  // When VO returns after this long of bridged motion (increments with STATUS_DEGRADED: the
+  // node's constant-velocity prior over a dropout, vo_bridge.hpp), the window restarts: the
+  // guessed stretch has the wrong shape wherever the vehicle turned, and matched against the road
+  // it holds the cloud on the road the guess points to (KITTI 07, 5 s camera dropout at 50 % of
+  // the bundled 600 frames: without it the cloud ran 10-19 m beside the truth, then 116-178 m off
+  // on a branch, for 13 s, with good matches every second). Fault table (KITTI 07, seed 1),
+  // recovery after the dropouts at 25 / 50 %: 9.3 / 7.2 s -> 1.5 / 6.8 s. Single LOST frames
+  // (0.1-0.3 s bridged) stay below it. 0: never [s].
+  double window_restart_after_bridge_s = 2.0;
   int max_window_points = 200;         // cap on K [-]
   double update_spacing_m = 2.0;       // travel between chamfer updates [m]
   double min_window_m = 10.0;          // no chamfer update on a shorter window [m]
@@ -158,6 +167,15 @@ struct RoadMclParams {
   double mode_radius_m = 10.0;         // particles within this of the heaviest bin form the mode [m]
   double ok_mode_weight = 0.6;         // OK when the mode holds this much weight ... [-]
   double ok_mode_std_m = 6.0;          // ... and its position std is below this [m]
+  // After an initialisation from one place match (at start or by the mutual check), OK also needs
+  // a second confident on-road match, at another database entry, within mutual_check_eps_m of
+  // the estimate: a single match may be aliased, and a cloud drawn at a look-alike place fits its
+  // road for a while. sparse_pr.toml seeds 1-3 (108 runs): 19 runs said OK first 134-532 m off
+  // (an aliased first match), none with it (worst first OK 6.5 m); rows passing 22 -> 23 of 36;
+  // the time to localise grows by about one match interval (0.1 Hz: 1.8-2.8 -> 10.5 s). A
+  // switch to a place hypothesis or the map-wide search's hand-over needs none (their support
+  // counts other nodes, or the road's shape decided). false: OK from the cloud's shape alone.
+  bool ok_needs_second_place = true;
   double mutual_check_eps_m = 25.0;    // epsilon of the mutual check [m]
   int mutual_check_count = 3;          // consecutive disagreeing confident matches [-]
   // The disagreeing matches must also agree with each other: consecutive ones may be apart by
@@ -187,6 +205,15 @@ struct RoadMclParams {
   // few metres off before the anchors accumulated, and nothing was left near the truth).
   double place_inject_fraction = 0.05;  // [0, 0.5]
   double place_inject_sigma_m = 3.0;    // [m]
+  // The copies take the matched node's heading (in the copied particle's driving direction, +-
+  // init_heading_sigma_rad) instead of the copied particle's, when the match has one and lies
+  // within mutual_check_eps_m of the estimate (beyond it the mutual check decides): after a
+  // camera dropout the whole cloud can head 30-40 degrees off the road it should be on (KITTI 07,
+  // 5 s dropout at an intersection), and copies with that heading leave the match's
+  // neighbourhood before the next match weighs them. Fault table (seed 1): recovery after the
+  // dropout at 50 % 6.8 -> 1.4 s. sparse_pr.toml seeds 1-3: rows passing 23 -> 26 of 36, every
+  // 0.2 Hz run within 10 m max (modules/mcl/README.md). false: the source particle's heading.
+  bool place_inject_node_heading = true;
   // Only matches farther than this from the estimate inject [m]. 0: every match. Measured: 6 m
   // (2 place_sigma_m) left a paper B run stuck 5.5 m off after wrong first associations for 16 s
   // (00 seed 2, simulated features) and was no better on 52 paper A runs (means within 0.03 m).
@@ -327,6 +354,17 @@ struct RoadMclParams {
   // and be lost. An aliased match far from the cloud scores it alike as a window anchor, as
   // without place_evidence_once. false: every match is weighed once.
   bool place_once_unseen_as_anchor = true;
+  // Across the road (the database node's heading; the particle's when the match has none), the
+  // place term of a match weighed at the current pose (place evidence once, the off-road place
+  // updates) uses this sigma; along it, place_sigma_m [m]. A database node's error is
+  // anisotropic: along the road the node spacing adds to the geo-tag's error (the scenario: nodes
+  // every 5 m, 1 m DGPS noise: along sqrt(5^2 / 12 + 1) = 1.7 m, across 1 m). Equal to
+  // place_sigma_m (the default): the isotropic term. 1.5 m narrows the sparse rows a little
+  // (sparse_pr.toml seeds 2-3, mean of the runs' means: 1 Hz 1.086 -> 1.031, 0.2 Hz 1.627 ->
+  // 1.527, 0.1 Hz 2.056 -> 2.033 m) but a cloud 10 m beside its road after a camera dropout then
+  // sees only the floor of the matches beside it: the fault table's 5 s dropout at 50 % of KITTI
+  // 07 did not recover (modules/mcl/README.md).
+  double place_cross_sigma_m = 3.0;
   // ---- Tracking accuracy without place matches: far window, stereo scale OU ----
   // Far window (0 = off): beyond window_length_m the trajectory points are kept this much longer,
   // thinned to one per window_far_spacing_m, so turns further back still fix the scale and the
@@ -351,6 +389,8 @@ struct RoadMclParams {
 
   template <typename A>
   void Serialize(A* a);
+  template <typename A>
+  void SerializeSearchAndOffMap(A* a);  // the map-wide search's and the off-map test's keys
   /// paper_a: paper A's filter with this project's extensions off (place anchors, heading-rate
   /// bias, place injection); the window and noise settings stay (modules/mcl/README.md).
   static std::vector<params::Preset<RoadMclParams>> Presets();
@@ -365,6 +405,8 @@ void RoadMclParams::Serialize(A* a) {
   a->Visit("num_particles", &num_particles, "-", "particles while tracking and at PR-aided init", Between(10, 1e6));
   a->VisitEnum("scale_model", &scale_model, ScaleModelChoices(), "mono scale model (paper A: ggd; baseline ugd)");
   a->Visit("window_length_m", &window_length_m, "m", "matched trajectory length", Positive());
+  a->Visit("window_restart_after_bridge_s", &window_restart_after_bridge_s, "s",
+           "VO back after this long of bridged motion: the window restarts (0: never)", NonNegative());
   a->Visit("window_spacing_m", &window_spacing_m, "m", "spacing of matched trajectory points", Positive());
   a->Visit("max_window_points", &max_window_points, "-", "cap on the window's points K", AtLeast(2));
   a->Visit("update_spacing_m", &update_spacing_m, "m", "travel between chamfer updates", Positive());
@@ -398,6 +440,8 @@ void RoadMclParams::Serialize(A* a) {
   a->Visit("mode_radius_m", &mode_radius_m, "m", "particles within this of the heaviest bin form the mode", Positive());
   a->Visit("ok_mode_weight", &ok_mode_weight, "-", "OK when the mode holds this much weight ...", Fraction());
   a->Visit("ok_mode_std_m", &ok_mode_std_m, "m", "... and its position std is below this", Positive());
+  a->Visit("ok_needs_second_place", &ok_needs_second_place, "-",
+           "after an init from one place match, OK needs a second one at another node near the estimate");
   a->Visit("mutual_check_eps_m", &mutual_check_eps_m, "m", "epsilon of the mutual check", Positive());
   a->Visit("mutual_check_count", &mutual_check_count, "-", "consecutive disagreeing confident matches", AtLeast(1));
   a->Visit("mutual_check_consistency_m", &mutual_check_consistency_m, "m",
@@ -412,7 +456,49 @@ void RoadMclParams::Serialize(A* a) {
   a->Visit("place_anchor_spacing_m", &place_anchor_spacing_m, "m", "travel between kept anchors", NonNegative());
   a->Visit("place_inject_fraction", &place_inject_fraction, "-", "share of particles moved to a place match (0 = off)", Between(0.0, 0.5));
   a->Visit("place_inject_sigma_m", &place_inject_sigma_m, "m", "spread of the injected particles about the match", Positive());
+  a->Visit("place_inject_node_heading", &place_inject_node_heading, "-",
+           "injected copies take the matched node's heading instead of their source particle's");
   a->Visit("place_inject_min_m", &place_inject_min_m, "m", "only matches farther than this from the estimate inject", NonNegative());
+  SerializeSearchAndOffMap(a);
+  a->Visit("hypothesis_particles", &hypothesis_particles, "-",
+           "particles per place hypothesis (0 = off: the mutual check re-initialises)", Between(0, 1e5));
+  a->Visit("max_hypotheses", &max_hypotheses, "-", "place hypotheses alive at once", Between(1, 64));
+  a->Visit("hypothesis_switch_margin", &hypothesis_switch_margin, "-",
+           "window log-likelihood lead of a hypothesis over the main cloud that counts towards a switch", NonNegative());
+  a->Visit("hypothesis_switch_m", &hypothesis_switch_m, "m", "travel over which the lead must hold", NonNegative());
+  a->Visit("hypothesis_drop_margin", &hypothesis_drop_margin, "-",
+           "a hypothesis this far behind the main cloud is dropped", Positive());
+  a->Visit("hypothesis_support_m", &hypothesis_support_m, "m",
+           "a later match at another node within this of a hypothesis supports it", Positive());
+  a->Visit("hypothesis_min_support", &hypothesis_min_support, "-", "supporting matches needed to switch", AtLeast(0));
+  a->Visit("hypothesis_max_age_m", &hypothesis_max_age_m, "m", "an unsupported hypothesis is dropped after this travel", Positive());
+  a->Visit("far_anchors", &far_anchors, "-", "place anchors kept after they leave the window (0 = off)", Between(0, 256));
+  a->Visit("far_anchor_max_sigma_m", &far_anchor_max_sigma_m, "m", "a kept anchor is forgotten when its sigma exceeds this",
+           Positive());
+  a->Visit("far_anchor_scale_std", &far_anchor_scale_std, "-", "VO scale error std (OU) for a kept anchor's sigma",
+           NonNegative());
+  a->Visit("far_anchor_scale_corr_m", &far_anchor_scale_corr_m, "m", "correlation length of that scale error", Positive());
+  a->Visit("far_anchor_heading_noise_rad_per_sqrt_m", &far_anchor_heading_noise_rad_per_sqrt_m, "rad/sqrt(m)",
+           "white VO heading noise for a kept anchor's sigma", NonNegative());
+  a->Visit("far_anchor_path_spacing_m", &far_anchor_path_spacing_m, "m", "spacing of the VO path kept for their bend",
+           Positive());
+  a->Visit("place_evidence_once", &place_evidence_once, "-",
+           "a place match weighs the cloud once (pending evidence) instead of at every window update");
+  a->Visit("place_cross_sigma_m", &place_cross_sigma_m, "m",
+           "place term across the heading for matches weighed at the current pose", Positive());
+  a->Visit("place_once_unseen_as_anchor", &place_once_unseen_as_anchor, "-",
+           "with place_evidence_once: a match the cloud does not see stays a window anchor");
+  a->Visit("window_far_length_m", &window_far_length_m, "m",
+           "trajectory kept beyond window_length_m, thinned to window_far_spacing_m (0 = off)", NonNegative());
+  a->Visit("window_far_spacing_m", &window_far_spacing_m, "m", "spacing of the far window's points", Positive());
+  a->Visit("stereo_scale_corr_m", &stereo_scale_corr_m, "m",
+           "stereo scale: OU correlation length about 1, stationary std stereo_scale_std (0 = random walk)", NonNegative());
+  a->Visit("seed", &seed, "-", "random generator seed (lockstep replays are bit-identical)");
+}
+
+template <typename A>
+void RoadMclParams::SerializeSearchAndOffMap(A* a) {
+  using namespace params;
   a->Visit("global_init", &global_init, "-", "search the whole map when no place match, prior or fix initialises");
   a->Visit("global_start_m", &global_start_m, "m", "window length at which the map-wide search starts", Positive());
   a->Visit("global_window_length_m", &global_window_length_m, "m", "trajectory window of the search", Positive());
@@ -443,38 +529,6 @@ void RoadMclParams::Serialize(A* a) {
   a->Visit("off_map_noise_factor", &off_map_noise_factor, "-", "diffusion multiplier while off the map", NonNegative());
   a->Visit("off_road_place_updates", &off_road_place_updates, "-",
            "off the road or the map, a confident place match weighs and resamples the cloud");
-  a->Visit("hypothesis_particles", &hypothesis_particles, "-",
-           "particles per place hypothesis (0 = off: the mutual check re-initialises)", Between(0, 1e5));
-  a->Visit("max_hypotheses", &max_hypotheses, "-", "place hypotheses alive at once", Between(1, 64));
-  a->Visit("hypothesis_switch_margin", &hypothesis_switch_margin, "-",
-           "window log-likelihood lead of a hypothesis over the main cloud that counts towards a switch", NonNegative());
-  a->Visit("hypothesis_switch_m", &hypothesis_switch_m, "m", "travel over which the lead must hold", NonNegative());
-  a->Visit("hypothesis_drop_margin", &hypothesis_drop_margin, "-",
-           "a hypothesis this far behind the main cloud is dropped", Positive());
-  a->Visit("hypothesis_support_m", &hypothesis_support_m, "m",
-           "a later match at another node within this of a hypothesis supports it", Positive());
-  a->Visit("hypothesis_min_support", &hypothesis_min_support, "-", "supporting matches needed to switch", AtLeast(0));
-  a->Visit("hypothesis_max_age_m", &hypothesis_max_age_m, "m", "an unsupported hypothesis is dropped after this travel", Positive());
-  a->Visit("far_anchors", &far_anchors, "-", "place anchors kept after they leave the window (0 = off)", Between(0, 256));
-  a->Visit("far_anchor_max_sigma_m", &far_anchor_max_sigma_m, "m", "a kept anchor is forgotten when its sigma exceeds this",
-           Positive());
-  a->Visit("far_anchor_scale_std", &far_anchor_scale_std, "-", "VO scale error std (OU) for a kept anchor's sigma",
-           NonNegative());
-  a->Visit("far_anchor_scale_corr_m", &far_anchor_scale_corr_m, "m", "correlation length of that scale error", Positive());
-  a->Visit("far_anchor_heading_noise_rad_per_sqrt_m", &far_anchor_heading_noise_rad_per_sqrt_m, "rad/sqrt(m)",
-           "white VO heading noise for a kept anchor's sigma", NonNegative());
-  a->Visit("far_anchor_path_spacing_m", &far_anchor_path_spacing_m, "m", "spacing of the VO path kept for their bend",
-           Positive());
-  a->Visit("place_evidence_once", &place_evidence_once, "-",
-           "a place match weighs the cloud once (pending evidence) instead of at every window update");
-  a->Visit("place_once_unseen_as_anchor", &place_once_unseen_as_anchor, "-",
-           "with place_evidence_once: a match the cloud does not see stays a window anchor");
-  a->Visit("window_far_length_m", &window_far_length_m, "m",
-           "trajectory kept beyond window_length_m, thinned to window_far_spacing_m (0 = off)", NonNegative());
-  a->Visit("window_far_spacing_m", &window_far_spacing_m, "m", "spacing of the far window's points", Positive());
-  a->Visit("stereo_scale_corr_m", &stereo_scale_corr_m, "m",
-           "stereo scale: OU correlation length about 1, stationary std stereo_scale_std (0 = random walk)", NonNegative());
-  a->Visit("seed", &seed, "-", "random generator seed (lockstep replays are bit-identical)");
 }
 
 /// An extra measurement on the particles' current poses, evaluated by the owner of the filter on
@@ -531,6 +585,8 @@ class RoadMcl : public LocalizationFilter {
   const std::vector<float>& weights() const { return w_; }
   /// Points of the matched window (K of the chamfer cost), the vehicle's own included.
   size_t window_points() const { return window_.qx().size(); }
+  /// Travel the window's points span [m].
+  double window_m() const { return window_.window_m(); }
   size_t size() const { return x_.size(); }
   double scale_mean() const { return scale_mean_; }
   double scale_std() const { return scale_std_; }
@@ -540,6 +596,7 @@ class RoadMcl : public LocalizationFilter {
   /// Off the map by the filter's own test (off_map_enter_m), not by a place label.
   bool off_map() const { return off_map_; }
   int64_t off_map_entries() const { return off_map_entries_; }
+  int64_t window_restarts() const { return window_restarts_; }  // window_restart_after_bridge_s
   const RoadMclParams& params() const { return params_; }
   /// Hypotheses of the map-wide search (0 when it is not running).
   size_t global_hypotheses() const { return global_.tx.size(); }
@@ -563,7 +620,8 @@ class RoadMcl : public LocalizationFilter {
   // skip_weighed: leaves out the anchors already weighed once and the long-lived ones (the main
   // cloud's score under place_evidence_once).
   void AddPlaceCosts(std::vector<double>* log_w, bool skip_weighed = false) const;
-  void InjectNearPlace(double x_m, double y_m);
+  // node_heading: finite = the copies take it (place_inject_node_heading), NaN = their source's.
+  void InjectNearPlace(double x_m, double y_m, double node_heading);
   void MaybeInjectNearPlace(const PlaceMatch& place, const FilterOutput& out);
   void FillOutput(FilterOutput* out) const;
   // Off the map (road_mcl_offmap.cpp): whether this update opportunity is off the map (no
@@ -574,6 +632,10 @@ class RoadMcl : public LocalizationFilter {
   void TailCosts();
   void LeaveOffMap();
   void ResampleCloud();  // low-variance resampling of the main cloud by w_, pending evidence cleared
+  // exp(-e_along^2 / (2 sp^2) - e_cross^2 / (2 sc^2)) of particle i's current pose against a match
+  // (place_sigma_m along the database node's heading, or the particle's when the match has none;
+  // place_cross_sigma_m across).
+  double PlaceGaussian(size_t i, const PlaceMatch& place) const;
   void EstimateScale();
   void RedrawScales();
   void ComputeEstimate(FilterOutput* out);
@@ -681,6 +743,15 @@ class RoadMcl : public LocalizationFilter {
   FilterOutput last_;
   // Off the map (road_mcl_offmap.cpp).
   bool off_map_ = false;
+  // ok_needs_second_place: whether a match corroborated the place initialisation, and that match.
+  bool corroborated_ = true;
+  int64_t window_restarts_ = 0;
+  double bridged_s_ = 0;  // consecutive bridged (STATUS_DEGRADED) motion so far [s]
+  void RestartWindowAfterBridge(const OdometryIncrement& vo);
+  int64_t init_node_ = -1;
+  double init_x_ = 0, init_y_ = 0;
+  void AwaitSecondPlace(const PlaceMatch& place);
+  void ObserveSecondPlace(const PlaceMatch& place, const FilterOutput& est);
   bool rejoining_ = false;  // left the off-map mode, the cloud has not converged (state OK) since
   int64_t off_map_entries_ = 0;
   std::vector<float> tail_cost_;  // per particle [m]
