@@ -61,6 +61,22 @@ FilterOutput DriveEast(RoadMcl* mcl, int metres, double scale_bias, double headi
   return out;
 }
 
+
+// Sets the cloud, applies one confident match at (12, 0) labelled off-road (the off-road place
+// update: no chamfer) and returns the cloud after it.
+std::vector<ParticlePose> AfterOffRoadPlace(RoadMcl* mcl, const std::vector<ParticlePose>& cloud) {
+  mcl->SetParticles(cloud);
+  FilterInput in;
+  in.utime = 100000;
+  in.has_place = true;
+  in.place = PlaceAt(12.0, 0.0);
+  in.place.on_road = false;
+  mcl->Update(in);
+  std::vector<ParticlePose> out;
+  mcl->GetParticles(cloud.size(), &out);
+  return out;
+}
+
 }  // namespace
 
 TEST_CASE("place anchors remove the along-track drift of a biased VO on a straight road", "[mcl]") {
@@ -199,15 +215,7 @@ TEST_CASE("off the road a place match weighs and resamples the cloud", "[mcl]") 
     RoadMcl mcl(p, road.field);
     std::vector<ParticlePose> cloud;
     for (int k = 0; k < 4000; ++k) cloud.push_back({-20.f + 40.f * (k + 0.5f) / 4000.f, 0.f, 0.f, 1.f, 1.f / 4000.f});
-    mcl.SetParticles(cloud);
-    FilterInput in;
-    in.utime = 100000;
-    in.has_place = true;
-    in.place = PlaceAt(12.0, 0.0);
-    in.place.on_road = false;
-    mcl.Update(in);
-    std::vector<ParticlePose> out;
-    mcl.GetParticles(4000, &out);
+    const std::vector<ParticlePose> out = AfterOffRoadPlace(&mcl, cloud);
     double sw = 0, sx = 0, sxx = 0;
     for (const ParticlePose& q : out) { sw += q.weight; sx += q.weight * q.x; sxx += q.weight * q.x * q.x; }
     *mean = sx / sw;
@@ -262,15 +270,7 @@ TEST_CASE("a place match weighs across the heading with place_cross_sigma_m", "[
     p.place_cross_sigma_m = cross_sigma;
     p.place_outlier_floor = kFloor;
     RoadMcl mcl(p, road.field);
-    mcl.SetParticles(grid);
-    FilterInput in;
-    in.utime = 100000;
-    in.has_place = true;
-    in.place = PlaceAt(12.0, 0.0);
-    in.place.on_road = false;
-    mcl.Update(in);
-    std::vector<ParticlePose> out;
-    mcl.GetParticles(grid.size(), &out);
+    const std::vector<ParticlePose> out = AfterOffRoadPlace(&mcl, grid);
     std::vector<double> w;
     for (const ParticlePose& q : out) w.push_back(q.weight);
     moments(out, w, sx, sy);
