@@ -50,7 +50,7 @@ void RoadMcl::Reset() {
   GlobalClear();
   off_map_ = false;
   FarAnchorsClear();
-  last_evidence_node_ = -1;
+  last_evidence_ = PlaceEntry();
   corroborated_ = true;
   bridged_s_ = 0;
 }
@@ -209,7 +209,7 @@ bool RoadMcl::InitFromPose(const PosePrior& pose, double scale_prior) {
   }
   ClearWindow();
   pending_log_w_.clear();
-  corroborated_ = true;  // TryInitialise and MutualCheck then wait for a second match
+  corroborated_ = true;  // not from one place match
   ++counters_.inits;
   ++counters_.fix_used;
   state_ = FilterState::kInitializing;
@@ -237,7 +237,7 @@ size_t RoadMcl::InitExhaustive(double scale_prior) {
   w_.assign(x_.size(), x_.empty() ? 0.0f : 1.0f / x_.size());
   ClearWindow();
   pending_log_w_.clear();
-  corroborated_ = true;  // TryInitialise and MutualCheck then wait for a second match
+  corroborated_ = true;  // not from one place match
   ++counters_.inits;
   state_ = FilterState::kInitializing;
   return x_.size();
@@ -710,16 +710,14 @@ void RoadMcl::UpdateState(const FilterOutput& out) {
 void RoadMcl::AwaitSecondPlace(const PlaceMatch& place) {
   if (!params_.ok_needs_second_place) return;
   corroborated_ = false;
-  init_node_ = place.node_id;
-  init_x_ = place.x;
-  init_y_ = place.y;
+  init_entry_.Set(place);
 }
 
 // A confident on-road match at another database entry (node id or position) within
 // mutual_check_eps_m of the estimate corroborates the initialisation.
 void RoadMcl::ObserveSecondPlace(const PlaceMatch& place, const FilterOutput& est) {
   if (corroborated_ || !place.on_road) return;
-  if (place.node_id == init_node_ && place.x == init_x_ && place.y == init_y_) return;
+  if (init_entry_.Is(place)) return;
   if (std::hypot(place.x - est.x, place.y - est.y) <= params_.mutual_check_eps_m) corroborated_ = true;
 }
 

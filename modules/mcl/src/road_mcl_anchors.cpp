@@ -261,10 +261,8 @@ void RoadMcl::AddPlaceEvidenceOnce(const PlaceMatch& place, bool anchor_kept) {
   if (!params_.place_evidence_once || params_.place_sigma_m <= 0 || x_.empty()) return;
   // The same database entry again (node and its position) is the same error: a standing or slow
   // vehicle, or a burst that repeats one look-alike node.
-  const bool same = place.node_id == last_evidence_node_ && place.x == last_evidence_x_ && place.y == last_evidence_y_;
-  last_evidence_node_ = place.node_id;
-  last_evidence_x_ = place.x;
-  last_evidence_y_ = place.y;
+  const bool same = last_evidence_.Is(place);
+  last_evidence_.Set(place);
   const double f = params_.place_outlier_floor;
   if (!same && params_.place_once_unseen_as_anchor) {
     // Unseen (the cloud-averaged likelihood term below the floor): left a window anchor.

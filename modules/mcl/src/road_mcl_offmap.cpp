@@ -96,10 +96,8 @@ void RoadMcl::LeaveOffMap() {
 // floor, and resampling on that would only cost diversity.
 bool RoadMcl::OffRoadPlaceUpdate(const PlaceMatch& place) {
   if (!params_.off_road_place_updates || params_.place_sigma_m <= 0 || x_.empty()) return false;
-  if (place.node_id == last_evidence_node_ && place.x == last_evidence_x_ && place.y == last_evidence_y_) return false;
-  last_evidence_node_ = place.node_id;
-  last_evidence_x_ = place.x;
-  last_evidence_y_ = place.y;
+  if (last_evidence_.Is(place)) return false;
+  last_evidence_.Set(place);
   const size_t n = x_.size();
   const double f = params_.place_outlier_floor;
   log_w_.resize(n);

@@ -743,15 +743,23 @@ class RoadMcl : public LocalizationFilter {
   FilterOutput last_;
   // Off the map (road_mcl_offmap.cpp).
   bool off_map_ = false;
+  // A database entry: a match is the same evidence as an earlier one only at the same node and
+  // the same position (a standing vehicle, a burst repeating one look-alike node).
+  struct PlaceEntry {
+    int32_t node = -1;
+    double x = 0, y = 0;
+    bool Is(const PlaceMatch& p) const { return p.node_id == node && p.x == x && p.y == y; }
+    void Set(const PlaceMatch& p) { node = p.node_id; x = p.x; y = p.y; }
+  };
   // ok_needs_second_place: whether a match corroborated the place initialisation, and that match.
   bool corroborated_ = true;
+  PlaceEntry init_entry_;
+  void AwaitSecondPlace(const PlaceMatch& place);
+  void ObserveSecondPlace(const PlaceMatch& place, const FilterOutput& est);
+  // window_restart_after_bridge_s.
   int64_t window_restarts_ = 0;
   double bridged_s_ = 0;  // consecutive bridged (STATUS_DEGRADED) motion so far [s]
   void RestartWindowAfterBridge(const OdometryIncrement& vo);
-  int64_t init_node_ = -1;
-  double init_x_ = 0, init_y_ = 0;
-  void AwaitSecondPlace(const PlaceMatch& place);
-  void ObserveSecondPlace(const PlaceMatch& place, const FilterOutput& est);
   bool rejoining_ = false;  // left the off-map mode, the cloud has not converged (state OK) since
   int64_t off_map_entries_ = 0;
   std::vector<float> tail_cost_;  // per particle [m]
@@ -791,8 +799,7 @@ class RoadMcl : public LocalizationFilter {
   };
   FarAnchors far_;
   std::vector<double> score_log_w_;  // MainScoreWithAnchors scratch
-  int last_evidence_node_ = -1;      // database node of the last match weighed once
-  double last_evidence_x_ = 0, last_evidence_y_ = 0;  // and its position [m]
+  PlaceEntry last_evidence_;  // the last match weighed once
 };
 
 }  // namespace maploc::mcl
