@@ -38,4 +38,5 @@ maploc_add_test(mcl_scenario_test SOURCES test/scenario_test.cpp DEPS maploc_mcl
 maploc_add_test(mcl_eval_test SOURCES test/eval_modules_test.cpp DEPS maploc_mcl_tools)
 maploc_add_test(mcl_global_test SOURCES test/global_search_test.cpp DEPS maploc_mcl maploc_runtime)
 maploc_add_test(mcl_offmap_test SOURCES test/offmap_test.cpp DEPS maploc_mcl_tools)
+maploc_add_test(mcl_fit_lost_test SOURCES test/fit_lost_test.cpp DEPS maploc_mcl_tools)
 maploc_add_test(mcl_hypotheses_test SOURCES test/road_mcl_hypotheses_test.cpp DEPS maploc_mcl_tools)

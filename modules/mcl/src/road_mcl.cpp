@@ -53,6 +53,7 @@ void RoadMcl::Reset() {
   last_evidence_ = PlaceEntry();
   corroborated_ = true;
   bridged_s_ = 0;
+  best_cost_m_ = fit_bad_since_m_ = std::numeric_limits<double>::quiet_NaN();
 }
 
 // The window restarts, and with it the off-map test (road_mcl_offmap.cpp) of its tail and the
@@ -184,6 +185,7 @@ bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool hea
   ClearWindow();
   pending_log_w_.clear();
   corroborated_ = true;  // TryInitialise and MutualCheck then wait for a second match
+  evidence_travel_m_ = window_.travel_m();  // a place (fit_lost_quiet_m counts from here)
   ++counters_.inits;
   state_ = FilterState::kInitializing;
   return true;
@@ -210,6 +212,7 @@ bool RoadMcl::InitFromPose(const PosePrior& pose, double scale_prior) {
   ClearWindow();
   pending_log_w_.clear();
   corroborated_ = true;  // not from one place match
+  evidence_travel_m_ = window_.travel_m();  // a prior or a fix (fit_lost_quiet_m counts from here)
   ++counters_.inits;
   ++counters_.fix_used;
   state_ = FilterState::kInitializing;
@@ -454,6 +457,7 @@ bool RoadMcl::MeasurementUpdate() {
   if (window_.dirty()) window_.Rebuild(scale_mean_);
   FarAnchorsRebuild();
   ComputeChamferCosts(&costs_);
+  if (!costs_.empty()) best_cost_m_ = *std::min_element(costs_.begin(), costs_.end());
   // log w = -C^2 / (2 sigma_c^2): the window likelihood replaces the previous weight (the
   // trajectory window already carries the history; multiplying overlapping windows would count
   // the same road evidence many times).
@@ -735,6 +739,33 @@ void RoadMcl::RestartWindowAfterBridge(const OdometryIncrement& vo) {
   bridged_s_ = 0;
 }
 
+// fit_lost_*: whether the road fit has been lost (called after each measurement update).
+void RoadMcl::NoteEvidence(const FilterInput& in, bool place_ok) {
+  if (place_ok || in.has_fix || in.has_pose_prior) evidence_travel_m_ = window_.travel_m();
+}
+
+// The road fit lost after this step's measurement update: start again from nothing (the
+// map-wide search, or the next place match, prior or fix).
+void RoadMcl::RestartIfRoadFitLost(FilterOutput* out) {
+  if (!out->measurement_applied || !RoadFitLost()) return;
+  Reset();
+  ++fit_lost_restarts_;
+  ++reinit_count_;
+  ++counters_.reinits;
+  out->state = FilterState::kReinit;
+}
+
+bool RoadMcl::RoadFitLost() {
+  if (params_.fit_lost_travel_m <= 0) return false;
+  if (!(best_cost_m_ >= params_.fit_lost_cost_m)) {
+    fit_bad_since_m_ = std::numeric_limits<double>::quiet_NaN();
+    return false;
+  }
+  const double t = window_.travel_m();
+  if (std::isnan(fit_bad_since_m_)) fit_bad_since_m_ = t;
+  return t - fit_bad_since_m_ >= params_.fit_lost_travel_m && t - evidence_travel_m_ >= params_.fit_lost_quiet_m;
+}
+
 void RoadMcl::MutualCheck(const PlaceMatch& place, FilterOutput* out) {
   const double e = std::hypot(place.x - out->x, place.y - out->y);
   if (e <= params_.mutual_check_eps_m) {
@@ -831,6 +862,7 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
   const bool vo_ok = AcceptVo(in);
   const double dx = vo_ok ? in.vo.dx : 0.0, dy = vo_ok ? in.vo.dy : 0.0, dh = vo_ok ? in.vo.dheading : 0.0;
   const bool place_ok = AcceptPlace(in);
+  NoteEvidence(in, place_ok);
   const double scale_prior = in.has_vo ? ScalePrior(in.vo) : params_.mono_scale_prior;
 
   // ---- NOT_INITIALIZED: wait for a confident on-road place (or initialise exhaustively) ----
@@ -881,6 +913,7 @@ FilterOutput RoadMcl::Update(const FilterInput& in) {
   else if (place_ok && !params_.exhaustive_init)
     MutualCheck(in.place, &out);
 
+  RestartIfRoadFitLost(&out);
   FillOutput(&out);
   last_ = out;
   return out;

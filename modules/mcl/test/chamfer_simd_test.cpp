@@ -92,6 +92,7 @@ RoadMcl DrivenFilter(const RoadField& field, double bias_std, int steps) {
   p.window_length_m = 1000;
   p.max_window_points = 200;
   p.heading_bias_std_rad_per_m = bias_std;
+  p.fit_lost_travel_m = 0;  // the path ignores the roads: a lost road fit would restart the window
   RoadMcl mcl(p, field);
   const Eigen::Vector2d start = RoadPointNearCentre(field);
   REQUIRE(mcl.InitFromPlace(start.x(), start.y(), 0.0, false, 1.0));

@@ -289,6 +289,22 @@ struct RoadMclParams {
   // drifted away) is left out. Paper A runs on VO alone there, and its drift grows unchecked: 300 m
   // unmapped on 00 drifted 15-21 m at 1 Hz place recognition (tools/sweep/unmap.toml).
   bool off_road_place_updates = true;
+  // ---- Road fit lost: the map-wide search again (augmented-MCL recovery, algorithms.md §7) ----
+  // Without place matches nothing else can undo a wrong decision: a cloud handed over on a
+  // look-alike road follows the VO beside the roads and keeps reporting OK. When even the best
+  // particle's window lies fit_lost_cost_m or more from the roads (its mean truncated chamfer
+  // distance) at every update over fit_lost_travel_m of driving, and no place match or fix has
+  // been used for fit_lost_quiet_m of travel, the filter starts again from nothing: state REINIT
+  // (counted in reinits), then the map-wide search (global_init) or the next place match, prior
+  // or fix. KITTI 00 seed 2 without place recognition, VO error 1 % / 0.004 deg/m
+  // (tools/sweep/vo_quality.toml): the search decided on a road 513 m off, and the best window
+  // cost stayed 4-15 m (mean 8.9 m) for the remaining 420 s in state OK; on seeds 1 and 3 (right
+  // road) it never exceeded 0.78 m. With place matches or fixes in use the mutual check, the place
+  // hypotheses and the off-map mode handle a bad fit (an unmapped stretch, a road left out of the
+  // extract), so the quiet distance keeps this out of their way. 0 travel = off [m].
+  double fit_lost_cost_m = 4.0;
+  double fit_lost_travel_m = 50.0;
+  double fit_lost_quiet_m = 300.0;
   // ---- Place hypotheses (road_mcl_hypotheses.cpp) ----
   // Particles per candidate (0 = off: the mutual check re-initialises at the place instead).
   // 200: ~10 % of the main cloud's chamfer work per candidate; a candidate only needs to find
@@ -529,6 +545,12 @@ void RoadMclParams::SerializeSearchAndOffMap(A* a) {
   a->Visit("off_map_noise_factor", &off_map_noise_factor, "-", "diffusion multiplier while off the map", NonNegative());
   a->Visit("off_road_place_updates", &off_road_place_updates, "-",
            "off the road or the map, a confident place match weighs and resamples the cloud");
+  a->Visit("fit_lost_cost_m", &fit_lost_cost_m, "m", "road fit lost: the best window's mean chamfer distance above this",
+           Positive());
+  a->Visit("fit_lost_travel_m", &fit_lost_travel_m, "m", "... over this much driving restarts the filter (0 = off)",
+           NonNegative());
+  a->Visit("fit_lost_quiet_m", &fit_lost_quiet_m, "m", "... only when no place match or fix was used for this long",
+           NonNegative());
 }
 
 /// An extra measurement on the particles' current poses, evaluated by the owner of the filter on
@@ -597,6 +619,9 @@ class RoadMcl : public LocalizationFilter {
   bool off_map() const { return off_map_; }
   int64_t off_map_entries() const { return off_map_entries_; }
   int64_t window_restarts() const { return window_restarts_; }  // window_restart_after_bridge_s
+  int64_t fit_lost_restarts() const { return fit_lost_restarts_; }  // fit_lost_*
+  /// The smallest chamfer cost of the last measurement update [m] (NaN before the first).
+  double best_window_cost_m() const { return best_cost_m_; }
   const RoadMclParams& params() const { return params_; }
   /// Hypotheses of the map-wide search (0 when it is not running).
   size_t global_hypotheses() const { return global_.tx.size(); }
@@ -760,6 +785,16 @@ class RoadMcl : public LocalizationFilter {
   int64_t window_restarts_ = 0;
   double bridged_s_ = 0;  // consecutive bridged (STATUS_DEGRADED) motion so far [s]
   void RestartWindowAfterBridge(const OdometryIncrement& vo);
+  // Road fit lost (fit_lost_*): the best cost of the last update, the travel at which the costs
+  // began to exceed fit_lost_cost_m (NaN: the last one did not) and at which a place match or fix
+  // was last used.
+  double best_cost_m_ = std::numeric_limits<double>::quiet_NaN();
+  double fit_bad_since_m_ = std::numeric_limits<double>::quiet_NaN();
+  double evidence_travel_m_ = -std::numeric_limits<double>::infinity();
+  int64_t fit_lost_restarts_ = 0;
+  bool RoadFitLost();
+  void NoteEvidence(const FilterInput& in, bool place_ok);  // a place match, fix or prior used
+  void RestartIfRoadFitLost(FilterOutput* out);
   bool rejoining_ = false;  // left the off-map mode, the cloud has not converged (state OK) since
   int64_t off_map_entries_ = 0;
   std::vector<float> tail_cost_;  // per particle [m]
