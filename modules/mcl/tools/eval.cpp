@@ -118,6 +118,7 @@ struct FilterEval {
   double ttl_s = NAN;
   double first_ok_error_m = NAN;  // error on the first frame the filter reports OK (NaN: never OK) [m]
   double capture_s = NAN;  // longest stretch with error > kCaptureErrorM from ttl_s on [s]
+  double wrong_ok_s = 0;   // time reported OK with error > kCaptureErrorM, whole run [s]
   int reinits = 0;
   double step_p50_ms = 0, step_p99_ms = 0;
   std::vector<double> err;
@@ -141,6 +142,15 @@ double LongestAbove(const std::vector<double>& t, const std::vector<double>& err
     if (!above) start = NAN;
   }
   return longest;
+}
+
+// Time the filter reports OK while its error exceeds thr, over the whole run (before, without or
+// after localizing): what a user who trusts the state is misled by [s].
+double WrongOkTime(const ReplayResult& r, size_t fi, const std::vector<double>& err, double thr) {
+  double sum = 0;
+  for (size_t i = 1; i < r.steps.size(); ++i)
+    if (r.steps[i].out[fi].state == FilterState::kOk && !(err[i] <= thr)) sum += r.steps[i].t_s - r.steps[i - 1].t_s;
+  return sum;
 }
 
 FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd, const std::vector<bool>& in_range) {
@@ -190,6 +200,7 @@ FilterEval Evaluate(const ReplayResult& r, size_t fi, bool mono, bool ugd, const
   }
   e.integrated = ComputeStats(pi, hi);
   e.capture_s = LongestAbove(t, err, e.ttl_s, kCaptureErrorM);
+  e.wrong_ok_s = WrongOkTime(r, fi, err, kCaptureErrorM);
   e.on_road = ComputeStats(po, ho);
   e.all_after_init = ComputeStats(pa, ha);
   e.in_range = ComputeStats(pr, hr);
@@ -303,8 +314,8 @@ void PrintTable(const EvalRun& x) {
     PrintRow(e.name + ": integrated, features in range", e.in_range);
     fmt::print("  {:<34s} time to localize {:.1f} s, re-inits {}, step p50 {:.3f} ms p99 {:.3f} ms\n", "",
                e.ttl_s, e.reinits, e.step_p50_ms, e.step_p99_ms);
-    fmt::print("  {:<34s} capture (longest stretch > {:.0f} m after localized) {:.1f} s\n", "", kCaptureErrorM,
-               e.capture_s);
+    fmt::print("  {:<34s} capture (longest stretch > {:.0f} m after localized) {:.1f} s; said OK while > {:.0f} m off "
+               "{:.1f} s\n", "", kCaptureErrorM, e.capture_s, kCaptureErrorM, e.wrong_ok_s);
     if (std::isfinite(e.scale_cover))
       fmt::print("  {:<34s} true scale over the last {:.0f} m (the filter's window) inside the {} on {:.1f} % of {}\n"
                  "  {:<34s} updates; over the last 20 m (runs ahead of the window when the scale moves): {:.1f} %\n",
@@ -517,6 +528,7 @@ void PrintResultLine(const EvalRun& x) {
   j.Add("vo_mean_m", vo.mean_m).Add("vo_max_m", vo.max_m).Add("pr_mean_m", pr.mean_m).Add("pr_median_m", pr.median_m);
   j.Add("step_p50_ms", main.step_p50_ms).Add("steps", static_cast<long long>(r.steps.size()));
   j.Add("step_p99_ms", main.step_p99_ms).AddBool("localized", std::isfinite(main.ttl_s)).Add("capture_s", main.capture_s);
+  j.Add("wrong_ok_s", main.wrong_ok_s);
   if (!x.unmap.empty()) {
     double worst = 0;
     for (double v : x.unmap_recover_s) worst = std::isfinite(v) && std::isfinite(worst) ? std::max(worst, v) : NAN;
