@@ -11,6 +11,11 @@
 
 namespace maploc::mcl::test {
 
+/// The bundled KITTI 07 drive (data/kitti_07_drive: ground truth, RTK GPS, OSM extract, laid out
+/// like ../shared/data) and its OSM extract.
+inline const std::string kKitti07Drive = std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_07_drive";
+inline const std::string kKitti07Osm = kKitti07Drive + "/kitti_gps_osm_karlsruhe/osm/kitti_07.osm";
+
 /// Copies the files once into MAPLOC_BINARY_DIR/<folder> and returns that folder. ctest runs the
 /// cases of a file in parallel processes: each file is copied, then renamed atomically.
 inline std::string BundledDriveDir(const std::string& folder) {

@@ -16,6 +16,7 @@
 #include "maploc/map/map.hpp"
 #include "maploc/mcl/road_mcl.hpp"
 #include "maploc/sim/scenario.hpp"
+#include "bundled_drive.hpp"
 #include "replay.hpp"
 
 using namespace maploc;
@@ -23,9 +24,6 @@ using namespace maploc::mcl;
 namespace fs = std::filesystem;
 
 namespace {
-
-const std::string kData = std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_07_drive";
-const std::string kOsm = kData + "/kitti_gps_osm_karlsruhe/osm/kitti_07.osm";
 
 struct World {
   std::shared_ptr<const map::Map> map;
@@ -41,8 +39,8 @@ const World& TheWorld() {
     World w;
     Holder() {
       fs::create_directories(dir);
-      w.map = std::make_shared<const map::Map>(map::Map::Compile(kOsm, map::MapParams{}));
-      w.drive = LoadDrive(kData, "07", *w.map);
+      w.map = std::make_shared<const map::Map>(map::Map::Compile(test::kKitti07Osm, map::MapParams{}));
+      w.drive = LoadDrive(test::kKitti07Drive, "07", *w.map);
       ScenarioParams sp;
       sp.pr_rate_hz = 0.0;
       sp.seed = 1;

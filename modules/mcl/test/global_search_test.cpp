@@ -12,13 +12,14 @@
 #include "maploc/common/build_paths.hpp"
 #include "maploc/mcl/road_mcl.hpp"
 #include "maploc/runtime/subprocess.hpp"
+#include "bundled_drive.hpp"
 
 using namespace maploc;
 using maploc::mcl::RoadMclParams;
 
 namespace {
 
-const std::string kDrive = std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_07_drive";
+const std::string& kDrive = mcl::test::kKitti07Drive;
 
 // The number after "key": in the last RESULT line; NaN for null.
 double ResultValue(const std::string& out, const std::string& key) {

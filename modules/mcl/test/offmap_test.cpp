@@ -15,6 +15,7 @@
 #include "maploc/map/map.hpp"
 #include "maploc/mcl/road_mcl.hpp"
 #include "maploc/sim/scenario.hpp"
+#include "bundled_drive.hpp"
 #include "replay.hpp"
 #include "unmap.hpp"
 
@@ -24,8 +25,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kData = std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_07_drive";
-const std::string kOsm = kData + "/kitti_gps_osm_karlsruhe/osm/kitti_07.osm";
+const std::string& kData = test::kKitti07Drive;
+const std::string& kOsm = test::kKitti07Osm;
 constexpr double kStartM = 200.0, kLengthM = 250.0, kRadiusM = 12.0;
 
 // One folder per process (ctest runs this file's test cases as parallel processes, and each

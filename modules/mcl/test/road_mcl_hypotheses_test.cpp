@@ -12,6 +12,7 @@
 #include "maploc/map/map.hpp"
 #include "maploc/mcl/road_mcl.hpp"
 #include "maploc/sim/scenario.hpp"
+#include "bundled_drive.hpp"
 #include "replay.hpp"
 
 using namespace maploc;
@@ -19,10 +20,10 @@ using namespace maploc::mcl;
 
 namespace {
 
-const std::string kDrive = std::string(MAPLOC_SOURCE_DIR) + "/data/kitti_07_drive";
+const std::string& kDrive = test::kKitti07Drive;
 
 const map::Map& Map07() {
-  static const map::Map m = map::Map::Compile(kDrive + "/kitti_gps_osm_karlsruhe/osm/kitti_07.osm", map::MapParams{});
+  static const map::Map m = map::Map::Compile(test::kKitti07Osm, map::MapParams{});
   return m;
 }
 
