@@ -739,7 +739,7 @@ void RoadMcl::RestartWindowAfterBridge(const OdometryIncrement& vo) {
   bridged_s_ = 0;
 }
 
-// fit_lost_*: whether the road fit has been lost (called after each measurement update).
+// fit_lost_quiet_m counts the travel since a place match, a fix or a prior was last used.
 void RoadMcl::NoteEvidence(const FilterInput& in, bool place_ok) {
   if (place_ok || in.has_fix || in.has_pose_prior) evidence_travel_m_ = window_.travel_m();
 }
@@ -755,6 +755,9 @@ void RoadMcl::RestartIfRoadFitLost(FilterOutput* out) {
   out->state = FilterState::kReinit;
 }
 
+// Whether the road fit has been lost: the best window cost of this measurement update and of every
+// one over the last fit_lost_travel_m at or above fit_lost_cost_m, and no evidence for
+// fit_lost_quiet_m.
 bool RoadMcl::RoadFitLost() {
   if (params_.fit_lost_travel_m <= 0) return false;
   if (!(best_cost_m_ >= params_.fit_lost_cost_m)) {
