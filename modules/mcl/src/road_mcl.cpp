@@ -185,7 +185,7 @@ bool RoadMcl::InitFromPlace(double px, double py, double place_heading, bool hea
   ClearWindow();
   pending_log_w_.clear();
   corroborated_ = true;  // TryInitialise and MutualCheck then wait for a second match
-  evidence_travel_m_ = window_.travel_m();  // a place (fit_lost_quiet_m counts from here)
+  evidence_travel_m_ = window_.travel_m();  // a place or a fix (fit_lost_quiet_m counts from here)
   ++counters_.inits;
   state_ = FilterState::kInitializing;
   return true;
@@ -212,7 +212,7 @@ bool RoadMcl::InitFromPose(const PosePrior& pose, double scale_prior) {
   ClearWindow();
   pending_log_w_.clear();
   corroborated_ = true;  // not from one place match
-  evidence_travel_m_ = window_.travel_m();  // a prior or a fix (fit_lost_quiet_m counts from here)
+  evidence_travel_m_ = window_.travel_m();  // a prior (fit_lost_quiet_m counts from here)
   ++counters_.inits;
   ++counters_.fix_used;
   state_ = FilterState::kInitializing;
