@@ -620,8 +620,6 @@ class RoadMcl : public LocalizationFilter {
   int64_t off_map_entries() const { return off_map_entries_; }
   int64_t window_restarts() const { return window_restarts_; }  // window_restart_after_bridge_s
   int64_t fit_lost_restarts() const { return fit_lost_restarts_; }  // fit_lost_*
-  /// The smallest chamfer cost of the last measurement update [m] (NaN before the first).
-  double best_window_cost_m() const { return best_cost_m_; }
   const RoadMclParams& params() const { return params_; }
   /// Hypotheses of the map-wide search (0 when it is not running).
   size_t global_hypotheses() const { return global_.tx.size(); }
