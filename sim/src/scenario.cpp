@@ -603,6 +603,10 @@ ScenarioSummary ScenarioWriter::Run() {
 
 ScenarioSummary GenerateScenario(const Drive& drive, const map::Map& map,
                                  const ScenarioParams& params, const std::string& log_path) {
+  // Out-of-range settings (an aliasing probability above 1, a negative rate) would write a log of
+  // silent garbage: refuse them, naming the field.
+  const std::string e = params::Check(params);
+  if (!e.empty()) throw Error("scenario: " + e);
   ScenarioWriter w(drive, map, params, log_path);
   return w.Run();
 }

@@ -158,6 +158,26 @@ TEST_CASE("missing data files give an error naming the file", "[mcl][scenario]")
   REQUIRE_THROWS_WITH(LoadDrive(dir, "99", BundledMap()), Catch::Contains("99.txt"));
 }
 
+TEST_CASE("out-of-range scenario settings are refused, naming the field, before a log is written",
+          "[mcl][scenario]") {
+  const Drive drive = LoadDrive(BundledDataDir(), "06", BundledMap());
+  const std::string log_path = std::string(MAPLOC_BINARY_DIR) + "/mcl_test_data/s06_refused.lcmlog";
+  std::filesystem::remove(log_path);
+  ScenarioParams p;
+  p.pr_alias = 1.5;  // a probability
+  REQUIRE_THROWS_WITH(GenerateScenario(drive, BundledMap(), p, log_path), Catch::Contains("pr_alias"));
+  p = ScenarioParams();
+  p.pr_db_spacing_m = 0.0;  // a spacing is > 0
+  REQUIRE_THROWS_WITH(GenerateScenario(drive, BundledMap(), p, log_path), Catch::Contains("pr_db_spacing_m"));
+  p = ScenarioParams();
+  p.pr_rate_hz = -1.0;
+  REQUIRE_THROWS_WITH(GenerateScenario(drive, BundledMap(), p, log_path), Catch::Contains("pr_rate_hz"));
+  REQUIRE_FALSE(std::filesystem::exists(log_path));
+  p = ScenarioParams();
+  p.max_frames = 5;
+  REQUIRE(GenerateScenario(drive, BundledMap(), p, log_path).frames == 5);
+}
+
 TEST_CASE("time to localize and error statistics on hand-made series", "[mcl][eval]") {
   std::vector<double> t, e;
   for (int i = 0; i <= 100; ++i) {

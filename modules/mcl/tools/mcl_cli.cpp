@@ -33,6 +33,8 @@ void AddScenarioOptions(CLI::App* cmd, ScenarioParams* p, std::string* vo) {
   cmd->add_option("--pr-alias-burst-s", p->pr_alias_burst_s,
                   "Aliasing in bursts of this length [s]: the same wrong look-alike place (heading within 30 deg)\n"
                   "for the whole burst, bursts started so that --pr-alias stays the aliased fraction (0 = independent)");
+  cmd->add_option("--pr-db-spacing", p->pr_db_spacing_m, "Place database: node spacing along the drive [m]");
+  cmd->add_option("--pr-db-noise", p->pr_db_noise_m, "Place database: DGPS error of the nodes, per axis [m]");
   cmd->add_option("--lm-range", p->lm_range_m, "Landmark detection range [m]");
   cmd->add_option("--lm-miss", p->lm_miss, "Landmark miss probability [0, 1]");
   cmd->add_option("--lm-clutter", p->lm_clutter, "Clutter detections per scan (Poisson mean)");
