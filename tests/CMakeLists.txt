@@ -34,6 +34,10 @@ if(MAPLOC_BUILD_TESTS)
             --lcmtypes ${CMAKE_BINARY_DIR}/lcmtypes --data ${CMAKE_CURRENT_SOURCE_DIR}/data/kitti_07_600
             --work ${CMAKE_BINARY_DIR}/tests/degradation --only "place recognition stalled|camera dropout|VO frames failed")
   set_tests_properties(integration:degradation_kitti07 PROPERTIES TIMEOUT 300)
+
+  # The along / cross-track split of tools/sweep/along_cross.py on a synthetic arc.
+  add_test(NAME tools:along_cross_self_test
+    COMMAND ${_venv}/bin/python ${CMAKE_SOURCE_DIR}/tools/sweep/along_cross.py --self-test)
 endif()
 
 if(MAPLOC_BUILD_TESTS)
