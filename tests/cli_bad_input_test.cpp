@@ -135,6 +135,20 @@ int CountChannel(const std::string& log, const std::string& channel) {
 }
 }  // namespace
 
+TEST_CASE("cli number options say what they expect, not a range up to the largest double", "[cli]") {
+  for (const auto& [args, want] : {std::pair<std::string, std::string>{"run --speed -1", "--speed: expected > 0, got -1"},
+                                   {"run --speed fast", "--speed: expected a number > 0, got 'fast'"},
+                                   {"bench runtime --rate 0", "--rate: expected > 0, got 0"},
+                                   {"bench load --warmup -2", "--warmup: expected >= 0, got -2"}}) {
+    const Result r = Run(args);
+    INFO(args << " -> stderr: " << r.err);
+    CHECK_FALSE(r.signalled);
+    CHECK(r.code != 0);
+    CHECK_THAT(r.err, Catch::Contains(want));
+    CHECK(r.err.size() < 200);  // one line and the --help hint
+  }
+}
+
 TEST_CASE("cli missing log", "[cli]") {
   const std::string cfg = CameraFromLog("missing.yaml", "/nonexistent/none.lcm");
   CheckOneLineError(Run("run --config " + cfg + " --lockstep"), "/nonexistent/none.lcm cannot be opened");

@@ -398,8 +398,8 @@ void RegisterBenchLoad(cli::Cli& cli) {
       "capture -> POSE_MCL latency, RSS and the load average.\n"
       "Example: maploc bench load --rate 1 --seconds 300");
   c->add_option("--rate", a->rate, "1 = nominal rates, 2 = both sensor rates doubled")->capture_default_str();
-  c->add_option("--seconds", a->seconds, "measured run time after the warm-up [s]")->check(CLI::PositiveNumber)->capture_default_str();
-  c->add_option("--warmup", a->warmup_s, "warm-up excluded from latencies and the RSS start [s]")->check(CLI::NonNegativeNumber)->capture_default_str();
+  c->add_option("--seconds", a->seconds, "measured run time after the warm-up [s]")->check(cli::Positive())->capture_default_str();
+  c->add_option("--warmup", a->warmup_s, "warm-up excluded from latencies and the RSS start [s]")->check(cli::NonNegative())->capture_default_str();
   c->add_option("--kitti", a->kitti, "KITTI odometry folder with gps.csv (the frames)")->capture_default_str();
   c->add_option("--osm", a->osm, "OSM extract of the drive (mcl's map, the database's frame)")->capture_default_str();
   c->add_option("--work", a->work, "folder for the prepared data, kept and reused by the next run (default: a temporary folder)");

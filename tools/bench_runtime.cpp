@@ -140,9 +140,9 @@ void RegisterBenchRuntime(cli::Cli& cli) {
       "runtime",
       "Per-hop latency of a 3-module pass-through chain at 100 Hz on memq:// and udpm:// (p50/p99/max).\n"
       "Example: taskset -c 1 maploc bench runtime --count 1000 --repeats 5");
-  c->add_option("--count", a->count, "messages per bus and repeat")->check(CLI::PositiveNumber);
-  c->add_option("--repeats", a->repeats, "runs per bus (medians are reported)")->check(CLI::PositiveNumber);
-  c->add_option("--rate", a->rate_hz, "source rate [Hz]")->check(CLI::PositiveNumber);
+  c->add_option("--count", a->count, "messages per bus and repeat")->check(cli::Positive());
+  c->add_option("--repeats", a->repeats, "runs per bus (medians are reported)")->check(cli::Positive());
+  c->add_option("--rate", a->rate_hz, "source rate [Hz]")->check(cli::Positive());
   c->add_option("--udpm-url", a->udpm_url, "multicast URL for the udpm:// run");
   c->add_flag("--skip-udpm", a->skip_udpm, "only memq:// (no multicast route on this host)");
   c->add_option("--export", a->export_url,

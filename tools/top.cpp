@@ -210,7 +210,7 @@ void RegisterTop(cli::Cli& cli) {
   auto* url = c->add_option("--url", a->url, "LCM URL to listen on (default: the live bus)");
   c->add_option("--log", a->log, "LCM log to summarise instead of listening")->excludes(url);
   c->add_flag("--once", a->once, "print one table and exit (live: after --window seconds)");
-  c->add_option("--window", a->window_s, "live --once: seconds to listen before printing")->check(CLI::PositiveNumber);
+  c->add_option("--window", a->window_s, "live --once: seconds to listen before printing")->check(cli::Positive());
   c->callback([a, &cli] { cli.exit_code = RunTop(*a); });
 }
 

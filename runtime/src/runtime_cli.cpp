@@ -50,7 +50,7 @@ void RegisterRuntimeCli(cli::Cli& cli) {
       ->allow_extra_args(false);
   run->add_option("--replay", args->replay, "LCM log to replay instead of the source modules (sensor drivers)");
   run->add_option("--replay-channels", args->replay_channels, "regex of the log channels to replay (default: all)");
-  run->add_option("--speed", args->speed, "replay speed factor (real time = 1)")->check(CLI::PositiveNumber);
+  run->add_option("--speed", args->speed, "replay speed factor (real time = 1)")->check(cli::Positive());
   run->add_flag("--lockstep", args->lockstep, "step all modules on one thread in log order (bit-identical output)");
   run->add_option("--record", args->record, "write every bus message to this LCM log");
   run->add_option("--duration", args->duration_s, "stop after this many seconds of clock time (0 = until the data ends)");

@@ -682,10 +682,10 @@ void RegisterEvalCli(cli::Cli& cli) {
   cmd->add_option("--init-pose", o->init_pose_sigma_m,
                   "Start every filter from the drive's first true pose displaced by N(0, SIGMA^2) per axis [m]\n"
                   "(0 = exact), with that uncertainty (modules.<mcl>.init_pose); place matches and GNSS then only correct")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegative());
   cmd->add_option("--init-heading-sigma", o->init_heading_sigma_deg,
                   "--init-pose: heading noise and uncertainty [deg] (default 2, or 0 with an exact pose)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegative());
   AddScenarioOptions(cmd, &o->scenario, &o->vo);
   cmd->add_option("--unmap", o->unmap,
                   "Remove the map's roads along the drive from metre M of the ground-truth path for LEN metres\n"
@@ -693,7 +693,7 @@ void RegisterEvalCli(cli::Cli& cli) {
                   "extract (written to the output folder as unmapped_<seq>.osm); RESULT adds unmap_recover_s");
   cmd->add_option("--unmap-radius", o->unmap_radius_m,
                   "--unmap: road points within this distance of the stretch's path are removed [m]")
-      ->check(CLI::PositiveNumber);
+      ->check(cli::Positive());
   cmd->callback([&cli, o] { RunEval(*o, &cli.exit_code); });
 }
 

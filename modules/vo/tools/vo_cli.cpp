@@ -21,8 +21,8 @@ void RegisterVoCli(cli::Cli& cli) {
       ->capture_default_str();
   b->add_option("--camera", o->camera_yaml, "YAML camera model (fx, fy, cx, cy, baseline_m) instead of calib.txt");
   b->add_flag("--mono", o->mono, "monocular VO on the left images (reports rotation, direction and scale drift)");
-  b->add_option("--frames", o->frames, "process the first N frames (0 = all)")->check(CLI::NonNegativeNumber);
-  b->add_option("--repeat", o->repeats, "timing repeats of the whole run")->check(CLI::PositiveNumber)->capture_default_str();
+  b->add_option("--frames", o->frames, "process the first N frames (0 = all)")->check(cli::NonNegative());
+  b->add_option("--repeat", o->repeats, "timing repeats of the whole run")->check(cli::Positive())->capture_default_str();
   b->add_option("--upscale", o->upscale, "resize frames to WxH before VO (e.g. 1280x1024; intrinsics are scaled)");
   b->add_option("--out", o->out, "write the trajectory in KITTI format here and in TUM format next to it (.tum.txt)");
   b->add_option("--plot", o->plot, "write a PNG of the trajectory against ground truth");

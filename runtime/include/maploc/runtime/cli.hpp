@@ -5,9 +5,29 @@
 // Register<Name>Cli(Cli&) below; main() calls them all. A command's callback runs the work and
 // stores its exit code in cli.exit_code; a maploc::Error (or any std::exception) thrown from a
 // callback is printed as `maploc <command>: error: <message>` and exits with status 1.
+#include <cstdlib>
+#include <string>
+
 #include <CLI/CLI.hpp>
 
 namespace maploc::cli {
+
+/// Number checks for options. CLI11's NonNegativeNumber and PositiveNumber are ranges up to the
+/// largest double and print all of its 309 digits; these say what is expected and what was given.
+inline CLI::Validator NumberAboveZero(bool zero_ok) {
+  const std::string want = zero_ok ? ">= 0" : "> 0";
+  return CLI::Validator(
+      [zero_ok, want](std::string& s) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(s.c_str(), &end);
+        if (s.empty() || end != s.c_str() + s.size()) return "expected a number " + want + ", got '" + s + "'";
+        if (zero_ok ? v >= 0.0 : v > 0.0) return std::string();
+        return "expected " + want + ", got " + s;
+      },
+      "NUMBER " + want);
+}
+inline CLI::Validator NonNegative() { return NumberAboveZero(true); }
+inline CLI::Validator Positive() { return NumberAboveZero(false); }
 
 struct Cli {
   CLI::App* root = nullptr;   // `maploc <command>`
