@@ -102,8 +102,11 @@ void SortIntoGroups(const ChamferJob& job, size_t lanes, Groups* g) {
     g->s[m] = job.s[i];
     g->off[m] = job.bin ? job.bin[i] * static_cast<int>(job.k) : 0;
   }
-  // Padding lanes read the window of the group's first particle (keeps a group uniform).
-  for (size_t m = n; m < padded; ++m) g->off[m] = g->off[m - m % lanes];
+  // Padding lanes read the window of the last particle. Sorted by bin, a group is uniform when
+  // its first and last lanes share a window, which then stays true of the padded last group only
+  // when its real particles share one (with the first particle's window, a last group mixing
+  // windows was taken as uniform and scored on the first one's).
+  for (size_t m = n; m < padded; ++m) g->off[m] = g->off[n - 1];
 }
 
 Groups& ThreadGroups() {

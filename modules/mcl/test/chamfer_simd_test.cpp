@@ -286,3 +286,61 @@ TEST_CASE("chamfer kernels equal the scalar loop with a bin per particle and pad
     RequireSameCosts(ref, got, kernel);
   }
 }
+
+TEST_CASE("chamfer kernels equal the scalar loop when the padded last group mixes windows", "[mcl][chamfer]") {
+  // Sorted by bin, 21 particles fill the last lane group of both kernels (16..23 of 8 lanes,
+  // 16..31 of 16) with two bin-0 particles and three of bin 1 before the padding: a mixed group
+  // that must read each lane's own window. (The filter meets it with its 200-particle place
+  // hypotheses and 16 lanes.) The two windows differ, so a lane scored on the wrong one shows.
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  const int w = 60, h = 50;
+  std::vector<float> grid(static_cast<size_t>(w) * h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) grid[static_cast<size_t>(y) * w + x] = 0.3f * static_cast<float>(x) + 2.0f * u(rng);
+  const size_t k = 19, n = 21;
+  std::vector<float> qx(2 * k), qy(2 * k);
+  for (size_t j = 0; j < k; ++j) {
+    qx[j] = -10.0f + static_cast<float>(j);  // bin 0: along x
+    qy[j] = 0.0f;
+    qx[k + j] = 0.0f;  // bin 1: along y
+    qy[k + j] = -10.0f + static_cast<float>(j);
+  }
+  std::vector<float> ax(n), ay(n), c(n), s(n);
+  std::vector<int> bin(n);
+  for (size_t i = 0; i < n; ++i) {
+    ax[i] = 20.0f + 20.0f * u(rng);
+    ay[i] = 15.0f + 20.0f * u(rng);
+    c[i] = 1.0f;
+    s[i] = 0.0f;
+    bin[i] = i < 18 ? 0 : 1;
+  }
+  ChamferJob job;
+  job.grid = grid.data();
+  job.width = w;
+  job.height = h;
+  job.tau = 30.0f;
+  job.win_x = qx.data();
+  job.win_y = qy.data();
+  job.k = k;
+  job.n = n;
+  job.ax = ax.data();
+  job.ay = ay.data();
+  job.c = c.data();
+  job.s = s.data();
+  job.bin = bin.data();
+  std::vector<float> ref(n);
+  RunChamferKernel(job, ref.data(), ChamferKernel::kScalar);
+  // Scored on bin 0's window instead, a bin-1 particle's cost would change: the windows differ.
+  std::vector<int> all0(n, 0);
+  job.bin = all0.data();
+  std::vector<float> as0(n);
+  RunChamferKernel(job, as0.data(), ChamferKernel::kScalar);
+  for (size_t i = 18; i < n; ++i) REQUIRE(std::abs(as0[i] - ref[i]) > 0.1f);
+  job.bin = bin.data();
+  for (ChamferKernel kernel : kSimdKernels) {
+    std::vector<float> got(n, -1.0f);
+    RunChamferKernel(job, got.data(), kernel);
+    RequireSameCosts(ref, got, kernel);
+  }
+}
