@@ -8,6 +8,7 @@
 #include <cmath>
 #include <string>
 
+#include "../src/chamfer_kernels.hpp"
 #include "maploc/common/build_paths.hpp"
 #include "maploc/map/map.hpp"
 #include "maploc/mcl/road_mcl.hpp"
@@ -86,4 +87,41 @@ TEST_CASE("an aliasing burst does not capture the road filter (KITTI 07 on its O
   CHECK(e_with < bound_m);
   // The same drive captures the mutual check: the scenario exercises the mechanism.
   CHECK(e_without > bound_m);
+}
+
+TEST_CASE("a run with place hypotheses alive gives the same poses with every chamfer kernel", "[mcl][hypotheses][chamfer]") {
+  // Sparse, bursty aliasing keeps 200-particle hypotheses alive for long stretches: clouds whose
+  // size is no multiple of the 16 AVX-512 lanes, with their particles in several window bins. The
+  // kernels compute every cost with the scalar loop's operations in its order, so the whole run,
+  // pose by pose, must not depend on the kernel (kernels this CPU lacks fall back to the scalar
+  // loop and match trivially).
+  const Drive drive = LoadDrive(kDrive, "07", Map07());
+  const std::string log_path = std::string(MAPLOC_BINARY_DIR) + "/mcl_hypotheses_07_kernels.lcmlog";
+  ScenarioParams sp;
+  sp.pr_rate_hz = 0.2;
+  sp.pr_alias = 0.3;
+  sp.pr_alias_burst_s = 5.0;
+  sp.seed = 2;
+  GenerateScenario(drive, Map07(), sp, log_path);
+  struct Guard {
+    ~Guard() { SetChamferKernel(ChamferKernel::kAuto); }
+  } guard;
+  std::vector<ReplayResult> runs;
+  for (ChamferKernel kernel : {ChamferKernel::kScalar, ChamferKernel::kAvx2, ChamferKernel::kAvx512}) {
+    SetChamferKernel(kernel);
+    RoadMcl mcl(RoadMclParams{}, FieldFromMap(Map07()));
+    runs.push_back(ReplayLog(log_path, {&mcl}, {ChamferKernelName(kernel)}));
+    REQUIRE(runs.back().decode_errors == 0);
+  }
+  for (size_t k = 1; k < runs.size(); ++k) {
+    REQUIRE(runs[k].steps.size() == runs[0].steps.size());
+    size_t differ = 0;
+    for (size_t i = 0; i < runs[0].steps.size(); ++i) {
+      const FilterOutput &a = runs[0].steps[i].out[0], &b = runs[k].steps[i].out[0];
+      if (a.x == b.x && a.y == b.y && a.heading_rad == b.heading_rad && a.state == b.state) continue;
+      if (differ++ == 0) UNSCOPED_INFO(runs[k].filter_names[0] << " first differs at step " << i << ": (" << b.x << ", "
+                                                               << b.y << ") vs scalar (" << a.x << ", " << a.y << ")");
+    }
+    CHECK(differ == 0);
+  }
 }
