@@ -41,6 +41,81 @@ SE2 PlanarFromKitti(const kitti::Pose34& p) {
   return SE2(p(2, 3), -p(0, 3), std::atan2(-p(0, 2), p(2, 2)));
 }
 
+namespace {
+
+// Least-squares 2-D rigid transform taking the points a onto b (Procrustes).
+SE2 Procrustes(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
+  Eigen::Vector2d am = Eigen::Vector2d::Zero(), bm = Eigen::Vector2d::Zero();
+  for (size_t i = 0; i < a.size(); ++i) { am += a[i]; bm += b[i]; }
+  am /= static_cast<double>(a.size());
+  bm /= static_cast<double>(b.size());
+  double sc = 0, ss = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    const Eigen::Vector2d u = a[i] - am, v = b[i] - bm;
+    sc += u.x() * v.x() + u.y() * v.y();
+    ss += u.x() * v.y() - u.y() * v.x();
+  }
+  const double th = std::atan2(ss, sc);
+  const Eigen::Vector2d t = bm - SE2(0, 0, th) * am;
+  return SE2(t.x(), t.y(), th);
+}
+
+Eigen::Vector2d Rotate(double a, const Eigen::Vector2d& v) {
+  return Eigen::Vector2d(std::cos(a) * v.x() - std::sin(a) * v.y(), std::sin(a) * v.x() + std::cos(a) * v.y());
+}
+
+}  // namespace
+
+GpsFit FitGtToGps(const std::vector<Eigen::Vector2d>& p, const std::vector<double>& phi,
+                  const std::vector<Eigen::Vector2d>& q, const Eigen::Vector2d* lever_arm) {
+  const size_t n = p.size();
+  auto residuals = [&](const SE2& T, const Eigen::Vector2d& l, double* rms, double* mx) {
+    double sum2 = 0;
+    *mx = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const double e = (T * (p[i] + Rotate(phi[i], l)) - q[i]).norm();
+      sum2 += e * e;
+      *mx = std::max(*mx, e);
+    }
+    *rms = std::sqrt(sum2 / static_cast<double>(n));
+  };
+  GpsFit f;
+  f.T_map_plane = Procrustes(p, q);
+  double rigid_max = 0;
+  residuals(f.T_map_plane, Eigen::Vector2d::Zero(), &f.rigid_rms_m, &rigid_max);
+  // The lever arm is observable only when the heading varies: with one heading it is a constant
+  // offset the translation absorbs. Spread = 1 - |mean heading vector| (0 for a straight drive).
+  Eigen::Vector2d hm = Eigen::Vector2d::Zero();
+  for (double a : phi) hm += Eigen::Vector2d(std::cos(a), std::sin(a));
+  const double spread = 1.0 - hm.norm() / static_cast<double>(n);
+  Eigen::Vector2d l = lever_arm ? *lever_arm : Eigen::Vector2d::Zero();
+  if (lever_arm) {
+    std::vector<Eigen::Vector2d> pl(n);
+    for (size_t i = 0; i < n; ++i) pl[i] = p[i] + Rotate(phi[i], l);
+    f.T_map_plane = Procrustes(pl, q);
+  } else if (spread >= kLeverArmMinHeadingSpread) {
+    // Alternate: the rigid fit of the lever-arm points, then the lever arm as the mean of the
+    // residuals rotated into the body frame (its least-squares value for that fit).
+    std::vector<Eigen::Vector2d> pl(n);
+    for (int it = 0; it < 100; ++it) {
+      for (size_t i = 0; i < n; ++i) pl[i] = p[i] + Rotate(phi[i], l);
+      f.T_map_plane = Procrustes(pl, q);
+      const SE2 inv = f.T_map_plane.Inverse();
+      Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+      for (size_t i = 0; i < n; ++i) sum += Rotate(-phi[i], inv * q[i] - p[i]);
+      const Eigen::Vector2d next = sum / static_cast<double>(n);
+      const double step = (next - l).norm();
+      l = next;
+      if (step < 1e-6) break;
+    }
+    for (size_t i = 0; i < n; ++i) pl[i] = p[i] + Rotate(phi[i], l);
+    f.T_map_plane = Procrustes(pl, q);
+  }
+  f.lever_arm = l;
+  residuals(f.T_map_plane, l, &f.rms_m, &f.max_m);
+  return f;
+}
+
 Drive LoadDrive(const std::string& data_dir, const std::string& seq, const map::Map& map) {
   const DrivePaths paths = DrivePathsFor(data_dir, seq);
   if (!fs::exists(data_dir))
@@ -62,37 +137,23 @@ Drive LoadDrive(const std::string& data_dir, const std::string& seq, const map::
     for (size_t i = 0; i < d.poses.size(); ++i) d.times_s[i] = 0.1 * i;  // 10 Hz
   }
   const std::vector<kitti::GpsRow> gps = kitti::ReadGpsCsv(paths.gps);
-  // Least-squares 2-D rigid fit planar GT -> projected GPS (Procrustes).
   std::vector<Eigen::Vector2d> p, q;
+  std::vector<double> phi;
   for (const auto& g : gps) {
     if (g.frame < 0 || g.frame >= static_cast<int>(d.poses.size())) continue;
     const SE2 s = PlanarFromKitti(d.poses[g.frame]);
     p.push_back(s.translation());
+    phi.push_back(s.theta);
     q.push_back(map.projection().Forward({g.lat_deg, g.lon_deg}));
   }
   if (p.size() < 2) throw Error(paths.gps + ": fewer than 2 rows match the frames of " + paths.poses);
-  Eigen::Vector2d pm = Eigen::Vector2d::Zero(), qm = Eigen::Vector2d::Zero();
-  for (size_t i = 0; i < p.size(); ++i) { pm += p[i]; qm += q[i]; }
-  pm /= p.size(); qm /= q.size();
-  double sc = 0, ss = 0;
-  for (size_t i = 0; i < p.size(); ++i) {
-    const Eigen::Vector2d a = p[i] - pm, b = q[i] - qm;
-    sc += a.x() * b.x() + a.y() * b.y();
-    ss += a.x() * b.y() - a.y() * b.x();
-  }
-  const double th = std::atan2(ss, sc);
-  const SE2 R(0, 0, th);
-  const Eigen::Vector2d t = qm - R * pm;
-  const SE2 T_map_plane(t.x(), t.y(), th);
-  double sum2 = 0, mx = 0;
-  for (size_t i = 0; i < p.size(); ++i) {
-    const double e = ((T_map_plane * p[i]) - q[i]).norm();
-    sum2 += e * e;
-    mx = std::max(mx, e);
-  }
-  d.align_rms_m = std::sqrt(sum2 / p.size());
-  d.align_max_m = mx;
-  d.align_heading_deg = th * 180.0 / M_PI;
+  const GpsFit fit = FitGtToGps(p, phi, q, &kKittiGpsLeverArm);
+  const SE2 T_map_plane = fit.T_map_plane;
+  d.gps_lever_arm = fit.lever_arm;
+  d.align_rms_m = fit.rms_m;
+  d.align_max_m = fit.max_m;
+  d.align_rigid_rms_m = fit.rigid_rms_m;
+  d.align_heading_deg = T_map_plane.theta * 180.0 / M_PI;
   double dist = 0;
   for (size_t i = 0; i < d.poses.size(); ++i) {
     d.T_map_body.push_back(T_map_plane * PlanarFromKitti(d.poses[i]));
@@ -328,7 +389,10 @@ void ScenarioWriter::WriteConfig() {
   cfg.utime = kEpochUs;
   cfg.seq = 0;
   cfg.source_file = drive_.osm_path;
-  cfg.yaml = prm_.Describe() + fmt::format("  drive: {}\n  align_rms_m: {:.3f}\n", drive_.seq, drive_.align_rms_m);
+  cfg.yaml = prm_.Describe() + fmt::format("  drive: {}\n  align_rms_m: {:.3f}\n  align_rigid_rms_m: {:.3f}\n"
+                                           "  gps_lever_arm_m: [{:.3f}, {:.3f}]\n",
+                                           drive_.seq, drive_.align_rms_m, drive_.align_rigid_rms_m,
+                                           drive_.gps_lever_arm.x(), drive_.gps_lever_arm.y());
   cfg.version = "maploc scenario 1";
   Write(*log_, "CONFIG", cfg, cfg.utime);
 }

@@ -158,6 +158,45 @@ TEST_CASE("missing data files give an error naming the file", "[mcl][scenario]")
   REQUIRE_THROWS_WITH(LoadDrive(dir, "99", BundledMap()), Catch::Contains("99.txt"));
 }
 
+TEST_CASE("the GT -> GPS fit finds the KITTI car's GPS lever arm on the bundled 07 drive", "[mcl][scenario]") {
+  // The real RTK GPS of the whole drive against its ground truth. Fitted freely, the lever arm must
+  // come out where KITTI's own calibration puts the OXTS unit (kKittiGpsLeverArm: 1.08 m behind,
+  // 0.32 m left of camera 0): 0.15 m allows for the GPS noise and the ground truth's drift over a
+  // 700 m drive, against a lever arm of 1.1 m. With it the residual must fall well below the
+  // rigid fit's (the README of the GPS data: 0.87 m RMS on 07, "mostly the lever arm").
+  const map::Map m = map::Map::Compile(test::kKitti07Osm, map::MapParams{});
+  const Drive drive = LoadDrive(test::kKitti07Drive, "07", m);
+  const std::vector<kitti::GpsRow> gps =
+      kitti::ReadGpsCsv(test::kKitti07Drive + "/kitti_gps_osm_karlsruhe/gps_per_odometry_frame/07.csv");
+  std::vector<Eigen::Vector2d> p, q;
+  std::vector<double> phi;
+  for (const auto& g : gps) {
+    const SE2 s = PlanarFromKitti(drive.poses[g.frame]);
+    p.push_back(s.translation());
+    phi.push_back(s.theta);
+    q.push_back(m.projection().Forward({g.lat_deg, g.lon_deg}));
+  }
+  const GpsFit free = FitGtToGps(p, phi, q);
+  CAPTURE(free.lever_arm.x(), free.lever_arm.y(), free.rms_m, free.rigid_rms_m);
+  CHECK((free.lever_arm - kKittiGpsLeverArm).norm() < 0.15);
+  CHECK(free.rigid_rms_m > 0.7);
+  CHECK(free.rms_m < 0.5 * free.rigid_rms_m);
+  // LoadDrive uses the calibrated arm: its residual is within a few cm of the free fit's.
+  CHECK(drive.gps_lever_arm == kKittiGpsLeverArm);
+  CHECK(drive.align_rms_m < free.rms_m + 0.05);
+  // A straight stretch cannot observe the arm: it stays 0 and the fit is the rigid one.
+  std::vector<Eigen::Vector2d> ps, qs;
+  std::vector<double> phis;
+  for (int i = 0; i < 50; ++i) {
+    ps.emplace_back(i, 0.0);
+    phis.push_back(0.0);
+    qs.emplace_back(10.0 + i, 5.0 + 0.01 * (i % 3));
+  }
+  const GpsFit straight = FitGtToGps(ps, phis, qs);
+  CHECK(straight.lever_arm.norm() == 0.0);
+  CHECK(straight.rms_m == Approx(straight.rigid_rms_m));
+}
+
 TEST_CASE("out-of-range scenario settings are refused, naming the field, before a log is written",
           "[mcl][scenario]") {
   const Drive drive = LoadDrive(BundledDataDir(), "06", BundledMap());

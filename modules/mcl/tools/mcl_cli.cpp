@@ -84,8 +84,10 @@ void RegisterScenario(cli::Cli& cli) {
     const Drive drive = LoadDrive(*data, *seq, *m);
     const ScenarioSummary s = GenerateScenario(drive, *m, *p, *out);
     fmt::print("scenario {} ({} VO) -> {}\n", *seq, *vo, *out);
-    fmt::print("  frames {:6d}   length {:8.1f} m   GT->GPS fit rms {:.2f} m (max {:.2f} m)\n", s.frames,
-               s.length_m, drive.align_rms_m, drive.align_max_m);
+    fmt::print("  frames {:6d}   length {:8.1f} m   GT->GPS fit rms {:.2f} m (max {:.2f} m; rigid fit rms {:.2f} m)\n",
+               s.frames, s.length_m, drive.align_rms_m, drive.align_max_m, drive.align_rigid_rms_m);
+    fmt::print("  GPS lever arm from camera 0: {:.2f} m forward, {:.2f} m left\n", drive.gps_lever_arm.x(),
+               drive.gps_lever_arm.y());
     fmt::print("  VO_DELTA {:6d}   PLACE_MATCH {:4d} ({} aliased)   LANDMARK_OBS {:6d} ({} detections)\n",
                s.vo_msgs, s.place_msgs, s.place_aliased, s.landmark_msgs, s.landmark_dets);
     if (!p->features_csv.empty())

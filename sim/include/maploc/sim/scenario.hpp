@@ -36,7 +36,11 @@ struct Drive {
   std::vector<kitti::Pose34> poses;   // KITTI ground truth (camera 0 of frame 0)
   std::vector<SE2> T_map_body;        // planar vehicle pose in the map frame
   std::vector<double> distance_m;     // cumulative path length
-  double align_rms_m = 0, align_max_m = 0, align_heading_deg = 0;  // GT -> GPS rigid fit
+  // GT -> GPS fit (FitGtToGps): residual RMS / max with the lever arm, heading of the map frame,
+  // and the RMS of the plain rigid fit for comparison [m, deg].
+  double align_rms_m = 0, align_max_m = 0, align_heading_deg = 0, align_rigid_rms_m = 0;
+  // GPS antenna (OXTS unit) relative to camera 0 in the vehicle plane: forward, left [m].
+  Eigen::Vector2d gps_lever_arm = Eigen::Vector2d::Zero();
   bool times_from_file = false;
 };
 
@@ -47,6 +51,29 @@ struct DrivePaths {
 DrivePaths DrivePathsFor(const std::string& data_dir, const std::string& seq);
 /// Reads the drive and fits the 2-D rigid transform GT plane -> projected GPS (least squares).
 /// Throws maploc::Error naming the missing / malformed file.
+/// How the ground truth is placed in the map: the KITTI poses (camera 0) p_i with heading phi_i
+/// in frame 0's plane against the GPS fixes q_i of the same frames in the map frame, as
+///   q_i = T_map_plane (p_i + R(phi_i) l),
+/// l the GPS antenna's offset from camera 0 in the vehicle frame. A rigid fit without l leaves a
+/// heading-dependent residual of ~1 m on a winding drive and places the camera's truth that far
+/// from where the map (drawn in GPS coordinates) has it. With `lever_arm` given, l is that and
+/// only T_map_plane is fitted; with nullptr, l is fitted too when the headings spread (1 - |mean
+/// heading vector| >= kLeverArmMinHeadingSpread: on a straight drive l is a constant offset the
+/// translation takes up, and stays 0).
+struct GpsFit {
+  SE2 T_map_plane;
+  Eigen::Vector2d lever_arm = Eigen::Vector2d::Zero();
+  double rms_m = 0, max_m = 0, rigid_rms_m = 0;
+};
+constexpr double kLeverArmMinHeadingSpread = 0.05;
+GpsFit FitGtToGps(const std::vector<Eigen::Vector2d>& p, const std::vector<double>& phi,
+                  const std::vector<Eigen::Vector2d>& q, const Eigen::Vector2d* lever_arm = nullptr);
+
+/// The KITTI car's OXTS GPS/IMU relative to camera 0, forward and left [m], from the raw data's
+/// calibration (calib_imu_to_velo: the unit 0.81 m behind and 0.32 m left of the Velodyne;
+/// calib_velo_to_cam: the Velodyne 0.27 m behind camera 0). LoadDrive places every drive with it.
+inline const Eigen::Vector2d kKittiGpsLeverArm(-1.08, 0.32);
+
 Drive LoadDrive(const std::string& data_dir, const std::string& seq, const map::Map& map);
 
 /// Planar (x forward, y left, heading) pose of a KITTI camera pose in frame 0's plane.
