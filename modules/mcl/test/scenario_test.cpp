@@ -49,8 +49,9 @@ TEST_CASE("scenario log from the bundled KITTI 06 frames", "[mcl][scenario]") {
   const std::string dir = BundledDataDir();
   const Drive drive = LoadDrive(dir, "06", BundledMap());
   REQUIRE(drive.T_map_body.size() == 40);
-  // GT -> GPS rigid fit: the data README reports 1.13 m RMS / 1.85 m max over the whole drive
-  // (mostly the GPS-camera lever arm); 40 frames must not be worse than that max plus 0.5 m.
+  // GT -> GPS fit: the data README reports 1.13 m RMS / 1.85 m max over the whole drive for a
+  // rigid fit (mostly the GPS-camera lever arm, which this fit includes); 40 frames must not be
+  // worse than that max plus 0.5 m.
   REQUIRE(drive.align_rms_m < 2.35);
   ScenarioParams p;
   p.lm_clutter = 1.0;
