@@ -107,6 +107,28 @@ RoadMcl DrivenFilter(const RoadField& field, double bias_std, int steps) {
   return mcl;
 }
 
+// A job over these arrays: a w x h grid, windows of k points (bins of k in qx, qy), one particle
+// per element of ax, its bin in `bin` (empty: every particle reads bin 0).
+ChamferJob Job(const std::vector<float>& grid, int w, int h, float tau, const std::vector<float>& qx,
+               const std::vector<float>& qy, size_t k, const std::vector<float>& ax, const std::vector<float>& ay,
+               const std::vector<float>& c, const std::vector<float>& s, const std::vector<int>& bin) {
+  ChamferJob job;
+  job.grid = grid.data();
+  job.width = w;
+  job.height = h;
+  job.tau = tau;
+  job.win_x = qx.data();
+  job.win_y = qy.data();
+  job.k = k;
+  job.n = ax.size();
+  job.ax = ax.data();
+  job.ay = ay.data();
+  job.c = c.data();
+  job.s = s.data();
+  job.bin = bin.empty() ? nullptr : bin.data();
+  return job;
+}
+
 }  // namespace
 
 TEST_CASE("SIMD chamfer kernels equal the scalar loop bit for bit on the KITTI 06 map", "[mcl][chamfer]") {
@@ -176,19 +198,7 @@ TEST_CASE("chamfer kernels give hand-computed costs for every tail length", "[mc
       if (j % 11 == 3) qx[j] = std::nextafter(static_cast<float>(w - 1), 0.0f);  // just inside
     }
     const std::vector<float> ax = {0.0f, 1.0f}, ay = {0.0f, 2.0f}, c = {1.0f, 0.0f}, s = {0.0f, 1.0f};
-    ChamferJob job;
-    job.grid = grid.data();
-    job.width = w;
-    job.height = h;
-    job.tau = tau;
-    job.win_x = qx.data();
-    job.win_y = qy.data();
-    job.k = k;
-    job.n = 2;
-    job.ax = ax.data();
-    job.ay = ay.data();
-    job.c = c.data();
-    job.s = s.data();
+    const ChamferJob job = Job(grid, w, h, tau, qx, qy, k, ax, ay, c, s, {});
     auto expected = [&](int i) {
       double sum = 0;
       for (size_t j = 0; j < k; ++j) {
@@ -260,20 +270,7 @@ TEST_CASE("chamfer kernels equal the scalar loop with a bin per particle and pad
     s[i] = sc * std::sin(a);
     bin[i] = static_cast<int>((i * 7 + i / 3) % 3);
   }
-  ChamferJob job;
-  job.grid = grid.data();
-  job.width = w;
-  job.height = h;
-  job.tau = 15.0f;
-  job.win_x = qx.data();
-  job.win_y = qy.data();
-  job.k = k;
-  job.n = n;
-  job.ax = ax.data();
-  job.ay = ay.data();
-  job.c = c.data();
-  job.s = s.data();
-  job.bin = bin.data();
+  ChamferJob job = Job(grid, w, h, 15.0f, qx, qy, k, ax, ay, c, s, bin);
   std::vector<float> ref(n);
   RunChamferKernel(job, ref.data(), ChamferKernel::kScalar);
   // The scalar costs are means of terms in [0, tau] and not all alike.
@@ -315,20 +312,7 @@ TEST_CASE("chamfer kernels equal the scalar loop when the padded last group mixe
     s[i] = 0.0f;
     bin[i] = i < 18 ? 0 : 1;
   }
-  ChamferJob job;
-  job.grid = grid.data();
-  job.width = w;
-  job.height = h;
-  job.tau = 30.0f;
-  job.win_x = qx.data();
-  job.win_y = qy.data();
-  job.k = k;
-  job.n = n;
-  job.ax = ax.data();
-  job.ay = ay.data();
-  job.c = c.data();
-  job.s = s.data();
-  job.bin = bin.data();
+  ChamferJob job = Job(grid, w, h, 30.0f, qx, qy, k, ax, ay, c, s, bin);
   std::vector<float> ref(n);
   RunChamferKernel(job, ref.data(), ChamferKernel::kScalar);
   // Scored on bin 0's window instead, a bin-1 particle's cost would change: the windows differ.
