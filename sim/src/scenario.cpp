@@ -69,38 +69,37 @@ Eigen::Vector2d Rotate(double a, const Eigen::Vector2d& v) {
 GpsFit FitGtToGps(const std::vector<Eigen::Vector2d>& p, const std::vector<double>& phi,
                   const std::vector<Eigen::Vector2d>& q, const Eigen::Vector2d* lever_arm) {
   const size_t n = p.size();
-  auto residuals = [&](const SE2& T, const Eigen::Vector2d& l, double* rms, double* mx) {
+  std::vector<Eigen::Vector2d> pl(n);
+  // The rigid fit of the antenna's positions for lever arm l, and its residuals.
+  auto fit_with = [&](const Eigen::Vector2d& l) {
+    for (size_t i = 0; i < n; ++i) pl[i] = p[i] + Rotate(phi[i], l);
+    return Procrustes(pl, q);
+  };
+  auto residuals = [&](const SE2& T, double* rms, double* mx) {
     double sum2 = 0;
     *mx = 0;
     for (size_t i = 0; i < n; ++i) {
-      const double e = (T * (p[i] + Rotate(phi[i], l)) - q[i]).norm();
+      const double e = (T * pl[i] - q[i]).norm();
       sum2 += e * e;
       *mx = std::max(*mx, e);
     }
     *rms = std::sqrt(sum2 / static_cast<double>(n));
   };
   GpsFit f;
-  f.T_map_plane = Procrustes(p, q);
   double rigid_max = 0;
-  residuals(f.T_map_plane, Eigen::Vector2d::Zero(), &f.rigid_rms_m, &rigid_max);
+  residuals(fit_with(Eigen::Vector2d::Zero()), &f.rigid_rms_m, &rigid_max);
+  Eigen::Vector2d l = Eigen::Vector2d::Zero();
   // The lever arm is observable only when the heading varies: with one heading it is a constant
   // offset the translation absorbs. Spread = 1 - |mean heading vector| (0 for a straight drive).
   Eigen::Vector2d hm = Eigen::Vector2d::Zero();
   for (double a : phi) hm += Eigen::Vector2d(std::cos(a), std::sin(a));
-  const double spread = 1.0 - hm.norm() / static_cast<double>(n);
-  Eigen::Vector2d l = lever_arm ? *lever_arm : Eigen::Vector2d::Zero();
   if (lever_arm) {
-    std::vector<Eigen::Vector2d> pl(n);
-    for (size_t i = 0; i < n; ++i) pl[i] = p[i] + Rotate(phi[i], l);
-    f.T_map_plane = Procrustes(pl, q);
-  } else if (spread >= kLeverArmMinHeadingSpread) {
-    // Alternate: the rigid fit of the lever-arm points, then the lever arm as the mean of the
-    // residuals rotated into the body frame (its least-squares value for that fit).
-    std::vector<Eigen::Vector2d> pl(n);
+    l = *lever_arm;
+  } else if (1.0 - hm.norm() / static_cast<double>(n) >= kLeverArmMinHeadingSpread) {
+    // Alternate: the rigid fit for the current arm, then the arm as the mean of the residuals
+    // rotated into the vehicle frame (its least-squares value for that fit).
     for (int it = 0; it < 100; ++it) {
-      for (size_t i = 0; i < n; ++i) pl[i] = p[i] + Rotate(phi[i], l);
-      f.T_map_plane = Procrustes(pl, q);
-      const SE2 inv = f.T_map_plane.Inverse();
+      const SE2 inv = fit_with(l).Inverse();
       Eigen::Vector2d sum = Eigen::Vector2d::Zero();
       for (size_t i = 0; i < n; ++i) sum += Rotate(-phi[i], inv * q[i] - p[i]);
       const Eigen::Vector2d next = sum / static_cast<double>(n);
@@ -108,11 +107,10 @@ GpsFit FitGtToGps(const std::vector<Eigen::Vector2d>& p, const std::vector<doubl
       l = next;
       if (step < 1e-6) break;
     }
-    for (size_t i = 0; i < n; ++i) pl[i] = p[i] + Rotate(phi[i], l);
-    f.T_map_plane = Procrustes(pl, q);
   }
   f.lever_arm = l;
-  residuals(f.T_map_plane, l, &f.rms_m, &f.max_m);
+  f.T_map_plane = fit_with(l);
+  residuals(f.T_map_plane, &f.rms_m, &f.max_m);
   return f;
 }
 

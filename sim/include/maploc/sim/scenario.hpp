@@ -49,8 +49,6 @@ struct DrivePaths {
 };
 /// Paths of sequence `seq` in a directory laid out like ../shared/data.
 DrivePaths DrivePathsFor(const std::string& data_dir, const std::string& seq);
-/// Reads the drive and fits the 2-D rigid transform GT plane -> projected GPS (least squares).
-/// Throws maploc::Error naming the missing / malformed file.
 /// How the ground truth is placed in the map: the KITTI poses (camera 0) p_i with heading phi_i
 /// in frame 0's plane against the GPS fixes q_i of the same frames in the map frame, as
 ///   q_i = T_map_plane (p_i + R(phi_i) l),
@@ -74,6 +72,8 @@ GpsFit FitGtToGps(const std::vector<Eigen::Vector2d>& p, const std::vector<doubl
 /// calib_velo_to_cam: the Velodyne 0.27 m behind camera 0). LoadDrive places every drive with it.
 inline const Eigen::Vector2d kKittiGpsLeverArm(-1.08, 0.32);
 
+/// Reads the drive and places its ground truth in the map frame (FitGtToGps with
+/// kKittiGpsLeverArm). Throws maploc::Error naming the missing / malformed file.
 Drive LoadDrive(const std::string& data_dir, const std::string& seq, const map::Map& map);
 
 /// Planar (x forward, y left, heading) pose of a KITTI camera pose in frame 0's plane.
