@@ -87,15 +87,24 @@ void RequireScalarKeys(const YAML::Node& n, const std::string& source) {
 
 namespace {
 // YAML text is Unicode: bytes that are not UTF-8 would be read, but --print-config would write
-// them back as other characters. Returns the 1-based line of the first invalid sequence, 0 if none.
+// them back as other characters. Well-formed UTF-8 (RFC 3629, Unicode table 3-7): no overlong
+// forms (C0, C1, E0 80-9F, F0 80-8F), no surrogates (ED A0-BF), nothing above U+10FFFF (F4 90-BF,
+// F5-FF). Returns the 1-based line of the first invalid sequence, 0 if none.
 int FirstNonUtf8Line(const std::string& text) {
   int line = 1;
   for (size_t i = 0; i < text.size();) {
     const auto c = static_cast<unsigned char>(text[i]);
-    const size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xe ? 3 : (c >> 3) == 0x1e ? 4 : 0;
-    if (n == 0 || i + n > text.size() || (n == 2 && c < 0xc2)) return line;
-    for (size_t k = 1; k < n; ++k)
-      if ((static_cast<unsigned char>(text[i + k]) >> 6) != 0x2) return line;
+    size_t n = 0;
+    unsigned char lo = 0x80, hi = 0xbf;  // allowed range of the second byte
+    if (c < 0x80) n = 1;
+    else if (c >= 0xc2 && c <= 0xdf) n = 2;
+    else if (c >= 0xe0 && c <= 0xef) n = 3, lo = c == 0xe0 ? 0xa0 : 0x80, hi = c == 0xed ? 0x9f : 0xbf;
+    else if (c >= 0xf0 && c <= 0xf4) n = 4, lo = c == 0xf0 ? 0x90 : 0x80, hi = c == 0xf4 ? 0x8f : 0xbf;
+    if (n == 0 || i + n > text.size()) return line;
+    for (size_t k = 1; k < n; ++k) {
+      const auto b = static_cast<unsigned char>(text[i + k]);
+      if (k == 1 ? (b < lo || b > hi) : (b >> 6) != 0x2) return line;
+    }
     if (c == '\n') ++line;
     i += n;
   }

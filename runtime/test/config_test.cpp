@@ -61,6 +61,24 @@ TEST_CASE("config missing file and bad yaml are errors", "[config]") {
   CHECK(ErrorOf([] { ConfigNode::FromString("- 1\n- 2\n", "list.yaml"); }).find("mapping") != std::string::npos);
 }
 
+TEST_CASE("config text that is not well-formed UTF-8 is refused with its line", "[config]") {
+  // Each byte sequence is ill-formed by RFC 3629: a lone continuation byte, an overlong form of
+  // '/' (C0 AF), an overlong 3-byte form (E0 80 AF), a surrogate (ED A0 80), an overlong 4-byte form
+  // (F0 8C 90 93, which the fuzzer found read back as other text), above U+10FFFF (F4 90 80 80)
+  // and a truncated sequence at the end.
+  for (const std::string bad : {"\x80", "\xc0\xaf", "\xe0\x80\xaf", "\xed\xa0\x80", "\xf0\x8c\x90\x93",
+                                "\xf4\x90\x80\x80", "\xe2\x82"}) {
+    const std::string yaml = "a:\n  b: \"x" + bad + "\"\n";
+    INFO("bytes " << bad.size());
+    CHECK(ErrorOf([&] { ConfigNode::FromString(yaml, "u.yaml"); }).find("u.yaml:2: not UTF-8") != std::string::npos);
+  }
+  // Well-formed sequences of every length at the range edges pass: U+0080, U+0800, U+D7FF,
+  // U+E000, U+10000, U+10FFFF.
+  const std::string good = "a:\n  b: \"\xc2\x80 \xe0\xa0\x80 \xed\x9f\xbf \xee\x80\x80 \xf0\x90\x80\x80 \xf4\x8f\xbf\xbf\"\n";
+  auto cfg = ConfigNode::FromString(good, "g.yaml");
+  CHECK(cfg.Child("a").Get("b", std::string()).size() == 2 + 3 + 3 + 3 + 4 + 4 + 5);
+}
+
 TEST_CASE("config reading does not modify the document", "[config]") {
   // yaml-cpp node assignment aliases data; reading a nested key twice must give the same value.
   auto cfg = ConfigNode::FromString("a:\n  b:\n    c: 1\n    d: 2\n", "t.yaml");
